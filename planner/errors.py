@@ -1,0 +1,52 @@
+"""Errors raised by the planner: unreachable targets, infeasible timing, servo limits."""
+
+from __future__ import annotations
+
+from gaits.errors import HexaplanError, SpecError
+
+__all__ = ["HexaplanError", "SpecError", "UnreachableTargetError", "TimingError",
+           "ServoLimitError", "SolverError"]
+
+
+class UnreachableTargetError(HexaplanError):
+    """A foot target no joint solution reaches inside the joint limits.
+
+    Attributes:
+        leg: leg name.
+        frame: index of the target in its sequence.
+        target_mm: (x, y, z) in the leg frame [mm].
+        reason: ``too far``, ``too close`` or ``outside joint limits``.
+        reach_mm: (min, max) distance from the femur joint the leg can reach [mm].
+        distance_mm: femur-joint-to-foot distance of the target [mm].
+        off_by: how far outside: mm for reach, degrees for joint limits.
+    """
+
+    def __init__(self, leg: str, frame: int, target_mm: tuple[float, float, float],
+                 reason: str, reach_mm: tuple[float, float], distance_mm: float,
+                 off_by: float, detail: str = "") -> None:
+        self.leg = leg
+        self.frame = frame
+        self.target_mm = target_mm
+        self.reason = reason
+        self.reach_mm = reach_mm
+        self.distance_mm = distance_mm
+        self.off_by = off_by
+        x, y, z = target_mm
+        unit = "deg" if reason == "outside joint limits" else "mm"
+        extra = f" ({detail})" if detail else ""
+        super().__init__(
+            f"leg {leg}, frame {frame}: target ({x:.3f}, {y:.3f}, {z:.3f}) mm (leg frame) "
+            f"is {reason}: femur-to-foot distance {distance_mm:.3f} mm, reach "
+            f"[{reach_mm[0]:.3f}, {reach_mm[1]:.3f}] mm, off by {off_by:.3f} {unit}{extra}")
+
+
+class TimingError(HexaplanError):
+    """The requested timing cannot be met, or the time parameterisation failed."""
+
+
+class ServoLimitError(HexaplanError):
+    """A planned trajectory asks a servo for more than its limits allow."""
+
+
+class SolverError(HexaplanError):
+    """A numerical backend failed or returned an answer that did not verify."""

@@ -1,0 +1,94 @@
+"""Forward kinematics of a 3-DOF leg and the body <-> leg frame transforms.
+
+Joint conventions (README "Frames and conventions"):
+
+- coxa ``q0``: rotation about the leg frame's z axis, positive counter-clockwise seen from
+  above; zero points the leg along the leg frame's x axis.
+- femur ``q1``: elevation of the femur above the horizontal, positive up.
+- tibia ``q2``: zero when the tibia is perpendicular to the femur (pointing down when the
+  femur is level); positive opens the knee (the foot swings outward).
+
+So the tibia's elevation is ``q1 + q2 - pi/2`` and, with ``L1, L2, L3`` the coxa, femur and
+tibia lengths (mm)::
+
+    r = L1 + L2 cos(q1) + L3 sin(q1 + q2)        # horizontal reach from the coxa axis
+    z =      L2 sin(q1) - L3 cos(q1 + q2)
+    foot_leg = (r cos q0, r sin q0, z)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.robot import Leg
+
+Array = npt.NDArray[np.float64]
+
+
+def foot_terms(q0: Any, q1: Any, q2: Any, l1: Any, l2: Any, l3: Any,
+               cos: Callable[[Any], Any], sin: Callable[[Any], Any]) -> tuple[Any, Any, Any]:
+    """Foot (x, y, z) in the leg frame from joint angles; works on numpy or CasADi values."""
+    r = l1 + l2 * cos(q1) + l3 * sin(q1 + q2)
+    z = l2 * sin(q1) - l3 * cos(q1 + q2)
+    return r * cos(q0), r * sin(q0), z
+
+
+def knee_terms(q0: Any, q1: Any, l1: Any, l2: Any,
+               cos: Callable[[Any], Any], sin: Callable[[Any], Any]) -> tuple[Any, Any, Any]:
+    """Knee (x, y, z) in the leg frame; numpy or CasADi values."""
+    r = l1 + l2 * cos(q1)
+    return r * cos(q0), r * sin(q0), l2 * sin(q1)
+
+
+def fk_leg(angles_rad: npt.ArrayLike, links_mm: tuple[float, float, float]) -> Array:
+    """Foot positions in the leg frame.
+
+    Args:
+        angles_rad: (n, 3) or (3,) joint angles coxa, femur, tibia [rad].
+        links_mm: (coxa, femur, tibia) lengths [mm].
+
+    Returns:
+        (n, 3) or (3,) foot positions [mm], leg frame.
+    """
+    q = np.asarray(angles_rad, dtype=float)
+    x, y, z = foot_terms(q[..., 0], q[..., 1], q[..., 2], *links_mm, np.cos, np.sin)
+    return np.stack([x, y, z], axis=-1)
+
+
+def knee_leg(angles_rad: npt.ArrayLike, links_mm: tuple[float, float, float]) -> Array:
+    """Knee positions (n, 3) in the leg frame [mm] for (n, 3) angles [rad]."""
+    q = np.asarray(angles_rad, dtype=float)
+    x, y, z = knee_terms(q[..., 0], q[..., 1], links_mm[0], links_mm[1], np.cos, np.sin)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _yaw(psi: float) -> Array:
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def leg_to_body(points_leg_mm: npt.ArrayLike, leg: Leg) -> Array:
+    """Points (..., 3) from ``leg``'s frame to the body frame [mm]."""
+    p = np.asarray(points_leg_mm, dtype=float)
+    return p @ _yaw(leg.mount_yaw_rad).T + leg.mount_mm
+
+
+def body_to_leg(points_body_mm: npt.ArrayLike, leg: Leg) -> Array:
+    """Points (..., 3) from the body frame to ``leg``'s frame [mm]."""
+    p = np.asarray(points_body_mm, dtype=float)
+    return (p - leg.mount_mm) @ _yaw(leg.mount_yaw_rad)
+
+
+def fk_body(angles_rad: npt.ArrayLike, leg: Leg) -> Array:
+    """Foot positions (n, 3) in the body frame [mm] for (n, 3) joint angles [rad]."""
+    return leg_to_body(fk_leg(angles_rad, leg.links_mm), leg)
+
+
+def wrap_angle(angle_rad: npt.ArrayLike) -> Array:
+    """Angles wrapped into [-pi, pi)."""
+    a = np.asarray(angle_rad, dtype=float)
+    return (a + np.pi) % (2.0 * np.pi) - np.pi

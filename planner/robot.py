@@ -1,0 +1,382 @@
+"""The robot model: legs, links, joint limits and servo calibration, read from YAML.
+
+Frames (see README "Frames and conventions"): the body frame has x forward, y left, z up,
+origin at the body centre in the hip plane. Each leg frame has its origin on the coxa axis
+at the leg's mount, x pointing outward along the leg when the coxa angle is zero (the mount
+yaw rotates it about z), z up. Lengths are mm, angles radians inside, degrees in YAML.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+
+from gaits.errors import SourceLocation, SpecError
+from gaits.yaml_source import YamlDocument, read_yaml, validate
+
+LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
+JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ServoModelSpec(_Strict):
+    """Servo model as written in YAML (µs, degrees, seconds)."""
+
+    model: str = "HS-645MG"
+    pulse_min_us: Positive = 900.0
+    step_us: Positive = 4.6875
+    steps: Annotated[int, Field(ge=2, le=65536)] = 256
+    period_ms: Positive = 20.0
+    center_us: Positive = 1500.0
+    deg_per_us: Positive = 0.1
+    max_speed_deg_s: Positive = 250.0
+    max_accel_deg_s2: Positive = 2500.0
+    stall_torque_nm: Positive = 0.94
+
+    @model_validator(mode="after")
+    def _center_inside(self) -> ServoModelSpec:
+        top = self.pulse_min_us + (self.steps - 1) * self.step_us
+        if not self.pulse_min_us <= self.center_us <= top:
+            raise ValueError(
+                f"center_us {self.center_us} inside the pulse range "
+                f"[{self.pulse_min_us}, {top}] µs"
+            )
+        return self
+
+
+class ServoOverride(_Strict):
+    """Per-joint changes to the robot's servo model (any subset of its keys)."""
+
+    model: str | None = None
+    pulse_min_us: Positive | None = None
+    step_us: Positive | None = None
+    steps: Annotated[int, Field(ge=2, le=65536)] | None = None
+    period_ms: Positive | None = None
+    center_us: Positive | None = None
+    deg_per_us: Positive | None = None
+    max_speed_deg_s: Positive | None = None
+    max_accel_deg_s2: Positive | None = None
+    stall_torque_nm: Positive | None = None
+
+
+class JointSpec(_Strict):
+    """One joint: limits (deg), servo channel and calibration."""
+
+    min_deg: Finite
+    max_deg: Finite
+    channel: Annotated[int, Field(ge=0, le=255)]
+    direction: Literal[1, -1] = 1
+    zero_deg: Finite = 0.0
+    trim_us: Finite = 0.0
+    servo: ServoOverride | None = None
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointSpec:
+        if not self.min_deg < self.max_deg:
+            raise ValueError(f"min_deg < max_deg (got {self.min_deg} >= {self.max_deg})")
+        if self.max_deg - self.min_deg > 360:
+            raise ValueError("a limit range of at most 360 degrees")
+        return self
+
+
+class MountSpec(_Strict):
+    """Where a leg's coxa axis stands on the body (mm, body frame) and its yaw (deg)."""
+
+    x_mm: Finite
+    y_mm: Finite
+    z_mm: Finite = 0.0
+    yaw_deg: Finite
+
+
+class LinksSpec(_Strict):
+    """Link lengths (mm): coxa (hip axis to femur axis), femur, tibia (knee to foot)."""
+
+    coxa: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    femur: Positive
+    tibia: Positive
+
+
+class JointsSpec(_Strict):
+    coxa: JointSpec
+    femur: JointSpec
+    tibia: JointSpec
+
+
+class LegSpec(_Strict):
+    mount: MountSpec
+    links_mm: LinksSpec
+    joints: JointsSpec
+
+
+class StandingSpec(_Strict):
+    """Neutral foot position per leg: horizontal reach from the coxa axis, depth below it."""
+
+    reach_mm: Positive
+    height_mm: Positive
+
+
+class RobotSpec(_Strict):
+    """A robot file as written in YAML."""
+
+    name: str
+    servo: ServoModelSpec = ServoModelSpec()
+    legs: dict[str, LegSpec]
+    standing: StandingSpec
+    center_of_mass_mm: tuple[Finite, Finite, Finite] = (0.0, 0.0, 0.0)
+    body_mass_kg: Positive = 1.2
+    leg_mass_kg: Positive = 0.15
+
+    @field_validator("legs")
+    @classmethod
+    def _six_legs(cls, legs: dict[str, LegSpec], info: ValidationInfo) -> dict[str, LegSpec]:
+        unknown = [n for n in legs if n not in LEG_NAMES]
+        if unknown:
+            raise ValueError(f"leg names from {', '.join(LEG_NAMES)} (unknown: {unknown[0]})")
+        missing = [n for n in LEG_NAMES if n not in legs]
+        if missing:
+            raise ValueError(f"all six legs {', '.join(LEG_NAMES)} (missing: {missing[0]})")
+        return legs
+
+
+@dataclass(frozen=True)
+class ServoModel:
+    """A servo's pulse model and rated limits.
+
+    Pulse width for step index ``k`` is ``pulse_min_us + k * step_us``, ``k`` in
+    ``[0, steps - 1]``. A joint angle maps to a pulse through the joint's calibration.
+    """
+
+    model: str
+    pulse_min_us: float
+    step_us: float
+    steps: int
+    period_s: float
+    center_us: float
+    deg_per_us: float
+    max_speed_rad_s: float
+    max_accel_rad_s2: float
+    stall_torque_nm: float
+
+    @property
+    def pulse_max_us(self) -> float:
+        """Longest pulse the model can express, µs."""
+        return self.pulse_min_us + (self.steps - 1) * self.step_us
+
+    @property
+    def rad_per_step(self) -> float:
+        """Joint rotation of one step, rad."""
+        return math.radians(self.deg_per_us * self.step_us)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A joint with its limits (rad) and servo calibration.
+
+    ``pulse_us = center_us + trim_us + direction * (angle_deg - zero_deg) / deg_per_us``.
+    """
+
+    leg: str
+    name: str
+    lower_rad: float
+    upper_rad: float
+    channel: int
+    direction: int
+    zero_rad: float
+    trim_us: float
+    servo: ServoModel
+
+    @property
+    def label(self) -> str:
+        """``<leg>_<joint>``, e.g. ``LF_coxa``."""
+        return f"{self.leg}_{self.name}"
+
+
+def _frozen(values: Any) -> npt.NDArray[np.float64]:
+    arr = np.array(values, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Leg:
+    """A leg: mount (mm, rad), link lengths (mm) and its three joints."""
+
+    name: str
+    mount_mm: npt.NDArray[np.float64]  # (3,) body frame, read-only
+    mount_yaw_rad: float
+    coxa_mm: float
+    femur_mm: float
+    tibia_mm: float
+    joints: tuple[Joint, Joint, Joint]
+
+    @property
+    def lower_rad(self) -> npt.NDArray[np.float64]:
+        """Lower joint limits (3,), rad."""
+        return _frozen([j.lower_rad for j in self.joints])
+
+    @property
+    def upper_rad(self) -> npt.NDArray[np.float64]:
+        """Upper joint limits (3,), rad."""
+        return _frozen([j.upper_rad for j in self.joints])
+
+    @property
+    def links_mm(self) -> tuple[float, float, float]:
+        """(coxa, femur, tibia) lengths, mm."""
+        return (self.coxa_mm, self.femur_mm, self.tibia_mm)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A hexapod: six legs in robot-file order, the standing pose and the mass model."""
+
+    name: str
+    legs: tuple[Leg, ...]
+    standing_reach_mm: float
+    standing_height_mm: float
+    center_of_mass_mm: npt.NDArray[np.float64]  # (3,) body frame
+    body_mass_kg: float
+    leg_mass_kg: float
+    source: Path | None = None
+
+    def leg(self, name: str) -> Leg:
+        """The leg called ``name`` (LF, LM, LR, RF, RM, RR)."""
+        for leg in self.legs:
+            if leg.name == name:
+                return leg
+        raise KeyError(name)
+
+    @property
+    def leg_names(self) -> tuple[str, ...]:
+        """Leg names in robot-file order."""
+        return tuple(leg.name for leg in self.legs)
+
+    @property
+    def joints(self) -> tuple[Joint, ...]:
+        """All 18 joints, legs in file order, joints coxa, femur, tibia."""
+        return tuple(j for leg in self.legs for j in leg.joints)
+
+    @property
+    def lower_rad(self) -> npt.NDArray[np.float64]:
+        """(18,) lower limits, rad."""
+        return _frozen([j.lower_rad for j in self.joints])
+
+    @property
+    def upper_rad(self) -> npt.NDArray[np.float64]:
+        """(18,) upper limits, rad."""
+        return _frozen([j.upper_rad for j in self.joints])
+
+    @property
+    def max_speed_rad_s(self) -> npt.NDArray[np.float64]:
+        """(18,) servo speed limits, rad/s."""
+        return _frozen([j.servo.max_speed_rad_s for j in self.joints])
+
+    @property
+    def max_accel_rad_s2(self) -> npt.NDArray[np.float64]:
+        """(18,) servo acceleration limits, rad/s²."""
+        return _frozen([j.servo.max_accel_rad_s2 for j in self.joints])
+
+    @property
+    def frame_period_s(self) -> float:
+        """The servo frame period, s (one for all servos)."""
+        return self.joints[0].servo.period_s
+
+    def standing_foot_leg_mm(self) -> npt.NDArray[np.float64]:
+        """(3,) the standing foot position in each leg's own frame, mm."""
+        return _frozen([self.standing_reach_mm, 0.0, -self.standing_height_mm])
+
+
+def _servo(base: ServoModelSpec, override: ServoOverride | None) -> ServoModel:
+    merged = base.model_dump()
+    if override is not None:
+        merged.update({k: v for k, v in override.model_dump().items() if v is not None})
+    spec = ServoModelSpec(**merged)
+    return ServoModel(
+        model=spec.model,
+        pulse_min_us=spec.pulse_min_us,
+        step_us=spec.step_us,
+        steps=spec.steps,
+        period_s=spec.period_ms / 1000.0,
+        center_us=spec.center_us,
+        deg_per_us=spec.deg_per_us,
+        max_speed_rad_s=math.radians(spec.max_speed_deg_s),
+        max_accel_rad_s2=math.radians(spec.max_accel_deg_s2),
+        stall_torque_nm=spec.stall_torque_nm,
+    )
+
+
+def build_robot(doc: YamlDocument) -> Robot:
+    """Validate a parsed robot document and resolve it into a :class:`Robot`."""
+    spec = validate(doc, RobotSpec)
+    legs: list[Leg] = []
+    channels: dict[int, str] = {}
+    periods: set[float] = set()
+    for name, leg in spec.legs.items():
+        joints: list[Joint] = []
+        for jname in JOINT_NAMES:
+            js: JointSpec = getattr(leg.joints, jname)
+            key = ("legs", name, "joints", jname)
+            try:
+                servo = _servo(spec.servo, js.servo)
+            except ValueError as err:
+                raise SpecError(doc.locate(key + ("servo",)), ".".join(key) + ".servo",
+                                js.servo, str(err)) from None
+            periods.add(servo.period_s)
+            if js.channel in channels:
+                raise SpecError(doc.locate(key + ("channel",)), ".".join(key) + ".channel",
+                                js.channel, f"a channel not used already (by {channels[js.channel]})")
+            channels[js.channel] = f"{name}_{jname}"
+            for bound in ("min_deg", "max_deg"):
+                angle = getattr(js, bound)
+                pulse = (servo.center_us + js.trim_us
+                         + js.direction * (angle - js.zero_deg) / servo.deg_per_us)
+                if not servo.pulse_min_us - 1e-9 <= pulse <= servo.pulse_max_us + 1e-9:
+                    lo = js.zero_deg + js.direction * (
+                        servo.pulse_min_us - servo.center_us - js.trim_us) * servo.deg_per_us
+                    hi = js.zero_deg + js.direction * (
+                        servo.pulse_max_us - servo.center_us - js.trim_us) * servo.deg_per_us
+                    lo, hi = min(lo, hi), max(lo, hi)
+                    raise SpecError(
+                        doc.locate(key + (bound,)), ".".join(key) + "." + bound, angle,
+                        f"an angle the servo can reach, within [{lo:.4g}, {hi:.4g}] deg "
+                        f"(it would need a {pulse:.1f} µs pulse)")
+            joints.append(Joint(
+                leg=name, name=jname,
+                lower_rad=math.radians(js.min_deg), upper_rad=math.radians(js.max_deg),
+                channel=js.channel, direction=js.direction,
+                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo))
+        legs.append(Leg(
+            name=name,
+            mount_mm=_frozen([leg.mount.x_mm, leg.mount.y_mm, leg.mount.z_mm]),
+            mount_yaw_rad=math.radians(leg.mount.yaw_deg),
+            coxa_mm=leg.links_mm.coxa, femur_mm=leg.links_mm.femur, tibia_mm=leg.links_mm.tibia,
+            joints=(joints[0], joints[1], joints[2])))
+    if len(periods) != 1:
+        raise SpecError(doc.locate(("legs",)), "legs", sorted(periods),
+                        "one servo frame period for all 18 servos")
+    return Robot(
+        name=spec.name, legs=tuple(legs),
+        standing_reach_mm=spec.standing.reach_mm, standing_height_mm=spec.standing.height_mm,
+        center_of_mass_mm=_frozen(spec.center_of_mass_mm),
+        body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path)
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Read, validate and resolve a robot YAML file (errors: one-line :class:`SpecError`)."""
+    return build_robot(read_yaml(Path(path)))
+
+
+def robot_location(robot: Robot) -> SourceLocation:
+    """The file a robot was read from, for error messages."""
+    return SourceLocation(robot.source)
