@@ -46,6 +46,7 @@ class SpecError(HexaplanError):
         key: dotted key path, e.g. ``legs.LM.phase``; empty for the whole document.
         value: the offending value (``None`` when missing).
         expected: what would have been accepted.
+
     """
 
     def __init__(

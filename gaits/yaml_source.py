@@ -188,7 +188,8 @@ def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None =
         return model.model_validate(doc.data, context=context)
     except pydantic.ValidationError as exc:
         errs = exc.errors()
-        errs.sort(key=lambda e: (e["type"] != "extra_forbidden", len(e["loc"])))
+        errs.sort(key=lambda e: ("[key]" not in e["loc"], e["type"] != "extra_forbidden",
+                                 len(e["loc"])))
         err = errs[0]
         loc: KeyPath = tuple(p for p in err["loc"] if not (isinstance(p, str) and "[" in p))
         key = ".".join(str(p) for p in loc)

@@ -51,6 +51,7 @@ class CasadiIKResult:
         fallback_frames: frames the Newton path did not verify, solved by IPOPT instead.
         deviations: frames whose target was unreachable and got the nearest reachable
             pose (only with ``nearest=True``): (frame, residual in mm).
+
     """
 
     angles_rad: Array
@@ -64,7 +65,7 @@ def _fk_sx(q: Any, prm: Any) -> Any:
     return ca.vertcat(x, y, z)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _newton(iterations: int) -> ca.Function:
     """One IK step: ``iterations`` damped Newton steps from ``q_prev``, then the limits."""
     q = ca.SX.sym("q", 3)
@@ -85,26 +86,26 @@ def _newton(iterations: int) -> ca.Function:
     return ca.Function(f"ik_step_{iterations}", [q, p, prm], [qk])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _chained(iterations: int, chunk: int) -> ca.Function:
     """``chunk`` IK steps chained: each starts from the previous step's answer."""
     return _newton(iterations).mapaccum(f"ik_seq_{iterations}_{chunk}", chunk)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _mapped(iterations: int, chunk: int) -> ca.Function:
     """``chunk`` independent IK steps, all from the same previous angles."""
     return _newton(iterations).map(chunk, "serial")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _nlp(kind: str) -> ca.Function:
     """IPOPT problems: ``exact`` (nearest previous on the target) or ``nearest`` reachable."""
     x = ca.MX.sym("x", 3)
     par = ca.MX.sym("par", 3 + 3 + 9)  # q_prev, target, prm
     q_prev, target, prm = par[0:3], par[3:6], par[6:15]
     fk = _fk_sx(x, prm)
-    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+    opts: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
             "ipopt.tol": 1e-14, "ipopt.constr_viol_tol": 1e-12, "ipopt.max_iter": 200}
     if kind == "exact":
         problem = {"x": x, "p": par, "f": ca.sumsqr(x - q_prev), "g": fk - target}
@@ -220,8 +221,7 @@ def solve_independent(targets_leg_mm: npt.ArrayLike, leg: Leg,
     angles = _run_chunks(lambda size: _mapped(COLD_ITERATIONS, size), starts, p, prm, False)
     residual, good = _verify(angles, p, leg)
     fallback: list[int] = []
-    for i in np.flatnonzero(~good):
-        i = int(i)
+    for i in (int(k) for k in np.flatnonzero(~good)):
         q = _repair(ref, p[i], prm, leg)
         if q is None:
             raise unreachable_error(p[i], leg, i)
@@ -249,6 +249,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
 
     Returns:
         A :class:`CasadiIKResult` whose angles all verify (or are listed deviations).
+
     """
     p = np.atleast_2d(np.asarray(targets_leg_mm, dtype=float))
     n = p.shape[0]

@@ -19,6 +19,7 @@ class UnreachableTargetError(HexaplanError):
         reach_mm: (min, max) distance from the femur joint the leg can reach [mm].
         distance_mm: femur-joint-to-foot distance of the target [mm].
         off_by: how far outside: mm for reach, degrees for joint limits.
+
     """
 
     def __init__(self, leg: str, frame: int, target_mm: tuple[float, float, float],

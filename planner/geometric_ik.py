@@ -46,6 +46,7 @@ class Candidates:
         reachable: (n, 4) the branch exists (eq. 8 holds and the target is off the axis).
         within_limits: (n, 4) the branch exists and all three joints are inside the limits.
         distance_mm: (n, 2) femur-joint-to-foot distance B for the front and back coxa.
+
     """
 
     angles_rad: Array
@@ -63,6 +64,7 @@ class IKSolution:
         branch: (n,) index into :data:`BRANCHES`; -1 where ``ok`` is False.
         ok: (n,) a solution inside the limits exists.
         residual_mm: (n,) |FK(angles) - target| [mm]; NaN where ``ok`` is False.
+
     """
 
     angles_rad: Array
@@ -161,12 +163,13 @@ def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike |
 
     Returns:
         The chosen solutions (see :class:`IKSolution`).
+
     """
     p = np.atleast_2d(np.asarray(targets_leg_mm, dtype=float))
     n = p.shape[0]
     c = candidates(p, leg)
     prev = np.zeros(3) if previous_rad is None else np.asarray(previous_rad, dtype=float)
-    bad = ~c.within_limits.any(axis=1)
+    bad: npt.NDArray[np.bool_] = np.logical_not(c.within_limits.any(axis=1))
     if strict and bad.any():
         i = int(np.argmax(bad))
         raise unreachable_error(p[i], leg, i)
@@ -191,6 +194,6 @@ def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike |
             angles[i] = cand[i, k]
             prev = angles[i]
     residual = np.linalg.norm(fk_leg(angles, leg.links_mm) - p, axis=1)
-    ok = ~bad
+    ok: npt.NDArray[np.bool_] = np.logical_not(bad)
     _freeze(angles, branch, ok, residual)
     return IKSolution(angles, branch, ok, residual)

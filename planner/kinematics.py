@@ -53,6 +53,7 @@ def fk_leg(angles_rad: npt.ArrayLike, links_mm: tuple[float, float, float]) -> A
 
     Returns:
         (n, 3) or (3,) foot positions [mm], leg frame.
+
     """
     q = np.asarray(angles_rad, dtype=float)
     x, y, z = foot_terms(q[..., 0], q[..., 1], q[..., 2], *links_mm, np.cos, np.sin)

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 from gaits.errors import SourceLocation, SpecError
 from gaits.yaml_source import YamlDocument, read_yaml, validate
 
+LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
 LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 
@@ -132,7 +133,7 @@ class RobotSpec(_Strict):
 
     name: str
     servo: ServoModelSpec = ServoModelSpec()
-    legs: dict[str, LegSpec]
+    legs: dict[LegName, LegSpec]
     standing: StandingSpec
     center_of_mass_mm: tuple[Finite, Finite, Finite] = (0.0, 0.0, 0.0)
     body_mass_kg: Positive = 1.2
@@ -141,9 +142,6 @@ class RobotSpec(_Strict):
     @field_validator("legs")
     @classmethod
     def _six_legs(cls, legs: dict[str, LegSpec], info: ValidationInfo) -> dict[str, LegSpec]:
-        unknown = [n for n in legs if n not in LEG_NAMES]
-        if unknown:
-            raise ValueError(f"leg names from {', '.join(LEG_NAMES)} (unknown: {unknown[0]})")
         missing = [n for n in LEG_NAMES if n not in legs]
         if missing:
             raise ValueError(f"all six legs {', '.join(LEG_NAMES)} (missing: {missing[0]})")
@@ -334,8 +332,9 @@ def build_robot(doc: YamlDocument) -> Robot:
                                 js.servo, str(err)) from None
             periods.add(servo.period_s)
             if js.channel in channels:
+                used = channels[js.channel]
                 raise SpecError(doc.locate(key + ("channel",)), ".".join(key) + ".channel",
-                                js.channel, f"a channel not used already (by {channels[js.channel]})")
+                                js.channel, f"a channel not used already (by {used})")
             channels[js.channel] = f"{name}_{jname}"
             for bound in ("min_deg", "max_deg"):
                 angle = getattr(js, bound)

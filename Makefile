@@ -1,0 +1,31 @@
+# hexaplan: `make demo` plans, checks and exports the bundled tripod example;
+# `make test` runs lint, type checks and the whole test suite. Each makes its own venv.
+PYTHON ?= python3
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+OUT    ?= out
+
+.PHONY: demo test lint bench clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $@
+
+demo: $(VENV)/.installed
+	$(VENV)/bin/hexaplan ik examples/robots/paper-hexapod.yaml --leg LF 145 0 -90
+	$(PY) examples/paper_points.py
+
+lint: $(VENV)/.installed
+	$(PY) -m ruff check planner gaits firmware_export tests examples
+	$(PY) -m mypy
+
+test: lint
+	$(PY) -m pytest
+
+bench: $(VENV)/.installed
+	$(VENV)/bin/hexaplan bench
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

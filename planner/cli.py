@@ -1,0 +1,96 @@
+"""The ``hexaplan`` command line: parses arguments, calls the library, prints results.
+
+Every :class:`~gaits.errors.HexaplanError` becomes one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from gaits.errors import HexaplanError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def _cmd_ik(args: argparse.Namespace) -> int:
+    from planner import casadi_ik, geometric_ik
+    from planner.kinematics import body_to_leg
+    from planner.robot import LEG_NAMES, load_robot
+    from planner.servo import angles_to_pulses, pulses_to_steps
+
+    robot = load_robot(args.robot)
+    if args.leg not in LEG_NAMES:
+        raise HexaplanError(f"--leg: got {args.leg!r}; expected one of {', '.join(LEG_NAMES)}")
+    leg = robot.leg(args.leg)
+    target = np.array(args.target, dtype=float)
+    if args.frame == "body":
+        target = body_to_leg(target, leg)
+    previous = None if args.previous is None else np.radians(np.array(args.previous))
+    print(f"robot {robot.name}, leg {leg.name}, target (leg frame) "
+          f"{target[0]:.3f} {target[1]:.3f} {target[2]:.3f} mm")
+    cands = geometric_ik.candidates(target[None, :], leg)
+    print("geometric IK (paper eqs. 1-8), all branches:")
+    for k, (side, knee) in enumerate(geometric_ik.BRANCHES):
+        if not cands.reachable[0, k]:
+            print(f"  {side:5s} {knee:9s}  unreachable")
+            continue
+        q = np.degrees(cands.angles_rad[0, k])
+        flag = "inside limits" if cands.within_limits[0, k] else "outside limits"
+        print(f"  {side:5s} {knee:9s}  coxa {q[0]:9.4f}  femur {q[1]:9.4f}  "
+              f"tibia {q[2]:9.4f} deg  {flag}")
+    geo = geometric_ik.solve(target[None, :], leg, previous)
+    cas = casadi_ik.solve_sequence(target[None, :], leg, previous)
+    for name, q, res in (("geometric", geo.angles_rad[0], geo.residual_mm[0]),
+                         ("casadi", cas.angles_rad[0], cas.residual_mm[0])):
+        d = np.degrees(q)
+        print(f"{name:9s} chosen: coxa {d[0]:9.4f}  femur {d[1]:9.4f}  tibia {d[2]:9.4f} deg"
+              f"  FK residual {res:.3e} mm")
+    diff = float(np.max(np.abs(geo.angles_rad[0] - cas.angles_rad[0])))
+    print(f"largest difference between the methods: {diff:.3e} rad")
+    pulses = angles_to_pulses(cas.angles_rad, leg.joints)[0]
+    steps = pulses_to_steps(pulses[None, :], leg.joints)[0]
+    for joint, p, s in zip(leg.joints, pulses, steps, strict=True):
+        print(f"  {joint.label:9s} channel {joint.channel:2d}  pulse {p:8.3f} us  "
+              f"step {s:8.3f} (nearest {int(np.floor(s + 0.5))}, truncated {int(np.floor(s))})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="hexaplan", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("ik", help="IK of one foot target with both methods")
+    p.add_argument("robot", type=Path, help="robot YAML file")
+    p.add_argument("--leg", required=True, help="LF, LM, LR, RF, RM or RR")
+    p.add_argument("target", nargs=3, type=float, metavar=("X", "Y", "Z"),
+                   help="foot target [mm]")
+    p.add_argument("--frame", choices=("leg", "body"), default="leg",
+                   help="frame of the target (default: leg)")
+    p.add_argument("--previous", nargs=3, type=float, metavar=("C", "F", "T"),
+                   help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
+    p.set_defaults(handler=_cmd_ik)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``hexaplan``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except HexaplanError as err:
+        print(f"hexaplan: error: {err}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # pragma: no cover - e.g. piped into head
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+
+from planner import casadi_ik, geometric_ik
+from planner.errors import UnreachableTargetError
+from planner.kinematics import fk_leg
+from tests.conftest import wide_robot
+from tests.test_geometric_ik import paper_targets, random_reachable
+
+
+def test_paper_points_fk_and_agreement(paper_robot):
+    leg = paper_robot.leg("LF")
+    t = paper_targets(leg.coxa_mm)
+    res = casadi_ik.solve_sequence(t, leg)
+    np.testing.assert_allclose(fk_leg(res.angles_rad, leg.links_mm), t, atol=1e-6)
+    geo = geometric_ik.solve(t, leg)
+    assert np.max(np.abs(res.angles_rad - geo.angles_rad)) <= 1e-9
+
+
+def test_random_targets_agree_with_geometric(paper_robot):
+    leg = paper_robot.leg("RF")
+    _, t = random_reachable(leg, 1500, seed=3)
+    res = casadi_ik.solve_independent(t, leg)
+    np.testing.assert_allclose(fk_leg(res.angles_rad, leg.links_mm), t, atol=1e-6)
+    geo = geometric_ik.solve(t, leg, chain=False)
+    assert geo.ok.all()
+    assert np.max(np.abs(res.angles_rad - geo.angles_rad)) <= 1e-9
+
+
+def test_smooth_sequence_agrees_and_verifies(paper_robot):
+    leg = paper_robot.leg("LR")
+    s = np.linspace(0, 1, 300)
+    t = np.stack([145 + 20 * np.cos(2 * np.pi * s), 30 * np.sin(2 * np.pi * s),
+                  -90 + 10 * np.sin(4 * np.pi * s)], axis=1)
+    res = casadi_ik.solve_sequence(t, leg)
+    assert res.residual_mm.max() <= 1e-6
+    assert np.max(np.abs(res.angles_rad - geometric_ik.solve(t, leg).angles_rad)) <= 1e-9
+
+
+@pytest.mark.parametrize("start_branch", [0, 1])
+def test_sequence_keeps_its_knee_branch(start_branch):
+    leg = wide_robot().leg("LF")
+    s = np.linspace(0, 1, 60)
+    path = np.stack([185 + 15 * np.cos(2 * np.pi * s), 20 * np.sin(2 * np.pi * s),
+                     -60 + 10 * np.sin(4 * np.pi * s)], axis=1)
+    cands = geometric_ik.candidates(path, leg)
+    res = casadi_ik.solve_sequence(path, leg, previous_rad=cands.angles_rad[0, start_branch])
+    np.testing.assert_allclose(res.angles_rad, cands.angles_rad[:, start_branch], atol=1e-9)
+
+
+def test_unreachable_raises_with_leg_and_frame(paper_robot):
+    leg = paper_robot.leg("RR")
+    t = np.array([[145.0, 0.0, -90.0]] * 5 + [[400.0, 0.0, -90.0]] + [[145.0, 0.0, -90.0]])
+    with pytest.raises(UnreachableTargetError) as err:
+        casadi_ik.solve_sequence(t, leg, frame_offset=100)
+    assert (err.value.leg, err.value.frame, err.value.reason) == ("RR", 105, "too far")
+
+
+def test_out_of_limits_raises(paper_robot):
+    leg = paper_robot.leg("LF")
+    with pytest.raises(UnreachableTargetError) as err:
+        casadi_ik.solve_sequence([[145.0, 0.0, -90.0], [60.0, 110.0, -90.0]], leg)
+    assert (err.value.frame, err.value.reason) == (1, "outside joint limits")
+
+
+def test_nearest_option_lists_deviations_and_stays_in_limits(paper_robot):
+    leg = paper_robot.leg("LF")
+    t = np.array([[145.0, 0.0, -90.0], [400.0, 0.0, -90.0], [146.0, 0.0, -90.0]])
+    res = casadi_ik.solve_sequence(t, leg, nearest=True)
+    assert [f for f, _ in res.deviations] == [1]
+    # No pose inside the limits comes closer than the reported one (dense grid search).
+    axes = [np.linspace(lo, hi, 41) for lo, hi in zip(leg.lower_rad, leg.upper_rad, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    best_grid = np.min(np.linalg.norm(fk_leg(grid, leg.links_mm) - t[1], axis=1))
+    assert np.hypot(370, 90) - 207.66 <= res.deviations[0][1] <= best_grid + 1e-6
+    assert np.all(res.angles_rad >= leg.lower_rad - 1e-9)
+    assert np.all(res.angles_rad <= leg.upper_rad + 1e-9)
+    assert res.residual_mm[2] <= 1e-6
