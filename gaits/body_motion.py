@@ -62,7 +62,7 @@ class SpeedProfile:
         return self._parts(np.asarray(s, dtype=float))[0]
 
     def dsigma(self, s: npt.ArrayLike) -> Array:
-        """d sigma / ds (n,)."""
+        """Derivative of the speed factor, d sigma / ds (n,)."""
         return self._parts(np.asarray(s, dtype=float))[1]
 
     def walked(self, s: npt.ArrayLike) -> Array:

@@ -213,13 +213,14 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
     if m.pattern.type == "custom":
         if m.pattern.phases is None or m.pattern.duty_factor is None:  # pragma: no cover
             raise SpecError(doc.locate(("pattern",)), "pattern", None, "phases and duty")
-        pattern = Pattern("custom", m.pattern.duty_factor, dict(m.pattern.phases))
+        pattern = Pattern("custom", m.pattern.duty_factor,
+                          {str(k): v for k, v in m.pattern.phases.items()})
     else:
         if m.pattern.type not in BUILT_IN:  # pragma: no cover - Literal excludes it
             raise SpecError(doc.locate(("pattern", "type")), "pattern.type", m.pattern.type,
                             f"one of {BUILT_IN}")
         pattern = built_in(m.pattern.type, m.pattern.duty_factor)
-    stance = None
+    stance: dict[str, tuple[float, float]] | None = None
     if m.stance is not None:
         missing = [leg for leg in LEGS if leg not in m.stance]
         if missing:

@@ -60,6 +60,43 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from planner.walk import load_walk
+
+    walk = load_walk(args.spec)
+    feet = walk.feet
+    spec = walk.spec
+    print(f"{args.spec}: valid gait '{spec.name}' for robot {walk.robot.name}")
+    print(f"  pattern {spec.pattern.name}, duty factor {spec.pattern.duty_factor:.4f}; phases "
+          + ", ".join(f"{leg} {spec.pattern.phases[leg]:.4f}" for leg in walk.robot.leg_names))
+    for path in feet.segments:
+        down = path.contact.sum(axis=1)
+        print(f"  {path.segment:5s}: {len(path.phase)} samples, phase "
+              f"[{path.phase[0]:.3f}, {path.phase[-1]:.3f}], feet on the ground "
+              f"{int(down.min())}-{int(down.max())}, min margin {path.margin_mm.min():.2f} mm")
+    print(f"  minimum stability margin {feet.min_margin_mm:.2f} mm in the "
+          f"{feet.min_margin_segment} at phase {feet.min_margin_phase:.4f} "
+          f"(on the ground: {', '.join(feet.min_margin_legs)})")
+    for w in feet.warnings:
+        print(f"  warning: {w}")
+    return 0
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    import json
+
+    from gaits.spec import gait_json_schema
+    from planner.robot import RobotSpec
+
+    if args.kind == "robot":
+        schema = RobotSpec.model_json_schema()
+        schema["title"] = "hexaplan robot file"
+    else:
+        schema = gait_json_schema()
+    print(json.dumps(schema, indent=2, sort_keys=True))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="hexaplan", description=__doc__)
@@ -75,6 +112,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--previous", nargs=3, type=float, metavar=("C", "F", "T"),
                    help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
     p.set_defaults(handler=_cmd_ik)
+
+    p = sub.add_parser("validate", help="check a gait spec and summarise its foot trajectory")
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.set_defaults(handler=_cmd_validate)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file)")
+    p.add_argument("kind", nargs="?", choices=("gait", "robot"), default="gait")
+    p.set_defaults(handler=_cmd_schema)
     return parser
 
 

@@ -42,3 +42,36 @@ def paper_robot() -> Robot:
     from planner.robot import load_robot
 
     return load_robot(PAPER_ROBOT)
+
+
+GAIT_BASE = """\
+robot: {robot}
+pattern:
+  type: tripod
+body:
+  velocity: {{x_mm_s: 50.0}}
+cycle:
+  time_s: 1.0
+  count: 2
+swing:
+  step_height_mm: 30.0
+"""
+
+
+def gait_text(**replace: str) -> str:
+    """The base gait spec text (tripod, 50 mm/s, 1 s cycle) with lines replaced."""
+    text = GAIT_BASE.format(robot=PAPER_ROBOT)
+    for old, new in replace.items():
+        key = old.replace("__", " ")
+        lines = text.splitlines()
+        idx = next(i for i, ln in enumerate(lines) if ln.strip().startswith(key + ":"))
+        lines[idx] = new
+        text = "\n".join(lines) + "\n"
+    return text
+
+
+def write_gait(tmp_path: Path, text: str, name: str = "gait.yaml") -> Path:
+    """Write a gait spec into ``tmp_path`` and return its path."""
+    path = tmp_path / name
+    path.write_text(text)
+    return path
