@@ -14,8 +14,9 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/hexaplan ik examples/robots/paper-hexapod.yaml --leg LF 145 0 -90
 	$(PY) examples/paper_points.py
+	$(VENV)/bin/hexaplan plan examples/gaits/tripod.yaml -o $(OUT)/tripod
+	$(VENV)/bin/hexaplan check $(OUT)/tripod/trajectory.csv --robot examples/robots/paper-hexapod.yaml
 
 lint: $(VENV)/.installed
 	$(PY) -m ruff check planner gaits firmware_export tests examples

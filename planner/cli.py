@@ -9,10 +9,14 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gaits.errors import HexaplanError
+
+if TYPE_CHECKING:
+    from planner.plan import Plan
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -97,6 +101,83 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(enabled: bool) -> Callable[[str], None]:
+    def report(message: str) -> None:
+        if enabled:
+            print(f"hexaplan: {message}", file=sys.stderr, flush=True)
+    return report
+
+
+def _plan(spec: Path, progress: bool) -> Plan:
+    from planner.plan import plan_walk
+    from planner.walk import load_walk
+
+    walk = load_walk(spec)
+    samples = walk.spec.samples_per_cycle * (1 + (walk.feet.start is not None)
+                                             + (walk.feet.stop is not None))
+    long_plan = samples * 6 > 20000 or walk.spec.cycles > 50
+    return plan_walk(walk, _progress(progress or long_plan or sys.stderr.isatty()))
+
+
+def _plan_files(plan: Plan) -> dict[str, bytes]:
+    import json
+
+    from planner.frames_io import trajectory_csv
+
+    csv_text = trajectory_csv(plan.frames.times_s, plan.frames.angles_rad, plan.walk.robot)
+    summary = json.dumps(plan.summary(), indent=2, sort_keys=True) + "\n"
+    return {"trajectory.csv": csv_text.encode(), "summary.json": summary.encode()}
+
+
+def _print_plan(plan: Plan) -> None:
+    s = plan.summary()
+    print(f"{s['spec']}: {s['mode']} cycle {s['cycle_time_s']:g} s ({s['frames_per_cycle']} "
+          f"frames of {s['frame_period_s'] * 1000:g} ms; time-optimal {s['time_optimal_cycle_s']:g}"
+          f" s, uniform minimum {s['uniform_min_cycle_s']:g} s)")
+    print(f"  {s['frame_count']} frames, {s['duration_s']:g} s: start {s['start_transition_s']:g}"
+          f" s, {s['cycles']} cycles looping frames {s['loop_start_frame']}-"
+          f"{s['loop_end_frame']}, stop {s['stop_transition_s']:g} s")
+    speed = max(s["peak_speed_fraction"].items(), key=lambda kv: kv[1])
+    accel = max(s["peak_accel_fraction"].items(), key=lambda kv: kv[1])
+    print(f"  peak speed {speed[1] * 100:.1f} % of limit ({speed[0]}), peak acceleration "
+          f"{accel[1] * 100:.1f} % ({accel[0]}); all {s['frame_count']} frames within limits")
+    print(f"  stability margin >= {s['min_stability_margin_mm']:.2f} mm; IK residual <= "
+          f"{s['max_ik_residual_mm']:.1e} mm; frame foot error <= "
+          f"{s['max_frame_foot_error_mm']:.2e} mm")
+    for w in s["warnings"]:
+        print(f"  warning: {w}")
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from planner.output import write_files
+
+    plan = _plan(args.spec, args.progress)
+    written = write_files(args.output, _plan_files(plan))
+    _print_plan(plan)
+    print("  wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from planner.frames_io import read_frames_csv
+    from planner.robot import load_robot
+    from planner.servo_check import check_frames
+
+    robot = load_robot(args.robot)
+    frames = read_frames_csv(args.frames, robot, args.units)
+    loop = tuple(args.loop) if args.loop else None
+    report = check_frames(frames.angles_rad, robot, loop=loop, pulses_us=frames.pulses_us)
+    if report.ok:
+        print(f"{args.frames}: {report.frames} frames ({frames.unit}) within every servo's "
+              f"speed, acceleration, joint and pulse limits; peak speed "
+              f"{report.peak_speed_ratio.max() * 100:.1f} %, peak acceleration "
+              f"{report.peak_accel_ratio.max() * 100:.1f} % of the limits")
+        return 0
+    print(f"{args.frames}: {len(report.violations)} violations in {report.frames} frames")
+    print(report.table())
+    return 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="hexaplan", description=__doc__)
@@ -116,6 +197,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="check a gait spec and summarise its foot trajectory")
     p.add_argument("spec", type=Path, help="gait spec YAML")
     p.set_defaults(handler=_cmd_validate)
+
+    p = sub.add_parser("plan", help="plan a gait: IK, timing, checks -> trajectory.csv")
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+    p.set_defaults(handler=_cmd_plan)
+
+    p = sub.add_parser("check", help="check a frames file against the servo limits")
+    p.add_argument("frames", type=Path, help="trajectory.csv or a CSV of deg, us or steps")
+    p.add_argument("--robot", type=Path, required=True, help="robot YAML file")
+    p.add_argument("--units", choices=("deg", "us", "step"),
+                   help="unit of a header-less CSV (default deg), or pick header columns")
+    p.add_argument("--loop", nargs=2, type=int, metavar=("FIRST", "LAST"),
+                   help="frames the firmware loops (checks the seam too)")
+    p.set_defaults(handler=_cmd_check)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file)")
     p.add_argument("kind", nargs="?", choices=("gait", "robot"), default="gait")

@@ -4,9 +4,9 @@ robot: ../robots/paper-hexapod.yaml
 pattern:
   type: wave
 body:
-  velocity: {x_mm_s: 25.0}
+  velocity: {x_mm_s: 20.0}
 cycle:
-  time_s: 2.4
+  time_s: 3.0
   count: 2
 swing:
   step_height_mm: 25.0

@@ -1,0 +1,111 @@
+"""The 18-joint path of a walk: CasADi IK of every foot sample, legs in robot-file order."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from gaits.trajectory import FootPath, FootTrajectory
+from planner import casadi_ik
+from planner.kinematics import body_to_leg, fk_body
+from planner.robot import Robot
+
+Array = npt.NDArray[np.float64]
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class JointSegment:
+    """IK of one segment of the walk.
+
+    Attributes:
+        segment: ``start``, ``cycle`` or ``stop``.
+        phase: (n,) gait phase of the samples; the cycle's last sample is phase 1 (= 0).
+        angles_rad: (n, 18) joint angles [rad], legs in robot-file order, joints coxa,
+            femur, tibia.
+        residual_mm: (n, 6) forward-kinematics residual of each foot [mm].
+    """
+
+    segment: str
+    phase: Array
+    angles_rad: Array
+    residual_mm: Array
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """The walk's joint path: the start transition, one periodic cycle, the stop transition."""
+
+    cycle: JointSegment
+    start: JointSegment | None
+    stop: JointSegment | None
+
+    @property
+    def segments(self) -> tuple[JointSegment, ...]:
+        """Segments in playing order (the cycle once)."""
+        return tuple(s for s in (self.start, self.cycle, self.stop) if s is not None)
+
+    @property
+    def max_residual_mm(self) -> float:
+        """Largest IK residual over every sample [mm]."""
+        return float(max(np.max(s.residual_mm) for s in self.segments))
+
+
+def _solve(robot: Robot, name: str, phase: Array, feet_body: Array,
+           previous: Array) -> JointSegment:
+    angles = np.empty((phase.shape[0], 18))
+    residual = np.empty((phase.shape[0], 6))
+    for i, leg in enumerate(robot.legs):
+        targets = body_to_leg(feet_body[:, i, :], leg)
+        res = casadi_ik.solve_sequence(targets, leg, previous[3 * i:3 * i + 3])
+        angles[:, 3 * i:3 * i + 3] = res.angles_rad
+        residual[:, i] = np.linalg.norm(fk_body(res.angles_rad, leg) - feet_body[:, i], axis=1)
+    for a in (phase, angles, residual):
+        a.setflags(write=False)
+    return JointSegment(name, phase, angles, residual)
+
+
+def _with_end(path: FootPath) -> tuple[Array, Array]:
+    phase = np.append(path.phase, 1.0)
+    feet = np.concatenate([path.feet_mm, path.feet_mm[:1]], axis=0)
+    return phase, feet
+
+
+def standing_angles(robot: Robot) -> Array:
+    """(18,) the standing pose's joint angles [rad] (geometric IK, nearest zero)."""
+    from planner import geometric_ik
+
+    out = np.empty(18)
+    for i, leg in enumerate(robot.legs):
+        out[3 * i:3 * i + 3] = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg
+                                                  ).angles_rad[0]
+    return out
+
+
+def joint_path(robot: Robot, feet: FootTrajectory,
+               progress: Progress | None = None) -> JointPath:
+    """IK of every sample of ``feet``, each leg's step nearest its previous one.
+
+    Raises:
+        UnreachableTargetError: a foot target no pose inside the limits reaches; its
+            ``frame`` counts samples from the start of the walk's first segment.
+    """
+    report = progress or (lambda _msg: None)
+    previous = standing_angles(robot)
+    start = None
+    if feet.start is not None:
+        report(f"IK: start transition, {len(feet.start.phase)} samples x 6 legs")
+        start = _solve(robot, "start", feet.start.phase, feet.start.feet_mm, previous)
+        previous = np.array(start.angles_rad[-1])
+    report(f"IK: cycle, {len(feet.cycle.phase)} samples x 6 legs")
+    phase, feet_c = _with_end(feet.cycle)
+    cycle = _solve(robot, "cycle", phase, feet_c, previous)
+    stop = None
+    if feet.stop is not None:
+        report(f"IK: stop transition, {len(feet.stop.phase)} samples x 6 legs")
+        stop = _solve(robot, "stop", feet.stop.phase, feet.stop.feet_mm,
+                      np.array(cycle.angles_rad[-1]))
+    return JointPath(cycle, start, stop)

@@ -1,0 +1,132 @@
+"""Plan a walk end to end: foot trajectories -> IK -> timing -> frames -> servo checks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from planner import timing as timing_mod
+from planner.errors import ServoLimitError
+from planner.joint_path import JointPath, joint_path
+from planner.kinematics import fk_body
+from planner.servo_check import CheckReport, check_frames
+from planner.timing import SEGMENTS, Frames, Timing, sample_frames, time_parameterise
+from planner.walk import Walk
+
+Array = npt.NDArray[np.float64]
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned walk: every stage's result.
+
+    Attributes:
+        walk: spec, robot and foot trajectories.
+        joints: the IK'd joint path.
+        timing: the time parameterisation.
+        frames: the frames, every ``period_s``.
+        check: servo-limit check of the frames.
+        foot_error_mm: (n, 6) |FK(frame angles) - foot target at the frame's phase| [mm].
+    """
+
+    walk: Walk
+    joints: JointPath
+    timing: Timing
+    frames: Frames
+    check: CheckReport
+    foot_error_mm: Array
+
+    def summary(self) -> dict[str, Any]:
+        """The plan's figures as plain data (``summary.json``)."""
+        robot = self.walk.robot
+        f = self.frames
+        t = self.timing
+        joint, quantity, phase = t.binding
+        return {
+            "spec": self.walk.spec.name,
+            "robot": robot.name,
+            "mode": t.mode,
+            "cycle_time_s": round(t.cycle_time_s, 9),
+            "frames_per_cycle": t.frames_per_cycle,
+            "time_optimal_cycle_s": round(t.optimal_cycle_s, 6),
+            "uniform_min_cycle_s": round(t.uniform_min_cycle_s, 6),
+            "uniform_binding": {"joint": joint, "quantity": quantity, "phase": round(phase, 6)},
+            "frame_period_s": f.period_s,
+            "frame_count": int(f.times_s.shape[0]),
+            "cycles": self.walk.spec.cycles,
+            "loop_start_frame": f.loop_start,
+            "loop_end_frame": f.loop_end,
+            "start_transition_s": round(t.start.duration_s, 6) if t.start else 0.0,
+            "stop_transition_s": round(t.stop.duration_s, 6) if t.stop else 0.0,
+            "duration_s": round(float(f.times_s[-1]), 6),
+            "peak_speed_fraction": {j.label: round(float(r), 6)
+                                    for j, r in zip(robot.joints, self.check.peak_speed_ratio,
+                                                    strict=True)},
+            "peak_accel_fraction": {j.label: round(float(r), 6)
+                                    for j, r in zip(robot.joints, self.check.peak_accel_ratio,
+                                                    strict=True)},
+            "min_stability_margin_mm": round(self.walk.feet.min_margin_mm, 6),
+            "min_stability_margin_at": {"segment": self.walk.feet.min_margin_segment,
+                                        "phase": round(self.walk.feet.min_margin_phase, 6)},
+            "max_ik_residual_mm": float(f"{self.joints.max_residual_mm:.3e}"),
+            "max_frame_foot_error_mm": round(float(np.max(self.foot_error_mm)), 6),
+            "warnings": list(self.walk.feet.warnings),
+        }
+
+
+def frame_foot_error(walk: Walk, frames: Frames) -> Array:
+    """(n, 6) distance [mm] of each frame's feet (FK) from the foot targets at its phase."""
+    feet = walk.feet
+    out = np.empty((frames.times_s.shape[0], 6))
+    for idx, name in enumerate(SEGMENTS):
+        m = frames.segment == idx
+        if not m.any():
+            continue
+        target, _ = feet.evaluate(name, frames.phase[m])
+        for i, leg in enumerate(walk.robot.legs):
+            got = fk_body(frames.angles_rad[m, 3 * i:3 * i + 3], leg)
+            out[m, i] = np.linalg.norm(got - target[:, i], axis=1)
+    out.setflags(write=False)
+    return out
+
+
+def loop_frames(frames: Frames) -> tuple[int, int] | None:
+    """(first, last) frame of the loop, or None when the sequence holds no whole cycle."""
+    if frames.loop_end < frames.times_s.shape[0]:
+        return (frames.loop_start, frames.loop_end)
+    return None
+
+
+def plan_walk(walk: Walk, progress: Progress | None = None) -> Plan:
+    """Plan ``walk`` and check every frame against the servo limits.
+
+    If a frame breaks an acceleration limit between toppra's grid points, the timing is
+    redone with a smaller share of the acceleration limit (at most three times).
+
+    Raises:
+        UnreachableTargetError, TimingError: from IK and timing.
+        ServoLimitError: frames still break a servo limit.
+    """
+    report = progress or (lambda _msg: None)
+    jpath = joint_path(walk.robot, walk.feet, report)
+    share = timing_mod.ACCELERATION_SHARE
+    for attempt in range(4):
+        timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share)
+        frames = sample_frames(timing, walk.spec.cycles)
+        report(f"checking {frames.times_s.shape[0]} frames against the servo limits")
+        check = check_frames(frames.angles_rad, walk.robot, loop=loop_frames(frames))
+        if check.ok or attempt == 3:
+            break
+        share *= 0.85
+    if not check.ok:
+        first = check.violations[0]
+        raise ServoLimitError(
+            f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: leg "
+            f"{first.leg} {first.joint} frame {first.frame} {first.quantity} {first.value:.3f} "
+            f"{first.unit} (limit {first.limit:.3f}); run hexaplan check for the table")
+    return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames))

@@ -1,0 +1,158 @@
+"""Servo-limit checks of a frame sequence: speed, acceleration, joint limits, pulse range.
+
+Frame quantities, with ``T`` the frame period and ``q_k`` the angles of frame ``k``:
+speed ``|q_{k+1} - q_k| / T`` (each pair of frames), acceleration
+``|q_{k+1} - 2 q_k + q_{k-1}| / T^2`` (each interior frame). For a looping sequence the
+pairs and triples across the loop seam (last loop frame -> first loop frame) count too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.robot import Joint, Robot
+from planner.servo import angles_to_pulses, pulse_range_us
+
+Array = npt.NDArray[np.float64]
+Index = npt.NDArray[np.int64]
+_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One frame asking one servo for more than it can do.
+
+    Attributes:
+        leg, joint: where.
+        frame: frame index (for speed: the first frame of the pair).
+        quantity: ``speed``, ``acceleration``, ``limit`` or ``pulse``.
+        value: the value asked for (deg/s, deg/s², deg or µs).
+        limit: the limit it breaks (same unit).
+        unit: the unit of ``value`` and ``limit``.
+    """
+
+    leg: str
+    joint: str
+    frame: int
+    quantity: str
+    value: float
+    limit: float
+    unit: str
+
+    @property
+    def excess(self) -> float:
+        """By how much the limit is broken (same unit, positive)."""
+        return abs(self.value) - abs(self.limit) if self.quantity in ("speed", "acceleration") \
+            else abs(self.value - self.limit)
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Result of :func:`check_frames`.
+
+    Attributes:
+        violations: every violation, ordered by frame then joint.
+        peak_speed_ratio: (18,) largest frame speed as a fraction of each servo's limit.
+        peak_accel_ratio: (18,) largest frame acceleration as a fraction of its limit.
+        frames: number of frames checked.
+    """
+
+    violations: tuple[Violation, ...]
+    peak_speed_ratio: Array
+    peak_accel_ratio: Array
+    frames: int
+
+    @property
+    def ok(self) -> bool:
+        """No violation."""
+        return not self.violations
+
+    def table(self, limit: int = 50) -> str:
+        """The violations as a text table (at most ``limit`` rows)."""
+        rows = [f"{'leg':4s} {'joint':6s} {'frame':>6s} {'quantity':13s} {'value':>12s} "
+                f"{'limit':>12s} {'over by':>12s} unit"]
+        for v in self.violations[:limit]:
+            rows.append(f"{v.leg:4s} {v.joint:6s} {v.frame:6d} {v.quantity:13s} "
+                        f"{v.value:12.3f} {v.limit:12.3f} {v.excess:12.3f} {v.unit}")
+        if len(self.violations) > limit:
+            rows.append(f"... and {len(self.violations) - limit} more")
+        return "\n".join(rows)
+
+
+def _pairs(n: int, loop: tuple[int, int] | None) -> tuple[Index, Index]:
+    a = np.arange(n - 1, dtype=np.int64)
+    b = a + 1
+    if loop is not None:
+        a = np.append(a, loop[1])
+        b = np.append(b, loop[0])
+    return a, b
+
+
+def _triples(n: int, loop: tuple[int, int] | None) -> tuple[Index, Index, Index]:
+    m = np.arange(1, n - 1, dtype=np.int64)
+    prev, nxt = m - 1, m + 1
+    if loop is not None and loop[1] > loop[0]:
+        s, e = loop
+        prev = np.concatenate([prev, [e - 1, e]])
+        m = np.concatenate([m, [e, s]])
+        nxt = np.concatenate([nxt, [s, s + 1]])
+    return prev, m, nxt
+
+
+def check_frames(angles_rad: npt.ArrayLike, robot: Robot, *,
+                 loop: tuple[int, int] | None = None,
+                 pulses_us: npt.ArrayLike | None = None) -> CheckReport:
+    """Check (n, 18) frames of joint angles [rad] against every servo's limits.
+
+    Args:
+        angles_rad: (n, 18) joint angles, robot-file joint order.
+        robot: limits and calibration.
+        loop: (first, last) frame of a loop the firmware repeats, or None.
+        pulses_us: (n, 18) the pulses actually sent, if known (else from the angles).
+    """
+    q = np.asarray(angles_rad, dtype=float)
+    joints: Sequence[Joint] = robot.joints
+    n = q.shape[0]
+    period = robot.frame_period_s
+    v_max = np.degrees(np.asarray(robot.max_speed_rad_s))
+    a_max = np.degrees(np.asarray(robot.max_accel_rad_s2))
+    deg = np.degrees(q)
+    found: list[Violation] = []
+
+    def add(mask: npt.NDArray[np.bool_], frames: Index, values: Array, limits: Array,
+            quantity: str, unit: str) -> None:
+        for k, j in zip(*np.nonzero(mask), strict=True):
+            joint = joints[j]
+            lim = limits[k, j] if limits.ndim == 2 else limits[j]
+            found.append(Violation(joint.leg, joint.name, int(frames[k]), quantity,
+                                   float(values[k, j]), float(lim), unit))
+
+    speed_ratio = np.zeros(18)
+    accel_ratio = np.zeros(18)
+    if n >= 2:
+        a, b = _pairs(n, loop)
+        speed = (deg[b] - deg[a]) / period
+        speed_ratio = np.max(np.abs(speed) / v_max, axis=0)
+        add(np.abs(speed) > v_max * (1 + _TOL), a, speed, v_max, "speed", "deg/s")
+    if n >= 3:
+        p, m, x = _triples(n, loop)
+        accel = (deg[x] - 2 * deg[m] + deg[p]) / period**2
+        accel_ratio = np.max(np.abs(accel) / a_max, axis=0)
+        add(np.abs(accel) > a_max * (1 + _TOL), m, accel, a_max, "acceleration", "deg/s^2")
+    lo = np.degrees([j.lower_rad for j in joints])
+    hi = np.degrees([j.upper_rad for j in joints])
+    frames = np.arange(n, dtype=np.int64)
+    add(deg < lo - _TOL, frames, deg, lo, "limit", "deg")
+    add(deg > hi + _TOL, frames, deg, hi, "limit", "deg")
+    pulses = angles_to_pulses(q, joints) if pulses_us is None else np.asarray(pulses_us, float)
+    p_lo, p_hi = pulse_range_us(joints)
+    add(pulses < p_lo - _TOL, frames, pulses, p_lo, "pulse", "us")
+    add(pulses > p_hi + _TOL, frames, pulses, p_hi, "pulse", "us")
+    found.sort(key=lambda v: (v.frame, robot.leg_names.index(v.leg), v.joint, v.quantity))
+    speed_ratio.setflags(write=False)
+    accel_ratio.setflags(write=False)
+    return CheckReport(tuple(found), speed_ratio, accel_ratio, n)

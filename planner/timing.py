@@ -1,0 +1,357 @@
+"""Time-parameterisation of the 18-joint path onto exact servo frames (toppra).
+
+All 18 joints share one path parameter, the gait phase ``s``, so the legs stay in step;
+re-timing ``s`` keeps stance feet fixed in the world (the body just moves at a varying
+speed along its path). Two modes:
+
+- ``fastest``: toppra's time-optimal profile under per-joint velocity and acceleration
+  limits. The cycle is periodic: the path velocity at the seam ``s = 0 = 1`` is the
+  largest value from which the cycle can be traversed and end at that same value (found
+  with toppra's controllable sets). The cycle is then slowed uniformly to a whole number
+  of frames.
+- fixed cycle time ``T``: the cycle is traversed uniformly, ``s = t / T`` (the spec's
+  constant body velocity). ``T`` must be a whole number of frames and no shorter than the
+  shortest feasible uniform cycle, ``max_j,s max(|q_j'(s)| / v_j, sqrt(|q_j''(s)| / a_j))``.
+
+Start and stop transitions are time-optimal from rest into the cycle's seam velocity and
+from it back to rest. Frames are sampled at exact multiples of the frame period on one
+timeline; the cycle lasts a whole number of frames, so its frames repeat exactly.
+
+toppra is used only here. Its known pitfalls are guarded: a failed parameterisation
+(``None`` or NaN) becomes :class:`~planner.errors.TimingError`, the duration is checked
+against a bound, the end of a profile is clamped, and acceleration limits (enforced by
+toppra only at grid points) get a margin; every frame is then verified independently
+(:mod:`planner.servo_check`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import toppra
+import toppra.algorithm
+import toppra.constraint
+
+from planner.errors import TimingError
+from planner.joint_path import JointPath, JointSegment
+from planner.robot import Robot
+
+Array = npt.NDArray[np.float64]
+Progress = Callable[[str], None]
+
+#: Share of the servo limits given to toppra (the rest absorbs between-grid overshoot).
+VELOCITY_SHARE = 0.995
+ACCELERATION_SHARE = 0.98
+_PERIODIC_ITERATIONS = 40
+
+
+@dataclass(frozen=True)
+class SegmentTiming:
+    """A segment's path-velocity profile (constant path acceleration between grid points).
+
+    Attributes:
+        segment: ``start``, ``cycle`` or ``stop``.
+        grid: (m,) gait phases.
+        sd: (m,) path velocity ds/dt [1/s] at the grid points.
+        sdd: (m - 1,) path acceleration on each interval [1/s²].
+        t_grid: (m,) time at each grid point from the segment's start [s].
+        path: the joint path ``q(s)``; ``path(s, k)`` gives the k-th derivative (n, 18).
+    """
+
+    segment: str
+    grid: Array
+    sd: Array
+    sdd: Array
+    t_grid: Array
+    path: toppra.SplineInterpolator
+
+    @property
+    def duration_s(self) -> float:
+        """Duration of the segment [s]."""
+        return float(self.t_grid[-1])
+
+    def phase_at(self, t: Array) -> tuple[Array, Array]:
+        """Phase (n,) and path velocity (n,) at times ``t`` (n,) from the segment start."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration_s)
+        i = np.clip(np.searchsorted(self.t_grid, t, side="right") - 1, 0, len(self.sdd) - 1)
+        tau = t - self.t_grid[i]
+        s = self.grid[i] + self.sd[i] * tau + 0.5 * self.sdd[i] * tau**2
+        sd = self.sd[i] + self.sdd[i] * tau
+        return np.clip(s, self.grid[0], self.grid[-1]), sd
+
+    def scaled(self, k: float) -> SegmentTiming:
+        """The same profile run ``k`` times as fast (k < 1: slower)."""
+        return SegmentTiming(self.segment, self.grid, self.sd * k, self.sdd * k * k,
+                             self.t_grid / k, self.path)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Timing of a walk: segment profiles, the cycle's frame count and how it was found.
+
+    Attributes:
+        mode: ``fastest`` or ``fixed``.
+        cycle: the cycle's profile (exactly ``frames_per_cycle`` frames long).
+        start, stop: the transitions' profiles (None when not asked for).
+        frames_per_cycle: frames in one cycle.
+        period_s: frame period [s].
+        optimal_cycle_s: the unrounded time-optimal cycle [s] (``fastest``), else the
+            fixed cycle time.
+        uniform_min_cycle_s: the shortest feasible uniformly-timed cycle [s].
+        binding: (joint label, quantity, phase) that limits the uniform cycle.
+    """
+
+    mode: str
+    cycle: SegmentTiming
+    start: SegmentTiming | None
+    stop: SegmentTiming | None
+    frames_per_cycle: int
+    period_s: float
+    optimal_cycle_s: float
+    uniform_min_cycle_s: float
+    binding: tuple[str, str, float]
+
+    @property
+    def cycle_time_s(self) -> float:
+        """Cycle duration [s] (a whole number of frames)."""
+        return self.frames_per_cycle * self.period_s
+
+
+def _spline(seg: JointSegment, bc: object) -> toppra.SplineInterpolator:
+    return toppra.SplineInterpolator(seg.phase, seg.angles_rad, bc_type=bc)
+
+
+def _grid(phase: Array) -> Array:
+    mid = 0.5 * (phase[1:] + phase[:-1])
+    return np.sort(np.concatenate([phase, mid]))
+
+
+def _instance(path: toppra.SplineInterpolator, grid: Array, robot: Robot,
+              accel_share: float) -> toppra.algorithm.TOPPRA:
+    v = np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE
+    a = np.asarray(robot.max_accel_rad_s2) * accel_share
+    constraints = [
+        toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+        toppra.constraint.JointAccelerationConstraint(
+            np.column_stack([-a, a]),
+            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation),
+    ]
+    return toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid,
+                                   solver_wrapper="seidel",
+                                   parametrizer="ParametrizeConstAccel")
+
+
+def _profile(name: str, instance: toppra.algorithm.TOPPRA, path: toppra.SplineInterpolator,
+             grid: Array, sd_start: float, sd_end: float, bound_s: float) -> SegmentTiming:
+    out = instance.compute_parameterization(sd_start, sd_end)
+    sdd, sd = out[0], out[1]
+    if sd is None or sdd is None or not np.all(np.isfinite(sd)) or not np.all(np.isfinite(sdd)):
+        code = instance.problem_data.return_code
+        raise TimingError(f"{name}: toppra found no feasible timing from path velocity "
+                          f"{sd_start:.4g} to {sd_end:.4g} 1/s ({code})")
+    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+    ds = np.diff(grid)
+    denom = sd[1:] + sd[:-1]
+    if np.any(denom <= 0):
+        raise TimingError(f"{name}: toppra stopped on the path (zero path velocity at "
+                          f"phase {grid[int(np.argmax(denom <= 0))]:.4f})")
+    dt = 2.0 * ds / denom
+    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
+    # Constant acceleration per interval, consistent with the chosen velocities.
+    sdd = (sd[1:] - sd[:-1]) / dt
+    if t_grid[-1] > bound_s:
+        raise TimingError(f"{name}: toppra returned a {t_grid[-1]:.3f} s timing, longer "
+                          f"than the {bound_s:.3f} s bound a feasible timing stays under")
+    for arr in (grid, sd, sdd, t_grid):
+        arr.setflags(write=False)
+    return SegmentTiming(name, grid, sd, sdd, t_grid, path)
+
+
+def uniform_min_cycle(path: toppra.SplineInterpolator, phase: Array,
+                      robot: Robot) -> tuple[float, tuple[str, str, float]]:
+    """Shortest uniform cycle [s] and what binds it: (joint label, quantity, phase)."""
+    s = np.linspace(0.0, 1.0, 8 * (len(phase) - 1) + 1)
+    d1 = np.abs(path(s, 1))
+    d2 = np.abs(path(s, 2))
+    v = np.asarray(robot.max_speed_rad_s)
+    a = np.asarray(robot.max_accel_rad_s2)
+    t_speed = d1 / v                      # (n, 18) T needed for speed
+    t_accel = np.sqrt(d2 / a)             # (n, 18) T needed for acceleration
+    labels = [j.label for j in robot.joints]
+    ks, js = np.unravel_index(np.argmax(t_speed), t_speed.shape)
+    ka, ja = np.unravel_index(np.argmax(t_accel), t_accel.shape)
+    if t_speed[ks, js] >= t_accel[ka, ja]:
+        return float(t_speed[ks, js]), (labels[js], "speed", float(s[ks]))
+    return float(t_accel[ka, ja]), (labels[ja], "acceleration", float(s[ka]))
+
+
+def _frames_of(duration_s: float, period_s: float) -> int:
+    return max(1, math.ceil(duration_s / period_s - 1e-9))
+
+
+def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None,
+                      progress: Progress | None = None,
+                      accel_share: float = ACCELERATION_SHARE) -> Timing:
+    """Time the walk's joint path.
+
+    Args:
+        jpath: the IK'd joint path.
+        robot: servo limits and the frame period.
+        cycle_time_s: fixed cycle time [s], or None for ``fastest``.
+        progress: called with a short message per stage.
+        accel_share: share of each acceleration limit given to toppra.
+
+    Raises:
+        TimingError: the cycle time is too short or not a whole number of frames, or
+            toppra failed.
+    """
+    report = progress or (lambda _msg: None)
+    period = robot.frame_period_s
+    cyc = jpath.cycle
+    cyc_path = _spline(cyc, "periodic")
+    t_uniform, binding = uniform_min_cycle(cyc_path, cyc.phase, robot)
+    if cycle_time_s is None:
+        report("timing: time-optimal periodic cycle (toppra)")
+        grid = _grid(cyc.phase)
+        inst = _instance(cyc_path, grid, robot, accel_share)
+        k_free = inst.compute_controllable_sets(0.0, 1e6)
+        if np.isnan(k_free).any():
+            raise TimingError("cycle: toppra could not compute the controllable sets")
+        x = math.sqrt(max(k_free[0, 1], 0.0))
+        for _ in range(_PERIODIC_ITERATIONS):
+            k_set = inst.compute_controllable_sets(x, x)
+            if np.isnan(k_set).any():
+                x *= 0.99
+                continue
+            if x * x <= k_set[0, 1] * (1 + 1e-9):
+                break
+            x = min(math.sqrt(max(k_set[0, 1], 0.0)), 0.999 * x)
+        else:
+            raise TimingError("cycle: no periodic seam velocity found")
+        bound = t_uniform / min(VELOCITY_SHARE, math.sqrt(accel_share)) * 1.01 + period
+        # Just inside the controllable set: on its boundary toppra's forward pass may fail.
+        x *= 0.999
+        cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
+        optimal = cycle.duration_s
+        frames = _frames_of(optimal, period)
+        cycle = cycle.scaled(optimal / (frames * period))
+        mode = "fastest"
+    else:
+        frames_f = cycle_time_s / period
+        frames = round(frames_f)
+        if abs(frames_f - frames) > 1e-6 or frames < 1:
+            lo = max(1, math.floor(frames_f)) * period
+            raise TimingError(
+                f"cycle.time_s: got {cycle_time_s:g} s; expected a whole number of "
+                f"{period * 1000:g} ms frames (nearest {lo:g} s or {lo + period:g} s)")
+        if cycle_time_s < t_uniform * (1 - 1e-9):
+            joint, quantity, phase = binding
+            try:
+                hint = (f"; time_s: fastest gives "
+                        f"{time_parameterise(jpath, robot, None).cycle_time_s:g} s")
+            except TimingError:
+                hint = ""
+            raise TimingError(
+                f"cycle.time_s: got {cycle_time_s:g} s; expected at least {t_uniform:.4f} s, "
+                f"the shortest feasible cycle at this stride ({joint} {quantity} binds at "
+                f"phase {phase:.3f}){hint}")
+        grid = _grid(cyc.phase)
+        n = len(grid)
+        sd = np.full(n, 1.0 / cycle_time_s)
+        t_grid = grid * cycle_time_s
+        for arr in (grid, sd, t_grid):
+            arr.setflags(write=False)
+        cycle = SegmentTiming("cycle", grid, sd, np.zeros(n - 1), t_grid, cyc_path)
+        optimal = cycle_time_s
+        mode = "fixed"
+    seam = float(cycle.sd[0])
+    v0 = cyc_path(np.array([0.0]), 1)[0]
+    rest = np.zeros(18)
+
+    def transition(seg: JointSegment, v_from: Array, v_to: Array, sd_from: float,
+                   sd_to: float) -> SegmentTiming:
+        report(f"timing: {seg.segment} transition (toppra)")
+        path = _spline(seg, ((1, v_from), (1, v_to)))
+        grid = _grid(seg.phase)
+        bound = 20.0 * (seg.phase[-1] - seg.phase[0]) * max(t_uniform, period) + 5.0
+        inst = _instance(path, grid, robot, accel_share)
+        return _profile(seg.segment, inst, path, grid, sd_from, sd_to, bound)
+
+    start = None if jpath.start is None else transition(jpath.start, rest, v0, 0.0, seam)
+    stop = None if jpath.stop is None else transition(jpath.stop, v0, rest, seam, 0.0)
+    return Timing(mode, cycle, start, stop, frames, period, optimal, t_uniform, binding)
+
+
+@dataclass(frozen=True)
+class Frames:
+    """The walk sampled at exact multiples of the frame period.
+
+    Attributes:
+        times_s: (n,) ``k * period_s``.
+        phase: (n,) gait phase of each frame.
+        segment: (n,) index into ``("start", "cycle", "stop")`` of each frame.
+        angles_rad: (n, 18) joint angles [rad], robot-file joint order.
+        velocities_rad_s: (n, 18) joint velocities [rad/s].
+        loop_start, loop_end: first and last frame of the first cycle (inclusive); the
+            firmware may loop these frames.
+        period_s: the frame period [s].
+    """
+
+    times_s: Array
+    phase: Array
+    segment: npt.NDArray[np.int64]
+    angles_rad: Array
+    velocities_rad_s: Array
+    loop_start: int
+    loop_end: int
+    period_s: float
+
+
+SEGMENTS = ("start", "cycle", "stop")
+
+
+def sample_frames(timing: Timing, cycles: int) -> Frames:
+    """Sample the timed walk (start, ``cycles`` cycles, stop) every frame period."""
+    period = timing.period_s
+    t_start = timing.start.duration_s if timing.start else 0.0
+    t_cycle = timing.cycle_time_s
+    t_stop = timing.stop.duration_s if timing.stop else 0.0
+    walk_end = t_start + cycles * t_cycle
+    if timing.stop is None:
+        # A walk that ends walking: frames up to (not including) the next cycle's first.
+        n = _frames_of(walk_end, period)
+    else:
+        # Through the end of the stop transition; the last frame holds the final rest pose.
+        n = _frames_of(walk_end + t_stop, period) + 1
+    t: Array = np.arange(n, dtype=float) * period
+    seg = np.where(t < t_start - 1e-12, 0, np.where(t < walk_end - 1e-12, 1, 2))
+    if timing.start is None:
+        seg = np.where(seg == 0, 1, seg)
+    if timing.stop is None:
+        seg = np.where(seg == 2, 1, seg)
+    angles = np.empty((n, 18))
+    vel = np.empty((n, 18))
+    phase = np.empty(n)
+    for idx, prof in enumerate((timing.start, timing.cycle, timing.stop)):
+        m = seg == idx
+        if prof is None or not m.any():
+            continue
+        if idx == 0:
+            local = t[m]
+        elif idx == 1:
+            local = np.mod(t[m] - t_start, t_cycle)
+        else:
+            local = t[m] - walk_end
+        s, sd = prof.phase_at(local)
+        angles[m] = prof.path(s, 0)
+        vel[m] = prof.path(s, 1) * sd[:, None]
+        phase[m] = s + (np.floor((t[m] - t_start) / t_cycle + 1e-12) if idx == 1 else 0.0)
+    loop_start = int(np.argmax(seg == 1))
+    loop_end = loop_start + timing.frames_per_cycle - 1
+    for a in (t, phase, seg, angles, vel):
+        a.setflags(write=False)
+    return Frames(t, phase, seg, angles, vel, loop_start, loop_end, period)
