@@ -62,3 +62,48 @@ def support_margin(feet_xy: npt.ArrayLike, com_xy: npt.ArrayLike) -> float:
         return float(np.min(signed))
     return -min(_segment_distance(c, hull[i], hull[(i + 1) % len(hull)])
                 for i in range(len(hull)))
+
+
+def support_margins(feet_xy: npt.ArrayLike, contact: npt.ArrayLike,
+                    com_xy: npt.ArrayLike) -> Array:
+    """:func:`support_margin` for many samples at once.
+
+    Args:
+        feet_xy: (n, m, 2) foot positions [mm].
+        contact: (n, m) which feet are on the ground.
+        com_xy: (2,) or (n, 2) centre of mass projection [mm].
+
+    Returns:
+        (n,) signed margins [mm].
+
+    A hull edge is an ordered pair of ground feet with every other ground foot on its
+    left; samples whose support has no area fall back to :func:`support_margin`.
+    """
+    p = np.asarray(feet_xy, dtype=float)
+    on = np.asarray(contact, dtype=bool)
+    n, m, _ = p.shape
+    c = np.broadcast_to(np.asarray(com_xy, dtype=float), (n, 2))
+    a = p[:, :, None, :]                       # (n, m, 1, 2) edge start i
+    b = p[:, None, :, :]                       # (n, 1, m, 2) edge end j
+    e = b - a                                  # (n, m, m, 2)
+    length = np.linalg.norm(e, axis=-1)        # (n, m, m)
+    rel = p[:, None, None, :, :] - a[:, :, :, None, :]          # (n, m, m, m, 2) point k
+    cross = e[..., None, 0] * rel[..., 1] - e[..., None, 1] * rel[..., 0]
+    others_left = np.all((cross >= -1e-9 * np.maximum(length[..., None], 1.0))
+                         | ~on[:, None, None, :], axis=-1)
+    pair = on[:, :, None] & on[:, None, :] & (length > 1e-9)
+    edge = pair & others_left                  # (n, m, m)
+    rc = c[:, None, None, :] - a               # (n, m, m, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        signed = (e[..., 0] * rc[..., 1] - e[..., 1] * rc[..., 0]) / length
+        t = np.clip(np.sum(rc * e, axis=-1) / length**2, 0.0, 1.0)
+    seg = np.linalg.norm(rc - t[..., None] * e, axis=-1)
+    inside_margin = np.where(edge, signed, np.inf).min(axis=(1, 2))
+    outside_dist = np.where(edge, seg, np.inf).min(axis=(1, 2))
+    out = np.where(inside_margin >= 0, inside_margin, -outside_dist)
+    area = on.sum(axis=1) >= 3
+    n_edges = edge.sum(axis=(1, 2))
+    flat = ~area | (n_edges < 3)
+    for k in np.flatnonzero(flat):
+        out[k] = support_margin(p[k, on[k]], c[k])
+    return out

@@ -25,7 +25,7 @@ import numpy.typing as npt
 from gaits.body_motion import SpeedProfile, exp_se2, twist_field
 from gaits.errors import HexaplanError
 from gaits.patterns import Pattern
-from gaits.stability import support_margin
+from gaits.stability import support_margins
 from gaits.swing import SwingEnds, swing_lift, swing_xy
 
 Array = npt.NDArray[np.float64]
@@ -281,8 +281,7 @@ def _path(walk: _Walk, schedule: _Schedule, name: str, s: Array) -> FootPath:
     g = walk.geom
     feet_w, contact = schedule.walking_feet(s)
     com_w = g.pose_rotation @ g.com_body_mm + g.pose_offset_mm
-    margin = np.array([support_margin(feet_w[k, contact[k], :2], com_w[:2])
-                       for k in range(s.shape[0])])
+    margin = support_margins(feet_w[:, :, :2], contact, com_w[:2])
     origin = exp_se2(schedule.speed.walked(s), g.twist_per_cycle, np.zeros(2))
     yaw = schedule.speed.walked(s) * g.twist_per_cycle[2]
     pose = np.column_stack([origin, yaw])

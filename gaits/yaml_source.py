@@ -21,6 +21,8 @@ import yaml
 from gaits.errors import SourceLocation, SpecError
 
 KeyPath = tuple[str | int, ...]
+#: libyaml's safe loader where PyYAML was built with it (same results, faster).
+_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 M = TypeVar("M", bound=pydantic.BaseModel)
 
 
@@ -80,13 +82,13 @@ def _walk(node: yaml.Node, key: KeyPath, marks: dict[KeyPath, tuple[int, int]],
 def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
     """Parse YAML text; a syntax error becomes a :class:`SpecError` with its position."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_LOADER)
         marks: dict[KeyPath, tuple[int, int]] = {}
         if node is None:
             raise SpecError(SourceLocation(path), "", None, "a YAML mapping",
                             problem="the document is empty")
         _walk(node, (), marks, path)
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark
         loc = SourceLocation(path, mark.line + 1 if mark else None,

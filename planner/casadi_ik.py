@@ -34,7 +34,7 @@ RESIDUAL_TOL_MM = 1e-6
 #: Newton iterations unrolled per chained step (warm start from the previous frame).
 ITERATIONS = 5
 #: Newton iterations for independent targets (cold start from one reference pose).
-COLD_ITERATIONS = 24
+COLD_ITERATIONS = 16
 #: Frames per CasADi call, and the smaller block used for the tail of a sequence.
 CHUNK = 256
 SMALL_CHUNK = 16
@@ -187,7 +187,13 @@ def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | Non
         _, ok = _verify(q[None, :], target[None, :], leg)
         if not ok[0]:
             q = _ipopt(_nlp("exact"), seed, target, prm, leg)
-            _, ok = _verify(q[None, :], target[None, :], leg)
+            # Polish IPOPT's answer (tolerance ~1e-8 rad) with Newton steps on its root.
+            polished = np.asarray(_newton(ITERATIONS)(q, target, prm), dtype=float).reshape(3)
+            _, ok = _verify(polished[None, :], target[None, :], leg)
+            if ok[0]:
+                q = polished
+            else:
+                _, ok = _verify(q[None, :], target[None, :], leg)
         if ok[0]:
             d = float(np.sum((q - q_before) ** 2))
             if d < best_d:

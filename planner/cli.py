@@ -178,6 +178,13 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 1
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from planner.bench import run
+
+    print(run(args.what))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="hexaplan", description=__doc__)
@@ -212,6 +219,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", nargs=2, type=int, metavar=("FIRST", "LAST"),
                    help="frames the firmware loops (checks the seam too)")
     p.set_defaults(handler=_cmd_check)
+
+    p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
+    p.add_argument("what", nargs="?", choices=("all", "ik", "plan"), default="all")
+    p.set_defaults(handler=_cmd_bench)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file)")
     p.add_argument("kind", nargs="?", choices=("gait", "robot"), default="gait")

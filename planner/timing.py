@@ -126,8 +126,8 @@ def _spline(seg: JointSegment, bc: object) -> toppra.SplineInterpolator:
 
 
 def _grid(phase: Array) -> Array:
-    mid = 0.5 * (phase[1:] + phase[:-1])
-    return np.sort(np.concatenate([phase, mid]))
+    """toppra's grid: the IK samples (the spline's knots)."""
+    return np.array(phase, dtype=float)
 
 
 def _instance(path: toppra.SplineInterpolator, grid: Array, robot: Robot,
@@ -233,9 +233,16 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
         else:
             raise TimingError("cycle: no periodic seam velocity found")
         bound = t_uniform / min(VELOCITY_SHARE, math.sqrt(accel_share)) * 1.01 + period
-        # Just inside the controllable set: on its boundary toppra's forward pass may fail.
-        x *= 0.999
-        cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
+        # Just inside the controllable set: on its boundary toppra's forward pass may fail
+        # (numerically); step inward until it succeeds.
+        for attempt in range(12):
+            x *= 0.999 if attempt == 0 else 0.99
+            try:
+                cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
+                break
+            except TimingError:
+                if attempt == 11:
+                    raise
         optimal = cycle.duration_s
         frames = _frames_of(optimal, period)
         cycle = cycle.scaled(optimal / (frames * period))

@@ -33,3 +33,15 @@ def test_degenerate_supports():
 def test_hull_drops_inner_points():
     hull = convex_hull([[0, 0], [2, 0], [2, 2], [0, 2], [1, 1]])
     assert len(hull) == 4
+
+
+def test_vectorised_margins_match_scalar():
+    from gaits.stability import support_margins
+
+    rng = np.random.default_rng(4)
+    feet = rng.uniform(-150, 150, size=(400, 6, 2))
+    contact = rng.uniform(size=(400, 6)) < 0.6
+    com = np.array([5.0, -3.0])
+    fast = support_margins(feet, contact, com)
+    slow = [support_margin(feet[k, contact[k]], com) for k in range(400)]
+    np.testing.assert_allclose(fast, slow, atol=1e-9)

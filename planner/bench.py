@@ -1,0 +1,163 @@
+"""``hexaplan bench``: IK and end-to-end planning speed, with ratios to in-run baselines.
+
+Speed is measured here, never in tests. Figures: µs per leg-frame for the geometric IK
+(vectorised numpy, the floor), the CasADi IK and, when installed, ikpy; end-to-end plan
+time of the tripod example for 1, 10 and 100 cycles against the walk's real-time length.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner import casadi_ik, geometric_ik
+from planner.kinematics import fk_leg
+from planner.robot import Leg, load_robot
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
+    best = float("inf")
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def leg_sequence(leg: Leg, n: int = 300) -> np.ndarray:
+    """(n, 3) a smooth closed foot loop around the standing foot, leg frame [mm]."""
+    s = np.linspace(0.0, 1.0, n, endpoint=False)
+    return np.stack([145 + 25 * np.cos(2 * np.pi * s), 35 * np.sin(2 * np.pi * s),
+                     -90 + 15 * np.maximum(np.sin(2 * np.pi * s), 0.0)], axis=1)
+
+
+def random_targets(leg: Leg, n: int = 10_000, seed: int = 0) -> np.ndarray:
+    """(n, 3) random reachable targets in the walking workspace of ``leg`` [mm]."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((0, 3))
+    while out.shape[0] < n:
+        p = rng.uniform([85, -70, -130], [205, 70, -50], size=(2 * n, 3))
+        ok = geometric_ik.candidates(p, leg).within_limits.any(axis=1)
+        out = np.vstack([out, p[ok]])
+    return out[:n]
+
+
+def _ikpy_chain(leg: Leg) -> Any:
+    import ikpy.chain
+    import ikpy.link
+
+    y = np.array([0.0, -1.0, 0.0])
+    links = [
+        ikpy.link.OriginLink(),
+        ikpy.link.URDFLink("coxa", np.zeros(3), np.zeros(3), rotation=np.array([0, 0, 1.0]),
+                           bounds=(leg.lower_rad[0], leg.upper_rad[0])),
+        ikpy.link.URDFLink("femur", np.array([leg.coxa_mm, 0, 0]), np.zeros(3), rotation=y,
+                           bounds=(leg.lower_rad[1], leg.upper_rad[1])),
+        ikpy.link.URDFLink("tibia", np.array([leg.femur_mm, 0, 0]),
+                           np.array([0, np.pi / 2, 0]), rotation=y,
+                           bounds=(leg.lower_rad[2], leg.upper_rad[2])),
+        ikpy.link.URDFLink("foot", np.array([leg.tibia_mm, 0, 0]), np.zeros(3),
+                           joint_type="fixed"),
+    ]
+    return ikpy.chain.Chain(links, active_links_mask=[False, True, True, True, False])
+
+
+def bench_ik(lines: list[str]) -> None:
+    """IK figures (µs per leg-frame) on one leg of the bundled robot."""
+    robot = load_robot(EXAMPLES / "robots" / "paper-hexapod.yaml")
+    leg = robot.leg("LF")
+    casadi_ik.warm_up()
+    seq = leg_sequence(leg)
+    rand = random_targets(leg)
+    ref = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg).angles_rad[0]
+    for label, targets, chained in (("300-frame sequence", seq, True),
+                                    ("10,000 random targets", rand, False)):
+        n = targets.shape[0]
+        t_geo, geo = _best(lambda t=targets, c=chained: geometric_ik.solve(
+            t, leg, ref, chain=c), 5)
+        if chained:
+            t_cas, cas = _best(lambda t=targets: casadi_ik.solve_sequence(t, leg, ref), 5)
+        else:
+            t_cas, cas = _best(lambda t=targets: casadi_ik.solve_independent(t, leg, ref), 3)
+        res = np.max(np.linalg.norm(fk_leg(cas.angles_rad, leg.links_mm) - targets, axis=1))
+        diff = np.max(np.abs(cas.angles_rad - geo.angles_rad))
+        lines.append(f"IK, {label} (leg LF):")
+        lines.append(f"  geometric (numpy)   {t_geo / n * 1e6:8.2f} us/leg-frame   1.00x  "
+                     f"residual {np.max(geo.residual_mm):.1e} mm")
+        lines.append(f"  casadi              {t_cas / n * 1e6:8.2f} us/leg-frame "
+                     f"{t_cas / t_geo:6.2f}x  residual {res:.1e} mm, |casadi - geometric| "
+                     f"{diff:.1e} rad, {len(cas.fallback_frames)} IPOPT fallbacks")
+        try:
+            chain = _ikpy_chain(leg)
+        except ImportError:
+            lines.append("  ikpy                not installed (pip install hexaplan[bench])")
+            continue
+        m = min(n, 300)
+        start = np.concatenate([[0.0], ref, [0.0]])
+
+        def run_ikpy(t: np.ndarray = targets[:m]) -> np.ndarray:
+            out = np.empty((m, 3))
+            q = start
+            for k in range(m):
+                q = chain.inverse_kinematics(t[k], initial_position=q)
+                out[k] = q[1:4]
+                if not chained:
+                    q = start
+            return out
+
+        t_ik, q_ik = _best(run_ikpy, 1)
+        res_ik = np.max(np.linalg.norm(fk_leg(q_ik, leg.links_mm) - targets[:m], axis=1))
+        lines.append(f"  ikpy (first {m})     {t_ik / m * 1e6:8.2f} us/leg-frame "
+                     f"{t_ik / m / (t_geo / n):6.2f}x  residual {res_ik:.1e} mm")
+
+
+def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None:
+    """End-to-end plan time of the tripod example (load -> IK -> toppra -> frames)."""
+    from gaits.spec import load_gait_spec
+    from gaits.trajectory import foot_trajectory
+    from planner.plan import plan_walk
+    from planner.walk import Walk, geometry
+
+    spec_path = EXAMPLES / "gaits" / "tripod.yaml"
+    lines.append("plan, tripod example (load -> IK -> toppra -> frames -> checks):")
+    plan_walk(_load(spec_path))  # warm caches (CasADi functions are built once)
+    base = None
+    for n in cycles:
+        def run(count: int = n) -> Any:
+            spec = replace(load_gait_spec(spec_path), cycles=count)
+            robot = load_robot(spec.robot_path) if spec.robot_path else None
+            if robot is None:  # pragma: no cover - the example names a robot file
+                raise RuntimeError("example without robot file")
+            feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle)
+            return plan_walk(Walk(spec, robot, feet))
+
+        t, plan = _best(run, 3)
+        walk_s = float(plan.frames.times_s[-1])
+        base = base or t
+        lines.append(f"  {n:4d} cycles: {t * 1000:8.1f} ms for a {walk_s:7.2f} s walk "
+                     f"({plan.frames.times_s.shape[0]} frames): {t / walk_s * 100:6.2f} % of "
+                     f"real time, {t / base:5.2f}x the 1-cycle plan")
+
+
+def _load(path: Path) -> Any:
+    from planner.walk import load_walk
+
+    return load_walk(path)
+
+
+def run(what: str = "all") -> str:
+    """Run the benchmark and return its report."""
+    lines: list[str] = []
+    if what in ("all", "ik"):
+        bench_ik(lines)
+    if what in ("all", "plan"):
+        bench_plan(lines)
+    return "\n".join(lines)
