@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -70,23 +71,32 @@ def _ikpy_chain(leg: Leg) -> Any:
     return ikpy.chain.Chain(links, active_links_mask=[False, True, True, True, False])
 
 
+def _ikpy_solve(chain: Any, targets: np.ndarray, start: np.ndarray,
+                chained: bool) -> np.ndarray:
+    out = np.empty((targets.shape[0], 3))
+    q = start
+    for k in range(targets.shape[0]):
+        q = chain.inverse_kinematics(targets[k], initial_position=q)
+        out[k] = q[1:4]
+        if not chained:
+            q = start
+    return out
+
+
 def bench_ik(lines: list[str]) -> None:
     """IK figures (µs per leg-frame) on one leg of the bundled robot."""
     robot = load_robot(EXAMPLES / "robots" / "paper-hexapod.yaml")
     leg = robot.leg("LF")
     casadi_ik.warm_up()
-    seq = leg_sequence(leg)
-    rand = random_targets(leg)
     ref = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg).angles_rad[0]
-    for label, targets, chained in (("300-frame sequence", seq, True),
-                                    ("10,000 random targets", rand, False)):
+    for label, targets, chained in (("300-frame sequence", leg_sequence(leg), True),
+                                    ("10,000 random targets", random_targets(leg), False)):
         n = targets.shape[0]
-        t_geo, geo = _best(lambda t=targets, c=chained: geometric_ik.solve(
-            t, leg, ref, chain=c), 5)
+        t_geo, geo = _best(partial(geometric_ik.solve, targets, leg, ref, chain=chained), 7)
         if chained:
-            t_cas, cas = _best(lambda t=targets: casadi_ik.solve_sequence(t, leg, ref), 5)
+            t_cas, cas = _best(partial(casadi_ik.solve_sequence, targets, leg, ref), 7)
         else:
-            t_cas, cas = _best(lambda t=targets: casadi_ik.solve_independent(t, leg, ref), 3)
+            t_cas, cas = _best(partial(casadi_ik.solve_independent, targets, leg, ref), 5)
         res = np.max(np.linalg.norm(fk_leg(cas.angles_rad, leg.links_mm) - targets, axis=1))
         diff = np.max(np.abs(cas.angles_rad - geo.angles_rad))
         lines.append(f"IK, {label} (leg LF):")
@@ -102,18 +112,7 @@ def bench_ik(lines: list[str]) -> None:
             continue
         m = min(n, 300)
         start = np.concatenate([[0.0], ref, [0.0]])
-
-        def run_ikpy(t: np.ndarray = targets[:m]) -> np.ndarray:
-            out = np.empty((m, 3))
-            q = start
-            for k in range(m):
-                q = chain.inverse_kinematics(t[k], initial_position=q)
-                out[k] = q[1:4]
-                if not chained:
-                    q = start
-            return out
-
-        t_ik, q_ik = _best(run_ikpy, 1)
+        t_ik, q_ik = _best(partial(_ikpy_solve, chain, targets[:m], start, chained), 1)
         res_ik = np.max(np.linalg.norm(fk_leg(q_ik, leg.links_mm) - targets[:m], axis=1))
         lines.append(f"  ikpy (first {m})     {t_ik / m * 1e6:8.2f} us/leg-frame "
                      f"{t_ik / m / (t_geo / n):6.2f}x  residual {res_ik:.1e} mm")

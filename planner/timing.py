@@ -126,7 +126,7 @@ def _spline(seg: JointSegment, bc: object) -> toppra.SplineInterpolator:
 
 
 def _grid(phase: Array) -> Array:
-    """toppra's grid: the IK samples (the spline's knots)."""
+    """Toppra's grid: the IK samples (the spline's knots)."""
     return np.array(phase, dtype=float)
 
 
