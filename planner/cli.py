@@ -178,6 +178,33 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 1
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from firmware_export.export import build_export
+    from planner.output import write_files
+
+    plan = _plan(args.spec, args.progress)
+    targets = tuple(dict.fromkeys(args.target or ["pic18"]))
+    export = build_export(plan, targets, args.rounding, args.flash_reserve_bytes,
+                          spec_label=str(args.spec))
+    written = write_files(args.output, export.files)
+    m = export.manifest
+    mem = m["memory"]
+    print(f"{plan.walk.spec.name}: {m['frames']} frames x {m['channels']} servos, loop frames "
+          f"{m['loop_start_frame']}-{m['loop_end_frame']}, rounding {m['rounding']}, "
+          f"checksum {m['checksum']['value']}")
+    print(f"  flash: table {mem['table_flash_bytes']} of {mem['flash_bytes']} bytes "
+          f"({mem['table_flash_bytes'] / mem['flash_bytes'] * 100:.1f} %; budget "
+          f"{mem['table_budget_bytes']} bytes with {mem['flash_reserve_bytes']} kept for the "
+          f"player, room for {mem['frames_that_fit']} frames)")
+    for e in m["quantisation"]:
+        print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
+              f"{e['joint_mean_deg']:.4f}), foot error worst {e['foot_worst_mm']:.3f} mm "
+              f"(mean {e['foot_mean_mm']:.3f})")
+    print(f"  wrote {len(written)} files to {args.output}: "
+          + ", ".join(p.name for p in written))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from planner.bench import run
 
@@ -219,6 +246,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--loop", nargs=2, type=int, metavar=("FIRST", "LAST"),
                    help="frames the firmware loops (checks the seam too)")
     p.set_defaults(handler=_cmd_check)
+
+    p = sub.add_parser("export", help="plan a gait and export firmware frame arrays")
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p.add_argument("--target", action="append",
+                   choices=("pic18", "pca9685", "arduino", "ssc32", "maestro"),
+                   help="output format (repeatable; default pic18)")
+    p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
+    p.add_argument("--flash-reserve-bytes", type=int, default=8192,
+                   help="flash kept free for the player firmware (default 8192)")
+    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+    p.set_defaults(handler=_cmd_export)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan"), default="all")

@@ -10,6 +10,12 @@ from pathlib import Path
 from gaits.errors import HexaplanError
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     """Write ``files`` (name -> content) into ``out_dir``.
 
@@ -28,6 +34,7 @@ def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
             fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=out)
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
+            os.chmod(tmp_name, 0o666 & ~_umask())
             temps.append((Path(tmp_name), target))
     except OSError as err:
         for tmp_path, _ in temps:

@@ -105,7 +105,9 @@ def _triples(n: int, loop: tuple[int, int] | None) -> tuple[Index, Index, Index]
 
 def check_frames(angles_rad: npt.ArrayLike, robot: Robot, *,
                  loop: tuple[int, int] | None = None,
-                 pulses_us: npt.ArrayLike | None = None) -> CheckReport:
+                 pulses_us: npt.ArrayLike | None = None,
+                 speed_tolerance_deg_s: npt.ArrayLike = 0.0,
+                 accel_tolerance_deg_s2: npt.ArrayLike = 0.0) -> CheckReport:
     """Check (n, 18) frames of joint angles [rad] against every servo's limits.
 
     Args:
@@ -113,6 +115,9 @@ def check_frames(angles_rad: npt.ArrayLike, robot: Robot, *,
         robot: limits and calibration.
         loop: (first, last) frame of a loop the firmware repeats, or None.
         pulses_us: (n, 18) the pulses actually sent, if known (else from the angles).
+        speed_tolerance_deg_s: (18,) or scalar allowance added to the speed limits (e.g.
+            the quantisation of integer steps); peak ratios are against the bare limits.
+        accel_tolerance_deg_s2: the same for the acceleration limits.
     """
     q = np.asarray(angles_rad, dtype=float)
     joints: Sequence[Joint] = robot.joints
@@ -137,12 +142,14 @@ def check_frames(angles_rad: npt.ArrayLike, robot: Robot, *,
         a, b = _pairs(n, loop)
         speed = (deg[b] - deg[a]) / period
         speed_ratio = np.max(np.abs(speed) / v_max, axis=0)
-        add(np.abs(speed) > v_max * (1 + _TOL), a, speed, v_max, "speed", "deg/s")
+        v_allowed = v_max + np.asarray(speed_tolerance_deg_s, dtype=float)
+        add(np.abs(speed) > v_allowed * (1 + _TOL), a, speed, v_max, "speed", "deg/s")
     if n >= 3:
         p, m, x = _triples(n, loop)
         accel = (deg[x] - 2 * deg[m] + deg[p]) / period**2
         accel_ratio = np.max(np.abs(accel) / a_max, axis=0)
-        add(np.abs(accel) > a_max * (1 + _TOL), m, accel, a_max, "acceleration", "deg/s^2")
+        a_allowed = a_max + np.asarray(accel_tolerance_deg_s2, dtype=float)
+        add(np.abs(accel) > a_allowed * (1 + _TOL), m, accel, a_max, "acceleration", "deg/s^2")
     lo = np.degrees([j.lower_rad for j in joints])
     hi = np.degrees([j.upper_rad for j in joints])
     frames = np.arange(n, dtype=np.int64)

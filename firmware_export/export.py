@@ -1,0 +1,206 @@
+"""Export a plan as firmware data: quantise, re-check, lay out, write every target."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from firmware_export import other_targets, pic18
+from firmware_export.errors import FlashBudgetError, QuantisedLimitError
+from firmware_export.quantise import Quantised, quantise
+from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_table
+from gaits.errors import HexaplanError
+from planner.plan import Plan, loop_frames
+from planner.servo_check import CheckReport, check_frames
+
+TARGETS = ("pic18", "pca9685", "arduino", "ssc32", "maestro")
+FORMAT_VERSION = 1
+#: Flash kept free for the player firmware by default [bytes].
+DEFAULT_FLASH_RESERVE = 8192
+
+
+def hexaplan_version() -> str:
+    """The installed hexaplan version."""
+    try:
+        return metadata.version("hexaplan")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a checkout
+        return "0+unknown"
+
+
+@dataclass(frozen=True)
+class Export:
+    """An export ready to write.
+
+    Attributes:
+        files: file name -> bytes.
+        quantised: the quantised frames.
+        table: the channel-ordered frame table.
+        check: servo-limit check of the quantised frames.
+        manifest: the manifest as plain data.
+    """
+
+    files: dict[str, bytes]
+    quantised: Quantised
+    table: FrameTable
+    check: CheckReport
+    manifest: dict[str, Any]
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _frames_csv(table: FrameTable, period_s: float) -> str:
+    buf = io.StringIO()
+    buf.write(",".join(["frame", "t_s"] + [f"{lab}_step" for lab in table.labels]) + "\n")
+    for k in range(table.frames):
+        buf.write(f"{k},{k * period_s:.3f}," + ",".join(str(int(v)) for v in table.steps[k])
+                  + "\n")
+    return buf.getvalue()
+
+
+def _uniform_pulse_model(plan: Plan) -> None:
+    models = {(j.servo.pulse_min_us, j.servo.step_us, j.servo.steps)
+              for j in plan.walk.robot.joints}
+    if len(models) != 1:
+        raise HexaplanError(f"{plan.walk.robot.name}: the 18 servos use {len(models)} pulse "
+                            "models; expected one shared pulse_min_us, step_us and steps "
+                            "for a firmware frame table")
+
+
+def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "nearest",
+                 flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
+                 spec_label: str | None = None) -> Export:
+    """Quantise a plan and render every requested target (nothing is written).
+
+    Raises:
+        PulseRangeError: a pulse outside a servo's range.
+        QuantisedLimitError: quantised frames break a limit beyond quantisation.
+        FlashBudgetError: the table does not fit the PIC18F46K22's flash budget.
+    """
+    unknown = [t for t in targets if t not in TARGETS]
+    if unknown:
+        raise HexaplanError(f"--target: got {unknown[0]!r}; expected one of {', '.join(TARGETS)}")
+    _uniform_pulse_model(plan)
+    robot = plan.walk.robot
+    spec = plan.walk.spec
+    frames = plan.frames
+    q = quantise(frames.angles_rad, robot, rounding)
+    step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
+    period = frames.period_s
+    loop = loop_frames(frames)
+    check = check_frames(q.angles_rad, robot, loop=loop, pulses_us=q.pulses_us,
+                         speed_tolerance_deg_s=step_deg / period,
+                         accel_tolerance_deg_s2=2 * step_deg / period**2)
+    if not check.ok:
+        v = check.violations[0]
+        raise QuantisedLimitError(
+            f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
+            f"limits beyond the quantisation allowance, first: {v.leg} {v.joint} frame "
+            f"{v.frame} {v.quantity} {v.value:.3f} {v.unit} (limit {v.limit:.3f})")
+    table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end)
+    budget = pic18.FLASH_BYTES - flash_reserve_bytes
+    used = pic18.flash_bytes(table)
+    if used > budget:
+        raise FlashBudgetError(used, budget, table.frames,
+                               pic18.frames_that_fit(table, budget), "PIC18F46K22")
+    version = hexaplan_version()
+    source = spec_label or (spec.source.name if spec.source else spec.name)
+    files: dict[str, bytes] = {
+        "frames.bin": table.data,
+        "frames.csv": _frames_csv(table, period).encode(),
+    }
+    name = table.name
+    if "pic18" in targets:
+        files[f"{name}.h"] = pic18.c_header(table, source, version).encode()
+        files[f"{name}.inc"] = pic18.gpasm_include(table, source, version).encode()
+    if "pca9685" in targets:
+        files[f"{name}_pca9685.h"] = other_targets.pca9685_header(table, source, version).encode()
+    if "arduino" in targets:
+        files[f"{name}_arduino.h"] = other_targets.arduino_header(table, source, version).encode()
+    if "ssc32" in targets:
+        files[f"{name}.ssc32.txt"] = other_targets.ssc32_stream(table).encode()
+    if "maestro" in targets:
+        files[f"{name}.maestro.bin"] = other_targets.maestro_stream(table)
+    manifest = _manifest(plan, q, table, check, targets, rounding, used, budget,
+                         flash_reserve_bytes, source, version, files)
+    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return Export(files, q, table, check, manifest)
+
+
+def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
+              targets: tuple[str, ...], rounding: str, used: int, budget: int, reserve: int,
+              source: str, version: str, files: dict[str, bytes]) -> dict[str, Any]:
+    robot = plan.walk.robot
+    spec = plan.walk.spec
+    joints = {j.label: j for j in robot.joints}
+    servo = robot.joints[0].servo
+    spec_bytes = spec.source.read_bytes() if spec.source and spec.source.is_file() else b""
+    order = []
+    for col, (ch, label) in enumerate(zip(table.channels, table.labels, strict=True)):
+        j = joints[label]
+        order.append({
+            "column": col, "channel": ch, "leg": j.leg, "joint": j.name,
+            "direction": j.direction, "zero_deg": round(float(np.degrees(j.zero_rad)), 9),
+            "trim_us": j.trim_us, "deg_per_us": j.servo.deg_per_us,
+            "center_us": j.servo.center_us,
+            "min_deg": round(float(np.degrees(j.lower_rad)), 9),
+            "max_deg": round(float(np.degrees(j.upper_rad)), 9),
+        })
+    return {
+        "format": "hexaplan-frames",
+        "format_version": FORMAT_VERSION,
+        "hexaplan_version": version,
+        "spec": {"name": spec.name, "file": source, "sha256": _sha256(spec_bytes)},
+        "robot": robot.name,
+        "targets": list(targets),
+        "files": {name: _sha256(data) for name, data in sorted(files.items())},
+        "frames": table.frames,
+        "channels": table.width,
+        "frame_period_us": table.period_us,
+        "loop_start_frame": table.loop_start,
+        "loop_end_frame": table.loop_end,
+        "rounding": rounding,
+        "layout": "frames.bin: row-major, one row per frame, columns in servo_order",
+        "pulse_model": {
+            "pulse_min_us": servo.pulse_min_us, "step_us": servo.step_us,
+            "step_us_fraction": f"{table.step_us.numerator}/{table.step_us.denominator}",
+            "steps": servo.steps, "bytes_per_step": table.bytes_per_step,
+            "byte_order": "little",
+            "pulse": "pulse_us = pulse_min_us + step * step_us",
+            "angle": "angle_deg = zero_deg + direction * (pulse_us - center_us - trim_us) "
+                     "* deg_per_us",
+        },
+        "servo_order": order,
+        "units": {"time": "s", "angles": "deg", "pulses": "us", "lengths": "mm"},
+        "checksum": {"algorithm": CHECKSUM_ALGORITHM, "value": f"0x{table.checksum:04X}",
+                     "over": "frames.bin"},
+        "memory": {"part": "PIC18F46K22", "flash_bytes": pic18.FLASH_BYTES,
+                   "ram_bytes": pic18.RAM_BYTES, "eeprom_bytes": pic18.EEPROM_BYTES,
+                   "table_flash_bytes": used, "flash_reserve_bytes": reserve,
+                   "table_budget_bytes": budget,
+                   "frames_that_fit": pic18.frames_that_fit(table, budget)},
+        "quantisation": [
+            {"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
+             "joint_mean_deg": round(e.joint_mean_deg, 6),
+             "foot_worst_mm": round(e.foot_worst_mm, 6),
+             "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in q.errors],
+        "quantised_check": {
+            "speed_allowance": "1 step per frame", "acceleration_allowance":
+                "2 steps per frame^2",
+            "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
+            "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)},
+    }
+
+
+def read_manifest(out_dir: str | Path) -> dict[str, Any]:
+    """The manifest of an export folder."""
+    data: dict[str, Any] = json.loads((Path(out_dir) / "manifest.json").read_text())
+    return data

@@ -1,0 +1,145 @@
+"""Angles -> pulse widths -> integer servo steps, with three rounding modes.
+
+- ``nearest``: round each pulse to the nearest step (the paper's advice).
+- ``truncate``: keep the integer part, as the paper's MCU did (kept to reproduce its error).
+- ``foot``: per leg and frame, of the 8 floor/ceil combinations of its three joints' steps,
+  the one whose forward kinematics puts the foot closest to the planned foot.
+
+A pulse outside a servo's range is refused (:class:`~firmware_export.errors.PulseRangeError`),
+never clamped.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from firmware_export.errors import PulseRangeError
+from planner.kinematics import fk_leg
+from planner.robot import Robot
+from planner.servo import (
+    angles_to_pulses,
+    pulse_range_us,
+    pulses_to_angles,
+    pulses_to_steps,
+    steps_to_pulses,
+)
+
+Array = npt.NDArray[np.float64]
+ROUNDING = ("nearest", "truncate", "foot")
+_COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
+
+
+@dataclass(frozen=True)
+class LegError:
+    """Quantisation error of one leg over all frames.
+
+    Attributes:
+        leg: leg name.
+        joint_worst_deg, joint_mean_deg: |quantised - planned| joint angle [deg].
+        foot_worst_mm, foot_mean_mm: |FK(quantised) - FK(planned)| [mm].
+    """
+
+    leg: str
+    joint_worst_deg: float
+    joint_mean_deg: float
+    foot_worst_mm: float
+    foot_mean_mm: float
+
+
+@dataclass(frozen=True)
+class Quantised:
+    """Frames as integer servo steps.
+
+    Attributes:
+        steps: (n, 18) step indices, robot-file joint order.
+        pulses_us: (n, 18) the pulses those steps give [µs].
+        angles_rad: (n, 18) the joint angles those pulses give [rad].
+        rounding: the rounding mode.
+        errors: per-leg quantisation errors, robot-file order.
+    """
+
+    steps: npt.NDArray[np.int64]
+    pulses_us: Array
+    angles_rad: Array
+    rounding: str
+    errors: tuple[LegError, ...]
+
+
+def _check_range(pulses: Array, robot: Robot) -> None:
+    lo, hi = pulse_range_us(robot.joints)
+    bad = (pulses < lo - 1e-9) | (pulses > hi + 1e-9)
+    if bad.any():
+        k, j = (int(v) for v in np.argwhere(bad)[0])
+        joint = robot.joints[j]
+        raise PulseRangeError(joint.label, joint.channel, k, float(pulses[k, j]),
+                              (float(lo[j]), float(hi[j])))
+
+
+def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest") -> Quantised:
+    """Quantise (n, 18) planned joint angles [rad] to servo steps.
+
+    Raises:
+        PulseRangeError: a planned pulse, or its rounded step, lies outside the range.
+        ValueError: unknown rounding mode.
+    """
+    if rounding not in ROUNDING:
+        raise ValueError(f"rounding {rounding!r}; expected one of {ROUNDING}")
+    q = np.asarray(angles_rad, dtype=float)
+    joints = robot.joints
+    pulses = angles_to_pulses(q, joints)
+    _check_range(pulses, robot)
+    exact = pulses_to_steps(pulses, joints)
+    top = np.array([j.servo.steps - 1 for j in joints])
+    if rounding == "nearest":
+        steps = np.floor(exact + 0.5 + 1e-9).astype(np.int64)
+    elif rounding == "truncate":
+        steps = np.floor(exact + 1e-9).astype(np.int64)
+    else:
+        steps = _foot_rounding(exact, q, robot, top)
+    out_pulses = steps_to_pulses(steps, joints)
+    over = steps > top
+    if over.any():
+        k, j = (int(v) for v in np.argwhere(over)[0])
+        lo, hi = pulse_range_us(joints)
+        raise PulseRangeError(joints[j].label, joints[j].channel, k, float(out_pulses[k, j]),
+                              (float(lo[j]), float(hi[j])))
+    out_angles = pulses_to_angles(out_pulses, joints)
+    errors = leg_errors(q, out_angles, robot)
+    for a in (steps, out_pulses, out_angles):
+        a.setflags(write=False)
+    return Quantised(steps, out_pulses, out_angles, rounding, errors)
+
+
+def _foot_rounding(exact: Array, q: Array, robot: Robot, top: npt.NDArray[np.int64]
+                   ) -> npt.NDArray[np.int64]:
+    floor = np.floor(exact + 1e-9).astype(np.int64)
+    steps = np.empty_like(floor)
+    for i, leg in enumerate(robot.legs):
+        cols = slice(3 * i, 3 * i + 3)
+        target = fk_leg(q[:, cols], leg.links_mm)                        # (n, 3)
+        cand = floor[:, None, cols] + _COMBOS[None, :, :]                # (n, 8, 3)
+        joints = leg.joints
+        ang = pulses_to_angles(steps_to_pulses(cand.reshape(-1, 3), joints), joints)
+        feet = fk_leg(ang, leg.links_mm).reshape(-1, 8, 3)
+        dist = np.linalg.norm(feet - target[:, None, :], axis=-1)        # (n, 8)
+        dist[np.any(cand > top[cols], axis=-1)] = np.inf
+        best = np.argmin(dist, axis=1)
+        steps[:, cols] = cand[np.arange(cand.shape[0]), best]
+    return steps
+
+
+def leg_errors(planned_rad: Array, quantised_rad: Array, robot: Robot) -> tuple[LegError, ...]:
+    """Per-leg joint and foot errors of quantised (n, 18) angles against planned ones."""
+    out = []
+    for i, leg in enumerate(robot.legs):
+        cols = slice(3 * i, 3 * i + 3)
+        dj = np.degrees(np.abs(quantised_rad[:, cols] - planned_rad[:, cols]))
+        df = np.linalg.norm(fk_leg(quantised_rad[:, cols], leg.links_mm)
+                            - fk_leg(planned_rad[:, cols], leg.links_mm), axis=1)
+        out.append(LegError(leg.name, float(dj.max()), float(dj.mean()),
+                            float(df.max()), float(df.mean())))
+    return tuple(out)

@@ -1,0 +1,106 @@
+"""The frame table every writer shares: steps in servo-channel order, plus its metadata."""
+
+from __future__ import annotations
+
+import binascii
+import re
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import numpy.typing as npt
+
+from planner.robot import Robot
+
+CHECKSUM_ALGORITHM = "CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xorout)"
+
+
+def crc16_ccitt(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE of ``data``."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+@dataclass(frozen=True)
+class FrameTable:
+    """Quantised frames laid out for firmware.
+
+    Attributes:
+        name: C identifier stem (from the spec name).
+        steps: (n, channels) step indices, columns in ascending channel order.
+        channels: the channel of each column.
+        labels: ``<leg>_<joint>`` of each column.
+        loop_start, loop_end: first and last frame the firmware may loop (inclusive).
+        period_us: frame period [µs].
+        pulse_min_us: pulse of step 0 [µs].
+        step_us: pulse step as an exact fraction [µs] (4.6875 = 75/16).
+        steps_per_servo: number of steps of the servo model.
+    """
+
+    name: str
+    steps: npt.NDArray[np.int64]
+    channels: tuple[int, ...]
+    labels: tuple[str, ...]
+    loop_start: int
+    loop_end: int
+    period_us: int
+    pulse_min_us: Fraction
+    step_us: Fraction
+    steps_per_servo: int
+
+    @property
+    def frames(self) -> int:
+        """Number of frames."""
+        return int(self.steps.shape[0])
+
+    @property
+    def width(self) -> int:
+        """Servos per frame."""
+        return int(self.steps.shape[1])
+
+    @property
+    def bytes_per_step(self) -> int:
+        """1 for up to 256 steps, else 2 (little-endian)."""
+        return 1 if self.steps_per_servo <= 256 else 2
+
+    @property
+    def data(self) -> bytes:
+        """The table as raw bytes, row-major (frame by frame, channel order)."""
+        dtype = "<u1" if self.bytes_per_step == 1 else "<u2"
+        return np.ascontiguousarray(self.steps, dtype=dtype).tobytes()
+
+    @property
+    def checksum(self) -> int:
+        """CRC-16/CCITT-FALSE of :attr:`data`."""
+        return crc16_ccitt(self.data)
+
+    def pulses_us(self) -> npt.NDArray[np.float64]:
+        """(n, channels) pulse widths [µs], exact."""
+        pulses: npt.NDArray[np.float64] = float(self.pulse_min_us) + self.steps.astype(
+            np.float64) * float(self.step_us)
+        return pulses
+
+
+def c_identifier(name: str) -> str:
+    """A C identifier from a spec name (``turn-on-the-spot`` -> ``turn_on_the_spot``)."""
+    ident = re.sub(r"[^0-9a-zA-Z_]", "_", name).strip("_").lower() or "gait"
+    return ident if not ident[0].isdigit() else f"g_{ident}"
+
+
+def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_start: int,
+                loop_end: int) -> FrameTable:
+    """Reorder (n, 18) steps from robot-file order into channel order."""
+    steps = np.asarray(steps_robot_order, dtype=np.int64)
+    joints = robot.joints
+    order = sorted(range(len(joints)), key=lambda j: joints[j].channel)
+    servo = joints[0].servo
+    step = Fraction(servo.step_us).limit_denominator(1 << 20)
+    table = np.ascontiguousarray(steps[:, order])
+    table.setflags(write=False)
+    return FrameTable(
+        name=c_identifier(name), steps=table,
+        channels=tuple(joints[j].channel for j in order),
+        labels=tuple(joints[j].label for j in order),
+        loop_start=loop_start, loop_end=loop_end,
+        period_us=round(robot.frame_period_s * 1e6),
+        pulse_min_us=Fraction(servo.pulse_min_us).limit_denominator(1 << 20),
+        step_us=step, steps_per_servo=servo.steps)

@@ -1,0 +1,361 @@
+import os
+import re
+import shutil
+import subprocess
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from firmware_export.errors import FlashBudgetError, PulseRangeError
+from firmware_export.export import build_export
+from firmware_export.other_targets import pca9685_count_us
+from firmware_export.quantise import quantise
+from firmware_export.readback import read_export
+from planner.cli import main
+from planner.output import write_files
+from planner.plan import plan_walk
+from planner.walk import load_walk
+from tests.conftest import EXAMPLES
+
+TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
+ALL = ("pic18", "pca9685", "arduino", "ssc32", "maestro")
+STEP_DEG = 0.46875
+
+
+def need(tool):
+    """A system tool the test needs: skip without it, except in CI where it must exist."""
+    path = shutil.which(tool)
+    if path is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
+        pytest.skip(f"{tool} not installed")
+    return path
+
+
+@pytest.fixture(scope="module")
+def tripod_plan():
+    return plan_walk(load_walk(TRIPOD))
+
+
+@pytest.fixture(scope="module")
+def long_plan():
+    """A tripod walk long enough (> 1820 frames) to split the C table in two arrays."""
+    walk = load_walk(TRIPOD)
+    from gaits.trajectory import foot_trajectory
+    from planner.walk import Walk, geometry
+
+    spec = replace(walk.spec, cycles=50)
+    feet = foot_trajectory(geometry(spec, walk.robot), spec.samples_per_cycle)
+    return plan_walk(Walk(spec, walk.robot, feet))
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, tripod_plan):
+    out = tmp_path_factory.mktemp("export")
+    export = build_export(tripod_plan, ALL, "nearest")
+    write_files(out, export.files)
+    return out, export
+
+
+HOST_READER = r"""
+#include <stdio.h>
+#include <stdint.h>
+#include "%(header)s"
+static uint16_t crc16(uint16_t crc16_in, uint8_t byte) {
+    int i;
+    unsigned long crc = crc16_in ^ ((unsigned long)byte << 8);
+    for (i = 0; i < 8; i++)
+        crc = (crc & 0x8000ul) ? ((crc << 1) ^ 0x1021ul) : (crc << 1);
+    return (uint16_t)(crc & 0xFFFFul);
+}
+int main(void) {
+    unsigned long f;
+    unsigned c;
+    uint16_t crc = 0xFFFFu;
+    FILE *out = fopen("readback.bin", "wb");
+    if (!out) return 1;
+    for (f = 0; f < %(up)s_FRAMES; f++)
+        for (c = 0; c < %(up)s_CHANNELS; c++) {
+            uint8_t b = %(up)s_STEP(f, c);
+            fputc(b, out);
+            crc = crc16(crc, b);
+        }
+    fclose(out);
+    printf("%%04X %%04X %%lu %%lu %%u\n", (unsigned)crc, (unsigned)%(up)s_CHECKSUM,
+           (unsigned long)%(up)s_LOOP_START, (unsigned long)%(up)s_LOOP_END,
+           (unsigned)%(up)s_PARTS);
+    return 0;
+}
+"""
+
+
+def compile_and_run(tmp_path, header_path, name):
+    gcc = need("gcc")
+    up = f"HEXAPLAN_{name.upper()}"
+    src = tmp_path / "reader.c"
+    src.write_text(HOST_READER % {"header": header_path.name, "up": up})
+    shutil.copy(header_path, tmp_path / header_path.name)
+    exe = tmp_path / "reader"
+    subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", str(exe),
+                    str(src)], check=True, cwd=tmp_path, capture_output=True, text=True)
+    out = subprocess.run([str(exe)], check=True, cwd=tmp_path, capture_output=True, text=True)
+    return out.stdout.split(), (tmp_path / "readback.bin").read_bytes()
+
+
+def test_c_header_compiles_and_reads_back(tmp_path, exported):
+    out, export = exported
+    fields, data = compile_and_run(tmp_path, out / "tripod.h", "tripod")
+    assert data == (out / "frames.bin").read_bytes() == export.table.data
+    crc, declared, loop_start, loop_end, parts = fields
+    assert crc == declared == export.manifest["checksum"]["value"][2:]
+    assert (int(loop_start), int(loop_end)) == (export.table.loop_start, export.table.loop_end)
+    assert parts == "1"
+
+
+def test_long_table_is_split_and_reads_back(tmp_path, long_plan):
+    export = build_export(long_plan, ("pic18",))
+    assert export.table.frames > 32767 // 18
+    write_files(tmp_path / "x", export.files)
+    text = (tmp_path / "x" / "tripod.h").read_text()
+    sizes = [int(a) * int(b) for a, b in re.findall(r"_frames_\d+\[(\d+)\]\[(\d+)\]", text)]
+    assert len(sizes) == 2 and max(sizes) <= 32767
+    fields, data = compile_and_run(tmp_path, tmp_path / "x" / "tripod.h", "tripod")
+    assert data == export.table.data
+    assert fields[0] == fields[1] and fields[4] == "2"
+
+
+GPSIM_PROGRAM = """\
+    list p=18f46k22
+    #include <p18f46k22.inc>
+    udata_acs
+sum_l   res 1
+sum_h   res 1
+sum_u   res 1
+cnt_l   res 1
+cnt_h   res 1
+lastb   res 1
+finished res 1
+reset_vec code 0x0000
+    goto start
+main code
+start:
+    clrf finished
+    clrf sum_l
+    clrf sum_h
+    clrf sum_u
+    movlw upper({label})
+    movwf TBLPTRU
+    movlw high({label})
+    movwf TBLPTRH
+    movlw low({label})
+    movwf TBLPTRL
+    movlw low({up}_BYTES)
+    movwf cnt_l
+    movlw high({up}_BYTES)
+    movwf cnt_h
+loop:
+    tblrd*+
+    movf TABLAT, W
+    movwf lastb
+    addwf sum_l, F
+    movlw 0
+    addwfc sum_h, F
+    addwfc sum_u, F
+    decf cnt_l, F
+    movlw 0
+    subwfb cnt_h, F
+    movf cnt_l, W
+    iorwf cnt_h, W
+    bnz loop
+    setf finished
+forever:
+    bra forever
+table code
+    #include "{include}"
+    end
+"""
+
+
+def test_gpasm_include_assembles_and_sums_in_gpsim(tmp_path, exported):
+    gpasm, gplink, gpsim = need("gpasm"), need("gplink"), need("gpsim")
+    out, export = exported
+    shutil.copy(out / "tripod.inc", tmp_path / "tripod.inc")
+    (tmp_path / "sum.asm").write_text(GPSIM_PROGRAM.format(
+        label="tripod_frames", up="TRIPOD", include="tripod.inc"))
+    subprocess.run([gpasm, "-p", "18f46k22", "-c", "sum.asm", "-o", "sum.o"], check=True,
+                   cwd=tmp_path, capture_output=True)
+    subprocess.run([gplink, "-o", "sum.hex", "sum.o"], check=True, cwd=tmp_path,
+                   capture_output=True)
+    (tmp_path / "run.stc").write_text("break c 2000000\nrun\ndump\nquit\n")
+    # gpsim has no 18F46K22; the 18F26K22 has the same memory map and runs the build.
+    res = subprocess.run([gpsim, "-i", "-p", "p18f26k22", "sum.hex", "-c", "run.stc"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    row = next(ln for ln in res.stdout.splitlines() if ln.startswith("0000:"))
+    regs = [int(v, 16) for v in row.split()[1:8]]
+    data = export.table.data
+    total = sum(data)
+    assert regs[6] == 0xFF, "the program did not finish"
+    assert regs[0] | regs[1] << 8 | regs[2] << 16 == total
+    assert regs[5] == data[-1]
+
+
+@pytest.mark.parametrize(("rounding", "tolerance_steps"), [("nearest", 0.5), ("truncate", 1.0),
+                                                          ("foot", 1.0)])
+def test_round_trip_from_bin_and_manifest(tmp_path, tripod_plan, rounding, tolerance_steps):
+    export = build_export(tripod_plan, ("pic18",), rounding)
+    write_files(tmp_path, export.files)
+    decoded = read_export(tmp_path)
+    assert decoded.checksum_ok
+    robot = tripod_plan.walk.robot
+    order = [robot.joints.index(next(j for j in robot.joints if j.label == lab))
+             for lab in decoded.labels]
+    planned = np.degrees(tripod_plan.frames.angles_rad[:, order])
+    assert np.max(np.abs(decoded.angles_deg - planned)) <= tolerance_steps * STEP_DEG + 1e-9
+
+
+def test_foot_rounding_never_worse_than_nearest(tripod_plan):
+    near = quantise(tripod_plan.frames.angles_rad, tripod_plan.walk.robot, "nearest")
+    foot = quantise(tripod_plan.frames.angles_rad, tripod_plan.walk.robot, "foot")
+    trunc = quantise(tripod_plan.frames.angles_rad, tripod_plan.walk.robot, "truncate")
+    for n, f, t in zip(near.errors, foot.errors, trunc.errors, strict=True):
+        assert f.foot_worst_mm <= n.foot_worst_mm + 1e-12
+        assert f.foot_mean_mm <= n.foot_mean_mm + 1e-12
+        assert n.foot_worst_mm <= t.foot_worst_mm
+
+
+def test_other_targets_parse_back(exported):
+    out, export = exported
+    pulses = export.table.pulses_us()
+    n, w = pulses.shape
+    # PCA9685: OFF counts at 4.88 us.
+    text = (out / "tripod_pca9685.h").read_text()
+    counts = np.array([[int(v) for v in row.split(",")]
+                       for row in re.findall(r"\{([\d, ]+)\},  /\* \d+ \*/", text)])
+    assert counts.shape == (n, w)
+    assert np.max(np.abs(counts * pca9685_count_us() - pulses)) <= pca9685_count_us() / 2
+    assert abs(pca9685_count_us() - 4.88) < 0.01
+    # Arduino: whole microseconds in PROGMEM.
+    text = (out / "tripod_arduino.h").read_text()
+    assert "PROGMEM" in text
+    us = np.array([[int(v) for v in row.split(",")]
+                   for row in re.findall(r"\{([\d, ]+)\},  /\* \d+ \*/", text)])
+    assert np.max(np.abs(us - pulses)) <= 0.5
+    # SSC-32: "#<ch>P<us>" per servo and "T20" per frame.
+    stream = (out / "tripod.ssc32.txt").read_bytes().decode("ascii")
+    assert stream.endswith("\r") and "\n" not in stream
+    lines = stream.split("\r")[:-1]
+    assert len(lines) == n and all(ln.endswith("T20") for ln in lines)
+    ssc = np.array([[int(p) for _, p in re.findall(r"#(\d+)P(\d+)", ln)] for ln in lines])
+    chans = [int(c) for c, _ in re.findall(r"#(\d+)P(\d+)", lines[0])]
+    assert chans == list(export.table.channels)
+    assert np.max(np.abs(ssc - pulses)) <= 0.5
+    # Maestro: 0x9F count first (lo7 hi7)... in quarter-microseconds.
+    raw = (out / "tripod.maestro.bin").read_bytes()
+    got = []
+    i = 0
+    while i < len(raw):
+        assert raw[i] == 0x9F
+        count, first = raw[i + 1], raw[i + 2]
+        vals = [raw[i + 3 + 2 * k] | raw[i + 4 + 2 * k] << 7 for k in range(count)]
+        if first == export.table.channels[0]:
+            got.append([])
+        got[-1].extend(vals)
+        i += 3 + 2 * count
+    q = np.array(got) / 4.0
+    assert q.shape == (n, w)
+    assert np.max(np.abs(q - pulses)) <= 0.125
+
+
+def test_flash_budget_names_frames_that_fit(tmp_path, long_plan):
+    export = build_export(long_plan, ("pic18",))
+    frames = export.table.frames
+    budget = (frames - 100) * 18
+    with pytest.raises(FlashBudgetError) as err:
+        build_export(long_plan, ("pic18",), flash_reserve_bytes=65536 - budget)
+    assert err.value.frames_that_fit == frames - 100
+    assert f"which hold {frames - 100} frames" in str(err.value)
+
+
+def test_too_long_gait_fails_in_cli_without_files(tmp_path, capsys):
+    spec = tmp_path / "long.yaml"
+    spec.write_text(TRIPOD.read_text().replace("count: 4", "count: 100").replace(
+        "../robots/", str(EXAMPLES / "robots") + "/"))
+    out = tmp_path / "out"
+    assert main(["export", str(spec), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "PIC18F46K22" in err and "which hold 3185 frames" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_pulse_out_of_range_is_refused(tripod_plan):
+    robot = tripod_plan.walk.robot
+    q = np.array(tripod_plan.frames.angles_rad[:5])
+    q[3, 4] = np.radians(61.0)   # LM femur: 1500 + 610 us > 2095.3 us
+    with pytest.raises(PulseRangeError) as err:
+        quantise(q, robot)
+    assert (err.value.servo, err.value.frame, err.value.channel) == ("LM_femur", 3, 4)
+    assert err.value.pulse_us == pytest.approx(2110.0)
+
+
+def test_export_is_deterministic(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        assert main(["export", str(TRIPOD), "-o", str(d), "--target", "pic18",
+                     "--target", "ssc32"]) == 0
+    names = sorted(p.name for p in a.iterdir())
+    assert names == sorted(p.name for p in b.iterdir())
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes()
+
+
+SUM_PROGRAM = r"""
+#include <stdio.h>
+#include "%(header)s"
+int main(void) {
+    unsigned long f, total = 0;
+    unsigned c;
+    for (f = 0; f < %(up)s_FRAMES; f++)
+        for (c = 0; c < %(up)s_CHANNELS; c++)
+            total += %(array)s[f][c];
+    printf("%%lu\n", total);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize(("suffix", "array", "values"), [
+    ("_pca9685.h", "tripod_pca9685",
+     lambda t: np.floor(t.pulses_us() / pca9685_count_us() + 0.5)),
+    ("_arduino.h", "tripod_arduino", lambda t: np.floor(t.pulses_us() + 0.5)),
+])
+def test_other_c_headers_compile_with_gcc(tmp_path, exported, suffix, array, values):
+    gcc = need("gcc")
+    out, export = exported
+    header = f"tripod{suffix}"
+    shutil.copy(out / header, tmp_path / header)
+    (tmp_path / "sum.c").write_text(SUM_PROGRAM % {"header": header, "up": "HEXAPLAN_TRIPOD",
+                                                   "array": array})
+    subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", "sum",
+                    "sum.c"], check=True, cwd=tmp_path, capture_output=True)
+    got = subprocess.run(["./sum"], cwd=tmp_path, check=True, capture_output=True, text=True)
+    assert int(got.stdout) == int(values(export.table).sum())
+
+
+def test_header_puts_table_in_code_memory_with_sdcc(tmp_path, exported):
+    """Debian's SDCC has no pic16 port; its mcs51 port checks the __code path."""
+    sdcc = need("sdcc")
+    out, _ = exported
+    shutil.copy(out / "tripod.h", tmp_path / "tripod.h")
+    (tmp_path / "p.c").write_text(
+        '#include "tripod.h"\nvolatile unsigned char sink;\nvoid main(void) {\n'
+        "    unsigned long f; unsigned char c, s = 0;\n"
+        "    for (f = 0; f < HEXAPLAN_TRIPOD_FRAMES; f++)\n"
+        "        for (c = 0; c < HEXAPLAN_TRIPOD_CHANNELS; c++) s += HEXAPLAN_TRIPOD_STEP(f, c);\n"
+        "    sink = s;\n}\n")
+    subprocess.run([sdcc, "-mmcs51", "--model-large", "-c", "p.c"], check=True, cwd=tmp_path,
+                   capture_output=True)
+    asm = (tmp_path / "p.asm").read_text().splitlines()
+    at = asm.index("_tripod_frames_0:")
+    area = next(ln for ln in reversed(asm[:at]) if ln.strip().startswith(".area"))
+    assert "(CODE)" in area
