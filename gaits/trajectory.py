@@ -149,6 +149,19 @@ class FootTrajectory:
         """Phase interval of a segment (``start``, ``cycle``, ``stop``)."""
         return self._walk.ranges[name]
 
+    def body_pose(self, phase: npt.ArrayLike) -> Array:
+        """(n, 3) body (x_mm, y_mm, yaw_rad) in the world at walk phases (cycles).
+
+        Walk phases run from the start transition's first phase (negative), through
+        ``[0, cycles]``, to the stop transition's last phase.
+        """
+        s = np.atleast_1d(np.asarray(phase, dtype=float))
+        speed = self._walk.schedule.speed
+        walked = speed.walked(s) - speed.walked(np.array([self._walk.schedule.lo]))
+        xi = self.geometry.twist_per_cycle
+        origin = exp_se2(walked, xi, np.zeros(2))
+        return np.column_stack([origin, walked * xi[2]])
+
     def evaluate(self, name: str, phase: npt.ArrayLike) -> tuple[Array, npt.NDArray[np.bool_]]:
         """Body-frame feet (n, 6, 3) [mm] and contact (n, 6) at phases of a segment."""
         s = np.atleast_1d(np.asarray(phase, dtype=float))

@@ -173,8 +173,9 @@ def _seeds(q_before: Array, target: Array) -> list[Array]:
     heading = float(np.arctan2(target[1], target[0]))
     seeds = [q_before]
     for coxa in (heading, heading - np.sign(heading) * np.pi):
-        for femur, tibia in ((0.0, 0.0), (0.8, -0.8), (-0.8, 0.8)):
-            seeds.append(np.array([coxa, femur, tibia]))
+        for tibia in (0.0, -0.8, 0.8, 2.4, -2.4):       # knee up near 0, knee down near +-2.4
+            for femur in (0.0, 0.8, -0.8):
+                seeds.append(np.array([coxa, femur, tibia]))
     return seeds
 
 
@@ -201,6 +202,18 @@ def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | Non
             if seed is q_before:
                 break
     return best
+
+
+def _no_solution(target: Array, leg: Leg, frame: int) -> Exception:
+    """The error for a target the CasADi IK did not solve: unreachable, or a solver miss."""
+    from planner.geometric_ik import candidates
+
+    if candidates(target[None, :], leg).within_limits.any():
+        return SolverError(
+            f"leg {leg.name}, frame {frame}: the CasADi IK found no pose for target "
+            f"({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) mm although the geometric "
+            "IK has one inside the limits")
+    return unreachable_error(target, leg, frame)
 
 
 def warm_up() -> None:
@@ -230,7 +243,7 @@ def solve_independent(targets_leg_mm: npt.ArrayLike, leg: Leg,
     for i in (int(k) for k in np.flatnonzero(~good)):
         q = _repair(ref, p[i], prm, leg)
         if q is None:
-            raise unreachable_error(p[i], leg, i)
+            raise _no_solution(p[i], leg, i)
         angles[i] = q
         residual[i] = np.linalg.norm(fk_leg(q, leg.links_mm) - p[i])
         fallback.append(i)
@@ -287,7 +300,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
             r, _ = _verify(q[None, :], p[i:i + 1], leg)
             fallback.append(i + frame_offset)
         elif not nearest:
-            raise unreachable_error(p[i], leg, i + frame_offset)
+            raise _no_solution(p[i], leg, i + frame_offset)
         else:
             q = _ipopt(_nlp("nearest"), q_before, p[i], prm, leg)
             r, _ = _verify(q[None, :], p[i:i + 1], leg)

@@ -205,6 +205,79 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from planner.compare import compare_walk
+    from planner.joint_path import joint_path
+    from planner.output import write_files
+    from planner.plots import compare_png
+    from planner.walk import load_walk
+
+    walk = load_walk(args.spec)
+    cmp = compare_walk(walk, joint_path(walk.robot, walk.feet))
+    data = cmp.as_dict()
+    files = {"compare.json": (json.dumps(data, indent=2, sort_keys=True) + "\n").encode(),
+             "compare.png": compare_png(cmp, walk.robot, walk.spec.name)}
+    write_files(args.output, files)
+    print(f"{walk.spec.name}: CasADi plan vs geometric IK on the same foot targets")
+    print(f"  {'joint':12s} {'max |diff| rad':>14s}  where")
+    for d in cmp.differences:
+        print(f"  {d.leg + '_' + d.joint:12s} {d.max_diff_rad:14.3e}  {d.segment} sample "
+              f"{d.sample}")
+    for title, table in (("geometric IK failed", cmp.geometric_failed),
+                         ("geometric IK chose another branch", cmp.other_branch),
+                         ("plan changes branch", cmp.branch_changes)):
+        listed = {leg: frames for leg, frames in table.items() if frames}
+        if not listed:
+            print(f"  {title}: none")
+        for leg, frames in listed.items():
+            shown = ", ".join(f"{seg} {k}" for seg, k in frames[:12])
+            more = f" (+{len(frames) - 12} more)" if len(frames) > 12 else ""
+            print(f"  {title}: {leg} at {shown}{more}")
+    print(f"  {'foot error after quantisation [mm]':36s} " + "  ".join(
+        f"{leg.name:>11s}" for leg in walk.robot.legs))
+    for mode, errs in cmp.quantisation.items():
+        print(f"  {mode:8s} worst / mean{'':16s} " + "  ".join(
+            f"{e.foot_worst_mm:5.3f}/{e.foot_mean_mm:5.3f}" for e in errs))
+    print(f"  wrote {args.output / 'compare.json'}, {args.output / 'compare.png'}")
+    return 0
+
+
+def _cmd_paper_study(args: argparse.Namespace) -> int:
+    from planner.output import write_files
+    from planner.paper_study import study_files, study_report
+    from planner.robot import load_robot
+
+    robot = load_robot(args.robot)
+    print(study_report(robot, args.leg, args.threshold_mm))
+    if args.output is not None:
+        written = write_files(args.output, study_files(robot, args.leg, args.threshold_mm))
+        print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from planner import plots
+    from planner.output import write_files
+
+    plan = _plan(args.spec, args.progress)
+    files = {
+        "joint_angles.png": plots.joint_angles_png(plan),
+        "joint_speed.png": plots.joint_speed_png(plan),
+        "foot_paths.png": plots.foot_paths_png(plan),
+        "stability.png": plots.stability_png(plan),
+    }
+    if args.gif_frames > plan.frames.times_s.shape[0]:
+        raise HexaplanError(f"--gif-frames: got {args.gif_frames}; expected at most the plan's "
+                            f"{plan.frames.times_s.shape[0]} frames")
+    if args.gif_frames > 0:
+        files["walk.gif"] = plots.walk_gif(plan, args.gif_frames)
+    written = write_files(args.output, files)
+    print(f"{plan.walk.spec.name}: wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from planner.bench import run
 
@@ -258,6 +331,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="flash kept free for the player firmware (default 8192)")
     p.add_argument("--progress", action="store_true", help="report each stage on stderr")
     p.set_defaults(handler=_cmd_export)
+
+    p = sub.add_parser("compare", help="CasADi plan vs the paper's geometric IK")
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p.set_defaults(handler=_cmd_compare)
+
+    p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
+    p.add_argument("robot", type=Path, help="robot YAML file")
+    p.add_argument("-o", "--output", type=Path, help="write paper_study.json, workspace.png")
+    p.add_argument("--leg", default="LF", choices=("LF", "LM", "LR", "RF", "RM", "RR"))
+    p.add_argument("--threshold-mm", type=float, default=0.1,
+                   help="a coordinate mismatches above this difference (default 0.1 mm)")
+    p.set_defaults(handler=_cmd_paper_study)
+
+    p = sub.add_parser("plot", help="plot a plan: angles, speeds, feet, stability, GIF")
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p.add_argument("--gif-frames", type=int, default=60,
+                   help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
+    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+    p.set_defaults(handler=_cmd_plot)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan"), default="all")

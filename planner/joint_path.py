@@ -75,13 +75,19 @@ def _with_end(path: FootPath) -> tuple[Array, Array]:
 
 
 def standing_angles(robot: Robot) -> Array:
-    """(18,) the standing pose's joint angles [rad] (geometric IK, nearest zero)."""
+    """(18,) the robot's standing pose [rad] (geometric IK, nearest zero).
+
+    These are the "previous" angles of a walk's first step; a leg whose standing foot is
+    out of its limits gets zero angles moved into its limits.
+    """
     from planner import geometric_ik
 
     out = np.empty(18)
     for i, leg in enumerate(robot.legs):
-        out[3 * i:3 * i + 3] = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg
-                                                  ).angles_rad[0]
+        sol = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg, strict=False)
+        q = sol.angles_rad[0] if sol.ok[0] else np.clip(np.zeros(3), leg.lower_rad,
+                                                       leg.upper_rad)
+        out[3 * i:3 * i + 3] = q
     return out
 
 
