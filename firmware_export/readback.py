@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -42,6 +43,11 @@ def read_export(out_dir: str | Path) -> Decoded:
         data = (folder / "frames.bin").read_bytes()
     except (OSError, json.JSONDecodeError) as err:
         raise HexaplanError(f"{folder}: not a readable hexaplan export ({err})") from err
+    return decode(manifest, data)
+
+
+def decode(manifest: dict[str, Any], data: bytes) -> Decoded:
+    """Decode frame bytes with a manifest's pulse model and calibration."""
     model = manifest["pulse_model"]
     width = manifest["channels"]
     dtype = "<u1" if model["bytes_per_step"] == 1 else "<u2"

@@ -117,6 +117,17 @@ class SwingModel(_Strict):
     profile: Literal["smooth", "cycloid"] = "smooth"
 
 
+class SimulationModel(_Strict):
+    """Pass/fail thresholds of ``hexaplan simulate`` (all optional)."""
+
+    travel_tolerance: Annotated[float, Field(gt=0, le=1)] = 0.10
+    heading_tolerance: Annotated[float, Field(gt=0, le=1)] = 0.10
+    drift_mm: Positive = 20.0
+    min_body_height_mm: Positive = 30.0
+    max_tilt_deg: Annotated[float, Field(gt=0, le=90)] = 20.0
+    max_saturated_s: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.5
+
+
 class GaitModel(_Strict):
     """A gait spec as written in YAML."""
 
@@ -128,6 +139,7 @@ class GaitModel(_Strict):
     cycle: CycleModel
     swing: SwingModel
     require_static_stability: bool = False
+    simulation: SimulationModel = SimulationModel()
 
 
 @dataclass(frozen=True)
@@ -153,6 +165,7 @@ class GaitSpec:
         step_height_mm: swing apex [mm].
         swing_profile: ``smooth`` or ``cycloid``.
         require_static_stability: a negative stability margin is an error.
+        simulation: (name, value) thresholds of the physics check.
     """
 
     name: str
@@ -173,6 +186,7 @@ class GaitSpec:
     step_height_mm: float
     swing_profile: str
     require_static_stability: bool
+    simulation: tuple[tuple[str, float], ...] = ()
 
 
 def _frozen(values: Any) -> npt.NDArray[np.float64]:
@@ -248,7 +262,8 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         pose_rpy_rad=_frozen(np.radians([pose.roll_deg, pose.pitch_deg, pose.yaw_deg])),
         pose_offset_mm=_frozen([pose.x_mm, pose.y_mm, pose.z_mm]),
         stance_xy_mm=stance, step_height_mm=m.swing.step_height_mm,
-        swing_profile=m.swing.profile, require_static_stability=m.require_static_stability)
+        swing_profile=m.swing.profile, require_static_stability=m.require_static_stability,
+        simulation=tuple(sorted(m.simulation.model_dump().items())))
 
 
 def load_gait_spec(path: str | Path) -> GaitSpec:

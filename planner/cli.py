@@ -278,6 +278,51 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from firmware_export.export import build_export
+    from firmware_export.readback import decode
+    from planner.output import write_files
+    from planner.simulate import render_gif, simulate
+
+    plan = _plan(args.spec, args.progress)
+    export = build_export(plan, ("pic18",), args.rounding)
+    decoded = decode(export.manifest, export.files["frames.bin"])
+    order = [decoded.labels.index(j.label) for j in plan.walk.robot.joints]
+    commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
+    report = simulate(plan, commands)
+    d = report.as_dict()
+    p, q = d["planned_travel"], d["simulated_travel"]
+    print(f"{plan.walk.spec.name}: physics check of the exported {args.rounding} frames "
+          f"({commands.shape[0]} frames)")
+    print(f"  travel planned x {p['x_mm']:.1f} y {p['y_mm']:.1f} mm heading "
+          f"{p['heading_deg']:.2f} deg; simulated x {q['x_mm']:.1f} y {q['y_mm']:.1f} mm "
+          f"heading {q['heading_deg']:.2f} deg")
+    print(f"  body height >= {d['min_body_height_mm']:.1f} mm, peak roll "
+          f"{d['peak_roll_deg']:.2f} deg, pitch {d['peak_pitch_deg']:.2f} deg")
+    print("  foot slip per stance [mm]: " + ", ".join(
+        f"{k} {v:.2f}" for k, v in d["slip_per_stance_mm"].items()))
+    worst = max(d["saturated_s"].items(), key=lambda kv: kv[1])
+    peak = max(d["peak_torque_fraction"].items(), key=lambda kv: kv[1])
+    print(f"  longest at torque limit: {worst[0]} {worst[1]:.3f} s; peak torque "
+          f"{peak[1] * 100:.0f} % of stall ({peak[0]})")
+    files = {}
+    if args.output is not None:
+        files["simulation.json"] = (json.dumps(d, indent=2, sort_keys=True) + "\n").encode()
+        if args.render:
+            gif, message = render_gif(plan, commands)
+            print(f"  {message}")
+            if gif is not None:
+                files["simulation.gif"] = gif
+        written = write_files(args.output, files)
+        print("  wrote " + ", ".join(str(w) for w in written))
+    for failure in report.failures:
+        print(f"  FAILED {failure}")
+    print("  passed" if report.ok else f"  {len(report.failures)} checks failed")
+    return 0 if report.ok else 1
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from planner.bench import run
 
@@ -352,6 +397,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
     p.add_argument("--progress", action="store_true", help="report each stage on stderr")
     p.set_defaults(handler=_cmd_plot)
+
+    p = sub.add_parser("simulate", help="physics check of the exported frames in MuJoCo")
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=Path, help="write simulation.json (and the GIF)")
+    p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
+    p.add_argument("--render", action="store_true",
+                   help="also render simulation.gif (needs offscreen OpenGL)")
+    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+    p.set_defaults(handler=_cmd_simulate)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan"), default="all")

@@ -35,6 +35,7 @@ import numpy.typing as npt
 import toppra
 import toppra.algorithm
 import toppra.constraint
+import toppra.interpolator
 
 from planner.errors import TimingError
 from planner.joint_path import JointPath, JointSegment
@@ -125,6 +126,32 @@ def _spline(seg: JointSegment, bc: object) -> toppra.SplineInterpolator:
     return toppra.SplineInterpolator(seg.phase, seg.angles_rad, bc_type=bc)
 
 
+#: Largest path velocity [1/s] (a cycle of 20 ms), far above any servo-feasible one. It
+#: keeps toppra's velocity sets bounded where every joint is at rest (all q' = 0).
+PATH_VELOCITY_CAP = 50.0
+
+
+class _CappedPath(toppra.interpolator.AbstractGeometricPath):
+    """The 18-joint path plus a virtual 19th joint ``s`` whose velocity limit caps ds/dt."""
+
+    def __init__(self, path: toppra.SplineInterpolator) -> None:
+        self._path = path
+
+    def __call__(self, path_positions: Array | float, order: int = 0) -> Array:
+        s = np.atleast_1d(np.asarray(path_positions, dtype=float))
+        q = np.atleast_2d(self._path(s, order))
+        extra = s if order == 0 else (np.ones_like(s) if order == 1 else np.zeros_like(s))
+        return np.column_stack([q, extra])
+
+    @property
+    def dof(self) -> int:
+        return 19
+
+    @property
+    def path_interval(self) -> Array:
+        return np.asarray(self._path.path_interval)
+
+
 def _grid(phase: Array) -> Array:
     """Toppra's grid: the IK samples (the spline's knots)."""
     return np.array(phase, dtype=float)
@@ -132,15 +159,15 @@ def _grid(phase: Array) -> Array:
 
 def _instance(path: toppra.SplineInterpolator, grid: Array, robot: Robot,
               accel_share: float) -> toppra.algorithm.TOPPRA:
-    v = np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE
-    a = np.asarray(robot.max_accel_rad_s2) * accel_share
+    v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
+    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, 1e9)
     constraints = [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
         toppra.constraint.JointAccelerationConstraint(
             np.column_stack([-a, a]),
             discretization_scheme=toppra.constraint.DiscretizationType.Interpolation),
     ]
-    return toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid,
+    return toppra.algorithm.TOPPRA(constraints, _CappedPath(path), gridpoints=grid,
                                    solver_wrapper="seidel",
                                    parametrizer="ParametrizeConstAccel")
 
@@ -214,6 +241,30 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
     cyc = jpath.cycle
     cyc_path = _spline(cyc, "periodic")
     t_uniform, binding = uniform_min_cycle(cyc_path, cyc.phase, robot)
+    v0 = cyc_path(np.array([0.0]), 1)[0]
+    rest = np.zeros(18)
+
+    def setup(seg: JointSegment, v_from: Array, v_to: Array
+              ) -> tuple[toppra.SplineInterpolator, Array, toppra.algorithm.TOPPRA]:
+        path = _spline(seg, ((1, v_from), (1, v_to)))
+        grid = _grid(seg.phase)
+        return path, grid, _instance(path, grid, robot, accel_share)
+
+    start_setup = None if jpath.start is None else setup(jpath.start, rest, v0)
+    stop_setup = None if jpath.stop is None else setup(jpath.stop, v0, rest)
+    # The seam velocity the transitions can reach from rest and stop from.
+    cap = math.inf
+    # (Probed on their own toppra instances: one instance is not reused across queries.)
+    if start_setup is not None:
+        path, grid, _ = start_setup
+        reach = _instance(path, grid, robot, accel_share).compute_reachable_sets(0.0, 0.0)
+        if not np.isnan(reach).any():
+            cap = min(cap, math.sqrt(max(reach[-1, 1], 0.0)))
+    if stop_setup is not None:
+        path, grid, _ = stop_setup
+        ctrl = _instance(path, grid, robot, accel_share).compute_controllable_sets(0.0, 0.0)
+        if not np.isnan(ctrl).any():
+            cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
     if cycle_time_s is None:
         report("timing: time-optimal periodic cycle (toppra)")
         grid = _grid(cyc.phase)
@@ -221,7 +272,7 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
         k_free = inst.compute_controllable_sets(0.0, 1e6)
         if np.isnan(k_free).any():
             raise TimingError("cycle: toppra could not compute the controllable sets")
-        x = math.sqrt(max(k_free[0, 1], 0.0))
+        x = min(math.sqrt(max(k_free[0, 1], 0.0)), 0.98 * cap)
         for _ in range(_PERIODIC_ITERATIONS):
             k_set = inst.compute_controllable_sets(x, x)
             if np.isnan(k_set).any():
@@ -276,20 +327,25 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
         optimal = cycle_time_s
         mode = "fixed"
     seam = float(cycle.sd[0])
-    v0 = cyc_path(np.array([0.0]), 1)[0]
-    rest = np.zeros(18)
+    if seam > cap * (1 + 1e-9):
+        raise TimingError(
+            f"cycle.time_s: got {cycle_time_s:g} s; the start/stop transitions cannot reach "
+            f"or leave its path velocity {seam:.4g} 1/s (at most {cap:.4g} 1/s): expected a "
+            f"cycle of at least {1.0 / cap:.4f} s")
 
-    def transition(seg: JointSegment, v_from: Array, v_to: Array, sd_from: float,
-                   sd_to: float) -> SegmentTiming:
+    def transition(seg: JointSegment, setup_: tuple[toppra.SplineInterpolator, Array,
+                                                    toppra.algorithm.TOPPRA],
+                   sd_from: float, sd_to: float) -> SegmentTiming:
         report(f"timing: {seg.segment} transition (toppra)")
-        path = _spline(seg, ((1, v_from), (1, v_to)))
-        grid = _grid(seg.phase)
+        path, grid, inst = setup_
         bound = 20.0 * (seg.phase[-1] - seg.phase[0]) * max(t_uniform, period) + 5.0
-        inst = _instance(path, grid, robot, accel_share)
         return _profile(seg.segment, inst, path, grid, sd_from, sd_to, bound)
 
-    start = None if jpath.start is None else transition(jpath.start, rest, v0, 0.0, seam)
-    stop = None if jpath.stop is None else transition(jpath.stop, v0, rest, seam, 0.0)
+    start = stop = None
+    if jpath.start is not None and start_setup is not None:
+        start = transition(jpath.start, start_setup, 0.0, seam)
+    if jpath.stop is not None and stop_setup is not None:
+        stop = transition(jpath.stop, stop_setup, seam, 0.0)
     return Timing(mode, cycle, start, stop, frames, period, optimal, t_uniform, binding)
 
 

@@ -1,0 +1,306 @@
+"""Physics check in MuJoCo: play the exported, quantised frames and measure the walk.
+
+The only module that imports ``mujoco`` (the optional ``hexaplan[sim]`` extra). The
+commands are the frames decoded from the exported steps, one per frame period, held
+between frames as a servo holds its last pulse; the robot first settles on the first
+frame's pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from gaits.errors import HexaplanError
+from planner.mjcf import SimSettings, mjcf
+from planner.plan import Plan
+
+Array = npt.NDArray[np.float64]
+
+
+class SimulationUnavailable(HexaplanError):
+    """MuJoCo is not installed."""
+
+
+def _mujoco() -> Any:
+    import os
+
+    # MuJoCo picks its OpenGL backend when imported: offscreen EGL unless the user chose.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+    try:
+        import mujoco
+    except ImportError as err:
+        raise SimulationUnavailable(
+            "the physics check needs MuJoCo: pip install 'hexaplan[sim]'") from err
+    except RuntimeError as err:  # e.g. an unknown MUJOCO_GL value
+        raise SimulationUnavailable(f"MuJoCo could not start: {err}") from err
+    return mujoco
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Pass/fail limits of the physics check.
+
+    Attributes:
+        travel_tolerance: allowed |simulated - planned| travel as a fraction of planned.
+        heading_tolerance: the same for the heading change (turns).
+        drift_mm: allowed travel when the plan moves less than 20 mm (turn on the spot).
+        min_body_height_mm: the body below this height above the floor is a fall.
+        max_tilt_deg: largest roll or pitch.
+        max_saturated_s: longest total time any actuator may sit at its torque limit.
+    """
+
+    travel_tolerance: float = 0.10
+    heading_tolerance: float = 0.10
+    drift_mm: float = 20.0
+    min_body_height_mm: float = 30.0
+    max_tilt_deg: float = 20.0
+    max_saturated_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class SimReport:
+    """What the simulated walk did.
+
+    Attributes:
+        planned: (x_mm, y_mm, heading_deg) travel of the plan.
+        simulated: the same measured in the simulation.
+        min_body_height_mm: lowest body height during playback.
+        peak_roll_deg, peak_pitch_deg: largest |roll| and |pitch|.
+        slip_mm: leg -> mean horizontal foot travel per stance while loaded [mm].
+        saturated_s: actuator -> time at its torque limit [s].
+        peak_torque_fraction: actuator -> peak |torque| / stall torque.
+        failures: the checks that failed (empty: the gait passes).
+    """
+
+    planned: tuple[float, float, float]
+    simulated: tuple[float, float, float]
+    min_body_height_mm: float
+    peak_roll_deg: float
+    peak_pitch_deg: float
+    slip_mm: dict[str, float]
+    saturated_s: dict[str, float]
+    peak_torque_fraction: dict[str, float]
+    failures: tuple[str, ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        """Every check passed."""
+        return not self.failures
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for ``simulation.json``."""
+        r = 6
+        return {
+            "planned_travel": _travel(self.planned),
+            "simulated_travel": _travel(self.simulated),
+            "min_body_height_mm": round(self.min_body_height_mm, r),
+            "peak_roll_deg": round(self.peak_roll_deg, r),
+            "peak_pitch_deg": round(self.peak_pitch_deg, r),
+            "slip_per_stance_mm": {k: round(v, r) for k, v in self.slip_mm.items()},
+            "saturated_s": {k: round(v, r) for k, v in self.saturated_s.items()},
+            "peak_torque_fraction": {k: round(v, r) for k, v in self.peak_torque_fraction.items()},
+            "failures": list(self.failures),
+            "passed": self.ok,
+        }
+
+
+def _travel(t: tuple[float, float, float]) -> dict[str, float]:
+    return {"x_mm": round(float(t[0]), 6), "y_mm": round(float(t[1]), 6),
+            "heading_deg": round(float(t[2]), 6)}
+
+
+def _yaw_roll_pitch(quat: Array) -> tuple[float, float, float]:
+    w, x, y, z = quat
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    return yaw, roll, pitch
+
+
+def planned_travel(plan: Plan) -> tuple[float, float, float]:
+    """(x_mm, y_mm, heading_deg) the plan moves the body from its first to its last frame."""
+    pose = plan.walk.feet.body_pose(plan.frames.phase[[0, -1]])
+    d = pose[1] - pose[0]
+    c, s = math.cos(pose[0, 2]), math.sin(pose[0, 2])
+    return (c * d[0] + s * d[1], -s * d[0] + c * d[1], math.degrees(d[2]))
+
+
+def thresholds_of(plan: Plan) -> Thresholds:
+    """The spec's thresholds (defaults where it gives none)."""
+    return Thresholds(**dict(plan.walk.spec.simulation))
+
+
+FrameHook = Callable[[Any, Any, int], None]
+
+
+def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | None = None,
+             settings: SimSettings | None = None, settle_s: float = 1.0,
+             on_frame: FrameHook | None = None) -> SimReport:
+    """Play (n, 18) joint commands [rad], one per frame period, and check the walk.
+
+    Args:
+        plan: the plan the commands came from (robot, frame period, planned travel).
+        commands_rad: (n, 18) commands decoded from the exported steps.
+        thresholds: pass/fail limits.
+        settings: physics settings.
+        settle_s: time on the first command before playback [s].
+        on_frame: called as ``on_frame(model, data, k)`` after each frame ``k``.
+    """
+    mujoco = _mujoco()
+    limits = thresholds or thresholds_of(plan)
+    robot = plan.walk.robot
+    cmd = np.asarray(commands_rad, dtype=float)
+    height = plan.walk.feet.geometry.height_mm
+    model = mujoco.MjModel.from_xml_string(mjcf(robot, settings or SimSettings(), height + 5.0))
+    data = mujoco.MjData(model)
+    data.qpos[7:] = cmd[0]
+    data.ctrl[:] = cmd[0]
+    mujoco.mj_forward(model, data)
+    dt = model.opt.timestep
+    per_frame = max(1, round(plan.frames.period_s / dt))
+    for _ in range(round(settle_s / dt)):
+        mujoco.mj_step(model, data)
+    start_pos = data.qpos[:3].copy()
+    start_yaw = _yaw_roll_pitch(data.qpos[3:7])[0]
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg.name}_foot")
+            for leg in robot.legs]
+    sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{leg.name}_foot")
+             for leg in robot.legs]
+    stall = np.array([j.servo.stall_torque_nm for j in robot.joints])
+    saturated = np.zeros(18)
+    peak_torque = np.zeros(18)
+    slip = np.zeros(6)
+    stances = np.zeros(6, dtype=int)
+    was_loaded = np.zeros(6, dtype=bool)
+    last_xy = np.array([data.site_xpos[s][:2] for s in sites])
+    min_height, peak_roll, peak_pitch = math.inf, 0.0, 0.0
+    force = np.zeros(6)
+    for k in range(cmd.shape[0]):
+        data.ctrl[:] = cmd[k]
+        for _ in range(per_frame):
+            mujoco.mj_step(model, data)
+            tau = np.abs(data.actuator_force)
+            peak_torque = np.maximum(peak_torque, tau)
+            saturated += (tau >= 0.999 * stall) * dt
+            loaded = np.zeros(6, dtype=bool)
+            for c in range(data.ncon):
+                con = data.contact[c]
+                pair = {con.geom1, con.geom2}
+                if floor in pair:
+                    for i, g in enumerate(feet):
+                        if g in pair:
+                            mujoco.mj_contactForce(model, data, c, force)
+                            loaded[i] |= force[0] > 0.5
+            xy = np.array([data.site_xpos[s][:2] for s in sites])
+            slip += np.where(loaded & was_loaded, np.linalg.norm(xy - last_xy, axis=1), 0.0)
+            stances += loaded & ~was_loaded
+            was_loaded, last_xy = loaded, xy
+            yaw, roll, pitch = _yaw_roll_pitch(data.qpos[3:7])
+            min_height = min(min_height, float(data.qpos[2]))
+            peak_roll = max(peak_roll, abs(roll))
+            peak_pitch = max(peak_pitch, abs(pitch))
+        if on_frame is not None:
+            on_frame(model, data, k)
+    yaw_end = _yaw_roll_pitch(data.qpos[3:7])[0]
+    d = data.qpos[:3] - start_pos
+    cy, sy = math.cos(start_yaw), math.sin(start_yaw)
+    turn = math.atan2(math.sin(yaw_end - start_yaw), math.cos(yaw_end - start_yaw))
+    sim = (float(cy * d[0] + sy * d[1]) * 1000, float(-sy * d[0] + cy * d[1]) * 1000,
+           math.degrees(turn))
+    planned = planned_travel(plan)
+    failures = []
+    dist_plan = math.hypot(planned[0], planned[1])
+    dist_err = math.hypot(sim[0] - planned[0], sim[1] - planned[1])
+    if dist_plan >= limits.drift_mm:
+        if dist_err > limits.travel_tolerance * dist_plan:
+            failures.append(f"travel: simulated ({sim[0]:.1f}, {sim[1]:.1f}) mm vs planned "
+                            f"({planned[0]:.1f}, {planned[1]:.1f}) mm, off by {dist_err:.1f} mm; "
+                            f"expected within {limits.travel_tolerance * 100:g} %")
+    elif math.hypot(sim[0], sim[1]) > limits.drift_mm:
+        failures.append(f"drift: {math.hypot(sim[0], sim[1]):.1f} mm; expected under "
+                        f"{limits.drift_mm:g} mm")
+    if abs(planned[2]) >= 1.0 and abs(sim[2] - planned[2]) > limits.heading_tolerance * \
+            abs(planned[2]):
+        failures.append(f"heading: simulated {sim[2]:.2f} deg vs planned {planned[2]:.2f} deg; "
+                        f"expected within {limits.heading_tolerance * 100:g} %")
+    if min_height * 1000 < limits.min_body_height_mm:
+        failures.append(f"fall: body height {min_height * 1000:.1f} mm; expected above "
+                        f"{limits.min_body_height_mm:g} mm")
+    tilt = math.degrees(max(peak_roll, peak_pitch))
+    if tilt > limits.max_tilt_deg:
+        failures.append(f"tilt: {tilt:.1f} deg; expected at most {limits.max_tilt_deg:g}")
+    worst = int(np.argmax(saturated))
+    if saturated[worst] > limits.max_saturated_s:
+        failures.append(f"torque: {robot.joints[worst].label} at its torque limit for "
+                        f"{saturated[worst]:.2f} s; expected at most "
+                        f"{limits.max_saturated_s:g} s")
+    labels = [j.label for j in robot.joints]
+    return SimReport(
+        planned=planned, simulated=sim, min_body_height_mm=min_height * 1000,
+        peak_roll_deg=math.degrees(peak_roll), peak_pitch_deg=math.degrees(peak_pitch),
+        slip_mm={leg.name: float(slip[i] * 1000 / max(stances[i], 1))
+                 for i, leg in enumerate(robot.legs)},
+        saturated_s={lab: float(v) for lab, v in zip(labels, saturated, strict=True)},
+        peak_torque_fraction={lab: float(v) for lab, v in
+                              zip(labels, peak_torque / stall, strict=True)},
+        failures=tuple(failures))
+
+
+def _renderer_or_reason(mujoco: Any, model: Any, size: tuple[int, int]) -> tuple[Any, str]:
+    try:
+        return mujoco.Renderer(model, size[0], size[1]), ""
+    except Exception as err:  # noqa: BLE001 - any GL failure means "no rendering here"
+        first = str(err).splitlines()[0] if str(err) else "failed"
+        return None, (f"rendering skipped: no offscreen OpenGL ({type(err).__name__}: {first});"
+                      " set MUJOCO_GL to egl or osmesa and install PyOpenGL and Mesa")
+
+
+def render_gif(plan: Plan, commands_rad: npt.ArrayLike, every: int = 5,
+               size: tuple[int, int] = (320, 480)) -> tuple[bytes | None, str]:
+    """Render the simulated walk to a GIF, one image every ``every`` frames.
+
+    Needs an offscreen OpenGL (``MUJOCO_GL=egl``, the default here, or ``osmesa``) and
+    PyOpenGL. Returns (GIF bytes, message); the bytes are None, and the message says why,
+    when rendering is not available.
+    """
+    import io
+
+    from PIL import Image
+
+    mujoco = _mujoco()
+    probe = mujoco.MjModel.from_xml_string(mjcf(plan.walk.robot))
+    renderer, reason = _renderer_or_reason(mujoco, probe, size)
+    if renderer is None:
+        return None, reason
+    renderer.close()
+    images: list[Image.Image] = []
+    state: dict[str, Any] = {}
+    camera = mujoco.MjvCamera()
+    camera.distance, camera.elevation, camera.azimuth = 0.9, -25.0, 135.0
+
+    def grab(model: Any, data: Any, k: int) -> None:
+        if k % every:
+            return
+        if "renderer" not in state:
+            state["renderer"] = mujoco.Renderer(model, size[0], size[1])
+        camera.lookat[:] = data.qpos[:3]
+        state["renderer"].update_scene(data, camera=camera)
+        images.append(Image.fromarray(state["renderer"].render()))
+
+    try:
+        simulate(plan, commands_rad, on_frame=grab)
+    finally:
+        if "renderer" in state:
+            state["renderer"].close()
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                   duration=round(1000 * plan.frames.period_s * every), loop=0)
+    return buf.getvalue(), f"rendered {len(images)} images, one every {every} frames"
