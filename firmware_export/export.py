@@ -100,11 +100,9 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
                          speed_tolerance_deg_s=step_deg / period,
                          accel_tolerance_deg_s2=2 * step_deg / period**2)
     if not check.ok:
-        v = check.violations[0]
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
-            f"limits beyond the quantisation allowance, first: {v.leg} {v.joint} frame "
-            f"{v.frame} {v.quantity} {v.value:.3f} {v.unit} (limit {v.limit:.3f})")
+            f"limits beyond the quantisation allowance, first: {check.first()}")
     table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end)
     budget = pic18.FLASH_BYTES - flash_reserve_bytes
     used = pic18.flash_bytes(table)

@@ -1,11 +1,12 @@
 """Leg IK solved per step with CasADi: the solution nearest the previous step's angles.
 
 Each step solves ``min |q - q_prev|^2  s.t.  fk(q) = p,  lower <= q <= upper`` for one
-leg. The fast path is a projected, damped Newton iteration on ``fk(q) = p`` started at
-``q_prev`` (its fixed point is the root nearest the previous step on the same branch),
-unrolled in SX and chained over a sequence with ``mapaccum``; it is built once per process
-and reused. Every answer is verified in numpy (forward-kinematics residual and limits);
-frames that fail go to the exact problem above, solved with IPOPT. A target no solution
+leg. The fast path is a damped Newton iteration on ``fk(q) = p`` started at ``q_prev``
+(it converges to the root nearest the previous step, on the same branch), unrolled in SX
+and chained over a sequence with ``mapaccum``; it is built once per process and reused,
+and compiled to a shared library cached on disk when a C compiler works. Every answer is
+verified in numpy (forward-kinematics residual and limits); frames that fail go to the
+exact problem above, solved with IPOPT from several starts. A target no solution
 reaches raises :class:`~planner.errors.UnreachableTargetError`, or, when the caller asks
 for it, gets the nearest reachable pose and is listed.
 
@@ -15,7 +16,13 @@ This module is the only one that imports CasADi.
 from __future__ import annotations
 
 import functools
+import hashlib
+import logging
+import os
+import subprocess
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -28,6 +35,7 @@ from planner.kinematics import fk_leg, foot_terms
 from planner.robot import Leg
 
 Array = npt.NDArray[np.float64]
+logger = logging.getLogger(__name__)
 
 #: Largest foot error accepted as "on the target" [mm].
 RESIDUAL_TOL_MM = 1e-6
@@ -86,16 +94,56 @@ def _newton(iterations: int) -> ca.Function:
     return ca.Function(f"ik_step_{iterations}", [q, p, prm], [qk])
 
 
+def _cache_dir() -> Path:
+    root = os.environ.get("HEXAPLAN_CACHE_DIR")
+    base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME",
+                                                       Path.home() / ".cache")) / "hexaplan"
+    return base / f"casadi-{ca.CasadiMeta.version()}"
+
+
+def _native(fn: ca.Function) -> ca.Function:
+    """``fn`` compiled to a shared library (cached on disk by its C code), or ``fn`` itself.
+
+    CasADi's virtual machine is kept when ``HEXAPLAN_NATIVE=0`` or when no C compiler
+    works; the compiled function computes the same numbers, about 2.5x faster.
+    """
+    if os.environ.get("HEXAPLAN_NATIVE", "1") == "0":
+        return fn
+    try:
+        gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+        gen.add(fn)
+        source = gen.dump()
+        key = hashlib.sha256(source.encode()).hexdigest()[:16]
+        folder = _cache_dir()
+        lib = folder / f"{fn.name()}_{key}.so"
+        if not lib.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=folder) as tmp:
+                c_file = Path(tmp) / f"{fn.name()}.c"
+                c_file.write_text(source)
+                built = Path(tmp) / lib.name
+                subprocess.run([os.environ.get("CC", "cc"), "-O2", "-shared", "-fPIC", "-o",
+                                str(built), str(c_file)], check=True, capture_output=True,
+                               timeout=120)
+                os.replace(built, lib)
+        return ca.external(fn.name(), str(lib))
+    except (OSError, subprocess.SubprocessError, RuntimeError) as err:
+        logger.info("CasADi IK runs in CasADi's virtual machine (%s)", err)
+        return fn
+
+
 @functools.cache
 def _chained(iterations: int, chunk: int) -> ca.Function:
     """``chunk`` IK steps chained: each starts from the previous step's answer."""
-    return _newton(iterations).mapaccum(f"ik_seq_{iterations}_{chunk}", chunk)
+    return _native(_newton(iterations).mapaccum(f"ik_seq_{iterations}_{chunk}", chunk))
 
 
 @functools.cache
 def _mapped(iterations: int, chunk: int) -> ca.Function:
-    """``chunk`` independent IK steps, all from the same previous angles."""
-    return _newton(iterations).map(chunk, "serial")
+    """``chunk`` independent IK steps, each from its own start."""
+    mapped = _newton(iterations).map(chunk, "serial")
+    args = mapped.mx_in()
+    return _native(ca.Function(f"ik_map_{iterations}_{chunk}", args, mapped.call(args)))
 
 
 @functools.cache

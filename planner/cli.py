@@ -330,6 +330,25 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _spec_command(sub: argparse._SubParsersAction[argparse.ArgumentParser], name: str,
+                  help_text: str, handler: Handler, output: str | None,
+                  progress: bool = True) -> argparse.ArgumentParser:
+    """A subcommand taking a gait spec, an output folder and ``--progress``.
+
+    ``output`` None makes ``-o`` required; a string makes it optional, with that help.
+    """
+    p = sub.add_parser(name, help=help_text)
+    p.add_argument("spec", type=Path, help="gait spec YAML")
+    if output is None:
+        p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    else:
+        p.add_argument("-o", "--output", type=Path, help=output)
+    if progress:
+        p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+    p.set_defaults(handler=handler)
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="hexaplan", description=__doc__)
@@ -350,11 +369,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", type=Path, help="gait spec YAML")
     p.set_defaults(handler=_cmd_validate)
 
-    p = sub.add_parser("plan", help="plan a gait: IK, timing, checks -> trajectory.csv")
-    p.add_argument("spec", type=Path, help="gait spec YAML")
-    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
-    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
-    p.set_defaults(handler=_cmd_plan)
+    _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv", _cmd_plan,
+                  None)
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
     p.add_argument("frames", type=Path, help="trajectory.csv or a CSV of deg, us or steps")
@@ -365,22 +381,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frames the firmware loops (checks the seam too)")
     p.set_defaults(handler=_cmd_check)
 
-    p = sub.add_parser("export", help="plan a gait and export firmware frame arrays")
-    p.add_argument("spec", type=Path, help="gait spec YAML")
-    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
+                      _cmd_export, None)
     p.add_argument("--target", action="append",
                    choices=("pic18", "pca9685", "arduino", "ssc32", "maestro"),
                    help="output format (repeatable; default pic18)")
     p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
     p.add_argument("--flash-reserve-bytes", type=int, default=8192,
                    help="flash kept free for the player firmware (default 8192)")
-    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
-    p.set_defaults(handler=_cmd_export)
 
-    p = sub.add_parser("compare", help="CasADi plan vs the paper's geometric IK")
-    p.add_argument("spec", type=Path, help="gait spec YAML")
-    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
-    p.set_defaults(handler=_cmd_compare)
+    _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", _cmd_compare,
+                  None, progress=False)
 
     p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
     p.add_argument("robot", type=Path, help="robot YAML file")
@@ -390,22 +401,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a coordinate mismatches above this difference (default 0.1 mm)")
     p.set_defaults(handler=_cmd_paper_study)
 
-    p = sub.add_parser("plot", help="plot a plan: angles, speeds, feet, stability, GIF")
-    p.add_argument("spec", type=Path, help="gait spec YAML")
-    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
+                      _cmd_plot, None)
     p.add_argument("--gif-frames", type=int, default=60,
                    help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
-    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
-    p.set_defaults(handler=_cmd_plot)
 
-    p = sub.add_parser("simulate", help="physics check of the exported frames in MuJoCo")
-    p.add_argument("spec", type=Path, help="gait spec YAML")
-    p.add_argument("-o", "--output", type=Path, help="write simulation.json (and the GIF)")
+    p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
+                      _cmd_simulate, "write simulation.json (and the GIF)")
     p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
     p.add_argument("--render", action="store_true",
                    help="also render simulation.gif (needs offscreen OpenGL)")
-    p.add_argument("--progress", action="store_true", help="report each stage on stderr")
-    p.set_defaults(handler=_cmd_simulate)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan"), default="all")

@@ -124,9 +124,7 @@ def plan_walk(walk: Walk, progress: Progress | None = None) -> Plan:
             break
         share *= 0.85
     if not check.ok:
-        first = check.violations[0]
         raise ServoLimitError(
-            f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: leg "
-            f"{first.leg} {first.joint} frame {first.frame} {first.quantity} {first.value:.3f} "
-            f"{first.unit} (limit {first.limit:.3f}); run hexaplan check for the table")
+            f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: "
+            f"{check.first()}; run hexaplan check for the table")
     return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames))

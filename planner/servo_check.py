@@ -71,6 +71,14 @@ class CheckReport:
         """No violation."""
         return not self.violations
 
+    def first(self) -> str:
+        """One line on the first violation (empty when there is none)."""
+        if not self.violations:
+            return ""
+        v = self.violations[0]
+        return (f"leg {v.leg} {v.joint} frame {v.frame} {v.quantity} {v.value:.3f} {v.unit} "
+                f"(limit {v.limit:.3f})")
+
     def table(self, limit: int = 50) -> str:
         """The violations as a text table (at most ``limit`` rows)."""
         rows = [f"{'leg':4s} {'joint':6s} {'frame':>6s} {'quantity':13s} {'value':>12s} "

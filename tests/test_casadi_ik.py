@@ -76,3 +76,18 @@ def test_nearest_option_lists_deviations_and_stays_in_limits(paper_robot):
     assert np.all(res.angles_rad >= leg.lower_rad - 1e-9)
     assert np.all(res.angles_rad <= leg.upper_rad + 1e-9)
     assert res.residual_mm[2] <= 1e-6
+
+
+def test_compiled_and_virtual_machine_agree(paper_robot):
+    """The compiled IK (when a C compiler works) computes what CasADi's VM computes."""
+    leg = paper_robot.leg("LM")
+    prm = casadi_ik._params(leg)
+    s = np.linspace(0, 1, 16)
+    t = np.stack([145 + 20 * np.cos(2 * np.pi * s), 30 * np.sin(2 * np.pi * s),
+                  -90 + 0 * s], axis=1)
+    tiles = np.tile(prm[:, None], (1, 16))
+    vm = casadi_ik._newton(casadi_ik.ITERATIONS).mapaccum("vm_check", 16)
+    native = casadi_ik._chained(casadi_ik.ITERATIONS, 16)
+    a = np.asarray(vm(np.zeros(3), t.T, tiles))
+    b = np.asarray(native(np.zeros(3), t.T, tiles))
+    np.testing.assert_allclose(a, b, atol=1e-15)
