@@ -28,7 +28,8 @@ class SpeedProfile:
     up: tuple[float, float] | None = None
     down: tuple[float, float] | None = None
 
-    def _parts(self, s: Array) -> tuple[Array, Array, Array]:
+    def parts(self, s: Array) -> tuple[Array, Array, Array]:
+        """(sigma, d sigma / ds, Sigma) at phases ``s`` (n,), each (n,)."""
         s = np.asarray(s, dtype=float)
         sigma = np.ones_like(s)
         dsigma = np.zeros_like(s)
@@ -59,15 +60,15 @@ class SpeedProfile:
 
     def sigma(self, s: npt.ArrayLike) -> Array:
         """Speed factor (n,) at phases ``s``."""
-        return self._parts(np.asarray(s, dtype=float))[0]
+        return self.parts(np.asarray(s, dtype=float))[0]
 
     def dsigma(self, s: npt.ArrayLike) -> Array:
         """Derivative of the speed factor, d sigma / ds (n,)."""
-        return self._parts(np.asarray(s, dtype=float))[1]
+        return self.parts(np.asarray(s, dtype=float))[1]
 
     def walked(self, s: npt.ArrayLike) -> Array:
         """Sigma(s) (n,): cycles walked since the start of the profile's frame."""
-        return self._parts(np.asarray(s, dtype=float))[2]
+        return self.parts(np.asarray(s, dtype=float))[2]
 
     def walked_steady(self, s: npt.ArrayLike) -> Array:
         """Sigma extended linearly from the steady part (anchors of steady stances)."""

@@ -198,26 +198,35 @@ class _Schedule:
                     anchors.append(float(speed.walked_steady(np.array([(a + b) / 2]))[0]))
                 else:
                     anchors.append(float(speed.walked(np.array([(a + b) / 2]))[0]))
+            # Lift-off and touch-down states of every swing, computed in one call.
+            ends = self._stance_states(
+                i, np.array([anchors[j] for j in range(len(swings))]
+                            + [anchors[j + 1] for j in range(len(swings))]),
+                np.array([sw[0] for sw in swings] + [sw[1] for sw in swings]))
+            m = len(swings)
             pieces: list[_Stance | _Swing] = []
             for j, (a, b) in enumerate(stances):
                 pieces.append(_Stance(a, b, anchors[j]))
-                if j < len(swings):
-                    s0, s1 = swings[j]
-                    pieces.append(_Swing(s0, s1, SwingEnds(
-                        *self._stance_state(i, anchors[j], s0),
-                        *self._stance_state(i, anchors[j + 1], s1))))
+                if j < m:
+                    p, v, acc = ends
+                    pieces.append(_Swing(swings[j][0], swings[j][1], SwingEnds(
+                        p[j], v[j], acc[j], p[m + j], v[m + j], acc[m + j])))
             self.pieces.append(pieces)
 
-    def _stance_state(self, i: int, anchor: float, s: float) -> tuple[Array, Array, Array]:
-        """Position, d/ds and d2/ds2 (each (2,)) of leg i's stance foot at phase s."""
+    def _stance_states(self, i: int, anchors: Array, s: Array) -> tuple[Array, Array, Array]:
+        """Position, d/ds and d2/ds2 (each (m, 2)) of leg i's stance foot.
+
+        For stances with anchors (m,), at phases s (m,).
+        """
         xi = self.geom.twist_per_cycle
-        sv = np.array([s])
-        p = exp_se2(anchor - self.speed.walked(sv), xi, self.geom.stance_xy_mm[i])[0]
-        f = twist_field(xi, p)[0]
-        sigma = float(self.speed.sigma(sv)[0])
-        dsigma = float(self.speed.dsigma(sv)[0])
-        wf = xi[2] * np.array([-f[1], f[0]])
-        return p, -sigma * f, -dsigma * f + sigma**2 * wf
+        if s.shape[0] == 0:
+            empty = np.zeros((0, 2))
+            return empty, empty, empty
+        sigma, dsigma, walked = self.speed.parts(s)
+        p = exp_se2(anchors - walked, xi, self.geom.stance_xy_mm[i])
+        f = twist_field(xi, p)
+        wf = xi[2] * np.column_stack([-f[:, 1], f[:, 0]])
+        return p, -sigma[:, None] * f, -dsigma[:, None] * f + (sigma**2)[:, None] * wf
 
     def walking_feet(self, s: Array) -> tuple[Array, npt.NDArray[np.bool_]]:
         """Feet (n, 6, 3) in the walking frame [mm] and contact (n, 6) at phases s (n,)."""

@@ -138,7 +138,7 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle)
             return plan_walk(Walk(spec, robot, feet))
 
-        t, plan = _best(run, 3)
+        t, plan = _best(run, 5)
         walk_s = float(plan.frames.times_s[-1])
         base = base or t
         lines.append(f"  {n:4d} cycles: {t * 1000:8.1f} ms for a {walk_s:7.2f} s walk "

@@ -26,6 +26,7 @@ toppra only at grid points) get a margin; every frame is then verified independe
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -157,16 +158,27 @@ def _grid(phase: Array) -> Array:
     return np.array(phase, dtype=float)
 
 
-def _instance(path: toppra.SplineInterpolator, grid: Array, robot: Robot,
-              accel_share: float) -> toppra.algorithm.TOPPRA:
-    v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
-    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, 1e9)
-    constraints = [
+@functools.cache
+def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[object]:
+    """The toppra velocity and acceleration constraints of a set of limits, built once.
+
+    (Their constructors are slow enough to matter when a plan makes five instances.)
+    """
+    v = np.array(v_max)
+    a = np.array(a_max)
+    return [
         toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
         toppra.constraint.JointAccelerationConstraint(
             np.column_stack([-a, a]),
             discretization_scheme=toppra.constraint.DiscretizationType.Interpolation),
     ]
+
+
+def _instance(path: toppra.SplineInterpolator, grid: Array, robot: Robot,
+              accel_share: float) -> toppra.algorithm.TOPPRA:
+    v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
+    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, 1e9)
+    constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
     return toppra.algorithm.TOPPRA(constraints, _CappedPath(path), gridpoints=grid,
                                    solver_wrapper="seidel",
                                    parametrizer="ParametrizeConstAccel")
