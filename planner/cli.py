@@ -166,10 +166,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     frames = read_frames_csv(args.frames, robot, args.units)
     loop = tuple(args.loop) if args.loop else None
-    report = check_frames(frames.angles_rad, robot, loop=loop, pulses_us=frames.pulses_us)
+    allowance = {}
+    if args.allow_quantisation:
+        step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
+        period = robot.frame_period_s
+        allowance = {"speed_tolerance_deg_s": step_deg / period,
+                     "accel_tolerance_deg_s2": 2 * step_deg / period**2}
+    report = check_frames(frames.angles_rad, robot, loop=loop, pulses_us=frames.pulses_us,
+                          **allowance)
     if report.ok:
+        extra = " (with the quantisation allowance)" if args.allow_quantisation else ""
         print(f"{args.frames}: {report.frames} frames ({frames.unit}) within every servo's "
-              f"speed, acceleration, joint and pulse limits; peak speed "
+              f"speed, acceleration, joint and pulse limits{extra}; peak speed "
               f"{report.peak_speed_ratio.max() * 100:.1f} %, peak acceleration "
               f"{report.peak_accel_ratio.max() * 100:.1f} % of the limits")
         return 0
@@ -379,6 +387,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="unit of a header-less CSV (default deg), or pick header columns")
     p.add_argument("--loop", nargs=2, type=int, metavar=("FIRST", "LAST"),
                    help="frames the firmware loops (checks the seam too)")
+    p.add_argument("--allow-quantisation", action="store_true",
+                   help="allow 1 step per frame of speed and 2 steps per frame^2 of "
+                        "acceleration beyond the limits, for integer-step data (as export)")
     p.set_defaults(handler=_cmd_check)
 
     p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",

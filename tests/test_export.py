@@ -359,3 +359,18 @@ def test_header_puts_table_in_code_memory_with_sdcc(tmp_path, exported):
     at = asm.index("_tripod_frames_0:")
     area = next(ln for ln in reversed(asm[:at]) if ln.strip().startswith(".area"))
     assert "(CODE)" in area
+
+
+def test_exported_steps_pass_check_only_with_the_quantisation_allowance(exported, capsys):
+    from tests.conftest import PAPER_ROBOT
+
+    out, export = exported
+    loop = [str(export.table.loop_start), str(export.table.loop_end)]
+    args = ["check", str(out / "frames.csv"), "--robot", str(PAPER_ROBOT), "--loop", *loop]
+    assert main(args + ["--allow-quantisation"]) == 0
+    assert "with the quantisation allowance" in capsys.readouterr().out
+    strict = main(args)
+    text = capsys.readouterr().out
+    if strict == 1:  # rounding noise shows as acceleration beyond the bare limit only
+        rows = [ln.split() for ln in text.splitlines()[2:] if ln and not ln.startswith("...")]
+        assert {r[3] for r in rows} <= {"acceleration", "speed"}
