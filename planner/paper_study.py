@@ -173,30 +173,31 @@ def study_data(robot: Robot, leg_name: str = "LF", threshold_mm: float = 0.1) ->
 
 def study_report(robot: Robot, leg_name: str = "LF", threshold_mm: float = 0.1) -> str:
     """The study as text."""
-    d = study_data(robot, leg_name, threshold_mm)
-    eq = d["equations"]
-    assert isinstance(eq, dict)
+    leg = robot.leg(leg_name)
+    step = leg.joints[0].servo.rad_per_step
+    eq11 = ", ".join(f"{y * math.tan(step):.3f} (y={y:g})" for y in PAPER_Y_MM)
+    zero = [round(math.degrees(j.zero_rad), 9) for j in leg.joints]
     lines = [
-        f"The paper's rounding study on {robot.name}, leg {leg_name} (coxa {d['coxa_mm']} mm, "
-        f"joint zero offsets {d['zero_offsets_deg']} deg)",
-        f"one step = {eq['step_deg']:.5f} deg: eq. (9) dy = l5 tan = "
-        f"{eq['eq9_dy_tibia_mm']:.3f} mm, eq. (10) dz = l4 tan = "
-        f"{eq['eq10_dz_femur_mm']:.3f} mm, eq. (11) dx = y tan = "
-        + ", ".join(f"{v:.3f} (y={k})" for k, v in eq["eq11_dx_coxa_mm"].items()) + " mm",
-        f"rule: {d['rule']}",
+        f"The paper's rounding study on {robot.name}, leg {leg_name} (coxa {leg.coxa_mm} mm, "
+        f"joint zero offsets {zero} deg)",
+        f"one step = {math.degrees(step):.5f} deg: eq. (9) dy = l5 tan = "
+        f"{leg.tibia_mm * math.tan(step):.3f} mm, eq. (10) dz = l4 tan = "
+        f"{leg.femur_mm * math.tan(step):.3f} mm, eq. (11) dx = y tan = {eq11} mm",
+        f"rule: a coordinate mismatches when the PC's and MCU's feet differ in it by more than "
+        f"{threshold_mm:g} mm; I match, II z only, III y only, IV both",
         f"{'y':>5s} {'exact steps':>26s} {'PC (rounded)':>14s} {'MCU (integer)':>14s} "
         f"{'dy mm':>7s} {'dz mm':>7s} class",
     ]
-    pts = d["points"]
-    assert isinstance(pts, list)
-    for p in pts:
-        lines.append(f"{p['y_mm']:5.0f} {str(p['steps_exact']):>26s} {str(p['steps_pc']):>14s} "
-                     f"{str(p['steps_mcu']):>14s} {p['dy_mm']:7.3f} {p['dz_mm']:7.3f} {p['class']}")
-    lines.append(f"sweep y = 50..113 mm every 0.1 mm: {d['sweep_y_50_to_113_step_0.1mm']}")
-    ws = d["workspace_foot_error_mm"]
-    assert isinstance(ws, dict)
-    lines.append(f"workspace at height {d['workspace_height_mm']} mm, foot error worst / mean: "
-                 + ", ".join(f"{m} {v['worst']:.3f} / {v['mean']:.3f} mm" for m, v in ws.items()))
+    for r in points(leg, threshold_mm=threshold_mm):
+        exact = "[" + ", ".join(f"{v:.3f}" for v in r.steps_exact) + "]"
+        pc, mcu = str(r.steps_pc.tolist()), str(r.steps_mcu.tolist())
+        lines.append(f"{r.y_mm:5.0f} {exact:>26s} {pc:>14s} "
+                     f"{mcu:>14s} {r.dy_mm:7.3f} {r.dz_mm:7.3f} {r.cls}")
+    lines.append(f"sweep y = 50..113 mm every 0.1 mm: {sweep(leg, threshold_mm=threshold_mm)}")
+    _, _, errors = workspace_errors(robot, leg_name)
+    lines.append(f"workspace at height {robot.standing_height_mm:g} mm, foot error worst / "
+                 "mean: " + ", ".join(f"{m} {np.nanmax(e):.3f} / {np.nanmean(e):.3f} mm"
+                                      for m, e in errors.items()))
     return "\n".join(lines)
 
 

@@ -75,3 +75,20 @@ def write_gait(tmp_path: Path, text: str, name: str = "gait.yaml") -> Path:
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+def loop_path(n: int = 300, centre_mm: float = 145.0, radius_mm: float = 20.0,
+              side_mm: float = 30.0, height_mm: float = -90.0, bob_mm: float = 10.0):
+    """(n, 3) a smooth closed foot path in a leg frame [mm]."""
+    import numpy as np
+
+    s = np.linspace(0, 1, n)
+    return np.stack([centre_mm + radius_mm * np.cos(2 * np.pi * s),
+                     side_mm * np.sin(2 * np.pi * s),
+                     height_mm + bob_mm * np.sin(4 * np.pi * s)], axis=1)
+
+
+def far_loop_path():
+    """A 60-sample loop far out (femur-to-foot > sqrt(femur^2 + tibia^2)), where both knee
+    branches stay inside +-179 deg limits."""
+    return loop_path(60, 185.0, 15.0, 20.0, -60.0, 10.0)

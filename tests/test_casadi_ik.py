@@ -4,7 +4,7 @@ import pytest
 from planner import casadi_ik, geometric_ik
 from planner.errors import UnreachableTargetError
 from planner.kinematics import fk_leg
-from tests.conftest import wide_robot
+from tests.conftest import far_loop_path, loop_path, wide_robot
 from tests.test_geometric_ik import paper_targets, random_reachable
 
 
@@ -29,9 +29,7 @@ def test_random_targets_agree_with_geometric(paper_robot):
 
 def test_smooth_sequence_agrees_and_verifies(paper_robot):
     leg = paper_robot.leg("LR")
-    s = np.linspace(0, 1, 300)
-    t = np.stack([145 + 20 * np.cos(2 * np.pi * s), 30 * np.sin(2 * np.pi * s),
-                  -90 + 10 * np.sin(4 * np.pi * s)], axis=1)
+    t = loop_path()
     res = casadi_ik.solve_sequence(t, leg)
     assert res.residual_mm.max() <= 1e-6
     assert np.max(np.abs(res.angles_rad - geometric_ik.solve(t, leg).angles_rad)) <= 1e-9
@@ -40,9 +38,7 @@ def test_smooth_sequence_agrees_and_verifies(paper_robot):
 @pytest.mark.parametrize("start_branch", [0, 1])
 def test_sequence_keeps_its_knee_branch(start_branch):
     leg = wide_robot().leg("LF")
-    s = np.linspace(0, 1, 60)
-    path = np.stack([185 + 15 * np.cos(2 * np.pi * s), 20 * np.sin(2 * np.pi * s),
-                     -60 + 10 * np.sin(4 * np.pi * s)], axis=1)
+    path = far_loop_path()
     cands = geometric_ik.candidates(path, leg)
     res = casadi_ik.solve_sequence(path, leg, previous_rad=cands.angles_rad[0, start_branch])
     np.testing.assert_allclose(res.angles_rad, cands.angles_rad[:, start_branch], atol=1e-9)

@@ -4,7 +4,7 @@ import pytest
 from planner import geometric_ik
 from planner.errors import UnreachableTargetError
 from planner.kinematics import fk_leg
-from tests.conftest import wide_robot
+from tests.conftest import far_loop_path, wide_robot
 
 # The paper's test points (x = 0, y, z = 75 mm below the hip), its y measured from the
 # femur joint: in our leg frame (coxa + y, 0, -75).
@@ -62,10 +62,7 @@ def test_both_knee_branches_round_trip():
 @pytest.mark.parametrize("start_branch", [0, 1])
 def test_sequence_keeps_its_knee_branch(start_branch):
     leg = wide_robot().leg("LF")
-    s = np.linspace(0, 1, 60)
-    # B stays above sqrt(femur^2 + tibia^2) so the knee-down tibia stays inside +-179 deg.
-    path = np.stack([185 + 15 * np.cos(2 * np.pi * s), 20 * np.sin(2 * np.pi * s),
-                     -60 + 10 * np.sin(4 * np.pi * s)], axis=1)
+    path = far_loop_path()
     first = geometric_ik.candidates(path[:1], leg).angles_rad[0, start_branch]
     sol = geometric_ik.solve(path, leg, previous_rad=first)
     assert (sol.branch == start_branch).all()
