@@ -129,3 +129,11 @@ def test_plan_is_deterministic(tmp_path):
     assert main(["plan", str(spec), "-o", str(b)]) == 0
     for name in ("trajectory.csv", "summary.json"):
         assert (a / name).read_bytes() == (b / name).read_bytes()
+
+
+def test_progress_on_stderr(tmp_path, capsys):
+    assert main(["plan", str(EXAMPLES / "gaits" / "crab.yaml"), "-o", str(tmp_path),
+                 "--progress"]) == 0
+    err = capsys.readouterr().err
+    for stage in ("IK: cycle", "timing:", "checking"):
+        assert f"hexaplan: {stage}" in err
