@@ -114,11 +114,11 @@ def test_required_stability_raises_with_phase_and_legs(paper_robot):
 @pytest.mark.parametrize("pattern", ["tripod", "wave"])
 def test_swing_lands_where_the_stance_begins(paper_robot, pattern):
     traj = foot_trajectory(geometry(paper_robot, pattern, (40.0, 15.0, 0.1)), 240)
-    h = 1e-9
+    h = 1e-6
     for leg in traj.geometry.legs:
         land = traj.geometry.pattern.phases[leg] % 1.0
         i = traj.geometry.legs.index(leg)
-        p, c = traj.evaluate("cycle", [land - h, land + 1e-7])
+        p, c = traj.evaluate("cycle", [land - h, land + h])
         assert not c[0, i] and c[1, i]
-        np.testing.assert_allclose(p[0, i], p[1, i], atol=1e-4)
+        np.testing.assert_allclose(p[0, i], p[1, i], atol=1e-3)  # ~ speed * 2h
         assert p[1, i, 2] == pytest.approx(-90.0)
