@@ -181,6 +181,25 @@ def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike |
         branch = np.where(bad, -1, np.argmin(d, axis=1))
         angles = np.where(bad[:, None], np.nan,
                           c.angles_rad[np.arange(n), np.maximum(branch, 0)])
+    elif not bad.any():
+        # Vectorised chain: for every frame and every branch of the frame before, the
+        # nearest valid branch now; then follow those links from the first frame.
+        cand = c.angles_rad
+        valid = c.within_limits
+        first = _angle_distance(cand[0], prev[None, :])
+        first[~valid[0]] = np.inf
+        link = np.zeros((n, 4), dtype=np.int64)
+        if n > 1:
+            d = np.sum(wrap_angle(cand[1:, None, :, :] - cand[:-1, :, None, :]) ** 2, axis=-1)
+            d = np.where(valid[1:, None, :], d, np.inf)      # (n-1, previous, current)
+            link[1:] = np.argmin(np.nan_to_num(d, nan=np.inf), axis=-1)
+        k = int(np.argmin(first))
+        chosen = [k]
+        for i in range(1, n):
+            k = int(link[i, k])
+            chosen.append(k)
+        branch = np.array(chosen, dtype=np.int64)
+        angles = cand[np.arange(n), branch]
     else:
         cand = c.angles_rad
         valid = c.within_limits
