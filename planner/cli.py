@@ -16,7 +16,9 @@ import numpy as np
 from gaits.errors import HexaplanError
 
 if TYPE_CHECKING:
+    from planner.frames_io import FrameFile
     from planner.plan import Plan
+    from planner.robot import Robot
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -158,14 +160,38 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_export_dir(folder: Path, robot: Robot) -> tuple[FrameFile, tuple[int, int]]:
+    """Frames of an export folder (frames.bin + manifest.json), in robot-file joint order."""
+    from firmware_export.export import read_manifest
+    from firmware_export.readback import read_export
+    from planner.frames_io import FrameFile
+
+    decoded = read_export(folder)
+    if not decoded.checksum_ok:
+        raise HexaplanError(f"{folder}: frames.bin does not match the manifest's checksum")
+    labels = [j.label for j in robot.joints]
+    if sorted(decoded.labels) != sorted(labels):
+        raise HexaplanError(f"{folder}: the export's servos {decoded.labels[:3]}... are not "
+                            f"the robot's {labels[:3]}...")
+    order = [decoded.labels.index(lab) for lab in labels]
+    manifest = read_manifest(folder)
+    loop = (int(manifest["loop_start_frame"]), int(manifest["loop_end_frame"]))
+    return FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
+                     "step"), loop
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from planner.frames_io import read_frames_csv
     from planner.robot import load_robot
     from planner.servo_check import check_frames
 
     robot = load_robot(args.robot)
-    frames = read_frames_csv(args.frames, robot, args.units)
     loop = tuple(args.loop) if args.loop else None
+    if args.frames.is_dir():
+        frames, export_loop = _read_export_dir(args.frames, robot)
+        loop = loop or export_loop
+    else:
+        frames = read_frames_csv(args.frames, robot, args.units)
     allowance = {}
     if args.allow_quantisation:
         step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
@@ -381,7 +407,8 @@ def build_parser() -> argparse.ArgumentParser:
                   None)
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
-    p.add_argument("frames", type=Path, help="trajectory.csv or a CSV of deg, us or steps")
+    p.add_argument("frames", type=Path,
+                   help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
     p.add_argument("--robot", type=Path, required=True, help="robot YAML file")
     p.add_argument("--units", choices=("deg", "us", "step"),
                    help="unit of a header-less CSV (default deg), or pick header columns")

@@ -374,3 +374,18 @@ def test_exported_steps_pass_check_only_with_the_quantisation_allowance(exported
     if strict == 1:  # rounding noise shows as acceleration beyond the bare limit only
         rows = [ln.split() for ln in text.splitlines()[2:] if ln and not ln.startswith("...")]
         assert {r[3] for r in rows} <= {"acceleration", "speed"}
+
+
+def test_check_reads_an_export_folder(exported, tmp_path, capsys):
+    from tests.conftest import PAPER_ROBOT
+
+    out, _ = exported
+    assert main(["check", str(out), "--robot", str(PAPER_ROBOT), "--allow-quantisation"]) == 0
+    assert "frames (step)" in capsys.readouterr().out
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad)
+    data = bytearray((bad / "frames.bin").read_bytes())
+    data[5] ^= 0x01
+    (bad / "frames.bin").write_bytes(bytes(data))
+    assert main(["check", str(bad), "--robot", str(PAPER_ROBOT)]) == 2
+    assert "checksum" in capsys.readouterr().err
