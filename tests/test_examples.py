@@ -27,3 +27,17 @@ def test_example_spec_produces_trajectory(spec: Path):
     down = feet.cycle.contact.sum(axis=1)
     if spec.stem in EXPECTED_DOWN:
         assert down.min() == EXPECTED_DOWN[spec.stem]
+
+
+def test_example_scripts_run(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(EXAMPLES / "paper_points.py")], check=True,
+                         capture_output=True, text=True).stdout
+    assert "paper y=113" in out and "standing" in out
+    out = subprocess.run([sys.executable, str(EXAMPLES / "paper_rounding.py"),
+                          str(tmp_path / "study")], check=True, capture_output=True,
+                         text=True).stdout
+    assert "sweep y = 50..113" in out
+    assert (tmp_path / "study" / "workspace.png").exists()
