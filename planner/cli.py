@@ -110,7 +110,7 @@ def _progress(enabled: bool) -> Callable[[str], None]:
     return report
 
 
-def _plan(spec: Path, progress: bool) -> Plan:
+def _plan(spec: Path, progress: bool, nearest: bool = False) -> Plan:
     from planner.plan import plan_walk
     from planner.walk import load_walk
 
@@ -118,7 +118,7 @@ def _plan(spec: Path, progress: bool) -> Plan:
     samples = walk.spec.samples_per_cycle * (1 + (walk.feet.start is not None)
                                              + (walk.feet.stop is not None))
     long_plan = samples * 6 > 20000 or walk.spec.cycles > 50
-    return plan_walk(walk, _progress(progress or long_plan or sys.stderr.isatty()))
+    return plan_walk(walk, _progress(progress or long_plan or sys.stderr.isatty()), nearest)
 
 
 def _plan_files(plan: Plan) -> dict[str, bytes]:
@@ -148,12 +148,23 @@ def _print_plan(plan: Plan) -> None:
           f"{s['max_frame_foot_error_mm']:.2e} mm")
     for w in s["warnings"]:
         print(f"  warning: {w}")
+    dev = s["ik_deviations"]
+    if dev:
+        worst = max(dev, key=lambda d: d["residual_mm"])
+        print(f"  warning: {len(dev)} unreachable foot targets got the nearest reachable pose "
+              f"(worst {worst['residual_mm']:.2f} mm off: {worst['leg']} {worst['segment']} "
+              f"sample {worst['sample']}); listed in summary.json ik_deviations")
+    if s["limit_clamps"]:
+        worst_c = max(s["limit_clamps"], key=lambda d: d["by_deg"])
+        print(f"  warning: {len(s['limit_clamps'])} frame values set to their joint limit "
+              f"(worst {worst_c['by_deg']:.3f} deg: {worst_c['joint']} frame "
+              f"{worst_c['frame']}); listed in summary.json limit_clamps")
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from planner.output import write_files
 
-    plan = _plan(args.spec, args.progress)
+    plan = _plan(args.spec, args.progress, args.nearest_reachable)
     written = write_files(args.output, _plan_files(plan))
     _print_plan(plan)
     print("  wrote " + ", ".join(str(p) for p in written))
@@ -403,8 +414,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", type=Path, help="gait spec YAML")
     p.set_defaults(handler=_cmd_validate)
 
-    _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv", _cmd_plan,
-                  None)
+    p = _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv",
+                      _cmd_plan, None)
+    p.add_argument("--nearest-reachable", action="store_true",
+                   help="plan unreachable foot targets at the nearest reachable pose and list "
+                        "them, instead of failing")
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
     p.add_argument("frames", type=Path,

@@ -32,6 +32,7 @@ class UnreachableTargetError(HexaplanError):
         self.reach_mm = reach_mm
         self.distance_mm = distance_mm
         self.off_by = off_by
+        self.detail = detail
         x, y, z = target_mm
         unit = "deg" if reason == "outside joint limits" else "mm"
         extra = f" ({detail})" if detail else ""

@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from gaits.trajectory import FootPath, FootTrajectory
 from planner import casadi_ik
+from planner.errors import UnreachableTargetError
 from planner.kinematics import body_to_leg, fk_body
 from planner.robot import Robot
 
@@ -27,12 +28,15 @@ class JointSegment:
         angles_rad: (n, 18) joint angles [rad], legs in robot-file order, joints coxa,
             femur, tibia.
         residual_mm: (n, 6) forward-kinematics residual of each foot [mm].
+        deviations: (leg, sample, residual_mm) of unreachable targets given the nearest
+            reachable pose (only when asked for).
     """
 
     segment: str
     phase: Array
     angles_rad: Array
     residual_mm: Array
+    deviations: tuple[tuple[str, int, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -49,23 +53,40 @@ class JointPath:
         return tuple(s for s in (self.start, self.cycle, self.stop) if s is not None)
 
     @property
+    def deviations(self) -> tuple[tuple[str, str, int, float], ...]:
+        """(segment, leg, sample, residual_mm) of targets given the nearest pose."""
+        return tuple((seg.segment, leg, k, r) for seg in self.segments
+                     for leg, k, r in seg.deviations)
+
+    @property
     def max_residual_mm(self) -> float:
         """Largest IK residual over every sample [mm]."""
         return float(max(np.max(s.residual_mm) for s in self.segments))
 
 
 def _solve(robot: Robot, name: str, phase: Array, feet_body: Array,
-           previous: Array) -> JointSegment:
+           previous: Array, nearest: bool) -> JointSegment:
     angles = np.empty((phase.shape[0], 18))
     residual = np.empty((phase.shape[0], 6))
+    deviations: list[tuple[str, int, float]] = []
     for i, leg in enumerate(robot.legs):
         targets = body_to_leg(feet_body[:, i, :], leg)
-        res = casadi_ik.solve_sequence(targets, leg, previous[3 * i:3 * i + 3])
+        try:
+            res = casadi_ik.solve_sequence(targets, leg, previous[3 * i:3 * i + 3],
+                                           nearest=nearest)
+        except UnreachableTargetError as err:
+            where = f"{name} segment, phase {phase[err.frame]:.4f}"
+            detail = f"{err.detail}; {where}" if err.detail else where
+            raise UnreachableTargetError(
+                err.leg, err.frame, err.target_mm, err.reason, err.reach_mm, err.distance_mm,
+                err.off_by, detail + "; --nearest-reachable plans the nearest pose instead"
+            ) from err
+        deviations += [(leg.name, k, r) for k, r in res.deviations]
         angles[:, 3 * i:3 * i + 3] = res.angles_rad
         residual[:, i] = np.linalg.norm(fk_body(res.angles_rad, leg) - feet_body[:, i], axis=1)
     for a in (phase, angles, residual):
         a.setflags(write=False)
-    return JointSegment(name, phase, angles, residual)
+    return JointSegment(name, phase, angles, residual, tuple(deviations))
 
 
 def _with_end(path: FootPath) -> tuple[Array, Array]:
@@ -91,27 +112,34 @@ def standing_angles(robot: Robot) -> Array:
     return out
 
 
-def joint_path(robot: Robot, feet: FootTrajectory,
-               progress: Progress | None = None) -> JointPath:
+def joint_path(robot: Robot, feet: FootTrajectory, progress: Progress | None = None,
+               nearest: bool = False) -> JointPath:
     """IK of every sample of ``feet``, each leg's step nearest its previous one.
+
+    Args:
+        robot: the robot.
+        feet: the sampled foot trajectories.
+        progress: called with a short message per stage.
+        nearest: give unreachable targets the nearest reachable pose and list them in
+            ``deviations`` instead of raising.
 
     Raises:
         UnreachableTargetError: a foot target no pose inside the limits reaches; its
-            ``frame`` counts samples from the start of the walk's first segment.
+            ``frame`` is the sample index within its segment (named in the message).
     """
     report = progress or (lambda _msg: None)
     previous = standing_angles(robot)
     start = None
     if feet.start is not None:
         report(f"IK: start transition, {len(feet.start.phase)} samples x 6 legs")
-        start = _solve(robot, "start", feet.start.phase, feet.start.feet_mm, previous)
+        start = _solve(robot, "start", feet.start.phase, feet.start.feet_mm, previous, nearest)
         previous = np.array(start.angles_rad[-1])
     report(f"IK: cycle, {len(feet.cycle.phase)} samples x 6 legs")
     phase, feet_c = _with_end(feet.cycle)
-    cycle = _solve(robot, "cycle", phase, feet_c, previous)
+    cycle = _solve(robot, "cycle", phase, feet_c, previous, nearest)
     stop = None
     if feet.stop is not None:
         report(f"IK: stop transition, {len(feet.stop.phase)} samples x 6 legs")
         stop = _solve(robot, "stop", feet.stop.phase, feet.stop.feet_mm,
-                      np.array(cycle.angles_rad[-1]))
+                      np.array(cycle.angles_rad[-1]), nearest)
     return JointPath(cycle, start, stop)

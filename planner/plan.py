@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -32,6 +32,8 @@ class Plan:
         frames: the frames, every ``period_s``.
         check: servo-limit check of the frames.
         foot_error_mm: (n, 6) |FK(frame angles) - foot target at the frame's phase| [mm].
+        clamped: (frame, joint label, by_deg) where, with ``nearest``, a frame's spline
+            value overshot a joint limit and was set to the limit.
     """
 
     walk: Walk
@@ -40,6 +42,7 @@ class Plan:
     frames: Frames
     check: CheckReport
     foot_error_mm: Array
+    clamped: tuple[tuple[int, str, float], ...] = ()
 
     def summary(self) -> dict[str, Any]:
         """The plan's figures as plain data (``summary.json``)."""
@@ -74,6 +77,11 @@ class Plan:
             "min_stability_margin_at": {"segment": self.walk.feet.min_margin_segment,
                                         "phase": round(self.walk.feet.min_margin_phase, 6)},
             "max_ik_residual_mm": float(f"{self.joints.max_residual_mm:.3e}"),
+            "ik_deviations": [{"segment": seg, "leg": leg, "sample": k,
+                               "residual_mm": round(r, 6)}
+                              for seg, leg, k, r in self.joints.deviations],
+            "limit_clamps": [{"frame": k, "joint": lab, "by_deg": round(by, 6)}
+                             for k, lab, by in self.clamped],
             "max_frame_foot_error_mm": round(float(np.max(self.foot_error_mm)), 6),
             "warnings": list(self.walk.feet.warnings),
         }
@@ -102,22 +110,27 @@ def loop_frames(frames: Frames) -> tuple[int, int] | None:
     return None
 
 
-def plan_walk(walk: Walk, progress: Progress | None = None) -> Plan:
+def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = False) -> Plan:
     """Plan ``walk`` and check every frame against the servo limits.
 
     If a frame breaks an acceleration limit between toppra's grid points, the timing is
-    redone with a smaller share of the acceleration limit (at most three times).
+    redone with a smaller share of the acceleration limit (at most three times). With
+    ``nearest``, unreachable foot targets get the nearest reachable pose and are listed in
+    the summary's ``ik_deviations``.
 
     Raises:
         UnreachableTargetError, TimingError: from IK and timing.
         ServoLimitError: frames still break a servo limit.
     """
     report = progress or (lambda _msg: None)
-    jpath = joint_path(walk.robot, walk.feet, report)
+    jpath = joint_path(walk.robot, walk.feet, report, nearest)
     share = timing_mod.ACCELERATION_SHARE
+    clamped: tuple[tuple[int, str, float], ...] = ()
     for attempt in range(4):
         timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share)
         frames = sample_frames(timing, walk.spec.cycles)
+        if nearest:
+            frames, clamped = _clamp_to_limits(frames, walk)
         report(f"checking {frames.times_s.shape[0]} frames against the servo limits")
         check = check_frames(frames.angles_rad, walk.robot, loop=loop_frames(frames))
         if check.ok or attempt == 3:
@@ -127,4 +140,17 @@ def plan_walk(walk: Walk, progress: Progress | None = None) -> Plan:
         raise ServoLimitError(
             f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: "
             f"{check.first()}; run hexaplan check for the table")
-    return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames))
+    return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped)
+
+
+def _clamp_to_limits(frames: Frames, walk: Walk) -> tuple[Frames, tuple[tuple[int, str, float],
+                                                                        ...]]:
+    """Frames with angles past a joint limit set to it, and the list of those clamps."""
+    lo, hi = np.asarray(walk.robot.lower_rad), np.asarray(walk.robot.upper_rad)
+    q = np.asarray(frames.angles_rad)
+    clipped = np.clip(q, lo, hi)
+    labels = [j.label for j in walk.robot.joints]
+    clamps = tuple((int(k), labels[j], float(np.degrees(abs(q[k, j] - clipped[k, j]))))
+                   for k, j in zip(*np.nonzero(clipped != q), strict=True))
+    clipped.setflags(write=False)
+    return replace(frames, angles_rad=clipped), clamps

@@ -137,3 +137,23 @@ def test_progress_on_stderr(tmp_path, capsys):
     err = capsys.readouterr().err
     for stage in ("IK: cycle", "timing:", "checking"):
         assert f"hexaplan: {stage}" in err
+
+
+def test_unreachable_targets_fail_or_are_listed_on_request(tmp_path, capsys):
+    import json
+
+    spec = write_gait(tmp_path, (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace(
+        "step_height_mm: 30.0", "step_height_mm: 70.0").replace(
+        "../robots/", str(EXAMPLES / "robots") + "/"))
+    out = tmp_path / "out"
+    assert main(["plan", str(spec), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "outside joint limits" in err and "segment, phase" in err
+    assert "--nearest-reachable" in err and not out.exists()
+    assert main(["plan", str(spec), "-o", str(out), "--nearest-reachable"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["ik_deviations"] and all(d["residual_mm"] > 1e-6 for d in s["ik_deviations"])
+    assert {d["leg"] for d in s["ik_deviations"]} <= {"LF", "LM", "LR", "RF", "RM", "RR"}
+    _, rows = read_csv(out / "trajectory.csv")
+    deg = np.array([[float(v) for v in r[1:]] for r in rows])
+    assert deg.max() <= 55.0 + 1e-6 and deg.min() >= -55.0 - 1e-6
