@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planner.errors import SolverError
-from planner.geometric_ik import unreachable_error
+from planner.geometric_ik import candidates, unreachable_error
 from planner.kinematics import fk_leg, foot_terms
 from planner.robot import Leg
 
@@ -254,8 +254,6 @@ def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | Non
 
 def _no_solution(target: Array, leg: Leg, frame: int) -> Exception:
     """The error for a target the CasADi IK did not solve: unreachable, or a solver miss."""
-    from planner.geometric_ik import candidates
-
     if candidates(target[None, :], leg).within_limits.any():
         return SolverError(
             f"leg {leg.name}, frame {frame}: the CasADi IK found no pose for target "
@@ -342,12 +340,15 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
         # Repair the first frame that did not verify, then chain on from it.
         i = start + n_good
         q_before = prev if i == 0 else angles[i - 1]
-        repaired = _repair(q_before, p[i], prm, leg)
+        # The closed-form geometric candidates tell cheaply whether any pose exists; only
+        # then is the multi-start repair worth its cost.
+        solvable = bool(candidates(p[i:i + 1], leg).within_limits.any())
+        repaired = _repair(q_before, p[i], prm, leg) if solvable else None
         if repaired is not None:
             q = repaired
             r, _ = _verify(q[None, :], p[i:i + 1], leg)
             fallback.append(i + frame_offset)
-        elif not nearest:
+        elif not nearest or solvable:  # unreachable, or (a solver miss) reachable after all
             raise _no_solution(p[i], leg, i + frame_offset)
         else:
             q = _ipopt(_nlp("nearest"), q_before, p[i], prm, leg)
