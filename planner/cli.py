@@ -227,7 +227,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from firmware_export.export import build_export
     from planner.output import write_files
 
-    plan = _plan(args.spec, args.progress)
+    plan = _plan(args.spec, args.progress, args.nearest_reachable)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     export = build_export(plan, targets, args.rounding, args.flash_reserve_bytes,
                           spec_label=str(args.spec))
@@ -306,7 +306,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from planner import plots
     from planner.output import write_files
 
-    plan = _plan(args.spec, args.progress)
+    plan = _plan(args.spec, args.progress, args.nearest_reachable)
     files = {
         "joint_angles.png": plots.joint_angles_png(plan),
         "joint_speed.png": plots.joint_speed_png(plan),
@@ -331,7 +331,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from planner.output import write_files
     from planner.simulate import render_gif, simulate
 
-    plan = _plan(args.spec, args.progress)
+    plan = _plan(args.spec, args.progress, args.nearest_reachable)
     export = build_export(plan, ("pic18",), args.rounding)
     decoded = decode(export.manifest, export.files["frames.bin"])
     order = [decoded.labels.index(j.label) for j in plan.walk.robot.joints]
@@ -388,8 +388,11 @@ def _spec_command(sub: argparse._SubParsersAction[argparse.ArgumentParser], name
         p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
     else:
         p.add_argument("-o", "--output", type=Path, help=output)
-    if progress:
+    if progress:  # the commands that plan
         p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+        p.add_argument("--nearest-reachable", action="store_true",
+                       help="plan unreachable foot targets at the nearest reachable pose and "
+                            "list them, instead of failing")
     p.set_defaults(handler=handler)
     return p
 
@@ -414,11 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", type=Path, help="gait spec YAML")
     p.set_defaults(handler=_cmd_validate)
 
-    p = _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv",
-                      _cmd_plan, None)
-    p.add_argument("--nearest-reachable", action="store_true",
-                   help="plan unreachable foot targets at the nearest reachable pose and list "
-                        "them, instead of failing")
+    _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv", _cmd_plan,
+                  None)
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
     p.add_argument("frames", type=Path,
