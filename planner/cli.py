@@ -9,7 +9,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -146,6 +146,11 @@ def _print_plan(plan: Plan) -> None:
     print(f"  stability margin >= {s['min_stability_margin_mm']:.2f} mm; IK residual <= "
           f"{s['max_ik_residual_mm']:.1e} mm; frame foot error <= "
           f"{s['max_frame_foot_error_mm']:.2e} mm")
+    _print_deviations(s)
+
+
+def _print_deviations(s: dict[str, Any], where: str = "summary.json") -> None:
+    """The plan's warnings and listed deviations, one line each."""
     for w in s["warnings"]:
         print(f"  warning: {w}")
     dev = s["ik_deviations"]
@@ -153,12 +158,12 @@ def _print_plan(plan: Plan) -> None:
         worst = max(dev, key=lambda d: d["residual_mm"])
         print(f"  warning: {len(dev)} unreachable foot targets got the nearest reachable pose "
               f"(worst {worst['residual_mm']:.2f} mm off: {worst['leg']} {worst['segment']} "
-              f"sample {worst['sample']}); listed in summary.json ik_deviations")
+              f"sample {worst['sample']}); listed in {where} ik_deviations")
     if s["limit_clamps"]:
         worst_c = max(s["limit_clamps"], key=lambda d: d["by_deg"])
         print(f"  warning: {len(s['limit_clamps'])} frame values set to their joint limit "
               f"(worst {worst_c['by_deg']:.3f} deg: {worst_c['joint']} frame "
-              f"{worst_c['frame']}); listed in summary.json limit_clamps")
+              f"{worst_c['frame']}); listed in {where} limit_clamps")
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -241,6 +246,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
           f"({mem['table_flash_bytes'] / mem['flash_bytes'] * 100:.1f} %; budget "
           f"{mem['table_budget_bytes']} bytes with {mem['flash_reserve_bytes']} kept for the "
           f"player, room for {mem['frames_that_fit']} frames)")
+    _print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
     for e in m["quantisation"]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
               f"{e['joint_mean_deg']:.4f}), foot error worst {e['foot_worst_mm']:.3f} mm "
