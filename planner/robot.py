@@ -207,6 +207,16 @@ def _frozen(values: Any) -> npt.NDArray[np.float64]:
     return arr
 
 
+def _joint_values(joints: tuple[Joint, ...], attr: str) -> npt.NDArray[np.float64]:
+    """A read-only array of one attribute (dotted: ``servo.max_speed_rad_s``) per joint."""
+    def get(joint: Joint) -> float:
+        value: object = joint
+        for part in attr.split("."):
+            value = getattr(value, part)
+        return float(value)  # type: ignore[arg-type]
+    return _frozen([get(j) for j in joints])
+
+
 @dataclass(frozen=True)
 class Leg:
     """A leg: mount (mm, rad), link lengths (mm) and its three joints."""
@@ -222,12 +232,12 @@ class Leg:
     @property
     def lower_rad(self) -> npt.NDArray[np.float64]:
         """Lower joint limits (3,), rad."""
-        return _frozen([j.lower_rad for j in self.joints])
+        return _joint_values(self.joints, "lower_rad")
 
     @property
     def upper_rad(self) -> npt.NDArray[np.float64]:
         """Upper joint limits (3,), rad."""
-        return _frozen([j.upper_rad for j in self.joints])
+        return _joint_values(self.joints, "upper_rad")
 
     @property
     def links_mm(self) -> tuple[float, float, float]:
@@ -268,22 +278,22 @@ class Robot:
     @property
     def lower_rad(self) -> npt.NDArray[np.float64]:
         """(18,) lower limits, rad."""
-        return _frozen([j.lower_rad for j in self.joints])
+        return _joint_values(self.joints, "lower_rad")
 
     @property
     def upper_rad(self) -> npt.NDArray[np.float64]:
         """(18,) upper limits, rad."""
-        return _frozen([j.upper_rad for j in self.joints])
+        return _joint_values(self.joints, "upper_rad")
 
     @property
     def max_speed_rad_s(self) -> npt.NDArray[np.float64]:
         """(18,) servo speed limits, rad/s."""
-        return _frozen([j.servo.max_speed_rad_s for j in self.joints])
+        return _joint_values(self.joints, "servo.max_speed_rad_s")
 
     @property
     def max_accel_rad_s2(self) -> npt.NDArray[np.float64]:
         """(18,) servo acceleration limits, rad/s²."""
-        return _frozen([j.servo.max_accel_rad_s2 for j in self.joints])
+        return _joint_values(self.joints, "servo.max_accel_rad_s2")
 
     @property
     def frame_period_s(self) -> float:
