@@ -9,7 +9,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -21,6 +21,11 @@ if TYPE_CHECKING:
     from planner.robot import Robot
 
 Handler = Callable[[argparse.Namespace], int]
+
+
+def _in_range(option: str, value: int, lo: int, hi: int) -> None:
+    if not lo <= value <= hi:
+        raise HexaplanError(f"{option}: got {value}; expected {lo} to {hi}")
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
@@ -232,6 +237,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from firmware_export.export import build_export
     from planner.output import write_files
 
+    _in_range("--flash-reserve-bytes", args.flash_reserve_bytes, 0, 65535)
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     export = build_export(plan, targets, args.rounding, args.flash_reserve_bytes,
@@ -300,6 +306,8 @@ def _cmd_paper_study(args: argparse.Namespace) -> int:
     from planner.paper_study import study_files, study_report
     from planner.robot import load_robot
 
+    if not args.threshold_mm > 0:
+        raise HexaplanError(f"--threshold-mm: got {args.threshold_mm:g}; expected a length > 0")
     robot = load_robot(args.robot)
     print(study_report(robot, args.leg, args.threshold_mm))
     if args.output is not None:
@@ -312,6 +320,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from planner import plots
     from planner.output import write_files
 
+    if args.gif_frames < 0:
+        raise HexaplanError(f"--gif-frames: got {args.gif_frames}; expected 0 (no GIF) or more")
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     files = {
         "joint_angles.png": plots.joint_angles_png(plan),
@@ -381,9 +391,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _spec_command(sub: argparse._SubParsersAction[argparse.ArgumentParser], name: str,
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (and exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
                   help_text: str, handler: Handler, output: str | None,
-                  progress: bool = True) -> argparse.ArgumentParser:
+                  progress: bool = True) -> _Parser:
     """A subcommand taking a gait spec, an output folder and ``--progress``.
 
     ``output`` None makes ``-o`` required; a string makes it optional, with that help.
@@ -405,7 +422,7 @@ def _spec_command(sub: argparse._SubParsersAction[argparse.ArgumentParser], name
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(prog="hexaplan", description=__doc__)
+    parser = _Parser(prog="hexaplan", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("ik", help="IK of one foot target with both methods")

@@ -22,3 +22,14 @@ def test_ik_unreachable_exits_2_one_line():
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "leg LF, frame 0" in lines[0] and "too far" in lines[0]
+
+
+def test_usage_errors_are_one_line(capsys):
+    import pytest
+
+    for argv in (["plan"], ["export", "x.yaml", "-o", "o", "--target", "foo"], ["nope"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("hexaplan")
