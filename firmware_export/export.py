@@ -18,7 +18,7 @@ from firmware_export.quantise import Quantised, quantise
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_table
 from gaits.errors import HexaplanError
 from planner.plan import Plan, loop_frames
-from planner.servo_check import CheckReport, check_frames
+from planner.servo_check import CheckReport, check_frames, quantisation_allowance
 
 TARGETS = ("pic18", "pca9685", "arduino", "ssc32", "maestro")
 FORMAT_VERSION = 1
@@ -93,12 +93,9 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
     spec = plan.walk.spec
     frames = plan.frames
     q = quantise(frames.angles_rad, robot, rounding)
-    step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
     period = frames.period_s
-    loop = loop_frames(frames)
-    check = check_frames(q.angles_rad, robot, loop=loop, pulses_us=q.pulses_us,
-                         speed_tolerance_deg_s=step_deg / period,
-                         accel_tolerance_deg_s2=2 * step_deg / period**2)
+    check = check_frames(q.angles_rad, robot, loop=loop_frames(frames), pulses_us=q.pulses_us,
+                         **quantisation_allowance(robot))
     if not check.ok:
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "

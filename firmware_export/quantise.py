@@ -94,12 +94,10 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest")
     _check_range(pulses, robot)
     exact = pulses_to_steps(pulses, joints)
     top = np.array([j.servo.steps - 1 for j in joints])
-    if rounding == "nearest":
-        steps = np.floor(exact + 0.5 + 1e-9).astype(np.int64)
-    elif rounding == "truncate":
-        steps = np.floor(exact + 1e-9).astype(np.int64)
-    else:
+    if rounding == "foot":
         steps = _foot_rounding(exact, q, robot, top)
+    else:
+        steps = round_steps(exact, rounding)
     out_pulses = steps_to_pulses(steps, joints)
     over = steps > top
     if over.any():
@@ -114,9 +112,22 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest")
     return Quantised(steps, out_pulses, out_angles, rounding, errors)
 
 
+def round_steps(exact: npt.ArrayLike, rounding: str) -> npt.NDArray[np.int64]:
+    """Real-valued steps to integers: ``nearest`` (the paper's PC) or ``truncate`` (its MCU).
+
+    A tolerance of 1e-9 step keeps exact integers from flipping on floating-point noise.
+    """
+    e = np.asarray(exact, dtype=float)
+    if rounding == "nearest":
+        return np.floor(e + 0.5 + 1e-9).astype(np.int64)
+    if rounding == "truncate":
+        return np.floor(e + 1e-9).astype(np.int64)
+    raise ValueError(f"rounding {rounding!r}; expected nearest or truncate")
+
+
 def _foot_rounding(exact: Array, q: Array, robot: Robot, top: npt.NDArray[np.int64]
                    ) -> npt.NDArray[np.int64]:
-    floor = np.floor(exact + 1e-9).astype(np.int64)
+    floor = round_steps(exact, "truncate")
     steps = np.empty_like(floor)
     for i, leg in enumerate(robot.legs):
         cols = slice(3 * i, 3 * i + 3)

@@ -29,6 +29,7 @@ def _in_range(option: str, value: int, lo: int, hi: int) -> None:
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
+    from firmware_export.quantise import round_steps
     from planner import casadi_ik, geometric_ik
     from planner.kinematics import body_to_leg
     from planner.robot import LEG_NAMES, load_robot
@@ -67,7 +68,8 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     steps = pulses_to_steps(pulses[None, :], leg.joints)[0]
     for joint, p, s in zip(leg.joints, pulses, steps, strict=True):
         print(f"  {joint.label:9s} channel {joint.channel:2d}  pulse {p:8.3f} us  "
-              f"step {s:8.3f} (nearest {int(np.floor(s + 0.5))}, truncated {int(np.floor(s))})")
+              f"step {s:8.3f} (nearest {int(round_steps(s, 'nearest'))}, truncated "
+              f"{int(round_steps(s, 'truncate'))})")
     return 0
 
 
@@ -204,7 +206,7 @@ def _read_export_dir(folder: Path, robot: Robot) -> tuple[FrameFile, tuple[int, 
 def _cmd_check(args: argparse.Namespace) -> int:
     from planner.frames_io import read_frames_csv
     from planner.robot import load_robot
-    from planner.servo_check import check_frames
+    from planner.servo_check import check_frames, quantisation_allowance
 
     robot = load_robot(args.robot)
     loop = tuple(args.loop) if args.loop else None
@@ -213,12 +215,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         loop = loop or export_loop
     else:
         frames = read_frames_csv(args.frames, robot, args.units)
-    allowance = {}
-    if args.allow_quantisation:
-        step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
-        period = robot.frame_period_s
-        allowance = {"speed_tolerance_deg_s": step_deg / period,
-                     "accel_tolerance_deg_s2": 2 * step_deg / period**2}
+    allowance = quantisation_allowance(robot) if args.allow_quantisation else {}
     report = check_frames(frames.angles_rad, robot, loop=loop, pulses_us=frames.pulses_us,
                           **allowance)
     if report.ok:
@@ -265,7 +262,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
-    from planner.compare import compare_walk
+    from firmware_export.compare import compare_walk
     from planner.joint_path import joint_path
     from planner.output import write_files
     from planner.plots import compare_png
@@ -302,8 +299,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper_study(args: argparse.Namespace) -> int:
+    from firmware_export.paper_study import study_files, study_report
     from planner.output import write_files
-    from planner.paper_study import study_files, study_report
     from planner.robot import load_robot
 
     if not args.threshold_mm > 0:

@@ -6,6 +6,7 @@ Every function returns the image as bytes (PNG or GIF) so callers write files at
 from __future__ import annotations
 
 import io
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -17,10 +18,12 @@ import numpy.typing as npt  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from planner.compare import Comparison  # noqa: E402
 from planner.kinematics import fk_body, knee_leg, leg_to_body  # noqa: E402
 from planner.plan import Plan  # noqa: E402
 from planner.robot import JOINT_NAMES, Robot  # noqa: E402
+
+if TYPE_CHECKING:  # the comparison is built downstream (firmware_export.compare)
+    from firmware_export.compare import Comparison
 
 Array = npt.NDArray[np.float64]
 DPI = 100

@@ -91,6 +91,19 @@ class CheckReport:
         return "\n".join(rows)
 
 
+def quantisation_allowance(robot: Robot) -> dict[str, Array]:
+    """Allowances for integer-step frames (keyword arguments of :func:`check_frames`).
+
+    Rounding each frame to a step can add one step per frame to a speed and two steps per
+    frame² to an acceleration. Returns ``speed_tolerance_deg_s`` and
+    ``accel_tolerance_deg_s2``, each (18,).
+    """
+    step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
+    period = robot.frame_period_s
+    return {"speed_tolerance_deg_s": step_deg / period,
+            "accel_tolerance_deg_s2": 2 * step_deg / period**2}
+
+
 def _pairs(n: int, loop: tuple[int, int] | None) -> tuple[Index, Index]:
     a = np.arange(n - 1, dtype=np.int64)
     b = a + 1

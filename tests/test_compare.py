@@ -3,8 +3,8 @@ import json
 import numpy as np
 import yaml
 
+from firmware_export.compare import compare_walk
 from planner.cli import main
-from planner.compare import compare_walk
 from planner.walk import load_walk
 from tests.conftest import EXAMPLES, paper_robot_data
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from firmware_export.quantise import ROUNDING, quantise
+from firmware_export.quantise import ROUNDING, quantise, round_steps
 from planner import geometric_ik
 from planner.kinematics import fk_leg
 from planner.robot import Leg, Robot
@@ -87,8 +87,7 @@ def points(leg: Leg, ys_mm: npt.ArrayLike = PAPER_Y_MM, depth_mm: float = PAPER_
     targets = np.column_stack([leg.coxa_mm + ys, np.zeros_like(ys), np.full_like(ys, -depth_mm)])
     sol = geometric_ik.solve(targets, leg, chain=False)
     exact = pulses_to_steps(angles_to_pulses(sol.angles_rad, leg.joints), leg.joints)
-    pc = np.floor(exact + 0.5 + 1e-9).astype(np.int64)
-    mcu = np.floor(exact + 1e-9).astype(np.int64)
+    pc, mcu = round_steps(exact, "nearest"), round_steps(exact, "truncate")
     feet = {}
     for name, steps in (("pc", pc), ("mcu", mcu)):
         ang = pulses_to_angles(steps_to_pulses(steps, leg.joints), leg.joints)
