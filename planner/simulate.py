@@ -27,19 +27,58 @@ class SimulationUnavailable(HexaplanError):
     """MuJoCo is not installed."""
 
 
-def _mujoco() -> Any:
-    import os
+#: Why MuJoCo's OpenGL back-end could not start, when it could not (physics still runs).
+_GL_PROBLEM: list[str] = []
 
-    # MuJoCo picks its OpenGL backend when imported: offscreen EGL unless the user chose.
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+def _mujoco() -> Any:
+    """Import MuJoCo; a back-end that cannot start leaves physics working, rendering off.
+
+    MuJoCo loads its OpenGL back-end (``MUJOCO_GL``, offscreen EGL unless the user chose)
+    while it is imported, and a back-end whose system libraries are missing fails inside
+    that import (PyOpenGL raises ``AttributeError`` for a missing OSMesa, for instance).
+    Physics needs no OpenGL, so MuJoCo is then imported again with rendering disabled
+    and the reason is kept for :func:`render_gif`. An unknown ``MUJOCO_GL`` value is the
+    user's error and stays one.
+    """
+    import os
+    import sys
+
+    if "mujoco" in sys.modules:
+        return sys.modules["mujoco"]
+    backend = os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("PYOPENGL_PLATFORM", backend)
     try:
         import mujoco
     except ImportError as err:
+        if err.name is not None and err.name.split(".")[0] != "mujoco":
+            return _mujoco_without_gl(backend, err)
         raise SimulationUnavailable(
             "the physics check needs MuJoCo: pip install 'hexaplan[sim]'") from err
-    except RuntimeError as err:  # e.g. an unknown MUJOCO_GL value
+    except RuntimeError as err:  # an unknown MUJOCO_GL value
         raise SimulationUnavailable(f"MuJoCo could not start: {err}") from err
+    except Exception as err:  # noqa: BLE001 - any back-end failure while importing
+        return _mujoco_without_gl(backend, err)
+    return mujoco
+
+
+def _mujoco_without_gl(backend: str, err: BaseException) -> Any:
+    import os
+    import sys
+
+    first = str(err).splitlines()[0] if str(err) else "failed"
+    _GL_PROBLEM[:] = [f"MUJOCO_GL={backend} did not start ({type(err).__name__}: {first})"]
+    for name in [m for m in sys.modules if m.split(".")[0] in ("mujoco", "OpenGL")]:
+        del sys.modules[name]
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        import mujoco
+    except Exception as again:  # noqa: BLE001
+        raise SimulationUnavailable(
+            f"MuJoCo could not start: {_GL_PROBLEM[0]}, and without OpenGL: "
+            f"{type(again).__name__}: {again}") from again
+    finally:
+        os.environ["MUJOCO_GL"] = backend
     return mujoco
 
 
@@ -255,6 +294,9 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
 
 
 def _renderer_or_reason(mujoco: Any, model: Any, size: tuple[int, int]) -> tuple[Any, str]:
+    if _GL_PROBLEM:
+        return None, (f"rendering skipped: no offscreen OpenGL ({_GL_PROBLEM[0]}); set "
+                      "MUJOCO_GL to egl or osmesa and install PyOpenGL and Mesa")
     try:
         return mujoco.Renderer(model, size[0], size[1]), ""
     except Exception as err:  # noqa: BLE001 - any GL failure means "no rendering here"
