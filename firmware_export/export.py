@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from firmware_export import other_targets, pic18
-from firmware_export.errors import FlashBudgetError, QuantisedLimitError
+from firmware_export.errors import QuantisedLimitError
+from firmware_export.memory import TargetMemory, check_budgets, target_memory
 from firmware_export.quantise import Quantised, quantise
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_table
 from gaits.errors import HexaplanError
@@ -80,11 +81,21 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
                  spec_label: str | None = None) -> Export:
     """Quantise a plan and render every requested target (nothing is written).
 
+    Every error names the spec file first.
+
     Raises:
         PulseRangeError: a pulse outside a servo's range.
         QuantisedLimitError: quantised frames break a limit beyond quantisation.
-        FlashBudgetError: the table does not fit the PIC18F46K22's flash budget.
+        FlashBudgetError: the table does not fit a requested target's memory budget.
     """
+    try:
+        return _build_export(plan, targets, rounding, flash_reserve_bytes, spec_label)
+    except HexaplanError as err:
+        raise err.at(plan.walk.spec.source, plan.walk.spec.key_positions) from None
+
+
+def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
+                  flash_reserve_bytes: int, spec_label: str | None) -> Export:
     unknown = [t for t in targets if t not in TARGETS]
     if unknown:
         raise HexaplanError(f"--target: got {unknown[0]!r}; expected one of {', '.join(TARGETS)}")
@@ -101,11 +112,7 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
             f"limits beyond the quantisation allowance, first: {check.first()}")
     table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end)
-    budget = pic18.FLASH_BYTES - flash_reserve_bytes
-    used = pic18.flash_bytes(table)
-    if used > budget:
-        raise FlashBudgetError(used, budget, table.frames,
-                               pic18.frames_that_fit(table, budget), "PIC18F46K22")
+    memory = check_budgets(table, targets, flash_reserve_bytes)
     version = hexaplan_version()
     source = spec_label or (spec.source.name if spec.source else spec.name)
     files: dict[str, bytes] = {
@@ -124,14 +131,18 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
         files[f"{name}.ssc32.txt"] = other_targets.ssc32_stream(table).encode()
     if "maestro" in targets:
         files[f"{name}.maestro.bin"] = other_targets.maestro_stream(table)
-    manifest = _manifest(plan, q, table, check, targets, rounding, used, budget,
-                         flash_reserve_bytes, source, version, files)
+    for target, file_name in (("ssc32", f"{name}.ssc32.txt"),
+                              ("maestro", f"{name}.maestro.bin")):
+        if target in memory:
+            memory[target] = target_memory(target, table, 0, len(files[file_name]))
+    manifest = _manifest(plan, q, table, check, targets, rounding, memory, source, version,
+                         files)
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
     return Export(files, q, table, check, manifest)
 
 
 def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
-              targets: tuple[str, ...], rounding: str, used: int, budget: int, reserve: int,
+              targets: tuple[str, ...], rounding: str, memory: dict[str, TargetMemory],
               source: str, version: str, files: dict[str, bytes]) -> dict[str, Any]:
     robot = plan.walk.robot
     spec = plan.walk.spec
@@ -177,11 +188,7 @@ def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
         "units": {"time": "s", "angles": "deg", "pulses": "us", "lengths": "mm"},
         "checksum": {"algorithm": CHECKSUM_ALGORITHM, "value": f"0x{table.checksum:04X}",
                      "over": "frames.bin"},
-        "memory": {"part": "PIC18F46K22", "flash_bytes": pic18.FLASH_BYTES,
-                   "ram_bytes": pic18.RAM_BYTES, "eeprom_bytes": pic18.EEPROM_BYTES,
-                   "table_flash_bytes": used, "flash_reserve_bytes": reserve,
-                   "table_budget_bytes": budget,
-                   "frames_that_fit": pic18.frames_that_fit(table, budget)},
+        "memory": {t: m.as_dict() for t, m in memory.items()},
         "quantisation": [
             {"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
              "joint_mean_deg": round(e.joint_mean_deg, 6),

@@ -7,13 +7,43 @@ is the first stage of the data flow and imports no other stage.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 
 class HexaplanError(Exception):
-    """Root of every error hexaplan raises on purpose."""
+    """Root of every error hexaplan raises on purpose.
+
+    Attributes:
+        source: the input file the error concerns, when a later stage (IK, timing,
+            export) adds it; it then leads the message.
+    """
+
+    source: str | None = None
+
+    def at(self, source: str | Path | None,
+           positions: Mapping[str, tuple[int, int]] | None = None) -> HexaplanError:
+        """Return this error, naming ``source`` first unless its message already does.
+
+        A message that starts with a key of the file (``cycle.time_s: ...``) gets that
+        key's line and column from ``positions`` (dotted key -> (line, column)).
+        """
+        text = super().__str__()
+        if source is None or self.source is not None or text.startswith(f"{source}:"):
+            return self
+        key = text.split(":", 1)[0]
+        if positions and key in positions:
+            line, column = positions[key]
+            self.source = str(SourceLocation(Path(source), line, column))
+        else:
+            self.source = str(source)
+        return self
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        return f"{self.source}: {text}" if self.source else text
 
 
 def _show(value: Any) -> str:

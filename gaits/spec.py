@@ -7,34 +7,34 @@ angles degrees and times seconds in YAML; the resolved spec holds mm and radians
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from gaits.errors import SpecError
+from gaits.errors import SourceLocation, SpecError
+from gaits.fields import LegName, Name, StrictModel, number, whole
 from gaits.patterns import BUILT_IN, LEGS, Pattern, built_in
 from gaits.swing import PROFILES
 from gaits.yaml_source import YamlDocument, read_yaml, validate
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
+#: Longest cycle [s] and most cycles a spec may ask for.
+MAX_CYCLE_S = 60.0
+MAX_CYCLES = 1000
+Fraction01 = Annotated[float, number(0.0, 1.0, lo_open=True)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class PatternModel(_Strict):
+class PatternModel(StrictModel):
     """``type``: tripod, tetrapod, ripple, wave or custom; custom needs ``phases``."""
 
     type: Literal["tripod", "tetrapod", "ripple", "wave", "custom"]
-    duty_factor: Annotated[float, Field(gt=0, lt=1)] | None = None
-    phases: dict[LegName, Annotated[float, Field(ge=0, lt=1)]] | None = None
+    duty_factor: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)] | None = None
+    phases: dict[LegName, Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]] | None = None
 
     @model_validator(mode="after")
     def _custom(self) -> PatternModel:
@@ -49,33 +49,39 @@ class PatternModel(_Strict):
         return self
 
 
-class VelocityModel(_Strict):
-    x_mm_s: Finite = 0.0
-    y_mm_s: Finite = 0.0
-    yaw_deg_s: Finite = 0.0
+class VelocityModel(StrictModel):
+    """Body velocity in the walking frame (mm/s, deg/s)."""
+
+    x_mm_s: Annotated[float, number(-2000, 2000)] = 0.0
+    y_mm_s: Annotated[float, number(-2000, 2000)] = 0.0
+    yaw_deg_s: Annotated[float, number(-360, 360)] = 0.0
 
 
-class StrideModel(_Strict):
-    x_mm: Finite = 0.0
-    y_mm: Finite = 0.0
-    yaw_deg: Finite = 0.0
+class StrideModel(StrictModel):
+    """Body motion per cycle in the walking frame (mm, deg)."""
+
+    x_mm: Annotated[float, number(-1000, 1000)] = 0.0
+    y_mm: Annotated[float, number(-1000, 1000)] = 0.0
+    yaw_deg: Annotated[float, number(-180, 180)] = 0.0
 
 
-class PoseModel(_Strict):
-    roll_deg: Annotated[float, Field(ge=-30, le=30)] = 0.0
-    pitch_deg: Annotated[float, Field(ge=-30, le=30)] = 0.0
-    yaw_deg: Annotated[float, Field(ge=-45, le=45)] = 0.0
-    x_mm: Finite = 0.0
-    y_mm: Finite = 0.0
-    z_mm: Finite = 0.0
+class PoseModel(StrictModel):
+    """Body pose offsets: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, pitch positive nose down."""
+
+    roll_deg: Annotated[float, number(-30, 30)] = 0.0
+    pitch_deg: Annotated[float, number(-30, 30)] = 0.0
+    yaw_deg: Annotated[float, number(-45, 45)] = 0.0
+    x_mm: Annotated[float, number(-500, 500)] = 0.0
+    y_mm: Annotated[float, number(-500, 500)] = 0.0
+    z_mm: Annotated[float, number(-500, 500)] = 0.0
 
 
-class BodyModel(_Strict):
+class BodyModel(StrictModel):
     """Body motion: ``velocity`` (needs a fixed cycle time) or ``stride`` per cycle."""
 
     velocity: VelocityModel | None = None
     stride: StrideModel | None = None
-    height_mm: Positive | None = None
+    height_mm: Annotated[float, number(1, 2000)] | None = None
     pose: PoseModel = PoseModel()
 
     @model_validator(mode="after")
@@ -85,13 +91,13 @@ class BodyModel(_Strict):
         return self
 
 
-class StanceFoot(_Strict):
+class StanceFoot(StrictModel):
     """A neutral foot: ``x_mm``/``y_mm`` or ``radius_mm``/``angle_deg`` (body frame)."""
 
-    x_mm: Finite | None = None
-    y_mm: Finite | None = None
-    radius_mm: Positive | None = None
-    angle_deg: Finite | None = None
+    x_mm: Annotated[float, number(-3000, 3000)] | None = None
+    y_mm: Annotated[float, number(-3000, 3000)] | None = None
+    radius_mm: Annotated[float, number(1, 3000)] | None = None
+    angle_deg: Annotated[float, number(-360, 360)] | None = None
 
     @model_validator(mode="after")
     def _form(self) -> StanceFoot:
@@ -104,35 +110,39 @@ class StanceFoot(_Strict):
         return self
 
 
-class CycleModel(_Strict):
-    time_s: Positive | Literal["fastest"]
-    count: Annotated[int, Field(ge=1, le=100000)] = 1
+class CycleModel(StrictModel):
+    """``time_s``: seconds (0.02 to 60) or ``fastest``; ``count`` 1 to 1000 cycles."""
+
+    time_s: Annotated[float, number(0.02, MAX_CYCLE_S)] | Literal["fastest"]
+    count: Annotated[int, whole(1, MAX_CYCLES)] = 1
     start_from_standing: bool = True
     end_standing: bool = True
-    samples: Annotated[int, Field(ge=24, le=20000)] = 240
+    samples: Annotated[int, whole(24, 20000)] = 240
 
 
-class SwingModel(_Strict):
-    step_height_mm: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+class SwingModel(StrictModel):
+    """Swing apex height above the ground (mm) and the swing curve."""
+
+    step_height_mm: Annotated[float, number(0, 500)]
     profile: Literal["smooth", "cycloid"] = "smooth"
 
 
-class SimulationModel(_Strict):
+class SimulationModel(StrictModel):
     """Pass/fail thresholds of ``hexaplan simulate`` (all optional)."""
 
-    travel_tolerance: Annotated[float, Field(gt=0, le=1)] = 0.10
-    heading_tolerance: Annotated[float, Field(gt=0, le=1)] = 0.10
-    drift_mm: Positive = 20.0
-    min_body_height_mm: Positive = 30.0
-    max_tilt_deg: Annotated[float, Field(gt=0, le=90)] = 20.0
-    max_saturated_s: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.5
+    travel_tolerance: Fraction01 = 0.10
+    heading_tolerance: Fraction01 = 0.10
+    drift_mm: Annotated[float, number(0, 10000, lo_open=True)] = 20.0
+    min_body_height_mm: Annotated[float, number(0, 2000, lo_open=True)] = 30.0
+    max_tilt_deg: Annotated[float, number(0, 90, lo_open=True)] = 20.0
+    max_saturated_s: Annotated[float, number(0, 3600)] = 0.5
 
 
-class GaitModel(_Strict):
+class GaitModel(StrictModel):
     """A gait spec as written in YAML."""
 
-    name: str | None = None
-    robot: str | dict[str, Any]
+    name: Name | None = None
+    robot: Annotated[str, Field(min_length=1, max_length=4096)] | dict[str, Any]
     pattern: PatternModel
     body: BodyModel
     stance: dict[LegName, StanceFoot] | None = None
@@ -166,6 +176,8 @@ class GaitSpec:
         swing_profile: ``smooth`` or ``cycloid``.
         require_static_stability: a negative stability margin is an error.
         simulation: (name, value) thresholds of the physics check.
+        key_positions: dotted key -> (line, column) in the spec file, for errors found by
+            later stages (read-only).
     """
 
     name: str
@@ -187,6 +199,7 @@ class GaitSpec:
     swing_profile: str
     require_static_stability: bool
     simulation: tuple[tuple[str, float], ...] = ()
+    key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
 
 def _frozen(values: Any) -> npt.NDArray[np.float64]:
@@ -252,7 +265,7 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         raise SpecError(doc.locate(("swing", "profile")), "swing.profile", m.swing.profile,
                         f"one of {PROFILES}")
     pose = m.body.pose
-    name = m.name or (doc.path.stem if doc.path is not None else "gait")
+    name = m.name or _default_name(doc)
     return GaitSpec(
         name=name, source=doc.path, robot_path=robot_path, robot_doc=robot_doc,
         pattern=pattern, twist_per_cycle=_frozen(twist), cycle_time_s=fixed_t,
@@ -263,7 +276,28 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         pose_offset_mm=_frozen([pose.x_mm, pose.y_mm, pose.z_mm]),
         stance_xy_mm=stance, step_height_mm=m.swing.step_height_mm,
         swing_profile=m.swing.profile, require_static_stability=m.require_static_stability,
-        simulation=tuple(sorted(m.simulation.model_dump().items())))
+        simulation=tuple(sorted(m.simulation.model_dump().items())),
+        key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
+                                        if k}))
+
+
+def _default_name(doc: YamlDocument) -> str:
+    """The spec's file stem, when it is a valid name (it names output files)."""
+    if doc.path is None:
+        return "gait"
+    try:
+        return _NAME_CHECK.model_validate({"name": doc.path.stem}).name
+    except ValueError:
+        raise SpecError(SourceLocation(doc.path), "name", doc.path.stem,
+                        "a name: key (the file name is not a valid name: at most 64 letters, "
+                        "digits, '-', '_' and '.')", problem="no usable name") from None
+
+
+class _NameOnly(StrictModel):
+    name: Name
+
+
+_NAME_CHECK = _NameOnly
 
 
 def load_gait_spec(path: str | Path) -> GaitSpec:

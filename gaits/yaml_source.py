@@ -57,38 +57,89 @@ class YamlDocument:
         return YamlDocument(data, self.path, marks)
 
 
-def _walk(node: yaml.Node, key: KeyPath, marks: dict[KeyPath, tuple[int, int]],
-          path: Path | None) -> None:
-    marks.setdefault(key, (node.start_mark.line + 1, node.start_mark.column + 1))
-    if isinstance(node, yaml.MappingNode):
-        seen: set[str] = set()
-        for k_node, v_node in node.value:
-            if k_node.tag == "tag:yaml.org,2002:merge":
-                continue
-            name = str(k_node.value)
-            if name in seen:
-                loc = SourceLocation(path, k_node.start_mark.line + 1,
-                                     k_node.start_mark.column + 1)
-                raise SpecError(loc, ".".join(map(str, key + (name,))), name,
-                                "each key once per mapping", problem="duplicate key")
-            seen.add(name)
-            marks[key + (name,)] = (k_node.start_mark.line + 1, k_node.start_mark.column + 1)
-            _walk(v_node, key + (name,), marks, path)
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            _walk(item, key + (i,), marks, path)
+#: Largest input file read [bytes]; a gait spec or robot file is a few kB.
+MAX_INPUT_BYTES = 1 << 20
+#: Most values a document may expand to, aliases counted at every use.
+MAX_NODES = 50_000
+#: Deepest nesting of mappings and lists.
+MAX_DEPTH = 32
+
+
+def _walk(root: yaml.Node, marks: dict[KeyPath, tuple[int, int]], path: Path | None) -> None:
+    """Record every key's position; refuse duplicate keys, alias cycles and alias bombs.
+
+    Iterative, so that no nesting depth can exhaust Python's stack, and bounded: an alias
+    is walked at every use, so the count is of values as the validator would see them.
+    """
+    stack: list[tuple[yaml.Node, KeyPath, tuple[int, ...]]] = [(root, (), ())]
+    visited = 0
+    while stack:
+        node, key, ancestors = stack.pop()
+        loc = SourceLocation(path, node.start_mark.line + 1, node.start_mark.column + 1)
+        visited += 1
+        if visited > MAX_NODES:
+            raise SpecError(loc, ".".join(map(str, key)), None,
+                            f"a document of at most {MAX_NODES} values",
+                            problem="the document expands to too many values (aliases?)")
+        if len(key) > MAX_DEPTH:
+            raise SpecError(loc, ".".join(map(str, key[:4])) + "...", None,
+                            f"nesting at most {MAX_DEPTH} levels deep",
+                            problem="the document is nested too deeply")
+        marks.setdefault(key, (node.start_mark.line + 1, node.start_mark.column + 1))
+        if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
+            continue
+        if id(node) in ancestors:
+            raise SpecError(loc, ".".join(map(str, key)), None, "a value that does not "
+                            "contain itself", problem="recursive alias")
+        inner = ancestors + (id(node),)
+        children: list[tuple[yaml.Node, KeyPath, tuple[int, ...]]] = []
+        if isinstance(node, yaml.MappingNode):
+            seen: set[str] = set()
+            for k_node, v_node in node.value:
+                if k_node.tag == "tag:yaml.org,2002:merge":
+                    children.append((v_node, key, inner))
+                    continue
+                if not isinstance(k_node, yaml.ScalarNode):
+                    kloc = SourceLocation(path, k_node.start_mark.line + 1,
+                                          k_node.start_mark.column + 1)
+                    raise SpecError(kloc, ".".join(map(str, key)), None, "a plain key",
+                                    problem="a key that is a mapping or a list")
+                name = str(k_node.value)
+                if name in seen:
+                    kloc = SourceLocation(path, k_node.start_mark.line + 1,
+                                          k_node.start_mark.column + 1)
+                    raise SpecError(kloc, ".".join(map(str, key + (name,))), name,
+                                    "each key once per mapping", problem="duplicate key")
+                seen.add(name)
+                marks[key + (name,)] = (k_node.start_mark.line + 1,
+                                        k_node.start_mark.column + 1)
+                children.append((v_node, key + (name,), inner))
+        else:
+            children = [(item, key + (i,), inner) for i, item in enumerate(node.value)]
+        stack.extend(reversed(children))
 
 
 def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
-    """Parse YAML text; a syntax error becomes a :class:`SpecError` with its position."""
+    """Parse YAML text; a syntax error becomes a :class:`SpecError` with its position.
+
+    The text is composed once; the node graph is checked (size, depth, alias cycles,
+    duplicate keys) before any value is constructed from it.
+    """
+    if len(text) > MAX_INPUT_BYTES:
+        raise SpecError(SourceLocation(path), "", f"{len(text)} characters",
+                        f"at most {MAX_INPUT_BYTES} characters", problem="input too large")
     try:
-        node = yaml.compose(text, Loader=_LOADER)
-        marks: dict[KeyPath, tuple[int, int]] = {}
-        if node is None:
-            raise SpecError(SourceLocation(path), "", None, "a YAML mapping",
-                            problem="the document is empty")
-        _walk(node, (), marks, path)
-        data = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
+        loader = _LOADER(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                raise SpecError(SourceLocation(path), "", None, "a YAML mapping",
+                                problem="the document is empty")
+            marks: dict[KeyPath, tuple[int, int]] = {}
+            _walk(node, marks, path)
+            data = loader.construct_document(node)
+        finally:
+            loader.dispose()
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark
         loc = SourceLocation(path, mark.line + 1 if mark else None,
@@ -98,22 +149,46 @@ def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
     except yaml.YAMLError as err:
         raise SpecError(SourceLocation(path), "", None, "valid YAML",
                         problem=f"YAML error: {err}") from err
+    except RecursionError as err:  # pragma: no cover - _walk bounds the depth first
+        raise SpecError(SourceLocation(path), "", None, "a shallower document",
+                        problem="the document is nested too deeply") from err
     if not isinstance(data, dict):
         raise SpecError(SourceLocation(path, 1, 1), "", data, "a YAML mapping at the top")
     return YamlDocument(data, path, marks)
 
 
-def read_yaml(path: Path) -> YamlDocument:
-    """Read and parse a YAML file; a missing or unreadable file is a :class:`SpecError`."""
+def read_text_bounded(path: Path, what: str = "a readable UTF-8 file") -> str:
+    """The text of ``path``, read at most :data:`MAX_INPUT_BYTES` (+1) bytes far.
+
+    A missing, unreadable, non-UTF-8 or larger file is a one-line :class:`SpecError`;
+    a device such as ``/dev/zero`` is refused by size, never read to the end.
+    """
+    loc = SourceLocation(Path(path))
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_INPUT_BYTES + 1)
     except FileNotFoundError as err:
-        raise SpecError(SourceLocation(Path(path)), "", str(path), "an existing file",
+        raise SpecError(loc, "", str(path), "an existing file",
                         problem="file not found") from err
-    except (OSError, UnicodeDecodeError) as err:
-        raise SpecError(SourceLocation(Path(path)), "", str(path), "a readable UTF-8 file",
-                        problem=f"cannot read file ({err.__class__.__name__})") from err
-    return parse_yaml(text, Path(path))
+    except IsADirectoryError as err:
+        raise SpecError(loc, "", str(path), "a file", problem="is a folder") from err
+    except OSError as err:
+        raise SpecError(loc, "", str(path), what,
+                        problem=f"cannot read file ({err.strerror or err})") from err
+    if len(raw) > MAX_INPUT_BYTES:
+        raise SpecError(loc, "", None, f"a file of at most {MAX_INPUT_BYTES} bytes",
+                        problem="file too large")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[:err.start].count(b"\n") + 1
+        raise SpecError(SourceLocation(Path(path), line), "", None, what,
+                        problem=f"not UTF-8 text (byte {err.start})") from err
+
+
+def read_yaml(path: Path) -> YamlDocument:
+    """Read and parse a YAML file; a missing, unreadable or huge file is a SpecError."""
+    return parse_yaml(read_text_bounded(Path(path)), Path(path))
 
 
 def _unwrap(annotation: Any) -> list[Any]:
@@ -175,6 +250,11 @@ def _expected(err: Any) -> str:
         "too_short": lambda: f"at least {ctx.get('min_length')} items",
         "too_long": lambda: f"at most {ctx.get('max_length')} items",
         "finite_number": lambda: "a finite number",
+        "tuple_type": lambda: "a list",
+        "string_too_long": lambda: f"at most {ctx.get('max_length')} characters",
+        "string_too_short": lambda: f"at least {ctx.get('min_length')} characters",
+        "string_pattern_mismatch": lambda: f"text matching {ctx.get('pattern')}",
+        "dict_attributes_type": lambda: "a mapping",
     }
     if kind in table:
         return table[kind]()
@@ -184,28 +264,52 @@ def _expected(err: Any) -> str:
     return str(err.get("msg", "a valid value"))
 
 
+def _data_path(data: Any, loc: tuple[Any, ...], keep_last: bool) -> KeyPath:
+    """``loc`` without pydantic's union and validator tags: only keys found in ``data``.
+
+    The last part is kept when it names a missing key (``keep_last``).
+    """
+    out: list[str | int] = []
+    for i, part in enumerate(loc):
+        if isinstance(data, dict) and part in data:
+            data = data[part]
+            out.append(part)
+        elif isinstance(data, list) and isinstance(part, int) and 0 <= part < len(data):
+            data = data[part]
+            out.append(part)
+        elif keep_last and i == len(loc) - 1 and isinstance(part, str):
+            out.append(part)
+    return tuple(out)
+
+
 def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None = None) -> M:
-    """Validate ``doc.data`` as ``model``; the first failure becomes a :class:`SpecError`."""
+    """Validate ``doc.data`` as ``model``; the first failure becomes a :class:`SpecError`.
+
+    Alternatives of one union (``time_s``: a number or ``fastest``) are named together.
+    """
     try:
         return model.model_validate(doc.data, context=context)
     except pydantic.ValidationError as exc:
-        errs = exc.errors()
-        errs.sort(key=lambda e: ("[key]" not in e["loc"], e["type"] != "extra_forbidden",
-                                 len(e["loc"])))
-        err = errs[0]
-        loc: KeyPath = tuple(p for p in err["loc"] if not (isinstance(p, str) and "[" in p))
-        key = ".".join(str(p) for p in loc)
-        where = doc.locate(loc)
-        if err["type"] == "extra_forbidden":
-            parent = _model_at(model, loc[:-1])
-            valid = sorted(
-                (info.alias or name) for name, info in parent.model_fields.items()
-            ) if parent else []
-            near = difflib.get_close_matches(str(loc[-1]), valid, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise SpecError(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
-                            problem=f"unknown key '{loc[-1]}'") from None
-        if err["type"] == "missing":
-            raise SpecError(where, key, None, "this key to be present",
-                            problem="missing required key") from None
-        raise SpecError(where, key, err.get("input"), _expected(err)) from None
+        errs: list[dict[str, Any]] = [dict(e) for e in exc.errors()]
+    for e in errs:
+        e["path"] = _data_path(doc.data, tuple(e["loc"]), e["type"] == "missing")
+    errs.sort(key=lambda e: ("[key]" not in e["loc"], e["type"] != "extra_forbidden",
+                             len(e["path"])))
+    err = errs[0]
+    loc: KeyPath = err["path"]
+    key = ".".join(str(p) for p in loc)
+    where = doc.locate(loc)
+    if err["type"] == "extra_forbidden":
+        parent = _model_at(model, loc[:-1])
+        valid = sorted(
+            (info.alias or name) for name, info in parent.model_fields.items()
+        ) if parent else []
+        near = difflib.get_close_matches(str(loc[-1]), valid, n=1)
+        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        raise SpecError(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
+                        problem=f"unknown key '{loc[-1]}'")
+    if err["type"] == "missing":
+        raise SpecError(where, key, None, "this key to be present",
+                        problem="missing required key")
+    alternatives = list(dict.fromkeys(_expected(e) for e in errs if e["path"] == loc))
+    raise SpecError(where, key, err.get("input"), " or ".join(alternatives))

@@ -1,6 +1,6 @@
 """The ``hexaplan`` command line: parses arguments, calls the library, prints results.
 
-Every :class:`~gaits.errors.HexaplanError` becomes one line on stderr and exit code 2.
+Every HexaplanError becomes one line on stderr and exit code 2.
 """
 
 from __future__ import annotations
@@ -21,11 +21,51 @@ if TYPE_CHECKING:
     from planner.robot import Robot
 
 Handler = Callable[[argparse.Namespace], int]
+DESCRIPTION = ("Plan hexapod gaits from YAML specs, check them against the servo limits and "
+               "export them as firmware frame arrays.")
 
 
-def _in_range(option: str, value: int, lo: int, hi: int) -> None:
-    if not lo <= value <= hi:
-        raise HexaplanError(f"{option}: got {value}; expected {lo} to {hi}")
+def _number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
+    """An argparse type: a finite decimal number in [lo, hi] (no nan, inf or hex)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"got {text!r}; expected a number") from None
+        if not np.isfinite(value) or not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(
+                f"got {text!r}; expected a finite number from {lo:g} to {hi:g} {unit}".rstrip())
+        return value
+    parse.__name__ = "number"
+    return parse
+
+
+def _whole(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: a whole number in [lo, hi]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"got {text!r}; expected a whole number") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"got {value}; expected {lo} to {hi}")
+        return value
+    parse.__name__ = "whole number"
+    return parse
+
+
+def _folder(text: str) -> Path:
+    """An argparse type: an output folder path (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("got ''; expected a folder path")
+    return Path(text)
+
+
+def _file(text: str) -> Path:
+    """An argparse type: an input file path (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("got ''; expected a file path")
+    return Path(text)
 
 
 def _cmd_ik(args: argparse.Namespace) -> int:
@@ -39,7 +79,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     if args.leg not in LEG_NAMES:
         raise HexaplanError(f"--leg: got {args.leg!r}; expected one of {', '.join(LEG_NAMES)}")
     leg = robot.leg(args.leg)
-    target = np.array(args.target, dtype=float)
+    target = np.array([args.x, args.y, args.z], dtype=float)
     if args.frame == "body":
         target = body_to_leg(target, leg)
     previous = None if args.previous is None else np.radians(np.array(args.previous))
@@ -234,21 +274,21 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from firmware_export.export import build_export
     from planner.output import write_files
 
-    _in_range("--flash-reserve-bytes", args.flash_reserve_bytes, 0, 65535)
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     export = build_export(plan, targets, args.rounding, args.flash_reserve_bytes,
                           spec_label=str(args.spec))
     written = write_files(args.output, export.files)
     m = export.manifest
-    mem = m["memory"]
-    print(f"{plan.walk.spec.name}: {m['frames']} frames x {m['channels']} servos, loop frames "
-          f"{m['loop_start_frame']}-{m['loop_end_frame']}, rounding {m['rounding']}, "
-          f"checksum {m['checksum']['value']}")
-    print(f"  flash: table {mem['table_flash_bytes']} of {mem['flash_bytes']} bytes "
-          f"({mem['table_flash_bytes'] / mem['flash_bytes'] * 100:.1f} %; budget "
-          f"{mem['table_budget_bytes']} bytes with {mem['flash_reserve_bytes']} kept for the "
-          f"player, room for {mem['frames_that_fit']} frames)")
+    for target, mem in m["memory"].items():
+        if mem["budget_bytes"] is None:
+            print(f"  {target}: {mem['table_bytes']} bytes, {mem['storage']} (no on-device "
+                  f"table)")
+            continue
+        share = mem["table_bytes"] / mem["capacity_bytes"] * 100
+        print(f"  {target}: table {mem['table_bytes']} of {mem['capacity_bytes']} bytes of "
+              f"{mem['part']} {mem['storage']} ({share:.1f} %; budget {mem['budget_bytes']} bytes with {mem['reserve_bytes']} kept for "
+              f"the firmware, room for {mem['frames_that_fit']} frames)")
     _print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
     for e in m["quantisation"]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
@@ -303,8 +343,6 @@ def _cmd_paper_study(args: argparse.Namespace) -> int:
     from planner.output import write_files
     from planner.robot import load_robot
 
-    if not args.threshold_mm > 0:
-        raise HexaplanError(f"--threshold-mm: got {args.threshold_mm:g}; expected a length > 0")
     robot = load_robot(args.robot)
     print(study_report(robot, args.leg, args.threshold_mm))
     if args.output is not None:
@@ -317,8 +355,6 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from planner import plots
     from planner.output import write_files
 
-    if args.gif_frames < 0:
-        raise HexaplanError(f"--gif-frames: got {args.gif_frames}; expected 0 (no GIF) or more")
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     files = {
         "joint_angles.png": plots.joint_angles_png(plan),
@@ -403,11 +439,11 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
     ``output`` None makes ``-o`` required; a string makes it optional, with that help.
     """
     p = sub.add_parser(name, help=help_text)
-    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("spec", type=_file, help="gait spec YAML")
     if output is None:
-        p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+        p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
     else:
-        p.add_argument("-o", "--output", type=Path, help=output)
+        p.add_argument("-o", "--output", type=_folder, help=output)
     if progress:  # the commands that plan
         p.add_argument("--progress", action="store_true", help="report each stage on stderr")
         p.add_argument("--nearest-reachable", action="store_true",
@@ -419,34 +455,35 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="hexaplan", description=__doc__)
+    parser = _Parser(prog="hexaplan", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("ik", help="IK of one foot target with both methods")
-    p.add_argument("robot", type=Path, help="robot YAML file")
+    p.add_argument("robot", type=_file, help="robot YAML file")
     p.add_argument("--leg", required=True, help="LF, LM, LR, RF, RM or RR")
-    p.add_argument("target", nargs=3, type=float, metavar=("X", "Y", "Z"),
-                   help="foot target [mm]")
+    for axis in ("x", "y", "z"):
+        p.add_argument(axis, type=_number(-5000, 5000, "mm"), metavar=axis.upper(),
+                       help=f"foot target {axis} [mm]")
     p.add_argument("--frame", choices=("leg", "body"), default="leg",
                    help="frame of the target (default: leg)")
-    p.add_argument("--previous", nargs=3, type=float, metavar=("C", "F", "T"),
+    p.add_argument("--previous", nargs=3, type=_number(-360, 360, "deg"), metavar="DEG",
                    help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
     p.set_defaults(handler=_cmd_ik)
 
     p = sub.add_parser("validate", help="check a gait spec and summarise its foot trajectory")
-    p.add_argument("spec", type=Path, help="gait spec YAML")
+    p.add_argument("spec", type=_file, help="gait spec YAML")
     p.set_defaults(handler=_cmd_validate)
 
     _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv", _cmd_plan,
                   None)
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
-    p.add_argument("frames", type=Path,
+    p.add_argument("frames", type=_file,
                    help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
-    p.add_argument("--robot", type=Path, required=True, help="robot YAML file")
+    p.add_argument("--robot", type=_file, required=True, help="robot YAML file")
     p.add_argument("--units", choices=("deg", "us", "step"),
                    help="unit of a header-less CSV (default deg), or pick header columns")
-    p.add_argument("--loop", nargs=2, type=int, metavar=("FIRST", "LAST"),
+    p.add_argument("--loop", nargs=2, type=_whole(0, 10**7), metavar="FRAME",
                    help="frames the firmware loops (checks the seam too)")
     p.add_argument("--allow-quantisation", action="store_true",
                    help="allow 1 step per frame of speed and 2 steps per frame^2 of "
@@ -459,23 +496,23 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=("pic18", "pca9685", "arduino", "ssc32", "maestro"),
                    help="output format (repeatable; default pic18)")
     p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
-    p.add_argument("--flash-reserve-bytes", type=int, default=8192,
+    p.add_argument("--flash-reserve-bytes", type=_whole(0, 65535), default=8192,
                    help="flash kept free for the player firmware (default 8192)")
 
     _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", _cmd_compare,
                   None, progress=False)
 
     p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
-    p.add_argument("robot", type=Path, help="robot YAML file")
-    p.add_argument("-o", "--output", type=Path, help="write paper_study.json, workspace.png")
+    p.add_argument("robot", type=_file, help="robot YAML file")
+    p.add_argument("-o", "--output", type=_folder, help="write paper_study.json, workspace.png")
     p.add_argument("--leg", default="LF", choices=("LF", "LM", "LR", "RF", "RM", "RR"))
-    p.add_argument("--threshold-mm", type=float, default=0.1,
+    p.add_argument("--threshold-mm", type=_number(1e-6, 100, "mm"), default=0.1,
                    help="a coordinate mismatches above this difference (default 0.1 mm)")
     p.set_defaults(handler=_cmd_paper_study)
 
     p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
                       _cmd_plot, None)
-    p.add_argument("--gif-frames", type=int, default=60,
+    p.add_argument("--gif-frames", type=_whole(0, 10000), default=60,
                    help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
 
     p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",

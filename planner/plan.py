@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from gaits.errors import HexaplanError
 from planner import timing as timing_mod
 from planner.errors import ServoLimitError
 from planner.joint_path import JointPath, joint_path
@@ -111,6 +112,14 @@ def loop_frames(frames: Frames) -> tuple[int, int] | None:
 
 
 def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = False) -> Plan:
+    """Plan ``walk``; every error names the spec file first (see :func:`_plan_walk`)."""
+    try:
+        return _plan_walk(walk, progress, nearest)
+    except HexaplanError as err:
+        raise err.at(walk.spec.source, walk.spec.key_positions) from None
+
+
+def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
     """Plan ``walk`` and check every frame against the servo limits.
 
     If a frame breaks an acceleration limit between toppra's grid points, the timing is
@@ -139,7 +148,7 @@ def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = Fals
     if not check.ok:
         raise ServoLimitError(
             f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: "
-            f"{check.first()}; run hexaplan check for the table")
+            f"{check.first()}")
     return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped)
 
 

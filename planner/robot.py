@@ -11,44 +11,58 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from gaits.errors import SourceLocation, SpecError
+from gaits.fields import Direction, LegName, Name, StrictModel, number, whole
 from gaits.yaml_source import YamlDocument, read_yaml, validate
 
-LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
 LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
+#: Longest pulse any servo model may describe [µs].
+MAX_PULSE_US = 5000.0
 
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+PulseUs = Annotated[float, number(100, 3000)]
+StepUs = Annotated[float, number(0.01, 100)]
+Steps = Annotated[int, whole(2, 65536)]
+PeriodMs = Annotated[float, number(2.5, 100)]
+CenterUs = Annotated[float, number(100, MAX_PULSE_US)]
+DegPerUs = Annotated[float, number(0.01, 2)]
+SpeedDegS = Annotated[float, number(1, 10000)]
+AccelDegS2 = Annotated[float, number(10, 1e6)]
+TorqueNm = Annotated[float, number(0.001, 100)]
+Angle = Annotated[float, number(-360, 360)]
+Coordinate = Annotated[float, number(-2000, 2000)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class ServoModelSpec(_Strict):
+class ServoModelSpec(StrictModel):
     """Servo model as written in YAML (µs, degrees, seconds)."""
 
-    model: str = "HS-645MG"
-    pulse_min_us: Positive = 900.0
-    step_us: Positive = 4.6875
-    steps: Annotated[int, Field(ge=2, le=65536)] = 256
-    period_ms: Positive = 20.0
-    center_us: Positive = 1500.0
-    deg_per_us: Positive = 0.1
-    max_speed_deg_s: Positive = 250.0
-    max_accel_deg_s2: Positive = 2500.0
-    stall_torque_nm: Positive = 0.94
+    model: Annotated[str, Field(min_length=1, max_length=64)] = "HS-645MG"
+    pulse_min_us: PulseUs = 900.0
+    step_us: StepUs = 4.6875
+    steps: Steps = 256
+    period_ms: PeriodMs = 20.0
+    center_us: CenterUs = 1500.0
+    deg_per_us: DegPerUs = 0.1
+    max_speed_deg_s: SpeedDegS = 250.0
+    max_accel_deg_s2: AccelDegS2 = 2500.0
+    stall_torque_nm: TorqueNm = 0.94
 
     @model_validator(mode="after")
     def _center_inside(self) -> ServoModelSpec:
         top = self.pulse_min_us + (self.steps - 1) * self.step_us
+        if top > MAX_PULSE_US:
+            raise ValueError(
+                f"a pulse range ending at most at {MAX_PULSE_US:g} µs (pulse_min_us + "
+                f"(steps - 1) * step_us = {top:g} µs)")
+        if top >= self.period_ms * 1000.0:
+            raise ValueError(f"pulses shorter than the frame period ({top:g} µs >= "
+                             f"period_ms {self.period_ms:g})")
         if not self.pulse_min_us <= self.center_us <= top:
             raise ValueError(
                 f"center_us {self.center_us} inside the pulse range "
@@ -57,30 +71,30 @@ class ServoModelSpec(_Strict):
         return self
 
 
-class ServoOverride(_Strict):
+class ServoOverride(StrictModel):
     """Per-joint changes to the robot's servo model (any subset of its keys)."""
 
-    model: str | None = None
-    pulse_min_us: Positive | None = None
-    step_us: Positive | None = None
-    steps: Annotated[int, Field(ge=2, le=65536)] | None = None
-    period_ms: Positive | None = None
-    center_us: Positive | None = None
-    deg_per_us: Positive | None = None
-    max_speed_deg_s: Positive | None = None
-    max_accel_deg_s2: Positive | None = None
-    stall_torque_nm: Positive | None = None
+    model: Annotated[str, Field(min_length=1, max_length=64)] | None = None
+    pulse_min_us: PulseUs | None = None
+    step_us: StepUs | None = None
+    steps: Steps | None = None
+    period_ms: PeriodMs | None = None
+    center_us: CenterUs | None = None
+    deg_per_us: DegPerUs | None = None
+    max_speed_deg_s: SpeedDegS | None = None
+    max_accel_deg_s2: AccelDegS2 | None = None
+    stall_torque_nm: TorqueNm | None = None
 
 
-class JointSpec(_Strict):
+class JointSpec(StrictModel):
     """One joint: limits (deg), servo channel and calibration."""
 
-    min_deg: Finite
-    max_deg: Finite
-    channel: Annotated[int, Field(ge=0, le=255)]
-    direction: Literal[1, -1] = 1
-    zero_deg: Finite = 0.0
-    trim_us: Finite = 0.0
+    min_deg: Angle
+    max_deg: Angle
+    channel: Annotated[int, whole(0, 255)]
+    direction: Direction = 1
+    zero_deg: Angle = 0.0
+    trim_us: Annotated[float, number(-1000, 1000)] = 0.0
     servo: ServoOverride | None = None
 
     @model_validator(mode="after")
@@ -92,52 +106,53 @@ class JointSpec(_Strict):
         return self
 
 
-class MountSpec(_Strict):
+class MountSpec(StrictModel):
     """Where a leg's coxa axis stands on the body (mm, body frame) and its yaw (deg)."""
 
-    x_mm: Finite
-    y_mm: Finite
-    z_mm: Finite = 0.0
-    yaw_deg: Finite
+    x_mm: Coordinate
+    y_mm: Coordinate
+    z_mm: Coordinate = 0.0
+    yaw_deg: Angle
 
 
-class LinksSpec(_Strict):
+class LinksSpec(StrictModel):
     """Link lengths (mm): coxa (hip axis to femur axis), femur, tibia (knee to foot)."""
 
-    coxa: Annotated[float, Field(ge=0, allow_inf_nan=False)]
-    femur: Positive
-    tibia: Positive
+    coxa: Annotated[float, number(0, 1000)]
+    femur: Annotated[float, number(1, 1000)]
+    tibia: Annotated[float, number(1, 1000)]
 
 
-class JointsSpec(_Strict):
+class JointsSpec(StrictModel):
     coxa: JointSpec
     femur: JointSpec
     tibia: JointSpec
 
 
-class LegSpec(_Strict):
+class LegSpec(StrictModel):
     mount: MountSpec
     links_mm: LinksSpec
     joints: JointsSpec
 
 
-class StandingSpec(_Strict):
+class StandingSpec(StrictModel):
     """Neutral foot position per leg: horizontal reach from the coxa axis, depth below it."""
 
-    reach_mm: Positive
-    height_mm: Positive
+    reach_mm: Annotated[float, number(1, 3000)]
+    height_mm: Annotated[float, number(1, 2000)]
 
 
-class RobotSpec(_Strict):
+class RobotSpec(StrictModel):
     """A robot file as written in YAML."""
 
-    name: str
+    name: Name
     servo: ServoModelSpec = ServoModelSpec()
     legs: dict[LegName, LegSpec]
     standing: StandingSpec
-    center_of_mass_mm: tuple[Finite, Finite, Finite] = (0.0, 0.0, 0.0)
-    body_mass_kg: Positive = 1.2
-    leg_mass_kg: Positive = 0.15
+    center_of_mass_mm: Annotated[list[Coordinate], Field(min_length=3, max_length=3)] = [
+        0.0, 0.0, 0.0]
+    body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
+    leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
 
     @field_validator("legs")
     @classmethod
@@ -309,7 +324,7 @@ def _servo(base: ServoModelSpec, override: ServoOverride | None) -> ServoModel:
     merged = base.model_dump()
     if override is not None:
         merged.update({k: v for k, v in override.model_dump().items() if v is not None})
-    spec = ServoModelSpec(**merged)
+    spec = ServoModelSpec.model_validate(merged)
     return ServoModel(
         model=spec.model,
         pulse_min_us=spec.pulse_min_us,
@@ -337,9 +352,14 @@ def build_robot(doc: YamlDocument) -> Robot:
             key = ("legs", name, "joints", jname)
             try:
                 servo = _servo(spec.servo, js.servo)
-            except ValueError as err:
-                raise SpecError(doc.locate(key + ("servo",)), ".".join(key) + ".servo",
-                                js.servo, str(err)) from None
+            except ValidationError as err:
+                first = err.errors()[0]
+                field = ".".join(str(p) for p in first["loc"])
+                where = key + ("servo",) + ((field,) if field else ())
+                raise SpecError(doc.locate(where), ".".join(where), first.get("input"),
+                                str(first["msg"]).removeprefix("Value error, "),
+                                problem="the servo model with this joint's override "
+                                "is invalid") from None
             periods.add(servo.period_s)
             if js.channel in channels:
                 used = channels[js.channel]

@@ -38,6 +38,7 @@ import toppra.algorithm
 import toppra.constraint
 import toppra.interpolator
 
+from gaits.spec import MAX_CYCLE_S
 from planner.errors import TimingError
 from planner.joint_path import JointPath, JointSegment
 from planner.robot import Robot
@@ -253,6 +254,12 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
     cyc = jpath.cycle
     cyc_path = _spline(cyc, "periodic")
     t_uniform, binding = uniform_min_cycle(cyc_path, cyc.phase, robot)
+    if t_uniform > 10 * MAX_CYCLE_S:
+        joint, quantity, _phase = binding
+        raise TimingError(
+            f"cycle: the servo limits allow no cycle near {MAX_CYCLE_S:g} s (a uniformly "
+            f"timed cycle needs {t_uniform:.4g} s, bound by {joint} {quantity}); expected "
+            f"servo limits or a stride that allow a cycle of at most {MAX_CYCLE_S:g} s")
     v0 = cyc_path(np.array([0.0]), 1)[0]
     rest = np.zeros(18)
 
@@ -307,6 +314,11 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
                 if attempt == 11:
                     raise
         optimal = cycle.duration_s
+        if optimal > MAX_CYCLE_S:
+            raise TimingError(
+                f"cycle: the fastest cycle the servo limits allow takes {optimal:.4g} s; "
+                f"expected at most {MAX_CYCLE_S:g} s (raise the servo limits or shorten the "
+                f"stride)")
         frames = _frames_of(optimal, period)
         cycle = cycle.scaled(optimal / (frames * period))
         mode = "fastest"
@@ -387,6 +399,8 @@ class Frames:
 
 
 SEGMENTS = ("start", "cycle", "stop")
+#: Most frames one walk may have (an hour of 20 ms frames; about 26 MB per joint array).
+MAX_FRAMES = 180_000
 
 
 def sample_frames(timing: Timing, cycles: int) -> Frames:
@@ -402,6 +416,10 @@ def sample_frames(timing: Timing, cycles: int) -> Frames:
     else:
         # Through the end of the stop transition; the last frame holds the final rest pose.
         n = _frames_of(walk_end + t_stop, period) + 1
+    if n > MAX_FRAMES:
+        raise TimingError(
+            f"cycle.count: the walk would take {n} frames ({n * period:.0f} s); expected at "
+            f"most {MAX_FRAMES} frames ({MAX_FRAMES * period:.0f} s): fewer or shorter cycles")
     t: Array = np.arange(n, dtype=float) * period
     seg = np.where(t < t_start - 1e-12, 0, np.where(t < walk_end - 1e-12, 1, 2))
     if timing.start is None:

@@ -19,6 +19,6 @@ def test_plot_writes_images_of_expected_size(tmp_path):
 
 def test_gif_frames_beyond_plan_is_an_error(tmp_path, capsys):
     assert main(["plot", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(tmp_path / "p"),
-                 "--gif-frames", "100000"]) == 2
+                 "--gif-frames", "5000"]) == 2
     assert "--gif-frames" in capsys.readouterr().err
     assert not (tmp_path / "p").exists()

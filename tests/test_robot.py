@@ -33,7 +33,7 @@ def _edit(path, value):
 
 BAD = [
     (("legs", "LF", "links_mm", "femur"), -3.0,
-     "legs.LF.links_mm.femur: got -3.0; expected a number > 0"),
+     "legs.LF.links_mm.femur: got -3.0; expected a number >= 1"),
     (("legs", "LF", "links_mm", "femur"), "long",
      "legs.LF.links_mm.femur: got 'long'; expected a number"),
     (("legs", "LM", "joints", "coxa", "min_deg"), 50.0, "legs.LM.joints.coxa: got"),
@@ -42,7 +42,7 @@ BAD = [
      "legs.RR.joints.tibia.max_deg: got 80.0; expected an angle the servo can reach"),
     (("legs", "RR", "joints", "tibia", "channel"), 0,
      "expected a channel not used already (by LF_coxa)"),
-    (("servo", "step_us"), 0.0, "servo.step_us: got 0.0; expected a number > 0"),
+    (("servo", "step_us"), 0.0, "servo.step_us: got 0.0; expected a number >= 0.01"),
     (("servo", "center_us"), 3000.0, "center_us 3000.0 inside the pulse range"),
     (("legs", "XX"), {"a": 1}, "legs.XX: got 'XX'; expected one of 'LF'"),
     (("legs", "LR"), KeyError, "missing: LR"),

@@ -85,7 +85,10 @@ def test_too_short_cycle_names_minimum_and_binding_joint(tmp_path, capsys):
     with pytest.raises(TimingError) as err:
         plan_walk(load_walk(spec))
     text = str(err.value)
-    assert text.startswith("cycle.time_s: got 0.5 s; expected at least ")
+    # The spec file, with the line and column of cycle.time_s, leads the message.
+    line = next(i for i, row in enumerate(spec.read_text().splitlines(), 1)
+                if "time_s:" in row)
+    assert text.startswith(f"{spec}:{line}:3: cycle.time_s: got 0.5 s; expected at least ")
     minimum = float(text.split("expected at least ")[1].split(" s")[0])
     assert 0.5 < minimum < 1.0
     assert "_femur" in text or "_tibia" in text or "_coxa" in text

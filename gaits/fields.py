@@ -1,0 +1,60 @@
+"""Validated field types shared by every YAML model (gait specs, robot files).
+
+One home for what a value in a hexaplan input file may be: strict types (a boolean is not
+a number, a string is not a count) and a plausible range for every number, written into
+the JSON Schema (``minimum``/``maximum``) so editors show them too.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
+
+__all__ = ["StrictModel", "number", "whole", "LegName", "Direction", "Name"]
+
+LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
+
+
+class StrictModel(BaseModel):
+    """A YAML mapping: unknown keys refused, values of exactly their type, frozen."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+def number(lo: float, hi: float, *, lo_open: bool = False) -> Any:
+    """Constraints of a finite float in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``).
+
+    Use as ``Annotated[float, number(lo, hi)]``.
+    """
+    if lo_open:
+        return Field(allow_inf_nan=False, gt=lo, le=hi)
+    return Field(allow_inf_nan=False, ge=lo, le=hi)
+
+
+def whole(lo: int, hi: int) -> Any:
+    """Constraints of an int in ``[lo, hi]``: ``Annotated[int, whole(lo, hi)]``."""
+    return Field(ge=lo, le=hi)
+
+
+def _not_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("1 or -1 (not a boolean)")
+    return value
+
+
+#: A servo's direction: 1 or -1 (``true`` is refused although it equals 1 in Python).
+Direction = Annotated[Literal[1, -1], BeforeValidator(_not_bool)]
+
+
+def _name(value: str) -> str:
+    def ok(c: str) -> bool:
+        return c.isascii() and (c.isalnum() or c in "-_.")
+    if not (value[0].isascii() and value[0].isalnum()) or not all(map(ok, value)):
+        raise ValueError("a name of letters, digits, '-', '_' and '.', starting with a "
+                         "letter or digit")
+    return value
+
+
+#: A name that becomes part of file names and C identifiers.
+Name = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_name)]
