@@ -33,7 +33,10 @@ def number(lo: float, hi: float, *, lo_open: bool = False) -> Any:
 
 
 def whole(lo: int, hi: int) -> Any:
-    """Constraints of an int in ``[lo, hi]``: ``Annotated[int, whole(lo, hi)]``."""
+    """Constraints of an int in ``[lo, hi]`` (no bool or float).
+
+    Use as ``Annotated[int, whole(lo, hi)]``.
+    """
     return Field(ge=lo, le=hi)
 
 
