@@ -288,7 +288,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
         share = mem["table_bytes"] / mem["capacity_bytes"] * 100
         print(f"  {target}: table {mem['table_bytes']} of {mem['capacity_bytes']} bytes of "
               f"{mem['part']} {mem['storage']} ({share:.1f} %; budget {mem['budget_bytes']} "
-              f"bytes with {mem['reserve_bytes']} kept for the firmware, room for {mem['frames_that_fit']} frames)")
+              f"bytes with {mem['reserve_bytes']} kept for the firmware, room for "
+              f"{mem['frames_that_fit']} frames)")
     _print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
     for e in m["quantisation"]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
