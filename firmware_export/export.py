@@ -7,7 +7,6 @@ import io
 import json
 from dataclasses import dataclass
 from importlib import metadata
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -202,9 +201,3 @@ def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
             "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
             "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)},
     }
-
-
-def read_manifest(out_dir: str | Path) -> dict[str, Any]:
-    """The manifest of an export folder."""
-    data: dict[str, Any] = json.loads((Path(out_dir) / "manifest.json").read_text())
-    return data

@@ -1,19 +1,96 @@
-"""Decode an export folder from ``frames.bin`` and ``manifest.json`` alone."""
+"""Decode an export folder from ``frames.bin`` and ``manifest.json`` alone.
+
+The manifest is validated before anything is decoded: its shape (a strict model of the
+keys decoding needs), finite and plausible numbers, and its consistency with
+``frames.bin`` (size, step range, loop, channels). Every problem is one line naming the
+file, the line and column of the key where known, the value and what was expected.
+"""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import Field, model_validator
 
 from firmware_export.table import crc16_ccitt
-from gaits.errors import HexaplanError
+from gaits.errors import SourceLocation
+from gaits.fields import Direction, LegName, StrictModel, number, whole
+from gaits.yaml_source import YamlDocument, parse_yaml, read_text_bounded, validate
+from planner.errors import FrameDataError
+from planner.frames_io import FrameFile
+from planner.robot import Robot
+from planner.timing import MAX_FRAMES
+
+__all__ = ["Decoded", "read_export", "decode", "load_manifest", "read_export_frames",
+           "robot_order"]
 
 Array = npt.NDArray[np.float64]
+#: Largest frames.bin read [bytes]: MAX_FRAMES frames of 256 two-byte channels.
+MAX_FRAMES_BIN_BYTES = MAX_FRAMES * 256 * 2
+
+
+class _Open(StrictModel):
+    """A manifest mapping: keys beyond those decoding needs are allowed."""
+
+    model_config = StrictModel.model_config | {"extra": "ignore"}
+
+
+class _PulseModel(_Open):
+    pulse_min_us: Annotated[float, number(100, 3000)]
+    step_us: Annotated[float, number(0.01, 100)]
+    steps: Annotated[int, whole(2, 65536)]
+    bytes_per_step: Literal[1, 2]
+    byte_order: Literal["little"] = "little"
+
+
+class _Servo(_Open):
+    leg: LegName
+    joint: Literal["coxa", "femur", "tibia"]
+    channel: Annotated[int, whole(0, 255)]
+    direction: Direction
+    zero_deg: Annotated[float, number(-360, 360)]
+    trim_us: Annotated[float, number(-1000, 1000)]
+    deg_per_us: Annotated[float, number(0.01, 2)]
+    center_us: Annotated[float, number(100, 5000)]
+
+
+class _Checksum(_Open):
+    value: Annotated[str, Field(pattern=r"^0x[0-9A-F]{4}$")]
+
+
+class _Manifest(_Open):
+    format: Literal["hexaplan-frames"]
+    frames: Annotated[int, whole(1, MAX_FRAMES)]
+    channels: Annotated[int, whole(1, 256)]
+    loop_start_frame: Annotated[int, whole(0, MAX_FRAMES)]
+    loop_end_frame: Annotated[int, whole(0, MAX_FRAMES)]
+    pulse_model: _PulseModel
+    servo_order: list[_Servo]
+    checksum: _Checksum
+
+    @model_validator(mode="after")
+    def _consistent(self) -> _Manifest:
+        if len(self.servo_order) != self.channels:
+            raise ValueError(f"servo_order to list the {self.channels} channels (it lists "
+                             f"{len(self.servo_order)})")
+        labels = [f"{s.leg}_{s.joint}" for s in self.servo_order]
+        if len(set(labels)) != len(labels):
+            raise ValueError("each servo once in servo_order")
+        chans = [s.channel for s in self.servo_order]
+        if len(set(chans)) != len(chans):
+            raise ValueError("each channel once in servo_order")
+        if (self.pulse_model.steps > 256) != (self.pulse_model.bytes_per_step == 2):
+            raise ValueError(f"bytes_per_step {2 if self.pulse_model.steps > 256 else 1} for "
+                             f"{self.pulse_model.steps} steps")
+        if not self.loop_start_frame <= self.loop_end_frame:
+            raise ValueError(f"loop_start_frame <= loop_end_frame (got "
+                             f"{self.loop_start_frame} > {self.loop_end_frame})")
+        return self
 
 
 @dataclass(frozen=True)
@@ -26,6 +103,8 @@ class Decoded:
         angles_deg: (n, channels) joint angles [deg].
         labels: ``<leg>_<joint>`` per column.
         checksum_ok: the manifest's checksum matches ``frames.bin``.
+        loop: (first, last) frame of the loop (inclusive), or None when the export
+            holds no whole cycle (``loop_end_frame`` past the last frame).
     """
 
     steps: npt.NDArray[np.int64]
@@ -33,31 +112,121 @@ class Decoded:
     angles_deg: Array
     labels: tuple[str, ...]
     checksum_ok: bool
+    loop: tuple[int, int] | None = None
+
+
+def load_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
+    """Read and validate ``manifest.json``: (plain data, document with key positions)."""
+    text = read_text_bounded(path, "a readable manifest.json", error=FrameDataError)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise FrameDataError(SourceLocation(path, err.lineno, err.colno), "", None,
+                             "valid JSON", problem=f"JSON syntax error: {err.msg}") from None
+    try:  # key positions, for messages (JSON is YAML; tolerate what PyYAML does not read)
+        doc = YamlDocument(data, path, parse_yaml(text, path).marks)
+    except Exception:  # noqa: BLE001 - positions are a courtesy
+        doc = YamlDocument(data, path)
+    if not isinstance(data, dict):
+        raise FrameDataError(SourceLocation(path, 1, 1), "", type(data).__name__,
+                             "a JSON object at the top", problem="not a manifest")
+    validate(doc, _Manifest, error=FrameDataError)
+    return data, doc
 
 
 def read_export(out_dir: str | Path) -> Decoded:
-    """Decode ``frames.bin`` with the pulse model and calibration in ``manifest.json``."""
+    """Decode ``frames.bin`` with the pulse model and calibration in ``manifest.json``.
+
+    Raises:
+        FrameDataError: a missing, malformed or inconsistent manifest or frames.bin.
+    """
     folder = Path(out_dir)
+    manifest, doc = load_manifest(folder / "manifest.json")
+    bin_path = folder / "frames.bin"
     try:
-        manifest = json.loads((folder / "manifest.json").read_text())
-        data = (folder / "frames.bin").read_bytes()
-    except (OSError, json.JSONDecodeError) as err:
-        raise HexaplanError(f"{folder}: not a readable hexaplan export ({err})") from err
-    return decode(manifest, data)
+        with open(bin_path, "rb") as fh:
+            data = fh.read(MAX_FRAMES_BIN_BYTES + 1)
+    except OSError as err:
+        raise FrameDataError(SourceLocation(bin_path), "", str(bin_path), "a readable file",
+                             problem=f"cannot read file ({err.strerror or err})") from None
+    return decode(manifest, data, doc, bin_path)
 
 
-def decode(manifest: dict[str, Any], data: bytes) -> Decoded:
-    """Decode frame bytes with a manifest's pulse model and calibration."""
-    model = manifest["pulse_model"]
-    width = manifest["channels"]
-    dtype = "<u1" if model["bytes_per_step"] == 1 else "<u2"
-    steps = np.frombuffer(data, dtype=dtype).astype(np.int64).reshape(-1, width)
-    pulses = model["pulse_min_us"] + steps * model["step_us"]
-    order = manifest["servo_order"]
-    col = {key: np.array([s[key] for s in order], dtype=float)
+def decode(manifest: dict[str, Any], data: bytes, doc: YamlDocument | None = None,
+           bin_path: Path | None = None) -> Decoded:
+    """Decode frame bytes with a manifest's pulse model and calibration.
+
+    ``doc`` and ``bin_path`` only improve messages. The manifest is validated here too.
+    """
+    doc = doc or YamlDocument(manifest, None)
+    if not isinstance(manifest, dict):
+        raise FrameDataError(doc.locate(()), "", type(manifest).__name__, "a manifest mapping")
+    m = validate(doc, _Manifest, error=FrameDataError)
+    where = SourceLocation(bin_path)
+    row = m.channels * m.pulse_model.bytes_per_step
+    if len(data) != m.frames * row:
+        raise FrameDataError(where, "", f"{len(data)} bytes",
+                             f"{m.frames * row} bytes: the manifest's {m.frames} frames x "
+                             f"{m.channels} channels x {m.pulse_model.bytes_per_step} bytes",
+                             problem=f"frames.bin holds {len(data)} bytes")
+    dtype = "<u1" if m.pulse_model.bytes_per_step == 1 else "<u2"
+    steps = np.frombuffer(data, dtype=dtype).astype(np.int64).reshape(m.frames, m.channels)
+    if steps.size and int(steps.max()) >= m.pulse_model.steps:
+        k, c = (int(v) for v in np.argwhere(steps >= m.pulse_model.steps)[0])
+        raise FrameDataError(where, f"frame {k} column {c}", int(steps[k, c]),
+                             f"a step below the manifest's {m.pulse_model.steps} steps")
+    if m.loop_start_frame >= m.frames:
+        raise FrameDataError(doc.locate(("loop_start_frame",)), "loop_start_frame",
+                             m.loop_start_frame, f"a frame below {m.frames}")
+    loop = (m.loop_start_frame, m.loop_end_frame) if m.loop_end_frame < m.frames else None
+    model = m.pulse_model
+    pulses: Array = model.pulse_min_us + steps.astype(np.float64) * model.step_us
+    order = m.servo_order
+    col = {key: np.array([getattr(s, key) for s in order], dtype=float)
            for key in ("zero_deg", "direction", "center_us", "trim_us", "deg_per_us")}
     angles = col["zero_deg"] + col["direction"] * (pulses - col["center_us"] - col["trim_us"]) \
         * col["deg_per_us"]
-    checksum_ok = f"0x{crc16_ccitt(data):04X}" == manifest["checksum"]["value"]
-    labels = tuple(f"{s['leg']}_{s['joint']}" for s in order)
-    return Decoded(steps, pulses, angles, labels, checksum_ok)
+    checksum_ok = f"0x{crc16_ccitt(data):04X}" == m.checksum.value
+    labels = tuple(f"{s.leg}_{s.joint}" for s in order)
+    return Decoded(steps, pulses, angles, labels, checksum_ok, loop)
+
+
+def robot_order(decoded: Decoded, robot: Robot) -> list[int]:
+    """Column of each robot joint (robot-file order) in the decoded export.
+
+    Raises:
+        FrameDataError: the export's servos are not the robot's.
+    """
+    labels = [j.label for j in robot.joints]
+    if sorted(decoded.labels) != sorted(labels):
+        missing = sorted(set(labels) - set(decoded.labels)) or sorted(decoded.labels)
+        raise FrameDataError(SourceLocation(None), "servo_order", missing[0],
+                             f"the robot {robot.name}'s 18 servos",
+                             problem="the export's servos are not the robot's")
+    return [decoded.labels.index(lab) for lab in labels]
+
+
+def read_export_frames(folder: str | Path, robot: Robot) -> tuple[FrameFile, tuple[int, int]
+                                                                   | None]:
+    """Frames of an export folder in robot-file joint order, and its loop.
+
+    The checksum must match and the servos must be the robot's.
+
+    Raises:
+        FrameDataError: unreadable, inconsistent or corrupt export.
+    """
+    folder = Path(folder)
+    decoded = read_export(folder)
+    if not decoded.checksum_ok:
+        raise FrameDataError(SourceLocation(folder / "frames.bin"), "checksum", None,
+                             "the CRC in manifest.json",
+                             problem="frames.bin does not match the manifest's checksum")
+    try:
+        order = robot_order(decoded, robot)
+    except FrameDataError as err:
+        raise FrameDataError(SourceLocation(folder / "manifest.json"), err.key, err.value,
+                             err.expected, problem="the export's servos are not the "
+                             "robot's") from None
+    frames = FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
+                       "step")
+    return frames, decoded.loop

@@ -157,8 +157,10 @@ def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
     return YamlDocument(data, path, marks)
 
 
-def read_text_bounded(path: Path, what: str = "a readable UTF-8 file") -> str:
-    """The text of ``path``, read at most :data:`MAX_INPUT_BYTES` (+1) bytes far.
+def read_text_bounded(path: Path, what: str = "a readable UTF-8 file",
+                      limit: int = MAX_INPUT_BYTES,
+                      error: type[SpecError] = SpecError) -> str:
+    """The text of ``path``, read at most ``limit`` (+1) bytes far.
 
     A missing, unreadable, non-UTF-8 or larger file is a one-line :class:`SpecError`;
     a device such as ``/dev/zero`` is refused by size, never read to the end.
@@ -166,23 +168,23 @@ def read_text_bounded(path: Path, what: str = "a readable UTF-8 file") -> str:
     loc = SourceLocation(Path(path))
     try:
         with open(path, "rb") as fh:
-            raw = fh.read(MAX_INPUT_BYTES + 1)
+            raw = fh.read(limit + 1)
     except FileNotFoundError as err:
-        raise SpecError(loc, "", str(path), "an existing file",
+        raise error(loc, "", str(path), "an existing file",
                         problem="file not found") from err
     except IsADirectoryError as err:
-        raise SpecError(loc, "", str(path), "a file", problem="is a folder") from err
+        raise error(loc, "", str(path), "a file", problem="is a folder") from err
     except OSError as err:
-        raise SpecError(loc, "", str(path), what,
+        raise error(loc, "", str(path), what,
                         problem=f"cannot read file ({err.strerror or err})") from err
-    if len(raw) > MAX_INPUT_BYTES:
-        raise SpecError(loc, "", None, f"a file of at most {MAX_INPUT_BYTES} bytes",
+    if len(raw) > limit:
+        raise error(loc, "", None, f"a file of at most {limit} bytes",
                         problem="file too large")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
         line = raw[:err.start].count(b"\n") + 1
-        raise SpecError(SourceLocation(Path(path), line), "", None, what,
+        raise error(SourceLocation(Path(path), line), "", None, what,
                         problem=f"not UTF-8 text (byte {err.start})") from err
 
 
@@ -282,8 +284,11 @@ def _data_path(data: Any, loc: tuple[Any, ...], keep_last: bool) -> KeyPath:
     return tuple(out)
 
 
-def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None = None) -> M:
+def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None = None,
+             error: type[SpecError] = SpecError) -> M:
     """Validate ``doc.data`` as ``model``; the first failure becomes a :class:`SpecError`.
+
+    ``error`` picks the subclass raised (e.g. for frame files and manifests).
 
     Alternatives of one union (``time_s``: a number or ``fastest``) are named together.
     """
@@ -306,10 +311,14 @@ def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None =
         ) if parent else []
         near = difflib.get_close_matches(str(loc[-1]), valid, n=1)
         hint = f" (did you mean '{near[0]}'?)" if near else ""
-        raise SpecError(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
+        raise error(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
                         problem=f"unknown key '{loc[-1]}'")
     if err["type"] == "missing":
-        raise SpecError(where, key, None, "this key to be present",
+        raise error(where, key, None, "this key to be present",
                         problem="missing required key")
     alternatives = list(dict.fromkeys(_expected(e) for e in errs if e["path"] == loc))
-    raise SpecError(where, key, err.get("input"), " or ".join(alternatives))
+    value = err.get("input")
+    if isinstance(value, (dict, list)) and err["type"] == "value_error":
+        raise error(where, key, None, " or ".join(alternatives),
+                    problem="inconsistent values")  # a whole mapping is no help to print
+    raise error(where, key, value, " or ".join(alternatives))

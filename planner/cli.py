@@ -16,9 +16,7 @@ import numpy as np
 from gaits.errors import HexaplanError
 
 if TYPE_CHECKING:
-    from planner.frames_io import FrameFile
     from planner.plan import Plan
-    from planner.robot import Robot
 
 Handler = Callable[[argparse.Namespace], int]
 DESCRIPTION = ("Plan hexapod gaits from YAML specs, check them against the servo limits and "
@@ -223,38 +221,23 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_export_dir(folder: Path, robot: Robot) -> tuple[FrameFile, tuple[int, int]]:
-    """Frames of an export folder (frames.bin + manifest.json), in robot-file joint order."""
-    from firmware_export.export import read_manifest
-    from firmware_export.readback import read_export
-    from planner.frames_io import FrameFile
-
-    decoded = read_export(folder)
-    if not decoded.checksum_ok:
-        raise HexaplanError(f"{folder}: frames.bin does not match the manifest's checksum")
-    labels = [j.label for j in robot.joints]
-    if sorted(decoded.labels) != sorted(labels):
-        raise HexaplanError(f"{folder}: the export's servos {decoded.labels[:3]}... are not "
-                            f"the robot's {labels[:3]}...")
-    order = [decoded.labels.index(lab) for lab in labels]
-    manifest = read_manifest(folder)
-    loop = (int(manifest["loop_start_frame"]), int(manifest["loop_end_frame"]))
-    return FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
-                     "step"), loop
-
-
 def _cmd_check(args: argparse.Namespace) -> int:
+    from firmware_export.readback import read_export_frames
     from planner.frames_io import read_frames_csv
     from planner.robot import load_robot
     from planner.servo_check import check_frames, quantisation_allowance
 
     robot = load_robot(args.robot)
-    loop = tuple(args.loop) if args.loop else None
+    loop = (args.loop[0], args.loop[1]) if args.loop else None
     if args.frames.is_dir():
-        frames, export_loop = _read_export_dir(args.frames, robot)
+        frames, export_loop = read_export_frames(args.frames, robot)
         loop = loop or export_loop
     else:
         frames = read_frames_csv(args.frames, robot, args.units)
+    n = frames.angles_rad.shape[0]
+    if loop is not None and not 0 <= loop[0] <= loop[1] < n:
+        raise HexaplanError(f"--loop: got {loop[0]} {loop[1]}; expected 0 <= FIRST <= LAST < "
+                            f"{n}, the frames of {args.frames}")
     allowance = quantisation_allowance(robot) if args.allow_quantisation else {}
     report = check_frames(frames.angles_rad, robot, loop=loop, pulses_us=frames.pulses_us,
                           **allowance)
@@ -377,14 +360,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
     from firmware_export.export import build_export
-    from firmware_export.readback import decode
+    from firmware_export.readback import decode, robot_order
     from planner.output import write_files
     from planner.simulate import render_gif, simulate
 
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     export = build_export(plan, ("pic18",), args.rounding)
     decoded = decode(export.manifest, export.files["frames.bin"])
-    order = [decoded.labels.index(j.label) for j in plan.walk.robot.joints]
+    order = robot_order(decoded, plan.walk.robot)
     commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
     report = simulate(plan, commands)
     d = report.as_dict()

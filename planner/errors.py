@@ -5,7 +5,7 @@ from __future__ import annotations
 from gaits.errors import HexaplanError, SpecError
 
 __all__ = ["HexaplanError", "SpecError", "UnreachableTargetError", "TimingError",
-           "ServoLimitError", "SolverError"]
+           "ServoLimitError", "SolverError", "FrameDataError"]
 
 
 class UnreachableTargetError(HexaplanError):
@@ -52,3 +52,7 @@ class ServoLimitError(HexaplanError):
 
 class SolverError(HexaplanError):
     """A numerical backend failed or returned an answer that did not verify."""
+
+
+class FrameDataError(SpecError):
+    """A frames file (CSV) or an export folder is malformed: file, line, column, key."""

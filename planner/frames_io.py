@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
-from gaits.errors import SourceLocation, SpecError
+from gaits.errors import SourceLocation
+from gaits.yaml_source import read_text_bounded
+from planner.errors import FrameDataError
 from planner.robot import Robot
 from planner.servo import pulses_to_angles, steps_to_pulses
 
@@ -48,27 +51,41 @@ class FrameFile:
     unit: str
 
 
+#: Largest frames file read [bytes] (an hour of frames in degrees is about 40 MB).
+MAX_FRAMES_FILE_BYTES = 64 << 20
+#: Tolerance on the spacing of ``t_s`` values [s]: hexaplan writes them to the ms.
+T_S_TOLERANCE_S = 1.0e-3 + 1e-9
+
+
 def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> FrameFile:
     """Read a CSV of frames, one row per frame period.
 
     With a header, columns are found by name, ``<leg>_<joint>_<unit>`` (``LF_coxa_deg``,
-    ``LF_coxa_us``, ``LF_coxa_step``); ``t_s`` and other columns are ignored. Without a
-    header, the file holds 18 numbers a row in robot-file joint order, in ``unit``.
+    ``LF_coxa_us``, ``LF_coxa_step``); other columns are ignored except ``t_s``, which
+    must rise by the robot's frame period from row to row (to the ms). Without a header,
+    the file holds 18 numbers a row in robot-file joint order, in ``unit``. Rows starting
+    with ``#`` and blank rows are skipped; errors name the file's own line numbers.
+
+    Raises:
+        FrameDataError: unreadable, empty, malformed, non-finite or mistimed data.
     """
     p = Path(path)
     loc = SourceLocation(p)
+    text = read_text_bounded(p, "a readable text file", MAX_FRAMES_FILE_BYTES, FrameDataError)
+    reader = csv.reader(io.StringIO(text))
+    rows: list[tuple[int, list[str]]] = []
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as err:
-        raise SpecError(loc, "", str(p), "an existing file", problem="file not found") from err
-    except (OSError, UnicodeDecodeError) as err:
-        raise SpecError(loc, "", str(p), "a readable text file",
-                        problem=f"cannot read file ({err.__class__.__name__})") from err
-    rows = [r for r in csv.reader(io.StringIO(text)) if r and not r[0].startswith("#")]
+        for row in reader:
+            if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
+                rows.append((reader.line_num, row))
+    except csv.Error as err:
+        raise FrameDataError(SourceLocation(p, reader.line_num), "", None, "CSV rows",
+                             problem=f"CSV error: {err}") from None
     if not rows:
-        raise SpecError(loc, "", None, "at least one frame", problem="no rows")
-    header = rows[0]
+        raise FrameDataError(loc, "", None, "at least one frame", problem="no rows")
+    header_line, header = rows[0]
     has_header = any(cell.strip() and not _is_number(cell) for cell in header)
+    t_col: int | None = None
     if has_header:
         names = [c.strip() for c in header]
         found_unit = None
@@ -78,36 +95,56 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
                 break
         if found_unit is None:
             want = ", ".join(f"{robot.joints[0].label}_{u}" for u in UNITS)
-            raise SpecError(SourceLocation(p, 1), "header", header[:3],
-                            f"columns <leg>_<joint>_<unit> for all 18 joints (like {want})",
-                            problem="the header does not name the 18 joints")
+            raise FrameDataError(SourceLocation(p, header_line), "header", header[:3],
+                                 f"columns <leg>_<joint>_<unit> for all 18 joints (like {want})",
+                                 problem="the header does not name the 18 joints")
         idx = [names.index(n) for n in column_names(robot, found_unit)]
+        t_col = names.index("t_s") if "t_s" in names else None
         body = rows[1:]
-        first_line = 2
     else:
-        if unit is None:
-            unit = "deg"
-        found_unit = unit
+        found_unit = unit or "deg"
         idx = list(range(18))
         body = rows
-        first_line = 1
+    if not body:
+        raise FrameDataError(SourceLocation(p, header_line), "", None,
+                             "at least one frame row after the header", problem="no frames")
     values = np.empty((len(body), 18))
-    for r, row in enumerate(body):
-        if len(row) <= max(idx):
-            raise SpecError(SourceLocation(p, first_line + r), f"row {r}", len(row),
-                            f"at least {max(idx) + 1} columns", problem=f"{len(row)} columns")
-        for c, i in enumerate(idx):
+    times = np.empty(len(body))
+    cols = idx + ([t_col] if t_col is not None else [])
+    for r, (line, row) in enumerate(body):
+        if len(row) <= max(cols):
+            raise FrameDataError(SourceLocation(p, line), f"row {r}", len(row),
+                                 f"at least {max(cols) + 1} columns",
+                                 problem=f"{len(row)} columns")
+        for c, i in enumerate(cols):
             cell = row[i].strip()
-            if not _is_number(cell):
-                raise SpecError(SourceLocation(p, first_line + r, i + 1),
-                                f"{robot.joints[c].label}_{found_unit}", cell, "a number")
-            values[r, c] = float(cell)
-    if not np.isfinite(values).all():
-        raise SpecError(loc, "", "nan/inf", "finite numbers")
+            name = "t_s" if c == 18 else f"{robot.joints[c].label}_{found_unit}"
+            if not _is_number(cell) or not math.isfinite(float(cell)):
+                raise FrameDataError(SourceLocation(p, line, i + 1), name, cell,
+                                     "a finite number")
+            if c == 18:
+                times[r] = float(cell)
+            else:
+                values[r, c] = float(cell)
+    if t_col is not None:
+        _check_times(p, [line for line, _ in body], times, robot.frame_period_s)
     if found_unit == "deg":
         return FrameFile(np.radians(values), None, "deg")
     pulses = values if found_unit == "us" else steps_to_pulses(values, robot.joints)
     return FrameFile(pulses_to_angles(pulses, robot.joints), pulses, found_unit)
+
+
+def _check_times(path: Path, lines: list[int], times: Array, period_s: float) -> None:
+    """``t_s`` must rise by one frame period per row (frames are checked at that period)."""
+    steps = np.diff(times)
+    bad = np.nonzero(np.abs(steps - period_s) > T_S_TOLERANCE_S)[0]
+    if bad.size:
+        k = int(bad[0])
+        raise FrameDataError(
+            SourceLocation(path, lines[k + 1], 1), "t_s", float(times[k + 1]),
+            f"{times[k] + period_s:.3f} s, one frame period ({period_s * 1000:g} ms) after "
+            f"the previous row's {times[k]:.3f} s",
+            problem=f"rows {steps[k] * 1000:g} ms apart (got {times[k + 1]:g})")
 
 
 def _is_number(cell: str) -> bool:

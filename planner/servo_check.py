@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from gaits.errors import HexaplanError
 from planner.robot import Joint, Robot
 from planner.servo import angles_to_pulses, pulse_range_us
 
@@ -142,7 +143,15 @@ def check_frames(angles_rad: npt.ArrayLike, robot: Robot, *,
     """
     q = np.asarray(angles_rad, dtype=float)
     joints: Sequence[Joint] = robot.joints
+    if q.ndim != 2 or q.shape[1] != len(joints) or q.shape[0] < 1:
+        raise HexaplanError(f"frames: got an array of shape {q.shape}; expected (n >= 1, "
+                            f"{len(joints)}) joint angles")
+    if not np.isfinite(q).all():
+        raise HexaplanError("frames: got non-finite joint angles; expected finite numbers")
     n = q.shape[0]
+    if loop is not None and not 0 <= loop[0] <= loop[1] < n:
+        raise HexaplanError(f"loop: got {loop[0]} {loop[1]}; expected 0 <= first <= last < "
+                            f"{n}, the number of frames")
     period = robot.frame_period_s
     v_max = np.degrees(np.asarray(robot.max_speed_rad_s))
     a_max = np.degrees(np.asarray(robot.max_accel_rad_s2))

@@ -29,14 +29,14 @@ MALFORMED = [
     ("YAML syntax error", {"time_s": "  time_s: [1.0"}, "YAML syntax error"),
     ("unknown pattern", {"type": "  type: gallop"}, "pattern.type: got 'gallop'; expected one of"),
     ("custom without phases", {"type": "  type: custom"},
-     "pattern: got {'type': 'custom'}; expected a custom pattern to give both phases and "
+     "pattern: inconsistent values; expected a custom pattern to give both phases and "
      "duty_factor"),
     ("custom missing a leg", {"pattern": CUSTOM},
      "a phase for every leg (missing: RF)"),
     ("velocity with fastest", {"time_s": "  time_s: fastest"},
      "body.velocity: velocity with a fastest cycle; expected body.stride"),
     ("velocity and stride", {"velocity": "  velocity: {x_mm_s: 5}\n  stride: {x_mm: 5}"},
-     "body: got"),
+     "body: inconsistent values; expected exactly one of velocity or stride"),
     ("zero cycles", {"count": "  count: 0"}, "cycle.count: got 0; expected a number >= 1"),
     ("negative cycle time", {"time_s": "  time_s: -1.0"}, "cycle.time_s"),
     ("phase of 1", {"pattern": CUSTOM.replace("LR: 0.0", "LR: 1.0, RF: 0, RM: 0, RR: 0")},
