@@ -178,9 +178,14 @@ def _plan_files(plan: Plan) -> dict[str, bytes]:
 
 def _print_plan(plan: Plan) -> None:
     s = plan.summary()
+    best = s["time_optimal_cycle_s"]
+    best_text = "not found" if best is None else f"{best:g} s"
     print(f"{s['spec']}: {s['mode']} cycle {s['cycle_time_s']:g} s ({s['frames_per_cycle']} "
-          f"frames of {s['frame_period_s'] * 1000:g} ms; time-optimal {s['time_optimal_cycle_s']:g}"
-          f" s, uniform minimum {s['uniform_min_cycle_s']:g} s)")
+          f"frames of {s['frame_period_s'] * 1000:g} ms; time-optimal {best_text}, "
+          f"uniform minimum {s['uniform_min_cycle_s']:g} s)")
+    travel = s["planned_travel"]
+    print(f"  planned travel x {travel['x_mm']:.1f} mm, y {travel['y_mm']:.1f} mm, heading "
+          f"{travel['heading_deg']:.2f} deg")
     print(f"  {s['frame_count']} frames, {s['duration_s']:g} s: start {s['start_transition_s']:g}"
           f" s, {s['cycles']} cycles looping frames {s['loop_start_frame']}-"
           f"{s['loop_end_frame']}, stop {s['stop_transition_s']:g} s")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
@@ -45,6 +46,31 @@ class Plan:
     foot_error_mm: Array
     clamped: tuple[tuple[int, str, float], ...] = ()
 
+    def contacts(self) -> npt.NDArray[np.bool_]:
+        """(n, 6) planned foot contact at each frame (legs in robot-file order)."""
+        return frame_contacts(self.walk, self.frames)
+
+    def stances_per_leg(self) -> npt.NDArray[np.int64]:
+        """(6,) planned stance phases of each leg: its touch-downs, plus one for the leg
+        being down at the first frame (every leg is, when the walk starts standing,
+        even one whose swing begins at that very frame).
+        """
+        c = self.contacts()
+        first = c[0] | self.walk.spec.start_from_standing
+        counts: npt.NDArray[np.int64] = first.astype(np.int64) + np.sum(c[1:] & ~c[:-1],
+                                                                         axis=0)
+        return counts
+
+    def planned_travel(self) -> tuple[float, float, float]:
+        """(x_mm, y_mm, heading_deg) the body moves from the first frame to the last, in
+        the first frame's walking frame (x forward, y left; heading counter-clockwise).
+        """
+        pose = self.walk.feet.body_pose(self.frames.phase[[0, -1]])
+        d = pose[1] - pose[0]
+        c, s = math.cos(pose[0, 2]), math.sin(pose[0, 2])
+        return (float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1]),
+                math.degrees(float(d[2])))
+
     def summary(self) -> dict[str, Any]:
         """The plan's figures as plain data (``summary.json``)."""
         robot = self.walk.robot
@@ -57,7 +83,8 @@ class Plan:
             "mode": t.mode,
             "cycle_time_s": round(t.cycle_time_s, 9),
             "frames_per_cycle": t.frames_per_cycle,
-            "time_optimal_cycle_s": round(t.optimal_cycle_s, 6),
+            "time_optimal_cycle_s": (round(t.optimal_cycle_s, 6)
+                                     if math.isfinite(t.optimal_cycle_s) else None),
             "uniform_min_cycle_s": round(t.uniform_min_cycle_s, 6),
             "uniform_binding": {"joint": joint, "quantity": quantity, "phase": round(phase, 6)},
             "frame_period_s": f.period_s,
@@ -68,6 +95,9 @@ class Plan:
             "start_transition_s": round(t.start.duration_s, 6) if t.start else 0.0,
             "stop_transition_s": round(t.stop.duration_s, 6) if t.stop else 0.0,
             "duration_s": round(float(f.times_s[-1]), 6),
+            "planned_travel": dict(zip(("x_mm", "y_mm", "heading_deg"),
+                                       (round(v, 6) + 0.0 for v in self.planned_travel()),
+                                       strict=True)),
             "peak_speed_fraction": {j.label: round(float(r), 6)
                                     for j, r in zip(robot.joints, self.check.peak_speed_ratio,
                                                     strict=True)},
@@ -100,6 +130,17 @@ def frame_foot_error(walk: Walk, frames: Frames) -> Array:
         for i, leg in enumerate(walk.robot.legs):
             got = fk_body(frames.angles_rad[m, 3 * i:3 * i + 3], leg)
             out[m, i] = np.linalg.norm(got - target[:, i], axis=1)
+    out.setflags(write=False)
+    return out
+
+
+def frame_contacts(walk: Walk, frames: Frames) -> npt.NDArray[np.bool_]:
+    """(n, 6) planned foot contact at each frame, legs in robot-file order."""
+    out = np.zeros((frames.times_s.shape[0], 6), dtype=bool)
+    for idx, name in enumerate(SEGMENTS):
+        m = frames.segment == idx
+        if m.any():
+            out[m] = walk.feet.evaluate(name, frames.phase[m])[1]
     out.setflags(write=False)
     return out
 

@@ -163,14 +163,6 @@ def _yaw_roll_pitch(quat: Array) -> tuple[float, float, float]:
     return yaw, roll, pitch
 
 
-def planned_travel(plan: Plan) -> tuple[float, float, float]:
-    """(x_mm, y_mm, heading_deg) the plan moves the body from its first to its last frame."""
-    pose = plan.walk.feet.body_pose(plan.frames.phase[[0, -1]])
-    d = pose[1] - pose[0]
-    c, s = math.cos(pose[0, 2]), math.sin(pose[0, 2])
-    return (c * d[0] + s * d[1], -s * d[0] + c * d[1], math.degrees(d[2]))
-
-
 def thresholds_of(plan: Plan) -> Thresholds:
     """The spec's thresholds (defaults where it gives none)."""
     return Thresholds(**dict(plan.walk.spec.simulation))
@@ -217,7 +209,6 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
     saturated = np.zeros(18)
     peak_torque = np.zeros(18)
     slip = np.zeros(6)
-    stances = np.zeros(6, dtype=int)
     was_loaded = np.zeros(6, dtype=bool)
     last_xy = np.array([data.site_xpos[s][:2] for s in sites])
     min_height, peak_roll, peak_pitch = math.inf, 0.0, 0.0
@@ -240,7 +231,6 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
                             loaded[i] |= force[0] > 0.5
             xy = np.array([data.site_xpos[s][:2] for s in sites])
             slip += np.where(loaded & was_loaded, np.linalg.norm(xy - last_xy, axis=1), 0.0)
-            stances += loaded & ~was_loaded
             was_loaded, last_xy = loaded, xy
             yaw, roll, pitch = _yaw_roll_pitch(data.qpos[3:7])
             min_height = min(min_height, float(data.qpos[2]))
@@ -254,7 +244,8 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
     turn = math.atan2(math.sin(yaw_end - start_yaw), math.cos(yaw_end - start_yaw))
     sim = (float(cy * d[0] + sy * d[1]) * 1000, float(-sy * d[0] + cy * d[1]) * 1000,
            math.degrees(turn))
-    planned = planned_travel(plan)
+    planned = plan.planned_travel()
+    stances = plan.stances_per_leg()  # from the plan's contact schedule, not contact flicker
     failures = []
     dist_plan = math.hypot(planned[0], planned[1])
     dist_err = math.hypot(sim[0] - planned[0], sim[1] - planned[1])
@@ -285,7 +276,7 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
     return SimReport(
         planned=planned, simulated=sim, min_body_height_mm=min_height * 1000,
         peak_roll_deg=math.degrees(peak_roll), peak_pitch_deg=math.degrees(peak_pitch),
-        slip_mm={leg.name: float(slip[i] * 1000 / max(stances[i], 1))
+        slip_mm={leg.name: float(slip[i] * 1000 / max(int(stances[i]), 1))
                  for i, leg in enumerate(robot.legs)},
         saturated_s={lab: float(v) for lab, v in zip(labels, saturated, strict=True)},
         peak_torque_fraction={lab: float(v) for lab, v in

@@ -102,8 +102,8 @@ class Timing:
         start, stop: the transitions' profiles (None when not asked for).
         frames_per_cycle: frames in one cycle.
         period_s: frame period [s].
-        optimal_cycle_s: the unrounded time-optimal cycle [s] (``fastest``), else the
-            fixed cycle time.
+        optimal_cycle_s: the unrounded time-optimal cycle [s], computed for fixed cycles
+            too, for comparison (NaN when toppra found none).
         uniform_min_cycle_s: the shortest feasible uniformly-timed cycle [s].
         binding: (joint label, quantity, phase) that limits the uniform cycle.
     """
@@ -286,34 +286,7 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
             cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
     if cycle_time_s is None:
         report("timing: time-optimal periodic cycle (toppra)")
-        grid = _grid(cyc.phase)
-        inst = _instance(cyc_path, grid, robot, accel_share)
-        k_free = inst.compute_controllable_sets(0.0, 1e6)
-        if np.isnan(k_free).any():
-            raise TimingError("cycle: toppra could not compute the controllable sets")
-        x = min(math.sqrt(max(k_free[0, 1], 0.0)), 0.98 * cap)
-        for _ in range(_PERIODIC_ITERATIONS):
-            k_set = inst.compute_controllable_sets(x, x)
-            if np.isnan(k_set).any():
-                x *= 0.99
-                continue
-            if x * x <= k_set[0, 1] * (1 + 1e-9):
-                break
-            x = min(math.sqrt(max(k_set[0, 1], 0.0)), 0.999 * x)
-        else:
-            raise TimingError("cycle: no periodic seam velocity found")
-        bound = t_uniform / min(VELOCITY_SHARE, math.sqrt(accel_share)) * 1.01 + period
-        # Just inside the controllable set: on its boundary toppra's forward pass may fail
-        # (numerically); step inward until it succeeds.
-        for attempt in range(12):
-            x *= 0.999 if attempt == 0 else 0.99
-            try:
-                cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
-                break
-            except TimingError:
-                if attempt == 11:
-                    raise
-        optimal = cycle.duration_s
+        cycle, optimal = _fastest_cycle(cyc_path, cyc, robot, accel_share, cap, t_uniform)
         if optimal > MAX_CYCLE_S:
             raise TimingError(
                 f"cycle: the fastest cycle the servo limits allow takes {optimal:.4g} s; "
@@ -348,7 +321,11 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
         for arr in (grid, sd, t_grid):
             arr.setflags(write=False)
         cycle = SegmentTiming("cycle", grid, sd, np.zeros(n - 1), t_grid, cyc_path)
-        optimal = cycle_time_s
+        report("timing: time-optimal periodic cycle, for comparison (toppra)")
+        try:
+            optimal = _fastest_cycle(cyc_path, cyc, robot, accel_share, cap, t_uniform)[1]
+        except TimingError:
+            optimal = math.nan  # reported as not found; the fixed cycle itself is feasible
         mode = "fixed"
     seam = float(cycle.sd[0])
     if seam > cap * (1 + 1e-9):
@@ -371,6 +348,45 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
     if jpath.stop is not None and stop_setup is not None:
         stop = transition(jpath.stop, stop_setup, seam, 0.0)
     return Timing(mode, cycle, start, stop, frames, period, optimal, t_uniform, binding)
+
+
+def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot: Robot,
+                   accel_share: float, cap: float, t_uniform: float
+                   ) -> tuple[SegmentTiming, float]:
+    """Toppra's time-optimal periodic cycle: (its timing, its duration [s]).
+
+    The seam velocity is the largest ``x`` whose square lies in the controllable set that
+    ends at ``x`` (found by a few fixed-point steps), at most 98 % of ``cap`` (what the
+    transitions can reach), then moved 0.1-1 % inside the set, where toppra's forward
+    pass is numerically safe.
+    """
+    period = robot.frame_period_s
+    grid = _grid(cyc.phase)
+    inst = _instance(cyc_path, grid, robot, accel_share)
+    k_free = inst.compute_controllable_sets(0.0, 1e6)
+    if np.isnan(k_free).any():
+        raise TimingError("cycle: toppra could not compute the controllable sets")
+    x = min(math.sqrt(max(k_free[0, 1], 0.0)), 0.98 * cap)
+    for _ in range(_PERIODIC_ITERATIONS):
+        k_set = inst.compute_controllable_sets(x, x)
+        if np.isnan(k_set).any():
+            x *= 0.99
+            continue
+        if x * x <= k_set[0, 1] * (1 + 1e-9):
+            break
+        x = min(math.sqrt(max(k_set[0, 1], 0.0)), 0.999 * x)
+    else:
+        raise TimingError("cycle: no periodic seam velocity found")
+    bound = t_uniform / min(VELOCITY_SHARE, math.sqrt(accel_share)) * 1.01 + period
+    for attempt in range(12):
+        x *= 0.999 if attempt == 0 else 0.99
+        try:
+            cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
+            break
+        except TimingError:
+            if attempt == 11:
+                raise
+    return cycle, cycle.duration_s
 
 
 @dataclass(frozen=True)
