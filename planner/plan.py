@@ -62,8 +62,9 @@ class Plan:
         return counts
 
     def planned_travel(self) -> tuple[float, float, float]:
-        """(x_mm, y_mm, heading_deg) the body moves from the first frame to the last, in
-        the first frame's walking frame (x forward, y left; heading counter-clockwise).
+        """(x_mm, y_mm, heading_deg) the body moves from the first frame to the last.
+
+        In the first frame's walking frame: x forward, y left, heading counter-clockwise.
         """
         pose = self.walk.feet.body_pose(self.frames.phase[[0, -1]])
         d = pose[1] - pose[0]
