@@ -51,9 +51,10 @@ class Plan:
         return frame_contacts(self.walk, self.frames)
 
     def stances_per_leg(self) -> npt.NDArray[np.int64]:
-        """(6,) planned stance phases of each leg: its touch-downs, plus one for the leg
-        being down at the first frame (every leg is, when the walk starts standing,
-        even one whose swing begins at that very frame).
+        """(6,) planned stance phases of each leg.
+
+        Its touch-downs, plus one for the leg being down at the first frame (every leg
+        is, when the walk starts standing, even one whose swing begins at that frame).
         """
         c = self.contacts()
         first = c[0] | self.walk.spec.start_from_standing
