@@ -74,8 +74,17 @@ def test_nearest_option_lists_deviations_and_stays_in_limits(paper_robot):
     assert res.residual_mm[2] <= 1e-6
 
 
-def test_compiled_and_virtual_machine_agree(paper_robot):
-    """The compiled IK (when a C compiler works) computes what CasADi's VM computes."""
+def test_compiled_and_virtual_machine_agree(paper_robot, monkeypatch):
+    """The compiled IK computes what CasADi's VM computes, and is really compiled."""
+    import os
+    import shutil
+
+    monkeypatch.delenv("HEXAPLAN_NATIVE", raising=False)
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        if os.environ.get("CI"):
+            pytest.fail("a C compiler is required in CI (.ci/run installs gcc)")
+        pytest.skip("no C compiler: the compiled IK cannot be built here")
+    casadi_ik._chained.cache_clear()
     leg = paper_robot.leg("LM")
     prm = casadi_ik._params(leg)
     s = np.linspace(0, 1, 16)
@@ -84,6 +93,8 @@ def test_compiled_and_virtual_machine_agree(paper_robot):
     tiles = np.tile(prm[:, None], (1, 16))
     vm = casadi_ik._newton(casadi_ik.ITERATIONS).mapaccum("vm_check", 16)
     native = casadi_ik._chained(casadi_ik.ITERATIONS, 16)
+    assert native.is_a("External"), "the compiled library was not loaded"
+    assert not vm.is_a("External")
     a = np.asarray(vm(np.zeros(3), t.T, tiles))
     b = np.asarray(native(np.zeros(3), t.T, tiles))
     np.testing.assert_allclose(a, b, atol=1e-15)

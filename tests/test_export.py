@@ -1,8 +1,10 @@
+import math
 import os
 import re
 import shutil
 import subprocess
 from dataclasses import replace
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -129,21 +131,26 @@ GPSIM_PROGRAM = """\
     list p=18f46k22
     #include <p18f46k22.inc>
     udata_acs
-sum_l   res 1
-sum_h   res 1
-sum_u   res 1
+s1_l    res 1
+s1_h    res 1
+s1_u    res 1
+s2_l    res 1
+s2_h    res 1
+s2_u    res 1
 cnt_l   res 1
 cnt_h   res 1
-lastb   res 1
 finished res 1
 reset_vec code 0x0000
     goto start
 main code
 start:
     clrf finished
-    clrf sum_l
-    clrf sum_h
-    clrf sum_u
+    clrf s1_l
+    clrf s1_h
+    clrf s1_u
+    clrf s2_l
+    clrf s2_h
+    clrf s2_u
     movlw upper({label})
     movwf TBLPTRU
     movlw high({label})
@@ -155,13 +162,19 @@ start:
     movlw high({up}_BYTES)
     movwf cnt_h
 loop:
+    ; s1 += byte; s2 += s1 (24-bit): Fletcher-style, so order and position count
     tblrd*+
     movf TABLAT, W
-    movwf lastb
-    addwf sum_l, F
+    addwf s1_l, F
     movlw 0
-    addwfc sum_h, F
-    addwfc sum_u, F
+    addwfc s1_h, F
+    addwfc s1_u, F
+    movf s1_l, W
+    addwf s2_l, F
+    movf s1_h, W
+    addwfc s2_h, F
+    movf s1_u, W
+    addwfc s2_u, F
     decf cnt_l, F
     movlw 0
     subwfb cnt_h, F
@@ -177,7 +190,23 @@ table code
 """
 
 
-def test_gpasm_include_assembles_and_sums_in_gpsim(tmp_path, exported):
+def fletcher24(data: bytes) -> tuple[int, int]:
+    """(sum of bytes, sum of the running sums), both mod 2**24, as the PIC program does."""
+    s1 = s2 = 0
+    for b in data:
+        s1 = (s1 + b) % (1 << 24)
+        s2 = (s2 + s1) % (1 << 24)
+    return s1, s2
+
+
+def test_fletcher_sum_sees_a_transposition():
+    data = bytes(range(1, 40))
+    swapped = data[:10] + data[11:12] + data[10:11] + data[12:]
+    assert fletcher24(data)[0] == fletcher24(swapped)[0]
+    assert fletcher24(data)[1] != fletcher24(swapped)[1]
+
+
+def test_gpasm_include_assembles_and_reads_in_order_in_gpsim(tmp_path, exported):
     gpasm, gplink, gpsim = need("gpasm"), need("gplink"), need("gpsim")
     out, export = exported
     shutil.copy(out / "tripod.inc", tmp_path / "tripod.inc")
@@ -187,17 +216,16 @@ def test_gpasm_include_assembles_and_sums_in_gpsim(tmp_path, exported):
                    cwd=tmp_path, capture_output=True)
     subprocess.run([gplink, "-o", "sum.hex", "sum.o"], check=True, cwd=tmp_path,
                    capture_output=True)
-    (tmp_path / "run.stc").write_text("break c 2000000\nrun\ndump\nquit\n")
+    (tmp_path / "run.stc").write_text("break c 4000000\nrun\ndump\nquit\n")
     # gpsim has no 18F46K22; the 18F26K22 has the same memory map and runs the build.
     res = subprocess.run([gpsim, "-i", "-p", "p18f26k22", "sum.hex", "-c", "run.stc"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     row = next(ln for ln in res.stdout.splitlines() if ln.startswith("0000:"))
-    regs = [int(v, 16) for v in row.split()[1:8]]
-    data = export.table.data
-    total = sum(data)
-    assert regs[6] == 0xFF, "the program did not finish"
-    assert regs[0] | regs[1] << 8 | regs[2] << 16 == total
-    assert regs[5] == data[-1]
+    regs = [int(v, 16) for v in row.split()[1:10]]
+    assert regs[8] == 0xFF, "the program did not finish"
+    s1, s2 = fletcher24((out / "frames.bin").read_bytes())
+    assert regs[0] | regs[1] << 8 | regs[2] << 16 == s1
+    assert regs[3] | regs[4] << 8 | regs[5] << 16 == s2
 
 
 @pytest.mark.parametrize(("rounding", "tolerance_steps"), [("nearest", 0.5), ("truncate", 1.0),
@@ -309,37 +337,49 @@ def test_export_is_deterministic(tmp_path):
         assert (a / name).read_bytes() == (b / name).read_bytes()
 
 
-SUM_PROGRAM = r"""
+DUMP_PROGRAM = r"""
 #include <stdio.h>
 #include "%(header)s"
 int main(void) {
-    unsigned long f, total = 0;
+    unsigned long f;
     unsigned c;
     for (f = 0; f < %(up)s_FRAMES; f++)
         for (c = 0; c < %(up)s_CHANNELS; c++)
-            total += %(array)s[f][c];
-    printf("%%lu\n", total);
+            printf("%%u\n", (unsigned)%(array)s[f][c]);
     return 0;
 }
 """
 
 
-@pytest.mark.parametrize(("suffix", "array", "values"), [
-    ("_pca9685.h", "tripod_pca9685",
-     lambda t: np.floor(t.pulses_us() / pca9685_count_us() + 0.5)),
-    ("_arduino.h", "tripod_arduino", lambda t: np.floor(t.pulses_us() + 0.5)),
+def _pulses_from_bin(out):
+    """(n, 18) exact pulses [µs] from frames.bin alone, by the paper's model (the test's
+    own arithmetic): 900 us + step * 4.6875 us."""
+    steps = np.frombuffer((out / "frames.bin").read_bytes(), dtype=np.uint8).reshape(-1, 18)
+    return [[Fraction(900) + int(v) * Fraction(75, 16) for v in row] for row in steps]
+
+
+def _half_up(x: Fraction) -> int:
+    return int(math.floor(x + Fraction(1, 2)))
+
+
+@pytest.mark.parametrize(("suffix", "array", "value"), [
+    # PCA9685 datasheet: one count lasts (PRE_SCALE + 1) / 25 MHz = 122 / 25 us.
+    ("_pca9685.h", "tripod_pca9685", lambda us: _half_up(us * Fraction(25, 122))),
+    ("_arduino.h", "tripod_arduino", _half_up),
 ])
-def test_other_c_headers_compile_with_gcc(tmp_path, exported, suffix, array, values):
+def test_other_c_headers_compile_and_hold_every_value(tmp_path, exported, suffix, array,
+                                                      value):
     gcc = need("gcc")
-    out, export = exported
+    out, _ = exported
     header = f"tripod{suffix}"
     shutil.copy(out / header, tmp_path / header)
-    (tmp_path / "sum.c").write_text(SUM_PROGRAM % {"header": header, "up": "HEXAPLAN_TRIPOD",
-                                                   "array": array})
-    subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", "sum",
-                    "sum.c"], check=True, cwd=tmp_path, capture_output=True)
-    got = subprocess.run(["./sum"], cwd=tmp_path, check=True, capture_output=True, text=True)
-    assert int(got.stdout) == int(values(export.table).sum())
+    (tmp_path / "dump.c").write_text(DUMP_PROGRAM % {"header": header, "up": "HEXAPLAN_TRIPOD",
+                                                     "array": array})
+    subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", "dump",
+                    "dump.c"], check=True, cwd=tmp_path, capture_output=True)
+    got = subprocess.run(["./dump"], cwd=tmp_path, check=True, capture_output=True, text=True)
+    expected = [value(us) for row in _pulses_from_bin(out) for us in row]
+    assert [int(v) for v in got.stdout.split()] == expected
 
 
 def test_header_puts_table_in_code_memory_with_sdcc(tmp_path, exported):
@@ -369,11 +409,12 @@ def test_exported_steps_pass_check_only_with_the_quantisation_allowance(exported
     args = ["check", str(out / "frames.csv"), "--robot", str(PAPER_ROBOT), "--loop", *loop]
     assert main(args + ["--allow-quantisation"]) == 0
     assert "with the quantisation allowance" in capsys.readouterr().out
-    strict = main(args)
+    # Without it the same steps fail: nearest rounding of a 98 % plan adds up to two
+    # steps per frame^2 (2 * 0.46875 deg / 0.02 s^2 = 2344 deg/s^2), past the bare limit.
+    assert main(args) == 1
     text = capsys.readouterr().out
-    if strict == 1:  # rounding noise shows as acceleration beyond the bare limit only
-        rows = [ln.split() for ln in text.splitlines()[2:] if ln and not ln.startswith("...")]
-        assert {r[3] for r in rows} <= {"acceleration", "speed"}
+    rows = [ln.split() for ln in text.splitlines()[2:] if ln and not ln.startswith("...")]
+    assert rows and {r[3] for r in rows} == {"acceleration"}
 
 
 def test_check_reads_an_export_folder(exported, tmp_path, capsys):
@@ -389,3 +430,44 @@ def test_check_reads_an_export_folder(exported, tmp_path, capsys):
     (bad / "frames.bin").write_bytes(bytes(data))
     assert main(["check", str(bad), "--robot", str(PAPER_ROBOT)]) == 2
     assert "checksum" in capsys.readouterr().err
+
+
+def test_permuted_channels_trims_zero_offsets_and_two_byte_steps(tmp_path):
+    """A robot whose channels are not in file order, with trims, zero offsets and a
+    1024-step servo: frames.bin, decoded here by the README's formulas alone, holds the
+    planned angles in channel order, within half a step."""
+    import yaml
+
+    from tests.conftest import paper_robot_data
+
+    data = paper_robot_data()
+    data["servo"].update({"steps": 1024, "step_us": 1.171875})  # 900..2098.8 us, 2 bytes
+    joints = []
+    for leg in data["legs"].values():
+        for name in ("coxa", "femur", "tibia"):
+            joint = leg["joints"][name]
+            c = joint["channel"]
+            joint["channel"] = (5 * c + 3) % 18  # a permutation of 0..17
+            joint["trim_us"] = float((c % 5) * 4 - 8)
+            joint["zero_deg"] = {"coxa": 0.0, "femur": 2.0, "tibia": -1.5}[name]
+            joints.append(joint)
+    robot_file = tmp_path / "robot.yaml"
+    robot_file.write_text(yaml.safe_dump(data, sort_keys=False))
+    spec = tmp_path / "walk.yaml"
+    spec.write_text(TRIPOD.read_text().replace("../robots/paper-hexapod.yaml", str(robot_file))
+                    .replace("count: 4", "count: 2"))
+    assert main(["plan", str(spec), "-o", str(tmp_path / "plan")]) == 0
+    assert main(["export", str(spec), "-o", str(tmp_path / "out"), "--target", "pic18"]) == 0
+    out = tmp_path / "out"
+    angles = np.loadtxt(tmp_path / "plan" / "trajectory.csv", delimiter=",", skiprows=1)[:, 1:]
+    pulse = np.array([1500.0 + j["trim_us"] + j["direction"] * (angles[:, k] - j["zero_deg"])
+                      / 0.1 for k, j in enumerate(joints)]).T
+    exact = (pulse - 900.0) / 1.171875  # (n, 18) in robot-file order
+    by_channel = np.argsort([j["channel"] for j in joints])
+    raw = np.frombuffer((out / "frames.bin").read_bytes(), dtype="<u2").reshape(-1, 18)
+    assert raw.shape[0] == angles.shape[0] and raw.max() > 255  # really two bytes a step
+    assert np.max(np.abs(raw - exact[:, by_channel])) <= 0.5 + 1e-3
+    header = (out / "frames.csv").read_text().splitlines()[0].split(",")[2:]
+    labels = [f"{leg}_{n}_step" for leg in data["legs"] for n in ("coxa", "femur", "tibia")]
+    assert header == [labels[k] for k in by_channel]
+    assert main(["check", str(out), "--robot", str(robot_file), "--allow-quantisation"]) == 0
