@@ -162,6 +162,18 @@ def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = Fals
         raise err.at(walk.spec.source, walk.spec.key_positions) from None
 
 
+def _frames_up_front(walk: Walk) -> None:
+    """Refuse a fixed-cycle walk with too many frames before any IK or timing is done."""
+    spec = walk.spec
+    if spec.cycle_time_s is None:
+        return  # fastest: bounded once the cycle time is known (sample_frames)
+    frames = spec.cycles * spec.cycle_time_s / walk.robot.frame_period_s
+    if frames > timing_mod.MAX_FRAMES:
+        raise HexaplanError(
+            f"cycle.count: {spec.cycles} cycles of {spec.cycle_time_s:g} s are {frames:.0f} "
+            f"frames; expected at most {timing_mod.MAX_FRAMES} frames a walk")
+
+
 def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
     """Plan ``walk`` and check every frame against the servo limits.
 
@@ -175,6 +187,7 @@ def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
         ServoLimitError: frames still break a servo limit.
     """
     report = progress or (lambda _msg: None)
+    _frames_up_front(walk)
     jpath = joint_path(walk.robot, walk.feet, report, nearest)
     share = timing_mod.ACCELERATION_SHARE
     clamped: tuple[tuple[int, str, float], ...] = ()
