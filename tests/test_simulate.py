@@ -15,9 +15,12 @@ from tests.conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_d
 
 
 def _need_mujoco():
+    """MuJoCo as hexaplan imports it (a broken OpenGL back-end leaves physics working)."""
+    from planner.simulate import SimulationUnavailable, _mujoco
+
     try:
-        import mujoco
-    except ImportError:
+        mujoco = _mujoco()
+    except SimulationUnavailable:
         if os.environ.get("CI"):
             pytest.fail("mujoco is required in CI (make test installs hexaplan[sim])")
         pytest.skip("mujoco not installed (pip install 'hexaplan[sim]')")
