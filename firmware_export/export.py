@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
 from typing import Any
@@ -13,11 +14,12 @@ import numpy as np
 
 from firmware_export import other_targets, pic18
 from firmware_export.errors import QuantisedLimitError
+from firmware_export.limit_rounding import FrameLayout, RoundingInfeasibleError
 from firmware_export.memory import TargetMemory, check_budgets, target_memory
-from firmware_export.quantise import Quantised, quantise
+from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_table
 from gaits.errors import HexaplanError
-from planner.plan import Plan, loop_frames
+from planner.plan import Plan, loop_frames, retime
 from planner.servo_check import CheckReport, check_frames, quantisation_allowance
 
 TARGETS = ("pic18", "pca9685", "arduino", "ssc32", "maestro")
@@ -44,6 +46,7 @@ class Export:
         table: the channel-ordered frame table.
         check: servo-limit check of the quantised frames.
         manifest: the manifest as plain data.
+        plan: the plan exported (re-timed when ``limits`` rounding needed room).
     """
 
     files: dict[str, bytes]
@@ -51,6 +54,7 @@ class Export:
     table: FrameTable
     check: CheckReport
     manifest: dict[str, Any]
+    plan: Plan
 
 
 def _sha256(data: bytes) -> str:
@@ -75,26 +79,118 @@ def _uniform_pulse_model(plan: Plan) -> None:
                             "for a firmware frame table")
 
 
-def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "nearest",
+def frame_layout(plan: Plan) -> FrameLayout | None:
+    """How the plan's frames repeat: start, the loop cycle x cycles, stop (None: no loop)."""
+    frames = plan.frames
+    if loop_frames(frames) is None:
+        return None
+    n = int(frames.times_s.shape[0])
+    m = frames.loop_end - frames.loop_start + 1
+    cycles = plan.walk.spec.cycles
+    stop = n - frames.loop_start - m * cycles
+    if stop < 0:
+        return None
+    return FrameLayout(frames.loop_start, m, cycles, stop)
+
+
+#: Each re-plan for ``limits`` rounding keeps this share of the previous acceleration share.
+REPLAN_FACTOR = 0.97
+#: The lowest acceleration share a re-plan may go to.
+MIN_ACCEL_SHARE = 0.5
+
+
+def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",
+                flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
+                spec_label: str | None = None, allow_quantisation: bool = False,
+                progress: Callable[[str], None] | None = None) -> Export:
+    """:func:`build_export`, re-planning when ``limits`` rounding finds no solution.
+
+    The plan is timed again with :data:`REPLAN_FACTOR` of its acceleration share until a
+    rounding within every limit exists (down to :data:`MIN_ACCEL_SHARE`); the share used
+    and the re-plan are in the manifest (``acceleration_share``, ``replanned``) and the
+    export's ``plan``. Never silent: without a solution the last error is raised.
+    """
+    report = progress or (lambda _msg: None)
+    first_share = plan.accel_share
+    current = plan
+    while True:
+        try:
+            export = build_export(current, targets, rounding, flash_reserve_bytes, spec_label,
+                                  allow_quantisation, replanned_from=(
+                                      first_share if current is not plan else None))
+            return export
+        except RoundingInfeasibleError as err:
+            share = current.accel_share * REPLAN_FACTOR
+            if share < MIN_ACCEL_SHARE:
+                raise
+            report(f"rounding: {err.leg}: no rounding within the limits at "
+                   f"{current.accel_share:.3f} of the acceleration limits; re-planning at "
+                   f"{share:.3f}")
+            current = retime(plan, share, progress)
+
+
+def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",
                  flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
-                 spec_label: str | None = None) -> Export:
+                 spec_label: str | None = None, allow_quantisation: bool = False,
+                 replanned_from: float | None = None) -> Export:
     """Quantise a plan and render every requested target (nothing is written).
 
-    Every error names the spec file first.
+    The quantised frames are checked strictly against every servo limit; with
+    ``allow_quantisation`` rounding noise of one step per frame (speed) and two steps per
+    frame² (acceleration) is accepted and listed in the manifest. Every error names the
+    spec file first.
 
     Raises:
         PulseRangeError: a pulse outside a servo's range.
-        QuantisedLimitError: quantised frames break a limit beyond quantisation.
+        RoundingInfeasibleError: ``limits`` rounding found no solution (see
+            :func:`export_walk`, which re-plans).
+        QuantisedLimitError: quantised frames break a servo limit.
         FlashBudgetError: the table does not fit a requested target's memory budget.
     """
     try:
-        return _build_export(plan, targets, rounding, flash_reserve_bytes, spec_label)
+        return _build_export(plan, targets, rounding, flash_reserve_bytes, spec_label,
+                             allow_quantisation, replanned_from)
     except HexaplanError as err:
         raise err.at(plan.walk.spec.source, plan.walk.spec.key_positions) from None
 
 
+def rounding_comparison(plan: Plan, chosen: Quantised | None = None
+                        ) -> dict[str, list[dict[str, Any]] | str]:
+    """Every rounding mode on the plan's frames, per leg.
+
+    Worst and mean joint and foot error and the peak quantised speed and acceleration as
+    fractions of the limits. A mode that cannot round this plan gives the reason instead of rows.
+    """
+    robot = plan.walk.robot
+    layout = frame_layout(plan)
+    out: dict[str, list[dict[str, Any]] | str] = {}
+    for mode in SEQUENCE_ROUNDING:
+        try:
+            q = chosen if chosen is not None and chosen.rounding == mode else quantise(
+                plan.frames.angles_rad, robot, mode, layout)
+        except HexaplanError as err:
+            out[mode] = str(err)
+            continue
+        check = check_frames(q.angles_rad, robot, loop=loop_frames(plan.frames),
+                             pulses_us=q.pulses_us)
+        rows = []
+        for i, e in enumerate(q.errors):
+            cols = slice(3 * i, 3 * i + 3)
+            rows.append({"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
+                         "joint_mean_deg": round(e.joint_mean_deg, 6),
+                         "foot_worst_mm": round(e.foot_worst_mm, 6),
+                         "foot_mean_mm": round(e.foot_mean_mm, 6),
+                         "peak_speed_fraction": round(float(np.max(
+                             check.peak_speed_ratio[cols])), 6),
+                         "peak_accel_fraction": round(float(np.max(
+                             check.peak_accel_ratio[cols])), 6)})
+        out[mode] = rows
+    return out
+
+
 def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
-                  flash_reserve_bytes: int, spec_label: str | None) -> Export:
+                  flash_reserve_bytes: int, spec_label: str | None,
+                  allow_quantisation: bool, replanned_from: float | None) -> Export:
     unknown = [t for t in targets if t not in TARGETS]
     if unknown:
         raise HexaplanError(f"--target: got {unknown[0]!r}; expected one of {', '.join(TARGETS)}")
@@ -102,14 +198,23 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
     robot = plan.walk.robot
     spec = plan.walk.spec
     frames = plan.frames
-    q = quantise(frames.angles_rad, robot, rounding)
+    if rounding not in SEQUENCE_ROUNDING:
+        raise HexaplanError(f"--rounding: got {rounding!r}; expected one of "
+                            f"{', '.join(SEQUENCE_ROUNDING)}")
+    q = quantise(frames.angles_rad, robot, rounding, frame_layout(plan))
     period = frames.period_s
+    allowance = quantisation_allowance(robot) if allow_quantisation else {}
     check = check_frames(q.angles_rad, robot, loop=loop_frames(frames), pulses_us=q.pulses_us,
-                         **quantisation_allowance(robot))
+                         **allowance)
     if not check.ok:
+        beyond = " beyond the quantisation allowance" if allow_quantisation else ""
+        hint = "" if allow_quantisation else (
+            "; --rounding limits (the default) keeps them, or --allow-quantisation accepts "
+            "rounding noise of 1 step per frame and 2 steps per frame^2")
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
-            f"limits beyond the quantisation allowance, first: {check.first()}")
+            f"limits{beyond}, first: {check.first()}{hint}")
+    comparison = rounding_comparison(plan, q)
     table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end)
     memory = check_budgets(table, targets, flash_reserve_bytes)
     version = hexaplan_version()
@@ -136,8 +241,19 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
             memory[target] = target_memory(target, table, 0, len(files[file_name]))
     manifest = _manifest(plan, q, table, check, targets, rounding, memory, source, version,
                          files)
+    manifest["acceleration_share"] = round(plan.accel_share, 6)
+    manifest["replanned"] = None if replanned_from is None else {
+        "from_acceleration_share": round(replanned_from, 6),
+        "to_acceleration_share": round(plan.accel_share, 6),
+        "cycle_time_s": round(plan.timing.cycle_time_s, 6),
+        "reason": "no rounding to integer steps kept every servo limit at the first share"}
+    manifest["quantised_check"]["allowance"] = allow_quantisation
+    if not allow_quantisation:
+        manifest["quantised_check"].pop("speed_allowance")
+        manifest["quantised_check"].pop("acceleration_allowance")
+    manifest["rounding_comparison"] = comparison
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
-    return Export(files, q, table, check, manifest)
+    return Export(files, q, table, check, manifest, plan)
 
 
 def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,

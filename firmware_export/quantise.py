@@ -1,5 +1,8 @@
-"""Angles -> pulse widths -> integer servo steps, with three rounding modes.
+"""Angles -> pulse widths -> integer servo steps, with four rounding modes.
 
+- ``limits`` (the default for exports): per leg, the floor/ceil choice over the whole
+  sequence that keeps every speed and acceleration limit in integer steps, with the
+  smallest worst (then mean) foot error (:mod:`firmware_export.limit_rounding`).
 - ``nearest``: round each pulse to the nearest step (the paper's advice).
 - ``truncate``: keep the integer part, as the paper's MCU did (kept to reproduce its error).
 - ``foot``: per leg and frame, of the 8 floor/ceil combinations of its three joints' steps,
@@ -18,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from firmware_export.errors import PulseRangeError
+from firmware_export.limit_rounding import FrameLayout, limit_rounding
 from planner.kinematics import fk_leg
 from planner.robot import Robot
 from planner.servo import (
@@ -29,7 +33,10 @@ from planner.servo import (
 )
 
 Array = npt.NDArray[np.float64]
+#: Modes that round each frame on its own (usable on any set of poses).
 ROUNDING = ("nearest", "truncate", "foot")
+#: Every mode, for frame sequences; ``limits`` first, the default.
+SEQUENCE_ROUNDING = ("limits", *ROUNDING)
 _COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
 
 
@@ -79,15 +86,19 @@ def _check_range(pulses: Array, robot: Robot) -> None:
                               (float(lo[j]), float(hi[j])))
 
 
-def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest") -> Quantised:
+def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
+             layout: FrameLayout | None = None) -> Quantised:
     """Quantise (n, 18) planned joint angles [rad] to servo steps.
+
+    ``layout`` tells ``limits`` rounding how the frames loop (None: a linear sequence).
 
     Raises:
         PulseRangeError: a planned pulse, or its rounded step, lies outside the range.
+        RoundingInfeasibleError: ``limits``: no rounding keeps the servo limits.
         ValueError: unknown rounding mode.
     """
-    if rounding not in ROUNDING:
-        raise ValueError(f"rounding {rounding!r}; expected one of {ROUNDING}")
+    if rounding not in SEQUENCE_ROUNDING:
+        raise ValueError(f"rounding {rounding!r}; expected one of {SEQUENCE_ROUNDING}")
     q = np.asarray(angles_rad, dtype=float)
     joints = robot.joints
     pulses = angles_to_pulses(q, joints)
@@ -96,6 +107,8 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest")
     top = np.array([j.servo.steps - 1 for j in joints])
     if rounding == "foot":
         steps = _foot_rounding(exact, q, robot, top)
+    elif rounding == "limits":
+        steps = limit_rounding(exact, q, robot, layout)
     else:
         steps = round_steps(exact, rounding)
     out_pulses = steps_to_pulses(steps, joints)

@@ -258,16 +258,47 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 1
 
 
+def _print_rounding(m: dict[str, Any]) -> None:
+    """The export's rounding, its acceleration share and every mode compared."""
+    share = m["acceleration_share"]
+    if m["replanned"]:
+        r = m["replanned"]
+        print(f"  re-planned at {share * 100:.1f} % of the acceleration limits (from "
+              f"{r['from_acceleration_share'] * 100:.1f} %; cycle {r['cycle_time_s']:g} s): "
+              f"{r['reason']}")
+    chk = m["quantised_check"]
+    how = "with the quantisation allowance" if chk["allowance"] else "strictly"
+    print(f"  quantised frames checked {how}: peak speed {chk['peak_speed_fraction'] * 100:.1f}"
+          f" %, peak acceleration {chk['peak_accel_fraction'] * 100:.1f} % of the limits")
+    print(f"  {'rounding':9s} {'foot worst':>10s} {'foot mean':>10s} {'joint worst':>12s} "
+          f"{'peak speed':>11s} {'peak accel':>11s}")
+    for mode, rows in m["rounding_comparison"].items():
+        mark = "*" if mode == m["rounding"] else " "
+        if isinstance(rows, str):
+            print(f" {mark}{mode:9s} cannot round this plan: {rows.split(': ', 1)[-1]}")
+            continue
+        print(f" {mark}{mode:9s} {max(r['foot_worst_mm'] for r in rows):8.3f} mm "
+              f"{sum(r['foot_mean_mm'] for r in rows) / len(rows):7.3f} mm "
+              f"{max(r['joint_worst_deg'] for r in rows):8.4f} deg "
+              f"{max(r['peak_speed_fraction'] for r in rows) * 100:9.1f} % "
+              f"{max(r['peak_accel_fraction'] for r in rows) * 100:9.1f} %")
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
-    from firmware_export.export import build_export
+    from firmware_export.export import export_walk
     from planner.output import write_files
 
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
-    export = build_export(plan, targets, args.rounding, args.flash_reserve_bytes,
-                          spec_label=str(args.spec))
+    export = export_walk(plan, targets, args.rounding, args.flash_reserve_bytes,
+                         spec_label=str(args.spec), allow_quantisation=args.allow_quantisation,
+                         progress=_progress(args.progress))
     written = write_files(args.output, export.files)
     m = export.manifest
+    print(f"{plan.walk.spec.name}: {m['frames']} frames x {m['channels']} servos, loop frames "
+          f"{m['loop_start_frame']}-{m['loop_end_frame']}, rounding {m['rounding']}, "
+          f"checksum {m['checksum']['value']}")
+    _print_rounding(m)
     for target, mem in m["memory"].items():
         if mem["budget_bytes"] is None:
             print(f"  {target}: {mem['table_bytes']} bytes, {mem['storage']} (no on-device "
@@ -364,13 +395,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
-    from firmware_export.export import build_export
+    from firmware_export.export import export_walk
     from firmware_export.readback import decode, robot_order
     from planner.output import write_files
     from planner.simulate import render_gif, simulate
 
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
-    export = build_export(plan, ("pic18",), args.rounding)
+    export = export_walk(plan, ("pic18",), args.rounding,
+                         allow_quantisation=args.rounding != "limits",
+                         progress=_progress(args.progress))
+    plan = export.plan
     decoded = decode(export.manifest, export.files["frames.bin"])
     order = robot_order(decoded, plan.walk.robot)
     commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
@@ -484,7 +518,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", action="append",
                    choices=("pic18", "pca9685", "arduino", "ssc32", "maestro"),
                    help="output format (repeatable; default pic18)")
-    p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
+    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
+                   default="limits",
+                   help="limits (default): floor or ceiling per frame so that every speed "
+                        "and acceleration stays within the servo limits, nearest in foot "
+                        "error; or round each frame on its own")
+    p.add_argument("--allow-quantisation", action="store_true",
+                   help="accept rounding noise of 1 step per frame and 2 steps per frame^2 "
+                        "beyond the limits (listed in the manifest)")
     p.add_argument("--flash-reserve-bytes", type=_whole(0, 65535), default=8192,
                    help="flash kept free for the player firmware (default 8192)")
 
@@ -506,7 +547,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
                       _cmd_simulate, "write simulation.json (and the GIF)")
-    p.add_argument("--rounding", choices=("nearest", "truncate", "foot"), default="nearest")
+    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
+                   default="limits",
+                   help="rounding of the exported frames (default limits; the others are "
+                        "checked with the quantisation allowance)")
     p.add_argument("--render", action="store_true",
                    help="also render simulation.gif (needs offscreen OpenGL)")
 

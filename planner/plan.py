@@ -36,6 +36,7 @@ class Plan:
         foot_error_mm: (n, 6) |FK(frame angles) - foot target at the frame's phase| [mm].
         clamped: (frame, joint label, by_deg) where, with ``nearest``, a frame's spline
             value overshot a joint limit and was set to the limit.
+        accel_share: the share of every acceleration limit the timing was planned for.
     """
 
     walk: Walk
@@ -45,6 +46,7 @@ class Plan:
     check: CheckReport
     foot_error_mm: Array
     clamped: tuple[tuple[int, str, float], ...] = ()
+    accel_share: float = timing_mod.ACCELERATION_SHARE
 
     def contacts(self) -> npt.NDArray[np.bool_]:
         """(n, 6) planned foot contact at each frame (legs in robot-file order)."""
@@ -90,6 +92,7 @@ class Plan:
             "uniform_min_cycle_s": round(t.uniform_min_cycle_s, 6),
             "uniform_binding": {"joint": joint, "quantity": quantity, "phase": round(phase, 6)},
             "frame_period_s": f.period_s,
+            "acceleration_share": round(self.accel_share, 6),
             "frame_count": int(f.times_s.shape[0]),
             "cycles": self.walk.spec.cycles,
             "loop_start_frame": f.loop_start,
@@ -189,7 +192,32 @@ def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
     report = progress or (lambda _msg: None)
     _frames_up_front(walk)
     jpath = joint_path(walk.robot, walk.feet, report, nearest)
-    share = timing_mod.ACCELERATION_SHARE
+    return _timed(walk, jpath, timing_mod.ACCELERATION_SHARE, nearest, report)
+
+
+def retime(plan: Plan, accel_share: float, progress: Progress | None = None) -> Plan:
+    """``plan`` timed again against ``accel_share`` of every acceleration limit.
+
+    The IK is reused; only timing, frames and checks are redone. Used when the exported
+    steps need more room than the plan left (see ``firmware_export``'s rounding).
+    """
+    if not 0.05 <= accel_share <= 1.0:
+        raise HexaplanError(f"acceleration share: got {accel_share:g}; expected 0.05 to 1")
+    nearest = bool(plan.joints.deviations) or bool(plan.clamped)
+    try:
+        return _timed(plan.walk, plan.joints, accel_share, nearest,
+                      progress or (lambda _msg: None))
+    except HexaplanError as err:
+        raise err.at(plan.walk.spec.source, plan.walk.spec.key_positions) from None
+
+
+def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
+           report: Progress) -> Plan:
+    """Time ``jpath`` with ``share`` of the acceleration limits, sample and check frames.
+
+    A frame that breaks an acceleration limit between toppra's grid points makes the
+    timing be redone with 85 % of the share (at most three times).
+    """
     clamped: tuple[tuple[int, str, float], ...] = ()
     for attempt in range(4):
         timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share)
@@ -205,7 +233,8 @@ def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
         raise ServoLimitError(
             f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: "
             f"{check.first()}")
-    return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped)
+    return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped,
+                share)
 
 
 def _clamp_to_limits(frames: Frames, walk: Walk) -> tuple[Frames, tuple[tuple[int, str, float],

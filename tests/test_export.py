@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from firmware_export.errors import FlashBudgetError, PulseRangeError
-from firmware_export.export import build_export
+from firmware_export.export import build_export, export_walk
 from firmware_export.other_targets import pca9685_count_us
 from firmware_export.quantise import quantise
 from firmware_export.readback import read_export
@@ -55,7 +55,7 @@ def long_plan():
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, tripod_plan):
     out = tmp_path_factory.mktemp("export")
-    export = build_export(tripod_plan, ALL, "nearest")
+    export = export_walk(tripod_plan, ALL)  # limits rounding, re-planned as it needs
     write_files(out, export.files)
     return out, export
 
@@ -116,7 +116,7 @@ def test_c_header_compiles_and_reads_back(tmp_path, exported):
 
 
 def test_long_table_is_split_and_reads_back(tmp_path, long_plan):
-    export = build_export(long_plan, ("pic18",))
+    export = build_export(long_plan, ("pic18",), "nearest", allow_quantisation=True)
     assert export.table.frames > 32767 // 18
     write_files(tmp_path / "x", export.files)
     text = (tmp_path / "x" / "tripod.h").read_text()
@@ -229,9 +229,11 @@ def test_gpasm_include_assembles_and_reads_in_order_in_gpsim(tmp_path, exported)
 
 
 @pytest.mark.parametrize(("rounding", "tolerance_steps"), [("nearest", 0.5), ("truncate", 1.0),
-                                                          ("foot", 1.0)])
+                                                          ("foot", 1.0), ("limits", 1.0)])
 def test_round_trip_from_bin_and_manifest(tmp_path, tripod_plan, rounding, tolerance_steps):
-    export = build_export(tripod_plan, ("pic18",), rounding)
+    export = export_walk(tripod_plan, ("pic18",), rounding,
+                         allow_quantisation=rounding != "limits")
+    tripod_plan = export.plan
     write_files(tmp_path, export.files)
     decoded = read_export(tmp_path)
     assert decoded.checksum_ok
@@ -296,11 +298,12 @@ def test_other_targets_parse_back(exported):
 
 
 def test_flash_budget_names_frames_that_fit(tmp_path, long_plan):
-    export = build_export(long_plan, ("pic18",))
+    export = build_export(long_plan, ("pic18",), "nearest", allow_quantisation=True)
     frames = export.table.frames
     budget = (frames - 100) * 18
     with pytest.raises(FlashBudgetError) as err:
-        build_export(long_plan, ("pic18",), flash_reserve_bytes=65536 - budget)
+        build_export(long_plan, ("pic18",), "nearest", flash_reserve_bytes=65536 - budget,
+                     allow_quantisation=True)
     assert err.value.frames_that_fit == frames - 100
     assert f"which hold {frames - 100} frames" in str(err.value)
 
@@ -401,12 +404,23 @@ def test_header_puts_table_in_code_memory_with_sdcc(tmp_path, exported):
     assert "(CODE)" in area
 
 
-def test_exported_steps_pass_check_only_with_the_quantisation_allowance(exported, capsys):
+def test_default_export_passes_the_strict_check_nearest_only_with_the_allowance(
+        exported, tmp_path, capsys):
     from tests.conftest import PAPER_ROBOT
 
     out, export = exported
     loop = [str(export.table.loop_start), str(export.table.loop_end)]
     args = ["check", str(out / "frames.csv"), "--robot", str(PAPER_ROBOT), "--loop", *loop]
+    assert main(args) == 0  # limits rounding: no allowance needed
+    assert main(["check", str(out), "--robot", str(PAPER_ROBOT)]) == 0
+    capsys.readouterr()
+    near = tmp_path / "near"
+    assert main(["export", str(TRIPOD), "-o", str(near), "--rounding", "nearest"]) == 2
+    assert "--rounding limits" in capsys.readouterr().err and not near.exists()
+    assert main(["export", str(TRIPOD), "-o", str(near), "--rounding", "nearest",
+                 "--allow-quantisation"]) == 0
+    capsys.readouterr()
+    args = ["check", str(near / "frames.csv"), "--robot", str(PAPER_ROBOT)]
     assert main(args + ["--allow-quantisation"]) == 0
     assert "with the quantisation allowance" in capsys.readouterr().out
     # Without it the same steps fail: nearest rounding of a 98 % plan adds up to two
@@ -457,7 +471,8 @@ def test_permuted_channels_trims_zero_offsets_and_two_byte_steps(tmp_path):
     spec.write_text(TRIPOD.read_text().replace("../robots/paper-hexapod.yaml", str(robot_file))
                     .replace("count: 4", "count: 2"))
     assert main(["plan", str(spec), "-o", str(tmp_path / "plan")]) == 0
-    assert main(["export", str(spec), "-o", str(tmp_path / "out"), "--target", "pic18"]) == 0
+    assert main(["export", str(spec), "-o", str(tmp_path / "out"), "--target", "pic18",
+                 "--rounding", "nearest", "--allow-quantisation"]) == 0
     out = tmp_path / "out"
     angles = np.loadtxt(tmp_path / "plan" / "trajectory.csv", delimiter=",", skiprows=1)[:, 1:]
     pulse = np.array([1500.0 + j["trim_us"] + j["direction"] * (angles[:, k] - j["zero_deg"])

@@ -275,7 +275,7 @@ def test_corrupt_export_folder_is_unreadable_not_a_violation(tmp_path, export_di
 
 def test_check_loop_outside_the_frames(export_dir):
     assert_one_line_error(run("check", str(export_dir), "--robot", str(PAPER_ROBOT),
-                              "--loop", "5", "4000"), "--loop", "< 291")
+                              "--loop", "5", "4000"), "--loop", "expected 0 <= FIRST <= LAST <")
 
 
 def _trajectory(tmp_path):

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from firmware_export.export import build_export
+from firmware_export.export import export_walk
 from planner.cli import main
 from planner.plan import plan_walk
 from planner.walk import load_walk
@@ -39,8 +39,8 @@ def run(spec_path, robot=None, **spec_changes):
         rob = robot or walk.robot
         walk = Walk(spec, rob, foot_trajectory(geometry(spec, rob), spec.samples_per_cycle))
     plan = plan_walk(walk)
-    export = build_export(plan)
-    return simulate(plan, export.quantised.angles_rad)
+    export = export_walk(plan)
+    return simulate(export.plan, export.quantised.angles_rad)
 
 
 def test_model_follows_the_documented_conventions(paper_robot):

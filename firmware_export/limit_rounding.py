@@ -1,0 +1,380 @@
+"""Rounding to servo steps that keeps every speed and acceleration limit (``limits``).
+
+Rounding each frame to its nearest step adds up to one step per frame to a speed and two
+steps per frame² to an acceleration, which at 98 % plans is past the servo's limit. Here,
+per leg, each joint's step is the floor or the ceiling of its exact step (8 combinations
+a frame), chosen for the whole sequence at once so that
+
+- every first difference ``|s[k+1] - s[k]|`` stays within the speed limit and every
+  second difference ``|s[k+1] - 2 s[k] + s[k-1]|`` within the acceleration limit (in
+  steps per frame and per frame², from the servo's deg/s, deg/s² and step size),
+  across the loop seam too (the firmware plays the first cycle's frames again and again);
+- every step lies in the pulse range and maps to an angle inside the joint limits;
+- the leg's worst foot error is the smallest possible, and among the roundings with that
+  worst error the mean foot error is the smallest (both exact, not greedy).
+
+The search is a dynamic programme whose state is the combination chosen at the last two
+frames (64 states). The table is ``start + cycle x N + stop``; the cycle's rounding is the
+same in every repetition (its frames are the same), so the exact optimum over the whole
+table is found by fixing the cycle's first two combinations (64 runs batched in numpy),
+running through the start (before) and the cycle, closing the cycle onto itself and
+continuing into the stop. A plan for which no such rounding exists raises
+:class:`RoundingInfeasibleError`.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from gaits.errors import HexaplanError
+from planner.kinematics import fk_leg
+from planner.robot import Leg, Robot
+from planner.servo import pulses_to_angles, steps_to_pulses
+
+__all__ = ["FrameLayout", "RoundingInfeasibleError", "limit_rounding", "step_limits"]
+
+Array = npt.NDArray[np.float64]
+Steps = npt.NDArray[np.int64]
+_COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
+_TOL = 1e-9
+
+
+class RoundingInfeasibleError(HexaplanError):
+    """No floor/ceil rounding keeps a leg within its servo limits.
+
+    Attributes:
+        leg: the leg for which none exists.
+    """
+
+    def __init__(self, leg: str, detail: str) -> None:
+        self.leg = leg
+        super().__init__(f"leg {leg}: no rounding of the frames to servo steps keeps every "
+                         f"speed and acceleration limit ({detail})")
+
+
+@dataclass(frozen=True)
+class FrameLayout:
+    """How a frame table is made: start, a looped cycle, stop.
+
+    ``start`` frames, a ``cycle`` of frames played ``cycles`` times (the firmware loops
+    it), then ``stop`` frames. ``cycle == 0`` means no loop: the table is one linear
+    sequence of ``start`` frames.
+    """
+
+    start: int
+    cycle: int
+    cycles: int
+    stop: int
+
+    @property
+    def frames(self) -> int:
+        """Frames in the table."""
+        return self.start + self.cycle * self.cycles + self.stop
+
+    @property
+    def loop(self) -> tuple[int, int] | None:
+        """(first, last) frame of the loop, or None."""
+        return (self.start, self.start + self.cycle - 1) if self.cycle else None
+
+
+def step_limits(robot: Robot) -> tuple[Array, Array]:
+    """(18,) largest |first| and (18,) |second difference| of steps the limits allow.
+
+    Per frame and per frame², from each servo's speed and acceleration limits.
+    """
+    period = robot.frame_period_s
+    step_deg = np.array([j.servo.deg_per_us * j.servo.step_us for j in robot.joints])
+    v = np.degrees(np.asarray(robot.max_speed_rad_s)) * period / step_deg
+    a = np.degrees(np.asarray(robot.max_accel_rad_s2)) * period**2 / step_deg
+    return v * (1 + _TOL), a * (1 + _TOL)
+
+
+@dataclass(frozen=True)
+class _LegFrames:
+    """One leg's candidates: steps (n, 8, 3), usable (n, 8), foot error cost (n, 8) [mm]."""
+
+    steps: Steps
+    valid: npt.NDArray[np.bool_]
+    cost: Array
+
+
+def _candidates(exact: Array, q: Array, leg: Leg) -> _LegFrames:
+    """Floor/ceil combinations of (n, 3) exact steps with their foot errors."""
+    joints = leg.joints
+    floor = np.floor(exact + 1e-9).astype(np.int64)
+    cand = floor[:, None, :] + _COMBOS[None, :, :]                      # (n, 8, 3)
+    integral = np.abs(exact - np.round(exact)) <= 1e-9                   # no ceil needed
+    valid = ~np.any(integral[:, None, :] & (_COMBOS[None, :, :] == 1), axis=-1)
+    top = np.array([j.servo.steps - 1 for j in joints])
+    lo = np.array([j.lower_rad for j in joints])
+    hi = np.array([j.upper_rad for j in joints])
+    ang = pulses_to_angles(steps_to_pulses(cand.reshape(-1, 3), joints), joints)
+    inside = np.all((ang >= lo - _TOL) & (ang <= hi + _TOL), axis=-1).reshape(-1, 8)
+    valid &= inside & np.all((cand >= 0) & (cand <= top), axis=-1)
+    feet = fk_leg(ang, leg.links_mm).reshape(-1, 8, 3)
+    cost = np.linalg.norm(feet - fk_leg(q, leg.links_mm)[:, None, :], axis=-1)
+    return _LegFrames(cand, valid, cost)
+
+
+def _ok3(a: Steps, b: Steps, c: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
+    """Triples (…, 3) of step vectors a, b, c (broadcast): pair b->c and accel at b."""
+    return (np.all(np.abs(c - b) <= v, axis=-1)
+            & np.all(np.abs(c - 2 * b + a) <= acc, axis=-1))
+
+
+def _ok2(a: Steps, b: Steps, v: Array) -> npt.NDArray[np.bool_]:
+    return np.all(np.abs(b - a) <= v, axis=-1)
+
+
+_INF = np.inf
+
+
+def _combine(mode: str, acc: Array, node: Array) -> Array:
+    return np.maximum(acc, node) if mode == "max" else acc + node
+
+
+def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
+         first_two: tuple[Steps, Steps] | None, fixed: npt.NDArray[np.int64] | None,
+         limit: float) -> tuple[Array, npt.NDArray[np.int8]]:
+    """Forward DP over frames, batched over R runs.
+
+    ``fixed`` (R, 2): the combinations the first two frames must take in each run
+    (None: free). ``first_two``: the step vectors (R, 3) of two frames *before* the
+    sequence (None: nothing before). Node costs above ``limit`` are forbidden. Returns
+    the cost of each end state (R, 8, 8) = (combination at n-2, at n-1) and the
+    backpointers (R, n, 8, 8): the combination at k-2 for state (k-1, k).
+    """
+    n = lf.steps.shape[0]
+    runs = fixed.shape[0] if fixed is not None else (
+        first_two[0].shape[0] if first_two is not None else 1)
+    usable = lf.valid & (lf.cost <= limit)
+    node = np.where(usable, lf.cost * weights[:, None], _INF)              # (n, 8)
+    node = np.broadcast_to(node, (runs, n, 8)).copy()
+    if fixed is not None:
+        for k in (0, 1):
+            keep = np.zeros((runs, 8), dtype=bool)
+            keep[np.arange(runs), fixed[:, k]] = True
+            node[:, k][~keep] = _INF
+    back = np.zeros((runs, n, 8, 8), dtype=np.int8)
+    s = lf.steps
+    # state after frames 0 and 1: cost (R, 8, 8)
+    pair = _ok2(s[0][:, None, :], s[1][None, :, :], v)                     # (8, 8)
+    cost = node[:, 0][:, :, None] + 0.0
+    cost = _combine(mode, cost, node[:, 1][:, None, :])
+    cost = np.where(pair[None], cost, _INF)
+    if first_two is not None:
+        pa, pb = first_two                                                   # (R, 3) each
+        ok0 = _ok3(pa[:, None, :], pb[:, None, :], s[0][None], v, acc)        # (R, 8)
+        ok1 = _ok3(pb[:, None, None, :], s[0][None, :, None, :], s[1][None, None, :, :],
+                   v, acc)                                                    # (R, 8, 8)
+        cost = np.where(ok0[:, :, None] & ok1, cost, _INF)
+    for k in range(2, n):
+        # trans[a, b, c]: states (a at k-2, b at k-1) -> c at k
+        trans = _ok3(s[k - 2][:, None, None, :], s[k - 1][None, :, None, :],
+                     s[k][None, None, :, :], v, acc)                          # (8, 8, 8)
+        total = np.where(trans[None], cost[:, :, :, None], _INF)              # (R, a, b, c)
+        best_a = np.argmin(total, axis=1)                                     # (R, b, c)
+        best = np.take_along_axis(total, best_a[:, None], axis=1)[:, 0]       # (R, b, c)
+        cost = _combine(mode, best, node[:, k][:, None, :])
+        back[:, k] = best_a.astype(np.int8)
+    return cost, back
+
+
+def _trace(back: npt.NDArray[np.int8], run: int, end: tuple[int, int]) -> list[int]:
+    """The combinations of one run, from its end state back through its pointers."""
+    n = back.shape[1]
+    out = [end[1], end[0]]
+    for k in range(n - 1, 1, -1):
+        out.append(int(back[run, k, out[-1], out[-2]]))
+    return out[::-1][:n] if n >= 2 else [end[1]]
+
+
+def _solve_linear(lf: _LegFrames, v: Array, acc: Array, mode: str, limit: float
+                  ) -> tuple[float, list[int]]:
+    if lf.steps.shape[0] == 1:
+        c = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], _INF)
+        k = int(np.argmin(c))
+        return float(c[k]), [k]
+    cost, back = _run(lf, np.ones(lf.steps.shape[0]), v, acc, mode, None, None, limit)
+    flat = int(np.argmin(cost[0]))
+    best = float(cost[0].flat[flat])
+    y, z = divmod(flat, 8)
+    return best, _trace(back, 0, (y, z))
+
+
+def _solve_looped(lf: _LegFrames, layout: FrameLayout, v: Array, acc: Array, mode: str,
+                  limit: float) -> tuple[float, list[int]]:
+    """Exact optimum over ``start + cycle x N + stop`` (cycle of at least 2 frames)."""
+    s0, m, n_cyc, e0 = layout.start, layout.cycle, layout.cycles, layout.stop
+    cycle_weight = float(n_cyc) if mode == "sum" else 1.0  # the cycle is played N times
+    runs = np.array([(a, b) for a in range(8) for b in range(8)], dtype=np.int64)  # (64, 2)
+    # The cycle with its first two combinations fixed, one run per pair (batched); the
+    # start's own search gives its best cost ending into each pair.
+    if s0 >= 2:
+        start = _LegFrames(lf.steps[:s0], lf.valid[:s0], lf.cost[:s0])
+        s_cost, s_back = _run(start, np.ones(s0), v, acc, mode, None, None, limit)
+        s_cost = s_cost[0]                                                     # (8, 8)
+    cyc = _LegFrames(lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], lf.cost[s0:s0 + m])
+    c_cost, c_back = _run(cyc, np.full(m, cycle_weight), v, acc, mode, None, runs, limit)
+    # c_cost[r, y, z]: cycle cost for first two = runs[r], last two = (y, z)
+    st = cyc.steps
+    a_s, b_s = st[0][runs[:, 0]], st[1][runs[:, 1]]                             # (64, 3)
+    close = (_ok3(st[m - 2][None, :, None, :], st[m - 1][None, None, :, :],
+                  a_s[:, None, None, :], v, acc)
+             & _ok3(st[m - 1][None, None, :, :], a_s[:, None, None, :],
+                    b_s[:, None, None, :], v, acc)
+             & _ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (64, 8, 8)
+    if m == 2:  # the last two frames are the first two
+        close &= (runs[:, 0][:, None, None] == np.arange(8)[None, :, None]) & \
+            (runs[:, 1][:, None, None] == np.arange(8)[None, None, :])
+    total = np.where(close, c_cost, _INF)
+    # The start: its best cost ending into each cycle start (a, b).
+    if s0 == 0:
+        s_into = np.zeros(64)
+        s_end = None
+    elif s0 == 1:
+        ok = (_ok2(lf.steps[0][:, None, :], a_s[None], v)
+              & _ok3(lf.steps[0][:, None, :], a_s[None], b_s[None], v, acc))    # (8, 64)
+        c0 = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], _INF)
+        pick = np.where(ok, c0[:, None], _INF)
+        s_end = np.argmin(pick, axis=0)                                         # (64,)
+        s_into = pick[s_end, np.arange(64)]
+    else:
+        p, q = lf.steps[s0 - 2], lf.steps[s0 - 1]
+        ok = (_ok3(p[:, None, None, :], q[None, :, None, :], a_s[None, None], v, acc)
+              & _ok3(q[None, :, None, :], a_s[None, None], b_s[None, None], v, acc)
+              & _ok2(q[None, :, None, :], a_s[None, None], v))                  # (8, 8, 64)
+        pick = np.where(ok, s_cost[:, :, None], _INF).reshape(64, 64)
+        s_end = np.argmin(pick, axis=0)
+        s_into = pick[s_end, np.arange(64)]
+    total = _combine(mode, s_into[:, None, None], total)
+    # The stop, after the cycle's last two frames (y, z).
+    e_end = None
+    if e0 > 0:
+        stop = _LegFrames(lf.steps[s0 + m * n_cyc:], lf.valid[s0 + m * n_cyc:],
+                          lf.cost[s0 + m * n_cyc:])
+        ends = np.array([(y, z) for y in range(8) for z in range(8)], dtype=np.int64)
+        before = (st[m - 2][ends[:, 0]], st[m - 1][ends[:, 1]])
+        if e0 == 1:
+            ok = (_ok3(before[0][:, None, :], before[1][:, None, :], stop.steps[0][None], v,
+                       acc) & stop.valid[0][None] & (stop.cost[0] <= limit)[None])  # (64, 8)
+            pick = np.where(ok, stop.cost[0][None], _INF)
+            e_choice = np.argmin(pick, axis=1)
+            e_cost = pick[np.arange(64), e_choice].reshape(8, 8)
+            e_end = ("one", e_choice)
+        else:
+            ec, eb = _run(stop, np.ones(e0), v, acc, mode, before, None, limit)
+            ec = ec.reshape(64, 64)
+            pick = np.argmin(ec, axis=1)
+            e_cost = ec[np.arange(64), pick].reshape(8, 8)
+            e_end = ("run", (eb, pick))
+        total = _combine(mode, total, e_cost[None])
+    flat = int(np.argmin(total))
+    best = float(total.flat[flat])
+    if not np.isfinite(best):
+        return best, []
+    r, rest = divmod(flat, 64)
+    y, z = divmod(rest, 8)
+    combos = _trace(c_back, r, (y, z))
+    # the start
+    head: list[int] = []
+    if s0 == 1 and s_end is not None:
+        head = [int(s_end[r])]
+    elif s0 >= 2 and s_end is not None:
+        p_q = divmod(int(s_end[r]), 8)
+        head = _trace(s_back, 0, (int(p_q[0]), int(p_q[1])))
+    tail: list[int] = []
+    if e_end is not None:
+        idx = y * 8 + z
+        if e_end[0] == "one":
+            tail = [int(e_end[1][idx])]
+        else:
+            eb, pick = e_end[1]
+            y2, z2 = divmod(int(pick[idx]), 8)
+            tail = _trace(eb, idx, (y2, z2))
+    return best, head + combos * n_cyc + tail
+
+
+def limit_rounding(exact: Array, angles_rad: Array, robot: Robot,
+                   layout: FrameLayout | None = None) -> Steps:
+    """(n, 18) steps within the servo limits, nearest in foot error (see the module).
+
+    Args:
+        exact: (n, 18) real-valued steps, robot-file order.
+        angles_rad: (n, 18) the planned angles they come from [rad].
+        robot: limits and legs.
+        layout: how the frames repeat (None: one linear sequence, no loop).
+
+    Raises:
+        RoundingInfeasibleError: no floor/ceil rounding keeps a leg within its limits.
+    """
+    n = exact.shape[0]
+    if layout is None or layout.frames != n or layout.cycle < 2:
+        layout = FrameLayout(n, 0, 0, 0)  # one linear sequence
+    v_all, a_all = step_limits(robot)
+    out = np.empty((n, 18), dtype=np.int64)
+    for i, leg in enumerate(robot.legs):
+        cols = slice(3 * i, 3 * i + 3)
+        lf = _candidates(exact[:, cols], angles_rad[:, cols], leg)
+        v, acc = v_all[cols], a_all[cols]
+        if layout.cycle >= 2:
+            rep = _repeats(lf, layout)
+            worst, _ = _solve_looped(rep, layout, v, acc, "max", _INF)
+            if not np.isfinite(worst):
+                raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols], v, acc))
+            _, combos = _solve_looped(rep, layout, v, acc, "sum", worst + 1e-12)
+            if not combos:
+                combos = _solve_looped(rep, layout, v, acc, "max", _INF)[1]
+        else:
+            worst, _ = _solve_linear(lf, v, acc, "max", _INF)
+            if not np.isfinite(worst):
+                raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols], v, acc))
+            _, combos = _solve_linear(lf, v, acc, "sum", worst + 1e-12)
+            if not combos:
+                combos = _solve_linear(lf, v, acc, "max", _INF)[1]
+        out[:, cols] = lf.steps[np.arange(n), np.array(combos)]
+    return out
+
+
+def _repeats(lf: _LegFrames, layout: FrameLayout) -> _LegFrames:
+    """The leg's candidates with every cycle repetition made the first cycle's.
+
+    Their planned values agree to rounding noise; the firmware plays one loop.
+    """
+    s0, m = layout.start, layout.cycle
+    steps, valid, cost = lf.steps.copy(), lf.valid.copy(), lf.cost.copy()
+    for c in range(1, layout.cycles):
+        at = slice(s0 + c * m, s0 + (c + 1) * m)
+        steps[at], valid[at], cost[at] = lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], \
+            lf.cost[s0:s0 + m]
+    return _LegFrames(steps, valid, cost)
+
+
+def _why(lf: _LegFrames, exact: Array, v: Array, acc: Array) -> str:
+    """Which joint and frame bind, and what the plan asks there.
+
+    A per-joint search (floor or ceiling alone) runs until no choice is left.
+    """
+    names = ("coxa", "femur", "tibia")
+    n = lf.steps.shape[0]
+    floor = np.floor(exact + 1e-9).astype(np.int64)
+    for j in range(3):
+        cand = floor[:, j][:, None] + np.array([0, 1])[None, :]               # (n, 2)
+        alive = np.ones((2, 2), dtype=bool)                                    # (prev, cur)
+        if n >= 2:
+            alive &= np.abs(cand[1][None, :] - cand[0][:, None]) <= v[j]
+        for k in range(2, n):
+            a, b, c = (cand[k - 2][:, None, None], cand[k - 1][None, :, None],
+                       cand[k][None, None, :])
+            ok = (np.abs(c - b) <= v[j]) & (np.abs(c - 2 * b + a) <= acc[j])
+            alive = np.any(alive[:, :, None] & ok, axis=0)
+            if not alive.any():
+                need = exact[k, j] - 2 * exact[k - 1, j] + exact[k - 2, j]
+                return (f"{names[j]} at frame {k - 1}: the plan's step acceleration is "
+                        f"{abs(need):.2f} steps per frame^2 and the servo allows "
+                        f"{acc[j]:.2f}; no floor/ceil choice stays within it")
+    return "the loop seam or the joint limits leave no floor/ceil choice"
