@@ -258,8 +258,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 1
 
 
-def _print_rounding(m: dict[str, Any]) -> None:
+def _print_rounding(m: dict[str, Any], header: bool = True) -> None:
     """The export's rounding, its acceleration share and every mode compared."""
+    if header:
+        _print_rounding_header(m)
+    _print_rounding_table(m)
+
+
+def _print_rounding_header(m: dict[str, Any]) -> None:
     share = m["acceleration_share"]
     if m["replanned"]:
         r = m["replanned"]
@@ -270,6 +276,9 @@ def _print_rounding(m: dict[str, Any]) -> None:
     how = "with the quantisation allowance" if chk["allowance"] else "strictly"
     print(f"  quantised frames checked {how}: peak speed {chk['peak_speed_fraction'] * 100:.1f}"
           f" %, peak acceleration {chk['peak_accel_fraction'] * 100:.1f} % of the limits")
+
+
+def _print_rounding_table(m: dict[str, Any]) -> None:
     print(f"  {'rounding':9s} {'foot worst':>10s} {'foot mean':>10s} {'joint worst':>12s} "
           f"{'peak speed':>11s} {'peak accel':>11s}")
     for mode, rows in m["rounding_comparison"].items():
@@ -323,14 +332,20 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
     from firmware_export.compare import compare_walk
+    from firmware_export.export import export_walk, rounding_comparison
     from planner.joint_path import joint_path
     from planner.output import write_files
+    from planner.plan import plan_walk
     from planner.plots import compare_png
     from planner.walk import load_walk
 
     walk = load_walk(args.spec)
     cmp = compare_walk(walk, joint_path(walk.robot, walk.feet))
     data = cmp.as_dict()
+    exported = export_walk(plan_walk(walk))
+    data["frame_rounding"] = {
+        "acceleration_share": round(exported.plan.accel_share, 6),
+        "modes": rounding_comparison(exported.plan, exported.quantised)}
     files = {"compare.json": (json.dumps(data, indent=2, sort_keys=True) + "\n").encode(),
              "compare.png": compare_png(cmp, walk.robot, walk.spec.name)}
     write_files(args.output, files)
@@ -354,6 +369,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     for mode, errs in cmp.quantisation.items():
         print(f"  {mode:8s} worst / mean{'':16s} " + "  ".join(
             f"{e.foot_worst_mm:5.3f}/{e.foot_mean_mm:5.3f}" for e in errs))
+    print(f"  rounding of the exported frames (planned at "
+          f"{exported.plan.accel_share * 100:.1f} % of the acceleration limits):")
+    _print_rounding({"rounding": exported.manifest["rounding"],
+                     "rounding_comparison": data["frame_rounding"]["modes"]}, header=False)
     print(f"  wrote {args.output / 'compare.json'}, {args.output / 'compare.png'}")
     return 0
 

@@ -63,3 +63,21 @@ def test_branch_crossing_is_listed(tmp_path):
     assert before is not None
     # The knee flips: the tibia jumps across 90 deg (knee up < 90 < knee down).
     assert (np.degrees(q[k - 1, 2]) - 90) * (np.degrees(q[k, 2]) - 90) < 0
+
+
+def test_compare_lists_every_rounding_of_the_exported_frames(tmp_path):
+    import json
+
+    from planner.cli import main
+    from tests.conftest import EXAMPLES
+
+    out = tmp_path / "cmp"
+    assert main(["compare", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(out)]) == 0
+    data = json.loads((out / "compare.json").read_text())["frame_rounding"]
+    modes = data["modes"]
+    assert set(modes) == {"limits", "nearest", "truncate", "foot"}
+    # Only limits rounding keeps the acceleration limit; nearest adds up to 2 steps per
+    # frame^2 (2344 deg/s^2 of rounding noise) to a plan using ~90 % of 2500 deg/s^2.
+    assert max(r["peak_accel_fraction"] for r in modes["limits"]) <= 1.0
+    assert max(r["peak_accel_fraction"] for r in modes["nearest"]) > 1.0
+    assert data["acceleration_share"] < 0.98
