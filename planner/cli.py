@@ -319,10 +319,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
               f"bytes with {mem['reserve_bytes']} kept for the firmware, room for "
               f"{mem['frames_that_fit']} frames)")
     _print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
-    for e in m["quantisation"]:
+    for e in m["rounding_comparison"][m["rounding"]]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
               f"{e['joint_mean_deg']:.4f}), foot error worst {e['foot_worst_mm']:.3f} mm "
-              f"(mean {e['foot_mean_mm']:.3f})")
+              f"(mean {e['foot_mean_mm']:.3f}), peak speed "
+              f"{e['peak_speed_fraction'] * 100:.1f} %, acceleration "
+              f"{e['peak_accel_fraction'] * 100:.1f} % of the limits")
     print(f"  wrote {len(written)} files to {args.output}: "
           + ", ".join(p.name for p in written))
     return 0
