@@ -172,13 +172,14 @@ def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
         ok1 = _ok3(pb[:, None, None, :], s[0][None, :, None, :], s[1][None, None, :, :],
                    v, acc)                                                    # (R, 8, 8)
         cost = np.where(ok0[:, :, None] & ok1, cost, _INF)
+    if n > 2:  # every frame's transitions at once: trans[k, a, b, c], (a, b) -> c at k
+        trans = _ok3(s[:-2][:, :, None, None, :], s[1:-1][:, None, :, None, :],
+                     s[2:][:, None, None, :, :], v, acc)                    # (n-2, 8, 8, 8)
+        blocked = np.where(trans, 0.0, _INF)
     for k in range(2, n):
-        # trans[a, b, c]: states (a at k-2, b at k-1) -> c at k
-        trans = _ok3(s[k - 2][:, None, None, :], s[k - 1][None, :, None, :],
-                     s[k][None, None, :, :], v, acc)                          # (8, 8, 8)
-        total = np.where(trans[None], cost[:, :, :, None], _INF)              # (R, a, b, c)
+        total = cost[:, :, :, None] + blocked[k - 2][None]                  # (R, a, b, c)
         best_a = np.argmin(total, axis=1)                                     # (R, b, c)
-        best = np.take_along_axis(total, best_a[:, None], axis=1)[:, 0]       # (R, b, c)
+        best = np.min(total, axis=1)
         cost = _combine(mode, best, node[:, k][:, None, :])
         back[:, k] = best_a.astype(np.int8)
     return cost, back

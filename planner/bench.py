@@ -2,7 +2,8 @@
 
 Speed is measured here, never in tests. Figures: µs per leg-frame for the geometric IK
 (vectorised numpy, the floor), the CasADi IK and, when installed, ikpy; end-to-end plan
-time of the tripod example for 1, 10 and 100 cycles against the walk's real-time length.
+time of the tripod example for 1, 10 and 100 cycles against the walk's real-time length;
+rounding to steps (``limits`` against ``nearest``) and the export with its re-plans.
 """
 
 from __future__ import annotations
@@ -146,6 +147,31 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
                      f"real time, {t / base:5.2f}x the 1-cycle plan")
 
 
+def bench_rounding(lines: list[str]) -> None:
+    """Rounding the tripod's frames to steps: ``limits`` (exact search) against ``nearest``
+    and ``foot`` on the same plan, and the whole export with its re-plans."""
+    from firmware_export.export import export_walk, frame_layout
+    from firmware_export.quantise import quantise
+    from planner.plan import plan_walk
+
+    plan = export_walk(plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))).plan
+    robot = plan.walk.robot
+    layout = frame_layout(plan)
+    n = plan.frames.times_s.shape[0]
+    lines.append(f"rounding, tripod example ({n} frames, planned at "
+                 f"{plan.accel_share * 100:.1f} % of the acceleration limits):")
+    t_near, _ = _best(lambda: quantise(plan.frames.angles_rad, robot, "nearest"), 5)
+    for mode in ("nearest", "foot", "limits"):
+        t, _ = _best(partial(quantise, plan.frames.angles_rad, robot, mode, layout), 3)
+        lines.append(f"  {mode:8s} {t * 1000:8.2f} ms  {t / t_near:8.1f}x nearest")
+    first = plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))
+    t_plan, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    t_exp, exported = _best(lambda: export_walk(first), 3)
+    lines.append(f"  export with re-plans to {exported.plan.accel_share * 100:.1f} %: "
+                 f"{t_exp * 1000:.1f} ms, {t_exp / t_plan:.2f}x the plan itself "
+                 f"({t_plan * 1000:.1f} ms)")
+
+
 def _load(path: Path) -> Any:
     from planner.walk import load_walk
 
@@ -159,4 +185,6 @@ def run(what: str = "all") -> str:
         bench_ik(lines)
     if what in ("all", "plan"):
         bench_plan(lines)
+    if what in ("all", "rounding"):
+        bench_rounding(lines)
     return "\n".join(lines)

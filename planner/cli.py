@@ -576,7 +576,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also render simulation.gif (needs offscreen OpenGL)")
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
-    p.add_argument("what", nargs="?", choices=("all", "ik", "plan"), default="all")
+    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding"),
+                   default="all")
     p.set_defaults(handler=_cmd_bench)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file)")
