@@ -148,8 +148,9 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
 
 
 def bench_rounding(lines: list[str]) -> None:
-    """Rounding the tripod's frames to steps: ``limits`` (exact search) against ``nearest``
-    and ``foot`` on the same plan, and the whole export with its re-plans.
+    """Rounding the tripod's frames to steps, and the whole export with its re-plans.
+
+    ``limits`` (the exact search) against ``nearest`` and ``foot`` on the same plan.
     """
     from firmware_export.export import export_walk, frame_layout
     from firmware_export.quantise import quantise
