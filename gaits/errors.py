@@ -68,8 +68,8 @@ class SourceLocation:
         return f"{name}:{self.line}:{self.column}"
 
 
-class SpecError(HexaplanError):
-    """A robot file or gait spec is malformed.
+class InputError(HexaplanError):
+    """An input file is malformed: one line naming where, the key, the value, what fits.
 
     Attributes:
         location: file, line and column of the offending value (line unknown: ``None``).
@@ -95,3 +95,7 @@ class SpecError(HexaplanError):
         what = problem if problem is not None else f"got {_show(value)}"
         where = f"{location}: {key}: " if key else f"{location}: "
         super().__init__(f"{where}{what}; expected {expected}")
+
+
+class SpecError(InputError):
+    """A robot file or gait spec is malformed (see :class:`InputError` for the fields)."""

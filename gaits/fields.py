@@ -9,11 +9,16 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
+import numpy as np
+import numpy.typing as npt
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
-__all__ = ["StrictModel", "number", "whole", "LegName", "Direction", "Name"]
+__all__ = ["StrictModel", "number", "whole", "LegName", "LEG_NAMES", "Direction", "Name",
+           "read_only"]
 
 LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
+#: The six legs in their usual order: left front, middle, rear, then right.
+LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
 
 
 class StrictModel(BaseModel):
@@ -61,3 +66,10 @@ def _name(value: str) -> str:
 
 #: A name that becomes part of file names and C identifiers.
 Name = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_name)]
+
+
+def read_only(values: Any) -> npt.NDArray[np.float64]:
+    """A float array that cannot be written to (for frozen dataclasses)."""
+    arr = np.array(values, dtype=float)
+    arr.setflags(write=False)
+    return arr

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-LEGS: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
+from gaits.fields import LEG_NAMES
 
 
 @dataclass(frozen=True)
@@ -27,7 +27,8 @@ class Pattern:
         """Phase in [0, 1) at which ``leg`` lifts off."""
         return (self.phases[leg] + self.duty_factor) % 1.0
 
-    def on_ground(self, s: npt.ArrayLike, legs: tuple[str, ...] = LEGS) -> npt.NDArray[np.bool_]:
+    def on_ground(self, s: npt.ArrayLike,
+                  legs: tuple[str, ...] = LEG_NAMES) -> npt.NDArray[np.bool_]:
         """(n, len(legs)) contact flags at gait phases ``s`` (n,)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         phi = np.array([self.phases[leg] for leg in legs])

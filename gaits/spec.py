@@ -18,8 +18,8 @@ import numpy.typing as npt
 from pydantic import Field, model_validator
 
 from gaits.errors import SourceLocation, SpecError
-from gaits.fields import LegName, Name, StrictModel, number, whole
-from gaits.patterns import BUILT_IN, LEGS, Pattern, built_in
+from gaits.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
+from gaits.patterns import BUILT_IN, Pattern, built_in
 from gaits.swing import PROFILES
 from gaits.yaml_source import YamlDocument, read_yaml, validate
 
@@ -41,7 +41,7 @@ class PatternModel(StrictModel):
         if self.type == "custom":
             if self.phases is None or self.duty_factor is None:
                 raise ValueError("a custom pattern to give both phases and duty_factor")
-            missing = [leg for leg in LEGS if leg not in self.phases]
+            missing = [leg for leg in LEG_NAMES if leg not in self.phases]
             if missing:
                 raise ValueError(f"a phase for every leg (missing: {missing[0]})")
         elif self.phases is not None:
@@ -202,11 +202,6 @@ class GaitSpec:
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
 
-def _frozen(values: Any) -> npt.NDArray[np.float64]:
-    arr = np.array(values, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
 
 def build_gait_spec(doc: YamlDocument) -> GaitSpec:
     """Validate a parsed gait document into a :class:`GaitSpec`."""
@@ -249,7 +244,7 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         pattern = built_in(m.pattern.type, m.pattern.duty_factor)
     stance: dict[str, tuple[float, float]] | None = None
     if m.stance is not None:
-        missing = [leg for leg in LEGS if leg not in m.stance]
+        missing = [leg for leg in LEG_NAMES if leg not in m.stance]
         if missing:
             raise SpecError(doc.locate(("stance",)), "stance", sorted(m.stance),
                             "a neutral foot for every leg, or no stance section",
@@ -268,12 +263,12 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
     name = m.name or _default_name(doc)
     return GaitSpec(
         name=name, source=doc.path, robot_path=robot_path, robot_doc=robot_doc,
-        pattern=pattern, twist_per_cycle=_frozen(twist), cycle_time_s=fixed_t,
+        pattern=pattern, twist_per_cycle=read_only(twist), cycle_time_s=fixed_t,
         cycles=m.cycle.count, start_from_standing=m.cycle.start_from_standing,
         end_standing=m.cycle.end_standing, samples_per_cycle=m.cycle.samples,
         height_mm=m.body.height_mm,
-        pose_rpy_rad=_frozen(np.radians([pose.roll_deg, pose.pitch_deg, pose.yaw_deg])),
-        pose_offset_mm=_frozen([pose.x_mm, pose.y_mm, pose.z_mm]),
+        pose_rpy_rad=read_only(np.radians([pose.roll_deg, pose.pitch_deg, pose.yaw_deg])),
+        pose_offset_mm=read_only([pose.x_mm, pose.y_mm, pose.z_mm]),
         stance_xy_mm=stance, step_height_mm=m.swing.step_height_mm,
         swing_profile=m.swing.profile, require_static_stability=m.require_static_stability,
         simulation=tuple(sorted(m.simulation.model_dump().items())),

@@ -18,7 +18,7 @@ from typing import Any, TypeVar, Union, get_args, get_origin
 import pydantic
 import yaml
 
-from gaits.errors import SourceLocation, SpecError
+from gaits.errors import InputError, SourceLocation, SpecError
 
 KeyPath = tuple[str | int, ...]
 #: libyaml's safe loader where PyYAML was built with it (same results, faster).
@@ -159,7 +159,7 @@ def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
 
 def read_text_bounded(path: Path, what: str = "a readable UTF-8 file",
                       limit: int = MAX_INPUT_BYTES,
-                      error: type[SpecError] = SpecError) -> str:
+                      error: type[InputError] = SpecError) -> str:
     """The text of ``path``, read at most ``limit`` (+1) bytes far.
 
     A missing, unreadable, non-UTF-8 or larger file is a one-line :class:`SpecError`;
@@ -285,7 +285,7 @@ def _data_path(data: Any, loc: tuple[Any, ...], keep_last: bool) -> KeyPath:
 
 
 def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None = None,
-             error: type[SpecError] = SpecError) -> M:
+             error: type[InputError] = SpecError) -> M:
     """Validate ``doc.data`` as ``model``; the first failure becomes a :class:`SpecError`.
 
     ``error`` picks the subclass raised (e.g. for frame files and manifests).

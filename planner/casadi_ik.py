@@ -5,7 +5,7 @@ leg. The fast path is a damped Newton iteration on ``fk(q) = p`` started at ``q_
 (it converges to the root nearest the previous step, on the same branch), unrolled in SX
 and chained over a sequence with ``mapaccum``; it is built once per process and reused,
 and compiled to a shared library cached on disk when a C compiler works. Every answer is
-verified in numpy (forward-kinematics residual and limits); frames that fail go to the
+verified in numpy (forward-kinematics residual and limits); samples that fail go to the
 exact problem above, solved with IPOPT from several starts. A target no solution
 reaches raises :class:`~planner.errors.UnreachableTargetError`, or, when the caller asks
 for it, gets the nearest reachable pose and is listed.
@@ -39,7 +39,7 @@ logger = logging.getLogger(__name__)
 
 #: Largest foot error accepted as "on the target" [mm].
 RESIDUAL_TOL_MM = 1e-6
-#: Newton iterations unrolled per chained step (warm start from the previous frame).
+#: Newton iterations unrolled per chained step (warm start from the previous sample).
 ITERATIONS = 5
 #: Newton iterations for independent targets (cold start from one reference pose).
 COLD_ITERATIONS = 16
@@ -56,15 +56,15 @@ class CasadiIKResult:
     Attributes:
         angles_rad: (n, 3) joint angles [rad].
         residual_mm: (n,) |FK(angles) - target| [mm].
-        fallback_frames: frames the Newton path did not verify, solved by IPOPT instead.
-        deviations: frames whose target was unreachable and got the nearest reachable
-            pose (only with ``nearest=True``): (frame, residual in mm).
+        fallback_samples: samples the Newton path did not verify, solved by IPOPT instead.
+        deviations: samples whose target was unreachable and got the nearest reachable
+            pose (only with ``nearest=True``): (sample, residual in mm).
 
     """
 
     angles_rad: Array
     residual_mm: Array
-    fallback_frames: tuple[int, ...]
+    fallback_samples: tuple[int, ...]
     deviations: tuple[tuple[int, float], ...]
 
 
@@ -217,7 +217,7 @@ def _ipopt(fn: ca.Function, q_prev: Array, target: Array, prm: Array, leg: Leg) 
 
 
 def _seeds(q_before: Array, target: Array) -> list[Array]:
-    """Starting points for a frame the warm-started Newton path did not solve."""
+    """Starting points for a sample the warm-started Newton path did not solve."""
     heading = float(np.arctan2(target[1], target[0]))
     seeds = [q_before]
     for coxa in (heading, heading - np.sign(heading) * np.pi):
@@ -228,7 +228,7 @@ def _seeds(q_before: Array, target: Array) -> list[Array]:
 
 
 def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | None:
-    """Solve one frame from several starts; the verified answer nearest ``q_before``."""
+    """Solve one sample from several starts; the verified answer nearest ``q_before``."""
     best: Array | None = None
     best_d = np.inf
     for seed in _seeds(q_before, target):
@@ -252,14 +252,14 @@ def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | Non
     return best
 
 
-def _no_solution(target: Array, leg: Leg, frame: int) -> Exception:
+def _no_solution(target: Array, leg: Leg, sample: int) -> Exception:
     """The error for a target the CasADi IK did not solve: unreachable, or a solver miss."""
     if candidates(target[None, :], leg).within_limits.any():
         return SolverError(
-            f"leg {leg.name}, frame {frame}: the CasADi IK found no pose for target "
+            f"leg {leg.name}, sample {sample}: the CasADi IK found no pose for target "
             f"({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) mm although the geometric "
             "IK has one inside the limits")
-    return unreachable_error(target, leg, frame)
+    return unreachable_error(target, leg, sample)
 
 
 def warm_up() -> None:
@@ -300,7 +300,7 @@ def solve_independent(targets_leg_mm: npt.ArrayLike, leg: Leg,
 
 def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
                    previous_rad: npt.ArrayLike | None = None, *,
-                   nearest: bool = False, frame_offset: int = 0) -> CasadiIKResult:
+                   nearest: bool = False, sample_offset: int = 0) -> CasadiIKResult:
     """IK of a leg's (n, 3) leg-frame target sequence [mm], each step nearest the last.
 
     Args:
@@ -310,7 +310,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
         nearest: False: an unreachable target raises
             :class:`~planner.errors.UnreachableTargetError`; True: it gets the nearest
             reachable pose and is listed in ``deviations``.
-        frame_offset: added to frame indices in errors and listings.
+        sample_offset: added to sample indices in errors and listings.
 
     Returns:
         A :class:`CasadiIKResult` whose angles all verify (or are listed deviations).
@@ -328,7 +328,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
     start = 0
     q0 = prev
     while start < n:
-        # Newton path, chained, from ``start`` to the end (or to the first bad frame).
+        # Newton path, chained, from ``start`` to the end (or to the first bad sample).
         rest = p[start:]
         out = _run_chunks(lambda size: _chained(ITERATIONS, size), q0, rest, prm, True)
         res, good = _verify(out, rest, leg)
@@ -337,7 +337,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
         residual[start:start + n_good] = res[:n_good]
         if n_good == len(rest):
             break
-        # Repair the first frame that did not verify, then chain on from it.
+        # Repair the first sample that did not verify, then chain on from it.
         i = start + n_good
         q_before = prev if i == 0 else angles[i - 1]
         # The closed-form geometric candidates tell cheaply whether any pose exists; only
@@ -347,13 +347,13 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
         if repaired is not None:
             q = repaired
             r, _ = _verify(q[None, :], p[i:i + 1], leg)
-            fallback.append(i + frame_offset)
+            fallback.append(i + sample_offset)
         elif not nearest or solvable:  # unreachable, or (a solver miss) reachable after all
-            raise _no_solution(p[i], leg, i + frame_offset)
+            raise _no_solution(p[i], leg, i + sample_offset)
         else:
             q = _ipopt(_nlp("nearest"), q_before, p[i], prm, leg)
             r, _ = _verify(q[None, :], p[i:i + 1], leg)
-            deviations.append((i + frame_offset, float(r[0])))
+            deviations.append((i + sample_offset, float(r[0])))
         angles[i] = q
         residual[i] = r[0]
         q0 = q

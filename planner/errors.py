@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from gaits.errors import HexaplanError, SpecError
+from gaits.errors import HexaplanError, InputError, SpecError
 
-__all__ = ["HexaplanError", "SpecError", "UnreachableTargetError", "TimingError",
+__all__ = ["HexaplanError", "InputError", "SpecError", "UnreachableTargetError", "TimingError",
            "ServoLimitError", "SolverError", "FrameDataError"]
 
 
@@ -13,7 +13,7 @@ class UnreachableTargetError(HexaplanError):
 
     Attributes:
         leg: leg name.
-        frame: index of the target in its sequence.
+        sample: index of the target in its IK sample sequence.
         target_mm: (x, y, z) in the leg frame [mm].
         reason: ``too far``, ``too close`` or ``outside joint limits``.
         reach_mm: (min, max) distance from the femur joint the leg can reach [mm].
@@ -22,11 +22,11 @@ class UnreachableTargetError(HexaplanError):
 
     """
 
-    def __init__(self, leg: str, frame: int, target_mm: tuple[float, float, float],
+    def __init__(self, leg: str, sample: int, target_mm: tuple[float, float, float],
                  reason: str, reach_mm: tuple[float, float], distance_mm: float,
                  off_by: float, detail: str = "") -> None:
         self.leg = leg
-        self.frame = frame
+        self.sample = sample
         self.target_mm = target_mm
         self.reason = reason
         self.reach_mm = reach_mm
@@ -37,7 +37,7 @@ class UnreachableTargetError(HexaplanError):
         unit = "deg" if reason == "outside joint limits" else "mm"
         extra = f" ({detail})" if detail else ""
         super().__init__(
-            f"leg {leg}, frame {frame}: target ({x:.3f}, {y:.3f}, {z:.3f}) mm (leg frame) "
+            f"leg {leg}, sample {sample}: target ({x:.3f}, {y:.3f}, {z:.3f}) mm (leg frame) "
             f"is {reason}: femur-to-foot distance {distance_mm:.3f} mm, reach "
             f"[{reach_mm[0]:.3f}, {reach_mm[1]:.3f}] mm, off by {off_by:.3f} {unit}{extra}")
 
@@ -54,5 +54,5 @@ class SolverError(HexaplanError):
     """A numerical backend failed or returned an answer that did not verify."""
 
 
-class FrameDataError(SpecError):
+class FrameDataError(InputError):
     """A frames file (CSV) or an export folder is malformed: file, line, column, key."""

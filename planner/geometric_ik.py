@@ -116,7 +116,7 @@ def _angle_distance(a: Array, b: Array) -> Array:
     return np.sum(wrap_angle(a - b) ** 2, axis=-1)
 
 
-def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, frame: int,
+def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, sample: int,
                       detail: str = "") -> UnreachableTargetError:
     """Explain why a target has no solution inside the limits (too far, too close, limits)."""
     p = np.asarray(target_leg_mm, dtype=float).reshape(3)
@@ -128,12 +128,12 @@ def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, frame: int,
     if not c.reachable[0].any():
         b = b_front
         if np.hypot(p[0], p[1]) <= 1e-9:
-            return UnreachableTargetError(leg.name, frame, target, "on the coxa axis",
+            return UnreachableTargetError(leg.name, sample, target, "on the coxa axis",
                                           (lo_r, hi_r), b, 0.0, detail)
         if b > hi_r:
-            return UnreachableTargetError(leg.name, frame, target, "too far",
+            return UnreachableTargetError(leg.name, sample, target, "too far",
                                           (lo_r, hi_r), b, b - hi_r, detail)
-        return UnreachableTargetError(leg.name, frame, target, "too close",
+        return UnreachableTargetError(leg.name, sample, target, "too close",
                                       (lo_r, hi_r), b, lo_r - b, detail)
     lo, hi = leg.lower_rad, leg.upper_rad
     q = c.angles_rad[0][c.reachable[0]]
@@ -144,7 +144,7 @@ def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, frame: int,
     msg = f"nearest branch needs {names[worst_joint]} {np.degrees(q[best, worst_joint]):.3f} deg"
     if detail:
         msg = f"{msg}; {detail}"
-    return UnreachableTargetError(leg.name, frame, target, "outside joint limits",
+    return UnreachableTargetError(leg.name, sample, target, "outside joint limits",
                                   (lo_r, hi_r), b_front, float(np.degrees(excess[best])), msg)
 
 
@@ -156,7 +156,7 @@ def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike |
         targets_leg_mm: (n, 3) targets in the leg frame [mm].
         leg: the leg.
         previous_rad: (3,) angles before the first target [rad]; default all zero.
-        chain: True: each frame's previous is the frame before (a trajectory); False:
+        chain: True: each sample's previous is the sample before (a trajectory); False:
             every target is compared with ``previous_rad`` (independent targets).
         strict: raise :class:`UnreachableTargetError` on the first target without a
             solution inside the limits; False: mark it in ``ok`` and go on.
@@ -182,8 +182,8 @@ def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike |
         angles = np.where(bad[:, None], np.nan,
                           c.angles_rad[np.arange(n), np.maximum(branch, 0)])
     elif not bad.any():
-        # Vectorised chain: for every frame and every branch of the frame before, the
-        # nearest valid branch now; then follow those links from the first frame.
+        # Vectorised chain: for every sample and every branch of the sample before, the
+        # nearest valid branch now; then follow those links from the first sample.
         cand = c.angles_rad
         valid = c.within_limits
         first = _angle_distance(cand[0], prev[None, :])

@@ -75,10 +75,10 @@ def _solve(robot: Robot, name: str, phase: Array, feet_body: Array,
             res = casadi_ik.solve_sequence(targets, leg, previous[3 * i:3 * i + 3],
                                            nearest=nearest)
         except UnreachableTargetError as err:
-            where = f"{name} segment, phase {phase[err.frame]:.4f}"
+            where = f"{name} segment, phase {phase[err.sample]:.4f}"
             detail = f"{err.detail}; {where}" if err.detail else where
             raise UnreachableTargetError(
-                err.leg, err.frame, err.target_mm, err.reason, err.reach_mm, err.distance_mm,
+                err.leg, err.sample, err.target_mm, err.reason, err.reach_mm, err.distance_mm,
                 err.off_by, detail + "; --nearest-reachable plans the nearest pose instead"
             ) from err
         deviations += [(leg.name, k, r) for k, r in res.deviations]
@@ -125,7 +125,7 @@ def joint_path(robot: Robot, feet: FootTrajectory, progress: Progress | None = N
 
     Raises:
         UnreachableTargetError: a foot target no pose inside the limits reaches; its
-            ``frame`` is the sample index within its segment (named in the message).
+            ``sample`` is the sample index within its segment (named in the message).
     """
     report = progress or (lambda _msg: None)
     previous = standing_angles(robot)

@@ -18,11 +18,13 @@ tibia lengths (mm)::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial.transform import Rotation
 
 from planner.robot import Leg
 
@@ -67,21 +69,40 @@ def knee_leg(angles_rad: npt.ArrayLike, links_mm: tuple[float, float, float]) ->
     return np.stack([x, y, z], axis=-1)
 
 
-def _yaw(psi: float) -> Array:
-    c, s = np.cos(psi), np.sin(psi)
+def rot_z(angle_rad: float) -> Array:
+    """(3, 3) rotation by ``angle_rad`` about z (counter-clockwise seen from above).
+
+    Written out rather than through scipy's ``Rotation``, which rounds differently in the
+    last bit: the hot leg-frame transforms keep their exact historical values.
+    """
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_rpy(rpy_rad: npt.ArrayLike) -> Array:
+    """(3, 3) rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` for (roll, pitch, yaw) [rad]."""
+    r, p, y = np.asarray(rpy_rad, dtype=float)
+    matrix: Array = Rotation.from_euler("ZYX", [y, p, r]).as_matrix()
+    return matrix
+
+
+def yaw_roll_pitch(quat_wxyz: npt.ArrayLike) -> tuple[float, float, float]:
+    """(yaw, roll, pitch) [rad] of a unit quaternion (w, x, y, z), as ``rotation_rpy``."""
+    w, x, y, z = np.asarray(quat_wxyz, dtype=float)
+    yaw, pitch, roll = Rotation.from_quat([x, y, z, w]).as_euler("ZYX")
+    return float(yaw), float(roll), float(pitch)
 
 
 def leg_to_body(points_leg_mm: npt.ArrayLike, leg: Leg) -> Array:
     """Points (..., 3) from ``leg``'s frame to the body frame [mm]."""
     p = np.asarray(points_leg_mm, dtype=float)
-    return p @ _yaw(leg.mount_yaw_rad).T + leg.mount_mm
+    return p @ rot_z(leg.mount_yaw_rad).T + leg.mount_mm
 
 
 def body_to_leg(points_body_mm: npt.ArrayLike, leg: Leg) -> Array:
     """Points (..., 3) from the body frame to ``leg``'s frame [mm]."""
     p = np.asarray(points_body_mm, dtype=float)
-    return (p - leg.mount_mm) @ _yaw(leg.mount_yaw_rad)
+    return (p - leg.mount_mm) @ rot_z(leg.mount_yaw_rad)
 
 
 def fk_body(angles_rad: npt.ArrayLike, leg: Leg) -> Array:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +23,14 @@ Array = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
 
 
+class LimitClamp(NamedTuple):
+    """A frame value the spline carried past a joint limit, set to the limit (listed)."""
+
+    frame: int
+    joint: str
+    by_deg: float
+
+
 @dataclass(frozen=True)
 class Plan:
     """A planned walk: every stage's result.
@@ -34,8 +42,8 @@ class Plan:
         frames: the frames, every ``period_s``.
         check: servo-limit check of the frames.
         foot_error_mm: (n, 6) |FK(frame angles) - foot target at the frame's phase| [mm].
-        clamped: (frame, joint label, by_deg) where, with ``nearest``, a frame's spline
-            value overshot a joint limit and was set to the limit.
+        clamped: where, with ``nearest``, a frame's spline value overshot a joint limit and
+            was set to the limit.
         accel_share: the share of every acceleration limit the timing was planned for.
     """
 
@@ -45,7 +53,7 @@ class Plan:
     frames: Frames
     check: CheckReport
     foot_error_mm: Array
-    clamped: tuple[tuple[int, str, float], ...] = ()
+    clamped: tuple[LimitClamp, ...] = ()
     accel_share: float = timing_mod.ACCELERATION_SHARE
 
     def contacts(self) -> npt.NDArray[np.bool_]:
@@ -218,7 +226,7 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
     A frame that breaks an acceleration limit between toppra's grid points makes the
     timing be redone with 85 % of the share (at most three times).
     """
-    clamped: tuple[tuple[int, str, float], ...] = ()
+    clamped: tuple[LimitClamp, ...] = ()
     for attempt in range(4):
         timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share)
         frames = sample_frames(timing, walk.spec.cycles)
@@ -237,14 +245,13 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
                 share)
 
 
-def _clamp_to_limits(frames: Frames, walk: Walk) -> tuple[Frames, tuple[tuple[int, str, float],
-                                                                        ...]]:
+def _clamp_to_limits(frames: Frames, walk: Walk) -> tuple[Frames, tuple[LimitClamp, ...]]:
     """Frames with angles past a joint limit set to it, and the list of those clamps."""
     lo, hi = np.asarray(walk.robot.lower_rad), np.asarray(walk.robot.upper_rad)
     q = np.asarray(frames.angles_rad)
     clipped = np.clip(q, lo, hi)
     labels = [j.label for j in walk.robot.joints]
-    clamps = tuple((int(k), labels[j], float(np.degrees(abs(q[k, j] - clipped[k, j]))))
+    clamps = tuple(LimitClamp(int(k), labels[j], float(np.degrees(abs(q[k, j] - clipped[k, j]))))
                    for k, j in zip(*np.nonzero(clipped != q), strict=True))
     clipped.setflags(write=False)
     return replace(frames, angles_rad=clipped), clamps

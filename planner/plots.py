@@ -18,7 +18,7 @@ import numpy.typing as npt  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from planner.kinematics import fk_body, knee_leg, leg_to_body  # noqa: E402
+from planner.kinematics import fk_body, knee_leg, leg_to_body, rot_z  # noqa: E402
 from planner.plan import Plan  # noqa: E402
 from planner.robot import JOINT_NAMES, Robot  # noqa: E402
 
@@ -136,12 +136,7 @@ def walk_gif(plan: Plan, frames: int = 60, fps: int = 10) -> bytes:
 
     def world(points_body: Array, p: Array) -> Array:
         points = points_body @ geom.pose_rotation.T + geom.pose_offset_mm  # walking frame
-        c, s = np.cos(p[2]), np.sin(p[2])
-        out = points.copy()
-        out[..., 0] = p[0] + c * points[..., 0] - s * points[..., 1]
-        out[..., 1] = p[1] + s * points[..., 0] + c * points[..., 1]
-        out[..., 2] = points[..., 2] + geom.height_mm
-        return out
+        return points @ rot_z(p[2]).T + np.array([p[0], p[1], geom.height_mm])
 
     lim = (centre[0] - span / 2, centre[0] + span / 2)
     top.set(xlim=lim, ylim=(centre[1] - span / 2, centre[1] + span / 2), aspect="equal",

@@ -11,17 +11,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from gaits.errors import SourceLocation, SpecError
-from gaits.fields import Direction, LegName, Name, StrictModel, number, whole
+from gaits.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, read_only, whole
 from gaits.yaml_source import YamlDocument, read_yaml, validate
 
-LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 #: Longest pulse any servo model may describe [µs].
 MAX_PULSE_US = 5000.0
@@ -216,11 +215,6 @@ class Joint:
         return f"{self.leg}_{self.name}"
 
 
-def _frozen(values: Any) -> npt.NDArray[np.float64]:
-    arr = np.array(values, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
 
 def _joint_values(joints: tuple[Joint, ...], attr: str) -> npt.NDArray[np.float64]:
     """A read-only array of one attribute (dotted: ``servo.max_speed_rad_s``) per joint."""
@@ -229,7 +223,7 @@ def _joint_values(joints: tuple[Joint, ...], attr: str) -> npt.NDArray[np.float6
         for part in attr.split("."):
             value = getattr(value, part)
         return float(value)  # type: ignore[arg-type]
-    return _frozen([get(j) for j in joints])
+    return read_only([get(j) for j in joints])
 
 
 @dataclass(frozen=True)
@@ -317,7 +311,7 @@ class Robot:
 
     def standing_foot_leg_mm(self) -> npt.NDArray[np.float64]:
         """(3,) the standing foot position in each leg's own frame, mm."""
-        return _frozen([self.standing_reach_mm, 0.0, -self.standing_height_mm])
+        return read_only([self.standing_reach_mm, 0.0, -self.standing_height_mm])
 
 
 def _servo(base: ServoModelSpec, override: ServoOverride | None) -> ServoModel:
@@ -387,7 +381,7 @@ def build_robot(doc: YamlDocument) -> Robot:
                 zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo))
         legs.append(Leg(
             name=name,
-            mount_mm=_frozen([leg.mount.x_mm, leg.mount.y_mm, leg.mount.z_mm]),
+            mount_mm=read_only([leg.mount.x_mm, leg.mount.y_mm, leg.mount.z_mm]),
             mount_yaw_rad=math.radians(leg.mount.yaw_deg),
             coxa_mm=leg.links_mm.coxa, femur_mm=leg.links_mm.femur, tibia_mm=leg.links_mm.tibia,
             joints=(joints[0], joints[1], joints[2])))
@@ -397,7 +391,7 @@ def build_robot(doc: YamlDocument) -> Robot:
     return Robot(
         name=spec.name, legs=tuple(legs),
         standing_reach_mm=spec.standing.reach_mm, standing_height_mm=spec.standing.height_mm,
-        center_of_mass_mm=_frozen(spec.center_of_mass_mm),
+        center_of_mass_mm=read_only(spec.center_of_mass_mm),
         body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path)
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.errors import HexaplanError
+from planner.kinematics import yaw_roll_pitch
 from planner.mjcf import SimSettings, mjcf
 from planner.plan import Plan
 
@@ -155,14 +156,6 @@ def _travel(t: tuple[float, float, float]) -> dict[str, float]:
             "heading_deg": round(float(t[2]), 6)}
 
 
-def _yaw_roll_pitch(quat: Array) -> tuple[float, float, float]:
-    w, x, y, z = quat
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    return yaw, roll, pitch
-
-
 def thresholds_of(plan: Plan) -> Thresholds:
     """The spec's thresholds (defaults where it gives none)."""
     return Thresholds(**dict(plan.walk.spec.simulation))
@@ -199,7 +192,7 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
     for _ in range(round(settle_s / dt)):
         mujoco.mj_step(model, data)
     start_pos = data.qpos[:3].copy()
-    start_yaw = _yaw_roll_pitch(data.qpos[3:7])[0]
+    start_yaw = yaw_roll_pitch(data.qpos[3:7])[0]
     floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg.name}_foot")
             for leg in robot.legs]
@@ -232,13 +225,13 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | N
             xy = np.array([data.site_xpos[s][:2] for s in sites])
             slip += np.where(loaded & was_loaded, np.linalg.norm(xy - last_xy, axis=1), 0.0)
             was_loaded, last_xy = loaded, xy
-            yaw, roll, pitch = _yaw_roll_pitch(data.qpos[3:7])
+            yaw, roll, pitch = yaw_roll_pitch(data.qpos[3:7])
             min_height = min(min_height, float(data.qpos[2]))
             peak_roll = max(peak_roll, abs(roll))
             peak_pitch = max(peak_pitch, abs(pitch))
         if on_frame is not None:
             on_frame(model, data, k)
-    yaw_end = _yaw_roll_pitch(data.qpos[3:7])[0]
+    yaw_end = yaw_roll_pitch(data.qpos[3:7])[0]
     d = data.qpos[:3] - start_pos
     cy, sy = math.cos(start_yaw), math.sin(start_yaw)
     turn = math.atan2(math.sin(yaw_end - start_yaw), math.cos(yaw_end - start_yaw))

@@ -30,6 +30,7 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -105,10 +106,10 @@ class Timing:
         optimal_cycle_s: the unrounded time-optimal cycle [s], computed for fixed cycles
             too, for comparison (NaN when toppra found none).
         uniform_min_cycle_s: the shortest feasible uniformly-timed cycle [s].
-        binding: (joint label, quantity, phase) that limits the uniform cycle.
+        binding: what limits the uniform cycle (joint, quantity, phase).
     """
 
-    mode: str
+    mode: Literal["fastest", "fixed"]
     cycle: SegmentTiming
     start: SegmentTiming | None
     stop: SegmentTiming | None
@@ -116,7 +117,7 @@ class Timing:
     period_s: float
     optimal_cycle_s: float
     uniform_min_cycle_s: float
-    binding: tuple[str, str, float]
+    binding: Binding
 
     @property
     def cycle_time_s(self) -> float:
@@ -211,9 +212,17 @@ def _profile(name: str, instance: toppra.algorithm.TOPPRA, path: toppra.SplineIn
     return SegmentTiming(name, grid, sd, sdd, t_grid, path)
 
 
+class Binding(NamedTuple):
+    """What limits a uniformly timed cycle: a joint's speed or acceleration at a phase."""
+
+    joint: str
+    quantity: Literal["speed", "acceleration"]
+    phase: float
+
+
 def uniform_min_cycle(path: toppra.SplineInterpolator, phase: Array,
-                      robot: Robot) -> tuple[float, tuple[str, str, float]]:
-    """Shortest uniform cycle [s] and what binds it: (joint label, quantity, phase)."""
+                      robot: Robot) -> tuple[float, Binding]:
+    """Shortest uniform cycle [s] and what binds it."""
     s = np.linspace(0.0, 1.0, 8 * (len(phase) - 1) + 1)
     d1 = np.abs(path(s, 1))
     d2 = np.abs(path(s, 2))
@@ -225,8 +234,8 @@ def uniform_min_cycle(path: toppra.SplineInterpolator, phase: Array,
     ks, js = np.unravel_index(np.argmax(t_speed), t_speed.shape)
     ka, ja = np.unravel_index(np.argmax(t_accel), t_accel.shape)
     if t_speed[ks, js] >= t_accel[ka, ja]:
-        return float(t_speed[ks, js]), (labels[js], "speed", float(s[ks]))
-    return float(t_accel[ka, ja]), (labels[ja], "acceleration", float(s[ka]))
+        return float(t_speed[ks, js]), Binding(labels[js], "speed", float(s[ks]))
+    return float(t_accel[ka, ja]), Binding(labels[ja], "acceleration", float(s[ka]))
 
 
 def _frames_of(duration_s: float, period_s: float) -> int:
@@ -294,7 +303,7 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
                 f"stride)")
         frames = _frames_of(optimal, period)
         cycle = cycle.scaled(optimal / (frames * period))
-        mode = "fastest"
+        mode: Literal["fastest", "fixed"] = "fastest"
     else:
         frames_f = cycle_time_s / period
         frames = round(frames_f)

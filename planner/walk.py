@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from gaits.spec import GaitSpec, load_gait_spec
 from gaits.trajectory import FootTrajectory, GaitGeometry, foot_trajectory
-from planner.kinematics import leg_to_body
+from planner.kinematics import leg_to_body, rotation_rpy
 from planner.robot import Robot, build_robot, load_robot
 
 
@@ -21,16 +21,6 @@ class Walk:
     spec: GaitSpec
     robot: Robot
     feet: FootTrajectory
-
-
-def rotation_rpy(rpy_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """(3, 3) rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` for (roll, pitch, yaw) [rad]."""
-    r, p, y = np.asarray(rpy_rad, dtype=float)
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    return rz @ ry @ rx
 
 
 def default_stance_xy(robot: Robot) -> npt.NDArray[np.float64]:

@@ -48,15 +48,15 @@ def test_unreachable_raises_with_leg_and_frame(paper_robot):
     leg = paper_robot.leg("RR")
     t = np.array([[145.0, 0.0, -90.0]] * 5 + [[400.0, 0.0, -90.0]] + [[145.0, 0.0, -90.0]])
     with pytest.raises(UnreachableTargetError) as err:
-        casadi_ik.solve_sequence(t, leg, frame_offset=100)
-    assert (err.value.leg, err.value.frame, err.value.reason) == ("RR", 105, "too far")
+        casadi_ik.solve_sequence(t, leg, sample_offset=100)
+    assert (err.value.leg, err.value.sample, err.value.reason) == ("RR", 105, "too far")
 
 
 def test_out_of_limits_raises(paper_robot):
     leg = paper_robot.leg("LF")
     with pytest.raises(UnreachableTargetError) as err:
         casadi_ik.solve_sequence([[145.0, 0.0, -90.0], [60.0, 110.0, -90.0]], leg)
-    assert (err.value.frame, err.value.reason) == (1, "outside joint limits")
+    assert (err.value.sample, err.value.reason) == (1, "outside joint limits")
 
 
 def test_nearest_option_lists_deviations_and_stays_in_limits(paper_robot):

@@ -9,12 +9,12 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from firmware_export.cli import main
 from firmware_export.errors import FlashBudgetError, PulseRangeError
 from firmware_export.export import build_export, export_walk
 from firmware_export.other_targets import pca9685_count_us
 from firmware_export.quantise import quantise
 from firmware_export.readback import read_export
-from planner.cli import main
 from planner.output import write_files
 from planner.plan import plan_walk
 from planner.walk import load_walk

@@ -68,20 +68,20 @@ def test_sequence_keeps_its_knee_branch(start_branch):
     assert (sol.branch == start_branch).all()
 
 
-def test_errors_name_leg_frame_and_reason(paper_robot):
+def test_errors_name_leg_sample_and_reason(paper_robot):
     leg = paper_robot.leg("LM")
     ok = [145.0, 0.0, -90.0]
     with pytest.raises(UnreachableTargetError) as far:
         geometric_ik.solve([ok, ok, [400.0, 0.0, -90.0]], leg)
-    assert (far.value.leg, far.value.frame, far.value.reason) == ("LM", 2, "too far")
+    assert (far.value.leg, far.value.sample, far.value.reason) == ("LM", 2, "too far")
     assert far.value.off_by == pytest.approx(np.hypot(370.0, 90.0) - 207.66)
     with pytest.raises(UnreachableTargetError) as close:
         # Near the femur joint: closer than tibia - femur for the coxa facing either way.
         geometric_ik.solve([ok, [3.0, 0.0, 5.0]], leg)
-    assert (close.value.frame, close.value.reason) == (1, "too close")
+    assert (close.value.sample, close.value.reason) == (1, "too close")
     assert close.value.off_by == pytest.approx(122.78 - 84.88 - np.hypot(27.0, 5.0))
     with pytest.raises(UnreachableTargetError) as limits2:
         geometric_ik.solve([[60.0, 110.0, -90.0]], leg)  # coxa 61 deg
     assert limits2.value.reason == "outside joint limits"
     assert limits2.value.off_by == pytest.approx(np.degrees(np.arctan2(110, 60)) - 45, abs=1e-6)
-    assert "leg LM, frame 0" in str(limits2.value)
+    assert "leg LM, sample 0" in str(limits2.value)

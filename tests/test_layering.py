@@ -1,5 +1,6 @@
 """Data flows one way: gaits -> planner -> firmware_export; a lower stage never imports a
-higher one (the CLI, which drives every stage, and typing-only imports excepted)."""
+higher one (typing-only imports excepted). The CLI lives in the last stage, so no module
+is exempt."""
 
 import ast
 from pathlib import Path
@@ -31,8 +32,6 @@ def runtime_imports(path: Path) -> list[tuple[int, str]]:
 def test_no_stage_imports_a_later_one(package):
     bad = []
     for path in sorted((ROOT / package).glob("*.py")):
-        if path.name == "cli.py":
-            continue
         for line, module in runtime_imports(path):
             if module.split(".")[0] in HIGHER[package]:
                 bad.append(f"{path.relative_to(ROOT)}:{line} imports {module}")

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
+from firmware_export.cli import main
 from firmware_export.paper_study import points
-from planner.cli import main
 from tests.conftest import PAPER_ROBOT
 
 STEP = math.radians(0.46875)

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from gaits.patterns import LEGS, built_in
+from gaits.fields import LEG_NAMES as LEGS
+from gaits.patterns import built_in
 
 DENSE = np.arange(7200) / 7200 + 1e-7  # off the exact switching instants
 

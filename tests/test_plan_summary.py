@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from planner.cli import main
+from firmware_export.cli import main
 from planner.robot import load_robot
 
 

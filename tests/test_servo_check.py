@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from planner.cli import main
+from firmware_export.cli import main
 from planner.servo_check import check_frames
 from tests.conftest import EXAMPLES, PAPER_ROBOT
 

@@ -7,8 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from firmware_export.cli import main
 from firmware_export.export import export_walk
-from planner.cli import main
 from planner.plan import plan_walk
 from planner.walk import load_walk
 from tests.conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_data
@@ -116,7 +116,7 @@ def test_cli_exit_codes_and_report(tmp_path, capsys):
 def test_render_gif_or_clear_skip_message(tmp_path):
     _need_mujoco()
     env = dict(os.environ)
-    code = ("import sys; from planner.cli import main; "
+    code = ("import sys; from firmware_export.cli import main; "
             f"sys.exit(main(['simulate', r'{EXAMPLES / 'gaits' / 'wave.yaml'}', '-o', "
             f"r'{tmp_path}', '--render']))")
     # A backend that does not work here: the check still runs and says why no GIF.

@@ -3,9 +3,9 @@ import math
 
 import pytest
 
+from firmware_export.cli import main
 from gaits.errors import SpecError
 from gaits.spec import load_gait_spec
-from planner.cli import main
 from tests.conftest import PAPER_ROBOT, gait_text, write_gait
 
 CUSTOM = "pattern:\n  type: custom\n  duty_factor: 0.7\n  phases: {LF: 0.0, LM: 0.5, LR: 0.0}"

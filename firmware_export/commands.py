@@ -1,72 +1,27 @@
-"""The ``hexaplan`` command line: parses arguments, calls the library, prints results.
+"""The ``hexaplan`` commands: each takes parsed arguments, calls the library, prints.
 
-Every HexaplanError becomes one line on stderr and exit code 2.
+Library logic lives in the stages; a command only reads arguments, calls public
+functions, writes the files they return and prints (:mod:`firmware_export.report`).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from firmware_export import report
 from gaits.errors import HexaplanError
 
 if TYPE_CHECKING:
     from planner.plan import Plan
 
-Handler = Callable[[argparse.Namespace], int]
-DESCRIPTION = ("Plan hexapod gaits from YAML specs, check them against the servo limits and "
-               "export them as firmware frame arrays.")
 
-
-def _number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
-    """An argparse type: a finite decimal number in [lo, hi] (no nan, inf or hex)."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"got {text!r}; expected a number") from None
-        if not np.isfinite(value) or not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(
-                f"got {text!r}; expected a finite number from {lo:g} to {hi:g} {unit}".rstrip())
-        return value
-    parse.__name__ = "number"
-    return parse
-
-
-def _whole(lo: int, hi: int) -> Callable[[str], int]:
-    """An argparse type: a whole number in [lo, hi]."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text, 10)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"got {text!r}; expected a whole number") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"got {value}; expected {lo} to {hi}")
-        return value
-    parse.__name__ = "whole number"
-    return parse
-
-
-def _folder(text: str) -> Path:
-    """An argparse type: an output folder path (not empty)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("got ''; expected a folder path")
-    return Path(text)
-
-
-def _file(text: str) -> Path:
-    """An argparse type: an input file path (not empty)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("got ''; expected a file path")
-    return Path(text)
-
-
-def _cmd_ik(args: argparse.Namespace) -> int:
+def cmd_ik(args: argparse.Namespace) -> int:
     from firmware_export.quantise import round_steps
     from planner import casadi_ik, geometric_ik
     from planner.kinematics import body_to_leg
@@ -111,7 +66,7 @@ def _cmd_ik(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_validate(args: argparse.Namespace) -> int:
+def cmd_validate(args: argparse.Namespace) -> int:
     from planner.walk import load_walk
 
     walk = load_walk(args.spec)
@@ -133,7 +88,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_schema(args: argparse.Namespace) -> int:
+def cmd_schema(args: argparse.Namespace) -> int:
     import json
 
     from gaits.spec import gait_json_schema
@@ -176,57 +131,17 @@ def _plan_files(plan: Plan) -> dict[str, bytes]:
     return {"trajectory.csv": csv_text.encode(), "summary.json": summary.encode()}
 
 
-def _print_plan(plan: Plan) -> None:
-    s = plan.summary()
-    best = s["time_optimal_cycle_s"]
-    best_text = "not found" if best is None else f"{best:g} s"
-    print(f"{s['spec']}: {s['mode']} cycle {s['cycle_time_s']:g} s ({s['frames_per_cycle']} "
-          f"frames of {s['frame_period_s'] * 1000:g} ms; time-optimal {best_text}, "
-          f"uniform minimum {s['uniform_min_cycle_s']:g} s)")
-    travel = s["planned_travel"]
-    print(f"  planned travel x {travel['x_mm']:.1f} mm, y {travel['y_mm']:.1f} mm, heading "
-          f"{travel['heading_deg']:.2f} deg")
-    print(f"  {s['frame_count']} frames, {s['duration_s']:g} s: start {s['start_transition_s']:g}"
-          f" s, {s['cycles']} cycles looping frames {s['loop_start_frame']}-"
-          f"{s['loop_end_frame']}, stop {s['stop_transition_s']:g} s")
-    speed = max(s["peak_speed_fraction"].items(), key=lambda kv: kv[1])
-    accel = max(s["peak_accel_fraction"].items(), key=lambda kv: kv[1])
-    print(f"  peak speed {speed[1] * 100:.1f} % of limit ({speed[0]}), peak acceleration "
-          f"{accel[1] * 100:.1f} % ({accel[0]}); all {s['frame_count']} frames within limits")
-    print(f"  stability margin >= {s['min_stability_margin_mm']:.2f} mm; IK residual <= "
-          f"{s['max_ik_residual_mm']:.1e} mm; frame foot error <= "
-          f"{s['max_frame_foot_error_mm']:.2e} mm")
-    _print_deviations(s)
-
-
-def _print_deviations(s: dict[str, Any], where: str = "summary.json") -> None:
-    """The plan's warnings and listed deviations, one line each."""
-    for w in s["warnings"]:
-        print(f"  warning: {w}")
-    dev = s["ik_deviations"]
-    if dev:
-        worst = max(dev, key=lambda d: d["residual_mm"])
-        print(f"  warning: {len(dev)} unreachable foot targets got the nearest reachable pose "
-              f"(worst {worst['residual_mm']:.2f} mm off: {worst['leg']} {worst['segment']} "
-              f"sample {worst['sample']}); listed in {where} ik_deviations")
-    if s["limit_clamps"]:
-        worst_c = max(s["limit_clamps"], key=lambda d: d["by_deg"])
-        print(f"  warning: {len(s['limit_clamps'])} frame values set to their joint limit "
-              f"(worst {worst_c['by_deg']:.3f} deg: {worst_c['joint']} frame "
-              f"{worst_c['frame']}); listed in {where} limit_clamps")
-
-
-def _cmd_plan(args: argparse.Namespace) -> int:
+def cmd_plan(args: argparse.Namespace) -> int:
     from planner.output import write_files
 
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     written = write_files(args.output, _plan_files(plan))
-    _print_plan(plan)
+    report.print_plan(plan)
     print("  wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
-def _cmd_check(args: argparse.Namespace) -> int:
+def cmd_check(args: argparse.Namespace) -> int:
     from firmware_export.readback import read_export_frames
     from planner.frames_io import read_frames_csv
     from planner.robot import load_robot
@@ -258,42 +173,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 1
 
 
-def _print_rounding(m: dict[str, Any], header: bool = True) -> None:
-    """The export's rounding, its acceleration share and every mode compared."""
-    if header:
-        _print_rounding_header(m)
-    _print_rounding_table(m)
-
-
-def _print_rounding_header(m: dict[str, Any]) -> None:
-    share = m["acceleration_share"]
-    if m["replanned"]:
-        r = m["replanned"]
-        print(f"  re-planned at {share * 100:.1f} % of the acceleration limits (from "
-              f"{r['from_acceleration_share'] * 100:.1f} %; cycle {r['cycle_time_s']:g} s): "
-              f"{r['reason']}")
-    chk = m["quantised_check"]
-    how = "with the quantisation allowance" if chk["allowance"] else "strictly"
-    print(f"  quantised frames checked {how}: peak speed {chk['peak_speed_fraction'] * 100:.1f}"
-          f" %, peak acceleration {chk['peak_accel_fraction'] * 100:.1f} % of the limits")
-
-
-def _print_rounding_table(m: dict[str, Any]) -> None:
-    print(f"  {'rounding':9s} {'foot worst':>10s} {'foot mean':>10s} {'joint worst':>12s} "
-          f"{'peak speed':>11s} {'peak accel':>11s}")
-    for mode, rows in m["rounding_comparison"].items():
-        mark = "*" if mode == m["rounding"] else " "
-        if isinstance(rows, str):
-            print(f" {mark}{mode:9s} cannot round this plan: {rows.split(': ', 1)[-1]}")
-            continue
-        print(f" {mark}{mode:9s} {max(r['foot_worst_mm'] for r in rows):8.3f} mm "
-              f"{sum(r['foot_mean_mm'] for r in rows) / len(rows):7.3f} mm "
-              f"{max(r['joint_worst_deg'] for r in rows):8.4f} deg "
-              f"{max(r['peak_speed_fraction'] for r in rows) * 100:9.1f} % "
-              f"{max(r['peak_accel_fraction'] for r in rows) * 100:9.1f} %")
-
-
-def _cmd_export(args: argparse.Namespace) -> int:
+def cmd_export(args: argparse.Namespace) -> int:
     from firmware_export.export import export_walk
     from planner.output import write_files
 
@@ -307,7 +187,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     print(f"{plan.walk.spec.name}: {m['frames']} frames x {m['channels']} servos, loop frames "
           f"{m['loop_start_frame']}-{m['loop_end_frame']}, rounding {m['rounding']}, "
           f"checksum {m['checksum']['value']}")
-    _print_rounding(m)
+    report.print_rounding(m)
     for target, mem in m["memory"].items():
         if mem["budget_bytes"] is None:
             print(f"  {target}: {mem['table_bytes']} bytes, {mem['storage']} (no on-device "
@@ -318,7 +198,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
               f"{mem['part']} {mem['storage']} ({share:.1f} %; budget {mem['budget_bytes']} "
               f"bytes with {mem['reserve_bytes']} kept for the firmware, room for "
               f"{mem['frames_that_fit']} frames)")
-    _print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
+    report.print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
     for e in m["rounding_comparison"][m["rounding"]]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
               f"{e['joint_mean_deg']:.4f}), foot error worst {e['foot_worst_mm']:.3f} mm "
@@ -330,7 +210,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_compare(args: argparse.Namespace) -> int:
+def cmd_compare(args: argparse.Namespace) -> int:
     import json
 
     from firmware_export.compare import compare_walk
@@ -373,13 +253,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             f"{e.foot_worst_mm:5.3f}/{e.foot_mean_mm:5.3f}" for e in errs))
     print(f"  rounding of the exported frames (planned at "
           f"{exported.plan.accel_share * 100:.1f} % of the acceleration limits):")
-    _print_rounding({"rounding": exported.manifest["rounding"],
+    report.print_rounding({"rounding": exported.manifest["rounding"],
                      "rounding_comparison": data["frame_rounding"]["modes"]}, header=False)
     print(f"  wrote {args.output / 'compare.json'}, {args.output / 'compare.png'}")
     return 0
 
 
-def _cmd_paper_study(args: argparse.Namespace) -> int:
+def cmd_paper_study(args: argparse.Namespace) -> int:
     from firmware_export.paper_study import study_files, study_report
     from planner.output import write_files
     from planner.robot import load_robot
@@ -392,7 +272,7 @@ def _cmd_paper_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_plot(args: argparse.Namespace) -> int:
+def cmd_plot(args: argparse.Namespace) -> int:
     from planner import plots
     from planner.output import write_files
 
@@ -413,7 +293,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_simulate(args: argparse.Namespace) -> int:
+def cmd_simulate(args: argparse.Namespace) -> int:
     import json
 
     from firmware_export.export import export_walk
@@ -461,144 +341,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from planner.bench import run
+def cmd_bench(args: argparse.Namespace) -> int:
+    from firmware_export.bench import run
 
     print(run(args.what))
     return 0
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (and exit code 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
-                  help_text: str, handler: Handler, output: str | None,
-                  progress: bool = True) -> _Parser:
-    """A subcommand taking a gait spec, an output folder and ``--progress``.
-
-    ``output`` None makes ``-o`` required; a string makes it optional, with that help.
-    """
-    p = sub.add_parser(name, help=help_text)
-    p.add_argument("spec", type=_file, help="gait spec YAML")
-    if output is None:
-        p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
-    else:
-        p.add_argument("-o", "--output", type=_folder, help=output)
-    if progress:  # the commands that plan
-        p.add_argument("--progress", action="store_true", help="report each stage on stderr")
-        p.add_argument("--nearest-reachable", action="store_true",
-                       help="plan unreachable foot targets at the nearest reachable pose and "
-                            "list them, instead of failing")
-    p.set_defaults(handler=handler)
-    return p
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand."""
-    parser = _Parser(prog="hexaplan", description=DESCRIPTION)
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("ik", help="IK of one foot target with both methods")
-    p.add_argument("robot", type=_file, help="robot YAML file")
-    p.add_argument("--leg", required=True, help="LF, LM, LR, RF, RM or RR")
-    for axis in ("x", "y", "z"):
-        p.add_argument(axis, type=_number(-5000, 5000, "mm"), metavar=axis.upper(),
-                       help=f"foot target {axis} [mm]")
-    p.add_argument("--frame", choices=("leg", "body"), default="leg",
-                   help="frame of the target (default: leg)")
-    p.add_argument("--previous", nargs=3, type=_number(-360, 360, "deg"), metavar="DEG",
-                   help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
-    p.set_defaults(handler=_cmd_ik)
-
-    p = sub.add_parser("validate", help="check a gait spec and summarise its foot trajectory")
-    p.add_argument("spec", type=_file, help="gait spec YAML")
-    p.set_defaults(handler=_cmd_validate)
-
-    _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv", _cmd_plan,
-                  None)
-
-    p = sub.add_parser("check", help="check a frames file against the servo limits")
-    p.add_argument("frames", type=_file,
-                   help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
-    p.add_argument("--robot", type=_file, required=True, help="robot YAML file")
-    p.add_argument("--units", choices=("deg", "us", "step"),
-                   help="unit of a header-less CSV (default deg), or pick header columns")
-    p.add_argument("--loop", nargs=2, type=_whole(0, 10**7), metavar="FRAME",
-                   help="frames the firmware loops (checks the seam too)")
-    p.add_argument("--allow-quantisation", action="store_true",
-                   help="allow 1 step per frame of speed and 2 steps per frame^2 of "
-                        "acceleration beyond the limits, for integer-step data (as export)")
-    p.set_defaults(handler=_cmd_check)
-
-    p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
-                      _cmd_export, None)
-    p.add_argument("--target", action="append",
-                   choices=("pic18", "pca9685", "arduino", "ssc32", "maestro"),
-                   help="output format (repeatable; default pic18)")
-    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
-                   default="limits",
-                   help="limits (default): floor or ceiling per frame so that every speed "
-                        "and acceleration stays within the servo limits, nearest in foot "
-                        "error; or round each frame on its own")
-    p.add_argument("--allow-quantisation", action="store_true",
-                   help="accept rounding noise of 1 step per frame and 2 steps per frame^2 "
-                        "beyond the limits (listed in the manifest)")
-    p.add_argument("--flash-reserve-bytes", type=_whole(0, 65535), default=8192,
-                   help="flash kept free for the player firmware (default 8192)")
-
-    _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", _cmd_compare,
-                  None, progress=False)
-
-    p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
-    p.add_argument("robot", type=_file, help="robot YAML file")
-    p.add_argument("-o", "--output", type=_folder, help="write paper_study.json, workspace.png")
-    p.add_argument("--leg", default="LF", choices=("LF", "LM", "LR", "RF", "RM", "RR"))
-    p.add_argument("--threshold-mm", type=_number(1e-6, 100, "mm"), default=0.1,
-                   help="a coordinate mismatches above this difference (default 0.1 mm)")
-    p.set_defaults(handler=_cmd_paper_study)
-
-    p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
-                      _cmd_plot, None)
-    p.add_argument("--gif-frames", type=_whole(0, 10000), default=60,
-                   help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
-
-    p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
-                      _cmd_simulate, "write simulation.json (and the GIF)")
-    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
-                   default="limits",
-                   help="rounding of the exported frames (default limits; the others are "
-                        "checked with the quantisation allowance)")
-    p.add_argument("--render", action="store_true",
-                   help="also render simulation.gif (needs offscreen OpenGL)")
-
-    p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
-    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding"),
-                   default="all")
-    p.set_defaults(handler=_cmd_bench)
-
-    p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file)")
-    p.add_argument("kind", nargs="?", choices=("gait", "robot"), default="gait")
-    p.set_defaults(handler=_cmd_schema)
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``hexaplan``; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    handler: Handler = args.handler
-    try:
-        return handler(args)
-    except HexaplanError as err:
-        print(f"hexaplan: error: {err}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # pragma: no cover - e.g. piped into head
-        return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

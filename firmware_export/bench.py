@@ -105,7 +105,7 @@ def bench_ik(lines: list[str]) -> None:
                      f"residual {np.max(geo.residual_mm):.1e} mm")
         lines.append(f"  casadi              {t_cas / n * 1e6:8.2f} us/leg-frame "
                      f"{t_cas / t_geo:6.2f}x  residual {res:.1e} mm, |casadi - geometric| "
-                     f"{diff:.1e} rad, {len(cas.fallback_frames)} IPOPT fallbacks")
+                     f"{diff:.1e} rad, {len(cas.fallback_samples)} IPOPT fallbacks")
         try:
             chain = _ikpy_chain(leg)
         except ImportError:
