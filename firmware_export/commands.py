@@ -23,9 +23,10 @@ if TYPE_CHECKING:
 
 def cmd_ik(args: argparse.Namespace) -> int:
     from firmware_export.quantise import round_steps
+    from gaits.fields import LEG_NAMES
     from planner import casadi_ik, geometric_ik
     from planner.kinematics import body_to_leg
-    from planner.robot import LEG_NAMES, load_robot
+    from planner.robot import load_robot
     from planner.servo import angles_to_pulses, pulses_to_steps
 
     robot = load_robot(args.robot)
@@ -92,7 +93,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
     import json
 
     from gaits.spec import gait_json_schema
-    from planner.robot import RobotSpec
+    from planner.robot_file import RobotSpec
 
     if args.kind == "robot":
         schema = RobotSpec.model_json_schema()

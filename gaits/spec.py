@@ -128,7 +128,16 @@ class SwingModel(StrictModel):
 
 
 class SimulationModel(StrictModel):
-    """Pass/fail thresholds of ``hexaplan simulate`` (all optional)."""
+    """Pass/fail thresholds of ``hexaplan simulate`` (all optional).
+
+    Attributes:
+        travel_tolerance: allowed |simulated - planned| travel as a fraction of planned.
+        heading_tolerance: the same for the heading change (turns).
+        drift_mm: allowed travel when the plan moves less than this (turn on the spot).
+        min_body_height_mm: the body below this height above the floor is a fall.
+        max_tilt_deg: largest roll or pitch.
+        max_saturated_s: longest total time any actuator may sit at its torque limit.
+    """
 
     travel_tolerance: Fraction01 = 0.10
     heading_tolerance: Fraction01 = 0.10
@@ -175,7 +184,7 @@ class GaitSpec:
         step_height_mm: swing apex [mm].
         swing_profile: ``smooth`` or ``cycloid``.
         require_static_stability: a negative stability margin is an error.
-        simulation: (name, value) thresholds of the physics check.
+        simulation: thresholds of the physics check.
         key_positions: dotted key -> (line, column) in the spec file, for errors found by
             later stages (read-only).
     """
@@ -198,7 +207,7 @@ class GaitSpec:
     step_height_mm: float
     swing_profile: str
     require_static_stability: bool
-    simulation: tuple[tuple[str, float], ...] = ()
+    simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
 
@@ -271,7 +280,7 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         pose_offset_mm=read_only([pose.x_mm, pose.y_mm, pose.z_mm]),
         stance_xy_mm=stance, step_height_mm=m.swing.step_height_mm,
         swing_profile=m.swing.profile, require_static_stability=m.require_static_stability,
-        simulation=tuple(sorted(m.simulation.model_dump().items())),
+        simulation=m.simulation,
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}))
 

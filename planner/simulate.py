@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.errors import HexaplanError
+from gaits.spec import SimulationModel
 from planner.kinematics import yaw_roll_pitch
 from planner.mjcf import SimSettings, mjcf
 from planner.plan import Plan
@@ -84,27 +85,6 @@ def _mujoco_without_gl(backend: str, err: BaseException) -> Any:
 
 
 @dataclass(frozen=True)
-class Thresholds:
-    """Pass/fail limits of the physics check.
-
-    Attributes:
-        travel_tolerance: allowed |simulated - planned| travel as a fraction of planned.
-        heading_tolerance: the same for the heading change (turns).
-        drift_mm: allowed travel when the plan moves less than 20 mm (turn on the spot).
-        min_body_height_mm: the body below this height above the floor is a fall.
-        max_tilt_deg: largest roll or pitch.
-        max_saturated_s: longest total time any actuator may sit at its torque limit.
-    """
-
-    travel_tolerance: float = 0.10
-    heading_tolerance: float = 0.10
-    drift_mm: float = 20.0
-    min_body_height_mm: float = 30.0
-    max_tilt_deg: float = 20.0
-    max_saturated_s: float = 0.5
-
-
-@dataclass(frozen=True)
 class SimReport:
     """What the simulated walk did.
 
@@ -156,15 +136,15 @@ def _travel(t: tuple[float, float, float]) -> dict[str, float]:
             "heading_deg": round(float(t[2]), 6)}
 
 
-def thresholds_of(plan: Plan) -> Thresholds:
-    """The spec's thresholds (defaults where it gives none)."""
-    return Thresholds(**dict(plan.walk.spec.simulation))
+def thresholds_of(plan: Plan) -> SimulationModel:
+    """The spec's pass/fail thresholds (defaults where it gives none)."""
+    return plan.walk.spec.simulation
 
 
 FrameHook = Callable[[Any, Any, int], None]
 
 
-def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: Thresholds | None = None,
+def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationModel | None = None,
              settings: SimSettings | None = None, settle_s: float = 1.0,
              on_frame: FrameHook | None = None) -> SimReport:
     """Play (n, 18) joint commands [rad], one per frame period, and check the walk.

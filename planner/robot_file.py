@@ -1,0 +1,156 @@
+"""The robot file as written in YAML: pydantic models with strict types and ranges.
+
+Lengths mm, angles degrees, pulses µs, times ms and s, as in the file;
+:func:`planner.robot.build_robot` resolves a validated file into the model in mm and
+radians. ``hexaplan schema robot`` prints these models' JSON Schema.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from gaits.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
+
+__all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSpec",
+           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "MAX_PULSE_US"]
+
+#: Longest pulse any servo model may describe [µs].
+MAX_PULSE_US = 5000.0
+
+PulseUs = Annotated[float, number(100, 3000)]
+StepUs = Annotated[float, number(0.01, 100)]
+Steps = Annotated[int, whole(2, 65536)]
+PeriodMs = Annotated[float, number(2.5, 100)]
+CenterUs = Annotated[float, number(100, MAX_PULSE_US)]
+DegPerUs = Annotated[float, number(0.01, 2)]
+SpeedDegS = Annotated[float, number(1, 10000)]
+AccelDegS2 = Annotated[float, number(10, 1e6)]
+TorqueNm = Annotated[float, number(0.001, 100)]
+Angle = Annotated[float, number(-360, 360)]
+Coordinate = Annotated[float, number(-2000, 2000)]
+
+
+class ServoModelSpec(StrictModel):
+    """Servo model as written in YAML (µs, degrees, seconds)."""
+
+    model: Annotated[str, Field(min_length=1, max_length=64)] = "HS-645MG"
+    pulse_min_us: PulseUs = 900.0
+    step_us: StepUs = 4.6875
+    steps: Steps = 256
+    period_ms: PeriodMs = 20.0
+    center_us: CenterUs = 1500.0
+    deg_per_us: DegPerUs = 0.1
+    max_speed_deg_s: SpeedDegS = 250.0
+    max_accel_deg_s2: AccelDegS2 = 2500.0
+    stall_torque_nm: TorqueNm = 0.94
+
+    @model_validator(mode="after")
+    def _center_inside(self) -> ServoModelSpec:
+        top = self.pulse_min_us + (self.steps - 1) * self.step_us
+        if top > MAX_PULSE_US:
+            raise ValueError(
+                f"a pulse range ending at most at {MAX_PULSE_US:g} µs (pulse_min_us + "
+                f"(steps - 1) * step_us = {top:g} µs)")
+        if top >= self.period_ms * 1000.0:
+            raise ValueError(f"pulses shorter than the frame period ({top:g} µs >= "
+                             f"period_ms {self.period_ms:g})")
+        if not self.pulse_min_us <= self.center_us <= top:
+            raise ValueError(
+                f"center_us {self.center_us} inside the pulse range "
+                f"[{self.pulse_min_us}, {top}] µs"
+            )
+        return self
+
+
+class ServoOverride(StrictModel):
+    """Per-joint changes to the robot's servo model (any subset of its keys)."""
+
+    model: Annotated[str, Field(min_length=1, max_length=64)] | None = None
+    pulse_min_us: PulseUs | None = None
+    step_us: StepUs | None = None
+    steps: Steps | None = None
+    period_ms: PeriodMs | None = None
+    center_us: CenterUs | None = None
+    deg_per_us: DegPerUs | None = None
+    max_speed_deg_s: SpeedDegS | None = None
+    max_accel_deg_s2: AccelDegS2 | None = None
+    stall_torque_nm: TorqueNm | None = None
+
+
+class JointSpec(StrictModel):
+    """One joint: limits (deg), servo channel and calibration."""
+
+    min_deg: Angle
+    max_deg: Angle
+    channel: Annotated[int, whole(0, 255)]
+    direction: Direction = 1
+    zero_deg: Angle = 0.0
+    trim_us: Annotated[float, number(-1000, 1000)] = 0.0
+    servo: ServoOverride | None = None
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointSpec:
+        if not self.min_deg < self.max_deg:
+            raise ValueError(f"min_deg < max_deg (got {self.min_deg} >= {self.max_deg})")
+        if self.max_deg - self.min_deg > 360:
+            raise ValueError("a limit range of at most 360 degrees")
+        return self
+
+
+class MountSpec(StrictModel):
+    """Where a leg's coxa axis stands on the body (mm, body frame) and its yaw (deg)."""
+
+    x_mm: Coordinate
+    y_mm: Coordinate
+    z_mm: Coordinate = 0.0
+    yaw_deg: Angle
+
+
+class LinksSpec(StrictModel):
+    """Link lengths (mm): coxa (hip axis to femur axis), femur, tibia (knee to foot)."""
+
+    coxa: Annotated[float, number(0, 1000)]
+    femur: Annotated[float, number(1, 1000)]
+    tibia: Annotated[float, number(1, 1000)]
+
+
+class JointsSpec(StrictModel):
+    coxa: JointSpec
+    femur: JointSpec
+    tibia: JointSpec
+
+
+class LegSpec(StrictModel):
+    mount: MountSpec
+    links_mm: LinksSpec
+    joints: JointsSpec
+
+
+class StandingSpec(StrictModel):
+    """Neutral foot position per leg: horizontal reach from the coxa axis, depth below it."""
+
+    reach_mm: Annotated[float, number(1, 3000)]
+    height_mm: Annotated[float, number(1, 2000)]
+
+
+class RobotSpec(StrictModel):
+    """A robot file as written in YAML."""
+
+    name: Name
+    servo: ServoModelSpec = ServoModelSpec()
+    legs: dict[LegName, LegSpec]
+    standing: StandingSpec
+    center_of_mass_mm: Annotated[list[Coordinate], Field(min_length=3, max_length=3)] = [
+        0.0, 0.0, 0.0]
+    body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
+    leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
+
+    @field_validator("legs")
+    @classmethod
+    def _six_legs(cls, legs: dict[str, LegSpec], info: ValidationInfo) -> dict[str, LegSpec]:
+        missing = [n for n in LEG_NAMES if n not in legs]
+        if missing:
+            raise ValueError(f"all six legs {', '.join(LEG_NAMES)} (missing: {missing[0]})")
+        return legs
