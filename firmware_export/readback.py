@@ -22,9 +22,9 @@ from gaits.errors import SourceLocation
 from gaits.fields import Direction, LegName, StrictModel, number, whole
 from gaits.yaml_source import YamlDocument, parse_yaml, read_text_bounded, validate
 from planner.errors import FrameDataError
+from planner.frames import MAX_FRAMES
 from planner.frames_io import FrameFile
 from planner.robot import Robot
-from planner.timing import MAX_FRAMES
 
 __all__ = ["Decoded", "read_export", "decode", "load_manifest", "read_export_frames",
            "robot_order"]

@@ -24,7 +24,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "Robot": "robot", "Leg": "robot", "Joint": "robot", "ServoModel": "robot",
     "load_robot": "robot", "build_robot": "robot", "Walk": "walk", "load_walk": "walk",
     "Plan": "plan", "LimitClamp": "plan", "plan_walk": "plan", "retime": "plan",
-    "Frames": "timing", "Timing": "timing", "Binding": "timing",
+    "Frames": "frames", "Timing": "timing", "Binding": "timing",
     "CheckReport": "servo_check", "Violation": "servo_check", "check_frames": "servo_check",
     "quantisation_allowance": "servo_check", "FrameFile": "frames_io",
     "read_frames_csv": "frames_io", "trajectory_csv": "frames_io", "write_files": "output",

@@ -13,10 +13,11 @@ import numpy.typing as npt
 from gaits.errors import HexaplanError
 from planner import timing as timing_mod
 from planner.errors import ServoLimitError
+from planner.frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
 from planner.joint_path import JointPath, joint_path
 from planner.kinematics import fk_body
 from planner.servo_check import CheckReport, check_frames
-from planner.timing import SEGMENTS, Frames, Timing, sample_frames, time_parameterise
+from planner.timing import Timing, time_parameterise
 from planner.walk import Walk
 
 Array = npt.NDArray[np.float64]
@@ -179,10 +180,10 @@ def _frames_up_front(walk: Walk) -> None:
     if spec.cycle_time_s is None:
         return  # fastest: bounded once the cycle time is known (sample_frames)
     frames = spec.cycles * spec.cycle_time_s / walk.robot.frame_period_s
-    if frames > timing_mod.MAX_FRAMES:
+    if frames > MAX_FRAMES:
         raise HexaplanError(
             f"cycle.count: {spec.cycles} cycles of {spec.cycle_time_s:g} s are {frames:.0f} "
-            f"frames; expected at most {timing_mod.MAX_FRAMES} frames a walk")
+            f"frames; expected at most {MAX_FRAMES} frames a walk")
 
 
 def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:

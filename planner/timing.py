@@ -41,6 +41,7 @@ import toppra.interpolator
 
 from gaits.spec import MAX_CYCLE_S
 from planner.errors import TimingError
+from planner.frames import frames_of
 from planner.joint_path import JointPath, JointSegment
 from planner.robot import Robot
 
@@ -238,9 +239,6 @@ def uniform_min_cycle(path: toppra.SplineInterpolator, phase: Array,
     return float(t_accel[ka, ja]), Binding(labels[ja], "acceleration", float(s[ka]))
 
 
-def _frames_of(duration_s: float, period_s: float) -> int:
-    return max(1, math.ceil(duration_s / period_s - 1e-9))
-
 
 def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None,
                       progress: Progress | None = None,
@@ -260,79 +258,22 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
     """
     report = progress or (lambda _msg: None)
     period = robot.frame_period_s
-    cyc = jpath.cycle
-    cyc_path = _spline(cyc, "periodic")
-    t_uniform, binding = uniform_min_cycle(cyc_path, cyc.phase, robot)
-    if t_uniform > 10 * MAX_CYCLE_S:
-        joint, quantity, _phase = binding
-        raise TimingError(
-            f"cycle: the servo limits allow no cycle near {MAX_CYCLE_S:g} s (a uniformly "
-            f"timed cycle needs {t_uniform:.4g} s, bound by {joint} {quantity}); expected "
-            f"servo limits or a stride that allow a cycle of at most {MAX_CYCLE_S:g} s")
-    v0 = cyc_path(np.array([0.0]), 1)[0]
-    rest = np.zeros(18)
-
-    def setup(seg: JointSegment, v_from: Array, v_to: Array
-              ) -> tuple[toppra.SplineInterpolator, Array, toppra.algorithm.TOPPRA]:
-        path = _spline(seg, ((1, v_from), (1, v_to)))
-        grid = _grid(seg.phase)
-        return path, grid, _instance(path, grid, robot, accel_share)
-
-    start_setup = None if jpath.start is None else setup(jpath.start, rest, v0)
-    stop_setup = None if jpath.stop is None else setup(jpath.stop, v0, rest)
-    # The seam velocity the transitions can reach from rest and stop from.
-    cap = math.inf
-    # (Probed on their own toppra instances: one instance is not reused across queries.)
-    if start_setup is not None:
-        path, grid, _ = start_setup
-        reach = _instance(path, grid, robot, accel_share).compute_reachable_sets(0.0, 0.0)
-        if not np.isnan(reach).any():
-            cap = min(cap, math.sqrt(max(reach[-1, 1], 0.0)))
-    if stop_setup is not None:
-        path, grid, _ = stop_setup
-        ctrl = _instance(path, grid, robot, accel_share).compute_controllable_sets(0.0, 0.0)
-        if not np.isnan(ctrl).any():
-            cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
+    cyc_path = _spline(jpath.cycle, "periodic")
+    t_uniform, binding = uniform_min_cycle(cyc_path, jpath.cycle.phase, robot)
+    _refuse_slow_servos(t_uniform, binding)
+    start_setup, stop_setup = _transition_setups(jpath, cyc_path, robot, accel_share)
+    cap = _seam_cap(start_setup, stop_setup, robot, accel_share)
     if cycle_time_s is None:
         report("timing: time-optimal periodic cycle (toppra)")
-        cycle, optimal = _fastest_cycle(cyc_path, cyc, robot, accel_share, cap, t_uniform)
-        if optimal > MAX_CYCLE_S:
-            raise TimingError(
-                f"cycle: the fastest cycle the servo limits allow takes {optimal:.4g} s; "
-                f"expected at most {MAX_CYCLE_S:g} s (raise the servo limits or shorten the "
-                f"stride)")
-        frames = _frames_of(optimal, period)
-        cycle = cycle.scaled(optimal / (frames * period))
+        cycle, frames, optimal = _fastest(cyc_path, jpath.cycle, robot, accel_share, cap,
+                                          t_uniform)
         mode: Literal["fastest", "fixed"] = "fastest"
     else:
-        frames_f = cycle_time_s / period
-        frames = round(frames_f)
-        if abs(frames_f - frames) > 1e-6 or frames < 1:
-            lo = max(1, math.floor(frames_f)) * period
-            raise TimingError(
-                f"cycle.time_s: got {cycle_time_s:g} s; expected a whole number of "
-                f"{period * 1000:g} ms frames (nearest {lo:g} s or {lo + period:g} s)")
-        if cycle_time_s < t_uniform * (1 - 1e-9):
-            joint, quantity, phase = binding
-            try:
-                hint = (f"; time_s: fastest gives "
-                        f"{time_parameterise(jpath, robot, None).cycle_time_s:g} s")
-            except TimingError:
-                hint = ""
-            raise TimingError(
-                f"cycle.time_s: got {cycle_time_s:g} s; expected at least {t_uniform:.4f} s, "
-                f"the shortest feasible cycle at this stride ({joint} {quantity} binds at "
-                f"phase {phase:.3f}){hint}")
-        grid = _grid(cyc.phase)
-        n = len(grid)
-        sd = np.full(n, 1.0 / cycle_time_s)
-        t_grid = grid * cycle_time_s
-        for arr in (grid, sd, t_grid):
-            arr.setflags(write=False)
-        cycle = SegmentTiming("cycle", grid, sd, np.zeros(n - 1), t_grid, cyc_path)
+        cycle, frames = _fixed(cycle_time_s, cyc_path, jpath, robot, t_uniform, binding)
         report("timing: time-optimal periodic cycle, for comparison (toppra)")
         try:
-            optimal = _fastest_cycle(cyc_path, cyc, robot, accel_share, cap, t_uniform)[1]
+            optimal = _fastest_cycle(cyc_path, jpath.cycle, robot, accel_share, cap,
+                                     t_uniform)[1]
         except TimingError:
             optimal = math.nan  # reported as not found; the fixed cycle itself is feasible
         mode = "fixed"
@@ -342,21 +283,131 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
             f"cycle.time_s: got {cycle_time_s:g} s; the start/stop transitions cannot reach "
             f"or leave its path velocity {seam:.4g} 1/s (at most {cap:.4g} 1/s): expected a "
             f"cycle of at least {1.0 / cap:.4f} s")
-
-    def transition(seg: JointSegment, setup_: tuple[toppra.SplineInterpolator, Array,
-                                                    toppra.algorithm.TOPPRA],
-                   sd_from: float, sd_to: float) -> SegmentTiming:
-        report(f"timing: {seg.segment} transition (toppra)")
-        path, grid, inst = setup_
-        bound = 20.0 * (seg.phase[-1] - seg.phase[0]) * max(t_uniform, period) + 5.0
-        return _profile(seg.segment, inst, path, grid, sd_from, sd_to, bound)
-
-    start = stop = None
-    if jpath.start is not None and start_setup is not None:
-        start = transition(jpath.start, start_setup, 0.0, seam)
-    if jpath.stop is not None and stop_setup is not None:
-        stop = transition(jpath.stop, stop_setup, seam, 0.0)
+    bound = max(t_uniform, period)
+    start = None if start_setup is None else _transition(start_setup, 0.0, seam, bound, report)
+    stop = None if stop_setup is None else _transition(stop_setup, seam, 0.0, bound, report)
     return Timing(mode, cycle, start, stop, frames, period, optimal, t_uniform, binding)
+
+
+class _Setup(NamedTuple):
+    """A transition ready for toppra: its segment, path spline, grid and instance."""
+
+    segment: JointSegment
+    path: toppra.SplineInterpolator
+    grid: Array
+    instance: toppra.algorithm.TOPPRA
+
+
+def _refuse_slow_servos(t_uniform: float, binding: Binding) -> None:
+    """Servo limits so low that no cycle near the longest allowed one exists: refuse early."""
+    if t_uniform > 10 * MAX_CYCLE_S:
+        raise TimingError(
+            f"cycle: the servo limits allow no cycle near {MAX_CYCLE_S:g} s (a uniformly "
+            f"timed cycle needs {t_uniform:.4g} s, bound by {binding.joint} "
+            f"{binding.quantity}); expected servo limits or a stride that allow a cycle of "
+            f"at most {MAX_CYCLE_S:g} s")
+
+
+def _transition_setups(jpath: JointPath, cyc_path: toppra.SplineInterpolator, robot: Robot,
+                       accel_share: float) -> tuple[_Setup | None, _Setup | None]:
+    """Start (rest -> seam velocity) and stop (seam -> rest) transitions for toppra."""
+    v0 = cyc_path(np.array([0.0]), 1)[0]
+    rest = np.zeros(18)
+
+    def setup(seg: JointSegment | None, v_from: Array, v_to: Array) -> _Setup | None:
+        if seg is None:
+            return None
+        path = _spline(seg, ((1, v_from), (1, v_to)))
+        grid = _grid(seg.phase)
+        return _Setup(seg, path, grid, _instance(path, grid, robot, accel_share))
+
+    return setup(jpath.start, rest, v0), setup(jpath.stop, v0, rest)
+
+
+def _seam_cap(start: _Setup | None, stop: _Setup | None, robot: Robot,
+              accel_share: float) -> float:
+    """The largest seam path velocity the start can reach from rest and the stop leave.
+
+    Probed on their own toppra instances: an instance is not reused across queries.
+    """
+    cap = math.inf
+    if start is not None:
+        reach = _instance(start.path, start.grid, robot, accel_share
+                          ).compute_reachable_sets(0.0, 0.0)
+        if not np.isnan(reach).any():
+            cap = min(cap, math.sqrt(max(reach[-1, 1], 0.0)))
+    if stop is not None:
+        ctrl = _instance(stop.path, stop.grid, robot, accel_share
+                         ).compute_controllable_sets(0.0, 0.0)
+        if not np.isnan(ctrl).any():
+            cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
+    return cap
+
+
+def _fastest(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot: Robot,
+             accel_share: float, cap: float, t_uniform: float
+             ) -> tuple[SegmentTiming, int, float]:
+    """The time-optimal cycle slowed uniformly to whole frames: (timing, frames, optimum)."""
+    period = robot.frame_period_s
+    cycle, optimal = _fastest_cycle(cyc_path, cyc, robot, accel_share, cap, t_uniform)
+    if optimal > MAX_CYCLE_S:
+        raise TimingError(
+            f"cycle: the fastest cycle the servo limits allow takes {optimal:.4g} s; "
+            f"expected at most {MAX_CYCLE_S:g} s (raise the servo limits or shorten the "
+            f"stride)")
+    frames = frames_of(optimal, period)
+    return cycle.scaled(optimal / (frames * period)), frames, optimal
+
+
+def _fixed(cycle_time_s: float, cyc_path: toppra.SplineInterpolator, jpath: JointPath,
+           robot: Robot, t_uniform: float, binding: Binding) -> tuple[SegmentTiming, int]:
+    """A fixed cycle, timed uniformly: it must be whole frames and at least ``t_uniform``."""
+    period = robot.frame_period_s
+    frames_f = cycle_time_s / period
+    frames = round(frames_f)
+    if abs(frames_f - frames) > 1e-6 or frames < 1:
+        lo = max(1, math.floor(frames_f)) * period
+        raise TimingError(
+            f"cycle.time_s: got {cycle_time_s:g} s; expected a whole number of "
+            f"{period * 1000:g} ms frames (nearest {lo:g} s or {lo + period:g} s)")
+    if cycle_time_s < t_uniform * (1 - 1e-9):
+        try:
+            hint = (f"; time_s: fastest gives "
+                    f"{time_parameterise(jpath, robot, None).cycle_time_s:g} s")
+        except TimingError:
+            hint = ""
+        raise TimingError(
+            f"cycle.time_s: got {cycle_time_s:g} s; expected at least {t_uniform:.4f} s, "
+            f"the shortest feasible cycle at this stride ({binding.joint} {binding.quantity} "
+            f"binds at phase {binding.phase:.3f}){hint}")
+    grid = _grid(jpath.cycle.phase)
+    n = len(grid)
+    sd = np.full(n, 1.0 / cycle_time_s)
+    t_grid = grid * cycle_time_s
+    for arr in (grid, sd, t_grid):
+        arr.setflags(write=False)
+    return SegmentTiming("cycle", grid, sd, np.zeros(n - 1), t_grid, cyc_path), frames
+
+
+#: A transition takes at most this many uniform cycle times per cycle of phase (+ 5 s).
+_TRANSITION_BOUND_CYCLES = 20.0
+
+
+def _transition(setup: _Setup, sd_from: float, sd_to: float, t_cycle: float,
+                report: Progress) -> SegmentTiming:
+    """Toppra's time-optimal profile of a transition between two path velocities."""
+    seg = setup.segment
+    report(f"timing: {seg.segment} transition (toppra)")
+    bound = _TRANSITION_BOUND_CYCLES * (seg.phase[-1] - seg.phase[0]) * t_cycle + 5.0
+    return _profile(seg.segment, setup.instance, setup.path, setup.grid, sd_from, sd_to,
+                    bound)
+
+
+#: Squared path velocity [1/s²] taken as "no bound" on the cycle's end (any real seam is
+#: far below: a 20 ms cycle has ds/dt = 50 1/s).
+_FREE_SEAM_SD2 = 1e6
+#: Steps of 0.1 % then 1 % into the controllable set before giving up.
+_INWARD_STEPS = 12
 
 
 def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot: Robot,
@@ -372,7 +423,7 @@ def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot
     period = robot.frame_period_s
     grid = _grid(cyc.phase)
     inst = _instance(cyc_path, grid, robot, accel_share)
-    k_free = inst.compute_controllable_sets(0.0, 1e6)
+    k_free = inst.compute_controllable_sets(0.0, _FREE_SEAM_SD2)
     if np.isnan(k_free).any():
         raise TimingError("cycle: toppra could not compute the controllable sets")
     x = min(math.sqrt(max(k_free[0, 1], 0.0)), 0.98 * cap)
@@ -387,89 +438,12 @@ def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot
     else:
         raise TimingError("cycle: no periodic seam velocity found")
     bound = t_uniform / min(VELOCITY_SHARE, math.sqrt(accel_share)) * 1.01 + period
-    for attempt in range(12):
+    for attempt in range(_INWARD_STEPS):
         x *= 0.999 if attempt == 0 else 0.99
         try:
             cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
             break
         except TimingError:
-            if attempt == 11:
+            if attempt == _INWARD_STEPS - 1:
                 raise
     return cycle, cycle.duration_s
-
-
-@dataclass(frozen=True)
-class Frames:
-    """The walk sampled at exact multiples of the frame period.
-
-    Attributes:
-        times_s: (n,) ``k * period_s``.
-        phase: (n,) gait phase of each frame.
-        segment: (n,) index into ``("start", "cycle", "stop")`` of each frame.
-        angles_rad: (n, 18) joint angles [rad], robot-file joint order.
-        velocities_rad_s: (n, 18) joint velocities [rad/s].
-        loop_start, loop_end: first and last frame of the first cycle (inclusive); the
-            firmware may loop these frames.
-        period_s: the frame period [s].
-    """
-
-    times_s: Array
-    phase: Array
-    segment: npt.NDArray[np.int64]
-    angles_rad: Array
-    velocities_rad_s: Array
-    loop_start: int
-    loop_end: int
-    period_s: float
-
-
-SEGMENTS = ("start", "cycle", "stop")
-#: Most frames one walk may have (an hour of 20 ms frames; about 26 MB per joint array).
-MAX_FRAMES = 180_000
-
-
-def sample_frames(timing: Timing, cycles: int) -> Frames:
-    """Sample the timed walk (start, ``cycles`` cycles, stop) every frame period."""
-    period = timing.period_s
-    t_start = timing.start.duration_s if timing.start else 0.0
-    t_cycle = timing.cycle_time_s
-    t_stop = timing.stop.duration_s if timing.stop else 0.0
-    walk_end = t_start + cycles * t_cycle
-    if timing.stop is None:
-        # A walk that ends walking: frames up to (not including) the next cycle's first.
-        n = _frames_of(walk_end, period)
-    else:
-        # Through the end of the stop transition; the last frame holds the final rest pose.
-        n = _frames_of(walk_end + t_stop, period) + 1
-    if n > MAX_FRAMES:
-        raise TimingError(
-            f"cycle.count: the walk would take {n} frames ({n * period:.0f} s); expected at "
-            f"most {MAX_FRAMES} frames ({MAX_FRAMES * period:.0f} s): fewer or shorter cycles")
-    t: Array = np.arange(n, dtype=float) * period
-    seg = np.where(t < t_start - 1e-12, 0, np.where(t < walk_end - 1e-12, 1, 2))
-    if timing.start is None:
-        seg = np.where(seg == 0, 1, seg)
-    if timing.stop is None:
-        seg = np.where(seg == 2, 1, seg)
-    angles = np.empty((n, 18))
-    vel = np.empty((n, 18))
-    phase = np.empty(n)
-    for idx, prof in enumerate((timing.start, timing.cycle, timing.stop)):
-        m = seg == idx
-        if prof is None or not m.any():
-            continue
-        if idx == 0:
-            local = t[m]
-        elif idx == 1:
-            local = np.mod(t[m] - t_start, t_cycle)
-        else:
-            local = t[m] - walk_end
-        s, sd = prof.phase_at(local)
-        angles[m] = prof.path(s, 0)
-        vel[m] = prof.path(s, 1) * sd[:, None]
-        phase[m] = s + (np.floor((t[m] - t_start) / t_cycle + 1e-12) if idx == 1 else 0.0)
-    loop_start = int(np.argmax(seg == 1))
-    loop_end = loop_start + timing.frames_per_cycle - 1
-    for a in (t, phase, seg, angles, vel):
-        a.setflags(write=False)
-    return Frames(t, phase, seg, angles, vel, loop_start, loop_end, period)
