@@ -17,16 +17,15 @@ Start and stop transitions are time-optimal from rest into the cycle's seam velo
 from it back to rest. Frames are sampled at exact multiples of the frame period on one
 timeline; the cycle lasts a whole number of frames, so its frames repeat exactly.
 
-toppra is used only here. Its known pitfalls are guarded: a failed parameterisation
-(``None`` or NaN) becomes :class:`~planner.errors.TimingError`, the duration is checked
-against a bound, the end of a profile is clamped, and acceleration limits (enforced by
-toppra only at grid points) get a margin; every frame is then verified independently
-(:mod:`planner.servo_check`).
+toppra is used through :mod:`planner.path_profile`. Its known pitfalls are guarded: a
+failed parameterisation (``None`` or NaN) becomes :class:`~planner.errors.TimingError`,
+the duration is checked against a bound, the end of a profile is clamped, and
+acceleration limits (enforced by toppra only at grid points) get a margin; every frame
+is then verified independently (:mod:`planner.servo_check`).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,64 +33,30 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-import toppra
-import toppra.algorithm
-import toppra.constraint
-import toppra.interpolator
 
 from gaits.spec import MAX_CYCLE_S
 from planner.errors import TimingError
 from planner.frames import frames_of
 from planner.joint_path import JointPath, JointSegment
+from planner.path_profile import (
+    VELOCITY_SHARE,
+    Instance,
+    SegmentTiming,
+    Spline,
+    joint_spline,
+    phase_grid,
+    time_optimal_profile,
+    toppra_instance,
+)
 from planner.robot import Robot
 
 Array = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
 
-#: Share of the servo limits given to toppra (the rest absorbs between-grid overshoot).
-VELOCITY_SHARE = 0.995
+#: Share of the acceleration limits given to toppra (the rest absorbs between-grid
+#: overshoot; export re-plans lower when the rounded steps need more room).
 ACCELERATION_SHARE = 0.98
 _PERIODIC_ITERATIONS = 40
-
-
-@dataclass(frozen=True)
-class SegmentTiming:
-    """A segment's path-velocity profile (constant path acceleration between grid points).
-
-    Attributes:
-        segment: ``start``, ``cycle`` or ``stop``.
-        grid: (m,) gait phases.
-        sd: (m,) path velocity ds/dt [1/s] at the grid points.
-        sdd: (m - 1,) path acceleration on each interval [1/s²].
-        t_grid: (m,) time at each grid point from the segment's start [s].
-        path: the joint path ``q(s)``; ``path(s, k)`` gives the k-th derivative (n, 18).
-    """
-
-    segment: str
-    grid: Array
-    sd: Array
-    sdd: Array
-    t_grid: Array
-    path: toppra.SplineInterpolator
-
-    @property
-    def duration_s(self) -> float:
-        """Duration of the segment [s]."""
-        return float(self.t_grid[-1])
-
-    def phase_at(self, t: Array) -> tuple[Array, Array]:
-        """Phase (n,) and path velocity (n,) at times ``t`` (n,) from the segment start."""
-        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration_s)
-        i = np.clip(np.searchsorted(self.t_grid, t, side="right") - 1, 0, len(self.sdd) - 1)
-        tau = t - self.t_grid[i]
-        s = self.grid[i] + self.sd[i] * tau + 0.5 * self.sdd[i] * tau**2
-        sd = self.sd[i] + self.sdd[i] * tau
-        return np.clip(s, self.grid[0], self.grid[-1]), sd
-
-    def scaled(self, k: float) -> SegmentTiming:
-        """The same profile run ``k`` times as fast (k < 1: slower)."""
-        return SegmentTiming(self.segment, self.grid, self.sd * k, self.sdd * k * k,
-                             self.t_grid / k, self.path)
 
 
 @dataclass(frozen=True)
@@ -126,93 +91,6 @@ class Timing:
         return self.frames_per_cycle * self.period_s
 
 
-def _spline(seg: JointSegment, bc: object) -> toppra.SplineInterpolator:
-    return toppra.SplineInterpolator(seg.phase, seg.angles_rad, bc_type=bc)
-
-
-#: Largest path velocity [1/s] (a cycle of 20 ms), far above any servo-feasible one. It
-#: keeps toppra's velocity sets bounded where every joint is at rest (all q' = 0).
-PATH_VELOCITY_CAP = 50.0
-
-
-class _CappedPath(toppra.interpolator.AbstractGeometricPath):
-    """The 18-joint path plus a virtual 19th joint ``s`` whose velocity limit caps ds/dt."""
-
-    def __init__(self, path: toppra.SplineInterpolator) -> None:
-        self._path = path
-
-    def __call__(self, path_positions: Array | float, order: int = 0) -> Array:
-        s = np.atleast_1d(np.asarray(path_positions, dtype=float))
-        q = np.atleast_2d(self._path(s, order))
-        extra = s if order == 0 else (np.ones_like(s) if order == 1 else np.zeros_like(s))
-        return np.column_stack([q, extra])
-
-    @property
-    def dof(self) -> int:
-        return 19
-
-    @property
-    def path_interval(self) -> Array:
-        return np.asarray(self._path.path_interval)
-
-
-def _grid(phase: Array) -> Array:
-    """Toppra's grid: the IK samples (the spline's knots)."""
-    return np.array(phase, dtype=float)
-
-
-@functools.cache
-def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[object]:
-    """The toppra velocity and acceleration constraints of a set of limits, built once.
-
-    (Their constructors are slow enough to matter when a plan makes five instances.)
-    """
-    v = np.array(v_max)
-    a = np.array(a_max)
-    return [
-        toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
-        toppra.constraint.JointAccelerationConstraint(
-            np.column_stack([-a, a]),
-            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation),
-    ]
-
-
-def _instance(path: toppra.SplineInterpolator, grid: Array, robot: Robot,
-              accel_share: float) -> toppra.algorithm.TOPPRA:
-    v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
-    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, 1e9)
-    constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
-    return toppra.algorithm.TOPPRA(constraints, _CappedPath(path), gridpoints=grid,
-                                   solver_wrapper="seidel",
-                                   parametrizer="ParametrizeConstAccel")
-
-
-def _profile(name: str, instance: toppra.algorithm.TOPPRA, path: toppra.SplineInterpolator,
-             grid: Array, sd_start: float, sd_end: float, bound_s: float) -> SegmentTiming:
-    out = instance.compute_parameterization(sd_start, sd_end)
-    sdd, sd = out[0], out[1]
-    if sd is None or sdd is None or not np.all(np.isfinite(sd)) or not np.all(np.isfinite(sdd)):
-        code = instance.problem_data.return_code
-        raise TimingError(f"{name}: toppra found no feasible timing from path velocity "
-                          f"{sd_start:.4g} to {sd_end:.4g} 1/s ({code})")
-    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
-    ds = np.diff(grid)
-    denom = sd[1:] + sd[:-1]
-    if np.any(denom <= 0):
-        raise TimingError(f"{name}: toppra stopped on the path (zero path velocity at "
-                          f"phase {grid[int(np.argmax(denom <= 0))]:.4f})")
-    dt = 2.0 * ds / denom
-    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
-    # Constant acceleration per interval, consistent with the chosen velocities.
-    sdd = (sd[1:] - sd[:-1]) / dt
-    if t_grid[-1] > bound_s:
-        raise TimingError(f"{name}: toppra returned a {t_grid[-1]:.3f} s timing, longer "
-                          f"than the {bound_s:.3f} s bound a feasible timing stays under")
-    for arr in (grid, sd, sdd, t_grid):
-        arr.setflags(write=False)
-    return SegmentTiming(name, grid, sd, sdd, t_grid, path)
-
-
 class Binding(NamedTuple):
     """What limits a uniformly timed cycle: a joint's speed or acceleration at a phase."""
 
@@ -221,7 +99,7 @@ class Binding(NamedTuple):
     phase: float
 
 
-def uniform_min_cycle(path: toppra.SplineInterpolator, phase: Array,
+def uniform_min_cycle(path: Spline, phase: Array,
                       robot: Robot) -> tuple[float, Binding]:
     """Shortest uniform cycle [s] and what binds it."""
     s = np.linspace(0.0, 1.0, 8 * (len(phase) - 1) + 1)
@@ -258,7 +136,7 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
     """
     report = progress or (lambda _msg: None)
     period = robot.frame_period_s
-    cyc_path = _spline(jpath.cycle, "periodic")
+    cyc_path = joint_spline(jpath.cycle, "periodic")
     t_uniform, binding = uniform_min_cycle(cyc_path, jpath.cycle.phase, robot)
     _refuse_slow_servos(t_uniform, binding)
     start_setup, stop_setup = _transition_setups(jpath, cyc_path, robot, accel_share)
@@ -293,9 +171,9 @@ class _Setup(NamedTuple):
     """A transition ready for toppra: its segment, path spline, grid and instance."""
 
     segment: JointSegment
-    path: toppra.SplineInterpolator
+    path: Spline
     grid: Array
-    instance: toppra.algorithm.TOPPRA
+    instance: Instance
 
 
 def _refuse_slow_servos(t_uniform: float, binding: Binding) -> None:
@@ -308,7 +186,7 @@ def _refuse_slow_servos(t_uniform: float, binding: Binding) -> None:
             f"at most {MAX_CYCLE_S:g} s")
 
 
-def _transition_setups(jpath: JointPath, cyc_path: toppra.SplineInterpolator, robot: Robot,
+def _transition_setups(jpath: JointPath, cyc_path: Spline, robot: Robot,
                        accel_share: float) -> tuple[_Setup | None, _Setup | None]:
     """Start (rest -> seam velocity) and stop (seam -> rest) transitions for toppra."""
     v0 = cyc_path(np.array([0.0]), 1)[0]
@@ -317,9 +195,9 @@ def _transition_setups(jpath: JointPath, cyc_path: toppra.SplineInterpolator, ro
     def setup(seg: JointSegment | None, v_from: Array, v_to: Array) -> _Setup | None:
         if seg is None:
             return None
-        path = _spline(seg, ((1, v_from), (1, v_to)))
-        grid = _grid(seg.phase)
-        return _Setup(seg, path, grid, _instance(path, grid, robot, accel_share))
+        path = joint_spline(seg, ((1, v_from), (1, v_to)))
+        grid = phase_grid(seg.phase)
+        return _Setup(seg, path, grid, toppra_instance(path, grid, robot, accel_share))
 
     return setup(jpath.start, rest, v0), setup(jpath.stop, v0, rest)
 
@@ -332,19 +210,19 @@ def _seam_cap(start: _Setup | None, stop: _Setup | None, robot: Robot,
     """
     cap = math.inf
     if start is not None:
-        reach = _instance(start.path, start.grid, robot, accel_share
+        reach = toppra_instance(start.path, start.grid, robot, accel_share
                           ).compute_reachable_sets(0.0, 0.0)
         if not np.isnan(reach).any():
             cap = min(cap, math.sqrt(max(reach[-1, 1], 0.0)))
     if stop is not None:
-        ctrl = _instance(stop.path, stop.grid, robot, accel_share
+        ctrl = toppra_instance(stop.path, stop.grid, robot, accel_share
                          ).compute_controllable_sets(0.0, 0.0)
         if not np.isnan(ctrl).any():
             cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
     return cap
 
 
-def _fastest(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot: Robot,
+def _fastest(cyc_path: Spline, cyc: JointSegment, robot: Robot,
              accel_share: float, cap: float, t_uniform: float
              ) -> tuple[SegmentTiming, int, float]:
     """The time-optimal cycle slowed uniformly to whole frames: (timing, frames, optimum)."""
@@ -359,7 +237,7 @@ def _fastest(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot: Robo
     return cycle.scaled(optimal / (frames * period)), frames, optimal
 
 
-def _fixed(cycle_time_s: float, cyc_path: toppra.SplineInterpolator, jpath: JointPath,
+def _fixed(cycle_time_s: float, cyc_path: Spline, jpath: JointPath,
            robot: Robot, t_uniform: float, binding: Binding) -> tuple[SegmentTiming, int]:
     """A fixed cycle, timed uniformly: it must be whole frames and at least ``t_uniform``."""
     period = robot.frame_period_s
@@ -380,7 +258,7 @@ def _fixed(cycle_time_s: float, cyc_path: toppra.SplineInterpolator, jpath: Join
             f"cycle.time_s: got {cycle_time_s:g} s; expected at least {t_uniform:.4f} s, "
             f"the shortest feasible cycle at this stride ({binding.joint} {binding.quantity} "
             f"binds at phase {binding.phase:.3f}){hint}")
-    grid = _grid(jpath.cycle.phase)
+    grid = phase_grid(jpath.cycle.phase)
     n = len(grid)
     sd = np.full(n, 1.0 / cycle_time_s)
     t_grid = grid * cycle_time_s
@@ -399,7 +277,7 @@ def _transition(setup: _Setup, sd_from: float, sd_to: float, t_cycle: float,
     seg = setup.segment
     report(f"timing: {seg.segment} transition (toppra)")
     bound = _TRANSITION_BOUND_CYCLES * (seg.phase[-1] - seg.phase[0]) * t_cycle + 5.0
-    return _profile(seg.segment, setup.instance, setup.path, setup.grid, sd_from, sd_to,
+    return time_optimal_profile(seg.segment, setup.instance, setup.path, setup.grid, sd_from, sd_to,
                     bound)
 
 
@@ -410,7 +288,7 @@ _FREE_SEAM_SD2 = 1e6
 _INWARD_STEPS = 12
 
 
-def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot: Robot,
+def _fastest_cycle(cyc_path: Spline, cyc: JointSegment, robot: Robot,
                    accel_share: float, cap: float, t_uniform: float
                    ) -> tuple[SegmentTiming, float]:
     """Toppra's time-optimal periodic cycle: (its timing, its duration [s]).
@@ -421,8 +299,8 @@ def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot
     pass is numerically safe.
     """
     period = robot.frame_period_s
-    grid = _grid(cyc.phase)
-    inst = _instance(cyc_path, grid, robot, accel_share)
+    grid = phase_grid(cyc.phase)
+    inst = toppra_instance(cyc_path, grid, robot, accel_share)
     k_free = inst.compute_controllable_sets(0.0, _FREE_SEAM_SD2)
     if np.isnan(k_free).any():
         raise TimingError("cycle: toppra could not compute the controllable sets")
@@ -441,7 +319,7 @@ def _fastest_cycle(cyc_path: toppra.SplineInterpolator, cyc: JointSegment, robot
     for attempt in range(_INWARD_STEPS):
         x *= 0.999 if attempt == 0 else 0.99
         try:
-            cycle = _profile("cycle", inst, cyc_path, grid, x, x, bound)
+            cycle = time_optimal_profile("cycle", inst, cyc_path, grid, x, x, bound)
             break
         except TimingError:
             if attempt == _INWARD_STEPS - 1:
