@@ -21,6 +21,7 @@ from gaits.spec import SimulationModel
 from planner.kinematics import yaw_roll_pitch
 from planner.mjcf import SimSettings, mjcf
 from planner.plan import Plan
+from planner.robot import Robot
 
 Array = npt.NDArray[np.float64]
 
@@ -144,6 +145,104 @@ def thresholds_of(plan: Plan) -> SimulationModel:
 FrameHook = Callable[[Any, Any, int], None]
 
 
+class _Meter:
+    """What one simulated walk measures, updated after every physics step.
+
+    Attributes (SI units, as MuJoCo gives them): ``saturated`` (18,) seconds at the
+    torque limit, ``peak_torque`` (18,) N m, ``slip`` (6,) m of horizontal foot travel
+    while loaded, lowest body height (m) and peak roll and pitch (rad).
+    """
+
+    def __init__(self, mujoco: Any, model: Any, data: Any, robot: Robot) -> None:
+        self.mujoco, self.model, self.dt = mujoco, model, model.opt.timestep
+        geom, site = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_SITE
+        self.floor = mujoco.mj_name2id(model, geom, "floor")
+        self.feet = [mujoco.mj_name2id(model, geom, f"{leg.name}_foot") for leg in robot.legs]
+        self.sites = [mujoco.mj_name2id(model, site, f"{leg.name}_foot") for leg in robot.legs]
+        self.stall = np.array([j.servo.stall_torque_nm for j in robot.joints])
+        self.saturated = np.zeros(18)
+        self.peak_torque = np.zeros(18)
+        self.slip = np.zeros(6)
+        self.was_loaded = np.zeros(6, dtype=bool)
+        self.last_xy = self._feet_xy(data)
+        self.min_height, self.peak_roll, self.peak_pitch = math.inf, 0.0, 0.0
+        self._force = np.zeros(6)
+
+    def _feet_xy(self, data: Any) -> Array:
+        return np.array([data.site_xpos[s][:2] for s in self.sites])
+
+    def _loaded(self, data: Any) -> npt.NDArray[np.bool_]:
+        """Feet pressing on the floor with more than 0.5 N."""
+        loaded = np.zeros(6, dtype=bool)
+        for c in range(data.ncon):
+            con = data.contact[c]
+            pair = {con.geom1, con.geom2}
+            if self.floor not in pair:
+                continue
+            for i, g in enumerate(self.feet):
+                if g in pair:
+                    self.mujoco.mj_contactForce(self.model, data, c, self._force)
+                    loaded[i] |= self._force[0] > 0.5
+        return loaded
+
+    def step(self, data: Any) -> None:
+        """Account for the physics step just taken."""
+        tau = np.abs(data.actuator_force)
+        self.peak_torque = np.maximum(self.peak_torque, tau)
+        self.saturated += (tau >= 0.999 * self.stall) * self.dt
+        loaded = self._loaded(data)
+        xy = self._feet_xy(data)
+        moved = np.linalg.norm(xy - self.last_xy, axis=1)
+        self.slip += np.where(loaded & self.was_loaded, moved, 0.0)
+        self.was_loaded, self.last_xy = loaded, xy
+        _yaw, roll, pitch = yaw_roll_pitch(data.qpos[3:7])
+        self.min_height = min(self.min_height, float(data.qpos[2]))
+        self.peak_roll = max(self.peak_roll, abs(roll))
+        self.peak_pitch = max(self.peak_pitch, abs(pitch))
+
+
+def _travel_since(data: Any, start_pos: Array, start_yaw: float) -> tuple[float, float, float]:
+    """(x_mm, y_mm, heading_deg) moved since the start, in the start's heading frame."""
+    yaw_end = yaw_roll_pitch(data.qpos[3:7])[0]
+    d = data.qpos[:3] - start_pos
+    cy, sy = math.cos(start_yaw), math.sin(start_yaw)
+    turn = math.atan2(math.sin(yaw_end - start_yaw), math.cos(yaw_end - start_yaw))
+    return (float(cy * d[0] + sy * d[1]) * 1000, float(-sy * d[0] + cy * d[1]) * 1000,
+            math.degrees(turn))
+
+
+def _failures(limits: SimulationModel, planned: tuple[float, float, float],
+              sim: tuple[float, float, float], meter: _Meter, robot: Robot) -> list[str]:
+    """Every threshold the simulated walk breaks, one line each."""
+    failures = []
+    dist_plan = math.hypot(planned[0], planned[1])
+    dist_err = math.hypot(sim[0] - planned[0], sim[1] - planned[1])
+    if dist_plan >= limits.drift_mm:
+        if dist_err > limits.travel_tolerance * dist_plan:
+            failures.append(f"travel: simulated ({sim[0]:.1f}, {sim[1]:.1f}) mm vs planned "
+                            f"({planned[0]:.1f}, {planned[1]:.1f}) mm, off by {dist_err:.1f} mm; "
+                            f"expected within {limits.travel_tolerance * 100:g} %")
+    elif math.hypot(sim[0], sim[1]) > limits.drift_mm:
+        failures.append(f"drift: {math.hypot(sim[0], sim[1]):.1f} mm; expected under "
+                        f"{limits.drift_mm:g} mm")
+    if abs(planned[2]) >= 1.0 and abs(sim[2] - planned[2]) > limits.heading_tolerance * \
+            abs(planned[2]):
+        failures.append(f"heading: simulated {sim[2]:.2f} deg vs planned {planned[2]:.2f} deg; "
+                        f"expected within {limits.heading_tolerance * 100:g} %")
+    if meter.min_height * 1000 < limits.min_body_height_mm:
+        failures.append(f"fall: body height {meter.min_height * 1000:.1f} mm; expected above "
+                        f"{limits.min_body_height_mm:g} mm")
+    tilt = math.degrees(max(meter.peak_roll, meter.peak_pitch))
+    if tilt > limits.max_tilt_deg:
+        failures.append(f"tilt: {tilt:.1f} deg; expected at most {limits.max_tilt_deg:g}")
+    worst = int(np.argmax(meter.saturated))
+    if meter.saturated[worst] > limits.max_saturated_s:
+        failures.append(f"torque: {robot.joints[worst].label} at its torque limit for "
+                        f"{meter.saturated[worst]:.2f} s; expected at most "
+                        f"{limits.max_saturated_s:g} s")
+    return failures
+
+
 def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationModel | None = None,
              settings: SimSettings | None = None, settle_s: float = 1.0,
              on_frame: FrameHook | None = None) -> SimReport:
@@ -173,88 +272,28 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationMode
         mujoco.mj_step(model, data)
     start_pos = data.qpos[:3].copy()
     start_yaw = yaw_roll_pitch(data.qpos[3:7])[0]
-    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-    feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg.name}_foot")
-            for leg in robot.legs]
-    sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{leg.name}_foot")
-             for leg in robot.legs]
-    stall = np.array([j.servo.stall_torque_nm for j in robot.joints])
-    saturated = np.zeros(18)
-    peak_torque = np.zeros(18)
-    slip = np.zeros(6)
-    was_loaded = np.zeros(6, dtype=bool)
-    last_xy = np.array([data.site_xpos[s][:2] for s in sites])
-    min_height, peak_roll, peak_pitch = math.inf, 0.0, 0.0
-    force = np.zeros(6)
+    meter = _Meter(mujoco, model, data, robot)
     for k in range(cmd.shape[0]):
         data.ctrl[:] = cmd[k]
         for _ in range(per_frame):
             mujoco.mj_step(model, data)
-            tau = np.abs(data.actuator_force)
-            peak_torque = np.maximum(peak_torque, tau)
-            saturated += (tau >= 0.999 * stall) * dt
-            loaded = np.zeros(6, dtype=bool)
-            for c in range(data.ncon):
-                con = data.contact[c]
-                pair = {con.geom1, con.geom2}
-                if floor in pair:
-                    for i, g in enumerate(feet):
-                        if g in pair:
-                            mujoco.mj_contactForce(model, data, c, force)
-                            loaded[i] |= force[0] > 0.5
-            xy = np.array([data.site_xpos[s][:2] for s in sites])
-            slip += np.where(loaded & was_loaded, np.linalg.norm(xy - last_xy, axis=1), 0.0)
-            was_loaded, last_xy = loaded, xy
-            yaw, roll, pitch = yaw_roll_pitch(data.qpos[3:7])
-            min_height = min(min_height, float(data.qpos[2]))
-            peak_roll = max(peak_roll, abs(roll))
-            peak_pitch = max(peak_pitch, abs(pitch))
+            meter.step(data)
         if on_frame is not None:
             on_frame(model, data, k)
-    yaw_end = yaw_roll_pitch(data.qpos[3:7])[0]
-    d = data.qpos[:3] - start_pos
-    cy, sy = math.cos(start_yaw), math.sin(start_yaw)
-    turn = math.atan2(math.sin(yaw_end - start_yaw), math.cos(yaw_end - start_yaw))
-    sim = (float(cy * d[0] + sy * d[1]) * 1000, float(-sy * d[0] + cy * d[1]) * 1000,
-           math.degrees(turn))
+    sim = _travel_since(data, start_pos, start_yaw)
     planned = plan.planned_travel()
     stances = plan.stances_per_leg()  # from the plan's contact schedule, not contact flicker
-    failures = []
-    dist_plan = math.hypot(planned[0], planned[1])
-    dist_err = math.hypot(sim[0] - planned[0], sim[1] - planned[1])
-    if dist_plan >= limits.drift_mm:
-        if dist_err > limits.travel_tolerance * dist_plan:
-            failures.append(f"travel: simulated ({sim[0]:.1f}, {sim[1]:.1f}) mm vs planned "
-                            f"({planned[0]:.1f}, {planned[1]:.1f}) mm, off by {dist_err:.1f} mm; "
-                            f"expected within {limits.travel_tolerance * 100:g} %")
-    elif math.hypot(sim[0], sim[1]) > limits.drift_mm:
-        failures.append(f"drift: {math.hypot(sim[0], sim[1]):.1f} mm; expected under "
-                        f"{limits.drift_mm:g} mm")
-    if abs(planned[2]) >= 1.0 and abs(sim[2] - planned[2]) > limits.heading_tolerance * \
-            abs(planned[2]):
-        failures.append(f"heading: simulated {sim[2]:.2f} deg vs planned {planned[2]:.2f} deg; "
-                        f"expected within {limits.heading_tolerance * 100:g} %")
-    if min_height * 1000 < limits.min_body_height_mm:
-        failures.append(f"fall: body height {min_height * 1000:.1f} mm; expected above "
-                        f"{limits.min_body_height_mm:g} mm")
-    tilt = math.degrees(max(peak_roll, peak_pitch))
-    if tilt > limits.max_tilt_deg:
-        failures.append(f"tilt: {tilt:.1f} deg; expected at most {limits.max_tilt_deg:g}")
-    worst = int(np.argmax(saturated))
-    if saturated[worst] > limits.max_saturated_s:
-        failures.append(f"torque: {robot.joints[worst].label} at its torque limit for "
-                        f"{saturated[worst]:.2f} s; expected at most "
-                        f"{limits.max_saturated_s:g} s")
     labels = [j.label for j in robot.joints]
     return SimReport(
-        planned=planned, simulated=sim, min_body_height_mm=min_height * 1000,
-        peak_roll_deg=math.degrees(peak_roll), peak_pitch_deg=math.degrees(peak_pitch),
-        slip_mm={leg.name: float(slip[i] * 1000 / max(int(stances[i]), 1))
+        planned=planned, simulated=sim, min_body_height_mm=meter.min_height * 1000,
+        peak_roll_deg=math.degrees(meter.peak_roll),
+        peak_pitch_deg=math.degrees(meter.peak_pitch),
+        slip_mm={leg.name: float(meter.slip[i] * 1000 / max(int(stances[i]), 1))
                  for i, leg in enumerate(robot.legs)},
-        saturated_s={lab: float(v) for lab, v in zip(labels, saturated, strict=True)},
+        saturated_s={lab: float(v) for lab, v in zip(labels, meter.saturated, strict=True)},
         peak_torque_fraction={lab: float(v) for lab, v in
-                              zip(labels, peak_torque / stall, strict=True)},
-        failures=tuple(failures))
+                              zip(labels, meter.peak_torque / meter.stall, strict=True)},
+        failures=tuple(_failures(limits, planned, sim, meter, robot)))
 
 
 def _renderer_or_reason(mujoco: Any, model: Any, size: tuple[int, int]) -> tuple[Any, str]:
