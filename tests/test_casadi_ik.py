@@ -84,7 +84,7 @@ def test_compiled_and_virtual_machine_agree(paper_robot, monkeypatch):
         if os.environ.get("CI"):
             pytest.fail("a C compiler is required in CI (.ci/run installs gcc)")
         pytest.skip("no C compiler: the compiled IK cannot be built here")
-    casadi_ik._chained.cache_clear()
+    casadi_ik._chained.cache_clear()  # private helpers on purpose: compiled vs VM
     leg = paper_robot.leg("LM")
     prm = casadi_ik._params(leg)
     s = np.linspace(0, 1, 16)
