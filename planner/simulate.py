@@ -1,6 +1,7 @@
 """Physics check in MuJoCo: play the exported, quantised frames and measure the walk.
 
-The only module that imports ``mujoco`` (the optional ``hexaplan[sim]`` extra). The
+MuJoCo is reached through :mod:`planner.mujoco_model` (the optional ``hexaplan[sim]``
+extra). The
 commands are the frames decoded from the exported steps, one per frame period, held
 between frames as a servo holds its last pulse; the robot first settles on the first
 frame's pose.
@@ -16,73 +17,18 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from gaits.errors import HexaplanError
 from gaits.spec import SimulationModel
 from planner.kinematics import yaw_roll_pitch
-from planner.mjcf import SimSettings, mjcf
+from planner.mujoco_model import (
+    SimSettings,
+    gl_problem,
+    load_mujoco,
+    robot_model,
+)
 from planner.plan import Plan
 from planner.robot import Robot
 
 Array = npt.NDArray[np.float64]
-
-
-class SimulationUnavailable(HexaplanError):
-    """MuJoCo is not installed."""
-
-
-#: Why MuJoCo's OpenGL back-end could not start, when it could not (physics still runs).
-_GL_PROBLEM: list[str] = []
-
-
-def _mujoco() -> Any:
-    """Import MuJoCo; a back-end that cannot start leaves physics working, rendering off.
-
-    MuJoCo loads its OpenGL back-end (``MUJOCO_GL``, offscreen EGL unless the user chose)
-    while it is imported, and a back-end whose system libraries are missing fails inside
-    that import (PyOpenGL raises ``AttributeError`` for a missing OSMesa, for instance).
-    Physics needs no OpenGL, so MuJoCo is then imported again with rendering disabled
-    and the reason is kept for :func:`render_gif`. An unknown ``MUJOCO_GL`` value is the
-    user's error and stays one.
-    """
-    import os
-    import sys
-
-    if "mujoco" in sys.modules:
-        return sys.modules["mujoco"]
-    backend = os.environ.setdefault("MUJOCO_GL", "egl")
-    os.environ.setdefault("PYOPENGL_PLATFORM", backend)
-    try:
-        import mujoco
-    except ImportError as err:
-        if err.name is not None and err.name.split(".")[0] != "mujoco":
-            return _mujoco_without_gl(backend, err)
-        raise SimulationUnavailable(
-            "the physics check needs MuJoCo: pip install 'hexaplan[sim]'") from err
-    except RuntimeError as err:  # an unknown MUJOCO_GL value
-        raise SimulationUnavailable(f"MuJoCo could not start: {err}") from err
-    except Exception as err:  # noqa: BLE001 - any back-end failure while importing
-        return _mujoco_without_gl(backend, err)
-    return mujoco
-
-
-def _mujoco_without_gl(backend: str, err: BaseException) -> Any:
-    import os
-    import sys
-
-    first = str(err).splitlines()[0] if str(err) else "failed"
-    _GL_PROBLEM[:] = [f"MUJOCO_GL={backend} did not start ({type(err).__name__}: {first})"]
-    for name in [m for m in sys.modules if m.split(".")[0] in ("mujoco", "OpenGL")]:
-        del sys.modules[name]
-    os.environ["MUJOCO_GL"] = "disable"
-    try:
-        import mujoco
-    except Exception as again:  # noqa: BLE001
-        raise SimulationUnavailable(
-            f"MuJoCo could not start: {_GL_PROBLEM[0]}, and without OpenGL: "
-            f"{type(again).__name__}: {again}") from again
-    finally:
-        os.environ["MUJOCO_GL"] = backend
-    return mujoco
 
 
 @dataclass(frozen=True)
@@ -256,12 +202,12 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationMode
         settle_s: time on the first command before playback [s].
         on_frame: called as ``on_frame(model, data, k)`` after each frame ``k``.
     """
-    mujoco = _mujoco()
+    mujoco = load_mujoco()
     limits = thresholds or thresholds_of(plan)
     robot = plan.walk.robot
     cmd = np.asarray(commands_rad, dtype=float)
     height = plan.walk.feet.geometry.height_mm
-    model = mujoco.MjModel.from_xml_string(mjcf(robot, settings or SimSettings(), height + 5.0))
+    model = robot_model(robot, settings or SimSettings(), height + 5.0)
     data = mujoco.MjData(model)
     data.qpos[7:] = cmd[0]
     data.ctrl[:] = cmd[0]
@@ -297,8 +243,8 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationMode
 
 
 def _renderer_or_reason(mujoco: Any, model: Any, size: tuple[int, int]) -> tuple[Any, str]:
-    if _GL_PROBLEM:
-        return None, (f"rendering skipped: no offscreen OpenGL ({_GL_PROBLEM[0]}); set "
+    if gl_problem():
+        return None, (f"rendering skipped: no offscreen OpenGL ({gl_problem()}); set "
                       "MUJOCO_GL to egl or osmesa and install PyOpenGL and Mesa")
     try:
         return mujoco.Renderer(model, size[0], size[1]), ""
@@ -320,8 +266,8 @@ def render_gif(plan: Plan, commands_rad: npt.ArrayLike, every: int = 5,
 
     from PIL import Image
 
-    mujoco = _mujoco()
-    probe = mujoco.MjModel.from_xml_string(mjcf(plan.walk.robot))
+    mujoco = load_mujoco()
+    probe = robot_model(plan.walk.robot)
     renderer, reason = _renderer_or_reason(mujoco, probe, size)
     if renderer is None:
         return None, reason

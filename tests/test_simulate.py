@@ -16,10 +16,10 @@ from tests.conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_d
 
 def _need_mujoco():
     """MuJoCo as hexaplan imports it (a broken OpenGL back-end leaves physics working)."""
-    from planner.simulate import SimulationUnavailable, _mujoco
+    from planner.mujoco_model import SimulationUnavailable, load_mujoco
 
     try:
-        mujoco = _mujoco()
+        mujoco = load_mujoco()
     except SimulationUnavailable:
         if os.environ.get("CI"):
             pytest.fail("mujoco is required in CI (make test installs hexaplan[sim])")
@@ -46,9 +46,9 @@ def run(spec_path, robot=None, **spec_changes):
 def test_model_follows_the_documented_conventions(paper_robot):
     mujoco = _need_mujoco()
     from planner.kinematics import fk_body
-    from planner.mjcf import mjcf
+    from planner.mujoco_model import robot_model
 
-    model = mujoco.MjModel.from_xml_string(mjcf(paper_robot))
+    model = robot_model(paper_robot)
     data = mujoco.MjData(model)
     rng = np.random.default_rng(0)
     for _ in range(5):
@@ -144,3 +144,15 @@ def test_render_gif_or_clear_skip_message(tmp_path):
 
     with Image.open(tmp_path / "simulation.gif") as gif:
         assert gif.n_frames > 10
+
+
+def test_model_name_is_data_not_markup(tmp_path):
+    """The robot's name goes into the model through MjSpec, never spliced into XML."""
+    _need_mujoco()
+    from planner.mujoco_model import robot_spec
+
+    data = paper_robot_data()
+    data["name"] = "a.b-c_d"
+    spec = robot_spec(robot_from_data(data))
+    assert spec.modelname == "a.b-c_d"
+    assert 'model="a.b-c_d"' in spec.to_xml()
