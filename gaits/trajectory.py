@@ -176,42 +176,58 @@ class _Schedule:
 
     def __init__(self, geom: GaitGeometry, speed: SpeedProfile, lo: float, hi: float) -> None:
         self.geom, self.speed, self.lo, self.hi = geom, speed, lo, hi
-        self.pieces: list[list[_Stance | _Swing]] = []
-        beta = geom.pattern.duty_factor
+        self.pieces: list[list[_Stance | _Swing]] = [
+            self._leg_pieces(i, geom.pattern.phases[leg]) for i, leg in enumerate(geom.legs)]
+
+    def _swings(self, phi: float) -> list[tuple[float, float]]:
+        """(lift-off, touch-down) phases of every whole swing of a leg inside [lo, hi]."""
+        beta = self.geom.pattern.duty_factor
+        out = []
+        for k in range(int(np.floor(self.lo)) - 2, int(np.ceil(self.hi)) + 2):
+            s0, s1 = phi + beta + k, phi + 1 + k
+            if s0 >= self.lo - 1e-12 and s1 <= self.hi + 1e-12:
+                out.append((s0, s1))
+        return out
+
+    def _anchor(self, j: int, stances: list[tuple[float, float]]) -> float:
+        """Walked distance (cycles) at which stance ``j``'s foot is at its neutral point.
+
+        The first and last stances of a walk with transitions stay where the walk starts
+        and ends; stances overlapping the steady part take the periodic anchors, so the
+        transitions end exactly in the periodic cycle's state.
+        """
+        speed = self.speed
+        a, b = stances[j]
         steady = (speed.up[1] if speed.up else -np.inf, speed.down[0] if speed.down else np.inf)
-        for i, leg in enumerate(geom.legs):
-            phi = geom.pattern.phases[leg]
-            swings = []
-            for k in range(int(np.floor(lo)) - 2, int(np.ceil(hi)) + 2):
-                s0, s1 = phi + beta + k, phi + 1 + k
-                if s0 >= lo - 1e-12 and s1 <= hi + 1e-12:
-                    swings.append((s0, s1))
-            bounds = [lo] + [b for sw in swings for b in sw] + [hi]
-            stances = [(bounds[2 * j], bounds[2 * j + 1]) for j in range(len(swings) + 1)]
-            anchors = []
-            for j, (a, b) in enumerate(stances):
-                if j == 0 and speed.up is not None:
-                    anchors.append(float(speed.walked(np.array([lo]))[0]))
-                elif j == len(stances) - 1 and speed.down is not None:
-                    anchors.append(float(speed.walked(np.array([hi]))[0]))
-                elif b >= steady[0] and a <= steady[1]:
-                    anchors.append(float(speed.walked_steady(np.array([(a + b) / 2]))[0]))
-                else:
-                    anchors.append(float(speed.walked(np.array([(a + b) / 2]))[0]))
-            # Lift-off and touch-down states of every swing, computed in one call.
-            ends = self._stance_states(
-                i, np.array([anchors[j] for j in range(len(swings))]
-                            + [anchors[j + 1] for j in range(len(swings))]),
-                np.array([sw[0] for sw in swings] + [sw[1] for sw in swings]))
-            m = len(swings)
-            pieces: list[_Stance | _Swing] = []
-            for j, (a, b) in enumerate(stances):
-                pieces.append(_Stance(a, b, anchors[j]))
-                if j < m:
-                    p, v, acc = ends
-                    pieces.append(_Swing(swings[j][0], swings[j][1], SwingEnds(
-                        p[j], v[j], acc[j], p[m + j], v[m + j], acc[m + j])))
-            self.pieces.append(pieces)
+        if j == 0 and speed.up is not None:
+            return float(speed.walked(np.array([self.lo]))[0])
+        if j == len(stances) - 1 and speed.down is not None:
+            return float(speed.walked(np.array([self.hi]))[0])
+        if b >= steady[0] and a <= steady[1]:
+            return float(speed.walked_steady(np.array([(a + b) / 2]))[0])
+        return float(speed.walked(np.array([(a + b) / 2]))[0])
+
+    def _leg_pieces(self, i: int, phi: float) -> list[_Stance | _Swing]:
+        """Leg ``i``'s alternating stances and swings; each swing leaves and lands with
+        its neighbouring stances' position, velocity and acceleration.
+        """
+        swings = self._swings(phi)
+        bounds = [self.lo] + [b for sw in swings for b in sw] + [self.hi]
+        stances = [(bounds[2 * j], bounds[2 * j + 1]) for j in range(len(swings) + 1)]
+        anchors = [self._anchor(j, stances) for j in range(len(stances))]
+        # Lift-off states (stance j at swing j's start) and touch-down states (stance j + 1
+        # at its end), each batch in one call.
+        lift = self._stance_states(i, np.array(anchors[:-1]),
+                                   np.array([sw[0] for sw in swings]))
+        land = self._stance_states(i, np.array(anchors[1:]),
+                                   np.array([sw[1] for sw in swings]))
+        pieces: list[_Stance | _Swing] = []
+        for j, (a, b) in enumerate(stances):
+            pieces.append(_Stance(a, b, anchors[j]))
+            if j < len(swings):
+                pieces.append(_Swing(swings[j][0], swings[j][1], SwingEnds(
+                    lift[0][j], lift[1][j], lift[2][j], land[0][j], land[1][j], land[2][j])))
+        return pieces
 
     def _stance_states(self, i: int, anchors: Array, s: Array) -> tuple[Array, Array, Array]:
         """Position, d/ds and d2/ds2 (each (m, 2)) of leg i's stance foot.
