@@ -6,14 +6,16 @@ The last stage of hexaplan (it imports ``gaits`` and ``planner``). Public API::
     write_files("out/tripod", export.files)            # all-or-nothing folder
     frames, loop = read_export_frames("out/tripod", robot)
 
-Names are imported on first use, so ``import firmware_export`` stays cheap.
+Names are imported on first use, so ``import firmware_export`` stays cheap. Functions
+named like their module (``quantise.quantise``, ``limit_rounding.limit_rounding``) are
+reached through the module.
 """
 
 from gaits.lazy import lazy_exports
 
 __all__ = ["Export", "export_walk", "build_export", "frame_layout", "rounding_comparison",
-           "TARGETS", "Quantised", "quantise", "SEQUENCE_ROUNDING", "FrameLayout",
-           "limit_rounding", "RoundingInfeasibleError", "FrameTable", "frame_table",
+           "TARGETS", "Quantised", "SEQUENCE_ROUNDING", "FrameLayout",
+           "RoundingInfeasibleError", "FrameTable", "frame_table",
            "TargetMemory", "Decoded", "read_export", "read_export_frames", "decode",
            "robot_order", "Comparison", "compare_walk", "PulseRangeError",
            "FlashBudgetError", "QuantisedLimitError", "main"]
@@ -21,9 +23,8 @@ __all__ = ["Export", "export_walk", "build_export", "frame_layout", "rounding_co
 __getattr__, __dir__ = lazy_exports(__name__, {
     "Export": "export", "export_walk": "export", "build_export": "export",
     "frame_layout": "export", "rounding_comparison": "export", "TARGETS": "export",
-    "Quantised": "quantise", "quantise": "quantise", "SEQUENCE_ROUNDING": "quantise",
-    "FrameLayout": "limit_rounding", "limit_rounding": "limit_rounding",
-    "RoundingInfeasibleError": "limit_rounding", "FrameTable": "table",
+    "Quantised": "quantise", "SEQUENCE_ROUNDING": "quantise", "FrameLayout": "table",
+    "RoundingInfeasibleError": "errors", "FrameTable": "table",
     "frame_table": "table", "TargetMemory": "memory", "Decoded": "readback",
     "read_export": "readback", "read_export_frames": "readback", "decode": "readback",
     "robot_order": "readback", "Comparison": "compare", "compare_walk": "compare",

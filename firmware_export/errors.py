@@ -39,3 +39,16 @@ class FlashBudgetError(HexaplanError):
 
 class QuantisedLimitError(HexaplanError):
     """Quantised frames break a servo limit beyond the quantisation tolerance."""
+
+
+class RoundingInfeasibleError(HexaplanError):
+    """No floor/ceil rounding keeps a leg within its servo limits.
+
+    Attributes:
+        leg: the leg for which none exists.
+    """
+
+    def __init__(self, leg: str, detail: str) -> None:
+        self.leg = leg
+        super().__init__(f"leg {leg}: no rounding of the frames to servo steps keeps every "
+                         f"speed and acceleration limit ({detail})")

@@ -13,11 +13,10 @@ from typing import Any
 import numpy as np
 
 from firmware_export import other_targets, pic18
-from firmware_export.errors import QuantisedLimitError
-from firmware_export.limit_rounding import FrameLayout, RoundingInfeasibleError
+from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.memory import TargetMemory, check_budgets, target_memory
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
-from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_table
+from firmware_export.table import CHECKSUM_ALGORITHM, FrameLayout, FrameTable, frame_table
 from gaits.errors import HexaplanError
 from planner.plan import Plan, loop_frames, retime
 from planner.servo_check import CheckReport, check_frames, quantisation_allowance

@@ -30,55 +30,18 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from gaits.errors import HexaplanError
+from firmware_export.errors import RoundingInfeasibleError
+from firmware_export.table import FrameLayout
 from planner.kinematics import fk_leg
 from planner.robot import Leg, Robot
 from planner.servo import pulses_to_angles, steps_to_pulses
 
-__all__ = ["FrameLayout", "RoundingInfeasibleError", "limit_rounding", "step_limits"]
+__all__ = ["limit_rounding", "step_limits"]
 
 Array = npt.NDArray[np.float64]
 Steps = npt.NDArray[np.int64]
 _COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
 _TOL = 1e-9
-
-
-class RoundingInfeasibleError(HexaplanError):
-    """No floor/ceil rounding keeps a leg within its servo limits.
-
-    Attributes:
-        leg: the leg for which none exists.
-    """
-
-    def __init__(self, leg: str, detail: str) -> None:
-        self.leg = leg
-        super().__init__(f"leg {leg}: no rounding of the frames to servo steps keeps every "
-                         f"speed and acceleration limit ({detail})")
-
-
-@dataclass(frozen=True)
-class FrameLayout:
-    """How a frame table is made: start, a looped cycle, stop.
-
-    ``start`` frames, a ``cycle`` of frames played ``cycles`` times (the firmware loops
-    it), then ``stop`` frames. ``cycle == 0`` means no loop: the table is one linear
-    sequence of ``start`` frames.
-    """
-
-    start: int
-    cycle: int
-    cycles: int
-    stop: int
-
-    @property
-    def frames(self) -> int:
-        """Frames in the table."""
-        return self.start + self.cycle * self.cycles + self.stop
-
-    @property
-    def loop(self) -> tuple[int, int] | None:
-        """(first, last) frame of the loop, or None."""
-        return (self.start, self.start + self.cycle - 1) if self.cycle else None
 
 
 def step_limits(robot: Robot) -> tuple[Array, Array]:

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import Literal, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from firmware_export.errors import PulseRangeError
-from firmware_export.limit_rounding import FrameLayout, limit_rounding
+from firmware_export.limit_rounding import limit_rounding
+from firmware_export.table import FrameLayout
 from planner.kinematics import fk_leg
 from planner.robot import Robot
 from planner.servo import (
@@ -37,6 +39,8 @@ Array = npt.NDArray[np.float64]
 ROUNDING = ("nearest", "truncate", "foot")
 #: Every mode, for frame sequences; ``limits`` first, the default.
 SEQUENCE_ROUNDING = ("limits", *ROUNDING)
+#: A rounding mode (see the module docstring).
+Rounding = Literal["limits", "nearest", "truncate", "foot"]
 _COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
 
 
@@ -72,7 +76,7 @@ class Quantised:
     steps: npt.NDArray[np.int64]
     pulses_us: Array
     angles_rad: Array
-    rounding: str
+    rounding: Rounding
     errors: tuple[LegError, ...]
 
 
@@ -122,7 +126,7 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
     errors = leg_errors(q, out_angles, robot)
     for a in (steps, out_pulses, out_angles):
         a.setflags(write=False)
-    return Quantised(steps, out_pulses, out_angles, rounding, errors)
+    return Quantised(steps, out_pulses, out_angles, cast(Rounding, rounding), errors)
 
 
 def round_steps(exact: npt.ArrayLike, rounding: str) -> npt.NDArray[np.int64]:

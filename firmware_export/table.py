@@ -21,6 +21,31 @@ def crc16_ccitt(data: bytes) -> int:
 
 
 @dataclass(frozen=True)
+class FrameLayout:
+    """How a frame table is made: start, a looped cycle, stop.
+
+    ``start`` frames, a ``cycle`` of frames played ``cycles`` times (the firmware loops
+    it), then ``stop`` frames. ``cycle == 0`` means no loop: the table is one linear
+    sequence of ``start`` frames.
+    """
+
+    start: int
+    cycle: int
+    cycles: int
+    stop: int
+
+    @property
+    def frames(self) -> int:
+        """Frames in the table."""
+        return self.start + self.cycle * self.cycles + self.stop
+
+    @property
+    def loop(self) -> tuple[int, int] | None:
+        """(first, last) frame of the loop, or None."""
+        return (self.start, self.start + self.cycle - 1) if self.cycle else None
+
+
+@dataclass(frozen=True)
 class FrameTable:
     """Quantised frames laid out for firmware.
 

@@ -7,7 +7,9 @@ phase ``u = (s - phi) mod 1`` lies in ``[0, beta)`` (touch-down at ``u = 0``, li
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 import numpy.typing as npt
@@ -21,7 +23,10 @@ class Pattern:
 
     name: str
     duty_factor: float
-    phases: dict[str, float]
+    phases: Mapping[str, float]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "phases", MappingProxyType(dict(self.phases)))
 
     def swing_start(self, leg: str) -> float:
         """Phase in [0, 1) at which ``leg`` lifts off."""

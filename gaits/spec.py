@@ -20,7 +20,7 @@ from pydantic import Field, model_validator
 from gaits.errors import SourceLocation, SpecError
 from gaits.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
 from gaits.patterns import BUILT_IN, Pattern, built_in
-from gaits.swing import PROFILES
+from gaits.swing import PROFILES, Profile
 from gaits.yaml_source import YamlDocument, read_yaml, validate
 
 #: Longest cycle [s] and most cycles a spec may ask for.
@@ -203,9 +203,9 @@ class GaitSpec:
     height_mm: float | None
     pose_rpy_rad: npt.NDArray[np.float64]
     pose_offset_mm: npt.NDArray[np.float64]
-    stance_xy_mm: dict[str, tuple[float, float]] | None
+    stance_xy_mm: Mapping[str, tuple[float, float]] | None
     step_height_mm: float
-    swing_profile: str
+    swing_profile: Profile
     require_static_stability: bool
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
@@ -278,7 +278,8 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         height_mm=m.body.height_mm,
         pose_rpy_rad=read_only(np.radians([pose.roll_deg, pose.pitch_deg, pose.yaw_deg])),
         pose_offset_mm=read_only([pose.x_mm, pose.y_mm, pose.z_mm]),
-        stance_xy_mm=stance, step_height_mm=m.swing.step_height_mm,
+        stance_xy_mm=None if stance is None else MappingProxyType(stance),
+        step_height_mm=m.swing.step_height_mm,
         swing_profile=m.swing.profile, require_static_stability=m.require_static_stability,
         simulation=m.simulation,
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()

@@ -13,13 +13,16 @@ ends, so when the body moves the foot lands moving at the body's speed (it slips
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
 Array = npt.NDArray[np.float64]
 
-PROFILES = ("smooth", "cycloid")
+#: Swing curves: ``smooth`` (quintic Hermite) or ``cycloid``.
+Profile = Literal["smooth", "cycloid"]
+PROFILES: tuple[Profile, ...] = ("smooth", "cycloid")
 
 
 @dataclass(frozen=True)
@@ -47,7 +50,7 @@ def _quintic(tau: Array, duration: float, e: SwingEnds) -> Array:
             + h01 * e.p1 + h11 * d * e.v1 + h21 * d**2 * e.a1)
 
 
-def swing_xy(profile: str, tau: npt.ArrayLike, duration: float, ends: SwingEnds) -> Array:
+def swing_xy(profile: Profile, tau: npt.ArrayLike, duration: float, ends: SwingEnds) -> Array:
     """Horizontal swing positions (n, 2) [mm] at normalised swing times ``tau`` in [0, 1].
 
     ``duration`` is the swing's length in phase units (rates in ``ends`` are per phase).
@@ -59,7 +62,7 @@ def swing_xy(profile: str, tau: npt.ArrayLike, duration: float, ends: SwingEnds)
     return ends.p0 + blend[:, None] * (ends.p1 - ends.p0)
 
 
-def swing_lift(profile: str, tau: npt.ArrayLike, height_mm: float) -> Array:
+def swing_lift(profile: Profile, tau: npt.ArrayLike, height_mm: float) -> Array:
     """Foot height above the ground (n,) [mm] at normalised swing times ``tau``."""
     t = np.asarray(tau, dtype=float)
     if profile == "smooth":

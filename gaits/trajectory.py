@@ -27,6 +27,7 @@ from gaits.errors import HexaplanError
 from gaits.patterns import Pattern
 from gaits.schedule import Schedule
 from gaits.stability import support_margins
+from gaits.swing import Profile
 
 Array = npt.NDArray[np.float64]
 
@@ -76,7 +77,7 @@ class GaitGeometry:
     stance_xy_mm: Array
     height_mm: float
     step_height_mm: float
-    profile: str
+    profile: Profile
     pose_rotation: Array
     pose_offset_mm: Array
     com_body_mm: Array

@@ -10,8 +10,9 @@ frame's pose.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -51,9 +52,9 @@ class SimReport:
     min_body_height_mm: float
     peak_roll_deg: float
     peak_pitch_deg: float
-    slip_mm: dict[str, float]
-    saturated_s: dict[str, float]
-    peak_torque_fraction: dict[str, float]
+    slip_mm: Mapping[str, float]
+    saturated_s: Mapping[str, float]
+    peak_torque_fraction: Mapping[str, float]
     failures: tuple[str, ...] = field(default=())
 
     @property
@@ -234,11 +235,12 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationMode
         planned=planned, simulated=sim, min_body_height_mm=meter.min_height * 1000,
         peak_roll_deg=math.degrees(meter.peak_roll),
         peak_pitch_deg=math.degrees(meter.peak_pitch),
-        slip_mm={leg.name: float(meter.slip[i] * 1000 / max(int(stances[i]), 1))
-                 for i, leg in enumerate(robot.legs)},
-        saturated_s={lab: float(v) for lab, v in zip(labels, meter.saturated, strict=True)},
-        peak_torque_fraction={lab: float(v) for lab, v in
-                              zip(labels, meter.peak_torque / meter.stall, strict=True)},
+        slip_mm=MappingProxyType({leg.name: float(meter.slip[i] * 1000 / max(int(stances[i]), 1))
+                                  for i, leg in enumerate(robot.legs)}),
+        saturated_s=MappingProxyType({lab: float(v) for lab, v in
+                                      zip(labels, meter.saturated, strict=True)}),
+        peak_torque_fraction=MappingProxyType({lab: float(v) for lab, v in zip(
+            labels, meter.peak_torque / meter.stall, strict=True)}),
         failures=tuple(_failures(limits, planned, sim, meter, robot)))
 
 

@@ -36,3 +36,12 @@ def test_no_stage_imports_a_later_one(package):
             if module.split(".")[0] in HIGHER[package]:
                 bad.append(f"{path.relative_to(ROOT)}:{line} imports {module}")
     assert not bad, "\n".join(bad)
+
+
+def test_modules_stay_small_enough_to_read():
+    """One concept per module: none of the library's modules grows past ~350 lines."""
+    long = [f"{p.relative_to(ROOT)}: {n} lines"
+            for package in ("gaits", "planner", "firmware_export")
+            for p in sorted((ROOT / package).glob("*.py"))
+            if (n := len(p.read_text().splitlines())) > 370]
+    assert not long, "\n".join(long)

@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, PAPER_ROBOT
 
+from firmware_export import FrameLayout, RoundingInfeasibleError
 from firmware_export.cli import main
-from firmware_export.limit_rounding import FrameLayout, RoundingInfeasibleError, limit_rounding
+from firmware_export.limit_rounding import limit_rounding
 from planner.robot import load_robot
 
 V_STEPS = 250.0 * 0.02 / 0.46875          # 10.667 steps per frame

@@ -3,6 +3,7 @@
 import importlib
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -16,6 +17,10 @@ def test_every_public_name_resolves(package):
     assert sorted(dir(module)) == sorted(module.__all__)
     with pytest.raises(AttributeError):
         module.no_such_name  # noqa: B018
+    # A public name must not be a submodule's name: importing the submodule would
+    # replace it on the package.
+    submodules = {p.stem for p in Path(module.__file__).parent.glob("*.py")}
+    assert not set(module.__all__) & submodules
 
 
 def test_importing_the_packages_loads_no_backend():
