@@ -13,21 +13,17 @@ reached through the module.
 
 from gaits.lazy import lazy_exports
 
-__all__ = ["Export", "export_walk", "build_export", "frame_layout", "rounding_comparison",
-           "TARGETS", "Quantised", "SEQUENCE_ROUNDING", "FrameLayout",
-           "RoundingInfeasibleError", "FrameTable", "frame_table",
-           "TargetMemory", "Decoded", "read_export", "read_export_frames", "decode",
-           "robot_order", "Comparison", "compare_walk", "PulseRangeError",
-           "FlashBudgetError", "QuantisedLimitError", "main"]
-
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "Export": "export", "export_walk": "export", "build_export": "export",
-    "frame_layout": "export", "rounding_comparison": "export", "TARGETS": "export",
-    "Quantised": "quantise", "SEQUENCE_ROUNDING": "quantise", "FrameLayout": "table",
-    "RoundingInfeasibleError": "errors", "FrameTable": "table",
-    "frame_table": "table", "TargetMemory": "memory", "Decoded": "readback",
-    "read_export": "readback", "read_export_frames": "readback", "decode": "readback",
-    "robot_order": "readback", "Comparison": "compare", "compare_walk": "compare",
-    "PulseRangeError": "errors", "FlashBudgetError": "errors",
-    "QuantisedLimitError": "errors", "main": "cli",
-})
+_MODULES = {
+    "export": ("Export", "export_walk", "build_export", "frame_layout", "rounding_comparison",
+        "TARGETS",),
+    "quantise": ("Quantised", "SEQUENCE_ROUNDING",),
+    "table": ("FrameLayout", "FrameTable", "frame_table",),
+    "errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",
+        "QuantisedLimitError",),
+    "memory": ("TargetMemory",),
+    "readback": ("Decoded", "read_export", "read_export_frames", "decode", "robot_order",),
+    "compare": ("Comparison", "compare_walk",),
+    "cli": ("main",),
+}
+__all__ = [name for names in _MODULES.values() for name in names]
+__getattr__, __dir__ = lazy_exports(__name__, _MODULES)

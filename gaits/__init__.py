@@ -11,19 +11,15 @@ input is a :class:`SpecError` naming file, line, column, key, value and what was
 
 from gaits.lazy import lazy_exports
 
-__all__ = ["HexaplanError", "InputError", "SpecError", "SourceLocation", "StabilityError",
-           "GaitSpec", "load_gait_spec", "build_gait_spec", "gait_json_schema",
-           "Pattern", "built_in", "GaitGeometry", "FootPath", "FootTrajectory",
-           "foot_trajectory", "support_margin", "YamlDocument", "parse_yaml", "read_yaml",
-           "LEG_NAMES"]
-
-__getattr__, __dir__ = lazy_exports(__name__, {
-    "HexaplanError": "errors", "InputError": "errors", "SpecError": "errors",
-    "SourceLocation": "errors", "StabilityError": "trajectory",
-    "GaitSpec": "spec", "load_gait_spec": "spec", "build_gait_spec": "spec",
-    "gait_json_schema": "spec", "Pattern": "patterns", "built_in": "patterns",
-    "GaitGeometry": "trajectory", "FootPath": "trajectory", "FootTrajectory": "trajectory",
-    "foot_trajectory": "trajectory", "support_margin": "stability",
-    "YamlDocument": "yaml_source", "parse_yaml": "yaml_source", "read_yaml": "yaml_source",
-    "LEG_NAMES": "fields",
-})
+_MODULES = {
+    "errors": ("HexaplanError", "InputError", "SpecError", "SourceLocation",),
+    "trajectory": ("StabilityError", "GaitGeometry", "FootPath", "FootTrajectory",
+        "foot_trajectory",),
+    "spec": ("GaitSpec", "load_gait_spec", "build_gait_spec", "gait_json_schema",),
+    "patterns": ("Pattern", "built_in",),
+    "stability": ("support_margin",),
+    "yaml_source": ("YamlDocument", "parse_yaml", "read_yaml",),
+    "fields": ("LEG_NAMES",),
+}
+__all__ = [name for names in _MODULES.values() for name in names]
+__getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -13,9 +13,11 @@ from typing import Any
 __all__ = ["lazy_exports"]
 
 
-def lazy_exports(package: str, names: Mapping[str, str]
+def lazy_exports(package: str, modules: Mapping[str, tuple[str, ...]]
                  ) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """``__getattr__`` and ``__dir__`` for ``package``: name -> ``package.module`` on use."""
+    """``__getattr__`` and ``__dir__`` for ``package``: module -> its public names."""
+    names = {name: module for module, listed in modules.items() for name in listed}
+
     def __getattr__(name: str) -> Any:
         module = names.get(name)
         if module is None:
