@@ -137,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
                       commands.cmd_export, None)
     p.add_argument("--target", action="append",
-                   choices=("pic18", "pca9685", "arduino", "ssc32", "maestro"),
+                   choices=("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro"),
                    help="output format (repeatable; default pic18)")
     p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
                    default="limits",

@@ -69,6 +69,7 @@ class Joint:
     zero_rad: float
     trim_us: float
     servo: ServoModel
+    pin: str | None = None
 
     @property
     def label(self) -> str:
@@ -189,6 +190,7 @@ def build_robot(doc: YamlDocument) -> Robot:
     spec = validate(doc, RobotSpec)
     legs: list[Leg] = []
     channels: dict[int, str] = {}
+    pins: dict[str, str] = {}
     periods: set[float] = set()
     for name, leg in spec.legs.items():
         joints: list[Joint] = []
@@ -229,7 +231,13 @@ def build_robot(doc: YamlDocument) -> Robot:
                 leg=name, name=jname,
                 lower_rad=math.radians(js.min_deg), upper_rad=math.radians(js.max_deg),
                 channel=js.channel, direction=js.direction,
-                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo))
+                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo,
+                pin=js.pin))
+            if js.pin is not None:
+                if js.pin in pins:
+                    raise SpecError(doc.locate(key + ("pin",)), ".".join(key) + ".pin", js.pin,
+                                    f"a pin not used already (by {pins[js.pin]})")
+                pins[js.pin] = f"{name}_{jname}"
         legs.append(Leg(
             name=name,
             mount_mm=read_only([leg.mount.x_mm, leg.mount.y_mm, leg.mount.z_mm]),

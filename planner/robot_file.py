@@ -89,6 +89,7 @@ class JointSpec(StrictModel):
     zero_deg: Angle = 0.0
     trim_us: Annotated[float, number(-1000, 1000)] = 0.0
     servo: ServoOverride | None = None
+    pin: Annotated[str, Field(pattern=r"^R[ABC][0-7]$")] | None = None
 
     @model_validator(mode="after")
     def _ordered(self) -> JointSpec:
