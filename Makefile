@@ -18,7 +18,8 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/hexaplan plan examples/gaits/tripod.yaml -o $(OUT)/tripod/plan
 	$(VENV)/bin/hexaplan check $(OUT)/tripod/plan/trajectory.csv --robot examples/robots/paper-hexapod.yaml
 	$(VENV)/bin/hexaplan export examples/gaits/tripod.yaml -o $(OUT)/tripod/firmware \
-		--target pic18 --target pca9685 --target arduino --target ssc32 --target maestro
+		--target pic18 --target pic18-player --target pca9685 --target arduino --target ssc32 \
+		--target maestro
 
 lint: $(VENV)/.installed
 	$(PY) -m ruff check planner gaits firmware_export tests examples

@@ -331,9 +331,9 @@ def test_pulse_out_of_range_is_refused(tripod_plan):
 
 def test_export_is_deterministic(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
+    targets = [arg for t in (*ALL, "pic18-player") for arg in ("--target", t)]
     for d in (a, b):
-        assert main(["export", str(TRIPOD), "-o", str(d), "--target", "pic18",
-                     "--target", "ssc32"]) == 0
+        assert main(["export", str(TRIPOD), "-o", str(d), *targets]) == 0
     names = sorted(p.name for p in a.iterdir())
     assert names == sorted(p.name for p in b.iterdir())
     for name in names:
