@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +17,16 @@ from planner.robot import Robot, build_robot
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 PAPER_ROBOT = EXAMPLES / "robots" / "paper-hexapod.yaml"
+
+
+def need(tool: str) -> str:
+    """A system tool the test needs: skip without it, except in CI where it must exist."""
+    path = shutil.which(tool)
+    if path is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
+        pytest.skip(f"{tool} not installed")
+    return path
 
 
 def paper_robot_data() -> dict[str, Any]:

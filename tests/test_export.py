@@ -1,5 +1,4 @@
 import math
-import os
 import re
 import shutil
 import subprocess
@@ -18,21 +17,12 @@ from firmware_export.readback import read_export
 from planner.output import write_files
 from planner.plan import plan_walk
 from planner.walk import load_walk
-from tests.conftest import EXAMPLES
+from tests.conftest import EXAMPLES, need
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 ALL = ("pic18", "pca9685", "arduino", "ssc32", "maestro")
 STEP_DEG = 0.46875
 
-
-def need(tool):
-    """A system tool the test needs: skip without it, except in CI where it must exist."""
-    path = shutil.which(tool)
-    if path is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
-        pytest.skip(f"{tool} not installed")
-    return path
 
 
 @pytest.fixture(scope="module")

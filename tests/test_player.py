@@ -9,27 +9,17 @@ a 20 ms frame 320,000.
 from __future__ import annotations
 
 import json
-import os
 import re
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
+from conftest import EXAMPLES, need
 
 from firmware_export.cli import main
 
 LATCHES = {"lata": "A", "latb": "B", "latc": "C"}
 
-
-def need(tool):
-    path = shutil.which(tool)
-    if path is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"{tool} is required in CI (.ci/run installs it)")
-        pytest.skip(f"{tool} not installed")
-    return path
 
 
 @pytest.fixture(scope="module")
