@@ -284,6 +284,15 @@ def _data_path(data: Any, loc: tuple[Any, ...], keep_last: bool) -> KeyPath:
     return tuple(out)
 
 
+def _looks_numeric(text: str) -> bool:
+    """Text that Python reads as a number but YAML 1.1 does not (``1e3``, ``1e-3``)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return any(c in text for c in "eE") and text.strip().lower() not in ("inf", "nan")
+
+
 def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None = None,
              error: type[InputError] = SpecError) -> M:
     """Validate ``doc.data`` as ``model``; the first failure becomes a :class:`SpecError`.
@@ -318,6 +327,9 @@ def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None =
                         problem="missing required key")
     alternatives = list(dict.fromkeys(_expected(e) for e in errs if e["path"] == loc))
     value = err.get("input")
+    if isinstance(value, str) and _looks_numeric(value):
+        alternatives[-1] += (f" (YAML reads {value!r} as text: write a number with a dot "
+                             f"and a signed exponent, like 1.0e+3)")
     if isinstance(value, (dict, list)) and err["type"] == "value_error":
         raise error(where, key, None, " or ".join(alternatives),
                     problem="inconsistent values")  # a whole mapping is no help to print

@@ -85,7 +85,8 @@ SPEC_CASES = {
                          ["swing.step_height_mm"]),
     "long name": ("name: " + "a" * 300 + "\n" + BASE, ["name: got", "at most 64"]),
     "name with a slash": ("name: ../../etc/x\n" + BASE, ["name: got '../../etc/x'"]),
-    "YAML number as text": (BASE.replace("count: 2", "count: 1e3"), ["cycle.count"]),
+    "YAML number as text": (BASE.replace("count: 2", "count: 1e3"),
+                            ["cycle.count", "YAML reads '1e3' as text", "1.0e+3"]),
     "duplicate key": (BASE + "swing: {step_height_mm: 10.0}\n", ["duplicate key"]),
     "empty robot path": (BASE.replace(f"robot: {PAPER_ROBOT}", "robot: ''"), ["robot"]),
 }
