@@ -112,9 +112,10 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
     times = np.empty(len(body))
     cols = idx + ([t_col] if t_col is not None else [])
     for r, (line, row) in enumerate(body):
-        if len(row) <= max(cols):
-            raise FrameDataError(SourceLocation(p, line), f"row {r}", len(row),
-                                 f"at least {max(cols) + 1} columns",
+        if len(row) <= max(cols) or (not has_header and len(row) != 18):
+            want = "18 columns (one per joint)" if not has_header else \
+                f"at least {max(cols) + 1} columns"
+            raise FrameDataError(SourceLocation(p, line), f"row {r}", len(row), want,
                                  problem=f"{len(row)} columns")
         for c, i in enumerate(cols):
             cell = row[i].strip()

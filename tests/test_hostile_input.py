@@ -313,6 +313,10 @@ def test_frames_csv_errors(tmp_path):
     cells[5] = "nan"
     nan.write_text("\n".join([lines[0], ",".join(cells)]) + "\n")
     assert_one_line_error(run("check", str(nan), "--robot", robot), ":2:6:", "finite")
+    wide = tmp_path / "wide.csv"
+    wide.write_text(",".join(["0"] * 19) + "\n")
+    assert_one_line_error(run("check", str(wide), "--robot", robot), f"{wide}:1:",
+                          "18 columns")
     empty = tmp_path / "empty.csv"
     empty.write_text("# nothing\n\n")
     assert_one_line_error(run("check", str(empty), "--robot", robot), "no rows")
