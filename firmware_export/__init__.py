@@ -14,10 +14,10 @@ reached through the module.
 from gaits.lazy import lazy_exports
 
 _MODULES = {
-    "export": ("Export", "export_walk", "build_export", "frame_layout", "rounding_comparison",
+    "export": ("Export", "export_walk", "build_export", "rounding_comparison",
         "TARGETS",),
     "quantise": ("Quantised", "SEQUENCE_ROUNDING",),
-    "table": ("FrameLayout", "FrameTable", "frame_table",),
+    "table": ("FrameLayout", "FrameTable", "frame_table", "frame_layout",),
     "errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",
         "QuantisedLimitError",),
     "memory": ("TargetMemory",),

@@ -152,8 +152,9 @@ def bench_rounding(lines: list[str]) -> None:
 
     ``limits`` (the exact search) against ``nearest`` and ``foot`` on the same plan.
     """
-    from firmware_export.export import export_walk, frame_layout
+    from firmware_export.export import export_walk
     from firmware_export.quantise import quantise
+    from firmware_export.table import frame_layout
     from planner.plan import plan_walk
 
     plan = export_walk(plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))).plan

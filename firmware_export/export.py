@@ -13,17 +13,11 @@ from typing import Any
 import numpy as np
 
 from firmware_export import other_targets, pic18
-from firmware_export.errors import FlashBudgetError, QuantisedLimitError, RoundingInfeasibleError
+from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.memory import TargetMemory, check_budgets, target_memory
-from firmware_export.pic18_player import (
-    PlayerLayout,
-    assemble,
-    column_pins,
-    hex_program_bytes,
-    player_asm,
-)
+from firmware_export.pic18_player import player_files, player_manifest, player_memory
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
-from firmware_export.table import CHECKSUM_ALGORITHM, FrameLayout, FrameTable, frame_table
+from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_layout, frame_table
 from gaits.errors import HexaplanError
 from planner.plan import Plan, loop_frames, retime
 from planner.servo_check import CheckReport, check_frames, quantisation_allowance
@@ -85,20 +79,6 @@ def _uniform_pulse_model(plan: Plan) -> None:
                             "for a firmware frame table")
 
 
-def frame_layout(plan: Plan) -> FrameLayout | None:
-    """How the plan's frames repeat: start, the loop cycle x cycles, stop (None: no loop)."""
-    frames = plan.frames
-    if loop_frames(frames) is None:
-        return None
-    n = int(frames.times_s.shape[0])
-    m = frames.loop_end - frames.loop_start + 1
-    cycles = plan.walk.spec.cycles
-    stop = n - frames.loop_start - m * cycles
-    if stop < 0:
-        return None
-    return FrameLayout(frames.loop_start, m, cycles, stop)
-
-
 #: Each re-plan for ``limits`` rounding keeps this share of the previous acceleration share.
 REPLAN_FACTOR = 0.97
 #: The lowest acceleration share a re-plan may go to.
@@ -158,50 +138,6 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
                              allow_quantisation, replanned_from)
     except HexaplanError as err:
         raise err.at(plan.walk.spec.source, plan.walk.spec.key_positions) from None
-
-
-def player_layout(plan: Plan) -> PlayerLayout:
-    """Start, loop and stop of the plan's frames for the PIC18 player."""
-    layout = frame_layout(plan)
-    if layout is None:
-        raise HexaplanError(f"{plan.walk.spec.name}: the walk holds no whole cycle to loop; "
-                            "expected cycle.count >= 1 with whole cycles for the player")
-    stop_first = layout.start + layout.cycle * layout.cycles
-    return PlayerLayout(0, layout.start, layout.start + layout.cycle - 1,
-                        stop_first if layout.stop else None,
-                        layout.frames - 1 if layout.stop else None)
-
-
-def _player_files(plan: Plan, table: FrameTable, source: str, version: str) -> dict[str, bytes]:
-    """player.asm (PIC18F46K22) and player_26k22.asm, assembled where gpasm is installed."""
-    pins = column_pins(table, {j.label: j.pin for j in plan.walk.robot.joints})
-    layout = player_layout(plan)
-    out: dict[str, bytes] = {}
-    for part, stem in (("18f46k22", "player"), ("18f26k22", "player_26k22")):
-        asm = player_asm(table, layout, pins, part, source, version)
-        out[f"{stem}.asm"] = asm.encode()
-        out.update(assemble(asm, stem))
-    return out
-
-
-def _player_memory(table: FrameTable, files: dict[str, bytes]) -> TargetMemory:
-    """The player's flash: its code and the table, against the part's 65,536 bytes."""
-    used = hex_program_bytes(files["player.hex"]) if "player.hex" in files else None
-    table_bytes = table.frames * table.width
-    if used is not None and used > pic18.FLASH_BYTES:
-        raise FlashBudgetError(used, pic18.FLASH_BYTES, table.frames,
-                               (pic18.FLASH_BYTES - (used - table_bytes)) // table.width,
-                               "pic18-player (PIC18F46K22)")
-    if used is None:
-        return TargetMemory("pic18-player", "PIC18F46K22",
-                            "program flash (not assembled here: gpasm not installed)",
-                            pic18.FLASH_BYTES, 0, table_bytes, pic18.FLASH_BYTES,
-                            pic18.FLASH_BYTES // table.width)
-    code = used - table_bytes
-    return TargetMemory("pic18-player", "PIC18F46K22",
-                        f"program flash: player code {code} bytes and table {table_bytes} "
-                        "bytes", pic18.FLASH_BYTES, code, used, pic18.FLASH_BYTES,
-                        (pic18.FLASH_BYTES - code) // table.width)
 
 
 def rounding_comparison(plan: Plan, chosen: Quantised | None = None
@@ -279,9 +215,9 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         files[f"{name}.h"] = pic18.c_header(table, source, version).encode()
         files[f"{name}.inc"] = pic18.gpasm_include(table, source, version).encode()
     if "pic18-player" in targets:
-        player = _player_files(plan, table, source, version)
+        player = player_files(plan, table, source, version)
         files.update(player)
-        memory["pic18-player"] = _player_memory(table, player)
+        memory["pic18-player"] = player_memory(table, player)
     if "pca9685" in targets:
         files[f"{name}_pca9685.h"] = other_targets.pca9685_header(table, source, version).encode()
     if "arduino" in targets:
@@ -308,19 +244,7 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         manifest["quantised_check"].pop("acceleration_allowance")
     manifest["rounding_comparison"] = comparison
     if "pic18-player" in targets:
-        pins = column_pins(table, {j.label: j.pin for j in robot.joints})
-        lay = player_layout(plan)
-        manifest["player"] = {
-            "parts": ["PIC18F46K22 (player.asm)", "PIC18F26K22 (player_26k22.asm)"],
-            "clock": "16 MHz internal oscillator x 4 PLL = 64 MHz, 62.5 ns a cycle",
-            "pins": {label: pin for label, pin in zip(table.labels, pins, strict=True)},
-            "stop_pin": "RC5 (low: stop at the next loop boundary)",
-            "stand_frames": lay.stand_frames,
-            "segments": {"start": [lay.start, lay.loop_first - 1],
-                         "loop": [lay.loop_first, lay.loop_last],
-                         "stop": None if lay.stop_first is None
-                         else [lay.stop_first, lay.stop_last]},
-            "assembled": "player.hex" in files}
+        manifest["player"] = player_manifest(plan, table, files)
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
     return Export(files, q, table, check, manifest, plan)
 

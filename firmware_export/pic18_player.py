@@ -29,13 +29,20 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Any
 
-from firmware_export.table import FrameTable
+from firmware_export import pic18
+from firmware_export.errors import FlashBudgetError
+from firmware_export.gpasm import assemble, hex_program_bytes
+from firmware_export.memory import TargetMemory
+from firmware_export.player_playback import fetch_and_table, next_frame_logic
+from firmware_export.table import FrameTable, frame_layout
 from gaits.errors import HexaplanError
+from planner.plan import Plan
 
 __all__ = ["PARTS", "DEFAULT_PINS", "PlayerLayout", "player_asm", "STEP_CYCLES",
-           "FRAME_CYCLES", "BASE_CYCLES", "parse_pin", "column_pins", "assemble",
-           "hex_program_bytes"]
+           "FRAME_CYCLES", "BASE_CYCLES", "parse_pin", "column_pins", "player_layout",
+           "player_files", "player_memory", "player_manifest"]
 
 PARTS = ("18f46k22", "18f26k22")
 #: One step of 4.6875 µs at 16 MIPS, the 0.9 ms base pulse and the 20 ms frame, in cycles.
@@ -206,125 +213,9 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
                   f"    bcf LAT{port}, {bit}, A"]
     lines += ["    nop"] * (STEP_CYCLES - 3 * w - 3)
     lines += ["    decfsz iter, F, A", "    bra steploop"]
-    lines += _next_frame_logic(has_stop=stop_first >= 0, has_start=layout.loop_first > 0)
-    lines += _fetch(table)
+    lines += next_frame_logic(has_stop=stop_first >= 0, has_start=layout.loop_first > 0)
+    lines += fetch_and_table(table)
     return "\n".join(lines) + "\n"
-
-
-def _next_frame_logic(has_stop: bool, has_start: bool) -> list[str]:
-    """After the pulses: choose the next frame index by the playback state, fetch it."""
-    return [
-        "; ---- idle part of the frame: next frame by state ----",
-        "    movf state, W, A",
-        "    bz st_stand",
-        "    movlw D'1'",
-        "    cpfseq state, A",
-        "    bra not_start",
-        "    call advance               ; start: next frame; at LOOP_FIRST the loop begins",
-        "    movlw low LOOP_FIRST",
-        "    cpfseq frm_l, A",
-        "    bra go",
-        "    movlw high LOOP_FIRST",
-        "    cpfseq frm_h, A",
-        "    bra go",
-        "    movlw D'2'",
-        "    movwf state, A",
-        "    bra go",
-        "not_start:",
-        "    movlw D'4'",
-        "    cpfseq state, A",
-        "    bra not_stop",
-        "    movlw low STOP_LAST        ; stop: advance until its last frame, then hold",
-        "    cpfseq frm_l, A",
-        "    bra stop_next",
-        "    movlw high STOP_LAST",
-        "    cpfseq frm_h, A",
-        "    bra stop_next",
-        "    movlw D'5'",
-        "    movwf state, A",
-        "    bra go",
-        "stop_next:",
-        "    call advance",
-        "    bra go",
-        "not_stop:",
-        "    movlw D'5'",
-        "    cpfslt state, A",
-        "    bra go                     ; hold: the same frame again",
-        "    btfss PORTC, 5, A          ; loop (2) or stop requested (3)",
-        "    bsf state, 0, A            ; 2 -> 3 when RC5 is low",
-        "    movlw low LOOP_LAST",
-        "    cpfseq frm_l, A",
-        "    bra loop_next",
-        "    movlw high LOOP_LAST",
-        "    cpfseq frm_h, A",
-        "    bra loop_next",
-        "    btfss state, 0, A          ; at the loop's last frame",
-        "    bra wrap",
-        *([] if has_stop else ["    bra wrap                   ; no stop segment: loop on"]),
-        "    movlw D'4'",
-        "    movwf state, A",
-        "    movlw low STOP_FIRST",
-        "    movwf frm_l, A",
-        "    movlw high STOP_FIRST",
-        "    movwf frm_h, A",
-        "    bra go",
-        "wrap:",
-        "    movlw low LOOP_FIRST",
-        "    movwf frm_l, A",
-        "    movlw high LOOP_FIRST",
-        "    movwf frm_h, A",
-        "    bra go",
-        "loop_next:",
-        "    call advance",
-        "    bra go",
-        "st_stand:",
-        "    decfsz stand, F, A         ; hold frame 0, then start",
-        "    bra go",
-        f"    movlw D'{1 if has_start else 2}'             ; start (or straight into the loop)",
-        "    movwf state, A",
-        "go:",
-        "    call fetch",
-        "    goto wait",
-        "",
-        "advance:",
-        "    infsnz frm_l, F, A",
-        "    incf frm_h, F, A",
-        "    return",
-    ]
-
-
-def _fetch(table: FrameTable) -> list[str]:
-    """``fetch``: TBLPTR = table + 18 * frame; 18 TBLRD*+ into nxt; then the table."""
-    w = table.width
-    lines = [
-        "",
-        "fetch:                         ; PRODH:PRODL = 18 * frame, added to the table start",
-        "    movf frm_l, W, A",
-        f"    mullw D'{w}'",
-        "    movff PRODL, TBLPTRL",
-        "    movff PRODH, TBLPTRH",
-        "    movf frm_h, W, A",
-        f"    mullw D'{w}'",
-        "    movf PRODL, W, A",
-        "    addwf TBLPTRH, F, A",
-        "    clrf TBLPTRU, A",
-        "    movlw low table",
-        "    addwf TBLPTRL, F, A",
-        "    movlw high table",
-        "    addwfc TBLPTRH, F, A",
-        "    movlw upper table",
-        "    addwfc TBLPTRU, F, A",
-    ]
-    for k in range(w):
-        lines += ["    tblrd*+", f"    movff TABLAT, nxt{k}"]
-    lines += ["    return", "", "    org 0x0800", "table:"]
-    data = table.data
-    row = w * table.bytes_per_step
-    for k in range(table.frames):
-        chunk = data[k * row:(k + 1) * row]
-        lines.append("    db " + ", ".join(f"0x{b:02X}" for b in chunk) + f"  ; frame {k}")
-    lines.append("    end")
-    return lines
 
 
 def column_pins(table: FrameTable, joint_pins: dict[str, str | None]) -> tuple[str, ...]:
@@ -349,48 +240,62 @@ def column_pins(table: FrameTable, joint_pins: dict[str, str | None]) -> tuple[s
     return pins
 
 
-_COD_DATE = re.compile(rb"\d\d[A-Z][a-z]{2}\d\d")
+def player_layout(plan: Plan) -> PlayerLayout:
+    """Start, loop and stop of the plan's frames for the PIC18 player."""
+    layout = frame_layout(plan)
+    if layout is None:
+        raise HexaplanError(f"{plan.walk.spec.name}: the walk holds no whole cycle to loop; "
+                            "expected cycle.count >= 1 with whole cycles for the player")
+    stop_first = layout.start + layout.cycle * layout.cycles
+    return PlayerLayout(0, layout.start, layout.start + layout.cycle - 1,
+                        stop_first if layout.stop else None,
+                        layout.frames - 1 if layout.stop else None)
 
 
-def assemble(asm_text: str, stem: str) -> dict[str, bytes]:
-    """``stem.hex`` and ``stem.cod`` assembled by gpasm (empty when gpasm is missing).
-
-    The .cod file's build date and time are set to a fixed value so that the output is
-    byte-identical on re-runs. Any gpasm warning or error is an error here.
-    """
-    import shutil
-    import subprocess
-    import tempfile
-    from pathlib import Path
-
-    gpasm = shutil.which("gpasm")
-    if gpasm is None:
-        return {}
-    with tempfile.TemporaryDirectory() as tmp:
-        src = Path(tmp) / f"{stem}.asm"
-        src.write_text(asm_text)
-        run = subprocess.run([gpasm, "-o", f"{stem}.hex", f"{stem}.asm"], cwd=tmp,
-                             capture_output=True, text=True, timeout=120)
-        said = (run.stdout + run.stderr).strip()
-        if run.returncode != 0 or said:
-            first = said.splitlines()[0] if said else f"exit {run.returncode}"
-            raise HexaplanError(f"{stem}.asm: gpasm: {first}")
-        cod = bytearray((Path(tmp) / f"{stem}.cod").read_bytes())
-        m = _COD_DATE.search(bytes(cod[:512]))
-        if m:
-            cod[m.start():m.end()] = b"01Jan00"
-            cod[m.end():m.end() + 2] = b"\x00\x00"      # the build time that follows
-        return {f"{stem}.hex": (Path(tmp) / f"{stem}.hex").read_bytes(), f"{stem}.cod": bytes(cod)}
+def player_files(plan: Plan, table: FrameTable, source: str, version: str) -> dict[str, bytes]:
+    """player.asm (PIC18F46K22) and player_26k22.asm, assembled where gpasm is installed."""
+    pins = column_pins(table, {j.label: j.pin for j in plan.walk.robot.joints})
+    layout = player_layout(plan)
+    out: dict[str, bytes] = {}
+    for part, stem in (("18f46k22", "player"), ("18f26k22", "player_26k22")):
+        asm = player_asm(table, layout, pins, part, source, version)
+        out[f"{stem}.asm"] = asm.encode()
+        out.update(assemble(asm, stem))
+    return out
 
 
-def hex_program_bytes(hex_bytes: bytes) -> int:
-    """Program-memory bytes an Intel HEX file fills (configuration words excluded)."""
-    upper = 0
-    total = 0
-    for line in hex_bytes.decode("ascii").split():
-        count, addr, kind = int(line[1:3], 16), int(line[3:7], 16), int(line[7:9], 16)
-        if kind == 4:
-            upper = int(line[9:13], 16) << 16
-        elif kind == 0 and upper + addr < 0x200000:
-            total += count
-    return total
+def player_memory(table: FrameTable, files: dict[str, bytes]) -> TargetMemory:
+    """The player's flash: its code and the table, against the part's 65,536 bytes."""
+    used = hex_program_bytes(files["player.hex"]) if "player.hex" in files else None
+    table_bytes = table.frames * table.width
+    if used is not None and used > pic18.FLASH_BYTES:
+        raise FlashBudgetError(used, pic18.FLASH_BYTES, table.frames,
+                               (pic18.FLASH_BYTES - (used - table_bytes)) // table.width,
+                               "pic18-player (PIC18F46K22)")
+    if used is None:
+        return TargetMemory("pic18-player", "PIC18F46K22",
+                            "program flash (not assembled here: gpasm not installed)",
+                            pic18.FLASH_BYTES, 0, table_bytes, pic18.FLASH_BYTES,
+                            pic18.FLASH_BYTES // table.width)
+    code = used - table_bytes
+    return TargetMemory("pic18-player", "PIC18F46K22",
+                        f"program flash: player code {code} bytes and table {table_bytes} "
+                        "bytes", pic18.FLASH_BYTES, code, used, pic18.FLASH_BYTES,
+                        (pic18.FLASH_BYTES - code) // table.width)
+
+
+def player_manifest(plan: Plan, table: FrameTable, files: dict[str, bytes]) -> dict[str, Any]:
+    """The manifest's ``player`` section: parts, clock, pins, stop pin and segments."""
+    pins = column_pins(table, {j.label: j.pin for j in plan.walk.robot.joints})
+    lay = player_layout(plan)
+    return {
+        "parts": ["PIC18F46K22 (player.asm)", "PIC18F26K22 (player_26k22.asm)"],
+        "clock": "16 MHz internal oscillator x 4 PLL = 64 MHz, 62.5 ns a cycle",
+        "pins": {label: pin for label, pin in zip(table.labels, pins, strict=True)},
+        "stop_pin": "RC5 (low: stop at the next loop boundary)",
+        "stand_frames": lay.stand_frames,
+        "segments": {"start": [lay.start, lay.loop_first - 1],
+                     "loop": [lay.loop_first, lay.loop_last],
+                     "stop": None if lay.stop_first is None
+                     else [lay.stop_first, lay.stop_last]},
+        "assembled": "player.hex" in files}

@@ -10,6 +10,7 @@ from fractions import Fraction
 import numpy as np
 import numpy.typing as npt
 
+from planner.plan import Plan, loop_frames
 from planner.robot import Robot
 
 CHECKSUM_ALGORITHM = "CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xorout)"
@@ -129,3 +130,17 @@ def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_
         period_us=round(robot.frame_period_s * 1e6),
         pulse_min_us=Fraction(servo.pulse_min_us).limit_denominator(1 << 20),
         step_us=step, steps_per_servo=servo.steps)
+
+
+def frame_layout(plan: Plan) -> FrameLayout | None:
+    """How the plan's frames repeat: start, the loop cycle x cycles, stop (None: no loop)."""
+    frames = plan.frames
+    if loop_frames(frames) is None:
+        return None
+    n = int(frames.times_s.shape[0])
+    m = frames.loop_end - frames.loop_start + 1
+    cycles = plan.walk.spec.cycles
+    stop = n - frames.loop_start - m * cycles
+    if stop < 0:
+        return None
+    return FrameLayout(frames.loop_start, m, cycles, stop)
