@@ -174,3 +174,29 @@ def test_pin_map_from_the_robot_file_is_validated(tmp_path):
     pins[table.labels[0]] = "RC5"  # the stop input
     with pytest.raises(HexaplanError, match=r"LF\.joints\.coxa\.pin: pin 'RC5'; expected one of"):
         column_pins(table, pins)
+
+
+def test_walk_without_start_or_stop_loops_from_the_first_frame(tmp_path):
+    """No start transition and no stop segment: the player loops from frame 0 on."""
+    need("gpasm")
+    gpsim = need("gpsim")
+    spec = tmp_path / "loop.yaml"
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/", str(EXAMPLES / "robots") + "/")
+                    .replace("start_from_standing: true", "start_from_standing: false")
+                    .replace("end_standing: true", "end_standing: false")
+                    .replace("count: 4", "count: 1"))
+    out = tmp_path / "out"
+    assert main(["export", str(spec), "-o", str(out), "--target", "pic18-player"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    seg = manifest["player"]["segments"]
+    assert seg["loop"][0] == 0 and seg["stop"] is None
+    assert gpsim
+    frames = manifest["player"]["stand_frames"] + 1 + 2 * (seg["loop"][1] + 1) + 3
+    _, _, width, steps, table = decoded(out, frames * 320_000 + 1000)
+    assert np.max(np.abs(width - (14_400 + 75 * steps))) <= 1
+    stand = manifest["player"]["stand_frames"]
+    expected = [0] * stand
+    while len(expected) < len(steps):
+        expected += list(range(seg["loop"][1] + 1))
+    np.testing.assert_array_equal(steps, table[expected[:len(steps)]])
