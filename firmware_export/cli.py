@@ -91,8 +91,9 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
     if progress:  # the commands that plan
         p.add_argument("--progress", action="store_true", help="report each stage on stderr")
         p.add_argument("--nearest-reachable", action="store_true",
-                       help="plan unreachable foot targets at the nearest reachable pose and "
-                            "list them, instead of failing")
+                       help="plan unreachable foot targets at the nearest reachable pose, "
+                            "and list them and any clearance or torque finding, instead of "
+                            "failing")
     p.set_defaults(handler=handler)
     return p
 

@@ -283,6 +283,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         "joint_speed.png": plots.joint_speed_png(plan),
         "foot_paths.png": plots.foot_paths_png(plan),
         "stability.png": plots.stability_png(plan),
+        "torque.png": plots.torque_png(plan),
     }
     if args.gif_frames > plan.frames.times_s.shape[0]:
         raise HexaplanError(f"--gif-frames: got {args.gif_frames}; expected at most the plan's "

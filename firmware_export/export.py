@@ -303,7 +303,8 @@ def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
              "foot_worst_mm": round(e.foot_worst_mm, 6),
              "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in q.errors],
         "plan_deviations": {key: plan.summary()[key]
-                            for key in ("ik_deviations", "limit_clamps", "warnings")},
+                            for key in ("ik_deviations", "limit_clamps", "warnings",
+                                        "safety_deviations")},
         "quantised_check": {
             "speed_allowance": "1 step per frame", "acceleration_allowance":
                 "2 steps per frame^2",

@@ -41,6 +41,8 @@ def print_deviations(s: dict[str, Any], where: str = "summary.json") -> None:
     """The plan's warnings and listed deviations, one line each."""
     for w in s["warnings"]:
         print(f"  warning: {w}")
+    for d in s.get("safety_deviations", []):
+        print(f"  warning: {d} (listed in {where} safety_deviations)")
     dev = s["ik_deviations"]
     if dev:
         worst = max(dev, key=lambda d: d["residual_mm"])

@@ -31,7 +31,7 @@ MARKER = ".hexaplan-output"
 _KNOWN = re.compile(
     r"^(trajectory\.csv|summary\.json|frames\.bin|frames\.csv|manifest\.json|compare\.json|"
     r"compare\.png|paper_study\.json|workspace\.png|joint_angles\.png|joint_speed\.png|"
-    r"foot_paths\.png|stability\.png|walk\.gif|simulation\.json|simulation\.gif|"
+    r"foot_paths\.png|stability\.png|torque\.png|walk\.gif|simulation\.json|simulation\.gif|"
     r"[a-z_][a-z0-9_]*(\.h|\.inc|_pca9685\.h|_arduino\.h|\.ssc32\.txt|\.maestro\.bin)|"
     r"\..+\.tmp)$")
 _RENAME_EXCHANGE = 2

@@ -16,6 +16,7 @@ from planner.errors import ServoLimitError
 from planner.frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
 from planner.joint_path import JointPath, joint_path
 from planner.kinematics import fk_body
+from planner.safety import SafetyReport, check_safety, link_points
 from planner.servo_check import CheckReport, check_frames
 from planner.timing import Timing, time_parameterise
 from planner.walk import Walk
@@ -46,6 +47,9 @@ class Plan:
         clamped: where, with ``nearest``, a frame's spline value overshot a joint limit and
             was set to the limit.
         accel_share: the share of every acceleration limit the timing was planned for.
+        safety: clearances and quasi-static torques (:mod:`planner.safety`).
+        lenient: planned with ``nearest``: unreachable targets, limit overshoots and
+            safety findings are listed deviations, not errors.
     """
 
     walk: Walk
@@ -56,6 +60,20 @@ class Plan:
     foot_error_mm: Array
     clamped: tuple[LimitClamp, ...] = ()
     accel_share: float = timing_mod.ACCELERATION_SHARE
+    safety: SafetyReport | None = None
+    lenient: bool = False
+
+    def _safety_summary(self) -> dict[str, Any]:
+        if self.safety is None:
+            return {}
+        s = self.safety
+        return {
+            "min_clearance_mm": {k: round(v, 3) if math.isfinite(v) else None
+                                 for k, v in s.clearance_mm.items()},
+            "peak_torque": {lab: {"frame": k, "torque_nm": round(t, 6),
+                                  "fraction_of_allowed": round(f, 6)}
+                            for lab, (k, t, f) in s.peak.items()},
+            "safety_deviations": list(s.deviations)}
 
     def contacts(self) -> npt.NDArray[np.bool_]:
         """(n, 6) planned foot contact at each frame (legs in robot-file order)."""
@@ -129,6 +147,7 @@ class Plan:
                              for k, lab, by in self.clamped],
             "max_frame_foot_error_mm": round(float(np.max(self.foot_error_mm)), 6),
             "warnings": list(self.walk.feet.warnings),
+            **self._safety_summary(),
         }
 
 
@@ -157,6 +176,19 @@ def frame_contacts(walk: Walk, frames: Frames) -> npt.NDArray[np.bool_]:
             out[m] = walk.feet.evaluate(name, frames.phase[m])[1]
     out.setflags(write=False)
     return out
+
+
+def plan_safety(walk: Walk, frames: Frames, lenient: bool = False) -> SafetyReport:
+    """Clearance and quasi-static torque of a walk's frames (see :mod:`planner.safety`)."""
+    geom = walk.feet.geometry
+    angles = np.asarray(frames.angles_rad)
+    contact = frame_contacts(walk, frames)
+    feet = link_points(angles, walk.robot)[:, :, 3]
+    walking = feet @ np.asarray(geom.pose_rotation).T + np.asarray(geom.pose_offset_mm)
+    height = walking[..., 2] + geom.height_mm
+    up_body = np.asarray(geom.pose_rotation).T @ np.array([0.0, 0.0, 1.0])
+    segments = [SEGMENTS[int(k)] for k in frames.segment]
+    return check_safety(walk.robot, angles, contact, height, up_body, segments, lenient)
 
 
 def loop_frames(frames: Frames) -> tuple[int, int] | None:
@@ -212,7 +244,7 @@ def retime(plan: Plan, accel_share: float, progress: Progress | None = None) -> 
     """
     if not 0.05 <= accel_share <= 1.0:
         raise HexaplanError(f"acceleration share: got {accel_share:g}; expected 0.05 to 1")
-    nearest = bool(plan.joints.deviations) or bool(plan.clamped)
+    nearest = plan.lenient
     try:
         return _timed(plan.walk, plan.joints, accel_share, nearest,
                       progress or (lambda _msg: None))
@@ -242,8 +274,10 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
         raise ServoLimitError(
             f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: "
             f"{check.first()}")
+    report("checking clearance and quasi-static torques")
+    safety = plan_safety(walk, frames, nearest)
     return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped,
-                share)
+                share, safety, nearest)
 
 
 def _clamp_to_limits(frames: Frames, walk: Walk) -> tuple[Frames, tuple[LimitClamp, ...]]:

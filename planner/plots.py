@@ -79,6 +79,26 @@ def joint_speed_png(plan: Plan) -> bytes:
     return _png(fig)
 
 
+def torque_png(plan: Plan) -> bytes:
+    """Quasi-static joint torque [N m] against time [s] with the allowed torque."""
+    robot, f = plan.walk.robot, plan.frames
+    if plan.safety is None:
+        raise ValueError("the plan has no safety report")
+    fig, axes = _grid(f"{plan.walk.spec.name}: quasi-static joint torque")
+    torque = np.abs(plan.safety.torque_nm)
+    for k, name in enumerate(JOINT_NAMES):
+        ax = axes[k]
+        for i, leg in enumerate(robot.legs):
+            ax.plot(f.times_s, torque[:, 3 * i + k], label=leg.name, lw=1.2)
+        joint = robot.legs[0].joints[k]
+        ax.axhline(joint.servo.stall_torque_nm * robot.safety.torque_safety_factor,
+                   color="r", ls="--", lw=1.0, label="allowed (stall x safety factor)")
+        ax.set_ylabel(f"{name} |torque| [N m]")
+        ax.legend(ncol=4, fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time [s]")
+    return _png(fig)
+
+
 def foot_paths_png(plan: Plan) -> bytes:
     """Foot paths of one cycle in the body frame: top view (x, y) and side view (x, z)."""
     walk = plan.walk

@@ -20,7 +20,7 @@ from pydantic import ValidationError
 from gaits.errors import SourceLocation, SpecError
 from gaits.fields import read_only
 from gaits.yaml_source import YamlDocument, read_yaml, validate
-from planner.robot_file import JointSpec, RobotSpec, ServoModelSpec, ServoOverride
+from planner.robot_file import JointSpec, RobotSpec, SafetySpec, ServoModelSpec, ServoOverride
 
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 @dataclass(frozen=True)
@@ -137,6 +137,7 @@ class Robot(_JointLimits):
     body_mass_kg: float
     leg_mass_kg: float
     source: Path | None = None
+    safety: SafetySpec = SafetySpec()
 
     def leg(self, name: str) -> Leg:
         """The leg called ``name`` (LF, LM, LR, RF, RM, RR)."""
@@ -251,7 +252,8 @@ def build_robot(doc: YamlDocument) -> Robot:
         name=spec.name, legs=tuple(legs),
         standing_reach_mm=spec.standing.reach_mm, standing_height_mm=spec.standing.height_mm,
         center_of_mass_mm=read_only(spec.center_of_mass_mm),
-        body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path)
+        body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path,
+        safety=spec.safety)
 
 
 def load_robot(path: str | Path) -> Robot:

@@ -14,7 +14,7 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from gaits.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
 
 __all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSpec",
-           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "MAX_PULSE_US"]
+           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US"]
 
 #: Longest pulse any servo model may describe [µs].
 MAX_PULSE_US = 5000.0
@@ -136,6 +136,25 @@ class StandingSpec(StrictModel):
     height_mm: Annotated[float, number(1, 2000)]
 
 
+class SafetySpec(StrictModel):
+    """Collision and torque model of the safety checks (all optional, defaults stated).
+
+    Links are capsules of ``link_radius_mm`` around coxa, femur and tibia; the body is a
+    box of half-extents ``body_half_mm`` (x, y, z; default: the MuJoCo model's box, from
+    the mounts). ``min_clearance_mm``: least distance between neighbouring legs, a tibia
+    and the body, and a swinging foot and the ground. ``torque_safety_factor``: the
+    share of each servo's stall torque a quasi-static pose may ask for. ``friction``:
+    foot-ground friction coefficient of the force split.
+    """
+
+    link_radius_mm: Annotated[float, number(0.1, 100)] = 6.0
+    body_half_mm: Annotated[list[Annotated[float, number(1, 2000)]],
+                            Field(min_length=3, max_length=3)] | None = None
+    min_clearance_mm: Annotated[float, number(0, 200)] = 5.0
+    torque_safety_factor: Annotated[float, number(0.05, 1.0)] = 0.8
+    friction: Annotated[float, number(0.05, 3.0)] = 0.8
+
+
 class RobotSpec(StrictModel):
     """A robot file as written in YAML."""
 
@@ -147,6 +166,7 @@ class RobotSpec(StrictModel):
         0.0, 0.0, 0.0]
     body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
     leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
+    safety: SafetySpec = SafetySpec()
 
     @field_validator("legs")
     @classmethod

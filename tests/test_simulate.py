@@ -27,7 +27,7 @@ def _need_mujoco():
     return mujoco
 
 
-def run(spec_path, robot=None, **spec_changes):
+def run(spec_path, robot=None, lenient=False, **spec_changes):
     from planner.simulate import simulate
 
     walk = load_walk(spec_path)
@@ -38,7 +38,7 @@ def run(spec_path, robot=None, **spec_changes):
         spec = replace(walk.spec, **spec_changes)
         rob = robot or walk.robot
         walk = Walk(spec, rob, foot_trajectory(geometry(spec, rob), spec.samples_per_cycle))
-    plan = plan_walk(walk)
+    plan = plan_walk(walk, nearest=lenient)  # lenient: safety findings listed, not raised
     export = export_walk(plan)
     return simulate(export.plan, export.quantised.angles_rad)
 
@@ -84,7 +84,8 @@ def test_turn_on_the_spot_turns_as_planned():
 
 def test_dragging_feet_fail_the_travel_check():
     _need_mujoco()
-    r = run(EXAMPLES / "gaits" / "tripod.yaml", step_height_mm=0.0)
+    # Zero step height breaks the swing-foot ground clearance: planned leniently.
+    r = run(EXAMPLES / "gaits" / "tripod.yaml", lenient=True, step_height_mm=0.0)
     assert not r.ok
     assert any(f.startswith("travel:") for f in r.failures)
     assert np.hypot(*r.simulated[:2]) < 0.5 * np.hypot(*r.planned[:2])
@@ -94,7 +95,8 @@ def test_weak_servos_fail_the_torque_check():
     _need_mujoco()
     data = paper_robot_data()
     data["servo"]["stall_torque_nm"] = 0.05
-    r = run(EXAMPLES / "gaits" / "tripod.yaml", robot=robot_from_data(data, PAPER_ROBOT))
+    r = run(EXAMPLES / "gaits" / "tripod.yaml", robot=robot_from_data(data, PAPER_ROBOT),
+            lenient=True)  # the quasi-static torque check would refuse it first
     assert any(f.startswith("torque:") for f in r.failures)
     assert max(r.saturated_s.values()) > 0.5
 
@@ -109,7 +111,9 @@ def test_cli_exit_codes_and_report(tmp_path, capsys):
     spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text().replace(
         "step_height_mm: 30.0", "step_height_mm: 0.0").replace(
         "../robots/", str(EXAMPLES / "robots") + "/"))
-    assert main(["simulate", str(spec)]) == 1
+    assert main(["simulate", str(spec)]) == 2  # the swing-foot clearance refuses it
+    assert "clearance:" in capsys.readouterr().err
+    assert main(["simulate", str(spec), "--nearest-reachable"]) == 1
     assert "FAILED travel" in capsys.readouterr().out
 
 

@@ -1,0 +1,143 @@
+"""Safety checks: capsule clearance and quasi-static torques, against hand derivations."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_data
+
+from firmware_export.cli import main
+from planner.joint_path import standing_angles
+from planner.robot import load_robot
+from planner.safety import joint_torques, segment_distance
+
+ROBOT = load_robot(PAPER_ROBOT)
+GAITS = ["tripod", "ripple", "wave", "crab", "turn-on-the-spot", "tetrapod-arc"]
+
+
+def test_segment_distance_hand_cases():
+    p = np.array
+    # parallel, 30 mm apart, overlapping: 30
+    assert segment_distance(p([0, 0, 0.]), p([0, 0, 100.]), p([30, 0, 10.]),
+                            p([30, 0, 50.])) == pytest.approx(30)
+    # skew lines crossing at right angles, 7 mm apart at their middles: 7
+    assert segment_distance(p([-50, 0, 0.]), p([50, 0, 0.]), p([0, -50, 7.]),
+                            p([0, 50, 7.])) == pytest.approx(7)
+    # collinear, end to end with a 12 mm gap: 12
+    assert segment_distance(p([0, 0, 0.]), p([10, 0, 0.]), p([22, 0, 0.]),
+                            p([40, 0, 0.])) == pytest.approx(12)
+    # closest at an end point: (3, 4) -> 5
+    assert segment_distance(p([0, 0, 0.]), p([0, 0, 1e-9]), p([3, 4, 0.]),
+                            p([3, 40, 0.])) == pytest.approx(5)
+
+
+def _brute(a0, a1, b0, b1, n=400):
+    u = np.linspace(0, 1, n)
+    pa = a0 + (a1 - a0) * u[:, None]
+    pb = b0 + (b1 - b0) * u[:, None]
+    return float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1)))
+
+
+def test_crossing_stance_is_rejected_and_its_distance_is_the_capsules(tmp_path):
+    """Front legs reaching back into the middle legs: LF's foot left of its mount and LM's
+    foot forward of its own, 22 mm apart."""
+    spec = tmp_path / "crossing.yaml"
+    stance = ("stance:\n  LF: {x_mm: 70.0, y_mm: 160.0}\n  LM: {x_mm: 81.3, y_mm: 141.3}\n"
+              "  LR: {x_mm: -151.3, y_mm: 126.3}\n  RF: {x_mm: 70.0, y_mm: -160.0}\n"
+              "  RM: {x_mm: 81.3, y_mm: -141.3}\n  RR: {x_mm: -151.3, y_mm: -126.3}\n")
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/", str(EXAMPLES / "robots") + "/")
+                    .replace("stride: {x_mm: 60.0}", "stride: {x_mm: 10.0}")
+                    .replace("count: 4", "count: 1") + stance)
+    out = tmp_path / "out"
+    assert main(["plan", str(spec), "-o", str(out)]) == 2
+    assert not out.exists()
+    # Leniently planned, the clearance is listed; check it against brute force.
+    assert main(["plan", str(spec), "-o", str(out), "--nearest-reachable"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert any(d.startswith("clearance: LF") for d in summary["safety_deviations"])
+    reported = summary["min_clearance_mm"]["LF-LM"]
+    q = np.radians(np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)[:, 1:])
+    u = np.linspace(0, 1, 4, endpoint=False)
+    dense = np.vstack([(q[:-1, None] + (q[1:] - q[:-1])[:, None] * u[None, :, None])
+                       .reshape(-1, 18), q[-1:]])
+    best = math.inf
+    lf, lm = ROBOT.leg("LF"), ROBOT.leg("LM")
+    for row in dense[::7]:
+        pts = [_points(row[0:3], lf), _points(row[3:6], lm)]
+        for a in range(3):
+            for b in range(3):
+                best = min(best, _brute(pts[0][a], pts[0][a + 1], pts[1][b], pts[1][b + 1]))
+    # The reported value is over every dense sample; the brute force over every 7th.
+    assert reported <= best - 12.0 + 0.05
+    assert reported < 5.0
+
+
+def _points(q, leg):
+    """Mount, femur joint, knee, foot (body frame) by the README's FK, written out."""
+    l1, l2, l3 = leg.links_mm
+    r_k = l1 + l2 * math.cos(q[1])
+    r_f = r_k + l3 * math.sin(q[1] + q[2])
+    z_k = l2 * math.sin(q[1])
+    z_f = z_k - l3 * math.cos(q[1] + q[2])
+    c, s = math.cos(leg.mount_yaw_rad), math.sin(leg.mount_yaw_rad)
+    out = []
+    for r, z in ((0.0, 0.0), (l1, 0.0), (r_k, z_k), (r_f, z_f)):
+        x, y = r * math.cos(q[0]), r * math.sin(q[0])
+        out.append(np.array([leg.mount_mm[0] + c * x - s * y, leg.mount_mm[1] + s * x + c * y,
+                             leg.mount_mm[2] + z]))
+    return out
+
+
+def test_standing_torques_match_the_hand_derivation():
+    """Six feet, symmetric about the centre of mass: each carries a sixth of the weight,
+    straight up. Femur: -F x 85 mm (reach 115 - coxa 30) plus its links' weight; tibia:
+    -F x the knee-to-foot horizontal offset plus the tibia's weight; coxa: 0."""
+    q = standing_angles(ROBOT).reshape(1, 18)
+    tau = joint_torques(q, np.ones((1, 6), dtype=bool), ROBOT, np.array([0.0, 0.0, 1.0]))[0]
+    g, m_leg = 9.81, ROBOT.leg_mass_kg
+    force = (ROBOT.body_mass_kg + 6 * m_leg) * g / 6
+    for i, leg in enumerate(ROBOT.legs):
+        _, q1, q2 = q[0, 3 * i:3 * i + 3]
+        l1, l2, l3 = (v / 1000 for v in leg.links_mm)
+        s12 = math.sin(q1 + q2)
+        femur = (-force * (0.115 - l1) + 0.4 * m_leg * g * 0.5 * l2 * math.cos(q1)
+                 + 0.4 * m_leg * g * (l2 * math.cos(q1) + 0.5 * l3 * s12))
+        tibia = -force * l3 * s12 + 0.4 * m_leg * g * 0.5 * l3 * s12
+        assert tau[3 * i] == pytest.approx(0.0, abs=1e-9)
+        assert tau[3 * i + 1] == pytest.approx(femur, abs=1e-6)
+        assert tau[3 * i + 2] == pytest.approx(tibia, abs=1e-6)
+
+
+def test_heavier_body_fails_the_torque_check_naming_the_joint(tmp_path, capsys):
+    data = paper_robot_data()
+    data["body_mass_kg"] = 3.0
+    robot = tmp_path / "heavy.yaml"
+    import yaml
+
+    robot.write_text(yaml.safe_dump(data, sort_keys=False))
+    robot_from_data(data)  # valid
+    spec = tmp_path / "heavy-tripod.yaml"
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/paper-hexapod.yaml", str(robot)))
+    assert main(["plan", str(spec), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "torque: " in err and "_femur needs" in err and "safety.torque_safety_factor" in err
+
+
+@pytest.mark.parametrize("name", GAITS)
+def test_bundled_examples_pass_with_their_clearances_listed(tmp_path, name):
+    out = tmp_path / name
+    assert main(["plan", str(EXAMPLES / "gaits" / f"{name}.yaml"), "-o", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    clearance = s["min_clearance_mm"]
+    pairs = {"LF-LM", "LM-LR", "RF-RM", "RM-RR", "LF-RF", "LR-RR"}
+    assert pairs <= set(clearance)
+    assert {f"{leg}-body" for leg in ROBOT.leg_names} <= set(clearance)
+    assert {f"{leg}-ground" for leg in ROBOT.leg_names} <= set(clearance)
+    assert min(v for v in clearance.values() if v is not None) >= 5.0
+    assert max(p["fraction_of_allowed"] for p in s["peak_torque"].values()) <= 1.0
+    assert not s["safety_deviations"]
