@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -35,6 +36,7 @@ def test_segment_distance_hand_cases():
 
 
 def _brute(a0, a1, b0, b1, n=400):
+    """Least distance between two segments by sampling n points on each."""
     u = np.linspace(0, 1, n)
     pa = a0 + (a1 - a0) * u[:, None]
     pb = b0 + (b1 - b0) * u[:, None]
@@ -60,20 +62,17 @@ def test_crossing_stance_is_rejected_and_its_distance_is_the_capsules(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert any(d.startswith("clearance: LF") for d in summary["safety_deviations"])
     reported = summary["min_clearance_mm"]["LF-LM"]
-    q = np.radians(np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)[:, 1:])
-    u = np.linspace(0, 1, 4, endpoint=False)
-    dense = np.vstack([(q[:-1, None] + (q[1:] - q[:-1])[:, None] * u[None, :, None])
-                       .reshape(-1, 18), q[-1:]])
-    best = math.inf
-    lf, lm = ROBOT.leg("LF"), ROBOT.leg("LM")
-    for row in dense[::7]:
-        pts = [_points(row[0:3], lf), _points(row[3:6], lm)]
-        for a in range(3):
-            for b in range(3):
-                best = min(best, _brute(pts[0][a], pts[0][a + 1], pts[1][b], pts[1][b + 1]))
-    # The reported value is over every dense sample; the brute force over every 7th.
-    assert reported <= best - 12.0 + 0.05
     assert reported < 5.0
+    line = next(d for d in summary["safety_deviations"] if d.startswith("clearance: LF"))
+    frame = float(re.search(r"at frame ([0-9.]+)", line).group(1))
+    q = np.radians(np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)[:, 1:])
+    k, u = int(frame), frame - int(frame)
+    row = q[k] if u == 0 else q[k] + (q[k + 1] - q[k]) * u
+    lf, lm = ROBOT.leg("LF"), ROBOT.leg("LM")
+    pts = [_points(row[0:3], lf), _points(row[3:6], lm)]
+    best = min(_brute(pts[0][a], pts[0][a + 1], pts[1][b], pts[1][b + 1], 2000)
+               for a in range(3) for b in range(3))
+    assert reported == pytest.approx(best - 2 * 6.0, abs=0.05)  # capsules of radius 6 mm
 
 
 def _points(q, leg):
