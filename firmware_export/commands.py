@@ -21,6 +21,11 @@ if TYPE_CHECKING:
     from planner.plan import Plan
 
 
+def _print_lines(lines: list[str]) -> None:
+    for line in lines:
+        print(line)
+
+
 def cmd_ik(args: argparse.Namespace) -> int:
     from firmware_export.quantise import round_steps
     from gaits.fields import LEG_NAMES
@@ -137,7 +142,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
     written = write_files(args.output, _plan_files(plan))
-    report.print_plan(plan)
+    _print_lines(report.plan_lines(plan))
     print("  wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -188,7 +193,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     print(f"{plan.walk.spec.name}: {m['frames']} frames x {m['channels']} servos, loop frames "
           f"{m['loop_start_frame']}-{m['loop_end_frame']}, rounding {m['rounding']}, "
           f"checksum {m['checksum']['value']}")
-    report.print_rounding(m)
+    _print_lines(report.rounding_lines(m))
     for target, mem in m["memory"].items():
         if mem["budget_bytes"] is None:
             print(f"  {target}: {mem['table_bytes']} bytes, {mem['storage']} (no on-device "
@@ -199,7 +204,7 @@ def cmd_export(args: argparse.Namespace) -> int:
               f"{mem['part']} {mem['storage']} ({share:.1f} %; budget {mem['budget_bytes']} "
               f"bytes with {mem['reserve_bytes']} kept for the firmware, room for "
               f"{mem['frames_that_fit']} frames)")
-    report.print_deviations(m["plan_deviations"], "manifest.json plan_deviations:")
+    _print_lines(report.deviation_lines(m["plan_deviations"], "manifest.json plan_deviations:"))
     for e in m["rounding_comparison"][m["rounding"]]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
               f"{e['joint_mean_deg']:.4f}), foot error worst {e['foot_worst_mm']:.3f} mm "
@@ -216,16 +221,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from firmware_export.compare import compare_walk
     from firmware_export.export import export_walk, rounding_comparison
-    from planner.joint_path import joint_path
     from planner.output import write_files
     from planner.plan import plan_walk
     from planner.plots import compare_png
     from planner.walk import load_walk
 
     walk = load_walk(args.spec)
-    cmp = compare_walk(walk, joint_path(walk.robot, walk.feet))
+    plan = plan_walk(walk)
+    cmp = compare_walk(walk, plan.joints)  # the plan's IK, solved once
     data = cmp.as_dict()
-    exported = export_walk(plan_walk(walk))
+    exported = export_walk(plan)
     data["frame_rounding"] = {
         "acceleration_share": round(exported.plan.accel_share, 6),
         "modes": rounding_comparison(exported.plan, exported.quantised)}
@@ -254,8 +259,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
             f"{e.foot_worst_mm:5.3f}/{e.foot_mean_mm:5.3f}" for e in errs))
     print(f"  rounding of the exported frames (planned at "
           f"{exported.plan.accel_share * 100:.1f} % of the acceleration limits):")
-    report.print_rounding({"rounding": exported.manifest["rounding"],
-                     "rounding_comparison": data["frame_rounding"]["modes"]}, header=False)
+    _print_lines(report.rounding_lines({"rounding": exported.manifest["rounding"],
+                                      "rounding_comparison": data["frame_rounding"]["modes"]},
+                                     header=False))
     print(f"  wrote {args.output / 'compare.json'}, {args.output / 'compare.png'}")
     return 0
 

@@ -1,7 +1,8 @@
-"""What the ``hexaplan`` commands print: a plan's figures, deviations and roundings.
+"""The lines the ``hexaplan`` commands print: a plan's figures, deviations and roundings.
 
 Each function takes the plain data a command wrote (``summary.json``, ``manifest.json``)
-so the terminal shows what the files say.
+and returns lines of text, so the terminal shows what the files say; only the commands
+print.
 """
 
 from __future__ import annotations
@@ -11,81 +12,88 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from planner.plan import Plan
 
-__all__ = ["print_plan", "print_deviations", "print_rounding"]
+__all__ = ["plan_lines", "deviation_lines", "rounding_lines"]
 
 
-def print_plan(plan: Plan) -> None:
+def plan_lines(plan: Plan) -> list[str]:
+    """A plan's figures and deviations."""
     s = plan.summary()
+    out: list[str] = []
     best = s["time_optimal_cycle_s"]
     best_text = "not found" if best is None else f"{best:g} s"
-    print(f"{s['spec']}: {s['mode']} cycle {s['cycle_time_s']:g} s ({s['frames_per_cycle']} "
-          f"frames of {s['frame_period_s'] * 1000:g} ms; time-optimal {best_text}, "
-          f"uniform minimum {s['uniform_min_cycle_s']:g} s)")
+    out.append(f"{s['spec']}: {s['mode']} cycle {s['cycle_time_s']:g} s ({s['frames_per_cycle']} "
+               f"frames of {s['frame_period_s'] * 1000:g} ms; time-optimal {best_text}, "
+               f"uniform minimum {s['uniform_min_cycle_s']:g} s)")
     travel = s["planned_travel"]
-    print(f"  planned travel x {travel['x_mm']:.1f} mm, y {travel['y_mm']:.1f} mm, heading "
-          f"{travel['heading_deg']:.2f} deg")
-    print(f"  {s['frame_count']} frames, {s['duration_s']:g} s: start {s['start_transition_s']:g}"
-          f" s, {s['cycles']} cycles looping frames {s['loop_start_frame']}-"
-          f"{s['loop_end_frame']}, stop {s['stop_transition_s']:g} s")
+    out.append(f"  planned travel x {travel['x_mm']:.1f} mm, y {travel['y_mm']:.1f} mm, heading "
+               f"{travel['heading_deg']:.2f} deg")
+    out.append(f"  {s['frame_count']} frames, {s['duration_s']:g} s: start "
+               f"{s['start_transition_s']:g} s, {s['cycles']} cycles looping frames "
+               f"{s['loop_start_frame']}-{s['loop_end_frame']}, stop {s['stop_transition_s']:g} s")
     speed = max(s["peak_speed_fraction"].items(), key=lambda kv: kv[1])
     accel = max(s["peak_accel_fraction"].items(), key=lambda kv: kv[1])
-    print(f"  peak speed {speed[1] * 100:.1f} % of limit ({speed[0]}), peak acceleration "
-          f"{accel[1] * 100:.1f} % ({accel[0]}); all {s['frame_count']} frames within limits")
-    print(f"  stability margin >= {s['min_stability_margin_mm']:.2f} mm; IK residual <= "
-          f"{s['max_ik_residual_mm']:.1e} mm; frame foot error <= "
-          f"{s['max_frame_foot_error_mm']:.2e} mm")
-    print_deviations(s)
+    out.append(f"  peak speed {speed[1] * 100:.1f} % of limit ({speed[0]}), peak acceleration "
+               f"{accel[1] * 100:.1f} % ({accel[0]}); all {s['frame_count']} frames within limits")
+    out.append(f"  stability margin >= {s['min_stability_margin_mm']:.2f} mm; IK residual <= "
+               f"{s['max_ik_residual_mm']:.1e} mm; frame foot error <= "
+               f"{s['max_frame_foot_error_mm']:.2e} mm")
+    return out + deviation_lines(s)
 
 
-def print_deviations(s: dict[str, Any], where: str = "summary.json") -> None:
+def deviation_lines(s: dict[str, Any], where: str = "summary.json") -> list[str]:
     """The plan's warnings and listed deviations, one line each."""
+    out: list[str] = []
     for w in s["warnings"]:
-        print(f"  warning: {w}")
+        out.append(f"  warning: {w}")
     for d in s.get("safety_deviations", []):
-        print(f"  warning: {d} (listed in {where} safety_deviations)")
+        out.append(f"  warning: {d} (listed in {where} safety_deviations)")
     dev = s["ik_deviations"]
     if dev:
         worst = max(dev, key=lambda d: d["residual_mm"])
-        print(f"  warning: {len(dev)} unreachable foot targets got the nearest reachable pose "
-              f"(worst {worst['residual_mm']:.2f} mm off: {worst['leg']} {worst['segment']} "
-              f"sample {worst['sample']}); listed in {where} ik_deviations")
+        out.append(f"  warning: {len(dev)} unreachable foot targets got the nearest reachable pose "
+                   f"(worst {worst['residual_mm']:.2f} mm off: {worst['leg']} {worst['segment']} "
+                   f"sample {worst['sample']}); listed in {where} ik_deviations")
     if s["limit_clamps"]:
         worst_c = max(s["limit_clamps"], key=lambda d: d["by_deg"])
-        print(f"  warning: {len(s['limit_clamps'])} frame values set to their joint limit "
-              f"(worst {worst_c['by_deg']:.3f} deg: {worst_c['joint']} frame "
-              f"{worst_c['frame']}); listed in {where} limit_clamps")
+        out.append(f"  warning: {len(s['limit_clamps'])} frame values set to their joint limit "
+                   f"(worst {worst_c['by_deg']:.3f} deg: {worst_c['joint']} frame "
+                   f"{worst_c['frame']}); listed in {where} limit_clamps")
+    return out
 
 
-def print_rounding(m: dict[str, Any], header: bool = True) -> None:
+def rounding_lines(m: dict[str, Any], header: bool = True) -> list[str]:
     """The export's rounding, its acceleration share and every mode compared."""
-    if header:
-        _rounding_header(m)
-    _rounding_table(m)
+    return (_rounding_header(m) if header else []) + _rounding_table(m)
 
 
-def _rounding_header(m: dict[str, Any]) -> None:
+def _rounding_header(m: dict[str, Any]) -> list[str]:
+    out: list[str] = []
     share = m["acceleration_share"]
     if m["replanned"]:
         r = m["replanned"]
-        print(f"  re-planned at {share * 100:.1f} % of the acceleration limits (from "
-              f"{r['from_acceleration_share'] * 100:.1f} %; cycle {r['cycle_time_s']:g} s): "
-              f"{r['reason']}")
+        out.append(f"  re-planned at {share * 100:.1f} % of the acceleration limits (from "
+                   f"{r['from_acceleration_share'] * 100:.1f} %; cycle {r['cycle_time_s']:g} s): "
+                   f"{r['reason']}")
     chk = m["quantised_check"]
     how = "with the quantisation allowance" if chk["allowance"] else "strictly"
-    print(f"  quantised frames checked {how}: peak speed {chk['peak_speed_fraction'] * 100:.1f}"
-          f" %, peak acceleration {chk['peak_accel_fraction'] * 100:.1f} % of the limits")
+    speed = chk["peak_speed_fraction"] * 100
+    out.append(f"  quantised frames checked {how}: peak speed {speed:.1f}"
+               f" %, peak acceleration {chk['peak_accel_fraction'] * 100:.1f} % of the limits")
+    return out
 
 
-def _rounding_table(m: dict[str, Any]) -> None:
-    print(f"  {'rounding':9s} {'foot worst':>10s} {'foot mean':>10s} {'joint worst':>12s} "
-          f"{'peak speed':>11s} {'peak accel':>11s}")
+def _rounding_table(m: dict[str, Any]) -> list[str]:
+    out: list[str] = []
+    out.append(f"  {'rounding':9s} {'foot worst':>10s} {'foot mean':>10s} {'joint worst':>12s} "
+               f"{'peak speed':>11s} {'peak accel':>11s}")
     for mode, rows in m["rounding_comparison"].items():
         mark = "*" if mode == m["rounding"] else " "
         if isinstance(rows, str):
-            print(f" {mark}{mode:9s} cannot round this plan: {rows.split(': ', 1)[-1]}")
+            out.append(f" {mark}{mode:9s} cannot round this plan: {rows.split(': ', 1)[-1]}")
             continue
-        print(f" {mark}{mode:9s} {max(r['foot_worst_mm'] for r in rows):8.3f} mm "
-              f"{sum(r['foot_mean_mm'] for r in rows) / len(rows):7.3f} mm "
-              f"{max(r['joint_worst_deg'] for r in rows):8.4f} deg "
-              f"{max(r['peak_speed_fraction'] for r in rows) * 100:9.1f} % "
-              f"{max(r['peak_accel_fraction'] for r in rows) * 100:9.1f} %")
+        out.append(f" {mark}{mode:9s} {max(r['foot_worst_mm'] for r in rows):8.3f} mm "
+                   f"{sum(r['foot_mean_mm'] for r in rows) / len(rows):7.3f} mm "
+                   f"{max(r['joint_worst_deg'] for r in rows):8.4f} deg "
+                   f"{max(r['peak_speed_fraction'] for r in rows) * 100:9.1f} % "
+                   f"{max(r['peak_accel_fraction'] for r in rows) * 100:9.1f} %")
+    return out
