@@ -117,6 +117,13 @@ class Decoded:
 
 def load_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
     """Read and validate ``manifest.json``: (plain data, document with key positions)."""
+    data, doc = _parse_manifest(path)
+    validate(doc, _Manifest, error=FrameDataError)
+    return data, doc
+
+
+def _parse_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
+    """Read ``manifest.json`` as a JSON object, with its keys' positions (not validated)."""
     text = read_text_bounded(path, "a readable manifest.json", error=FrameDataError)
     try:
         data = json.loads(text)
@@ -130,7 +137,6 @@ def load_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
     if not isinstance(data, dict):
         raise FrameDataError(SourceLocation(path, 1, 1), "", type(data).__name__,
                              "a JSON object at the top", problem="not a manifest")
-    validate(doc, _Manifest, error=FrameDataError)
     return data, doc
 
 
@@ -141,7 +147,7 @@ def read_export(out_dir: str | Path) -> Decoded:
         FrameDataError: a missing, malformed or inconsistent manifest or frames.bin.
     """
     folder = Path(out_dir)
-    manifest, doc = load_manifest(folder / "manifest.json")
+    manifest, doc = _parse_manifest(folder / "manifest.json")  # decode validates it
     bin_path = folder / "frames.bin"
     try:
         with open(bin_path, "rb") as fh:
