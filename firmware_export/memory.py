@@ -83,7 +83,7 @@ def target_memory(target: str, table: FrameTable, reserve_bytes: int,
 
 
 def check_budgets(table: FrameTable, targets: tuple[str, ...],
-                  reserve_bytes: int) -> dict[str, TargetMemory]:  # noqa: D417
+                  reserve_bytes: int) -> dict[str, TargetMemory]:
     """Each target's memory figures; the first target whose table does not fit raises.
 
     Raises:
