@@ -19,6 +19,7 @@ from firmware_export.pic18_player import player_files, player_manifest, player_m
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_layout, frame_table
 from gaits.errors import HexaplanError
+from gaits.spec import errors_name
 from planner.plan import Plan, loop_frames, retime
 from planner.servo_check import CheckReport, check_frames, quantisation_allowance
 
@@ -112,7 +113,7 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
             report(f"rounding: {err.leg}: no rounding within the limits at "
                    f"{current.accel_share:.3f} of the acceleration limits; re-planning at "
                    f"{share:.3f}")
-            current = retime(plan, share, progress)
+            current = retime(plan, share, progress, safety=False)
 
 
 def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",
@@ -133,11 +134,9 @@ def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: st
         QuantisedLimitError: quantised frames break a servo limit.
         FlashBudgetError: the table does not fit a requested target's memory budget.
     """
-    try:
+    with errors_name(plan.walk.spec):
         return _build_export(plan, targets, rounding, flash_reserve_bytes, spec_label,
                              allow_quantisation, replanned_from)
-    except HexaplanError as err:
-        raise err.at(plan.walk.spec.source, plan.walk.spec.key_positions) from None
 
 
 def rounding_comparison(plan: Plan, chosen: Quantised | None = None
@@ -200,6 +199,7 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
             f"limits{beyond}, first: {check.first()}{hint}")
+    plan = plan.with_safety()  # checked once, on the plan that is exported
     comparison = rounding_comparison(plan, q)
     table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end)
     memory = check_budgets(table, tuple(t for t in targets if t != "pic18-player"),

@@ -7,7 +7,8 @@ angles degrees and times seconds in YAML; the resolved spec holds mm and radians
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -17,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from gaits.errors import SourceLocation, SpecError
+from gaits.errors import HexaplanError, SourceLocation, SpecError
 from gaits.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
 from gaits.patterns import BUILT_IN, Pattern, built_in
 from gaits.swing import PROFILES, Profile
@@ -284,6 +285,19 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         simulation=m.simulation,
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}))
+
+
+@contextmanager
+def errors_name(spec: GaitSpec) -> Iterator[None]:
+    """Make any :class:`HexaplanError` raised inside name ``spec``'s file.
+
+    The line and column of the key the message starts with are added where known: for
+    stages after the spec is read (IK, timing, export).
+    """
+    try:
+        yield
+    except HexaplanError as err:
+        raise err.at(spec.source, spec.key_positions) from None
 
 
 def _default_name(doc: YamlDocument) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.errors import HexaplanError
+from gaits.spec import errors_name
 from planner import timing as timing_mod
 from planner.errors import ServoLimitError
 from planner.frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
@@ -62,6 +63,13 @@ class Plan:
     accel_share: float = timing_mod.ACCELERATION_SHARE
     safety: SafetyReport | None = None
     lenient: bool = False
+
+    def with_safety(self) -> Plan:
+        """Return the plan with its clearance and torque checked (errors name the spec)."""
+        if self.safety is not None:
+            return self
+        with errors_name(self.walk.spec):
+            return replace(self, safety=plan_safety(self.walk, self.frames, self.lenient))
 
     def _safety_summary(self) -> dict[str, Any]:
         if self.safety is None:
@@ -200,10 +208,8 @@ def loop_frames(frames: Frames) -> tuple[int, int] | None:
 
 def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = False) -> Plan:
     """Plan ``walk``; every error names the spec file first (see :func:`_plan_walk`)."""
-    try:
+    with errors_name(walk.spec):
         return _plan_walk(walk, progress, nearest)
-    except HexaplanError as err:
-        raise err.at(walk.spec.source, walk.spec.key_positions) from None
 
 
 def _frames_up_front(walk: Walk) -> None:
@@ -236,24 +242,25 @@ def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
     return _timed(walk, jpath, timing_mod.ACCELERATION_SHARE, nearest, report)
 
 
-def retime(plan: Plan, accel_share: float, progress: Progress | None = None) -> Plan:
+def retime(plan: Plan, accel_share: float, progress: Progress | None = None,
+           safety: bool = True) -> Plan:
     """``plan`` timed again against ``accel_share`` of every acceleration limit.
 
     The IK is reused; only timing, frames and checks are redone. Used when the exported
-    steps need more room than the plan left (see ``firmware_export``'s rounding).
+    steps need more room than the plan left (see ``firmware_export``'s rounding). With
+    ``safety`` False the clearance and torque checks wait for :meth:`Plan.with_safety`
+    (a caller trying several shares checks only the one it keeps).
     """
     if not 0.05 <= accel_share <= 1.0:
         raise HexaplanError(f"acceleration share: got {accel_share:g}; expected 0.05 to 1")
     nearest = plan.lenient
-    try:
+    with errors_name(plan.walk.spec):
         return _timed(plan.walk, plan.joints, accel_share, nearest,
-                      progress or (lambda _msg: None))
-    except HexaplanError as err:
-        raise err.at(plan.walk.spec.source, plan.walk.spec.key_positions) from None
+                      progress or (lambda _msg: None), safety)
 
 
 def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
-           report: Progress) -> Plan:
+           report: Progress, safety_check: bool = True) -> Plan:
     """Time ``jpath`` with ``share`` of the acceleration limits, sample and check frames.
 
     A frame that breaks an acceleration limit between toppra's grid points makes the
@@ -274,8 +281,10 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
         raise ServoLimitError(
             f"{walk.spec.name}: {len(check.violations)} servo-limit violations, first: "
             f"{check.first()}")
-    report("checking clearance and quasi-static torques")
-    safety = plan_safety(walk, frames, nearest)
+    safety = None
+    if safety_check:
+        report("checking clearance and quasi-static torques")
+        safety = plan_safety(walk, frames, nearest)
     return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped,
                 share, safety, nearest)
 
