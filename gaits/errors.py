@@ -92,6 +92,7 @@ class InputError(HexaplanError):
         self.key = key
         self.value = value
         self.expected = expected
+        self.problem = problem
         what = problem if problem is not None else f"got {_show(value)}"
         where = f"{location}: {key}: " if key else f"{location}: "
         super().__init__(f"{where}{what}; expected {expected}")

@@ -252,20 +252,7 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
             raise SpecError(doc.locate(("pattern", "type")), "pattern.type", m.pattern.type,
                             f"one of {BUILT_IN}")
         pattern = built_in(m.pattern.type, m.pattern.duty_factor)
-    stance: dict[str, tuple[float, float]] | None = None
-    if m.stance is not None:
-        missing = [leg for leg in LEG_NAMES if leg not in m.stance]
-        if missing:
-            raise SpecError(doc.locate(("stance",)), "stance", sorted(m.stance),
-                            "a neutral foot for every leg, or no stance section",
-                            problem=f"stance misses leg {missing[0]}")
-        stance = {}
-        for leg, foot in m.stance.items():
-            if foot.x_mm is not None and foot.y_mm is not None:
-                stance[leg] = (foot.x_mm, foot.y_mm)
-            elif foot.radius_mm is not None and foot.angle_deg is not None:
-                a = math.radians(foot.angle_deg)
-                stance[leg] = (foot.radius_mm * math.cos(a), foot.radius_mm * math.sin(a))
+    stance = stance_xy(doc, m.stance, ("stance",))
     if m.swing.profile not in PROFILES:  # pragma: no cover - Literal excludes it
         raise SpecError(doc.locate(("swing", "profile")), "swing.profile", m.swing.profile,
                         f"one of {PROFILES}")
@@ -285,6 +272,26 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         simulation=m.simulation,
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}))
+
+
+def stance_xy(doc: YamlDocument, stance: Mapping[str, StanceFoot] | None,
+              key: tuple[str, ...]) -> dict[str, tuple[float, float]] | None:
+    """Neutral feet {leg: (x_mm, y_mm)} of a validated ``stance`` section (None: none)."""
+    if stance is None:
+        return None
+    missing = [leg for leg in LEG_NAMES if leg not in stance]
+    if missing:
+        raise SpecError(doc.locate(key), ".".join(key), sorted(stance),
+                        "a neutral foot for every leg, or no stance section",
+                        problem=f"stance misses leg {missing[0]}")
+    out: dict[str, tuple[float, float]] = {}
+    for leg, foot in stance.items():
+        if foot.x_mm is not None and foot.y_mm is not None:
+            out[leg] = (foot.x_mm, foot.y_mm)
+        elif foot.radius_mm is not None and foot.angle_deg is not None:
+            a = math.radians(foot.angle_deg)
+            out[leg] = (foot.radius_mm * math.cos(a), foot.radius_mm * math.sin(a))
+    return out
 
 
 @contextmanager

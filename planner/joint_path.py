@@ -64,8 +64,9 @@ class JointPath:
         return float(max(np.max(s.residual_mm) for s in self.segments))
 
 
-def _solve(robot: Robot, name: str, phase: Array, feet_body: Array,
-           previous: Array, nearest: bool) -> JointSegment:
+def solve_segment(robot: Robot, name: str, phase: Array, feet_body: Array,
+                  previous: Array, nearest: bool = False) -> JointSegment:
+    """IK of one segment's (n,) phases and (n, 6, 3) body-frame feet [mm], from ``previous``."""
     angles = np.empty((phase.shape[0], 18))
     residual = np.empty((phase.shape[0], 6))
     deviations: list[tuple[str, int, float]] = []
@@ -132,14 +133,15 @@ def joint_path(robot: Robot, feet: FootTrajectory, progress: Progress | None = N
     start = None
     if feet.start is not None:
         report(f"IK: start transition, {len(feet.start.phase)} samples x 6 legs")
-        start = _solve(robot, "start", feet.start.phase, feet.start.feet_mm, previous, nearest)
+        start = solve_segment(robot, "start", feet.start.phase, feet.start.feet_mm, previous,
+                              nearest)
         previous = np.array(start.angles_rad[-1])
     report(f"IK: cycle, {len(feet.cycle.phase)} samples x 6 legs")
     phase, feet_c = _with_end(feet.cycle)
-    cycle = _solve(robot, "cycle", phase, feet_c, previous, nearest)
+    cycle = solve_segment(robot, "cycle", phase, feet_c, previous, nearest)
     stop = None
     if feet.stop is not None:
         report(f"IK: stop transition, {len(feet.stop.phase)} samples x 6 legs")
-        stop = _solve(robot, "stop", feet.stop.phase, feet.stop.feet_mm,
+        stop = solve_segment(robot, "stop", feet.stop.phase, feet.stop.feet_mm,
                       np.array(cycle.angles_rad[-1]), nearest)
     return JointPath(cycle, start, stop)

@@ -88,10 +88,14 @@ PATH_VELOCITY_CAP = 50.0
 
 
 class _CappedPath(toppra.interpolator.AbstractGeometricPath):
-    """The 18-joint path plus a virtual 19th joint ``s`` whose velocity limit caps ds/dt."""
+    """The 18-joint path plus a virtual 19th joint ``s`` whose velocity limit caps ds/dt.
 
-    def __init__(self, path: Spline) -> None:
+    Its interval is the grid's (a spline may run past it, e.g. into neighbouring loops).
+    """
+
+    def __init__(self, path: Spline, interval: Array) -> None:
         self._path = path
+        self._interval = interval
 
     def __call__(self, path_positions: Array | float, order: int = 0) -> Array:
         s = np.atleast_1d(np.asarray(path_positions, dtype=float))
@@ -105,7 +109,7 @@ class _CappedPath(toppra.interpolator.AbstractGeometricPath):
 
     @property
     def path_interval(self) -> Array:
-        return np.asarray(self._path.path_interval)
+        return self._interval
 
 
 def phase_grid(phase: Array) -> Array:
@@ -134,7 +138,8 @@ def toppra_instance(path: Spline, grid: Array, robot: Robot,
     v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
     a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, 1e9)
     constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
-    return Instance(constraints, _CappedPath(path), gridpoints=grid,
+    interval = np.array([grid[0], grid[-1]], dtype=float)
+    return Instance(constraints, _CappedPath(path, interval), gridpoints=grid,
                                    solver_wrapper="seidel",
                                    parametrizer="ParametrizeConstAccel")
 

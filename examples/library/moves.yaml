@@ -1,0 +1,38 @@
+# A hexapod's repertoire: stand, sit, walk forward and back, crab, turn, change speed and
+# change gait, switching on command without stopping (see README, "Motion libraries").
+name: moves
+robot: ../robots/paper-hexapod.yaml
+defaults:                       # merged into every walking move
+  pattern: {type: tripod}
+  body: {height_mm: 90.0}
+  cycle: {time_s: fastest}
+  swing: {step_height_mm: 30.0, profile: smooth}
+  require_static_stability: true
+stand: {}                       # the robot's standing pose
+rest: {height_mm: 55.0}         # sitting: the body lowered onto the ground
+moves:
+  forward: {body: {stride: {x_mm: 60.0}}}
+  backward: {body: {stride: {x_mm: -60.0}}}
+  crab_left: {body: {stride: {y_mm: 40.0}}}
+  crab_right: {body: {stride: {y_mm: -40.0}}}
+  turn_left: {body: {stride: {yaw_deg: 12.0}}}
+  turn_right: {body: {stride: {yaw_deg: -12.0}}}
+  slow_forward:                 # a fixed, slower cycle: a speed change from forward
+    body: {stride: {x_mm: 40.0}}
+    cycle: {time_s: 1.6}
+  fast_forward: {body: {stride: {x_mm: 80.0}}}
+  wave_forward:                 # one leg at a time: a pattern change
+    pattern: {type: wave}
+    body: {stride: {x_mm: 40.0}}
+    swing: {step_height_mm: 25.0}
+transitions:
+  pairs: all
+  blend_cycles: 1.0
+  max_blend_cycles: 3.0
+  through_standing: false
+sequences:
+  tour:
+    - {move: forward, cycles: 3}
+    - {move: turn_left, cycles: 2}
+    - {move: crab_right, cycles: 2}
+    - {move: wave_forward, cycles: 2}
