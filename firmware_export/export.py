@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import io
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -12,19 +10,27 @@ from typing import Any
 
 import numpy as np
 
-from firmware_export import other_targets, pic18
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
-from firmware_export.memory import TargetMemory, check_budgets, target_memory
+from firmware_export.memory import TargetMemory, check_budgets
 from firmware_export.pic18_player import player_files, player_manifest, player_memory
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
-from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable, frame_layout, frame_table
+from firmware_export.render import (
+    FORMAT_VERSION,
+    quantisation_rows,
+    render_targets,
+    sha256_hex,
+    stream_memory,
+    table_manifest,
+)
+from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
 from gaits.errors import HexaplanError
 from gaits.spec import errors_name
 from planner.plan import Plan, loop_frames, retime
 from planner.servo_check import CheckReport, check_frames, quantisation_allowance
 
 TARGETS = ("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro")
-FORMAT_VERSION = 1
+__all__ = ["TARGETS", "FORMAT_VERSION", "Export", "export_walk", "build_export",
+           "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE"]
 #: Flash kept free for the player firmware by default [bytes].
 DEFAULT_FLASH_RESERVE = 8192
 
@@ -56,19 +62,6 @@ class Export:
     check: CheckReport
     manifest: dict[str, Any]
     plan: Plan
-
-
-def _sha256(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
-def _frames_csv(table: FrameTable, period_s: float) -> str:
-    buf = io.StringIO()
-    buf.write(",".join(["frame", "t_s"] + [f"{lab}_step" for lab in table.labels]) + "\n")
-    for k in range(table.frames):
-        buf.write(f"{k},{k * period_s:.3f}," + ",".join(str(int(v)) for v in table.steps[k])
-                  + "\n")
-    return buf.getvalue()
 
 
 def _uniform_pulse_model(plan: Plan) -> None:
@@ -201,35 +194,18 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
             f"limits{beyond}, first: {check.first()}{hint}")
     plan = plan.with_safety()  # checked once, on the plan that is exported
     comparison = rounding_comparison(plan, q)
-    table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end)
+    table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end,
+                        *walk_segments(plan))
     memory = check_budgets(table, tuple(t for t in targets if t != "pic18-player"),
                            flash_reserve_bytes)
     version = hexaplan_version()
     source = spec_label or (spec.source.name if spec.source else spec.name)
-    files: dict[str, bytes] = {
-        "frames.bin": table.data,
-        "frames.csv": _frames_csv(table, period).encode(),
-    }
-    name = table.name
-    if "pic18" in targets:
-        files[f"{name}.h"] = pic18.c_header(table, source, version).encode()
-        files[f"{name}.inc"] = pic18.gpasm_include(table, source, version).encode()
+    files = render_targets(table, targets, source, version, period)
     if "pic18-player" in targets:
         player = player_files(plan, table, source, version)
         files.update(player)
         memory["pic18-player"] = player_memory(table, player)
-    if "pca9685" in targets:
-        files[f"{name}_pca9685.h"] = other_targets.pca9685_header(table, source, version).encode()
-    if "arduino" in targets:
-        files[f"{name}_arduino.h"] = other_targets.arduino_header(table, source, version).encode()
-    if "ssc32" in targets:
-        files[f"{name}.ssc32.txt"] = other_targets.ssc32_stream(table).encode()
-    if "maestro" in targets:
-        files[f"{name}.maestro.bin"] = other_targets.maestro_stream(table)
-    for target, file_name in (("ssc32", f"{name}.ssc32.txt"),
-                              ("maestro", f"{name}.maestro.bin")):
-        if target in memory:
-            memory[target] = target_memory(target, table, 0, len(files[file_name]))
+    stream_memory(memory, table, files)
     manifest = _manifest(plan, q, table, check, targets, rounding, memory, source, version,
                          files)
     manifest["acceleration_share"] = round(plan.accel_share, 6)
@@ -252,62 +228,17 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
 def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
               targets: tuple[str, ...], rounding: str, memory: dict[str, TargetMemory],
               source: str, version: str, files: dict[str, bytes]) -> dict[str, Any]:
-    robot = plan.walk.robot
     spec = plan.walk.spec
-    joints = {j.label: j for j in robot.joints}
-    servo = robot.joints[0].servo
     spec_bytes = spec.source.read_bytes() if spec.source and spec.source.is_file() else b""
-    order = []
-    for col, (ch, label) in enumerate(zip(table.channels, table.labels, strict=True)):
-        j = joints[label]
-        order.append({
-            "column": col, "channel": ch, "leg": j.leg, "joint": j.name,
-            "direction": j.direction, "zero_deg": round(float(np.degrees(j.zero_rad)), 9),
-            "trim_us": j.trim_us, "deg_per_us": j.servo.deg_per_us,
-            "center_us": j.servo.center_us,
-            "min_deg": round(float(np.degrees(j.lower_rad)), 9),
-            "max_deg": round(float(np.degrees(j.upper_rad)), 9),
-        })
-    return {
-        "format": "hexaplan-frames",
-        "format_version": FORMAT_VERSION,
-        "hexaplan_version": version,
-        "spec": {"name": spec.name, "file": source, "sha256": _sha256(spec_bytes)},
-        "robot": robot.name,
-        "targets": list(targets),
-        "files": {name: _sha256(data) for name, data in sorted(files.items())},
-        "frames": table.frames,
-        "channels": table.width,
-        "frame_period_us": table.period_us,
-        "loop_start_frame": table.loop_start,
-        "loop_end_frame": table.loop_end,
-        "rounding": rounding,
-        "layout": "frames.bin: row-major, one row per frame, columns in servo_order",
-        "pulse_model": {
-            "pulse_min_us": servo.pulse_min_us, "step_us": servo.step_us,
-            "step_us_fraction": f"{table.step_us.numerator}/{table.step_us.denominator}",
-            "steps": servo.steps, "bytes_per_step": table.bytes_per_step,
-            "byte_order": "little",
-            "pulse": "pulse_us = pulse_min_us + step * step_us",
-            "angle": "angle_deg = zero_deg + direction * (pulse_us - center_us - trim_us) "
-                     "* deg_per_us",
-        },
-        "servo_order": order,
-        "units": {"time": "s", "angles": "deg", "pulses": "us", "lengths": "mm"},
-        "checksum": {"algorithm": CHECKSUM_ALGORITHM, "value": f"0x{table.checksum:04X}",
-                     "over": "frames.bin"},
-        "memory": {t: m.as_dict() for t, m in memory.items()},
-        "quantisation": [
-            {"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
-             "joint_mean_deg": round(e.joint_mean_deg, 6),
-             "foot_worst_mm": round(e.foot_worst_mm, 6),
-             "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in q.errors],
-        "plan_deviations": {key: plan.summary()[key]
-                            for key in ("ik_deviations", "limit_clamps", "warnings",
-                                        "safety_deviations")},
-        "quantised_check": {
-            "speed_allowance": "1 step per frame", "acceleration_allowance":
-                "2 steps per frame^2",
-            "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
-            "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)},
-    }
+    out = table_manifest(plan.walk.robot, table, targets, rounding, memory, version, files)
+    out["spec"] = {"name": spec.name, "file": source, "sha256": sha256_hex(spec_bytes)}
+    out["quantisation"] = quantisation_rows(q)
+    out["plan_deviations"] = {key: plan.summary()[key]
+                              for key in ("ik_deviations", "limit_clamps", "warnings",
+                                          "safety_deviations")}
+    out["quantised_check"] = {
+        "speed_allowance": "1 step per frame", "acceleration_allowance":
+            "2 steps per frame^2",
+        "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
+        "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)}
+    return out

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from firmware_export.segment_table import c_segment_lines
 from firmware_export.table import FrameTable
 
 PCA9685_OSC_HZ = 25_000_000
@@ -46,7 +47,9 @@ def _c_table(table: FrameTable, values: npt.NDArray[np.int64], ctype: str, name:
     ]
     for k in range(table.frames):
         lines.append("    {" + ", ".join(str(int(v)) for v in values[k]) + f"}},  /* {k} */")
-    lines += ["};", "", f"#endif /* {up}_{name.upper()}_H */"]
+    lines += ["};", ""]
+    lines += c_segment_lines(table, up, "static const", attribute)
+    lines += [f"#endif /* {up}_{name.upper()}_H */"]
     return "\n".join(lines) + "\n"
 
 

@@ -9,6 +9,11 @@ reads any entry. Include the header in one translation unit.
 
 from __future__ import annotations
 
+from firmware_export.segment_table import (
+    c_segment_lines,
+    gpasm_segment_lines,
+    segment_table_bytes,
+)
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable
 
 #: Largest single array in bytes.
@@ -84,6 +89,7 @@ def c_header(table: FrameTable, source: str, version: str) -> str:
     lines.append("/* Step of column c (0..CHANNELS-1) in frame f (0..FRAMES-1). */")
     lines.append(f"#define {up}_STEP(f, c) {expr}")
     lines.append("")
+    lines += c_segment_lines(table, up, f"{up}_ROM")
     lines.append(f"#endif /* {up}_H */")
     return "\n".join(lines) + "\n"
 
@@ -114,17 +120,20 @@ def gpasm_include(table: FrameTable, source: str, version: str) -> str:
     for k in range(table.frames):
         chunk = data[k * row:(k + 1) * row]
         lines.append("    db " + ", ".join(f"0x{b:02X}" for b in chunk) + f"  ; frame {k}")
+    lines += gpasm_segment_lines(table)
     return "\n".join(lines) + "\n"
 
 
 def flash_bytes(table: FrameTable) -> int:
-    """Program memory the table takes [bytes] (each array padded to whole words)."""
-    return flash_bytes_for(table.frames, table.width * table.bytes_per_step)
+    """Program memory of the table and its segment table [bytes] (arrays padded to words)."""
+    return flash_bytes_for(table.frames, table.width * table.bytes_per_step) + \
+        segment_table_bytes(table)
 
 
 def frames_that_fit(table: FrameTable, budget_bytes: int) -> int:
-    """How many frames of this width fit in ``budget_bytes``."""
+    """How many frames of this width fit in ``budget_bytes`` beside its segment table."""
     row = table.width * table.bytes_per_step
+    budget_bytes -= segment_table_bytes(table)
     n = budget_bytes // row
     while n > 0 and flash_bytes_for(n, row) > budget_bytes:
         n -= 1

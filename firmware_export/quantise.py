@@ -91,10 +91,13 @@ def _check_range(pulses: Array, robot: Robot) -> None:
 
 
 def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
-             layout: FrameLayout | None = None) -> Quantised:
+             layout: FrameLayout | None = None,
+             context: tuple[npt.ArrayLike, npt.ArrayLike] | None = None) -> Quantised:
     """Quantise (n, 18) planned joint angles [rad] to servo steps.
 
     ``layout`` tells ``limits`` rounding how the frames loop (None: a linear sequence).
+    ``context``: (k, 18) and (m, 18) steps already fixed just before and just after the
+    frames (a segment's neighbours); ``limits`` rounding keeps the limits across them too.
 
     Raises:
         PulseRangeError: a planned pulse, or its rounded step, lies outside the range.
@@ -111,6 +114,8 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
     top = np.array([j.servo.steps - 1 for j in joints])
     if rounding == "foot":
         steps = _foot_rounding(exact, q, robot, top)
+    elif rounding == "limits" and context is not None:
+        steps = _limits_between(exact, q, robot, context)
     elif rounding == "limits":
         steps = limit_rounding(exact, q, robot, layout)
     else:
@@ -127,6 +132,27 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
     for a in (steps, out_pulses, out_angles):
         a.setflags(write=False)
     return Quantised(steps, out_pulses, out_angles, cast(Rounding, rounding), errors)
+
+
+def _limits_between(exact: Array, q: Array, robot: Robot,
+                    context: tuple[npt.ArrayLike, npt.ArrayLike]) -> npt.NDArray[np.int64]:
+    """``limits`` rounding of a run of frames between fixed neighbouring steps.
+
+    The neighbours join the sequence as frames whose only candidate is their own step
+    (an integer's floor is itself) at zero foot error, so the search keeps every limit
+    across both junctions and minimises the error of the run alone.
+    """
+    joints = robot.joints
+    before = np.asarray(context[0], dtype=np.int64).reshape(-1, 18)
+    after = np.asarray(context[1], dtype=np.int64).reshape(-1, 18)
+
+    def angles(st: npt.NDArray[np.int64]) -> Array:
+        return pulses_to_angles(steps_to_pulses(st, joints), joints)
+
+    ext = np.vstack([before.astype(float), exact, after.astype(float)])
+    q_ext = np.vstack([angles(before), q, angles(after)])
+    steps = limit_rounding(ext, q_ext, robot)
+    return steps[before.shape[0]:before.shape[0] + exact.shape[0]]
 
 
 def round_steps(exact: npt.ArrayLike, rounding: str) -> npt.NDArray[np.int64]:

@@ -46,6 +46,32 @@ class FrameLayout:
         return (self.start, self.start + self.cycle - 1) if self.cycle else None
 
 
+#: Segment kinds and their codes in firmware tables.
+SEGMENT_KINDS = ("hold", "start", "loop", "transition", "stop", "pose")
+
+
+@dataclass(frozen=True)
+class SegmentRow:
+    """One row of a frame table's segment table.
+
+    Attributes:
+        name: segment name (``loop:forward``, ``forward->turn_left``, ...).
+        kind: one of :data:`SEGMENT_KINDS`.
+        source, target: the moves it leaves and reaches (names).
+        first: its first frame in the table.
+        frames: its frame count.
+        next: indices of the segments that may follow it.
+    """
+
+    name: str
+    kind: str
+    source: str
+    target: str
+    first: int
+    frames: int
+    next: tuple[int, ...]
+
+
 @dataclass(frozen=True)
 class FrameTable:
     """Quantised frames laid out for firmware.
@@ -60,6 +86,8 @@ class FrameTable:
         pulse_min_us: pulse of step 0 [µs].
         step_us: pulse step as an exact fraction [µs] (4.6875 = 75/16).
         steps_per_servo: number of steps of the servo model.
+        segments: the segment table (what the firmware may play after what).
+        moves: the move names the segment table's from/to indices refer to.
     """
 
     name: str
@@ -72,6 +100,8 @@ class FrameTable:
     pulse_min_us: Fraction
     step_us: Fraction
     steps_per_servo: int
+    segments: tuple[SegmentRow, ...] = ()
+    moves: tuple[str, ...] = ()
 
     @property
     def frames(self) -> int:
@@ -113,7 +143,8 @@ def c_identifier(name: str) -> str:
 
 
 def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_start: int,
-                loop_end: int) -> FrameTable:
+                loop_end: int, segments: tuple[SegmentRow, ...] = (),
+                moves: tuple[str, ...] = ()) -> FrameTable:
     """Reorder (n, 18) steps from robot-file order into channel order."""
     steps = np.asarray(steps_robot_order, dtype=np.int64)
     joints = robot.joints
@@ -129,7 +160,34 @@ def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_
         loop_start=loop_start, loop_end=loop_end,
         period_us=round(robot.frame_period_s * 1e6),
         pulse_min_us=Fraction(servo.pulse_min_us).limit_denominator(1 << 20),
-        step_us=step, steps_per_servo=servo.steps)
+        step_us=step, steps_per_servo=servo.steps, segments=segments, moves=moves)
+
+
+def walk_segments(plan: Plan) -> tuple[tuple[SegmentRow, ...], tuple[str, ...]]:
+    """A single walk's segment table (start, loop, stop) and its move names.
+
+    The loop may follow itself or go to the stop; the stop's frames are the ones after
+    the last cycle (the cycles in between repeat the loop's frames).
+    """
+    layout = frame_layout(plan)
+    name = plan.walk.spec.name
+    n = int(plan.frames.times_s.shape[0])
+    moves = ("stand", name)
+    if layout is None:
+        return (SegmentRow(f"walk:{name}", "start", "stand", name, 0, n, ()),), moves
+    rows: list[tuple[str, str, str, str, int, int]] = []
+    if layout.start:
+        rows.append((f"start:{name}", "start", "stand", name, 0, layout.start))
+    rows.append((f"loop:{name}", "loop", name, name, layout.start, layout.cycle))
+    if layout.stop:
+        rows.append((f"stop:{name}", "stop", name, "stand",
+                     layout.start + layout.cycle * layout.cycles, layout.stop))
+    index = {r[0]: i for i, r in enumerate(rows)}
+    nxt = {f"start:{name}": (f"loop:{name}",),
+           f"loop:{name}": (f"loop:{name}", f"stop:{name}"), f"stop:{name}": ()}
+    out = tuple(SegmentRow(*r, tuple(index[x] for x in nxt[r[0]] if x in index))
+                for r in rows)
+    return out, moves
 
 
 def frame_layout(plan: Plan) -> FrameLayout | None:

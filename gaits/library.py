@@ -23,7 +23,6 @@ or in the defaults it came from (``moves.forward.body.stride.x_mm``).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,15 +33,15 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from gaits.errors import InputError, SourceLocation, SpecError
+from gaits.errors import SourceLocation, SpecError
 from gaits.fields import LegName, Name, StrictModel, number, read_only, whole
+from gaits.library_moves import move_spec
 from gaits.spec import (
     MAX_CYCLES,
     GaitSpec,
     PoseModel,
     SimulationModel,
     StanceFoot,
-    build_gait_spec,
     stance_xy,
 )
 from gaits.yaml_source import KeyPath, YamlDocument, read_yaml, validate
@@ -191,78 +190,6 @@ def is_library(doc: YamlDocument) -> bool:
     return isinstance(doc.data, dict) and "moves" in doc.data
 
 
-def _merge(base: Any, over: Any) -> Any:
-    """``over`` merged into ``base``, mappings key by key (a copy)."""
-    if isinstance(base, dict) and isinstance(over, dict):
-        out = copy.deepcopy(base)
-        for k, v in over.items():
-            out[k] = _merge(base[k], v) if k in base else copy.deepcopy(v)
-        return out
-    return copy.deepcopy(over)
-
-
-def _keys(data: Any, prefix: KeyPath = ()) -> list[KeyPath]:
-    out: list[KeyPath] = [prefix]
-    if isinstance(data, dict):
-        for k, v in data.items():
-            out += _keys(v, (*prefix, k))
-    elif isinstance(data, list):
-        for i, v in enumerate(data):
-            out += _keys(v, (*prefix, i))
-    return out
-
-
-_FIXED_BY_LIBRARY = {("cycle", "count"): "a sequence sets the cycles of a move",
-                     ("cycle", "start_from_standing"): "the library plans every start",
-                     ("cycle", "end_standing"): "the library plans every stop",
-                     ("name",): "the move's key names it", ("robot",): "the library's robot"}
-
-
-def _move_spec(doc: YamlDocument, name: str, raw: dict[str, Any]) -> GaitSpec:
-    """Validate a walking move merged over the defaults into a :class:`GaitSpec`."""
-    own = ("moves", name)
-    for sub, origin in ((raw, own), (doc.data.get("defaults") or {}, ("defaults",))):
-        for key, why in _FIXED_BY_LIBRARY.items():
-            probe = sub
-            for part in key:
-                probe = probe.get(part) if isinstance(probe, dict) else None
-            if probe is not None:
-                dotted = ".".join(map(str, (*origin, *key)))
-                raise SpecError(doc.locate((*origin, *key)), dotted, probe,
-                                f"no such key in a library ({why})",
-                                problem="not allowed in a library")
-    defaults = doc.data.get("defaults") or {}
-    merged = _merge(defaults, raw)
-    cycle = merged.setdefault("cycle", {})
-    if isinstance(cycle, dict):
-        cycle.update(count=1, start_from_standing=True, end_standing=True)
-    merged["robot"] = doc.data["robot"]
-    merged["name"] = name
-    marks: dict[KeyPath, tuple[int, int]] = {}
-    for key in _keys(merged):
-        for origin in (own, ("defaults",)):
-            if (*origin, *key) in doc.marks and key:
-                marks[key] = doc.marks[(*origin, *key)]
-                break
-    for key, pos in doc.marks.items():
-        if key[:1] == ("robot",):
-            marks[key] = pos
-    marks[()] = doc.marks.get(own, doc.marks.get((), (1, 1)))
-    sub = YamlDocument(merged, doc.path, marks)
-    try:
-        return build_gait_spec(sub)
-    except InputError as err:
-        key = err.key
-        first = tuple(key.split(".")) if key else ()
-        origin = "moves." + name if not key or (*own, *first[:1]) in doc.marks or \
-            first[:1] == ("cycle",) else "defaults"
-        if first[:1] == ("robot",):
-            origin = ""
-        dotted = ".".join(p for p in (origin, key) if p)
-        raise type(err)(err.location, dotted, err.value, err.expected,
-                        problem=err.problem) from None
-
-
 def _pose(doc: YamlDocument, name: str, m: HoldModel, key: KeyPath) -> PoseSpec:
     pose = m.pose
     stance = stance_xy(doc, m.stance, (*key, "stance"))
@@ -290,7 +217,7 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
             pm = validate(sub, PoseMoveModel)
             poses[name] = _pose(doc, name, pm.hold, ("moves", name, "hold"))
         else:
-            moves[name] = _move_spec(doc, name, raw)
+            moves[name] = move_spec(doc, name, raw)
     if not moves:
         raise SpecError(doc.locate(("moves",)), "moves", sorted(m.moves),
                         "at least one walking move (a gait)", problem="no walking move")

@@ -16,10 +16,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from gaits.body_blend import smoothstep
 from gaits.stability import support_margins
 from gaits.swing import swing_lift
 from gaits.trajectory import FootPath, GaitGeometry
-from gaits.transition import smoothstep
 
 __all__ = ["Pose", "PoseBlendPath", "pose_of", "pose_blend"]
 

@@ -274,14 +274,14 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
                                         if k}))
 
 
-def stance_xy(doc: YamlDocument, stance: Mapping[str, StanceFoot] | None,
-              key: tuple[str, ...]) -> dict[str, tuple[float, float]] | None:
+def stance_xy(doc: YamlDocument, stance: Mapping[Any, StanceFoot] | None,
+              key: tuple[str | int, ...]) -> dict[str, tuple[float, float]] | None:
     """Neutral feet {leg: (x_mm, y_mm)} of a validated ``stance`` section (None: none)."""
     if stance is None:
         return None
     missing = [leg for leg in LEG_NAMES if leg not in stance]
     if missing:
-        raise SpecError(doc.locate(key), ".".join(key), sorted(stance),
+        raise SpecError(doc.locate(key), ".".join(map(str, key)), sorted(stance),
                         "a neutral foot for every leg, or no stance section",
                         problem=f"stance misses leg {missing[0]}")
     out: dict[str, tuple[float, float]] = {}

@@ -33,7 +33,7 @@ from gaits.spec import errors_name
 from planner.errors import ServoLimitError
 from planner.library_paths import BlendPaths, LibraryPaths
 from planner.path_profile import SegmentTiming, Spline, time_optimal_profile, toppra_instance
-from planner.segments import Segment, junction_checks, sample_segment
+from planner.segments import Segment, SegmentKind, junction_checks, sample_segment
 from planner.timing import ACCELERATION_SHARE, Timing, time_parameterise
 from planner.whole_frames import to_whole_frames
 
@@ -115,7 +115,7 @@ def _links(paths: LibraryPaths, names: list[str],
 
 def _blend_timing(blend: BlendPaths, robot: Any, share: float, sd_from: float,
                   sd_to: float) -> SegmentTiming:
-    """toppra's profile of a blend between two path velocities.
+    """Toppra's profile of a blend between two path velocities.
 
     A transition's spline runs through the neighbouring loops' samples past its ends
     (:mod:`planner.library_paths`), so it meets them smoothly; a pose blend, at rest at
@@ -237,7 +237,9 @@ def _move_segments(paths: LibraryPaths, name: str, t: Timing, period: float,
     loop = t.cycle
     out[f"loop:{name}"] = sample_segment(f"loop:{name}", "loop", name, name, feet, loop,
                                          t.frames_per_cycle, period, part="cycle")
-    for kind, prof in (("start", t.start), ("stop", t.stop)):
+    parts: tuple[tuple[SegmentKind, SegmentTiming | None], ...] = (
+        ("start", t.start), ("stop", t.stop))
+    for kind, prof in parts:
         if prof is None:  # pragma: no cover - a library move always has both
             raise HexaplanError(f"{name}: no {kind} transition")
         whole, n = to_whole_frames(prof, period)

@@ -11,12 +11,13 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.errors import HexaplanError
-from gaits.spec import errors_name
+from gaits.spec import SimulationModel, errors_name
 from planner import timing as timing_mod
 from planner.errors import ServoLimitError
 from planner.frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
 from planner.joint_path import JointPath, joint_path
 from planner.kinematics import fk_body
+from planner.robot import Robot
 from planner.safety import SafetyReport, check_safety, link_points
 from planner.servo_check import CheckReport, check_frames
 from planner.timing import Timing, time_parameterise
@@ -63,6 +64,31 @@ class Plan:
     accel_share: float = timing_mod.ACCELERATION_SHARE
     safety: SafetyReport | None = None
     lenient: bool = False
+
+    @property
+    def robot(self) -> Robot:
+        """The robot."""
+        return self.walk.robot
+
+    @property
+    def period_s(self) -> float:
+        """Frame period [s]."""
+        return self.frames.period_s
+
+    @property
+    def height_mm(self) -> float:
+        """Body height above the ground [mm]."""
+        return float(self.walk.feet.geometry.height_mm)
+
+    @property
+    def thresholds(self) -> SimulationModel:
+        """Pass/fail thresholds of ``hexaplan simulate`` (the spec's)."""
+        return self.walk.spec.simulation
+
+    @property
+    def title(self) -> str:
+        """The spec's name."""
+        return self.walk.spec.name
 
     def with_safety(self) -> Plan:
         """Return the plan with its clearance and torque checked (errors name the spec)."""

@@ -121,7 +121,7 @@ class Segment:
         return replace(self, next=nxt)
 
     def then(self, other: Segment) -> Segment:
-        """This segment's frames followed by ``other``'s (both at rest where they meet).
+        """The frames of self, then those of ``other`` (both at rest where they meet).
 
         Keeps the identity of whichever is not a pose blend.
         """
@@ -148,8 +148,8 @@ class Segment:
             a.setflags(write=False)
         com = np.asarray(held.rotation) @ np.asarray(held.com_body_mm) + held.offset_mm
         margin = support_margin(np.asarray(held.stance_xy_mm), com[:2])
-        return Segment(name, "hold", pose, pose, *arrays, period_s=period_s,
-                       min_margin_mm=float(margin))
+        return Segment(name, "hold", pose, pose, arrays[0], arrays[1], arrays[2], arrays[3],
+                       arrays[4], arrays[5], period_s, float(margin))
 
     def as_dict(self) -> dict[str, Any]:
         """Its figures as plain data."""
@@ -199,8 +199,8 @@ def sample_segment(name: str, kind: SegmentKind, source: str, target: str, path:
     arrays = [q, qd, feet, contact, poses, end]
     for a in arrays:
         a.setflags(write=False)
-    return Segment(name, kind, source, target, *arrays, period_s=period_s,
-                   min_margin_mm=margin, blend_cycles=float(window[1] - window[0]))
+    return Segment(name, kind, source, target, arrays[0], arrays[1], arrays[2], arrays[3],
+                   arrays[4], arrays[5], period_s, margin, float(window[1] - window[0]))
 
 
 def _context(seg: Segment, at_end: bool) -> Array:

@@ -13,7 +13,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -26,7 +26,6 @@ from planner.mujoco_model import (
     load_mujoco,
     robot_model,
 )
-from planner.plan import Plan
 from planner.robot import Robot
 
 Array = npt.NDArray[np.float64]
@@ -84,9 +83,27 @@ def _travel(t: tuple[float, float, float]) -> dict[str, float]:
             "heading_deg": round(float(t[2]), 6)}
 
 
-def thresholds_of(plan: Plan) -> SimulationModel:
+class Playable(Protocol):
+    """What a physics check needs of a planned walk.
+
+    A :class:`~planner.plan.Plan` or a :class:`~planner.sequence.SequencePlan`.
+    """
+
+    @property
+    def robot(self) -> Robot: ...
+    @property
+    def period_s(self) -> float: ...
+    @property
+    def height_mm(self) -> float: ...
+    @property
+    def thresholds(self) -> SimulationModel: ...
+    def planned_travel(self) -> tuple[float, float, float]: ...
+    def stances_per_leg(self) -> npt.NDArray[np.int64]: ...
+
+
+def thresholds_of(plan: Playable) -> SimulationModel:
     """The spec's pass/fail thresholds (defaults where it gives none)."""
-    return plan.walk.spec.simulation
+    return plan.thresholds
 
 
 FrameHook = Callable[[Any, Any, int], None]
@@ -190,7 +207,7 @@ def _failures(limits: SimulationModel, planned: tuple[float, float, float],
     return failures
 
 
-def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationModel | None = None,
+def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: SimulationModel | None = None,
              settings: SimSettings | None = None, settle_s: float = 1.0,
              on_frame: FrameHook | None = None) -> SimReport:
     """Play (n, 18) joint commands [rad], one per frame period, and check the walk.
@@ -205,16 +222,16 @@ def simulate(plan: Plan, commands_rad: npt.ArrayLike, thresholds: SimulationMode
     """
     mujoco = load_mujoco()
     limits = thresholds or thresholds_of(plan)
-    robot = plan.walk.robot
+    robot = plan.robot
     cmd = np.asarray(commands_rad, dtype=float)
-    height = plan.walk.feet.geometry.height_mm
+    height = plan.height_mm
     model = robot_model(robot, settings or SimSettings(), height + 5.0)
     data = mujoco.MjData(model)
     data.qpos[7:] = cmd[0]
     data.ctrl[:] = cmd[0]
     mujoco.mj_forward(model, data)
     dt = model.opt.timestep
-    per_frame = max(1, round(plan.frames.period_s / dt))
+    per_frame = max(1, round(plan.period_s / dt))
     for _ in range(round(settle_s / dt)):
         mujoco.mj_step(model, data)
     start_pos = data.qpos[:3].copy()
@@ -256,7 +273,7 @@ def _renderer_or_reason(mujoco: Any, model: Any, size: tuple[int, int]) -> tuple
                       " set MUJOCO_GL to egl or osmesa and install PyOpenGL and Mesa")
 
 
-def render_gif(plan: Plan, commands_rad: npt.ArrayLike, every: int = 5,
+def render_gif(plan: Playable, commands_rad: npt.ArrayLike, every: int = 5,
                size: tuple[int, int] = (320, 480)) -> tuple[bytes | None, str]:
     """Render the simulated walk to a GIF, one image every ``every`` frames.
 
@@ -269,7 +286,7 @@ def render_gif(plan: Plan, commands_rad: npt.ArrayLike, every: int = 5,
     from PIL import Image
 
     mujoco = load_mujoco()
-    probe = robot_model(plan.walk.robot)
+    probe = robot_model(plan.robot)
     renderer, reason = _renderer_or_reason(mujoco, probe, size)
     if renderer is None:
         return None, reason
@@ -295,5 +312,5 @@ def render_gif(plan: Plan, commands_rad: npt.ArrayLike, every: int = 5,
             state["renderer"].close()
     buf = io.BytesIO()
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                   duration=round(1000 * plan.frames.period_s * every), loop=0)
+                   duration=round(1000 * plan.period_s * every), loop=0)
     return buf.getvalue(), f"rendered {len(images)} images, one every {every} frames"

@@ -290,7 +290,9 @@ def test_other_targets_parse_back(exported):
 def test_flash_budget_names_frames_that_fit(tmp_path, long_plan):
     export = build_export(long_plan, ("pic18",), "nearest", allow_quantisation=True)
     frames = export.table.frames
-    budget = (frames - 100) * 18
+    # start, loop, stop: 7 uint16 per segment and 3 successors (loop; loop, stop; none)
+    assert len(export.table.segments) == 3
+    budget = (frames - 100) * 18 + 2 * (7 * 3 + 3)
     with pytest.raises(FlashBudgetError) as err:
         build_export(long_plan, ("pic18",), "nearest", flash_reserve_bytes=65536 - budget,
                      allow_quantisation=True)
@@ -305,7 +307,8 @@ def test_too_long_gait_fails_in_cli_without_files(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["export", str(spec), "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "PIC18F46K22" in err and "which hold 3185 frames" in err
+    # (65536 - 8192 reserve - 48 bytes of segment table) // 18 bytes a frame
+    assert "PIC18F46K22" in err and "which hold 3183 frames" in err
     assert not out.exists() or not any(out.iterdir())
 
 
