@@ -15,7 +15,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from firmware_export import commands
+from firmware_export import check_command, commands
 from gaits.errors import HexaplanError
 
 __all__ = ["main", "build_parser"]
@@ -83,7 +83,7 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
     ``output`` None makes ``-o`` required; a string makes it optional, with that help.
     """
     p = sub.add_parser(name, help=help_text)
-    p.add_argument("spec", type=_file, help="gait spec YAML")
+    p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
     if output is None:
         p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
     else:
@@ -94,6 +94,9 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
                        help="plan unreachable foot targets at the nearest reachable pose, "
                             "and list them and any clearance or torque finding, instead of "
                             "failing")
+        p.add_argument("--sequence", metavar="NAME",
+                       help="with a motion library: plan its sequence NAME as one walk "
+                            "(without: every segment of the library)")
     p.set_defaults(handler=handler)
     return p
 
@@ -115,8 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
     p.set_defaults(handler=commands.cmd_ik)
 
-    p = sub.add_parser("validate", help="check a gait spec and summarise its foot trajectory")
-    p.add_argument("spec", type=_file, help="gait spec YAML")
+    p = sub.add_parser("validate", help="check a gait spec (or motion library) and summarise it")
+    p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
     p.set_defaults(handler=commands.cmd_validate)
 
     _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv",
@@ -133,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-quantisation", action="store_true",
                    help="allow 1 step per frame of speed and 2 steps per frame^2 of "
                         "acceleration beyond the limits, for integer-step data (as export)")
-    p.set_defaults(handler=commands.cmd_check)
+    p.set_defaults(handler=check_command.cmd_check)
 
     p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
                       commands.cmd_export, None)
@@ -181,8 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
                    default="all")
     p.set_defaults(handler=commands.cmd_bench)
 
-    p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file)")
-    p.add_argument("kind", nargs="?", choices=("gait", "robot"), default="gait")
+    p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file, "
+                                      "or motion library)")
+    p.add_argument("kind", nargs="?", choices=("gait", "robot", "library"), default="gait")
     p.set_defaults(handler=commands.cmd_schema)
     return parser
 

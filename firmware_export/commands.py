@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from firmware_export import report
+from firmware_export import library_commands, report
 from gaits.errors import HexaplanError
 
 if TYPE_CHECKING:
@@ -75,6 +75,8 @@ def cmd_ik(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     from planner.walk import load_walk
 
+    if library_commands.is_library_file(args.spec):
+        return library_commands.cmd_validate(args)
     walk = load_walk(args.spec)
     feet = walk.feet
     spec = walk.spec
@@ -103,10 +105,24 @@ def cmd_schema(args: argparse.Namespace) -> int:
     if args.kind == "robot":
         schema = RobotSpec.model_json_schema()
         schema["title"] = "hexaplan robot file"
+    elif args.kind == "library":
+        from gaits.library import library_json_schema
+
+        schema = library_json_schema()
     else:
         schema = gait_json_schema()
     print(json.dumps(schema, indent=2, sort_keys=True))
     return 0
+
+
+def _library(args: argparse.Namespace) -> bool:
+    """Whether the command's input is a motion library (``--sequence`` needs one)."""
+    if library_commands.is_library_file(args.spec):
+        return True
+    if getattr(args, "sequence", None):
+        raise HexaplanError(f"--sequence: got {args.sequence!r} for {args.spec}, a gait spec; "
+                            "expected a motion library (a file with moves)")
+    return False
 
 
 def _progress(enabled: bool) -> Callable[[str], None]:
@@ -138,6 +154,8 @@ def _plan_files(plan: Plan) -> dict[str, bytes]:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    if _library(args):
+        return library_commands.cmd_plan(args)
     from planner.output import write_files
 
     plan = _plan(args.spec, args.progress, args.nearest_reachable)
@@ -147,39 +165,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_check(args: argparse.Namespace) -> int:
-    from firmware_export.readback import read_export_frames
-    from planner.frames_io import read_frames_csv
-    from planner.robot import load_robot
-    from planner.servo_check import check_frames, quantisation_allowance
-
-    robot = load_robot(args.robot)
-    loop = (args.loop[0], args.loop[1]) if args.loop else None
-    if args.frames.is_dir():
-        frames, export_loop = read_export_frames(args.frames, robot)
-        loop = loop or export_loop
-    else:
-        frames = read_frames_csv(args.frames, robot, args.units)
-    n = frames.angles_rad.shape[0]
-    if loop is not None and not 0 <= loop[0] <= loop[1] < n:
-        raise HexaplanError(f"--loop: got {loop[0]} {loop[1]}; expected 0 <= FIRST <= LAST < "
-                            f"{n}, the frames of {args.frames}")
-    allowance = quantisation_allowance(robot) if args.allow_quantisation else {}
-    report = check_frames(frames.angles_rad, robot, loop=loop, pulses_us=frames.pulses_us,
-                          **allowance)
-    if report.ok:
-        extra = " (with the quantisation allowance)" if args.allow_quantisation else ""
-        print(f"{args.frames}: {report.frames} frames ({frames.unit}) within every servo's "
-              f"speed, acceleration, joint and pulse limits{extra}; peak speed "
-              f"{report.peak_speed_ratio.max() * 100:.1f} %, peak acceleration "
-              f"{report.peak_accel_ratio.max() * 100:.1f} % of the limits")
-        return 0
-    print(f"{args.frames}: {len(report.violations)} violations in {report.frames} frames")
-    print(report.table())
-    return 1
-
-
 def cmd_export(args: argparse.Namespace) -> int:
+    if _library(args):
+        return library_commands.cmd_export(args)
     from firmware_export.export import export_walk
     from planner.output import write_files
 
@@ -280,6 +268,8 @@ def cmd_paper_study(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    if _library(args):
+        return library_commands.cmd_plot(args)
     from planner import plots
     from planner.output import write_files
 
@@ -302,6 +292,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    if _library(args):
+        return library_commands.cmd_simulate(args)
     import json
 
     from firmware_export.export import export_walk
@@ -317,22 +309,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     decoded = decode(export.manifest, export.files["frames.bin"])
     order = robot_order(decoded, plan.walk.robot)
     commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
-    report = simulate(plan, commands)
-    d = report.as_dict()
-    p, q = d["planned_travel"], d["simulated_travel"]
-    print(f"{plan.walk.spec.name}: physics check of the exported {args.rounding} frames "
-          f"({commands.shape[0]} frames)")
-    print(f"  travel planned x {p['x_mm']:.1f} y {p['y_mm']:.1f} mm heading "
-          f"{p['heading_deg']:.2f} deg; simulated x {q['x_mm']:.1f} y {q['y_mm']:.1f} mm "
-          f"heading {q['heading_deg']:.2f} deg")
-    print(f"  body height >= {d['min_body_height_mm']:.1f} mm, peak roll "
-          f"{d['peak_roll_deg']:.2f} deg, pitch {d['peak_pitch_deg']:.2f} deg")
-    print("  foot slip per stance [mm]: " + ", ".join(
-        f"{k} {v:.2f}" for k, v in d["slip_per_stance_mm"].items()))
-    worst = max(d["saturated_s"].items(), key=lambda kv: kv[1])
-    peak = max(d["peak_torque_fraction"].items(), key=lambda kv: kv[1])
-    print(f"  longest at torque limit: {worst[0]} {worst[1]:.3f} s; peak torque "
-          f"{peak[1] * 100:.0f} % of stall ({peak[0]})")
+    result = simulate(plan, commands)
+    d = result.as_dict()
+    _print_lines(report.simulation_lines(plan.walk.spec.name, args.rounding,
+                                         commands.shape[0], d))
     files = {}
     if args.output is not None:
         files["simulation.json"] = (json.dumps(d, indent=2, sort_keys=True) + "\n").encode()
@@ -343,10 +323,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                 files["simulation.gif"] = gif
         written = write_files(args.output, files)
         print("  wrote " + ", ".join(str(w) for w in written))
-    for failure in report.failures:
-        print(f"  FAILED {failure}")
-    print("  passed" if report.ok else f"  {len(report.failures)} checks failed")
-    return 0 if report.ok else 1
+    return 0 if result.ok else 1
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -50,5 +50,6 @@ class RoundingInfeasibleError(HexaplanError):
 
     def __init__(self, leg: str, detail: str) -> None:
         self.leg = leg
+        self.detail = detail
         super().__init__(f"leg {leg}: no rounding of the frames to servo steps keeps every "
                          f"speed and acceleration limit ({detail})")

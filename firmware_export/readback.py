@@ -27,7 +27,7 @@ from planner.frames_io import FrameFile
 from planner.robot import Robot
 
 __all__ = ["Decoded", "read_export", "decode", "load_manifest", "read_export_frames",
-           "robot_order"]
+           "robot_order", "read_export_segments"]
 
 Array = npt.NDArray[np.float64]
 #: Largest frames.bin read [bytes]: MAX_FRAMES frames of 256 two-byte channels.
@@ -63,6 +63,14 @@ class _Checksum(_Open):
     value: Annotated[str, Field(pattern=r"^0x[0-9A-F]{4}$")]
 
 
+class _Segment(_Open):
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    kind: Literal["hold", "start", "loop", "transition", "stop", "pose"]
+    first_frame: Annotated[int, whole(0, MAX_FRAMES)]
+    frames: Annotated[int, whole(1, MAX_FRAMES)]
+    next_index: Annotated[list[Annotated[int, whole(0, 100_000)]], Field(max_length=100_000)]
+
+
 class _Manifest(_Open):
     format: Literal["hexaplan-frames"]
     frames: Annotated[int, whole(1, MAX_FRAMES)]
@@ -72,9 +80,21 @@ class _Manifest(_Open):
     pulse_model: _PulseModel
     servo_order: list[_Servo]
     checksum: _Checksum
+    segments: Annotated[list[_Segment], Field(max_length=100_000)] = []
 
     @model_validator(mode="after")
     def _consistent(self) -> _Manifest:
+        names = [g.name for g in self.segments]
+        if len(set(names)) != len(names):
+            raise ValueError("each segment name once in segments")
+        for i, g in enumerate(self.segments):
+            if g.first_frame + g.frames > self.frames:
+                raise ValueError(f"segment {i} ({g.name}) within the {self.frames} frames "
+                                 f"(it ends at frame {g.first_frame + g.frames - 1})")
+            bad = [k for k in g.next_index if k >= len(self.segments)]
+            if bad:
+                raise ValueError(f"segment {i} ({g.name}): next_index below "
+                                 f"{len(self.segments)} (got {bad[0]})")
         if len(self.servo_order) != self.channels:
             raise ValueError(f"servo_order to list the {self.channels} channels (it lists "
                              f"{len(self.servo_order)})")
@@ -105,6 +125,8 @@ class Decoded:
         checksum_ok: the manifest's checksum matches ``frames.bin``.
         loop: (first, last) frame of the loop (inclusive), or None when the export
             holds no whole cycle (``loop_end_frame`` past the last frame).
+        segments: (name, first frame, frames, next segment indices) of each row of the
+            segment table.
     """
 
     steps: npt.NDArray[np.int64]
@@ -113,6 +135,7 @@ class Decoded:
     labels: tuple[str, ...]
     checksum_ok: bool
     loop: tuple[int, int] | None = None
+    segments: tuple[tuple[str, int, int, tuple[int, ...]], ...] = ()
 
 
 def load_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
@@ -194,7 +217,9 @@ def decode(manifest: dict[str, Any], data: bytes, doc: YamlDocument | None = Non
         * col["deg_per_us"]
     checksum_ok = f"0x{crc16_ccitt(data):04X}" == m.checksum.value
     labels = tuple(f"{s.leg}_{s.joint}" for s in order)
-    return Decoded(steps, pulses, angles, labels, checksum_ok, loop)
+    segments = tuple((g.name, g.first_frame, g.frames, tuple(g.next_index))
+                     for g in m.segments)
+    return Decoded(steps, pulses, angles, labels, checksum_ok, loop, segments)
 
 
 def robot_order(decoded: Decoded, robot: Robot) -> list[int]:
@@ -216,12 +241,24 @@ def read_export_frames(folder: str | Path, robot: Robot) -> tuple[FrameFile, tup
                                                                    | None]:
     """Frames of an export folder in robot-file joint order, and its loop.
 
+    (:func:`read_export_segments` also gives the segment table.)
+
     The checksum must match and the servos must be the robot's.
 
     Raises:
         FrameDataError: unreadable, inconsistent or corrupt export.
     """
-    folder = Path(folder)
+    frames, decoded = _export_frames(Path(folder), robot)
+    return frames, decoded.loop
+
+
+def read_export_segments(folder: str | Path, robot: Robot
+                         ) -> tuple[FrameFile, Decoded]:
+    """Frames of an export folder in robot-file order, and the decoded export."""
+    return _export_frames(Path(folder), robot)
+
+
+def _export_frames(folder: Path, robot: Robot) -> tuple[FrameFile, Decoded]:
     decoded = read_export(folder)
     if not decoded.checksum_ok:
         raise FrameDataError(SourceLocation(folder / "frames.bin"), "checksum", None,
@@ -235,4 +272,4 @@ def read_export_frames(folder: str | Path, robot: Robot) -> tuple[FrameFile, tup
                              "robot's") from None
     frames = FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
                        "step")
-    return frames, decoded.loop
+    return frames, decoded

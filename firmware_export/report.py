@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from planner.plan import Plan
 
-__all__ = ["plan_lines", "deviation_lines", "rounding_lines"]
+__all__ = ["plan_lines", "deviation_lines", "rounding_lines", "simulation_lines"]
 
 
 def plan_lines(plan: Plan) -> list[str]:
@@ -96,4 +96,25 @@ def _rounding_table(m: dict[str, Any]) -> list[str]:
                    f"{max(r['joint_worst_deg'] for r in rows):8.4f} deg "
                    f"{max(r['peak_speed_fraction'] for r in rows) * 100:9.1f} % "
                    f"{max(r['peak_accel_fraction'] for r in rows) * 100:9.1f} %")
+    return out
+
+
+def simulation_lines(title: str, rounding: str, frames: int, d: dict[str, Any]) -> list[str]:
+    """The physics check's figures (``simulation.json``) and its verdict."""
+    p, q = d["planned_travel"], d["simulated_travel"]
+    out = [f"{title}: physics check of the exported {rounding} frames ({frames} frames)",
+           f"  travel planned x {p['x_mm']:.1f} y {p['y_mm']:.1f} mm heading "
+           f"{p['heading_deg']:.2f} deg; simulated x {q['x_mm']:.1f} y {q['y_mm']:.1f} mm "
+           f"heading {q['heading_deg']:.2f} deg",
+           f"  body height >= {d['min_body_height_mm']:.1f} mm, peak roll "
+           f"{d['peak_roll_deg']:.2f} deg, pitch {d['peak_pitch_deg']:.2f} deg",
+           "  foot slip per stance [mm]: " + ", ".join(
+               f"{k} {v:.2f}" for k, v in d["slip_per_stance_mm"].items())]
+    worst = max(d["saturated_s"].items(), key=lambda kv: kv[1])
+    peak = max(d["peak_torque_fraction"].items(), key=lambda kv: kv[1])
+    out.append(f"  longest at torque limit: {worst[0]} {worst[1]:.3f} s; peak torque "
+               f"{peak[1] * 100:.0f} % of stall ({peak[0]})")
+    failures = d.get("failures", [])
+    out += [f"  FAILED {f}" for f in failures]
+    out.append("  passed" if not failures else f"  {len(failures)} checks failed")
     return out

@@ -24,6 +24,7 @@ from planner.robot import JOINT_NAMES, Robot  # noqa: E402
 
 if TYPE_CHECKING:  # the comparison is built downstream (firmware_export.compare)
     from firmware_export.compare import Comparison
+    from planner.sequence import SequencePlan
 
 Array = npt.NDArray[np.float64]
 DPI = 100
@@ -45,13 +46,23 @@ def _grid(title: str) -> tuple[Figure, np.ndarray]:
 
 def joint_angles_png(plan: Plan) -> bytes:
     """Joint angles [deg] against time [s] with the joint limits, one panel per joint type."""
-    robot, f = plan.walk.robot, plan.frames
-    fig, axes = _grid(f"{plan.walk.spec.name}: joint angles")
-    deg = np.degrees(f.angles_rad)
+    f = plan.frames
+    return _angles_png(plan.walk.robot, f.times_s, f.angles_rad, plan.walk.spec.name)
+
+
+def joint_speed_png(plan: Plan) -> bytes:
+    """Joint speed per frame [deg/s] against time [s] with the servo limit."""
+    f = plan.frames
+    return _speed_png(plan.walk.robot, f.times_s, f.angles_rad, f.period_s, plan.walk.spec.name)
+
+
+def _angles_png(robot: Robot, times_s: Array, angles_rad: Array, title: str) -> bytes:
+    fig, axes = _grid(f"{title}: joint angles")
+    deg = np.degrees(angles_rad)
     for k, name in enumerate(JOINT_NAMES):
         ax = axes[k]
         for i, leg in enumerate(robot.legs):
-            ax.plot(f.times_s, deg[:, 3 * i + k], label=leg.name, lw=1.2)
+            ax.plot(times_s, deg[:, 3 * i + k], label=leg.name, lw=1.2)
         joint = robot.legs[0].joints[k]
         for lim in (joint.lower_rad, joint.upper_rad):
             ax.axhline(np.degrees(lim), color="k", ls="--", lw=0.8)
@@ -61,12 +72,11 @@ def joint_angles_png(plan: Plan) -> bytes:
     return _png(fig)
 
 
-def joint_speed_png(plan: Plan) -> bytes:
-    """Joint speed per frame [deg/s] against time [s] with the servo limit."""
-    robot, f = plan.walk.robot, plan.frames
-    fig, axes = _grid(f"{plan.walk.spec.name}: joint speed per 20 ms frame")
-    speed = np.abs(np.diff(np.degrees(f.angles_rad), axis=0)) / f.period_s
-    t = f.times_s[:-1]
+def _speed_png(robot: Robot, times_s: Array, angles_rad: Array, period_s: float,
+               title: str) -> bytes:
+    fig, axes = _grid(f"{title}: joint speed per {period_s * 1000:g} ms frame")
+    speed = np.abs(np.diff(np.degrees(angles_rad), axis=0)) / period_s
+    t = times_s[:-1]
     for k, name in enumerate(JOINT_NAMES):
         ax = axes[k]
         for i, leg in enumerate(robot.legs):
@@ -76,6 +86,42 @@ def joint_speed_png(plan: Plan) -> bytes:
         ax.set_ylabel(f"{name} speed [deg/s]")
         ax.legend(ncol=7, fontsize=8, loc="upper right")
     axes[-1].set_xlabel("time [s]")
+    return _png(fig)
+
+
+def sequence_angles_png(seq: SequencePlan) -> bytes:
+    """A sequence's joint angles [deg] against time [s] with the joint limits."""
+    t = np.arange(seq.angles_rad.shape[0], dtype=np.float64) * seq.period_s
+    return _angles_png(seq.robot, t, seq.angles_rad, seq.title)
+
+
+def sequence_speed_png(seq: SequencePlan) -> bytes:
+    """A sequence's joint speed per frame [deg/s] against time [s] with the servo limit."""
+    t = np.arange(seq.angles_rad.shape[0], dtype=np.float64) * seq.period_s
+    return _speed_png(seq.robot, t, seq.angles_rad, seq.period_s, seq.title)
+
+
+def sequence_png(seq: SequencePlan) -> bytes:
+    """Body speed [mm/s], feet on the ground and the body's path, segments marked."""
+    from planner.segments import body_speed
+
+    t = np.arange(seq.angles_rad.shape[0], dtype=np.float64) * seq.period_s
+    fig, axes = plt.subplots(3, 1, figsize=SIZE_IN, layout="constrained")
+    fig.suptitle(f"{seq.title}: body speed, feet down and path")
+    pts = np.asarray(seq.feet_mm[0, :, :2])
+    speed = body_speed(np.asarray(seq.body_pose), np.asarray(seq.end_pose), pts, seq.period_s)
+    axes[0].plot(t, speed, lw=1.2)
+    axes[0].set_ylabel("body speed [mm/s]")
+    axes[1].step(t, seq.contact.sum(axis=1), where="post", lw=1.2)
+    axes[1].set_ylabel("feet on the ground")
+    for ax in axes[:2]:
+        for _name, first, _count in seq.parts:
+            ax.axvline(first * seq.period_s, color="0.8", lw=0.6)
+        ax.set_xlabel("time [s]")
+    axes[2].plot(seq.body_pose[:, 0], seq.body_pose[:, 1], lw=1.2)
+    axes[2].set_aspect("equal", adjustable="datalim")
+    axes[2].set_xlabel("x [mm] (first frame's walking frame)")
+    axes[2].set_ylabel("y [mm]")
     return _png(fig)
 
 

@@ -10,6 +10,7 @@ meet at a junction is checked once.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any, Literal, Protocol
 
@@ -223,19 +224,21 @@ def _neighbours(seg: Segment) -> tuple[str | None, str | None]:
     return None, None
 
 
-def junction_checks(new: dict[str, Segment], known: dict[str, Segment],
-                    robot: Robot) -> list[str]:
+def junction_checks(new: Mapping[str, Segment], known: Mapping[str, Segment],
+                    robot: Robot, **tolerances: Any) -> list[str]:
     """Servo-limit findings (one line each) of ``new`` segments with their junctions.
 
     Loops are checked around their seam; other segments with two frames of their
-    predecessor and successor (looked up in ``new``, then ``known``).
+    predecessor and successor (looked up in ``new``, then ``known``). ``tolerances``
+    go to :func:`~planner.servo_check.check_frames` (the quantisation allowance).
     """
     out: list[str] = []
     for name, seg in new.items():
         if seg.kind == "hold":
             continue
         if seg.kind == "loop":
-            check = check_frames(seg.angles_rad, robot, loop=(0, seg.frames - 1))
+            check = check_frames(seg.angles_rad, robot, loop=(0, seg.frames - 1),
+                                 **tolerances)
             if not check.ok:
                 out.append(f"{name}: {check.first()}")
             continue
@@ -245,7 +248,7 @@ def junction_checks(new: dict[str, Segment], known: dict[str, Segment],
             ref = new.get(other or "") or known.get(other or "")
             parts.append(_context(ref, at_end) if ref is not None else np.zeros((0, 18)))
         q = np.concatenate([parts[0], np.asarray(seg.angles_rad), parts[1]])
-        check = check_frames(q, robot)
+        check = check_frames(q, robot, **tolerances)
         if not check.ok:
             out.append(f"{name}: {check.first()} (frames counted from "
                        f"{parts[0].shape[0]} before the segment)")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -193,3 +194,53 @@ def check_frames(angles_rad: npt.ArrayLike, robot: Robot, *,
     speed_ratio.setflags(write=False)
     accel_ratio.setflags(write=False)
     return CheckReport(tuple(found), speed_ratio, accel_ratio, n)
+
+
+def check_segments(angles_rad: npt.ArrayLike, segments: Sequence[tuple[str, int, int,
+                                                                     tuple[int, ...]]],
+                   robot: Robot, pulses_us: npt.ArrayLike | None = None,
+                   **tolerances: Any) -> tuple[list[str], int]:
+    """Check every segment of a segment table and every junction a firmware can take.
+
+    Args:
+        angles_rad: (n, 18) the table's frames [rad], robot-file order.
+        segments: (name, first frame, frames, next indices) per segment.
+        robot: limits.
+        pulses_us: (n, 18) the pulses sent, if known.
+        tolerances: passed to :func:`check_frames` (the quantisation allowance).
+
+    Returns:
+        (one line per finding, number of junctions checked). A segment that may follow
+        itself is checked around its seam; each junction with the two frames either side.
+    """
+    q = np.asarray(angles_rad, dtype=float)
+    p = None if pulses_us is None else np.asarray(pulses_us, dtype=float)
+    out: list[str] = []
+    junctions = 0
+    for i, (name, first, count, nxt) in enumerate(segments):
+        span = slice(first, first + count)
+        loop = (0, count - 1) if i in nxt else None
+        rep = check_frames(q[span], robot, loop=loop,
+                           pulses_us=None if p is None else p[span], **tolerances)
+        if not rep.ok:
+            out.append(f"{name}: {rep.first()} (frame counted from its first)")
+        for k in nxt:
+            if k == i:
+                continue
+            junctions += 1
+            other = segments[k]
+            # the two frames either side as played: a one-frame segment that follows
+            # itself (a held pose) plays its frame again
+            tail = list(range(first + max(count - 2, 0), first + count))
+            if count == 1 and i in nxt:
+                tail = [first, first]
+            head = list(range(other[1], other[1] + min(other[2], 2)))
+            if other[2] == 1 and k in other[3]:
+                head = [other[1], other[1]]
+            idx = tail + head
+            rep = check_frames(q[idx], robot, pulses_us=None if p is None else p[idx],
+                               **tolerances)
+            if not rep.ok:
+                out.append(f"{name} -> {other[0]}: {rep.first()} (frame counted from "
+                           f"{len(tail)} before the junction)")
+    return out, junctions

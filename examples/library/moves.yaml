@@ -26,7 +26,20 @@ moves:
     body: {stride: {x_mm: 40.0}}
     swing: {step_height_mm: 25.0}
 transitions:
-  pairs: all
+  # The pairs that fit the PIC18F46K22's flash beside the player (all 72 ordered pairs
+  # plan, and need about 130 KB; `pairs: all` shows the figures): the tour's, forward to
+  # and from backward, slow, fast and wave.
+  pairs:
+    - [forward, turn_left]
+    - [turn_left, crab_right]
+    - [crab_right, wave_forward]
+    - [forward, backward]
+    - [backward, forward]
+    - [forward, slow_forward]
+    - [slow_forward, forward]
+    - [forward, fast_forward]
+    - [fast_forward, forward]
+    - [wave_forward, forward]
   blend_cycles: 1.0
   max_blend_cycles: 3.0
   through_standing: false

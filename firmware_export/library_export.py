@@ -1,0 +1,288 @@
+"""Export a motion library: every segment once, with the segment table, for every target.
+
+The table stores the segments back to back in the plan's order (holds, each move's
+loop, start and stop, the pose blends, the transitions). ``limits`` rounding rounds each
+loop around its own seam first, then every other segment between the already rounded
+frames of its predecessor and successor, so every junction a firmware can take keeps the
+servo limits in integer steps; when no such rounding exists the library is timed again at
+97 % of its acceleration share (down to half), as for a single walk. The table's
+``loop_start_frame``/``loop_end_frame`` mark no loop (the segment table tells what
+loops); flash is checked per target with the segment table, and ``memory_per_segment``
+gives each segment's bytes.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
+from firmware_export.export import DEFAULT_FLASH_RESERVE, TARGETS, hexaplan_version
+from firmware_export.memory import check_budgets
+from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
+from firmware_export.render import (
+    quantisation_rows,
+    render_targets,
+    sha256_hex,
+    stream_memory,
+    table_manifest,
+)
+from firmware_export.segment_table import rows_from
+from firmware_export.table import FrameLayout, FrameTable, SegmentRow, frame_table
+from gaits.errors import HexaplanError
+from planner.library_plan import LibraryPlan, time_library
+from planner.segments import Segment, junction_checks
+from planner.sequence import SequencePlan, sequence_plan
+from planner.servo_check import check_frames, quantisation_allowance
+
+__all__ = ["LibraryExport", "SequenceExport", "export_library", "export_sequence",
+           "round_library", "MIN_ACCEL_SHARE", "REPLAN_FACTOR"]
+
+REPLAN_FACTOR = 0.97
+MIN_ACCEL_SHARE = 0.5
+
+
+@dataclass(frozen=True)
+class LibraryExport:
+    """A library export ready to write.
+
+    Attributes:
+        files: file name -> bytes.
+        table: the frame table with its segment table.
+        manifest: the manifest as plain data.
+        plan: the library plan exported (re-timed when rounding needed room).
+        steps: segment name -> (n, 18) steps, robot-file order.
+    """
+
+    files: dict[str, bytes]
+    table: FrameTable
+    manifest: dict[str, Any]
+    plan: LibraryPlan
+    steps: dict[str, np.ndarray]
+
+
+def _context(seg: Segment | None, steps: np.ndarray | None, at_end: bool) -> np.ndarray:
+    if seg is None or steps is None:
+        return np.zeros((0, 18), dtype=np.int64)
+    if steps.shape[0] == 1:
+        return np.repeat(steps, 2, axis=0)
+    return steps[-2:] if at_end else steps[:2]
+
+
+def _neighbour_names(seg: Segment) -> tuple[str, str]:
+    if seg.kind == "start":
+        return "hold:stand", f"loop:{seg.target}"
+    if seg.kind == "stop":
+        return f"loop:{seg.source}", "hold:stand"
+    if seg.kind == "transition":
+        return f"loop:{seg.source}", f"loop:{seg.target}"
+    return f"hold:{seg.source}", f"hold:{seg.target}"
+
+
+def round_library(plan: LibraryPlan, rounding: str) -> dict[str, Quantised]:
+    """Every segment's quantised frames (see the module for ``limits``)."""
+    robot = plan.robot
+    out: dict[str, Quantised] = {}
+    for name, seg in plan.segments.items():
+        if seg.kind in ("loop", "hold"):
+            n = seg.frames
+            layout = FrameLayout(0, n, 1, 0) if n >= 2 else None
+            out[name] = quantise(seg.angles_rad, robot, rounding, layout)
+    for name, seg in plan.segments.items():
+        if name in out:
+            continue
+        context = None
+        if rounding == "limits":
+            before, after = _neighbour_names(seg)
+            context = (_context(plan.segments.get(before), _steps(out.get(before)), True),
+                       _context(plan.segments.get(after), _steps(out.get(after)), False))
+        try:
+            out[name] = quantise(seg.angles_rad, robot, rounding, None, context)
+        except RoundingInfeasibleError as err:
+            raise RoundingInfeasibleError(err.leg, f"{name}: {err.detail}") from None
+    return {name: out[name] for name in plan.segments}
+
+
+def _steps(q: Quantised | None) -> np.ndarray | None:
+    return None if q is None else np.asarray(q.steps)
+
+
+def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
+                   rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
+                   source_label: str | None = None, allow_quantisation: bool = False,
+                   progress: Callable[[str], None] | None = None) -> LibraryExport:
+    """Quantise, check and render a library; re-time it when ``limits`` rounding needs it.
+
+    Raises:
+        HexaplanError: an unknown target or rounding, or ``pic18-player`` (it plays one
+            walk); RoundingInfeasibleError, QuantisedLimitError, FlashBudgetError as for a
+            walk (naming the library file).
+    """
+    report = progress or (lambda _m: None)
+    lib = plan.paths.library
+    _refuse(targets, rounding, "a library")
+    current = plan
+    while True:
+        try:
+            return _export(current, targets, rounding, flash_reserve_bytes, source_label,
+                           allow_quantisation, plan.accel_share)
+        except RoundingInfeasibleError as err:
+            share = current.accel_share * REPLAN_FACTOR
+            if share < MIN_ACCEL_SHARE:
+                raise err.at(lib.source) from None
+            report(f"rounding: {err.leg}: no rounding within the limits at "
+                   f"{current.accel_share:.3f}; re-timing the library at {share:.3f}")
+            current = time_library(plan.paths, share, progress)
+        except HexaplanError as err:
+            raise err.at(lib.source, lib.key_positions) from None
+
+
+def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve: int,
+            source_label: str | None, allow: bool, first_share: float) -> LibraryExport:
+    robot = plan.robot
+    lib = plan.paths.library
+    quantised = round_library(plan, rounding)
+    as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
+                 for n, s in plan.segments.items()}
+    allowance = quantisation_allowance(robot) if allow else {}
+    bad = junction_checks(as_played, {}, robot, **allowance)
+    if bad:
+        hint = "" if allow else "; --rounding limits (the default) keeps the limits"
+        raise QuantisedLimitError(f"{lib.name}: quantised ({rounding}) frames break servo "
+                                  f"limits, first: {bad[0]}{hint}")
+    names = list(plan.segments)
+    segs = [plan.segments[n] for n in names]
+    moves = tuple(dict.fromkeys([*plan.paths.poses, *plan.paths.moves]))
+    rows = rows_from(names, [s.frames for s in segs], [s.kind for s in segs],
+                     [s.source for s in segs], [s.target for s in segs],
+                     [s.next for s in segs])
+    steps = np.concatenate([quantised[n].steps for n in names])
+    total = int(steps.shape[0])
+    table = frame_table(lib.name, steps, robot, 0, total, rows, moves)
+    memory = check_budgets(table, targets, reserve)
+    version = hexaplan_version()
+    source = source_label or (lib.source.name if lib.source else lib.name)
+    files = render_targets(table, targets, source, version, robot.frame_period_s)
+    stream_memory(memory, table, files)
+    manifest = table_manifest(robot, table, targets, rounding, memory, version, files)
+    lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
+    manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
+    manifest["acceleration_share"] = round(plan.accel_share, 6)
+    manifest["replanned"] = None if plan.accel_share == first_share else {
+        "from_acceleration_share": round(first_share, 6),
+        "to_acceleration_share": round(plan.accel_share, 6),
+        "reason": "no rounding to integer steps kept every servo limit at the first share"}
+    manifest["quantisation"] = {n: {"foot_worst_mm": round(max(e.foot_worst_mm
+                                                                for e in q.errors), 6),
+                                    "joint_worst_deg": round(max(e.joint_worst_deg
+                                                                 for e in q.errors), 6)}
+                                for n, q in quantised.items()}
+    manifest["quantised_check"] = {"allowance": allow, "junctions_checked": sum(
+        len(s.next) for s in segs)}
+    manifest["unplanned_pairs"] = [{"from": a, "to": b, "reason": why}
+                                   for (a, b), why in plan.unplanned.items()]
+    manifest["through_standing"] = [{"from": a, "to": b} for a, b in plan.through_standing]
+    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return LibraryExport(files, table, manifest, plan,
+                         {n: np.asarray(quantised[n].steps) for n in names})
+
+
+def export_sequence(seq: SequencePlan, targets: tuple[str, ...] = ("pic18",),
+                    rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
+                    source_label: str | None = None, allow_quantisation: bool = False,
+                    progress: Callable[[str], None] | None = None) -> SequenceExport:
+    """Export a sequence as one linear table whose segment table is the played chain.
+
+    ``limits`` rounding runs over the whole sequence at once; without a solution the
+    library is timed again at 97 % of its share (down to half) and the sequence rebuilt.
+    """
+    report = progress or (lambda _m: None)
+    lib = seq.library.paths.library
+    _refuse(targets, rounding, "a sequence")
+    current = seq
+    while True:
+        try:
+            return _export_sequence(current, targets, rounding, flash_reserve_bytes,
+                                    source_label, allow_quantisation, seq.library.accel_share)
+        except RoundingInfeasibleError as err:
+            share = current.library.accel_share * REPLAN_FACTOR
+            if share < MIN_ACCEL_SHARE:
+                raise err.at(lib.source) from None
+            report(f"rounding: {err.leg}: no rounding within the limits at "
+                   f"{current.library.accel_share:.3f}; re-timing the library at {share:.3f}")
+            current = sequence_plan(time_library(seq.library.paths, share, progress),
+                                    seq.name)
+        except HexaplanError as err:
+            raise err.at(lib.source, lib.key_positions) from None
+
+
+@dataclass(frozen=True)
+class SequenceExport:
+    """A sequence export ready to write (``sequence``: the one exported, maybe re-timed)."""
+
+    files: dict[str, bytes]
+    table: FrameTable
+    manifest: dict[str, Any]
+    sequence: SequencePlan
+    quantised: Quantised
+
+
+def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
+                     reserve: int, source_label: str | None, allow: bool,
+                     first_share: float) -> SequenceExport:
+    robot = seq.robot
+    lib = seq.library.paths.library
+    q = quantise(seq.angles_rad, robot, rounding)
+    allowance = quantisation_allowance(robot) if allow else {}
+    check = check_frames(q.angles_rad, robot, loop=None, pulses_us=q.pulses_us, **allowance)
+    if not check.ok:
+        raise QuantisedLimitError(f"{lib.name}/{seq.name}: quantised ({rounding}) frames "
+                                  f"break {len(check.violations)} servo limits, first: "
+                                  f"{check.first()}")
+    kinds = {n: s.kind for n, s in seq.library.segments.items()}
+    parts = seq.parts
+    rows = tuple(SegmentRow(f"{n}@{i}", kinds[n], seq.library.segments[n].source,
+                            seq.library.segments[n].target, a, k,
+                            (i + 1,) if i + 1 < len(parts) else ())
+                 for i, (n, a, k) in enumerate(parts))
+    moves = tuple(dict.fromkeys([*seq.library.paths.poses, *seq.library.paths.moves]))
+    n = int(q.steps.shape[0])
+    table = frame_table(f"{lib.name}_{seq.name}", q.steps, robot, 0, n, rows, moves)
+    memory = check_budgets(table, targets, reserve)
+    version = hexaplan_version()
+    source = source_label or (lib.source.name if lib.source else lib.name)
+    files = render_targets(table, targets, source, version, robot.frame_period_s)
+    stream_memory(memory, table, files)
+    manifest = table_manifest(robot, table, targets, rounding, memory, version, files)
+    lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
+    manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
+    manifest["sequence"] = seq.summary()
+    manifest["acceleration_share"] = round(seq.library.accel_share, 6)
+    manifest["replanned"] = None if seq.library.accel_share == first_share else {
+        "from_acceleration_share": round(first_share, 6),
+        "to_acceleration_share": round(seq.library.accel_share, 6),
+        "reason": "no rounding to integer steps kept every servo limit at the first share"}
+    manifest["quantisation"] = quantisation_rows(q)
+    manifest["quantised_check"] = {
+        "allowance": allow,
+        "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
+        "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)}
+    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return SequenceExport(files, table, manifest, seq, q)
+
+
+def _refuse(targets: tuple[str, ...], rounding: str, what: str) -> None:
+    unknown = [t for t in targets if t not in TARGETS]
+    if unknown:
+        raise HexaplanError(f"--target: got {unknown[0]!r}; expected one of {', '.join(TARGETS)}")
+    if "pic18-player" in targets:
+        raise HexaplanError(f"--target: got 'pic18-player' for {what}; the PIC18 player plays "
+                            "one gait spec's walk: expected pic18 (the header and include "
+                            "with the segment table)")
+    if rounding not in SEQUENCE_ROUNDING:
+        raise HexaplanError(f"--rounding: got {rounding!r}; expected one of "
+                            f"{', '.join(SEQUENCE_ROUNDING)}")
