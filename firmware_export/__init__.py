@@ -5,6 +5,7 @@ The last stage of hexaplan (it imports ``gaits`` and ``planner``). Public API::
     export = export_walk(plan, ("pic18", "arduino"))   # limits rounding, re-plans if needed
     write_files("out/tripod", export.files)            # all-or-nothing folder
     frames, loop = read_export_frames("out/tripod", robot)
+    export = export_library(library_plan)              # every segment, with its table
 
 Names are imported on first use, so ``import firmware_export`` stays cheap. Functions
 named like their module (``quantise.quantise``, ``limit_rounding.limit_rounding``) are
@@ -17,12 +18,14 @@ _MODULES = {
     "export": ("Export", "export_walk", "build_export", "rounding_comparison",
         "TARGETS",),
     "quantise": ("Quantised", "SEQUENCE_ROUNDING",),
-    "table": ("FrameLayout", "FrameTable", "frame_table", "frame_layout",),
+    "table": ("FrameLayout", "FrameTable", "SegmentRow", "frame_table", "frame_layout",),
     "errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",
         "QuantisedLimitError",),
     "memory": ("TargetMemory",),
-    "readback": ("Decoded", "read_export", "read_export_frames", "decode", "robot_order",),
+    "readback": ("Decoded", "read_export", "read_export_frames", "read_export_segments",
+        "decode", "robot_order",),
     "compare": ("Comparison", "compare_walk",),
+    "library_export": ("LibraryExport", "SequenceExport", "export_library", "export_sequence",),
     "cli": ("main",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]

@@ -4,6 +4,7 @@ The first stage of hexaplan; it imports no other stage. Public API::
 
     spec = load_gait_spec("examples/gaits/tripod.yaml")   # GaitSpec, mm and radians
     feet = foot_trajectory(geometry, spec.samples_per_cycle)   # FootTrajectory
+    lib = load_library("examples/library/moves.yaml")     # LibrarySpec: moves, sequences
 
 Errors: every error hexaplan raises on purpose is a :class:`HexaplanError`; malformed
 input is a :class:`SpecError` naming file, line, column, key, value and what was expected.
@@ -20,6 +21,10 @@ _MODULES = {
     "stability": ("support_margin",),
     "yaml_source": ("YamlDocument", "parse_yaml", "read_yaml",),
     "fields": ("LEG_NAMES",),
+    "library": ("LibrarySpec", "PoseSpec", "SequenceStep", "load_library", "build_library",
+        "library_json_schema",),
+    "transition": ("TransitionPath", "TransitionError", "transition_path",),
+    "pose_blend": ("Pose", "PoseBlendPath",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -24,11 +24,15 @@ class HexaplanError(Exception):
     source: str | None = None
 
     def at(self, source: str | Path | None,
-           positions: Mapping[str, tuple[int, int]] | None = None) -> HexaplanError:
+           positions: Mapping[str, tuple[int, int]] | None = None,
+           where: str | None = None,
+           where_at: tuple[int, int] | None = None) -> HexaplanError:
         """Return this error, naming ``source`` first unless its message already does.
 
         A message that starts with a key of the file (``cycle.time_s: ...``) gets that
-        key's line and column from ``positions`` (dotted key -> (line, column)).
+        key's line and column from ``positions`` (dotted key -> (line, column)). ``where``
+        names the part of the file the error is in (``moves.forward``), at ``where_at``
+        when the message names no key.
         """
         text = super().__str__()
         if source is None or self.source is not None or text.startswith(f"{source}:"):
@@ -37,8 +41,12 @@ class HexaplanError(Exception):
         if positions and key in positions:
             line, column = positions[key]
             self.source = str(SourceLocation(Path(source), line, column))
+        elif where_at is not None:
+            self.source = str(SourceLocation(Path(source), *where_at))
         else:
             self.source = str(source)
+        if where:
+            self.source += f": {where}"
         return self
 
     def __str__(self) -> str:
@@ -96,6 +104,11 @@ class InputError(HexaplanError):
         what = problem if problem is not None else f"got {_show(value)}"
         where = f"{location}: {key}: " if key else f"{location}: "
         super().__init__(f"{where}{what}; expected {expected}")
+
+    def rekeyed(self, prefix: str) -> InputError:
+        """The same error with ``prefix`` before its key (a sub-document's place)."""
+        key = ".".join(p for p in (prefix, self.key) if p)
+        return type(self)(self.location, key, self.value, self.expected, problem=self.problem)
 
 
 class SpecError(InputError):

@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from gaits.errors import SourceLocation, SpecError
+from gaits.errors import InputError, SourceLocation, SpecError
 from gaits.fields import LegName, Name, StrictModel, number, read_only, whole
 from gaits.library_moves import move_spec
 from gaits.spec import (
@@ -213,8 +213,10 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
                             "a move name other than stand and rest (they are the top-level "
                             "poses)", problem="reserved move name")
         if "hold" in raw:
-            sub = doc.sub(("moves", name))
-            pm = validate(sub, PoseMoveModel)
+            try:
+                pm = validate(doc.sub(("moves", name)), PoseMoveModel)
+            except InputError as err:
+                raise err.rekeyed(f"moves.{name}") from None
             poses[name] = _pose(doc, name, pm.hold, ("moves", name, "hold"))
         else:
             moves[name] = move_spec(doc, name, raw)

@@ -86,6 +86,4 @@ def move_spec(doc: YamlDocument, name: str, raw: dict[str, Any]) -> GaitSpec:
             first[:1] == ("cycle",) else "defaults"
         if first[:1] == ("robot",):
             prefix = ""
-        dotted = ".".join(p for p in (prefix, text) if p)
-        raise type(err)(err.location, dotted, err.value, err.expected,
-                        problem=err.problem) from None
+        raise err.rekeyed(prefix) from None

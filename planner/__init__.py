@@ -6,6 +6,10 @@ The second stage of hexaplan (it imports ``gaits`` only). Public API::
     plan = plan_walk(walk)                           # IK, toppra timing, 20 ms frames, checks
     plan.frames.angles_rad                           # (n, 18) joint angles [rad]
     plan.summary()                                   # the figures of summary.json
+    paths = library_paths.library_paths(load_library("examples/library/moves.yaml"))
+    lib = time_library(paths)                        # segments on whole 20 ms frames
+    lib.segments["forward->turn_left"].angles_rad    # a transition's frames (n, 18) [rad]
+    tour = sequence_plan(lib, "tour")                # a sequence as one continuous walk
 
 Names are imported on first use, so ``import planner`` stays cheap.
 """
@@ -18,10 +22,15 @@ _MODULES = {
     "plan": ("Plan", "LimitClamp", "plan_walk", "retime",),
     "frames": ("Frames",),
     "timing": ("Timing", "Binding",),
-    "servo_check": ("CheckReport", "Violation", "check_frames", "quantisation_allowance",),
+    "servo_check": ("CheckReport", "Violation", "check_frames", "quantisation_allowance",
+        "check_segments",),
     "frames_io": ("FrameFile", "read_frames_csv", "trajectory_csv",),
     "output": ("write_files",),
     "kinematics": ("fk_leg", "fk_body", "leg_to_body", "body_to_leg",),
+    "library_paths": ("LibraryPaths", "library_robot",),
+    "library_plan": ("LibraryPlan", "time_library",),
+    "segments": ("Segment", "junction_checks",),
+    "sequence": ("SequencePlan", "sequence_plan",),
     "errors": ("UnreachableTargetError", "TimingError", "ServoLimitError", "SolverError",
         "FrameDataError",),
 }

@@ -21,7 +21,6 @@ import numpy.typing as npt
 from gaits.errors import HexaplanError
 from gaits.library import LibrarySpec, PoseSpec
 from gaits.pose_blend import Pose, PoseBlendPath, pose_blend, pose_of
-from gaits.spec import errors_name
 from gaits.trajectory import foot_trajectory
 from gaits.transition import TransitionPath, transition_path
 from planner.joint_path import JointPath, JointSegment, joint_path, solve_segment, standing_angles
@@ -135,12 +134,15 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     robot = library_robot(lib)
     moves: dict[str, MovePaths] = {}
     for name, spec in lib.moves.items():
-        with errors_name(spec):
-            report(f"{name}: foot paths and IK")
+        report(f"{name}: foot paths and IK")
+        try:
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                    spec.require_static_stability, f"moves.{name}")
             walk = Walk(spec, robot, feet)
             moves[name] = MovePaths(name, walk, joint_path(robot, feet))
+        except HexaplanError as err:
+            raise err.at(lib.source, spec.key_positions, f"moves.{name}",
+                         lib.key_positions.get(f"moves.{name}")) from None
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}
     blends: dict[str, BlendPaths] = {}
     hold: dict[str, Array] = {}

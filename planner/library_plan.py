@@ -29,7 +29,6 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.errors import HexaplanError
-from gaits.spec import errors_name
 from planner.errors import ServoLimitError
 from planner.library_paths import BlendPaths, LibraryPaths
 from planner.path_profile import SegmentTiming, Spline, time_optimal_profile, toppra_instance
@@ -175,8 +174,13 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress) -> Libra
         share = share0
         for attempt in range(4):
             report(f"{name}: timing (toppra)")
-            with errors_name(mp.walk.spec):
-                t = time_parameterise(mp.joints, robot, mp.walk.spec.cycle_time_s, None, share)
+            spec = mp.walk.spec
+            try:
+                t = time_parameterise(mp.joints, robot, spec.cycle_time_s, None, share)
+            except HexaplanError as err:
+                lib = paths.library
+                raise err.at(lib.source, spec.key_positions, f"moves.{name}",
+                             lib.key_positions.get(f"moves.{name}")) from None
             move_segs = _move_segments(paths, name, t, period, blend_segment, share)
             bad = junction_checks(move_segs, segments, robot)
             if not bad or attempt == 3:

@@ -17,9 +17,9 @@ import subprocess
 
 import numpy as np
 import pytest
+from conftest import EXAMPLES, need
 from scipy.spatial import ConvexHull
 
-from conftest import EXAMPLES, need
 from firmware_export.cli import main
 from gaits.library import load_library
 from planner.kinematics import fk_body
