@@ -3,7 +3,8 @@
 Speed is measured here, never in tests. Figures: µs per leg-frame for the geometric IK
 (vectorised numpy, the floor), the CasADi IK and, when installed, ikpy; end-to-end plan
 time of the tripod example for 1, 10 and 100 cycles against the walk's real-time length;
-rounding to steps (``limits`` against ``nearest``) and the export with its re-plans.
+rounding to steps (``limits`` against ``nearest``) and the export with its re-plans; a motion
+library's plan and export per segment as the number of transitions grows.
 """
 
 from __future__ import annotations
@@ -175,6 +176,55 @@ def bench_rounding(lines: list[str]) -> None:
                  f"({t_plan * 1000:.1f} ms)")
 
 
+def bench_library(lines: list[str]) -> None:
+    """Plan and export of the example library: the cost of its transitions adds up.
+
+    The library is planned and exported with no pairs (the moves alone), with each third
+    of its 72 pairs (every third pair from the first, second and third), and with all of
+    them: when the cost grows linearly with the number of segments, the three thirds'
+    costs beyond the moves add up to the whole library's. The tripod's single plan,
+    measured in the same run, is the baseline.
+    """
+    from firmware_export.library_export import export_library
+    from gaits.library import load_library
+    from planner.library_paths import library_paths
+    from planner.library_plan import time_library
+    from planner.plan import plan_walk
+
+    path = EXAMPLES / "library" / "moves.yaml"
+    lib = load_library(path)
+    moves = tuple(lib.moves)
+    every = tuple((a, b) for a in moves for b in moves if a != b)
+    t_walk, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    lines.append(f"library, {path.name} ({len(moves)} walking moves; baseline: the tripod's "
+                 f"plan {t_walk * 1000:.0f} ms):")
+
+    def cost(pairs: tuple[tuple[str, str], ...]) -> tuple[float, float, int, int]:
+        t0 = time.perf_counter()
+        plan = time_library(library_paths(replace(lib, pairs=pairs)))
+        t1 = time.perf_counter()
+        export = export_library(plan, ("ssc32",))
+        t2 = time.perf_counter()
+        return t1 - t0, t2 - t1, len(export.plan.segments), export.table.frames
+
+    runs = [("moves only", ())] + [(f"third {k + 1}", every[k::3]) for k in range(3)] + [
+        ("all pairs", every)]
+    got = {}
+    for label, pairs in runs:
+        plan_s, export_s, segs, frames = cost(pairs)
+        got[label] = (plan_s, export_s, segs)
+        lines.append(f"  {label:10s} {len(pairs):3d} pairs, {segs:3d} segments, {frames:5d} "
+                     f"frames: plan {plan_s:6.2f} s, export {export_s:6.2f} s, "
+                     f"{(plan_s + export_s) / segs * 1000:6.1f} ms a segment "
+                     f"({(plan_s + export_s) / segs / t_walk:4.2f}x the tripod plan)")
+    base = got["moves only"]
+    for i, what in ((0, "plan"), (1, "export")):
+        parts = sum(got[f"third {k + 1}"][i] - base[i] for k in range(3))
+        whole = got["all pairs"][i] - base[i]
+        lines.append(f"  {what} of the 72 transitions: {whole:6.2f} s for all at once, "
+                     f"{parts:6.2f} s as three thirds: {whole / parts:4.2f}x (1.00: linear)")
+
+
 def _load(path: Path) -> Any:
     from planner.walk import load_walk
 
@@ -190,4 +240,6 @@ def run(what: str = "all") -> str:
         bench_plan(lines)
     if what in ("all", "rounding"):
         bench_rounding(lines)
+    if what in ("all", "library"):
+        bench_library(lines)
     return "\n".join(lines)

@@ -180,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also render simulation.gif (needs offscreen OpenGL)")
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
-    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding"),
+    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library"),
                    default="all")
     p.set_defaults(handler=commands.cmd_bench)
 
