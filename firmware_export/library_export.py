@@ -145,6 +145,16 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
             source_label: str | None, allow: bool, first_share: float) -> LibraryExport:
     robot = plan.robot
     lib = plan.paths.library
+    names = list(plan.segments)
+    segs = [plan.segments[n] for n in names]
+    moves = tuple(dict.fromkeys([*plan.paths.poses, *plan.paths.moves]))
+    rows = rows_from(names, [s.frames for s in segs], [s.kind for s in segs],
+                     [s.source for s in segs], [s.target for s in segs],
+                     [s.next for s in segs])
+    total = sum(s.frames for s in segs)
+    # the budgets depend on the frame count only: refuse before rounding
+    check_budgets(frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0,
+                              total, rows, moves), targets, reserve)
     quantised = round_library(plan, rounding)
     as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
                  for n, s in plan.segments.items()}
@@ -154,14 +164,7 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
         hint = "" if allow else "; --rounding limits (the default) keeps the limits"
         raise QuantisedLimitError(f"{lib.name}: quantised ({rounding}) frames break servo "
                                   f"limits, first: {bad[0]}{hint}")
-    names = list(plan.segments)
-    segs = [plan.segments[n] for n in names]
-    moves = tuple(dict.fromkeys([*plan.paths.poses, *plan.paths.moves]))
-    rows = rows_from(names, [s.frames for s in segs], [s.kind for s in segs],
-                     [s.source for s in segs], [s.target for s in segs],
-                     [s.next for s in segs])
     steps = np.concatenate([quantised[n].steps for n in names])
-    total = int(steps.shape[0])
     table = frame_table(lib.name, steps, robot, 0, total, rows, moves)
     memory = check_budgets(table, targets, reserve)
     version = hexaplan_version()
