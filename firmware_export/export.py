@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
-from firmware_export.memory import TargetMemory, check_budgets
+from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
 from firmware_export.pic18_player import player_files, player_manifest, player_memory
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
@@ -23,9 +23,11 @@ from firmware_export.render import (
     table_manifest,
 )
 from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
+from firmware_export.target_tables import Rounded, TargetTable, target_tables
 from gaits.errors import HexaplanError
 from gaits.spec import errors_name
 from planner.plan import Plan, loop_frames, retime
+from planner.robot import Robot
 from planner.servo_check import CheckReport, check_frames, quantisation_allowance
 
 TARGETS = ("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro")
@@ -192,22 +194,34 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
             f"limits{beyond}, first: {check.first()}{hint}")
+    segments = walk_segments(plan)
+    table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end,
+                        *segments)
+    layout, loop = frame_layout(plan), loop_frames(frames)
+
+    def round_on(on_grid: Robot) -> Rounded:
+        qt = quantise(frames.angles_rad, on_grid, rounding, layout)
+        tol = quantisation_allowance(on_grid) if allow_quantisation else {}
+        ct = check_frames(qt.angles_rad, on_grid, loop=loop, pulses_us=qt.pulses_us, **tol)
+        return Rounded.of(qt, ct, frame_table(spec.name, qt.steps, on_grid, frames.loop_start,
+                                              frames.loop_end, *segments))
+
+    tables = target_tables(robot, targets, round_on, spec.name, allow_quantisation)
     plan = plan.with_safety()  # checked once, on the plan that is exported
     comparison = rounding_comparison(plan, q)
-    table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end,
-                        *walk_segments(plan))
     memory = check_budgets(table, tuple(t for t in targets if t != "pic18-player"),
-                           flash_reserve_bytes)
+                           flash_reserve_bytes, avr_mcus(robot),
+                           {t: tt.table for t, tt in tables.items()})
     version = hexaplan_version()
     source = spec_label or (spec.source.name if spec.source else spec.name)
-    files = render_targets(table, targets, source, version, period)
+    files = render_targets(table, targets, source, version, period, tables, robot)
     if "pic18-player" in targets:
         player = player_files(plan, table, source, version)
         files.update(player)
         memory["pic18-player"] = player_memory(table, player)
     stream_memory(memory, table, files)
     manifest = _manifest(plan, q, table, check, targets, rounding, memory, source, version,
-                         files)
+                         files, tables)
     manifest["acceleration_share"] = round(plan.accel_share, 6)
     manifest["replanned"] = None if replanned_from is None else {
         "from_acceleration_share": round(replanned_from, 6),
@@ -227,10 +241,12 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
 
 def _manifest(plan: Plan, q: Quantised, table: FrameTable, check: CheckReport,
               targets: tuple[str, ...], rounding: str, memory: dict[str, TargetMemory],
-              source: str, version: str, files: dict[str, bytes]) -> dict[str, Any]:
+              source: str, version: str, files: dict[str, bytes],
+              tables: dict[str, TargetTable]) -> dict[str, Any]:
     spec = plan.walk.spec
     spec_bytes = spec.source.read_bytes() if spec.source and spec.source.is_file() else b""
-    out = table_manifest(plan.walk.robot, table, targets, rounding, memory, version, files)
+    out = table_manifest(plan.walk.robot, table, targets, rounding, memory, version, files,
+                         tables)
     out["spec"] = {"name": spec.name, "file": source, "sha256": sha256_hex(spec_bytes)}
     out["quantisation"] = quantisation_rows(q)
     out["plan_deviations"] = {key: plan.summary()[key]

@@ -14,6 +14,7 @@ gives each segment's bytes.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
@@ -22,7 +23,7 @@ import numpy as np
 
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.export import DEFAULT_FLASH_RESERVE, TARGETS, hexaplan_version
-from firmware_export.memory import check_budgets
+from firmware_export.memory import avr_mcus, check_budgets
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
     quantisation_rows,
@@ -33,8 +34,10 @@ from firmware_export.render import (
 )
 from firmware_export.segment_table import rows_from
 from firmware_export.table import FrameLayout, FrameTable, SegmentRow, frame_table
+from firmware_export.target_tables import Rounded, merge_errors, target_tables
 from gaits.errors import HexaplanError
 from planner.library_plan import LibraryPlan, time_library
+from planner.robot import Robot
 from planner.segments import Segment, junction_checks
 from planner.sequence import SequencePlan, sequence_plan
 from planner.servo_check import check_frames, quantisation_allowance
@@ -83,9 +86,13 @@ def _neighbour_names(seg: Segment) -> tuple[str, str]:
     return f"hold:{seg.source}", f"hold:{seg.target}"
 
 
-def round_library(plan: LibraryPlan, rounding: str) -> dict[str, Quantised]:
-    """Every segment's quantised frames (see the module for ``limits``)."""
-    robot = plan.robot
+def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None
+                  ) -> dict[str, Quantised]:
+    """Every segment's quantised frames (see the module for ``limits``).
+
+    ``robot``: the robot on a controller's grid (default: the plan's, the PIC18 grid).
+    """
+    robot = robot or plan.robot
     out: dict[str, Quantised] = {}
     for name, seg in plan.segments.items():
         if seg.kind in ("loop", "hold"):
@@ -155,23 +162,32 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
     # the budgets depend on the frame count only: refuse before rounding
     check_budgets(frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0,
                               total, rows, moves), targets, reserve)
-    quantised = round_library(plan, rounding)
-    as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
-                 for n, s in plan.segments.items()}
-    allowance = quantisation_allowance(robot) if allow else {}
-    bad = junction_checks(as_played, {}, robot, **allowance)
-    if bad:
+    def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
+        quantised = round_library(plan, rounding, on_grid)
+        as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
+                     for n, s in plan.segments.items()}
+        tol = quantisation_allowance(on_grid) if allow else {}
+        bad = junction_checks(as_played, {}, on_grid, **tol)
+        steps = np.concatenate([quantised[n].steps for n in names])
+        table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves)
+        errors = merge_errors([(quantised[n].errors, plan.segments[n].frames) for n in names])
+        return Rounded(errors, tuple(bad), math.nan, math.nan, table), quantised
+
+    rounded, quantised = round_on(robot)
+    if rounded.problems:
         hint = "" if allow else "; --rounding limits (the default) keeps the limits"
         raise QuantisedLimitError(f"{lib.name}: quantised ({rounding}) frames break servo "
-                                  f"limits, first: {bad[0]}{hint}")
-    steps = np.concatenate([quantised[n].steps for n in names])
-    table = frame_table(lib.name, steps, robot, 0, total, rows, moves)
-    memory = check_budgets(table, targets, reserve)
+                                  f"limits, first: {rounded.problems[0]}{hint}")
+    table = rounded.table
+    tables = target_tables(robot, targets, lambda r: round_on(r)[0], lib.name, allow)
+    memory = check_budgets(table, targets, reserve, avr_mcus(robot),
+                           {t: tt.table for t, tt in tables.items()})
     version = hexaplan_version()
     source = source_label or (lib.source.name if lib.source else lib.name)
-    files = render_targets(table, targets, source, version, robot.frame_period_s)
+    files = render_targets(table, targets, source, version, robot.frame_period_s, tables,
+                           robot)
     stream_memory(memory, table, files)
-    manifest = table_manifest(robot, table, targets, rounding, memory, version, files)
+    manifest = table_manifest(robot, table, targets, rounding, memory, version, files, tables)
     lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
     manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
     manifest["acceleration_share"] = round(plan.accel_share, 6)
@@ -254,13 +270,24 @@ def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
                  for i, (n, a, k) in enumerate(parts))
     moves = tuple(dict.fromkeys([*seq.library.paths.poses, *seq.library.paths.moves]))
     n = int(q.steps.shape[0])
-    table = frame_table(f"{lib.name}_{seq.name}", q.steps, robot, 0, n, rows, moves)
-    memory = check_budgets(table, targets, reserve)
+    name = f"{lib.name}_{seq.name}"
+    table = frame_table(name, q.steps, robot, 0, n, rows, moves)
+
+    def round_on(on_grid: Robot) -> Rounded:
+        qt = quantise(seq.angles_rad, on_grid, rounding)
+        tol = quantisation_allowance(on_grid) if allow else {}
+        ct = check_frames(qt.angles_rad, on_grid, loop=None, pulses_us=qt.pulses_us, **tol)
+        return Rounded.of(qt, ct, frame_table(name, qt.steps, on_grid, 0, n, rows, moves))
+
+    tables = target_tables(robot, targets, round_on, seq.title, allow)
+    memory = check_budgets(table, targets, reserve, avr_mcus(robot),
+                           {t: tt.table for t, tt in tables.items()})
     version = hexaplan_version()
     source = source_label or (lib.source.name if lib.source else lib.name)
-    files = render_targets(table, targets, source, version, robot.frame_period_s)
+    files = render_targets(table, targets, source, version, robot.frame_period_s, tables,
+                           robot)
     stream_memory(memory, table, files)
-    manifest = table_manifest(robot, table, targets, rounding, memory, version, files)
+    manifest = table_manifest(robot, table, targets, rounding, memory, version, files, tables)
     lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
     manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
     manifest["sequence"] = seq.summary()

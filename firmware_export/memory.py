@@ -13,13 +13,16 @@ from dataclasses import dataclass
 from firmware_export import pic18
 from firmware_export.errors import FlashBudgetError
 from firmware_export.table import FrameTable
+from planner.robot import Robot
 
-__all__ = ["TargetMemory", "target_memory", "check_budgets"]
+__all__ = ["TargetMemory", "target_memory", "check_budgets", "avr_mcus"]
 
-#: ATmega328P (Arduino Uno): flash and the optiboot boot loader's share [bytes].
-AVR_PART = "ATmega328P"
-AVR_FLASH_BYTES = 32768
-AVR_BOOTLOADER_BYTES = 512
+#: The AVRs that may hold the PCA9685 and Arduino tables: part name, flash and boot
+#: loader [bytes] (optiboot on the Uno's ATmega328P, stk500v2 on the Mega's ATmega2560),
+#: and the flash ``pgm_read_word`` reaches (the lower 64 KB).
+AVR_PARTS = {"atmega328p": ("ATmega328P", 32768, 512), "atmega2560": ("ATmega2560", 262144, 8192)}
+AVR_NEAR_BYTES = 65536
+AVR_PART, AVR_FLASH_BYTES, AVR_BOOTLOADER_BYTES = AVR_PARTS["atmega328p"]
 #: The AVR headers store one uint16 per servo and frame.
 AVR_BYTES_PER_VALUE = 2
 
@@ -62,10 +65,12 @@ class TargetMemory:
 
 
 def target_memory(target: str, table: FrameTable, reserve_bytes: int,
-                  stream_bytes: int = 0) -> TargetMemory:
+                  stream_bytes: int = 0, mcu: str = "atmega328p") -> TargetMemory:
     """The memory figures of ``target`` for ``table`` with ``reserve_bytes`` kept free.
 
-    ``stream_bytes`` is the size of a streamed target's output file.
+    ``stream_bytes`` is the size of a streamed target's output file; ``mcu`` the AVR of
+    the PCA9685 and Arduino headers (its flash less its boot loader, and at most the
+    64 KB ``pgm_read_word`` reaches).
     """
     if target == "pic18":
         budget = pic18.FLASH_BYTES - reserve_bytes
@@ -73,24 +78,45 @@ def target_memory(target: str, table: FrameTable, reserve_bytes: int,
                             reserve_bytes, pic18.flash_bytes(table), budget,
                             pic18.frames_that_fit(table, max(budget, 0)))
     if target in ("pca9685", "arduino"):
-        capacity = AVR_FLASH_BYTES - AVR_BOOTLOADER_BYTES
-        budget = capacity - reserve_bytes
+        part, flash, boot = AVR_PARTS[mcu]
+        capacity = flash - boot
+        budget = min(capacity - reserve_bytes, AVR_NEAR_BYTES)
         row = table.width * AVR_BYTES_PER_VALUE
-        return TargetMemory(target, AVR_PART, "flash (PROGMEM)", capacity, reserve_bytes,
-                            table.frames * row, budget, max(budget, 0) // row)
+        seg = 2 * sum(len(v) for v in _segment_entries(table))
+        return TargetMemory(target, part, "flash (PROGMEM)", capacity, reserve_bytes,
+                            table.frames * row + seg, budget, max(budget - seg, 0) // row)
     return TargetMemory(target, "host", "streamed over a serial line", None, 0,
                         stream_bytes, None, None)
 
 
-def check_budgets(table: FrameTable, targets: tuple[str, ...],
-                  reserve_bytes: int) -> dict[str, TargetMemory]:
+def avr_mcus(robot: Robot) -> dict[str, str]:
+    """The AVR of the ``pca9685`` and ``arduino`` targets, from the robot's controllers."""
+    c = robot.controllers
+    return {"pca9685": c.pca9685.mcu, "arduino": c.arduino.mcu}
+
+
+def _segment_entries(table: FrameTable) -> list[list[int]]:
+    from firmware_export.segment_table import segment_arrays
+
+    return list(segment_arrays(table).values()) if table.segments else []
+
+
+def check_budgets(table: FrameTable, targets: tuple[str, ...], reserve_bytes: int,
+                  mcus: dict[str, str] | None = None,
+                  tables: dict[str, FrameTable] | None = None) -> dict[str, TargetMemory]:
     """Each target's memory figures; the first target whose table does not fit raises.
+
+    ``mcus``: the AVR of the ``pca9685`` and ``arduino`` targets (default ATmega328P);
+    ``tables``: a target's own table where it has one (else ``table``).
 
     Raises:
         FlashBudgetError: naming the part, the table's size, the budget and how many
             frames would fit.
     """
-    out = {t: target_memory(t, table, reserve_bytes) for t in targets}
+    mcus = mcus or {}
+    own = tables or {}
+    out = {t: target_memory(t, own.get(t, table), reserve_bytes,
+                            mcu=mcus.get(t, "atmega328p")) for t in targets}
     for mem in out.values():
         if not mem.fits and mem.budget_bytes is not None and mem.frames_that_fit is not None:
             raise FlashBudgetError(mem.table_bytes, mem.budget_bytes, table.frames,

@@ -9,18 +9,21 @@ from __future__ import annotations
 
 import hashlib
 import io
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from firmware_export import other_targets, pic18
 from firmware_export.memory import TargetMemory, target_memory
-from firmware_export.quantise import Quantised
+from firmware_export.quantise import LegError, Quantised
 from firmware_export.segment_table import segment_manifest, segments_csv
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable
 from planner.robot import Robot
 
-__all__ = ["FORMAT_VERSION", "render_targets", "table_manifest", "quantisation_rows",
+if TYPE_CHECKING:
+    from firmware_export.target_tables import TargetTable
+
+__all__ = ["FORMAT_VERSION", "render_targets", "table_manifest", "quantisation_rows", "error_rows",
            "sha256_hex", "stream_memory"]
 
 #: Version of the export folder's format (2: the segment table).
@@ -45,8 +48,12 @@ def frames_csv(table: FrameTable, period_s: float) -> str:
 
 
 def render_targets(table: FrameTable, targets: tuple[str, ...], source: str, version: str,
-                   period_s: float) -> dict[str, bytes]:
-    """``frames.bin``, ``frames.csv`` and every requested target's files (not the player)."""
+                   period_s: float, tables: dict[str, TargetTable],
+                   robot: Robot) -> dict[str, bytes]:
+    """``frames.bin``, ``frames.csv`` and every requested target's files (not the player).
+
+    ``table`` is the primary (PIC18-grid) table; ``tables`` each other target's own.
+    """
     name = table.name
     files: dict[str, bytes] = {"frames.bin": table.data,
                                "frames.csv": frames_csv(table, period_s).encode()}
@@ -54,13 +61,19 @@ def render_targets(table: FrameTable, targets: tuple[str, ...], source: str, ver
         files[f"{name}.h"] = pic18.c_header(table, source, version).encode()
         files[f"{name}.inc"] = pic18.gpasm_include(table, source, version).encode()
     if "pca9685" in targets:
-        files[f"{name}_pca9685.h"] = other_targets.pca9685_header(table, source, version).encode()
+        t = tables["pca9685"]
+        files[f"{name}_pca9685.h"] = other_targets.pca9685_header(
+            t.table, t.grid, robot, source, version).encode()
     if "arduino" in targets:
-        files[f"{name}_arduino.h"] = other_targets.arduino_header(table, source, version).encode()
+        t = tables["arduino"]
+        files[f"{name}_arduino.h"] = other_targets.arduino_header(
+            t.table, t.grid, source, version).encode()
     if "ssc32" in targets:
-        files[f"{name}.ssc32.txt"] = other_targets.ssc32_stream(table).encode()
+        t = tables["ssc32"]
+        files[f"{name}.ssc32.txt"] = other_targets.ssc32_stream(t.table, t.grid).encode()
     if "maestro" in targets:
-        files[f"{name}.maestro.bin"] = other_targets.maestro_stream(table)
+        t = tables["maestro"]
+        files[f"{name}.maestro.bin"] = other_targets.maestro_stream(t.table, t.grid)
     if table.segments and any(t in STREAMED for t in targets):
         files[f"{name}.segments.csv"] = segments_csv(table).encode()
     return files
@@ -77,15 +90,21 @@ def stream_memory(memory: dict[str, TargetMemory], table: FrameTable,
 
 def quantisation_rows(q: Quantised) -> list[dict[str, Any]]:
     """Per-leg quantisation errors for the manifest."""
+    return error_rows(q.errors)
+
+
+def error_rows(errors: tuple[LegError, ...]) -> list[dict[str, Any]]:
+    """Per-leg quantisation errors as manifest rows."""
     return [{"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
              "joint_mean_deg": round(e.joint_mean_deg, 6),
              "foot_worst_mm": round(e.foot_worst_mm, 6),
-             "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in q.errors]
+             "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in errors]
 
 
 def table_manifest(robot: Robot, table: FrameTable, targets: tuple[str, ...], rounding: str,
                    memory: dict[str, TargetMemory], version: str,
-                   files: dict[str, bytes]) -> dict[str, Any]:
+                   files: dict[str, bytes],
+                   tables: dict[str, TargetTable] | None = None) -> dict[str, Any]:
     """The manifest keys every export has: the table, how to decode it, where it is."""
     joints = {j.label: j for j in robot.joints}
     servo = robot.joints[0].servo
@@ -130,4 +149,5 @@ def table_manifest(robot: Robot, table: FrameTable, targets: tuple[str, ...], ro
         "memory": {t: m.as_dict() for t, m in memory.items()},
         "segments": segment_manifest(table, table.width * table.bytes_per_step),
         "moves": list(table.moves),
+        "target_tables": {t: tt.manifest() for t, tt in (tables or {}).items()},
     }

@@ -20,7 +20,14 @@ from pydantic import ValidationError
 from gaits.errors import SourceLocation, SpecError
 from gaits.fields import read_only
 from gaits.yaml_source import YamlDocument, read_yaml, validate
-from planner.robot_file import JointSpec, RobotSpec, SafetySpec, ServoModelSpec, ServoOverride
+from planner.robot_file import (
+    ControllersSpec,
+    JointSpec,
+    RobotSpec,
+    SafetySpec,
+    ServoModelSpec,
+    ServoOverride,
+)
 
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 @dataclass(frozen=True)
@@ -138,6 +145,7 @@ class Robot(_JointLimits):
     leg_mass_kg: float
     source: Path | None = None
     safety: SafetySpec = SafetySpec()
+    controllers: ControllersSpec = ControllersSpec()
 
     def leg(self, name: str) -> Leg:
         """The leg called ``name`` (LF, LM, LR, RF, RM, RR)."""
@@ -253,7 +261,7 @@ def build_robot(doc: YamlDocument) -> Robot:
         standing_reach_mm=spec.standing.reach_mm, standing_height_mm=spec.standing.height_mm,
         center_of_mass_mm=read_only(spec.center_of_mass_mm),
         body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path,
-        safety=spec.safety)
+        safety=spec.safety, controllers=spec.controllers)
 
 
 def load_robot(path: str | Path) -> Robot:

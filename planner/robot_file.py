@@ -7,14 +7,15 @@ radians. ``hexaplan schema robot`` prints these models' JSON Schema.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from gaits.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
 
 __all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSpec",
-           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US"]
+           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US",
+           "ControllersSpec", "Pca9685Spec", "AvrSpec", "Ssc32Spec", "MaestroSpec"]
 
 #: Longest pulse any servo model may describe [µs].
 MAX_PULSE_US = 5000.0
@@ -155,6 +156,61 @@ class SafetySpec(StrictModel):
     friction: Annotated[float, number(0.05, 3.0)] = 0.8
 
 
+class Pca9685Spec(StrictModel):
+    """PCA9685 boards: 16 channels each, 12-bit counts of a prescaled oscillator.
+
+    ``oscillator_hz``: the board's oscillator as measured (nominal 25 MHz; real boards run
+    23-27 MHz); ``frequency_hz``: the PWM frequency the prescale is chosen for;
+    ``addresses``: the I²C address of each board, channel ``c`` on board ``c // 16``;
+    ``mcu``: the AVR whose flash holds the table.
+    """
+
+    mcu: Literal["atmega328p", "atmega2560"] = "atmega328p"
+    oscillator_hz: Annotated[float, number(20e6, 30e6)] = 25e6
+    frequency_hz: Annotated[float, number(24, 1526)] = 50.0
+    addresses: Annotated[list[Annotated[int, whole(0x40, 0x7F)]],
+                         Field(min_length=1, max_length=8)] = [0x40]
+
+    @field_validator("addresses")
+    @classmethod
+    def _distinct(cls, value: list[int], info: ValidationInfo) -> list[int]:
+        if len(set(value)) != len(value):
+            raise ValueError("each board address once")
+        return value
+
+
+class AvrSpec(StrictModel):
+    """The AVR that stores the PCA9685 or Arduino table (flash, PROGMEM)."""
+
+    mcu: Literal["atmega328p", "atmega2560"] = "atmega328p"
+
+
+class Ssc32Spec(StrictModel):
+    """Lynxmotion SSC-32 or SSC-32U: 32 channels, pulses of 500-2500 µs in whole µs."""
+
+    model: Literal["ssc32", "ssc32u"] = "ssc32u"
+
+
+class MaestroSpec(StrictModel):
+    """Pololu Maestro model: Micro 6 or Mini 12, 18, 24 channels (quarter-µs targets)."""
+
+    model: Literal["micro6", "mini12", "mini18", "mini24"] = "mini24"
+
+
+class ControllersSpec(StrictModel):
+    """The controllers that drive the servos, one per export target (all optional).
+
+    The PIC18's software PWM grid is the servo section's (``pulse_min_us``, ``step_us``,
+    ``steps``); the other controllers have their own resolution over the servo's pulse
+    range: PCA9685 counts, whole µs (Arduino Servo, SSC-32), quarter µs (Maestro).
+    """
+
+    pca9685: Pca9685Spec = Pca9685Spec()
+    arduino: AvrSpec = AvrSpec()
+    ssc32: Ssc32Spec = Ssc32Spec()
+    maestro: MaestroSpec = MaestroSpec()
+
+
 class RobotSpec(StrictModel):
     """A robot file as written in YAML."""
 
@@ -167,6 +223,7 @@ class RobotSpec(StrictModel):
     body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
     leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
     safety: SafetySpec = SafetySpec()
+    controllers: ControllersSpec = ControllersSpec()
 
     @field_validator("legs")
     @classmethod

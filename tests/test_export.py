@@ -1,9 +1,7 @@
-import math
 import re
 import shutil
 import subprocess
 from dataclasses import replace
-from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -11,9 +9,9 @@ import pytest
 from firmware_export.cli import main
 from firmware_export.errors import FlashBudgetError, PulseRangeError
 from firmware_export.export import build_export, export_walk
-from firmware_export.other_targets import pca9685_count_us
 from firmware_export.quantise import quantise
 from firmware_export.readback import read_export
+from planner.kinematics import fk_body
 from planner.output import write_files
 from planner.plan import plan_walk
 from planner.walk import load_walk
@@ -244,23 +242,44 @@ def test_foot_rounding_never_worse_than_nearest(tripod_plan):
         assert n.foot_worst_mm <= t.foot_worst_mm
 
 
-def test_other_targets_parse_back(exported):
+def planned_pulses(export):
+    """(n, 18) the plan's pulses [µs], manifest column order, by the servo calibration in
+    the manifest (the test's own arithmetic)."""
+    m = export.manifest
+    robot = export.plan.walk.robot
+    labels = [j.label for j in robot.joints]
+    deg = np.degrees(export.plan.frames.angles_rad)
+    cols = []
+    for s in m["servo_order"]:
+        a = deg[:, labels.index(f"{s['leg']}_{s['joint']}")]
+        cols.append(s["center_us"] + s["trim_us"]
+                    + s["direction"] * (a - s["zero_deg"]) / s["deg_per_us"])
+    return np.column_stack(cols)
+
+
+def header_rows(text):
+    return np.array([[int(v) for v in row.split(",")]
+                     for row in re.findall(r"\{([\d, ]+)\},  /\* \d+ \*/", text)])
+
+
+# PCA9685 datasheet: PRE_SCALE = round(25 MHz / (4096 x 50 Hz)) - 1 = 121; one count
+# lasts (121 + 1) / 25 MHz = 4.88 us.
+PCA_COUNT_US = 122 / 25
+
+
+def test_other_targets_round_to_their_own_grid(exported):
     out, export = exported
-    pulses = export.table.pulses_us()
-    n, w = pulses.shape
-    # PCA9685: OFF counts at 4.88 us.
-    text = (out / "tripod_pca9685.h").read_text()
-    counts = np.array([[int(v) for v in row.split(",")]
-                       for row in re.findall(r"\{([\d, ]+)\},  /\* \d+ \*/", text)])
+    planned = planned_pulses(export)
+    n, w = planned.shape
+    # PCA9685: OFF counts, each the floor or ceiling of the planned pulse in counts.
+    counts = header_rows((out / "tripod_pca9685.h").read_text())
     assert counts.shape == (n, w)
-    assert np.max(np.abs(counts * pca9685_count_us() - pulses)) <= pca9685_count_us() / 2
-    assert abs(pca9685_count_us() - 4.88) < 0.01
+    assert np.max(np.abs(counts * PCA_COUNT_US - planned)) < PCA_COUNT_US
     # Arduino: whole microseconds in PROGMEM.
     text = (out / "tripod_arduino.h").read_text()
-    assert "PROGMEM" in text
-    us = np.array([[int(v) for v in row.split(",")]
-                   for row in re.findall(r"\{([\d, ]+)\},  /\* \d+ \*/", text)])
-    assert np.max(np.abs(us - pulses)) <= 0.5
+    assert "PROGMEM" in text and "pgm_read_word" in text
+    us = header_rows(text)
+    assert np.max(np.abs(us - planned)) < 1.0
     # SSC-32: "#<ch>P<us>" per servo and "T20" per frame.
     stream = (out / "tripod.ssc32.txt").read_bytes().decode("ascii")
     assert stream.endswith("\r") and "\n" not in stream
@@ -269,22 +288,59 @@ def test_other_targets_parse_back(exported):
     ssc = np.array([[int(p) for _, p in re.findall(r"#(\d+)P(\d+)", ln)] for ln in lines])
     chans = [int(c) for c, _ in re.findall(r"#(\d+)P(\d+)", lines[0])]
     assert chans == list(export.table.channels)
-    assert np.max(np.abs(ssc - pulses)) <= 0.5
+    assert np.max(np.abs(ssc - planned)) < 1.0
     # Maestro: 0x9F count first (lo7 hi7)... in quarter-microseconds.
-    raw = (out / "tripod.maestro.bin").read_bytes()
-    got = []
+    q = maestro_quarters(out / "tripod.maestro.bin", export.table.channels)
+    assert q.shape == (n, w)
+    assert np.max(np.abs(q / 4.0 - planned)) < 0.25
+
+
+def maestro_quarters(path, channels):
+    raw = path.read_bytes()
+    got: list[list[int]] = []
     i = 0
     while i < len(raw):
         assert raw[i] == 0x9F
         count, first = raw[i + 1], raw[i + 2]
         vals = [raw[i + 3 + 2 * k] | raw[i + 4 + 2 * k] << 7 for k in range(count)]
-        if first == export.table.channels[0]:
+        if first == channels[0]:
             got.append([])
         got[-1].extend(vals)
         i += 3 + 2 * count
-    q = np.array(got) / 4.0
-    assert q.shape == (n, w)
-    assert np.max(np.abs(q - pulses)) <= 0.125
+    return np.array(got)
+
+
+def test_maestro_is_off_the_pic_grid_and_closer_than_the_pic(exported):
+    out, export = exported
+    robot = export.plan.walk.robot
+    q = maestro_quarters(out / "tripod.maestro.bin", export.table.channels) / 4.0
+    pic_steps = (q - 900.0) / 4.6875
+    off_grid = np.abs(pic_steps - np.round(pic_steps)) > 1e-9
+    assert off_grid.mean() > 0.5  # quarter-µs values, not the PIC's steps again
+    m = export.manifest
+    labels = [f"{s['leg']}_{s['joint']}" for s in m["servo_order"]]
+
+    def feet(pulses):
+        out_deg = np.empty_like(pulses)
+        for col, s in enumerate(m["servo_order"]):
+            out_deg[:, col] = s["zero_deg"] + s["direction"] * (
+                pulses[:, col] - s["center_us"] - s["trim_us"]) * s["deg_per_us"]
+        rad = np.radians(out_deg)
+        return np.stack([fk_body(rad[:, [labels.index(f"{leg.name}_{j}") for j in
+                                         ("coxa", "femur", "tibia")]], leg)
+                         for leg in robot.legs], axis=1)
+
+    planned = feet(planned_pulses(export))
+    steps = np.frombuffer((out / "frames.bin").read_bytes(), dtype=np.uint8).reshape(-1, 18)
+    pic = feet(900.0 + steps * 4.6875)
+    maestro = feet(q)
+    err_pic = np.linalg.norm(pic - planned, axis=-1).max()
+    err_maestro = np.linalg.norm(maestro - planned, axis=-1).max()
+    assert err_maestro < err_pic / 5
+    rows = m["target_tables"]
+    assert rows["maestro"]["grid"]["step_us"] == 0.25
+    assert abs(rows["maestro"]["foot_worst_mm"] - err_maestro) < 1e-3
+    assert {"pca9685", "arduino", "ssc32", "maestro"} <= set(rows)
 
 
 def test_flash_budget_names_frames_that_fit(tmp_path, long_plan):
@@ -341,41 +397,29 @@ int main(void) {
     unsigned c;
     for (f = 0; f < %(up)s_FRAMES; f++)
         for (c = 0; c < %(up)s_CHANNELS; c++)
-            printf("%%u\n", (unsigned)%(array)s[f][c]);
+            printf("%%u\n", (unsigned)%(value)s(f, c));
     return 0;
 }
 """
 
 
-def _pulses_from_bin(out):
-    """(n, 18) exact pulses [µs] from frames.bin alone, by the paper's model (the test's
-    own arithmetic): 900 us + step * 4.6875 us."""
-    steps = np.frombuffer((out / "frames.bin").read_bytes(), dtype=np.uint8).reshape(-1, 18)
-    return [[Fraction(900) + int(v) * Fraction(75, 16) for v in row] for row in steps]
-
-
-def _half_up(x: Fraction) -> int:
-    return int(math.floor(x + Fraction(1, 2)))
-
-
-@pytest.mark.parametrize(("suffix", "array", "value"), [
-    # PCA9685 datasheet: one count lasts (PRE_SCALE + 1) / 25 MHz = 122 / 25 us.
-    ("_pca9685.h", "tripod_pca9685", lambda us: _half_up(us * Fraction(25, 122))),
-    ("_arduino.h", "tripod_arduino", _half_up),
+@pytest.mark.parametrize(("suffix", "macro", "step_us"), [
+    ("_pca9685.h", "HEXAPLAN_TRIPOD_PCA9685_VALUE", PCA_COUNT_US),
+    ("_arduino.h", "HEXAPLAN_TRIPOD_ARDUINO_VALUE", 1.0),
 ])
-def test_other_c_headers_compile_and_hold_every_value(tmp_path, exported, suffix, array,
-                                                      value):
+def test_other_c_headers_compile_and_hold_every_value(tmp_path, exported, suffix, macro,
+                                                      step_us):
     gcc = need("gcc")
-    out, _ = exported
+    out, export = exported
     header = f"tripod{suffix}"
     shutil.copy(out / header, tmp_path / header)
     (tmp_path / "dump.c").write_text(DUMP_PROGRAM % {"header": header, "up": "HEXAPLAN_TRIPOD",
-                                                     "array": array})
+                                                     "value": macro})
     subprocess.run([gcc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", "dump",
                     "dump.c"], check=True, cwd=tmp_path, capture_output=True)
     got = subprocess.run(["./dump"], cwd=tmp_path, check=True, capture_output=True, text=True)
-    expected = [value(us) for row in _pulses_from_bin(out) for us in row]
-    assert [int(v) for v in got.stdout.split()] == expected
+    values = np.array([int(v) for v in got.stdout.split()]).reshape(-1, 18)
+    assert np.max(np.abs(values * step_us - planned_pulses(export))) < step_us
 
 
 def test_header_puts_table_in_code_memory_with_sdcc(tmp_path, exported):

@@ -30,6 +30,15 @@ standing:
   reach_mm: 115.0     # foot from the coxa axis, horizontally
   height_mm: 90.0     # foot below the hip plane
 
+# The other controllers hexaplan exports for (each rounds to its own grid): two PCA9685
+# boards at 0x40 and 0x41 (16 channels each) on an Arduino Uno, an SSC-32U and a Mini
+# Maestro 24.
+controllers:
+  pca9685: {addresses: [0x40, 0x41], oscillator_hz: 25000000.0, mcu: atmega328p}
+  arduino: {mcu: atmega328p}
+  ssc32: {model: ssc32u}
+  maestro: {model: mini24}
+
 center_of_mass_mm: [0.0, 0.0, 0.0]
 body_mass_kg: 1.2
 leg_mass_kg: 0.15
