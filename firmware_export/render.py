@@ -21,6 +21,7 @@ from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable
 from planner.robot import Robot
 
 if TYPE_CHECKING:
+    from firmware_export.controllers import Grid
     from firmware_export.target_tables import TargetTable
 
 __all__ = ["FORMAT_VERSION", "render_targets", "table_manifest", "quantisation_rows", "error_rows",
@@ -44,6 +45,17 @@ def frames_csv(table: FrameTable, period_s: float) -> str:
     for k in range(table.frames):
         buf.write(f"{k},{k * period_s:.3f}," + ",".join(str(int(v)) for v in table.steps[k])
                   + "\n")
+    return buf.getvalue()
+
+
+def target_csv(table: FrameTable, grid: Grid, period_s: float) -> str:
+    """A target's own values as CSV: frame, t_s and ``<leg>_<joint>_<unit>`` per servo."""
+    buf = io.StringIO()
+    buf.write(",".join(["frame", "t_s"] + [f"{lab}_{grid.unit}" for lab in table.labels])
+              + "\n")
+    vals = np.asarray(table.steps, dtype=np.int64) + grid.unit_offset
+    for k in range(table.frames):
+        buf.write(f"{k},{k * period_s:.3f}," + ",".join(str(int(v)) for v in vals[k]) + "\n")
     return buf.getvalue()
 
 
@@ -74,6 +86,8 @@ def render_targets(table: FrameTable, targets: tuple[str, ...], source: str, ver
     if "maestro" in targets:
         t = tables["maestro"]
         files[f"{name}.maestro.bin"] = other_targets.maestro_stream(t.table, t.grid)
+    for target, t in tables.items():
+        files[f"{name}_{target}.csv"] = target_csv(t.table, t.grid, period_s).encode()
     if table.segments and any(t in STREAMED for t in targets):
         files[f"{name}.segments.csv"] = segments_csv(table).encode()
     return files
