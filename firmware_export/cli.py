@@ -15,7 +15,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from firmware_export import check_command, commands
+from firmware_export import check_command, commands, view_command
 from gaits.errors import HexaplanError
 
 __all__ = ["main", "build_parser"]
@@ -178,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "checked with the quantisation allowance)")
     p.add_argument("--render", action="store_true",
                    help="also render simulation.gif (needs offscreen OpenGL)")
+
+    p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
+                      view_command.cmd_view, None)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library"),

@@ -132,7 +132,8 @@ def _progress(enabled: bool) -> Callable[[str], None]:
     return report
 
 
-def _plan(spec: Path, progress: bool, nearest: bool = False) -> Plan:
+def plan_spec(spec: Path, progress: bool, nearest: bool = False) -> Plan:
+    """Plan a gait spec (progress on stderr when asked, for long plans or on a tty)."""
     from planner.plan import plan_walk
     from planner.walk import load_walk
 
@@ -158,7 +159,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return library_commands.cmd_plan(args)
     from planner.output import write_files
 
-    plan = _plan(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
     written = write_files(args.output, _plan_files(plan))
     _print_lines(report.plan_lines(plan))
     print("  wrote " + ", ".join(str(p) for p in written))
@@ -171,7 +172,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     from firmware_export.export import export_walk
     from planner.output import write_files
 
-    plan = _plan(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     export = export_walk(plan, targets, args.rounding, args.flash_reserve_bytes,
                          spec_label=str(args.spec), allow_quantisation=args.allow_quantisation,
@@ -192,6 +193,7 @@ def cmd_export(args: argparse.Namespace) -> int:
               f"{mem['part']} {mem['storage']} ({share:.1f} %; budget {mem['budget_bytes']} "
               f"bytes with {mem['reserve_bytes']} kept for the firmware, room for "
               f"{mem['frames_that_fit']} frames)")
+    _print_lines(report.target_lines(m))
     _print_lines(report.deviation_lines(m["plan_deviations"], "manifest.json plan_deviations:"))
     for e in m["rounding_comparison"][m["rounding"]]:
         print(f"  {e['leg']}: joint error worst {e['joint_worst_deg']:.4f} deg (mean "
@@ -273,7 +275,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from planner import plots
     from planner.output import write_files
 
-    plan = _plan(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
     files = {
         "joint_angles.png": plots.joint_angles_png(plan),
         "joint_speed.png": plots.joint_speed_png(plan),
@@ -301,7 +303,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from planner.output import write_files
     from planner.simulate import render_gif, simulate
 
-    plan = _plan(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
     export = export_walk(plan, ("pic18",), args.rounding,
                          allow_quantisation=args.rounding != "limits",
                          progress=_progress(args.progress))

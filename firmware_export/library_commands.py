@@ -133,6 +133,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from firmware_export.library_export import export_library, export_sequence
+    from firmware_export.report import target_lines
     from planner.output import write_files
 
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
@@ -160,6 +161,8 @@ def cmd_export(args: argparse.Namespace) -> int:
             print(f"  {target}: {mem['table_bytes']} of {mem['budget_bytes']} bytes of "
                   f"{mem['part']} {mem['storage']} ({mem['reserve_bytes']} kept for the "
                   f"firmware)")
+    for line in target_lines(m):
+        print(line)
     print(f"  wrote {len(written)} files to {args.output}: "
           + ", ".join(p.name for p in written))
     return 0

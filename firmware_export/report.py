@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from planner.plan import Plan
 
-__all__ = ["plan_lines", "deviation_lines", "rounding_lines", "simulation_lines"]
+__all__ = ["plan_lines", "deviation_lines", "rounding_lines", "simulation_lines",
+           "target_lines"]
 
 
 def plan_lines(plan: Plan) -> list[str]:
@@ -117,4 +118,13 @@ def simulation_lines(title: str, rounding: str, frames: int, d: dict[str, Any]) 
     failures = d.get("failures", [])
     out += [f"  FAILED {f}" for f in failures]
     out.append("  passed" if not failures else f"  {len(failures)} checks failed")
+    return out
+
+
+def target_lines(m: dict[str, Any]) -> list[str]:
+    """Each own-grid target's resolution, worst foot error and peaks (``manifest.json``)."""
+    out = []
+    for target, t in m.get("target_tables", {}).items():
+        out.append(f"  {target}: rounded to its own {t['grid']['step_us']:g} µs grid "
+                   f"({t['grid']['unit']}), foot error worst {t['foot_worst_mm']:.3f} mm")
     return out

@@ -156,7 +156,8 @@ def foot_paths_png(plan: Plan) -> bytes:
         side.plot(feet[:, i, 0], feet[:, i, 2], label=leg.name)
         top.plot(*leg.mount_mm[:2], "ko", ms=3)
     top.set(xlabel="x [mm]", ylabel="y [mm]", title="top view", aspect="equal")
-    side.set(xlabel="x [mm]", ylabel="z [mm]", title="side view")
+    side.set(xlabel="x [mm]", ylabel="z [mm]", title="side view (equal axes)")
+    side.set_aspect("equal", adjustable="datalim")
     top.legend(fontsize=8)
     return _png(fig)
 
@@ -208,7 +209,7 @@ def walk_gif(plan: Plan, frames: int = 60, fps: int = 10) -> bytes:
     top.set(xlim=lim, ylim=(centre[1] - span / 2, centre[1] + span / 2), aspect="equal",
             xlabel="x [mm]", ylabel="y [mm]", title="top view (world)")
     side.set(xlim=lim, ylim=(-10, 200), xlabel="x [mm]", ylabel="z above ground [mm]",
-             title="side view (world)")
+             title="side view (world, equal axes)", aspect="equal")
     side.axhline(0, color="0.5")
     body_top, = top.plot([], [], "k-", lw=2)
     body_side, = side.plot([], [], "k-", lw=2)

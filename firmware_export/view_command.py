@@ -1,0 +1,62 @@
+"""``hexaplan view``: a gait spec or motion library as one self-contained ``view.html``."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from firmware_export import library_commands
+
+__all__ = ["cmd_view", "page_for"]
+
+
+def page_for(args: argparse.Namespace) -> tuple[str, str]:
+    """(title, HTML) of the page for ``args.spec`` (a gait spec or a library)."""
+    from planner.view_data import clip_data, view_data
+    from planner.view_page import view_html
+
+    clips: list[dict[str, Any]] = []
+    if library_commands.is_library_file(args.spec):
+        from planner.sequence import sequence_plan
+
+        plan = library_commands.library_plan(args.spec, args.progress)
+        robot = plan.robot
+        for name in plan.paths.library.sequences:
+            seq = sequence_plan(plan, name)
+            clips.append(clip_data(f"sequence {name}", robot, np.asarray(seq.angles_rad),
+                                   np.asarray(seq.contact), np.asarray(seq.body_pose),
+                                   list(seq.parts)))
+        for name, seg in plan.segments.items():
+            clips.append(clip_data(name, robot, np.asarray(seg.angles_rad),
+                                   np.asarray(seg.contact), np.asarray(seg.body_pose),
+                                   [(name, 0, seg.frames)]))
+        title = plan.paths.library.name
+    else:
+        from firmware_export.commands import plan_spec
+
+        walk_plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
+        robot = walk_plan.walk.robot
+        f = walk_plan.frames
+        seg = np.asarray(f.segment)
+        parts = [(name, int(np.argmax(seg == i)), int(np.sum(seg == i)))
+                 for i, name in enumerate(("start", "cycle", "stop")) if np.any(seg == i)]
+        geom = walk_plan.walk.feet.geometry
+        pose = walk_plan.walk.feet.body_pose(f.phase)
+        clips.append(clip_data(walk_plan.walk.spec.name, robot, np.asarray(f.angles_rad),
+                               np.asarray(walk_plan.contacts()), pose, parts,
+                               np.asarray(geom.pose_rotation), np.asarray(geom.pose_offset_mm)))
+        title = walk_plan.walk.spec.name
+    return title, view_html(view_data(title, robot, clips))
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from planner.output import write_files
+
+    title, html = page_for(args)
+    written = write_files(args.output, {"view.html": html.encode()})
+    size = len(html.encode())
+    print(f"{title}: wrote {written[0]} ({size / 1e6:.2f} MB, self-contained: open it in a "
+          "browser, offline)")
+    return 0

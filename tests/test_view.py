@@ -1,0 +1,129 @@
+"""The 3-D viewer in a real browser: Debian's Chromium, headless, driven by Selenium.
+
+The page is opened from disk with the network off (no proxy reachable, background
+networking disabled); every resource it loads must be ``file:`` or ``data:``. Screenshots
+are read back with Pillow: the scene and both charts are drawn (not blank), and moving
+the slider moves the legs (the scene changes) while the charts stay drawn.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+import time
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, need
+from firmware_export.cli import main
+
+TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
+LIBRARY = EXAMPLES / "library" / "moves.yaml"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    chromium, driver = need("chromium"), need("chromedriver")
+    webdriver = pytest.importorskip("selenium.webdriver")
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = chromium
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                 "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--window-size=1400,1000",
+                 "--proxy-server=127.0.0.1:9", "--use-gl=angle", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader"):
+        opts.add_argument(flag)
+    d = webdriver.Chrome(service=Service(driver), options=opts)
+    yield d
+    d.quit()
+
+
+def open_page(browser, path):
+    browser.get(path.resolve().as_uri())
+    for _ in range(300):
+        if browser.execute_script("return !!(window.viewer && window.viewer.ready) || "
+                                  "(window.viewerErrors || []).length > 0"):
+            break
+        time.sleep(0.1)
+    assert browser.execute_script("return window.viewerErrors") == []
+    assert browser.execute_script("return window.viewer.ready") is True
+
+
+def shot(browser, element_id):
+    from PIL import Image
+
+    png = browser.find_element("id", element_id).screenshot_as_png
+    return np.asarray(Image.open(io.BytesIO(png)).convert("L"), dtype=float)
+
+
+def drawn(img):
+    """Not blank: a real share of the pixels differ from the background."""
+    background = np.median(img)
+    return np.mean(np.abs(img - background) > 30) > 0.01
+
+
+@pytest.fixture(scope="module")
+def tripod_page(tmp_path_factory):
+    out = tmp_path_factory.mktemp("view") / "tripod"
+    assert main(["view", str(TRIPOD), "-o", str(out)]) == 0
+    return out / "view.html"
+
+
+def test_page_has_no_remote_sources_and_is_a_few_mb(tripod_page):
+    html = tripod_page.read_text()
+    assert not re.search(r"<script[^>]+src=", html, re.I)
+    assert not re.search(r"<link[^>]+href=", html, re.I)
+    assert not re.search(r"url\(\s*['\"]?https?://|@import", html, re.I)
+    assert tripod_page.stat().st_size < 4_000_000
+
+
+def test_tripod_view_draws_and_the_slider_moves_the_legs(browser, tripod_page):
+    open_page(browser, tripod_page)
+    resources = browser.execute_script(
+        "return performance.getEntriesByType('resource').map(function (e) { return e.name; })")
+    assert all(r.startswith(("file:", "data:", "blob:")) for r in resources), resources
+    scene0 = shot(browser, "scene")
+    charts0 = [shot(browser, "angles"), shot(browser, "speeds")]
+    assert drawn(scene0) and all(drawn(c) for c in charts0)
+    browser.execute_script("var s = document.getElementById('frame'); s.value = 120; "
+                           "s.dispatchEvent(new Event('input'));")
+    time.sleep(1.0)
+    assert browser.execute_script("return window.viewer.frame()") == 120
+    scene1 = shot(browser, "scene")
+    charts1 = [shot(browser, "angles"), shot(browser, "speeds")]
+    moved = np.abs(scene1 - scene0) > 30
+    assert moved.mean() > 0.001, "the robot did not move"
+    assert drawn(scene1) and all(drawn(c) for c in charts1)
+    figures = browser.find_element("id", "figures").text
+    assert "time 2.40 s" in figures and "frame 120" in figures and "feet down" in figures
+    assert browser.execute_script("return window.viewerErrors") == []
+
+
+def test_play_advances_frames(browser, tripod_page):
+    open_page(browser, tripod_page)
+    browser.find_element("id", "play").click()
+    time.sleep(1.5)
+    browser.find_element("id", "play").click()
+    assert browser.execute_script("return window.viewer.frame()") > 10
+    assert browser.execute_script("return window.viewerErrors") == []
+
+
+def test_library_view_selects_moves_and_transitions(browser, tmp_path):
+    out = tmp_path / "lib"
+    assert main(["view", str(LIBRARY), "-o", str(out)]) == 0
+    page = out / "view.html"
+    open_page(browser, page)
+    names = browser.execute_script(
+        "return Array.from(document.getElementById('clip').options).map(o => o.text)")
+    assert names[0] == "sequence tour" and "forward->turn_left" in names
+    assert "loop:wave_forward" in names and "sit_down" in names
+    index = names.index("forward->turn_left")
+    browser.execute_script(f"var s = document.getElementById('clip'); s.value = {index}; "
+                           "s.dispatchEvent(new Event('change'));")
+    time.sleep(1.5)
+    assert "segment forward->turn_left" in browser.find_element("id", "figures").text
+    assert drawn(shot(browser, "scene"))
+    assert browser.execute_script("return window.viewerErrors") == []
