@@ -53,8 +53,8 @@ def clip_data(name: str, robot: Robot, angles_rad: Array, contact: npt.NDArray[n
         contact: (n, 6) planned foot contact.
         body_pose: (n, 3) body x_mm, y_mm, yaw_rad in the world.
         parts: (segment name, first frame, frames) of the clip.
-        rotation, offset_mm: the body pose offsets (3, 3) and (3,) in the walking frame
-            (identity and zero when None).
+        rotation: (3, 3) the body's orientation in the walking frame (None: identity).
+        offset_mm: (3,) the body's offset in the walking frame (None: zero).
     """
     n = angles_rad.shape[0]
     rot = np.eye(3) if rotation is None else np.asarray(rotation)

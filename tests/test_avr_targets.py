@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES, PAPER_ROBOT, need
+
 from firmware_export.cli import main
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"

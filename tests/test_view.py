@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES, need
+
 from firmware_export.cli import main
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
