@@ -39,9 +39,9 @@ def page_for(args: argparse.Namespace) -> tuple[str, str]:
         walk_plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
         robot = walk_plan.walk.robot
         f = walk_plan.frames
-        seg = np.asarray(f.segment)
-        parts = [(name, int(np.argmax(seg == i)), int(np.sum(seg == i)))
-                 for i, name in enumerate(("start", "cycle", "stop")) if np.any(seg == i)]
+        index = np.asarray(f.segment)
+        parts = [(name, int(np.argmax(index == i)), int(np.sum(index == i)))
+                 for i, name in enumerate(("start", "cycle", "stop")) if np.any(index == i)]
         geom = walk_plan.walk.feet.geometry
         pose = walk_plan.walk.feet.body_pose(f.phase)
         clips.append(clip_data(walk_plan.walk.spec.name, robot, np.asarray(f.angles_rad),
