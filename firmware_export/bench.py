@@ -225,6 +225,36 @@ def bench_library(lines: list[str]) -> None:
                      f"{parts:6.2f} s as three thirds: {whole / parts:4.2f}x (1.00: linear)")
 
 
+def bench_startup(lines: list[str], repeat: int = 5) -> None:
+    """Whole-process wall time of CLI commands against ``python -c "import numpy, casadi"``.
+
+    Each command runs ``repeat`` times in a fresh interpreter; the best run counts.
+    """
+    import subprocess
+    import sys
+    import tempfile
+
+    tripod = str(EXAMPLES / "gaits" / "tripod.yaml")
+    cli = [sys.executable, "-m", "firmware_export.cli"]
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = [("python -c 'import numpy, casadi'", [sys.executable, "-c",
+                                                       "import numpy, casadi"]),
+                ("hexaplan --help", [*cli, "--help"]),
+                ("hexaplan validate tripod", [*cli, "validate", tripod]),
+                ("hexaplan plan tripod", [*cli, "plan", tripod, "-o", f"{tmp}/plan"]),
+                ("hexaplan export tripod", [*cli, "export", tripod, "-o", f"{tmp}/export"])]
+        lines.append(f"start-up, whole process, best of {repeat} (baseline: the first):")
+        base = None
+        for label, cmd in runs:
+            best = float("inf")
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                best = min(best, time.perf_counter() - t0)
+            base = base or best
+            lines.append(f"  {label:34s} {best * 1000:7.0f} ms  {best / base:5.2f}x")
+
+
 def _load(path: Path) -> Any:
     from planner.walk import load_walk
 
@@ -242,4 +272,6 @@ def run(what: str = "all") -> str:
         bench_rounding(lines)
     if what in ("all", "library"):
         bench_library(lines)
+    if what in ("all", "startup"):
+        bench_startup(lines)
     return "\n".join(lines)

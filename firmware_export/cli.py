@@ -183,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
                       view_command.cmd_view, None)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
-    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library"),
+    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
+                                                 "startup"),
                    default="all")
     p.set_defaults(handler=commands.cmd_bench)
 

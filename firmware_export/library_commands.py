@@ -27,10 +27,10 @@ __all__ = ["is_library_file", "library_plan", "cmd_validate", "cmd_plan", "cmd_e
 
 def is_library_file(path: Path) -> bool:
     """Whether ``path`` is a motion library (its YAML has ``moves``); errors: SpecError."""
-    from gaits.library import is_library
     from gaits.yaml_source import read_yaml
 
-    return is_library(read_yaml(path))
+    data = read_yaml(path).data
+    return isinstance(data, dict) and "moves" in data
 
 
 def _report(enabled: bool) -> Callable[[str], None]:

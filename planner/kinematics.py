@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial.transform import Rotation
 
 from planner.robot import Leg
 
@@ -81,13 +80,20 @@ def rot_z(angle_rad: float) -> Array:
 
 def rotation_rpy(rpy_rad: npt.ArrayLike) -> Array:
     """(3, 3) rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` for (roll, pitch, yaw) [rad]."""
-    r, p, y = np.asarray(rpy_rad, dtype=float)
-    matrix: Array = Rotation.from_euler("ZYX", [y, p, r]).as_matrix()
+    r, p, y = (float(v) for v in np.asarray(rpy_rad, dtype=float))
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
+                              math.cos(y), math.sin(y))
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    matrix: Array = rz @ ry @ rx
     return matrix
 
 
 def yaw_roll_pitch(quat_wxyz: npt.ArrayLike) -> tuple[float, float, float]:
     """(yaw, roll, pitch) [rad] of a unit quaternion (w, x, y, z), as ``rotation_rpy``."""
+    from scipy.spatial.transform import Rotation  # only the physics check needs it
+
     w, x, y, z = np.asarray(quat_wxyz, dtype=float)
     yaw, pitch, roll = Rotation.from_quat([x, y, z, w]).as_euler("ZYX")
     return float(yaw), float(roll), float(pitch)

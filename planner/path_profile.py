@@ -3,6 +3,10 @@
 The only module that imports toppra. A :class:`SegmentTiming` is a profile of the path
 velocity ``ds/dt`` over a phase grid, constant path acceleration between grid points.
 
+toppra imports ``matplotlib.pyplot`` at import time for its optional plotting helpers;
+that import is deferred (:mod:`planner.lazy_import`) until something uses pyplot, so
+planning does not pay for it and toppra's files stay as installed.
+
 toppra's own ``ParametrizeConstAccel`` is the parametrizer of every instance, but its
 result is read here from ``compute_parameterization`` (the grid velocities) rather than
 through its trajectory object: hexaplan needs the phase and path velocity at exact
@@ -18,10 +22,14 @@ from typing import TypeAlias
 
 import numpy as np
 import numpy.typing as npt
-import toppra
-import toppra.algorithm
-import toppra.constraint
-import toppra.interpolator
+
+from planner.lazy_import import deferred
+
+with deferred("matplotlib.pyplot"):  # toppra imports it for its optional plots only
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+    import toppra.interpolator
 
 from planner.errors import TimingError
 from planner.joint_path import JointSegment
