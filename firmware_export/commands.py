@@ -296,36 +296,15 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     if _library(args):
         return library_commands.cmd_simulate(args)
-    import json
-
     from firmware_export.export import export_walk
-    from firmware_export.readback import decode, robot_order
-    from planner.output import write_files
-    from planner.simulate import render_gif, simulate
+    from firmware_export.simulate_command import run_simulation
 
     plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
     export = export_walk(plan, ("pic18",), args.rounding,
                          allow_quantisation=args.rounding != "limits",
                          progress=_progress(args.progress))
-    plan = export.plan
-    decoded = decode(export.manifest, export.files["frames.bin"])
-    order = robot_order(decoded, plan.walk.robot)
-    commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
-    result = simulate(plan, commands)
-    d = result.as_dict()
-    _print_lines(report.simulation_lines(plan.walk.spec.name, args.rounding,
-                                         commands.shape[0], d))
-    files = {}
-    if args.output is not None:
-        files["simulation.json"] = (json.dumps(d, indent=2, sort_keys=True) + "\n").encode()
-        if args.render:
-            gif, message = render_gif(plan, commands)
-            print(f"  {message}")
-            if gif is not None:
-                files["simulation.gif"] = gif
-        written = write_files(args.output, files)
-        print("  wrote " + ", ".join(str(w) for w in written))
-    return 0 if result.ok else 1
+    return run_simulation(args, export.plan, export.manifest, export.files["frames.bin"],
+                          export.plan.walk.spec.name)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -186,10 +186,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from firmware_export.library_export import export_sequence
-    from firmware_export.readback import decode, robot_order
-    from firmware_export.report import simulation_lines
-    from planner.output import write_files
-    from planner.simulate import render_gif, simulate
+    from firmware_export.simulate_command import run_simulation
 
     if not args.sequence:
         raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to "
@@ -197,20 +194,5 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     export = export_sequence(_sequence(args), ("pic18",), args.rounding,
                              allow_quantisation=args.rounding != "limits",
                              progress=_report(args.progress))
-    seq = export.sequence
-    decoded = decode(export.manifest, export.files["frames.bin"])
-    commands = np.radians(decoded.angles_deg[:, robot_order(decoded, seq.robot)])
-    result = simulate(seq, commands)
-    d = result.as_dict()
-    for line in simulation_lines(seq.title, args.rounding, commands.shape[0], d):
-        print(line)
-    if args.output is not None:
-        files = {"simulation.json": (json.dumps(d, indent=2, sort_keys=True) + "\n").encode()}
-        if args.render:
-            gif, message = render_gif(seq, commands)
-            print(f"  {message}")
-            if gif is not None:
-                files["simulation.gif"] = gif
-        written = write_files(args.output, files)
-        print("  wrote " + ", ".join(str(p) for p in written))
-    return 1 if result.failures else 0
+    return run_simulation(args, export.sequence, export.manifest, export.files["frames.bin"],
+                          export.sequence.title)

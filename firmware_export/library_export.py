@@ -23,7 +23,7 @@ import numpy as np
 
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.export import DEFAULT_FLASH_RESERVE, TARGETS, hexaplan_version
-from firmware_export.memory import avr_mcus, check_budgets
+from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
     quantisation_rows,
@@ -34,11 +34,12 @@ from firmware_export.render import (
 )
 from firmware_export.segment_table import rows_from
 from firmware_export.table import FrameLayout, FrameTable, SegmentRow, frame_table
-from firmware_export.target_tables import Rounded, merge_errors, target_tables
+from firmware_export.target_tables import Rounded, TargetTable, merge_errors, target_tables
 from gaits.errors import HexaplanError
+from gaits.library import LibrarySpec
 from planner.library_plan import LibraryPlan, time_library
 from planner.robot import Robot
-from planner.segments import Segment, junction_checks
+from planner.segments import edge_frames, junction_checks, neighbours
 from planner.sequence import SequencePlan, sequence_plan
 from planner.servo_check import check_frames, quantisation_allowance
 
@@ -68,24 +69,6 @@ class LibraryExport:
     steps: dict[str, np.ndarray]
 
 
-def _context(seg: Segment | None, steps: np.ndarray | None, at_end: bool) -> np.ndarray:
-    if seg is None or steps is None:
-        return np.zeros((0, 18), dtype=np.int64)
-    if steps.shape[0] == 1:
-        return np.repeat(steps, 2, axis=0)
-    return steps[-2:] if at_end else steps[:2]
-
-
-def _neighbour_names(seg: Segment) -> tuple[str, str]:
-    if seg.kind == "start":
-        return "hold:stand", f"loop:{seg.target}"
-    if seg.kind == "stop":
-        return f"loop:{seg.source}", "hold:stand"
-    if seg.kind == "transition":
-        return f"loop:{seg.source}", f"loop:{seg.target}"
-    return f"hold:{seg.source}", f"hold:{seg.target}"
-
-
 def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None
                   ) -> dict[str, Quantised]:
     """Every segment's quantised frames (see the module for ``limits``).
@@ -104,9 +87,8 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None
             continue
         context = None
         if rounding == "limits":
-            before, after = _neighbour_names(seg)
-            context = (_context(plan.segments.get(before), _steps(out.get(before)), True),
-                       _context(plan.segments.get(after), _steps(out.get(after)), False))
+            before, after = neighbours(seg)
+            context = (_edge(out.get(before or ""), True), _edge(out.get(after or ""), False))
         try:
             out[name] = quantise(seg.angles_rad, robot, rounding, None, context)
         except RoundingInfeasibleError as err:
@@ -114,8 +96,11 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None
     return {name: out[name] for name in plan.segments}
 
 
-def _steps(q: Quantised | None) -> np.ndarray | None:
-    return None if q is None else np.asarray(q.steps)
+def _edge(q: Quantised | None, at_end: bool) -> np.ndarray:
+    """A rounded neighbour's two frames next to the segment (none without a neighbour)."""
+    if q is None:
+        return np.zeros((0, 18), dtype=np.int64)
+    return edge_frames(q.steps, at_end)
 
 
 def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
@@ -182,19 +167,8 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
     tables = target_tables(robot, targets, lambda r: round_on(r)[0], lib.name, allow)
     memory = check_budgets(table, targets, reserve, avr_mcus(robot),
                            {t: tt.table for t, tt in tables.items()})
-    version = hexaplan_version()
-    source = source_label or (lib.source.name if lib.source else lib.name)
-    files = render_targets(table, targets, source, version, robot.frame_period_s, tables,
-                           robot)
-    stream_memory(memory, table, files)
-    manifest = table_manifest(robot, table, targets, rounding, memory, version, files, tables)
-    lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
-    manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
-    manifest["acceleration_share"] = round(plan.accel_share, 6)
-    manifest["replanned"] = None if plan.accel_share == first_share else {
-        "from_acceleration_share": round(first_share, 6),
-        "to_acceleration_share": round(plan.accel_share, 6),
-        "reason": "no rounding to integer steps kept every servo limit at the first share"}
+    files, manifest = _rendered(lib, robot, table, tables, targets, rounding, memory,
+                                source_label, plan.accel_share, first_share)
     manifest["quantisation"] = {n: {"foot_worst_mm": round(max(e.foot_worst_mm
                                                                 for e in q.errors), 6),
                                     "joint_worst_deg": round(max(e.joint_worst_deg
@@ -282,6 +256,23 @@ def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
     tables = target_tables(robot, targets, round_on, seq.title, allow)
     memory = check_budgets(table, targets, reserve, avr_mcus(robot),
                            {t: tt.table for t, tt in tables.items()})
+    files, manifest = _rendered(lib, robot, table, tables, targets, rounding, memory,
+                                source_label, seq.library.accel_share, first_share)
+    manifest["sequence"] = seq.summary()
+    manifest["quantisation"] = quantisation_rows(q)
+    manifest["quantised_check"] = {
+        "allowance": allow,
+        "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
+        "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)}
+    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    return SequenceExport(files, table, manifest, seq, q)
+
+
+def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
+              tables: dict[str, TargetTable], targets: tuple[str, ...], rounding: str,
+              memory: dict[str, TargetMemory], source_label: str | None, share: float,
+              first_share: float) -> tuple[dict[str, bytes], dict[str, Any]]:
+    """Every target's files and the manifest keys a library or sequence export shares."""
     version = hexaplan_version()
     source = source_label or (lib.source.name if lib.source else lib.name)
     files = render_targets(table, targets, source, version, robot.frame_period_s, tables,
@@ -290,19 +281,12 @@ def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
     manifest = table_manifest(robot, table, targets, rounding, memory, version, files, tables)
     lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
     manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
-    manifest["sequence"] = seq.summary()
-    manifest["acceleration_share"] = round(seq.library.accel_share, 6)
-    manifest["replanned"] = None if seq.library.accel_share == first_share else {
+    manifest["acceleration_share"] = round(share, 6)
+    manifest["replanned"] = None if share == first_share else {
         "from_acceleration_share": round(first_share, 6),
-        "to_acceleration_share": round(seq.library.accel_share, 6),
+        "to_acceleration_share": round(share, 6),
         "reason": "no rounding to integer steps kept every servo limit at the first share"}
-    manifest["quantisation"] = quantisation_rows(q)
-    manifest["quantised_check"] = {
-        "allowance": allow,
-        "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
-        "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)}
-    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
-    return SequenceExport(files, table, manifest, seq, q)
+    return files, manifest
 
 
 def _refuse(targets: tuple[str, ...], rounding: str, what: str) -> None:

@@ -23,7 +23,7 @@ from planner.robot import Robot
 from planner.servo_check import check_frames
 
 __all__ = ["Segment", "SegmentKind", "sample_segment", "junction_checks", "compose_se2",
-           "body_speed"]
+           "body_speed", "neighbours", "edge_frames"]
 
 Array = npt.NDArray[np.float64]
 SegmentKind = Literal["hold", "start", "loop", "transition", "stop", "pose"]
@@ -204,15 +204,20 @@ def sample_segment(name: str, kind: SegmentKind, source: str, target: str, path:
                    arrays[4], arrays[5], period_s, margin, float(window[1] - window[0]))
 
 
-def _context(seg: Segment, at_end: bool) -> Array:
-    """Two frames of ``seg`` as played next to a neighbour: its last two or first two."""
-    q = np.asarray(seg.angles_rad)
-    if seg.frames == 1:
+def edge_frames(values: npt.ArrayLike, at_end: bool) -> Array:
+    """Two frames of a segment's (n, k) values as played next to a neighbour.
+
+    Its last two (``at_end``) or first two; a one-frame segment (a held pose) plays its
+    frame twice.
+    """
+    q = np.asarray(values)
+    if q.shape[0] == 1:
         return np.repeat(q, 2, axis=0)
     return q[-2:] if at_end else q[:2]
 
 
-def _neighbours(seg: Segment) -> tuple[str | None, str | None]:
+def neighbours(seg: Segment) -> tuple[str | None, str | None]:
+    """The segments a segment is played between (its predecessor and successor)."""
     if seg.kind == "start":
         return "hold:stand", f"loop:{seg.target}"
     if seg.kind == "stop":
@@ -242,11 +247,12 @@ def junction_checks(new: Mapping[str, Segment], known: Mapping[str, Segment],
             if not check.ok:
                 out.append(f"{name}: {check.first()}")
             continue
-        before, after = _neighbours(seg)
+        before, after = neighbours(seg)
         parts = []
         for other, at_end in ((before, True), (after, False)):
             ref = new.get(other or "") or known.get(other or "")
-            parts.append(_context(ref, at_end) if ref is not None else np.zeros((0, 18)))
+            parts.append(edge_frames(ref.angles_rad, at_end) if ref is not None
+                         else np.zeros((0, 18)))
         q = np.concatenate([parts[0], np.asarray(seg.angles_rad), parts[1]])
         check = check_frames(q, robot, **tolerances)
         if not check.ok:
