@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from gaits.errors import HexaplanError
 from planner.kinematics import rot_z
-from planner.robot import Leg, Robot
+from planner.robot import Robot
 
 __all__ = ["NEIGHBOURS", "ClearanceError", "TorqueError", "SafetyReport", "link_points",
            "segment_distance", "box_distance", "foot_forces", "joint_torques", "check_safety"]
@@ -257,29 +257,30 @@ def foot_forces(feet_mm: Array, contact: npt.NDArray[np.bool_], com_mm: Array,
     return out
 
 
-def _jacobian(q: Array, leg: Leg) -> Array:
-    """(3, 3) d(foot, leg frame)/dq [mm/rad]."""
-    l1, l2, l3 = leg.links_mm
-    c0, s0 = math.cos(q[0]), math.sin(q[0])
-    r = l1 + l2 * math.cos(q[1]) + l3 * math.sin(q[1] + q[2])
-    r1 = -l2 * math.sin(q[1]) + l3 * math.cos(q[1] + q[2])
-    z1 = l2 * math.cos(q[1]) + l3 * math.sin(q[1] + q[2])
-    r2, z2 = l3 * math.cos(q[1] + q[2]), l3 * math.sin(q[1] + q[2])
-    return np.array([[-r * s0, r1 * c0, r2 * c0], [r * c0, r1 * s0, r2 * s0], [0.0, z1, z2]])
+def _least_norm_forces(feet_mm: Array, contact: npt.NDArray[np.bool_], com_mm: Array,
+                       weight_n: Array) -> Array:
+    """(n, 6, 3) least-norm ground forces [N] balancing ``weight_n`` at every frame.
 
-
-def _midpoint_jacobians(q: Array, leg: Leg) -> list[Array]:
-    """(3, 3) d(link midpoint)/dq [mm/rad] of coxa, femur and tibia (leg frame)."""
-    l1, l2, l3 = leg.links_mm
-    out = []
-    for a, b, c in ((0.5 * l1, 0.0, 0.0), (l1, 0.5 * l2, 0.0), (l1, l2, 0.5 * l3)):
-        c0, s0 = math.cos(q[0]), math.sin(q[0])
-        r = a + b * math.cos(q[1]) + c * math.sin(q[1] + q[2])
-        r1 = -b * math.sin(q[1]) + c * math.cos(q[1] + q[2])
-        z1 = b * math.cos(q[1]) + c * math.sin(q[1] + q[2])
-        r2, z2 = c * math.cos(q[1] + q[2]), c * math.sin(q[1] + q[2])
-        out.append(np.array([[-r * s0, r1 * c0, r2 * c0], [r * c0, r1 * s0, r2 * s0],
-                             [0.0, z1, z2]]))
+    Frames with the same feet down are solved together: ``f = A^T (A A^T)^+ b`` with
+    ``A`` (6, 3m) the force and moment balance of the m ground feet.
+    """
+    n = feet_mm.shape[0]
+    out = np.zeros((n, 6, 3))
+    b = np.concatenate([-weight_n, np.zeros(3)])
+    for mask in np.unique(contact, axis=0):
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            continue
+        frames = np.flatnonzero(np.all(contact == mask, axis=1))
+        rel = (feet_mm[frames][:, idx] - com_mm) / 1000.0              # (k, m, 3) m
+        k, m = rel.shape[0], idx.size
+        a = np.zeros((k, 6, 3 * m))
+        for axis in range(3):
+            a[:, axis, axis::3] = 1.0
+            e = np.eye(3)[axis]
+            a[:, 3 + axis, :] = -np.cross(e, rel).reshape(k, 3 * m)
+        f = np.einsum("kji,kj->ki", a, np.linalg.pinv(a @ a.transpose(0, 2, 1)) @ b)
+        out[frames[:, None], idx[None, :]] = f.reshape(k, m, 3)
     return out
 
 
@@ -294,18 +295,49 @@ def joint_torques(angles_rad: Array, contact: npt.NDArray[np.bool_], robot: Robo
     weight = -mass * G * up_body
     feet = link_points(angles_rad, robot)[:, :, 3]
     com = np.asarray(robot.center_of_mass_mm, dtype=float)
+    friction = robot.safety.friction
+    forces = _least_norm_forces(feet, contact, com, weight)
+    up = -weight / max(float(np.linalg.norm(weight)), 1e-12)
+    normal = forces @ up                                                # (n, 6)
+    tangential = np.linalg.norm(forces - normal[..., None] * up, axis=-1)
+    ok = np.all(~contact | ((normal >= -1e-9) & (tangential <= friction * normal + 1e-9)),
+                axis=1)
+    for k in np.flatnonzero(~ok):  # pulling or slipping feet: the constrained split
+        forces[k] = foot_forces(feet[k], contact[k], com, weight, friction)
     out = np.zeros((n, 18))
-    for k in range(n):
-        f = foot_forces(feet[k], contact[k], com, weight, robot.safety.friction)
-        for i, leg in enumerate(robot.legs):
-            q = angles_rad[k, 3 * i:3 * i + 3]
-            to_leg = rot_z(leg.mount_yaw_rad).T
-            tau = -(_jacobian(q, leg).T @ (to_leg @ f[i])) / 1000.0
-            g_leg = to_leg @ (-G * up_body)
-            for share, jac in zip(_MASS_SHARE, _midpoint_jacobians(q, leg), strict=True):
-                tau -= jac.T @ (share * robot.leg_mass_kg * g_leg) / 1000.0
-            out[k, 3 * i:3 * i + 3] = tau
+    for i, leg in enumerate(robot.legs):
+        q = angles_rad[:, 3 * i:3 * i + 3]
+        to_leg = rot_z(leg.mount_yaw_rad).T
+        f_leg = forces[:, i] @ to_leg.T                                 # (n, 3)
+        tau = -np.einsum("nij,ni->nj", _jacobians(q, leg.links_mm),
+                         f_leg) / 1000.0
+        g_leg = to_leg @ (-G * up_body)
+        l1, l2, l3 = leg.links_mm
+        for share, (a, b, c) in zip(_MASS_SHARE, ((0.5 * l1, 0.0, 0.0), (l1, 0.5 * l2, 0.0),
+                                                  (l1, l2, 0.5 * l3)), strict=True):
+            jac = _jacobians(q, (a, b, c))
+            tau -= np.einsum("nij,i->nj", jac, share * robot.leg_mass_kg * g_leg) / 1000.0
+        out[:, 3 * i:3 * i + 3] = tau
     return out
+
+
+def _jacobians(q: Array, lengths: tuple[float, float, float]) -> Array:
+    """(n, 3, 3) d(point, leg frame)/dq [mm/rad] of a point along a leg at angles (n, 3).
+
+    The point at ``lengths`` (a, b, c) has radius ``a + b cos q1 + c sin(q1 + q2)`` and
+    height ``b sin q1 - c cos(q1 + q2)``: the foot at the link lengths, a link's midpoint
+    at half of its own.
+    """
+    a, b, c = lengths
+    c0, s0 = np.cos(q[:, 0]), np.sin(q[:, 0])
+    r = a + b * np.cos(q[:, 1]) + c * np.sin(q[:, 1] + q[:, 2])
+    r1 = -b * np.sin(q[:, 1]) + c * np.cos(q[:, 1] + q[:, 2])
+    z1 = b * np.cos(q[:, 1]) + c * np.sin(q[:, 1] + q[:, 2])
+    r2, z2 = c * np.cos(q[:, 1] + q[:, 2]), c * np.sin(q[:, 1] + q[:, 2])
+    zero = np.zeros_like(r)
+    return np.stack([np.stack([-r * s0, r1 * c0, r2 * c0], -1),
+                     np.stack([r * c0, r1 * s0, r2 * s0], -1),
+                     np.stack([zero, z1, z2], -1)], axis=1)
 
 
 def check_safety(robot: Robot, angles_rad: Array, contact: npt.NDArray[np.bool_],
