@@ -255,6 +255,56 @@ def bench_startup(lines: list[str], repeat: int = 5) -> None:
             lines.append(f"  {label:34s} {best * 1000:7.0f} ms  {best / base:5.2f}x")
 
 
+def bench_watch(lines: list[str], rounds: int = 6) -> None:
+    """``hexaplan view --watch``: from a saved change to the tripod spec to the new page.
+
+    The latency is the page's modification time less the spec's (both from the file
+    system), over ``rounds`` edits of the step height; the warm in-process plan of the
+    same spec, measured in the same run, is the baseline.
+    """
+    import statistics
+    import subprocess
+    import sys
+    import tempfile
+
+    from planner.plan import plan_walk
+
+    source = (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace(
+        "../robots/", str(EXAMPLES / "robots") + "/")
+    plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))
+    t_plan, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    with tempfile.TemporaryDirectory() as tmp:
+        spec, page = Path(tmp) / "tripod.yaml", Path(tmp) / "out" / "view.html"
+        spec.write_text(source)
+        proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli", "view", str(spec),
+                                 "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
+                                text=True)
+        try:
+            assert proc.stdout is not None
+            for line in proc.stdout:
+                if line.startswith("watching"):
+                    break
+            latency = []
+            for k in range(rounds):
+                before = page.stat().st_mtime_ns
+                spec.write_text(source.replace("step_height_mm: 30.0",
+                                               f"step_height_mm: {30.0 + (k % 2) + 1:.1f}"))
+                changed = spec.stat().st_mtime_ns
+                deadline = time.perf_counter() + 20.0
+                while page.stat().st_mtime_ns == before and time.perf_counter() < deadline:
+                    time.sleep(0.002)
+                latency.append((page.stat().st_mtime_ns - changed) / 1e9)
+                time.sleep(0.2)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=10)
+    lines.append(f"view --watch, tripod (baseline: its warm plan, {t_plan * 1000:.0f} ms):")
+    lines.append(f"  saved change -> new view.html over {rounds} edits: min "
+                 f"{min(latency) * 1000:.0f} ms, median {statistics.median(latency) * 1000:.0f}"
+                 f" ms, max {max(latency) * 1000:.0f} ms "
+                 f"({statistics.median(latency) / t_plan:.2f}x the plan)")
+
+
 def _load(path: Path) -> Any:
     from planner.walk import load_walk
 
@@ -274,4 +324,6 @@ def run(what: str = "all") -> str:
         bench_library(lines)
     if what in ("all", "startup"):
         bench_startup(lines)
+    if what in ("all", "watch"):
+        bench_watch(lines)
     return "\n".join(lines)

@@ -181,10 +181,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
                       view_command.cmd_view, None)
+    p.add_argument("--watch", action="store_true",
+                   help="keep running: plan again and rewrite view.html on every saved change")
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
-                                                 "startup"),
+                                                 "startup", "watch"),
                    default="all")
     p.set_defaults(handler=commands.cmd_bench)
 

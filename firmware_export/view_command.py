@@ -1,13 +1,25 @@
-"""``hexaplan view``: a gait spec or motion library as one self-contained ``view.html``."""
+"""``hexaplan view``: a gait spec or motion library as one self-contained ``view.html``.
+
+``--watch`` keeps running: every saved change to the file is planned again and the page
+rewritten (atomically: a browser reloading it never sees half a page); an error in the
+edited file is printed and watching goes on.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from firmware_export import library_commands
+from gaits.errors import HexaplanError
+
+#: How often ``--watch`` looks at the spec [s].
+WATCH_POLL_S = 0.01
 
 __all__ = ["cmd_view", "page_for"]
 
@@ -51,12 +63,40 @@ def page_for(args: argparse.Namespace) -> tuple[str, str]:
     return title, view_html(view_data(title, robot, clips))
 
 
-def cmd_view(args: argparse.Namespace) -> int:
+def _write(args: argparse.Namespace) -> None:
     from planner.output import write_files
 
     title, html = page_for(args)
     written = write_files(args.output, {"view.html": html.encode()})
     size = len(html.encode())
     print(f"{title}: wrote {written[0]} ({size / 1e6:.2f} MB, self-contained: open it in a "
-          "browser, offline)")
-    return 0
+          "browser, offline)", flush=True)
+
+
+def _stamp(path: Path) -> tuple[int, int, bytes]:
+    try:
+        st = path.stat()
+        return st.st_mtime_ns, st.st_size, path.read_bytes()
+    except OSError:
+        return 0, -1, b""
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    _write(args)
+    if not args.watch:
+        return 0
+    print(f"watching {args.spec} (Ctrl-C to stop)", flush=True)
+    seen = _stamp(args.spec)
+    try:
+        while True:
+            time.sleep(WATCH_POLL_S)
+            now = _stamp(args.spec)
+            if now == seen:
+                continue
+            seen = now
+            try:
+                _write(args)
+            except HexaplanError as err:  # keep watching: the next save may fix it
+                print(f"hexaplan: error: {err}", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        return 0

@@ -15,6 +15,7 @@ it has drawn.
 from __future__ import annotations
 
 import base64
+import functools
 import gzip
 import json
 from importlib import resources
@@ -34,6 +35,14 @@ body { font-family: sans-serif; margin: 8px; }
 #errors { color: #b00; font-family: monospace; white-space: pre; }
 """
 
+@functools.cache
+def _packed_plotly() -> str:
+    """plotly.js, gzip-compressed (fixed mtime: the same bytes every run) and base64."""
+    from plotly.offline import get_plotlyjs
+
+    return base64.b64encode(gzip.compress(get_plotlyjs().encode(), 9, mtime=0)).decode()
+
+
 def _script() -> str:
     """The page's own script (``view_page.js`` beside this module)."""
     return (resources.files("planner") / "view_page.js").read_text(encoding="utf-8")
@@ -41,9 +50,7 @@ def _script() -> str:
 
 def view_html(data: dict[str, Any]) -> str:
     """The page for ``data`` (see :func:`planner.view_data.view_data`)."""
-    from plotly.offline import get_plotlyjs
-
-    packed = base64.b64encode(gzip.compress(get_plotlyjs().encode(), 9, mtime=0)).decode()
+    packed = _packed_plotly()
     payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     title = str(data["title"]).replace("<", "&lt;")
     return "\n".join([
