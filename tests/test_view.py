@@ -41,6 +41,16 @@ def browser():
     d.quit()
 
 
+def page_data(html: bytes) -> dict:
+    """The page's embedded data (its JSON script element)."""
+    import json
+
+    text = html.decode()
+    m = re.search(r'<script type="application/json" id="view-data">(.*?)</script>', text, re.S)
+    assert m is not None
+    return json.loads(m.group(1))
+
+
 def open_page(browser, path):
     browser.get(path.resolve().as_uri())
     for _ in range(300):
@@ -127,3 +137,43 @@ def test_library_view_selects_moves_and_transitions(browser, tmp_path):
     assert "segment forward->turn_left" in browser.find_element("id", "figures").text
     assert drawn(shot(browser, "scene"))
     assert browser.execute_script("return window.viewerErrors") == []
+
+
+def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_path):
+    import subprocess
+    import sys
+
+    source = TRIPOD.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+    spec, page = tmp_path / "tripod.yaml", tmp_path / "out" / "view.html"
+    spec.write_text(source)
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli", "view", str(spec),
+                             "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stderr is not None
+        for line in proc.stdout:
+            if line.startswith("watching"):
+                break
+        first = page.read_bytes()
+
+        def wait_change(old: bytes) -> bytes:
+            for _ in range(600):
+                time.sleep(0.05)
+                new = page.read_bytes()
+                if new != old:
+                    return new
+            raise AssertionError("the page was not rewritten")
+
+        spec.write_text(source.replace("step_height_mm: 30.0", "step_height_mm: 40.0"))
+        second = wait_change(first)
+        # the new page holds the higher swing: its highest foot is 10 mm higher
+        top = [np.asarray(page_data(p)["clips"][0]["legs"])[:, :, 3, 2].max()
+               for p in (first, second)]
+        assert abs((top[1] - top[0]) - 10.0) < 0.2
+        spec.write_text(source.replace("step_height_mm: 30.0", "step_height_mm: true"))
+        line = proc.stderr.readline()
+        assert "swing.step_height_mm" in line and "expected a number" in line
+        assert proc.poll() is None and page.read_bytes() == second
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
