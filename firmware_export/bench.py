@@ -179,16 +179,18 @@ def bench_rounding(lines: list[str]) -> None:
 def bench_library(lines: list[str]) -> None:
     """Plan and export of the example library: the cost of its transitions adds up.
 
-    The library is planned and exported with no pairs (the moves alone), with each third
-    of its 72 pairs (every third pair from the first, second and third), and with all of
-    them: when the cost grows linearly with the number of segments, the three thirds'
-    costs beyond the moves add up to the whole library's. The tripod's single plan,
-    measured in the same run, is the baseline.
+    The library is planned and exported in one process with no pairs (the moves alone),
+    with each third of its 72 pairs (every third pair from the first, second and third),
+    and with all of them: when the cost grows linearly with the number of segments, the
+    three thirds' costs beyond the moves add up to the whole library's. All pairs again
+    on every core give the speed-up. The tripod's single plan, measured in the same run,
+    is the baseline.
     """
     from firmware_export.library_export import export_library
     from gaits.library import load_library
     from planner.library_paths import library_paths
     from planner.library_plan import time_library
+    from planner.parallel import default_jobs
     from planner.plan import plan_walk
 
     path = EXAMPLES / "library" / "moves.yaml"
@@ -199,19 +201,20 @@ def bench_library(lines: list[str]) -> None:
     lines.append(f"library, {path.name} ({len(moves)} walking moves; baseline: the tripod's "
                  f"plan {t_walk * 1000:.0f} ms):")
 
-    def cost(pairs: tuple[tuple[str, str], ...]) -> tuple[float, float, int, int]:
+    def cost(pairs: tuple[tuple[str, str], ...], jobs: int | None = None
+             ) -> tuple[float, float, int, int]:
         t0 = time.perf_counter()
-        plan = time_library(library_paths(replace(lib, pairs=pairs)))
+        plan = time_library(library_paths(replace(lib, pairs=pairs), jobs=jobs), jobs=jobs)
         t1 = time.perf_counter()
-        export = export_library(plan, ("ssc32",))
+        export = export_library(plan, ("ssc32",), jobs=jobs)
         t2 = time.perf_counter()
         return t1 - t0, t2 - t1, len(export.plan.segments), export.table.frames
 
-    runs = [("moves only", ())] + [(f"third {k + 1}", every[k::3]) for k in range(3)] + [
-        ("all pairs", every)]
+    runs = [("moves only", (), 1)] + [(f"third {k + 1}", every[k::3], 1) for k in range(3)] + [
+        ("all pairs", every, 1), ("all, cores", every, None)]
     got = {}
-    for label, pairs in runs:
-        plan_s, export_s, segs, frames = cost(pairs)
+    for label, pairs, jobs in runs:
+        plan_s, export_s, segs, frames = cost(pairs, jobs)
         got[label] = (plan_s, export_s, segs)
         lines.append(f"  {label:10s} {len(pairs):3d} pairs, {segs:3d} segments, {frames:5d} "
                      f"frames: plan {plan_s:6.2f} s, export {export_s:6.2f} s, "
@@ -223,6 +226,10 @@ def bench_library(lines: list[str]) -> None:
         whole = got["all pairs"][i] - base[i]
         lines.append(f"  {what} of the 72 transitions: {whole:6.2f} s for all at once, "
                      f"{parts:6.2f} s as three thirds: {whole / parts:4.2f}x (1.00: linear)")
+    one, cores = got["all pairs"], got["all, cores"]
+    lines.append(f"  all pairs on every core ({default_jobs()} processes): plan "
+                 f"{one[0] / cores[0]:4.2f}x, export {one[1] / cores[1]:4.2f}x as fast as in "
+                 "one process (the same bytes: tests/test_library.py)")
 
 
 def bench_startup(lines: list[str], repeat: int = 5) -> None:

@@ -97,6 +97,9 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
         p.add_argument("--sequence", metavar="NAME",
                        help="with a motion library: plan its sequence NAME as one walk "
                             "(without: every segment of the library)")
+        p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+                       help="with a motion library: worker processes for its transitions "
+                            "(default: one per core; the output is the same for any N)")
     p.set_defaults(handler=handler)
     return p
 

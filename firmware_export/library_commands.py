@@ -40,7 +40,7 @@ def _report(enabled: bool) -> Callable[[str], None]:
     return report
 
 
-def library_plan(path: Path, progress: bool) -> LibraryPlan:
+def library_plan(path: Path, progress: bool, jobs: int | None = None) -> LibraryPlan:
     """Load, lay out, IK and time a library (progress on stderr when asked or a tty)."""
     from gaits.library import load_library
     from planner.library_paths import library_paths
@@ -48,13 +48,13 @@ def library_plan(path: Path, progress: bool) -> LibraryPlan:
 
     report = _report(progress or sys.stderr.isatty())
     lib = load_library(path)
-    return time_library(library_paths(lib, report), progress=report)
+    return time_library(library_paths(lib, report, jobs=jobs), progress=report, jobs=jobs)
 
 
 def _sequence(args: argparse.Namespace) -> SequencePlan:
     from planner.sequence import sequence_plan
 
-    return sequence_plan(library_plan(args.spec, args.progress), args.sequence)
+    return sequence_plan(library_plan(args.spec, args.progress, args.jobs), args.sequence)
 
 
 def library_lines(plan: LibraryPlan) -> list[str]:
@@ -120,7 +120,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"{seq.title}: {n} frames ({n * seq.period_s:g} s) in {len(seq.parts)} "
               f"segments; planned travel x {x:.1f} mm, y {y:.1f} mm, heading {h:.2f} deg")
     else:
-        plan = library_plan(args.spec, args.progress)
+        plan = library_plan(args.spec, args.progress, args.jobs)
         files = {"segments.csv": _segments_csv(plan).encode(),
                  "summary.json": (json.dumps(plan.summary(), indent=2, sort_keys=True)
                                   + "\n").encode()}
@@ -140,11 +140,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     kwargs = {"rounding": args.rounding, "flash_reserve_bytes": args.flash_reserve_bytes,
               "source_label": str(args.spec), "allow_quantisation": args.allow_quantisation,
               "progress": _report(args.progress)}
+    jobs = {"jobs": args.jobs}
     if args.sequence:
         export = export_sequence(_sequence(args), targets, **kwargs)
         title = export.sequence.title
     else:
-        lib_export = export_library(library_plan(args.spec, args.progress), targets, **kwargs)
+        lib_export = export_library(library_plan(args.spec, args.progress, args.jobs), targets,
+                                    **kwargs, **jobs)
         for line in library_lines(lib_export.plan):
             print(line)
         export = lib_export  # type: ignore[assignment]

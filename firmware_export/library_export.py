@@ -38,6 +38,7 @@ from firmware_export.target_tables import Rounded, TargetTable, merge_errors, ta
 from gaits.errors import HexaplanError
 from gaits.library import LibrarySpec
 from planner.library_plan import LibraryPlan, time_library
+from planner.parallel import parallel_map
 from planner.robot import Robot
 from planner.segments import edge_frames, junction_checks, neighbours
 from planner.sequence import SequencePlan, sequence_plan
@@ -69,30 +70,42 @@ class LibraryExport:
     steps: dict[str, np.ndarray]
 
 
-def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None
-                  ) -> dict[str, Quantised]:
+def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
+                  jobs: int | None = None) -> dict[str, Quantised]:
     """Every segment's quantised frames (see the module for ``limits``).
 
     ``robot``: the robot on a controller's grid (default: the plan's, the PIC18 grid).
+    Loops and holds are rounded first, then every other segment between them; each pass
+    runs in parallel (:mod:`planner.parallel`), with the same result for any number of
+    processes.
     """
-    robot = robot or plan.robot
+    on_grid = robot or plan.robot
     out: dict[str, Quantised] = {}
-    for name, seg in plan.segments.items():
+
+    def rounded(name: str) -> Quantised | tuple[str, ...]:
+        seg = plan.segments[name]
+        layout = context = None
         if seg.kind in ("loop", "hold"):
-            n = seg.frames
-            layout = FrameLayout(0, n, 1, 0) if n >= 2 else None
-            out[name] = quantise(seg.angles_rad, robot, rounding, layout)
-    for name, seg in plan.segments.items():
-        if name in out:
-            continue
-        context = None
-        if rounding == "limits":
+            layout = FrameLayout(0, seg.frames, 1, 0) if seg.frames >= 2 else None
+        elif rounding == "limits":
             before, after = neighbours(seg)
             context = (_edge(out.get(before or ""), True), _edge(out.get(after or ""), False))
         try:
-            out[name] = quantise(seg.angles_rad, robot, rounding, None, context)
-        except RoundingInfeasibleError as err:
-            raise RoundingInfeasibleError(err.leg, f"{name}: {err.detail}") from None
+            return quantise(seg.angles_rad, on_grid, rounding, layout, context)
+        except RoundingInfeasibleError as err:  # errors are raised here, not in a worker
+            return ("infeasible", err.leg, f"{name}: {err.detail}")
+        except HexaplanError as err:
+            return ("error", f"{name}: {err}")
+
+    first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
+    rest = [n for n in plan.segments if n not in first]
+    for names in (first, rest):
+        for name, result in zip(names, parallel_map(rounded, names, jobs), strict=True):
+            if isinstance(result, tuple):
+                if result[0] == "infeasible":
+                    raise RoundingInfeasibleError(result[1], result[2])
+                raise HexaplanError(result[1])
+            out[name] = result
     return {name: out[name] for name in plan.segments}
 
 
@@ -106,7 +119,8 @@ def _edge(q: Quantised | None, at_end: bool) -> np.ndarray:
 def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                    rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                    source_label: str | None = None, allow_quantisation: bool = False,
-                   progress: Callable[[str], None] | None = None) -> LibraryExport:
+                   progress: Callable[[str], None] | None = None,
+                   jobs: int | None = None) -> LibraryExport:
     """Quantise, check and render a library; re-time it when ``limits`` rounding needs it.
 
     Raises:
@@ -121,20 +135,21 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
     while True:
         try:
             return _export(current, targets, rounding, flash_reserve_bytes, source_label,
-                           allow_quantisation, plan.accel_share)
+                           allow_quantisation, plan.accel_share, jobs)
         except RoundingInfeasibleError as err:
             share = current.accel_share * REPLAN_FACTOR
             if share < MIN_ACCEL_SHARE:
                 raise err.at(lib.source) from None
             report(f"rounding: {err.leg}: no rounding within the limits at "
                    f"{current.accel_share:.3f}; re-timing the library at {share:.3f}")
-            current = time_library(plan.paths, share, progress)
+            current = time_library(plan.paths, share, progress, jobs)
         except HexaplanError as err:
             raise err.at(lib.source, lib.key_positions) from None
 
 
 def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve: int,
-            source_label: str | None, allow: bool, first_share: float) -> LibraryExport:
+            source_label: str | None, allow: bool, first_share: float,
+            jobs: int | None) -> LibraryExport:
     robot = plan.robot
     lib = plan.paths.library
     names = list(plan.segments)
@@ -148,7 +163,7 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
     check_budgets(frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0,
                               total, rows, moves), targets, reserve)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
-        quantised = round_library(plan, rounding, on_grid)
+        quantised = round_library(plan, rounding, on_grid, jobs)
         as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
                      for n, s in plan.segments.items()}
         tol = quantisation_allowance(on_grid) if allow else {}

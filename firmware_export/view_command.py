@@ -33,7 +33,7 @@ def page_for(args: argparse.Namespace) -> tuple[str, str]:
     if library_commands.is_library_file(args.spec):
         from planner.sequence import sequence_plan
 
-        plan = library_commands.library_plan(args.spec, args.progress)
+        plan = library_commands.library_plan(args.spec, args.progress, args.jobs)
         robot = plan.robot
         for name in plan.paths.library.sequences:
             seq = sequence_plan(plan, name)

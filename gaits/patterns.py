@@ -28,6 +28,10 @@ class Pattern:
     def __post_init__(self) -> None:
         object.__setattr__(self, "phases", MappingProxyType(dict(self.phases)))
 
+    def __reduce__(self) -> tuple[type[Pattern], tuple[str, float, dict[str, float]]]:
+        """Pickle through a plain dict (a read-only mapping proxy does not pickle)."""
+        return (Pattern, (self.name, self.duty_factor, dict(self.phases)))
+
     def swing_start(self, leg: str) -> float:
         """Phase in [0, 1) at which ``leg`` lifts off."""
         return (self.phases[leg] + self.duty_factor) % 1.0

@@ -25,6 +25,7 @@ from gaits.trajectory import foot_trajectory
 from gaits.transition import TransitionPath, transition_path
 from planner.joint_path import JointPath, JointSegment, joint_path, solve_segment, standing_angles
 from planner.kinematics import rotation_rpy
+from planner.parallel import parallel_map
 from planner.robot import Robot, build_robot, load_robot
 from planner.walk import Walk, default_stance_xy, geometry
 
@@ -118,13 +119,16 @@ def _hold_angles(pose: Pose, robot: Robot) -> Array:
 
 
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
-                  pairs: tuple[tuple[str, str], ...] | None = None) -> LibraryPaths:
+                  pairs: tuple[tuple[str, str], ...] | None = None,
+                  jobs: int | None = None) -> LibraryPaths:
     """Lay out and IK every move, pose, pose blend and transition pair of ``lib``.
 
     Args:
         lib: the library.
         progress: called with a short message per stage.
         pairs: the transition pairs to lay out (default: the library's).
+        jobs: worker processes for the transitions (default: one per core, at most one
+            per pair); the result is the same, to the bit, for any number.
 
     Raises:
         HexaplanError: a move, pose or pose blend fails (each names the library file);
@@ -170,24 +174,42 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     except HexaplanError as err:
         raise err.at(lib.source, lib.key_positions) from None
     failed: dict[tuple[str, str], str] = {}
-    for a, b in lib.pairs if pairs is None else pairs:
-        name = f"{a}->{b}"
-        report(f"{name}: transition layout and IK")
-        ga, gb = moves[a].walk.feet.geometry, moves[b].walk.feet.geometry
-        try:
-            tr = transition_path(ga, gb, name, lib.blend_cycles, moves[a].walk.spec
-                                 .samples_per_cycle, lib.max_blend_cycles)
-            previous = np.array(moves[a].joints.cycle.angles_rad[-1])
-            seg = _with_loops(solve_segment(robot, name, tr.path.phase, tr.path.feet_mm,
-                                            previous), moves[a].joints.cycle,
-                              moves[b].joints.cycle, tr.length)
-        except HexaplanError as err:
-            failed[(a, b)] = str(err)
-            continue
-        blends[name] = BlendPaths(name, "transition", a, b, tr, seg)
+    todo = list(lib.pairs if pairs is None else pairs)
+    for (a, b), result in zip(todo, _transitions(lib, robot, moves, todo, jobs, report),
+                              strict=True):
+        if isinstance(result, str):
+            failed[(a, b)] = result
+        else:
+            blends[result.name] = result
     return LibraryPaths(lib, robot, MappingProxyType(moves), MappingProxyType(poses),
                         MappingProxyType(hold), MappingProxyType(blends),
                         MappingProxyType(failed))
+
+
+def _transition(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
+                pair: tuple[str, str]) -> BlendPaths | str:
+    """One pair's transition laid out and IK'd, or why it could not be."""
+    a, b = pair
+    name = f"{a}->{b}"
+    ga, gb = moves[a].walk.feet.geometry, moves[b].walk.feet.geometry
+    try:
+        tr = transition_path(ga, gb, name, lib.blend_cycles,
+                             moves[a].walk.spec.samples_per_cycle, lib.max_blend_cycles)
+        previous = np.array(moves[a].joints.cycle.angles_rad[-1])
+        seg = _with_loops(solve_segment(robot, name, tr.path.phase, tr.path.feet_mm,
+                                        previous), moves[a].joints.cycle,
+                          moves[b].joints.cycle, tr.length)
+    except HexaplanError as err:
+        return str(err)
+    return BlendPaths(name, "transition", a, b, tr, seg)
+
+
+def _transitions(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
+                 pairs: list[tuple[str, str]], jobs: int | None,
+                 report: Progress) -> list[BlendPaths | str]:
+    """Every pair's transition, in order (in parallel: :mod:`planner.parallel`)."""
+    report(f"{len(pairs)} transitions: layout and IK")
+    return parallel_map(lambda pair: _transition(lib, robot, moves, pair), pairs, jobs)
 
 
 #: Samples of each neighbouring loop a transition's joint path carries past its ends.

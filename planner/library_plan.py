@@ -31,6 +31,7 @@ import numpy.typing as npt
 from gaits.errors import HexaplanError
 from planner.errors import ServoLimitError
 from planner.library_paths import BlendPaths, LibraryPaths
+from planner.parallel import parallel_map
 from planner.path_profile import SegmentTiming, Spline, time_optimal_profile, toppra_instance
 from planner.segments import Segment, SegmentKind, junction_checks, sample_segment
 from planner.timing import ACCELERATION_SHARE, Timing, time_parameterise
@@ -133,8 +134,11 @@ def _blend_timing(blend: BlendPaths, robot: Any, share: float, sd_from: float,
 
 
 def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
-                 progress: Progress | None = None) -> LibraryPlan:
+                 progress: Progress | None = None, jobs: int | None = None) -> LibraryPlan:
     """Time every segment of ``paths`` on whole frames and check it with its junctions.
+
+    The transitions are timed in ``jobs`` processes (default: one per core), with the
+    same result for any number.
 
     Raises:
         TimingError, ServoLimitError: a move, pose or pose blend cannot be timed within
@@ -143,12 +147,13 @@ def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
     """
     lib = paths.library
     try:
-        return _time_library(paths, accel_share, progress or (lambda _m: None))
+        return _time_library(paths, accel_share, progress or (lambda _m: None), jobs)
     except HexaplanError as err:
         raise err.at(lib.source, lib.key_positions) from None
 
 
-def _time_library(paths: LibraryPaths, share0: float, report: Progress) -> LibraryPlan:
+def _time_library(paths: LibraryPaths, share0: float, report: Progress,
+                  jobs: int | None) -> LibraryPlan:
     robot = paths.robot
     period = robot.frame_period_s
     shares: dict[str, float] = {}
@@ -197,19 +202,22 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress) -> Libra
         if isinstance(seg, str):
             raise ServoLimitError(f"{name}: {seg}")
         segments[name] = seg
-    for name, blend in paths.blends.items():
-        if blend.kind != "transition":
-            continue
-        report(f"{name}: timing (toppra)")
+    def timed(name: str) -> Segment | str:
+        blend = paths.blends[name]
         share = min(shares[blend.source], shares[blend.target])
         try:
-            seg = _checked(name, segments, robot, share, blend_segment)
+            return _checked(name, segments, robot, share, blend_segment)
         except HexaplanError as err:
-            seg = str(err)
-        if isinstance(seg, str):
-            unplanned[(blend.source, blend.target)] = seg
-            continue
-        segments[name] = seg
+            return str(err)
+
+    names = [n for n, b in paths.blends.items() if b.kind == "transition"]
+    report(f"{len(names)} transitions: timing (toppra)")
+    for name, result in zip(names, parallel_map(timed, names, jobs), strict=True):
+        if isinstance(result, str):
+            blend = paths.blends[name]
+            unplanned[(blend.source, blend.target)] = result
+        else:
+            segments[name] = result
     through = tuple(p for p in paths.library.pairs if p in unplanned) \
         if paths.library.through_standing else ()
     links = _links(paths, list(segments), through)

@@ -330,3 +330,16 @@ def test_single_walk_export_has_start_loop_stop_segments(tmp_path):
     stop = rows["stop:tripod"]
     assert stop["first_frame"] + stop["frames"] == m["frames"]
     assert "HEXAPLAN_TRIPOD_SEG_LOOP_TRIPOD 1u" in (out / "tripod.h").read_text()
+
+
+def test_one_or_two_worker_processes_write_the_same_bytes(tmp_path):
+    outs = []
+    for jobs in ("1", "2"):
+        out = tmp_path / f"jobs{jobs}"
+        assert main(["export", str(LIBRARY), "-o", str(out), "--jobs", jobs,
+                     "--target", "pic18", "--target", "maestro"]) == 0
+        outs.append(out)
+    names = sorted(p.name for p in outs[0].iterdir())
+    assert names == sorted(p.name for p in outs[1].iterdir())
+    for name in names:
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name

@@ -1,0 +1,49 @@
+"""Independent pieces of work in forked worker processes, results in order.
+
+A library's transitions are independent of one another once its moves are planned; they
+are laid out, timed and rounded in ``jobs`` processes (one per core by default). The
+workers are forked, so they read the parent's objects as they are (nothing but each item
+and its result is pickled), and every result is what one process would compute, to the
+bit. Where ``fork`` is not available, or one job is asked for, the work runs here.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+__all__ = ["parallel_map", "default_jobs"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+_TASK: dict[str, Callable[[Any], Any]] = {}
+
+
+def default_jobs() -> int:
+    """The cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def _run(item: Any) -> Any:
+    return _TASK["fn"](item)
+
+
+def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = None) -> list[R]:
+    """``[fn(x) for x in items]``, in ``jobs`` forked processes when there is more than one.
+
+    ``fn`` may be a closure: the workers inherit it when they fork.
+    """
+    n = min(jobs or default_jobs(), len(items))
+    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [fn(x) for x in items]
+    _TASK["fn"] = fn
+    try:
+        with multiprocessing.get_context("fork").Pool(n) as pool:
+            return pool.map(_run, items, chunksize=1)
+    finally:
+        _TASK.clear()
