@@ -82,11 +82,11 @@ def _stamp(path: Path) -> tuple[int, int, bytes]:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    seen = _stamp(args.spec)  # before planning: a save while it plans is seen next
     _write(args)
     if not args.watch:
         return 0
     print(f"watching {args.spec} (Ctrl-C to stop)", flush=True)
-    seen = _stamp(args.spec)
     try:
         while True:
             time.sleep(WATCH_POLL_S)

@@ -13,7 +13,8 @@ from conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_data
 from firmware_export.cli import main
 from planner.joint_path import standing_angles
 from planner.robot import load_robot
-from planner.safety import joint_torques, segment_distance
+from planner.safety import segment_distance
+from planner.torques import joint_torques
 
 ROBOT = load_robot(PAPER_ROBOT)
 GAITS = ["tripod", "ripple", "wave", "crab", "turn-on-the-spot", "tetrapod-arc"]
