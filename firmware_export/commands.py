@@ -115,13 +115,24 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def is_library_command(args: argparse.Namespace) -> bool:
+    """Whether the command's input is a motion library; refuses flags that do not fit it."""
+    return _library(args)
+
+
 def _library(args: argparse.Namespace) -> bool:
     """Whether the command's input is a motion library (``--sequence`` needs one)."""
     if library_commands.is_library_file(args.spec):
+        if getattr(args, "nearest_reachable", False):
+            raise HexaplanError(f"--nearest-reachable: {args.spec} is a motion library, whose "
+                                "moves and transitions must reach every target; expected it "
+                                "without --nearest-reachable (or plan a move's gait spec)")
         return True
-    if getattr(args, "sequence", None):
-        raise HexaplanError(f"--sequence: got {args.sequence!r} for {args.spec}, a gait spec; "
-                            "expected a motion library (a file with moves)")
+    for flag, value in (("--sequence", getattr(args, "sequence", None)),
+                        ("--jobs", getattr(args, "jobs", None))):
+        if value is not None:
+            raise HexaplanError(f"{flag}: got {value!r} for {args.spec}, a gait spec; "
+                                "expected a motion library (a file with moves)")
     return False
 
 

@@ -26,11 +26,12 @@ __all__ = ["cmd_view", "page_for"]
 
 def page_for(args: argparse.Namespace) -> tuple[str, str]:
     """(title, HTML) of the page for ``args.spec`` (a gait spec or a library)."""
+    from firmware_export.commands import is_library_command
     from planner.view_data import clip_data, view_data
     from planner.view_page import view_html
 
     clips: list[dict[str, Any]] = []
-    if library_commands.is_library_file(args.spec):
+    if is_library_command(args):
         from planner.sequence import sequence_plan
 
         plan = library_commands.library_plan(args.spec, args.progress, args.jobs)

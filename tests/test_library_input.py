@@ -140,3 +140,14 @@ def test_library_validate_and_schema(tmp_path, capsys):
         in out
     assert main(["schema", "library"]) == 0
     assert '"hexaplan motion library"' in capsys.readouterr().out
+
+
+def test_flags_that_do_not_fit_the_input_are_refused(tmp_path, capsys):
+    path = tmp_path / "lib.yaml"
+    path.write_text(BASE)
+    assert main(["plan", str(path), "--nearest-reachable", "-o", str(tmp_path / "a")]) == 2
+    assert "--nearest-reachable:" in capsys.readouterr().err
+    spec = EXAMPLES / "gaits" / "tripod.yaml"
+    assert main(["plan", str(spec), "--jobs", "2", "-o", str(tmp_path / "b")]) == 2
+    assert "--jobs: got 2" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
