@@ -85,8 +85,27 @@ def _ikpy_solve(chain: Any, targets: np.ndarray, start: np.ndarray,
     return out
 
 
+def analytic_one_branch(targets: np.ndarray, leg: Leg) -> np.ndarray:
+    """(n, 3) the floor of any IK: one branch in closed form, nothing checked.
+
+    Coxa towards the target, knee up; no limits, no branch choice, no residual.
+    """
+    l1, l2, l3 = leg.links_mm
+    x, y, z = targets[:, 0], targets[:, 1], targets[:, 2]
+    r = np.hypot(x, y) - l1
+    b2 = r * r + z * z
+    b = np.sqrt(b2)
+    q1 = np.arctan2(r, -z) + np.arccos((l2 * l2 + b2 - l3 * l3) / (2 * l2 * b)) - np.pi / 2
+    q2 = np.arccos((l2 * l2 + l3 * l3 - b2) / (2 * l2 * l3)) - np.pi / 2
+    return np.stack([np.arctan2(y, x), q1, q2], axis=1)
+
+
 def bench_ik(lines: list[str]) -> None:
-    """IK figures (µs per leg-frame) on one leg of the bundled robot."""
+    """IK figures (µs per leg-frame) on one leg of the bundled robot.
+
+    On the random targets the baseline is :func:`analytic_one_branch` (the issue's
+    "analytic one-branch numpy solution"); on the sequence, the geometric IK.
+    """
     robot = load_robot(EXAMPLES / "robots" / "paper-hexapod.yaml")
     leg = robot.leg("LF")
     casadi_ik.warm_up()
@@ -102,6 +121,12 @@ def bench_ik(lines: list[str]) -> None:
         res = np.max(np.linalg.norm(fk_leg(cas.angles_rad, leg.links_mm) - targets, axis=1))
         diff = np.max(np.abs(cas.angles_rad - geo.angles_rad))
         lines.append(f"IK, {label} (leg LF):")
+        if not chained:
+            t_an, an = _best(partial(analytic_one_branch, targets, leg), 15)
+            res_an = np.nanmax(np.linalg.norm(fk_leg(an, leg.links_mm) - targets, axis=1))
+            lines.append(f"  analytic one branch {t_an / n * 1e6:8.3f} us/leg-frame  "
+                         f"(baseline; unchecked, residual {res_an:.1e} mm); geometric "
+                         f"{t_geo / t_an:5.1f}x, casadi {t_cas / t_an:5.1f}x of it")
         lines.append(f"  geometric (numpy)   {t_geo / n * 1e6:8.2f} us/leg-frame   1.00x  "
                      f"residual {np.max(geo.residual_mm):.1e} mm")
         lines.append(f"  casadi              {t_cas / n * 1e6:8.2f} us/leg-frame "
