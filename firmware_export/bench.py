@@ -103,8 +103,8 @@ def analytic_one_branch(targets: np.ndarray, leg: Leg) -> np.ndarray:
 def bench_ik(lines: list[str]) -> None:
     """IK figures (µs per leg-frame) on one leg of the bundled robot.
 
-    On the random targets the baseline is :func:`analytic_one_branch` (the issue's
-    "analytic one-branch numpy solution"); on the sequence, the geometric IK.
+    On the random targets the baseline is :func:`analytic_one_branch`, the closed-form
+    solution of one branch with nothing checked; on the sequence, the geometric IK.
     """
     robot = load_robot(EXAMPLES / "robots" / "paper-hexapod.yaml")
     leg = robot.leg("LF")
