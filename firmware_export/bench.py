@@ -312,7 +312,8 @@ def bench_watch(lines: list[str], rounds: int = 6) -> None:
                                  "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
                                 text=True)
         try:
-            assert proc.stdout is not None
+            if proc.stdout is None:  # pragma: no cover - asked for a pipe
+                raise RuntimeError("view --watch: no output pipe")
             for line in proc.stdout:
                 if line.startswith("watching"):
                     break

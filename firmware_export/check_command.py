@@ -1,7 +1,8 @@
 """``hexaplan check``: any frames file, or an export folder, against the servo limits.
 
 An export folder with a segment table and no single loop (a motion library) is checked
-segment by segment and junction by junction, as a firmware may chain them.
+segment by segment and junction by junction, as a firmware may chain them. The lines to
+print are returned (:mod:`firmware_export.commands` prints them).
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ if TYPE_CHECKING:
     from planner.frames_io import FrameFile
     from planner.robot import Robot
 
-__all__ = ["cmd_check"]
+__all__ = ["check"]
 
 
-def cmd_check(args: argparse.Namespace) -> int:
+def check(args: argparse.Namespace) -> tuple[int, list[str]]:
+    """``hexaplan check``: the exit code (0 ok, 1 violations) and the lines to print."""
     from firmware_export.readback import read_export_segments
     from planner.frames_io import read_frames_csv
     from planner.robot import load_robot
@@ -42,30 +44,25 @@ def cmd_check(args: argparse.Namespace) -> int:
                           **allowance)
     if report.ok:
         extra = " (with the quantisation allowance)" if args.allow_quantisation else ""
-        print(f"{args.frames}: {report.frames} frames ({frames.unit}) within every servo's "
-              f"speed, acceleration, joint and pulse limits{extra}; peak speed "
-              f"{report.peak_speed_ratio.max() * 100:.1f} %, peak acceleration "
-              f"{report.peak_accel_ratio.max() * 100:.1f} % of the limits")
-        return 0
-    print(f"{args.frames}: {len(report.violations)} violations in {report.frames} frames")
-    print(report.table())
-    return 1
+        return 0, [f"{args.frames}: {report.frames} frames ({frames.unit}) within every "
+                   f"servo's speed, acceleration, joint and pulse limits{extra}; peak speed "
+                   f"{report.peak_speed_ratio.max() * 100:.1f} %, peak acceleration "
+                   f"{report.peak_accel_ratio.max() * 100:.1f} % of the limits"]
+    return 1, [f"{args.frames}: {len(report.violations)} violations in {report.frames} frames",
+               report.table()]
 
 
 def _check_segments(args: argparse.Namespace, frames: FrameFile,
                     segments: tuple[tuple[str, int, int, tuple[int, ...]], ...], robot: Robot,
-                    allowance: dict[str, Any]) -> int:
+                    allowance: dict[str, Any]) -> tuple[int, list[str]]:
     """``check`` of an export whose segment table says what follows what (a library)."""
     from planner.servo_check import check_segments
 
     found, junctions = check_segments(frames.angles_rad, segments, robot, frames.pulses_us,
                                       **allowance)
     if not found:
-        print(f"{args.frames}: {len(segments)} segments and {junctions} junctions "
-              f"({frames.angles_rad.shape[0]} frames) within every servo's speed, "
-              "acceleration, joint and pulse limits")
-        return 0
-    print(f"{args.frames}: {len(found)} segments or junctions break a servo limit")
-    for line in found[:50]:
-        print(f"  {line}")
-    return 1
+        return 0, [f"{args.frames}: {len(segments)} segments and {junctions} junctions "
+                   f"({frames.angles_rad.shape[0]} frames) within every servo's speed, "
+                   "acceleration, joint and pulse limits"]
+    return 1, [f"{args.frames}: {len(found)} segments or junctions break a servo limit",
+               *(f"  {line}" for line in found[:50])]

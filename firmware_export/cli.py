@@ -15,7 +15,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from firmware_export import check_command, commands, view_command
+from firmware_export import commands
 from gaits.errors import HexaplanError
 
 __all__ = ["main", "build_parser"]
@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-quantisation", action="store_true",
                    help="allow 1 step per frame of speed and 2 steps per frame^2 of "
                         "acceleration beyond the limits, for integer-step data (as export)")
-    p.set_defaults(handler=check_command.cmd_check)
+    p.set_defaults(handler=commands.cmd_check)
 
     p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
                       commands.cmd_export, None)
@@ -183,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also render simulation.gif (needs offscreen OpenGL)")
 
     p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
-                      view_command.cmd_view, None)
+                      commands.cmd_view, None)
     p.add_argument("--watch", action="store_true",
                    help="keep running: plan again and rewrite view.html on every saved change")
 

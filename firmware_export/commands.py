@@ -26,6 +26,18 @@ def _print_lines(lines: list[str]) -> None:
         print(line)
 
 
+def _said(said: tuple[int, list[str]]) -> int:
+    """Print a command's lines and return its exit code."""
+    code, lines = said
+    _print_lines(lines)
+    return code
+
+
+def _library_report(args: argparse.Namespace) -> Callable[[str], None]:
+    """Progress of a library command: on stderr when asked, or on a terminal."""
+    return _progress(args.progress or sys.stderr.isatty())
+
+
 def cmd_ik(args: argparse.Namespace) -> int:
     from firmware_export.quantise import round_steps
     from gaits.fields import LEG_NAMES
@@ -76,7 +88,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from planner.walk import load_walk
 
     if library_commands.is_library_file(args.spec):
-        return library_commands.cmd_validate(args)
+        return _said(library_commands.cmd_validate(args))
     walk = load_walk(args.spec)
     feet = walk.feet
     spec = walk.spec
@@ -167,7 +179,7 @@ def _plan_files(plan: Plan) -> dict[str, bytes]:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     if _library(args):
-        return library_commands.cmd_plan(args)
+        return _said(library_commands.cmd_plan(args, _library_report(args)))
     from planner.output import write_files
 
     plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
@@ -179,7 +191,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     if _library(args):
-        return library_commands.cmd_export(args)
+        return _said(library_commands.cmd_export(args, _library_report(args)))
     from firmware_export.export import export_walk
     from planner.output import write_files
 
@@ -282,7 +294,7 @@ def cmd_paper_study(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     if _library(args):
-        return library_commands.cmd_plot(args)
+        return _said(library_commands.cmd_plot(args, _library_report(args)))
     from planner import plots
     from planner.output import write_files
 
@@ -306,7 +318,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     if _library(args):
-        return library_commands.cmd_simulate(args)
+        return _said(library_commands.cmd_simulate(args, _library_report(args)))
     from firmware_export.export import export_walk
     from firmware_export.simulate_command import run_simulation
 
@@ -314,8 +326,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     export = export_walk(plan, ("pic18",), args.rounding,
                          allow_quantisation=args.rounding != "limits",
                          progress=_progress(args.progress))
-    return run_simulation(args, export.plan, export.manifest, export.files["frames.bin"],
-                          export.plan.walk.spec.name)
+    return _said(run_simulation(args, export.plan, export.manifest,
+                                export.files["frames.bin"], export.plan.walk.spec.name))
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from firmware_export.check_command import check
+
+    return _said(check(args))
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from firmware_export.view_command import view
+
+    return view(args, _library_report(args), lambda line: print(line, flush=True),
+                lambda line: print(line, file=sys.stderr, flush=True))
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -1,14 +1,14 @@
 """The ``hexaplan`` commands on a motion library (or one of its sequences).
 
 ``plan``, ``export``, ``plot`` and ``simulate`` hand a file whose YAML has ``moves`` here;
-``--sequence NAME`` plans that sequence as one continuous walk.
+``--sequence NAME`` plans that sequence as one continuous walk. Each returns its exit code
+and the lines to print (:mod:`firmware_export.commands` prints them).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -20,6 +20,10 @@ from gaits.errors import HexaplanError
 if TYPE_CHECKING:
     from planner.library_plan import LibraryPlan
     from planner.sequence import SequencePlan
+
+Progress = Callable[[str], None]
+#: A command's exit code and the lines it prints.
+Said = tuple[int, list[str]]
 
 __all__ = ["is_library_file", "library_plan", "cmd_validate", "cmd_plan", "cmd_export",
            "cmd_plot", "cmd_simulate", "library_lines"]
@@ -33,28 +37,20 @@ def is_library_file(path: Path) -> bool:
     return isinstance(data, dict) and "moves" in data
 
 
-def _report(enabled: bool) -> Callable[[str], None]:
-    def report(message: str) -> None:
-        if enabled:
-            print(f"hexaplan: {message}", file=sys.stderr, flush=True)
-    return report
-
-
-def library_plan(path: Path, progress: bool, jobs: int | None = None) -> LibraryPlan:
-    """Load, lay out, IK and time a library (progress on stderr when asked or a tty)."""
+def library_plan(path: Path, report: Progress, jobs: int | None = None) -> LibraryPlan:
+    """Load, lay out, IK and time a library (``report`` gets a line per stage)."""
     from gaits.library import load_library
     from planner.library_paths import library_paths
     from planner.library_plan import time_library
 
-    report = _report(progress or sys.stderr.isatty())
     lib = load_library(path)
     return time_library(library_paths(lib, report, jobs=jobs), progress=report, jobs=jobs)
 
 
-def _sequence(args: argparse.Namespace) -> SequencePlan:
+def _sequence(args: argparse.Namespace, report: Progress) -> SequencePlan:
     from planner.sequence import sequence_plan
 
-    return sequence_plan(library_plan(args.spec, args.progress, args.jobs), args.sequence)
+    return sequence_plan(library_plan(args.spec, report, args.jobs), args.sequence)
 
 
 def library_lines(plan: LibraryPlan) -> list[str]:
@@ -89,27 +85,27 @@ def _segments_csv(plan: LibraryPlan) -> str:
     return "\n".join(lines) + "\n"
 
 
-def cmd_validate(args: argparse.Namespace) -> int:
+def cmd_validate(args: argparse.Namespace) -> Said:
     from gaits.library import load_library
 
     lib = load_library(args.spec)
-    print(f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "
-          f"({', '.join(lib.moves)}), poses {', '.join(lib.poses)}")
-    print(f"  {len(lib.pairs)} transition pairs (blend {lib.blend_cycles:g} to "
-          f"{lib.max_blend_cycles:g} cycles), through standing "
-          f"{'allowed' if lib.through_standing else 'not allowed'}")
+    out = [f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "
+           f"({', '.join(lib.moves)}), poses {', '.join(lib.poses)}",
+           f"  {len(lib.pairs)} transition pairs (blend {lib.blend_cycles:g} to "
+           f"{lib.max_blend_cycles:g} cycles), through standing "
+           f"{'allowed' if lib.through_standing else 'not allowed'}"]
     for name, steps in lib.sequences.items():
-        print(f"  sequence {name}: " + ", ".join(
+        out.append(f"  sequence {name}: " + ", ".join(
             f"{s.move} x{s.cycles}" if s.cycles else f"{s.move} {s.hold_s:g} s" for s in steps))
-    return 0
+    return 0, out
 
 
-def cmd_plan(args: argparse.Namespace) -> int:
+def cmd_plan(args: argparse.Namespace, report: Progress) -> Said:
     from planner.frames_io import trajectory_csv
     from planner.output import write_files
 
     if args.sequence:
-        seq = _sequence(args)
+        seq = _sequence(args, report)
         n = seq.angles_rad.shape[0]
         times = np.arange(n, dtype=np.float64) * seq.period_s
         files = {"trajectory.csv": trajectory_csv(times, seq.angles_rad, seq.robot).encode(),
@@ -117,21 +113,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                   + "\n").encode()}
         written = write_files(args.output, files)
         x, y, h = seq.planned_travel()
-        print(f"{seq.title}: {n} frames ({n * seq.period_s:g} s) in {len(seq.parts)} "
-              f"segments; planned travel x {x:.1f} mm, y {y:.1f} mm, heading {h:.2f} deg")
+        out = [f"{seq.title}: {n} frames ({n * seq.period_s:g} s) in {len(seq.parts)} "
+               f"segments; planned travel x {x:.1f} mm, y {y:.1f} mm, heading {h:.2f} deg"]
     else:
-        plan = library_plan(args.spec, args.progress, args.jobs)
+        plan = library_plan(args.spec, report, args.jobs)
         files = {"segments.csv": _segments_csv(plan).encode(),
                  "summary.json": (json.dumps(plan.summary(), indent=2, sort_keys=True)
                                   + "\n").encode()}
         written = write_files(args.output, files)
-        for line in library_lines(plan):
-            print(line)
-    print("  wrote " + ", ".join(str(p) for p in written))
-    return 0
+        out = library_lines(plan)
+    return 0, [*out, "  wrote " + ", ".join(str(p) for p in written)]
 
 
-def cmd_export(args: argparse.Namespace) -> int:
+def cmd_export(args: argparse.Namespace, report: Progress) -> Said:
     from firmware_export.library_export import export_library, export_sequence
     from firmware_export.report import target_lines
     from planner.output import write_files
@@ -139,62 +133,58 @@ def cmd_export(args: argparse.Namespace) -> int:
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     kwargs = {"rounding": args.rounding, "flash_reserve_bytes": args.flash_reserve_bytes,
               "source_label": str(args.spec), "allow_quantisation": args.allow_quantisation,
-              "progress": _report(args.progress)}
-    jobs = {"jobs": args.jobs}
+              "progress": report}
+    out: list[str] = []
     if args.sequence:
-        export = export_sequence(_sequence(args), targets, **kwargs)
+        export = export_sequence(_sequence(args, report), targets, **kwargs)
         title = export.sequence.title
     else:
-        lib_export = export_library(library_plan(args.spec, args.progress, args.jobs), targets,
-                                    **kwargs, **jobs)
-        for line in library_lines(lib_export.plan):
-            print(line)
+        lib_export = export_library(library_plan(args.spec, report, args.jobs), targets,
+                                    **kwargs, jobs=args.jobs)
+        out += library_lines(lib_export.plan)
         export = lib_export  # type: ignore[assignment]
         title = lib_export.plan.paths.library.name
     written = write_files(args.output, export.files)
     m = export.manifest
-    print(f"{title}: {m['frames']} frames x {m['channels']} servos in "
-          f"{len(m['segments'])} segments, rounding {m['rounding']}, checksum "
-          f"{m['checksum']['value']}")
+    out.append(f"{title}: {m['frames']} frames x {m['channels']} servos in "
+               f"{len(m['segments'])} segments, rounding {m['rounding']}, checksum "
+               f"{m['checksum']['value']}")
     for target, mem in m["memory"].items():
         if mem["budget_bytes"] is None:
-            print(f"  {target}: {mem['table_bytes']} bytes streamed from the host")
+            out.append(f"  {target}: {mem['table_bytes']} bytes streamed from the host")
         else:
-            print(f"  {target}: {mem['table_bytes']} of {mem['budget_bytes']} bytes of "
-                  f"{mem['part']} {mem['storage']} ({mem['reserve_bytes']} kept for the "
-                  f"firmware)")
-    for line in target_lines(m):
-        print(line)
-    print(f"  wrote {len(written)} files to {args.output}: "
-          + ", ".join(p.name for p in written))
-    return 0
+            out.append(f"  {target}: {mem['table_bytes']} of {mem['budget_bytes']} bytes of "
+                       f"{mem['part']} {mem['storage']} ({mem['reserve_bytes']} kept for the "
+                       "firmware)")
+    out += target_lines(m)
+    out.append(f"  wrote {len(written)} files to {args.output}: "
+               + ", ".join(p.name for p in written))
+    return 0, out
 
 
-def cmd_plot(args: argparse.Namespace) -> int:
+def cmd_plot(args: argparse.Namespace, report: Progress) -> Said:
     from planner import plots
     from planner.output import write_files
 
     if not args.sequence:
         raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to plot "
                             "one of its sequences")
-    seq = _sequence(args)
+    seq = _sequence(args, report)
     files = {"joint_angles.png": plots.sequence_angles_png(seq),
              "joint_speed.png": plots.sequence_speed_png(seq),
              "sequence.png": plots.sequence_png(seq)}
     written = write_files(args.output, files)
-    print(f"{seq.title}: wrote " + ", ".join(str(p) for p in written))
-    return 0
+    return 0, [f"{seq.title}: wrote " + ", ".join(str(p) for p in written)]
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
+def cmd_simulate(args: argparse.Namespace, report: Progress) -> Said:
     from firmware_export.library_export import export_sequence
     from firmware_export.simulate_command import run_simulation
 
     if not args.sequence:
         raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to "
                             "simulate one of its sequences")
-    export = export_sequence(_sequence(args), ("pic18",), args.rounding,
-                             allow_quantisation=args.rounding != "limits",
-                             progress=_report(args.progress))
+    export = export_sequence(_sequence(args, report), ("pic18",), args.rounding,
+                             allow_quantisation=args.rounding != "limits", progress=report)
     return run_simulation(args, export.sequence, export.manifest, export.files["frames.bin"],
                           export.sequence.title)

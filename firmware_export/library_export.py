@@ -17,12 +17,18 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
-from firmware_export.export import DEFAULT_FLASH_RESERVE, TARGETS, hexaplan_version
+from firmware_export.export import (
+    DEFAULT_FLASH_RESERVE,
+    MIN_ACCEL_SHARE,
+    REPLAN_FACTOR,
+    TARGETS,
+    hexaplan_version,
+)
 from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
@@ -47,8 +53,6 @@ from planner.servo_check import check_frames, quantisation_allowance
 __all__ = ["LibraryExport", "SequenceExport", "export_library", "export_sequence",
            "round_library", "MIN_ACCEL_SHARE", "REPLAN_FACTOR"]
 
-REPLAN_FACTOR = 0.97
-MIN_ACCEL_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -129,13 +133,28 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
             walk (naming the library file).
     """
     report = progress or (lambda _m: None)
-    lib = plan.paths.library
     _refuse(targets, rounding, "a library")
+    return _retimed(plan, lambda p: _export(p, targets, rounding, flash_reserve_bytes,
+                                            source_label, allow_quantisation,
+                                            plan.accel_share, jobs), report, progress, jobs)
+
+
+R = TypeVar("R")
+
+
+def _retimed(plan: LibraryPlan, attempt: Callable[[LibraryPlan], R],
+             report: Callable[[str], None], progress: Callable[[str], None] | None,
+             jobs: int | None = None) -> R:
+    """``attempt(plan)``, re-timing the library while ``limits`` rounding finds none.
+
+    Each re-timing keeps :data:`REPLAN_FACTOR` of the share, down to
+    :data:`MIN_ACCEL_SHARE`; every error names the library file.
+    """
+    lib = plan.paths.library
     current = plan
     while True:
         try:
-            return _export(current, targets, rounding, flash_reserve_bytes, source_label,
-                           allow_quantisation, plan.accel_share, jobs)
+            return attempt(current)
         except RoundingInfeasibleError as err:
             share = current.accel_share * REPLAN_FACTOR
             if share < MIN_ACCEL_SHARE:
@@ -209,23 +228,14 @@ def export_sequence(seq: SequencePlan, targets: tuple[str, ...] = ("pic18",),
     library is timed again at 97 % of its share (down to half) and the sequence rebuilt.
     """
     report = progress or (lambda _m: None)
-    lib = seq.library.paths.library
     _refuse(targets, rounding, "a sequence")
-    current = seq
-    while True:
-        try:
-            return _export_sequence(current, targets, rounding, flash_reserve_bytes,
-                                    source_label, allow_quantisation, seq.library.accel_share)
-        except RoundingInfeasibleError as err:
-            share = current.library.accel_share * REPLAN_FACTOR
-            if share < MIN_ACCEL_SHARE:
-                raise err.at(lib.source) from None
-            report(f"rounding: {err.leg}: no rounding within the limits at "
-                   f"{current.library.accel_share:.3f}; re-timing the library at {share:.3f}")
-            current = sequence_plan(time_library(seq.library.paths, share, progress),
-                                    seq.name)
-        except HexaplanError as err:
-            raise err.at(lib.source, lib.key_positions) from None
+
+    def attempt(plan: LibraryPlan) -> SequenceExport:
+        played = seq if plan is seq.library else sequence_plan(plan, seq.name)
+        return _export_sequence(played, targets, rounding, flash_reserve_bytes, source_label,
+                                allow_quantisation, seq.library.accel_share)
+
+    return _retimed(seq.library, attempt, report, progress)
 
 
 @dataclass(frozen=True)

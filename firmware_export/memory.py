@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from firmware_export import pic18
 from firmware_export.errors import FlashBudgetError
+from firmware_export.segment_table import segment_table_bytes
 from firmware_export.table import FrameTable
 from planner.robot import Robot
 
@@ -82,7 +83,7 @@ def target_memory(target: str, table: FrameTable, reserve_bytes: int,
         capacity = flash - boot
         budget = min(capacity - reserve_bytes, AVR_NEAR_BYTES)
         row = table.width * AVR_BYTES_PER_VALUE
-        seg = 2 * sum(len(v) for v in _segment_entries(table))
+        seg = segment_table_bytes(table)
         return TargetMemory(target, part, "flash (PROGMEM)", capacity, reserve_bytes,
                             table.frames * row + seg, budget, max(budget - seg, 0) // row)
     return TargetMemory(target, "host", "streamed over a serial line", None, 0,
@@ -93,12 +94,6 @@ def avr_mcus(robot: Robot) -> dict[str, str]:
     """The AVR of the ``pca9685`` and ``arduino`` targets, from the robot's controllers."""
     c = robot.controllers
     return {"pca9685": c.pca9685.mcu, "arduino": c.arduino.mcu}
-
-
-def _segment_entries(table: FrameTable) -> list[list[int]]:
-    from firmware_export.segment_table import segment_arrays
-
-    return list(segment_arrays(table).values()) if table.segments else []
 
 
 def check_budgets(table: FrameTable, targets: tuple[str, ...], reserve_bytes: int,

@@ -12,8 +12,9 @@ so each value written is exact: ``grid.unit_offset + step``.
 - ``maestro``: Pololu Mini Maestro "Set Multiple Targets" commands (compact protocol,
   0x9F), targets in quarter-µs, one command per run of consecutive channels per frame.
 
-AVR arrays stay under 32,767 bytes each (the largest object avr-gcc allows); a header
-larger than the 64 KB that ``pgm_read_word`` reaches is refused.
+AVR arrays stay under 32,767 bytes each (the largest object avr-gcc allows); a table
+larger than the 64 KB that ``pgm_read_word`` reaches is refused by the AVR's memory budget
+before any header is written.
 """
 
 from __future__ import annotations
@@ -22,17 +23,16 @@ import numpy as np
 import numpy.typing as npt
 
 from firmware_export.controllers import Grid, pca9685_prescale
-from firmware_export.errors import FlashBudgetError
 from firmware_export.segment_table import c_segment_lines
 from firmware_export.table import FrameTable
 from planner.robot import Robot
 
 __all__ = ["pca9685_header", "arduino_header", "ssc32_stream", "maestro_stream", "values",
-           "AVR_ARRAY_BYTES", "AVR_NEAR_BYTES"]
+           "AVR_ARRAY_BYTES"]
 
-#: Largest AVR array [bytes] and the flash ``pgm_read_word`` reaches [bytes].
+#: Largest AVR array [bytes] (the 64 KB ``pgm_read_word`` reaches is the AVR budget's cap:
+#: :mod:`firmware_export.memory`).
 AVR_ARRAY_BYTES = 32767
-AVR_NEAR_BYTES = 65536
 
 
 def values(table: FrameTable, grid: Grid) -> npt.NDArray[np.int64]:
@@ -49,11 +49,7 @@ def _parts(frames: int, row_bytes: int) -> list[tuple[int, int]]:
 def _c_table(table: FrameTable, vals: npt.NDArray[np.int64], name: str,
              header: list[str]) -> str:
     up = f"HEXAPLAN_{table.name.upper()}"
-    row = table.width * 2
-    if table.frames * row > AVR_NEAR_BYTES:
-        raise FlashBudgetError(table.frames * row, AVR_NEAR_BYTES, table.frames,
-                               AVR_NEAR_BYTES // row, f"{name} (AVR pgm_read_word range)")
-    parts = _parts(table.frames, row)
+    parts = _parts(table.frames, table.width * 2)
     lines = header + [
         f"#define {up}_FRAMES {table.frames}UL",
         f"#define {up}_CHANNELS {table.width}u",

@@ -19,8 +19,11 @@ __all__ = ["run_simulation"]
 
 
 def run_simulation(args: argparse.Namespace, playable: Any, manifest: dict[str, Any],
-                   frames_bin: bytes, title: str) -> int:
-    """Simulate an export's frames for ``playable`` (a plan or a sequence); the exit code."""
+                   frames_bin: bytes, title: str) -> tuple[int, list[str]]:
+    """Simulate an export's frames for ``playable`` (a plan or a sequence).
+
+    Returns the exit code (1 when a check fails) and the lines to print.
+    """
     from firmware_export.readback import decode, robot_order
     from planner.output import write_files
     from planner.simulate import render_gif, simulate
@@ -30,15 +33,14 @@ def run_simulation(args: argparse.Namespace, playable: Any, manifest: dict[str, 
     commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
     result = simulate(playable, commands)
     d = result.as_dict()
-    for line in simulation_lines(title, args.rounding, commands.shape[0], d):
-        print(line)
+    out = simulation_lines(title, args.rounding, commands.shape[0], d)
     if args.output is not None:
         files = {"simulation.json": (json.dumps(d, indent=2, sort_keys=True) + "\n").encode()}
         if args.render:
             gif, message = render_gif(playable, commands)
-            print(f"  {message}")
+            out.append(f"  {message}")
             if gif is not None:
                 files["simulation.gif"] = gif
         written = write_files(args.output, files)
-        print("  wrote " + ", ".join(str(w) for w in written))
-    return 0 if result.ok else 1
+        out.append("  wrote " + ", ".join(str(w) for w in written))
+    return (0 if result.ok else 1), out

@@ -8,8 +8,8 @@ edited file is printed and watching goes on.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -21,10 +21,10 @@ from gaits.errors import HexaplanError
 #: How often ``--watch`` looks at the spec [s].
 WATCH_POLL_S = 0.01
 
-__all__ = ["cmd_view", "page_for"]
+__all__ = ["view", "page_for", "write_page"]
 
 
-def page_for(args: argparse.Namespace) -> tuple[str, str]:
+def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[str, str]:
     """(title, HTML) of the page for ``args.spec`` (a gait spec or a library)."""
     from firmware_export.commands import is_library_command
     from planner.view_data import clip_data, view_data
@@ -34,7 +34,7 @@ def page_for(args: argparse.Namespace) -> tuple[str, str]:
     if is_library_command(args):
         from planner.sequence import sequence_plan
 
-        plan = library_commands.library_plan(args.spec, args.progress, args.jobs)
+        plan = library_commands.library_plan(args.spec, report, args.jobs)
         robot = plan.robot
         for name in plan.paths.library.sequences:
             seq = sequence_plan(plan, name)
@@ -64,14 +64,15 @@ def page_for(args: argparse.Namespace) -> tuple[str, str]:
     return title, view_html(view_data(title, robot, clips))
 
 
-def _write(args: argparse.Namespace) -> None:
+def write_page(args: argparse.Namespace, report: Callable[[str], None]) -> str:
+    """Plan, write ``view.html`` and return the line that says so."""
     from planner.output import write_files
 
-    title, html = page_for(args)
+    title, html = page_for(args, report)
     written = write_files(args.output, {"view.html": html.encode()})
     size = len(html.encode())
-    print(f"{title}: wrote {written[0]} ({size / 1e6:.2f} MB, self-contained: open it in a "
-          "browser, offline)", flush=True)
+    return (f"{title}: wrote {written[0]} ({size / 1e6:.2f} MB, self-contained: open it in a "
+            "browser, offline)")
 
 
 def _stamp(path: Path) -> tuple[int, int, bytes]:
@@ -82,12 +83,18 @@ def _stamp(path: Path) -> tuple[int, int, bytes]:
         return 0, -1, b""
 
 
-def cmd_view(args: argparse.Namespace) -> int:
+def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[[str], None],
+         warn: Callable[[str], None]) -> int:
+    """``hexaplan view``; returns the exit code.
+
+    ``say`` gets each line for stdout, ``warn`` each error of a watched edit (watching
+    goes on).
+    """
     seen = _stamp(args.spec)  # before planning: a save while it plans is seen next
-    _write(args)
+    say(write_page(args, report))
     if not args.watch:
         return 0
-    print(f"watching {args.spec} (Ctrl-C to stop)", flush=True)
+    say(f"watching {args.spec} (Ctrl-C to stop)")
     try:
         while True:
             time.sleep(WATCH_POLL_S)
@@ -96,8 +103,8 @@ def cmd_view(args: argparse.Namespace) -> int:
                 continue
             seen = now
             try:
-                _write(args)
+                say(write_page(args, report))
             except HexaplanError as err:  # keep watching: the next save may fix it
-                print(f"hexaplan: error: {err}", file=sys.stderr, flush=True)
+                warn(f"hexaplan: error: {err}")
     except KeyboardInterrupt:
         return 0

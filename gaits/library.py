@@ -47,7 +47,7 @@ from gaits.spec import (
 from gaits.yaml_source import KeyPath, YamlDocument, read_yaml, validate
 
 __all__ = ["LibrarySpec", "PoseSpec", "SequenceStep", "load_library", "build_library",
-           "library_json_schema", "is_library"]
+           "library_json_schema"]
 
 #: Most moves a library may hold (transitions grow with their square).
 MAX_MOVES = 64
@@ -183,11 +183,6 @@ class LibrarySpec:
     sequences: Mapping[str, tuple[SequenceStep, ...]]
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
-
-
-def is_library(doc: YamlDocument) -> bool:
-    """Whether a parsed YAML file is a motion library (it has ``moves``)."""
-    return isinstance(doc.data, dict) and "moves" in doc.data
 
 
 def _pose(doc: YamlDocument, name: str, m: HoldModel, key: KeyPath) -> PoseSpec:
