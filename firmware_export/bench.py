@@ -88,11 +88,12 @@ def _ikpy_solve(chain: Any, targets: np.ndarray, start: np.ndarray,
 def analytic_one_branch(targets: np.ndarray, leg: Leg) -> np.ndarray:
     """(n, 3) the floor of any IK: one branch in closed form, nothing checked.
 
-    Coxa towards the target, knee up; no limits, no branch choice, no residual.
+    Coxa towards the target, knee up; no limits, no branch choice, no residual. Written
+    with numpy's fastest primitives (``sqrt`` of squares rather than ``hypot``).
     """
     l1, l2, l3 = leg.links_mm
-    x, y, z = targets[:, 0], targets[:, 1], targets[:, 2]
-    r = np.hypot(x, y) - l1
+    x, y, z = np.ascontiguousarray(targets.T)
+    r = np.sqrt(x * x + y * y) - l1
     b2 = r * r + z * z
     b = np.sqrt(b2)
     q1 = np.arctan2(r, -z) + np.arccos((l2 * l2 + b2 - l3 * l3) / (2 * l2 * b)) - np.pi / 2

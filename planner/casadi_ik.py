@@ -68,8 +68,12 @@ class CasadiIKResult:
     deviations: tuple[tuple[int, float], ...]
 
 
+def _cos_sin(angle: Any) -> tuple[Any, Any]:
+    return ca.cos(angle), ca.sin(angle)
+
+
 def _fk_sx(q: Any, prm: Any) -> Any:
-    x, y, z = foot_terms(q[0], q[1], q[2], prm[0], prm[1], prm[2], ca.cos, ca.sin)
+    x, y, z = foot_terms(q[0], q[1], q[2], prm[0], prm[1], prm[2], _cos_sin)
     return ca.vertcat(x, y, z)
 
 

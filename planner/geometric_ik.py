@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planner.errors import UnreachableTargetError
-from planner.kinematics import fk_leg, wrap_angle
+from planner.kinematics import foot_terms, wrap_angle
 from planner.robot import Leg
 
 Array = npt.NDArray[np.float64]
@@ -78,42 +78,115 @@ def _freeze(*arrays: np.ndarray) -> None:
         a.setflags(write=False)
 
 
+@dataclass(frozen=True)
+class _Branch:
+    """One branch's angles (n,) each [rad] and where it exists / is inside the limits."""
+
+    index: int
+    q: tuple[Array, Array, Array]
+    reachable: npt.NDArray[np.bool_] | None   # None when pruned (not needed to choose)
+    inside: npt.NDArray[np.bool_]
+
+
+def _within(q: Array, lo: float, hi: float) -> npt.NDArray[np.bool_]:
+    """``lo <= q <= hi`` to 1e-12 rad (False where ``q`` is NaN); (n,) for (n,) ``q``."""
+    inside = np.greater_equal(q, lo - 1e-12)
+    inside &= q <= hi + 1e-12
+    return inside
+
+
+def _wrapped(q: Array) -> Array:
+    """``q`` wrapped into [-pi, pi); as it is when it already lies there (NaN kept)."""
+    if np.max(np.abs(q), initial=0.0) < np.pi:   # False with a NaN: wrapped, NaN kept
+        return q
+    return wrap_angle(q)
+
+
+def _branches(p: Array, leg: Leg, prune: bool) -> tuple[Array, list[_Branch]]:
+    """Targets (3, n) by coordinate, and their branches in :data:`BRANCHES` order (eqs. 1-8).
+
+    With ``prune``, a coxa side or knee whose joint is outside the limits for every target
+    is not worked out (it could not be chosen); otherwise all four are.
+    """
+    xyz = np.ascontiguousarray(p.T)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return xyz, _branches_of(xyz, leg, prune)
+
+
+def _branches_of(xyz: Array, leg: Leg, prune: bool) -> list[_Branch]:
+    l1, l2, l3 = leg.links_mm
+    lo, hi = leg.lower_rad.tolist(), leg.upper_rad.tolist()
+    widest = [max(abs(a), abs(b)) + 1e-12 for a, b in zip(lo, hi, strict=True)]  # max |q|
+    x, y, z = xyz
+    a = x * x
+    a += y * y
+    np.sqrt(a, out=a)                                          # (1)
+    z2 = z * z
+    on_axis = a <= 1e-9 if not a.min(initial=np.inf) > 1e-9 else None
+    q0_front = np.arctan2(y, x)                                # (5)
+    abs_q0 = np.abs(q0_front)
+    if not np.max(abs_q0, initial=0.0) < np.pi:               # (a NaN, or exactly pi)
+        q0_front = wrap_angle(q0_front)
+        abs_q0 = np.abs(q0_front)
+    out: list[_Branch] = []
+    for side in (0, 1):
+        # The back coxa angle has |q0| = pi - |front q0|: often beyond the limits for all.
+        if side == 1 and prune and np.pi - np.max(abs_q0, initial=0.0) > widest[0]:
+            continue
+        q0 = q0_front if side == 0 else wrap_angle(q0_front + np.pi)
+        coxa_ok = _within(q0, lo[0], hi[0])
+        if prune and not coxa_ok.any():
+            continue
+        r = a - l1 if side == 0 else -a - l1
+        b2 = r * r
+        b2 += z2                                               # B^2 (2)
+        # NaN exactly where eq. (8) fails: |cos gamma| > 1 iff B is outside [|L2-L3|, L2+L3].
+        gamma = np.arccos((l2 * l2 + l3 * l3 - b2) * (0.5 / (l2 * l3)))  # (7)
+        reach = None
+        if not prune:
+            reach = ~np.isnan(gamma) & (b2 > 0)
+            if on_axis is not None:
+                reach &= ~on_axis
+        coxa_ok = coxa_ok if on_axis is None else coxa_ok & ~on_axis
+        phi: tuple[Array, Array] | None = None
+        for knee in (0, 1):
+            # Knee down has |q2| >= 90 deg (gamma <= 180 deg): often beyond the limits.
+            if knee == 1 and prune and widest[2] < np.pi / 2:
+                continue
+            q2 = gamma - np.pi / 2 if knee == 0 else _wrapped(1.5 * np.pi - gamma)
+            # (gamma in [0, pi]: q2 = gamma - 90 deg needs no wrapping)
+            ok = coxa_ok & _within(q2, lo[2], hi[2])         # False where gamma is NaN
+            if prune and not ok.any():
+                continue
+            if phi is None:
+                phi = (np.arctan2(r, -z),                      # (3)
+                       np.arccos(np.minimum(np.maximum(
+                           (l2 * l2 - l3 * l3 + b2) / (2 * l2 * np.sqrt(b2)), -1.0), 1.0)))  # (4)
+            q1 = _wrapped(phi[0] + phi[1] - np.pi / 2 if knee == 0
+                          else phi[0] - phi[1] - np.pi / 2)    # (6)
+            out.append(_Branch(2 * side + knee, (q0, q1, q2), reach,
+                               ok & _within(q1, lo[1], hi[1])))    # NaN q1: False too
+    return out
+
+
 def candidates(targets_leg_mm: npt.ArrayLike, leg: Leg) -> Candidates:
     """Every geometric solution of (n, 3) leg-frame targets [mm] (eqs. 1-8)."""
     p = np.atleast_2d(np.asarray(targets_leg_mm, dtype=float))
-    l1, l2, l3 = leg.links_mm
-    x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    a = np.hypot(x, y)                                         # (1)
-    out = np.full((p.shape[0], 4, 3), np.nan)
-    reach = np.zeros((p.shape[0], 4), dtype=bool)
-    dist = np.empty((p.shape[0], 2))
-    off_axis = a > 1e-9
-    for side, sign_a in enumerate((1.0, -1.0)):
-        r = sign_a * a - l1
-        b = np.hypot(r, z)                                     # (2)
-        dist[:, side] = b
-        ok = off_axis & (b <= l2 + l3) & (b >= abs(l2 - l3)) & (b > 0)   # (8)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            phi1 = np.arctan2(r, -z)                           # (3)
-            phi2 = np.arccos(np.clip((l2**2 + b**2 - l3**2) / (2 * l2 * b), -1, 1))  # (4)
-            gamma = np.arccos(np.clip((l2**2 + l3**2 - b**2) / (2 * l2 * l3), -1, 1))  # (7)
-        q0 = np.arctan2(y, x) + (0.0 if sign_a > 0 else np.pi)  # (5)
-        for k, s in enumerate((1.0, -1.0)):
-            q1 = phi1 + s * phi2 - np.pi / 2                   # (6)
-            q2 = s * (gamma - np.pi / 2) + (1 - s) * np.pi / 2
-            col = 2 * side + k
-            q = np.stack([wrap_angle(q0), wrap_angle(q1), wrap_angle(q2)], axis=-1)
-            out[:, col] = np.where(ok[:, None], q, np.nan)
-            reach[:, col] = ok
-    lo, hi = leg.lower_rad, leg.upper_rad
-    with np.errstate(invalid="ignore"):
-        inside = reach & np.all((out >= lo - 1e-12) & (out <= hi + 1e-12), axis=-1)
+    n = p.shape[0]
+    out = np.full((n, 4, 3), np.nan)
+    reach = np.zeros((n, 4), dtype=bool)
+    inside = np.zeros((n, 4), dtype=bool)
+    for br in _branches(p, leg, prune=False)[1]:
+        if br.reachable is None:  # pragma: no cover - never pruned here
+            raise RuntimeError("pruned branch")
+        out[:, br.index] = np.where(br.reachable[:, None], np.stack(br.q, axis=-1), np.nan)
+        reach[:, br.index] = br.reachable
+        inside[:, br.index] = br.inside
+    l1, _, _ = leg.links_mm
+    a = np.hypot(p[:, 0], p[:, 1])
+    dist = np.stack([np.hypot(a - l1, p[:, 2]), np.hypot(-a - l1, p[:, 2])], axis=1)
     _freeze(out, reach, inside, dist)
     return Candidates(out, reach, inside, dist)
-
-
-def _angle_distance(a: Array, b: Array) -> Array:
-    return np.sum(wrap_angle(a - b) ** 2, axis=-1)
 
 
 def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, sample: int,
@@ -148,6 +221,71 @@ def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, sample: int,
                                   (lo_r, hi_r), b_front, float(np.degrees(excess[best])), msg)
 
 
+def angle_distance_sq(a: npt.ArrayLike, b: npt.ArrayLike, axis: int = -1,
+                      work: Array | None = None) -> Array:
+    """Sum over ``axis`` (the joints) of squared wrapped differences [rad^2].
+
+    The paper's nearness of two poses; ``a`` and ``b`` broadcast, and each difference is
+    taken the short way round the circle. ``work``, when given, is a float array of the
+    broadcast shape used for the intermediate values (no large temporaries).
+    """
+    d = np.subtract(a, b, out=work)
+    np.abs(d, out=d)
+    if not np.fmax.reduce(d, axis=None, initial=0.0) <= 2 * np.pi:   # NaN ignored here
+        np.fmod(d, 2 * np.pi, out=d)
+    np.minimum(d, np.subtract(2 * np.pi, d), out=d)
+    d *= d
+    d = np.moveaxis(d, axis, 0)
+    total = d[0].copy()
+    for k in range(1, d.shape[0]):
+        total += d[k]
+    return total
+
+
+def _chain_links(cand: Array, valid: npt.NDArray[np.bool_], good: npt.NDArray[np.bool_],
+                 prev: Array) -> npt.NDArray[np.int64]:
+    """Branch column chosen at each sample of a chained sequence (-1 where not ``good``).
+
+    ``cand`` (m, 3, n) and ``valid`` (n, m) are m branches' angles and validity. Each good
+    sample's choice is the valid column nearest the last good sample's choice (``prev`` for
+    the first): a map from the earlier column to this one, worked out only where more than
+    one column is valid. The maps are composed with a parallel prefix scan (log2 n steps),
+    so the chain is followed without a Python loop.
+    """
+    n, m = valid.shape
+    nvalid = valid.sum(axis=1)
+    link = np.tile(np.arange(m), (n, 1))                     # not good: carry through
+    single = good & (nvalid == 1)
+    link[single] = np.argmax(valid[single], axis=1)[:, None]
+    amb = np.flatnonzero(good & (nvalid > 1))
+    if amb.size:
+        last = np.maximum.accumulate(np.where(good, np.arange(n), -1))
+        earlier = np.concatenate([[-1], last[:-1]])[amb]     # last good sample before each
+        ref = cand[:, :, np.maximum(earlier, 0)]             # (m, 3, k): by earlier column
+        first = earlier < 0
+        if first.any():
+            ref[:, :, first] = prev[None, :, None]
+        ref = ref.transpose(1, 0, 2)                          # (3, m, k)
+        now = cand[:, :, amb]                                 # (m, 3, k): by column now
+        valid_now = valid[amb].T                              # (m, k)
+        best = np.full((m, amb.size), np.inf)                 # (earlier column, k)
+        choice = np.zeros((m, amb.size), dtype=np.int64)
+        work = np.empty(ref.shape)
+        for j in range(m):                                    # the column chosen now
+            d = angle_distance_sq(now[j][:, None, :], ref, axis=0, work=work)
+            closer = (d < best) & valid_now[j]
+            np.copyto(best, d, where=closer)
+            np.copyto(choice, j, where=closer)
+        link[amb] = choice.T
+    rows = np.arange(n)[:, None] * m                          # flat index of each row's start
+    step = 1
+    while step < n:
+        nxt = link.copy()
+        nxt[step:] = link.ravel()[rows[step:] + link[:-step]]   # link[i] after link[i-step]
+        link, step = nxt, 2 * step
+    return np.where(good, link[:, 0], -1)
+
+
 def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike | None = None,
           *, chain: bool = True, strict: bool = True) -> IKSolution:
     """Geometric IK of (n, 3) leg-frame targets [mm], nearest the previous solution.
@@ -162,57 +300,55 @@ def solve(targets_leg_mm: npt.ArrayLike, leg: Leg, previous_rad: npt.ArrayLike |
             solution inside the limits; False: mark it in ``ok`` and go on.
 
     Returns:
-        The chosen solutions (see :class:`IKSolution`).
+        The chosen solutions (see :class:`IKSolution`); every one verified by forward
+        kinematics (``residual_mm``).
 
+    Branches whose coxa side or knee is outside the limits for every target are not
+    worked out; when one branch is left it is the answer wherever it is valid.
     """
     p = np.atleast_2d(np.asarray(targets_leg_mm, dtype=float))
     n = p.shape[0]
-    c = candidates(p, leg)
     prev = np.zeros(3) if previous_rad is None else np.asarray(previous_rad, dtype=float)
-    bad: npt.NDArray[np.bool_] = np.logical_not(c.within_limits.any(axis=1))
+    xyz, live = _branches(p, leg, prune=True)
+    good = np.zeros(n, dtype=bool)
+    for br in live:
+        good |= br.inside
+    bad: npt.NDArray[np.bool_] = np.logical_not(good)
     if strict and bad.any():
         i = int(np.argmax(bad))
         raise unreachable_error(p[i], leg, i)
-    angles = np.full((n, 3), np.nan)
-    branch = np.full(n, -1, dtype=np.int64)
-    if not chain:
-        d = _angle_distance(c.angles_rad, prev[None, None, :])
-        d = np.where(c.within_limits, d, np.inf)
-        branch = np.where(bad, -1, np.argmin(d, axis=1))
-        angles = np.where(bad[:, None], np.nan,
-                          c.angles_rad[np.arange(n), np.maximum(branch, 0)])
-    elif not bad.any():
-        # Vectorised chain: for every sample and every branch of the sample before, the
-        # nearest valid branch now; then follow those links from the first sample.
-        cand = c.angles_rad
-        valid = c.within_limits
-        first = _angle_distance(cand[0], prev[None, :])
-        first[~valid[0]] = np.inf
-        link = np.zeros((n, 4), dtype=np.int64)
-        if n > 1:
-            d = np.sum(wrap_angle(cand[1:, None, :, :] - cand[:-1, :, None, :]) ** 2, axis=-1)
-            d = np.where(valid[1:, None, :], d, np.inf)      # (n-1, previous, current)
-            link[1:] = np.argmin(np.nan_to_num(d, nan=np.inf), axis=-1)
-        k = int(np.argmin(first))
-        chosen = [k]
-        for i in range(1, n):
-            k = int(link[i, k])
-            chosen.append(k)
-        branch = np.array(chosen, dtype=np.int64)
-        angles = cand[np.arange(n), branch]
+    if len(live) == 1:
+        qs = np.stack(live[0].q)                               # (3, n)
+        branch = np.full(n, live[0].index, dtype=np.int64)
+    elif live:
+        cand = np.stack([np.stack(br.q) for br in live])      # (m, 3, n)
+        if chain:
+            valid = np.stack([br.inside for br in live], axis=1)
+            col = _chain_links(cand, valid, good, prev)
+        else:
+            col = np.full(n, -1)
+            best = np.full(n, np.inf)
+            for k, br in enumerate(live):
+                d = angle_distance_sq(cand[k], prev[:, None], axis=0)
+                closer = br.inside & (d < best)
+                np.copyto(best, d, where=closer)
+                np.copyto(col, k, where=closer)
+        qs = np.ascontiguousarray(cand[np.maximum(col, 0), :, np.arange(n)].T)   # (3, n)
+        branch = np.array([br.index for br in live])[np.maximum(col, 0)]
     else:
-        cand = c.angles_rad
-        valid = c.within_limits
-        for i in range(n):
-            if bad[i]:
-                continue
-            d = _angle_distance(cand[i], prev[None, :])
-            d[~valid[i]] = np.inf
-            k = int(np.argmin(d))
-            branch[i] = k
-            angles[i] = cand[i, k]
-            prev = angles[i]
-    residual = np.linalg.norm(fk_leg(angles, leg.links_mm) - p, axis=1)
-    ok: npt.NDArray[np.bool_] = np.logical_not(bad)
+        qs = np.full((3, n), np.nan)
+        branch = np.full(n, -1, dtype=np.int64)
+    if bad.any():
+        qs[:, bad] = np.nan
+        branch[bad] = -1
+    q = (qs[0], qs[1], qs[2])
+    fx, fy, fz = foot_terms(q[0], q[1], q[2], *leg.links_mm)
+    x, y, z = xyz
+    fx -= x
+    fy -= y
+    fz -= z
+    residual = np.sqrt(fx * fx + fy * fy + fz * fz)
+    angles = qs.T                                              # (n, 3), a view of (3, n)
+    ok: npt.NDArray[np.bool_] = good
     _freeze(angles, branch, ok, residual)
     return IKSolution(angles, branch, ok, residual)

@@ -3,9 +3,10 @@
 The only module that imports toppra. A :class:`SegmentTiming` is a profile of the path
 velocity ``ds/dt`` over a phase grid, constant path acceleration between grid points.
 
-toppra imports ``matplotlib.pyplot`` at import time for its optional plotting helpers;
-that import is deferred (:mod:`planner.lazy_import`) until something uses pyplot, so
-planning does not pay for it and toppra's files stay as installed.
+toppra imports ``matplotlib.pyplot`` at import time for its optional plotting helpers, and
+scipy (through toppra) touches numpy's lazily loaded ``f2py`` and ``ma``; those imports
+are deferred (:mod:`planner.lazy_import`) until something uses them, so planning does
+not pay for them (about 0.15 s) and toppra's files stay as installed.
 
 toppra's own ``ParametrizeConstAccel`` is the parametrizer of every instance, but its
 result is read here from ``compute_parameterization`` (the grid velocities) rather than
@@ -25,7 +26,7 @@ import numpy.typing as npt
 
 from planner.lazy_import import deferred
 
-with deferred("matplotlib.pyplot"):  # toppra imports it for its optional plots only
+with deferred("matplotlib", "matplotlib.pyplot", "numpy.f2py", "numpy.ma"):
     import toppra
     import toppra.algorithm
     import toppra.constraint

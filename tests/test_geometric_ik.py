@@ -85,3 +85,59 @@ def test_errors_name_leg_sample_and_reason(paper_robot):
     assert limits2.value.reason == "outside joint limits"
     assert limits2.value.off_by == pytest.approx(np.degrees(np.arctan2(110, 60)) - 45, abs=1e-6)
     assert "leg LM, sample 0" in str(limits2.value)
+
+
+def _fk_libm(q, links):
+    """Forward kinematics written out with np.cos/np.sin (independent of the package's)."""
+    l1, l2, l3 = links
+    r = l1 + l2 * np.cos(q[..., 1]) + l3 * np.sin(q[..., 1] + q[..., 2])
+    return np.stack([r * np.cos(q[..., 0]), r * np.sin(q[..., 0]),
+                     l2 * np.sin(q[..., 1]) - l3 * np.cos(q[..., 1] + q[..., 2])], axis=-1)
+
+
+def _all_roots(target, leg):
+    """Every joint solution inside the limits, found numerically from 18 seeds."""
+    from scipy.optimize import least_squares
+
+    roots = []
+    heading = np.arctan2(target[1], target[0])
+    for seed in np.stack(np.meshgrid([heading, heading - np.sign(heading) * np.pi],
+                                     [-1.5, 0.0, 1.5], [-2.0, 0.0, 2.0]), -1).reshape(-1, 3):
+        sol = least_squares(lambda q: _fk_libm(q, leg.links_mm) - target, seed,
+                            bounds=(leg.lower_rad - 1e-9, leg.upper_rad + 1e-9),
+                            xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        if np.linalg.norm(sol.fun) < 1e-7 and not any(np.allclose(sol.x, r, atol=1e-5)
+                                                      for r in roots):
+            roots.append(sol.x)
+    return roots
+
+
+def _wrapped_sq(a, b):
+    return float(np.sum(((a - b + np.pi) % (2 * np.pi) - np.pi) ** 2))
+
+
+@pytest.mark.parametrize("chain", [False, True])
+def test_choice_is_the_nearest_root_found_numerically(chain):
+    """Every branch valid somewhere: the answer is on the target, inside the limits, and
+    no root found by a numerical solver from 18 seeds is nearer the previous answer."""
+    leg = wide_robot().leg("LF")
+    rng = np.random.default_rng(3)
+    q = np.cumsum(rng.normal(0.0, 0.7, size=(40, 3)), axis=0)
+    q = np.clip((q + np.pi) % (2 * np.pi) - np.pi, leg.lower_rad, leg.upper_rad)
+    targets = _fk_libm(q, leg.links_mm)
+    targets[[7, 8, 23]] = [400.0, 0.0, 0.0]          # unreachable: skipped, chain goes on
+    prev0 = np.array([0.3, -0.2, 0.4])
+    sol = geometric_ik.solve(targets, leg, prev0, chain=chain, strict=False)
+    assert list(np.flatnonzero(~sol.ok)) == [7, 8, 23]
+    prev = prev0
+    for i in np.flatnonzero(sol.ok):
+        got = sol.angles_rad[i]
+        np.testing.assert_allclose(_fk_libm(got, leg.links_mm), targets[i], atol=1e-9)
+        assert np.all(got >= leg.lower_rad - 1e-12) and np.all(got <= leg.upper_rad + 1e-12)
+        roots = _all_roots(targets[i], leg)
+        assert roots, i
+        assert _wrapped_sq(got, prev) <= min(_wrapped_sq(r, prev) for r in roots) + 1e-8, i
+        if chain:
+            prev = got
+    assert np.isnan(sol.angles_rad[~sol.ok]).all() and (sol.branch[~sol.ok] == -1).all()
+    assert len(set(sol.branch[sol.ok])) >= 3           # the choice really varies

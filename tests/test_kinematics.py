@@ -55,3 +55,14 @@ def test_leg_body_round_trip_and_mount(paper_robot):
     np.testing.assert_allclose(d, [-math.sqrt(0.5), -math.sqrt(0.5), 0], atol=1e-12)
     np.testing.assert_allclose(fk_body(np.zeros((1, 3)), leg)[0],
                                leg_to_body(fk_leg(np.zeros(3), leg.links_mm), leg))
+
+
+def test_cos_sin_from_the_half_angle_tangent_matches_libm():
+    from planner.kinematics import cos_sin
+
+    q = np.concatenate([np.linspace(-20.0, 20.0, 100_001), [np.pi, -np.pi, 0.0, np.pi / 2]])
+    c, s = cos_sin(q)
+    np.testing.assert_allclose(c, np.cos(q), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s, np.sin(q), rtol=0, atol=1e-15)
+    c0, s0 = cos_sin(0.7)
+    assert abs(c0 - np.cos(0.7)) < 1e-15 and abs(s0 - np.sin(0.7)) < 1e-15
