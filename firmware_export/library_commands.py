@@ -37,20 +37,29 @@ def is_library_file(path: Path) -> bool:
     return isinstance(data, dict) and "moves" in data
 
 
-def library_plan(path: Path, report: Progress, jobs: int | None = None) -> LibraryPlan:
-    """Load, lay out, IK and time a library (``report`` gets a line per stage)."""
+def library_plan(path: Path, report: Progress, jobs: int | None = None,
+                 sequence: str | None = None) -> LibraryPlan:
+    """Load, lay out, IK and time a library (``report`` gets a line per stage).
+
+    ``sequence``, when given, must be one of the library's sequences: checked before any
+    planning.
+    """
     from gaits.library import load_library
     from planner.library_paths import library_paths
     from planner.library_plan import time_library
+    from planner.sequence import require_sequence
 
     lib = load_library(path)
+    if sequence is not None:
+        require_sequence(lib, sequence)
     return time_library(library_paths(lib, report, jobs=jobs), progress=report, jobs=jobs)
 
 
 def _sequence(args: argparse.Namespace, report: Progress) -> SequencePlan:
     from planner.sequence import sequence_plan
 
-    return sequence_plan(library_plan(args.spec, report, args.jobs), args.sequence)
+    return sequence_plan(library_plan(args.spec, report, args.jobs, args.sequence),
+                         args.sequence)
 
 
 def library_lines(plan: LibraryPlan) -> list[str]:

@@ -49,8 +49,11 @@ from gaits.yaml_source import KeyPath, YamlDocument, read_yaml, validate
 __all__ = ["LibrarySpec", "PoseSpec", "SequenceStep", "load_library", "build_library",
            "library_json_schema"]
 
-#: Most moves a library may hold (transitions grow with their square).
-MAX_MOVES = 64
+#: Most moves a library may hold.
+MAX_MOVES = 256
+#: Most transitions (ordered pairs) a library may plan: ``pairs: all`` grows with the
+#: square of the walking moves (1,024 is every pair of 32 moves).
+MAX_PAIRS = 1024
 #: Most steps a sequence may have.
 MAX_SEQUENCE_STEPS = 200
 
@@ -81,8 +84,8 @@ class TransitionsModel(StrictModel):
             is reported with its reason.
     """
 
-    pairs: Literal["all"] | list[Annotated[list[Name], Field(min_length=2,
-                                                                max_length=2)]] = "all"
+    pairs: Literal["all"] | Annotated[list[Annotated[list[Name], Field(
+        min_length=2, max_length=2)]], Field(max_length=MAX_PAIRS)] = "all"
     blend_cycles: Annotated[float, number(0.5, 4.0)] = 1.0
     max_blend_cycles: Annotated[float, number(0.5, 6.0)] = 3.0
     through_standing: bool = False
@@ -251,6 +254,12 @@ class _NameOnly(StrictModel):
 def _pairs(doc: YamlDocument, t: TransitionsModel, walking: tuple[str, ...]
            ) -> tuple[tuple[str, str], ...]:
     if t.pairs == "all":
+        count = len(walking) * (len(walking) - 1)
+        if count > MAX_PAIRS:
+            raise SpecError(doc.locate(("transitions", "pairs")), "transitions.pairs", "all",
+                            f"at most {MAX_PAIRS} transitions: list the pairs",
+                            problem=f"'all' is {count} ordered pairs of {len(walking)} "
+                                    "walking moves")
         return tuple((a, b) for a in walking for b in walking if a != b)
     out: list[tuple[str, str]] = []
     for i, (a, b) in enumerate(t.pairs):

@@ -37,7 +37,8 @@ from planner.joint_path import JointSegment
 from planner.robot import Robot
 
 __all__ = ["SegmentTiming", "Spline", "Instance", "joint_spline", "phase_grid",
-           "toppra_instance", "time_optimal_profile", "VELOCITY_SHARE", "PATH_VELOCITY_CAP"]
+           "toppra_instance", "time_optimal_profile", "VELOCITY_SHARE", "PATH_VELOCITY_CAP",
+           "PATH_ACCEL_CAP"]
 
 Array = npt.NDArray[np.float64]
 Spline: TypeAlias = toppra.SplineInterpolator
@@ -94,6 +95,11 @@ def joint_spline(seg: JointSegment, bc: object) -> Spline:
 #: Largest path velocity [1/s] (a cycle of 20 ms), far above any servo-feasible one. It
 #: keeps toppra's velocity sets bounded where every joint is at rest (all q' = 0).
 PATH_VELOCITY_CAP = 50.0
+#: Largest path acceleration [1/s^2], the virtual joint's limit: it binds only where every
+#: joint is (nearly) at rest, the ends of a pose blend, and keeps toppra's linear programs
+#: well scaled there. (With 1e9, the sets came out NaN at such a point for some limit
+#: shares: the joints' q' of 1e-7 against a limit nine orders of magnitude larger.)
+PATH_ACCEL_CAP = 1e4
 
 
 class _CappedPath(toppra.interpolator.AbstractGeometricPath):
@@ -145,7 +151,7 @@ def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[obj
 def toppra_instance(path: Spline, grid: Array, robot: Robot,
               accel_share: float) -> Instance:
     v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
-    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, 1e9)
+    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, PATH_ACCEL_CAP)
     constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
     interval = np.array([grid[0], grid[-1]], dtype=float)
     return Instance(constraints, _CappedPath(path, interval), gridpoints=grid,

@@ -19,12 +19,13 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.errors import HexaplanError
+from gaits.library import LibrarySpec
 from gaits.spec import SimulationModel
 from planner.library_plan import LibraryPlan
 from planner.robot import Robot
 from planner.segments import Segment, compose_se2
 
-__all__ = ["SequencePlan", "sequence_plan", "segment_names"]
+__all__ = ["SequencePlan", "sequence_plan", "segment_names", "require_sequence"]
 
 Array = npt.NDArray[np.float64]
 
@@ -103,12 +104,18 @@ class SequencePlan:
                              for n, a, k in self.parts]}
 
 
+def require_sequence(lib: LibrarySpec, name: str) -> None:
+    """Raise :class:`HexaplanError` unless ``lib`` has a sequence ``name`` (before planning)."""
+    if name not in lib.sequences:
+        where = f"{lib.source}: " if lib.source else ""
+        raise HexaplanError(f"{where}--sequence: got {name!r}; expected one of "
+                            f"{', '.join(lib.sequences) or '(the library has none)'}")
+
+
 def segment_names(plan: LibraryPlan, name: str) -> list[str]:
     """The segments a sequence plays, in order (a loop once per cycle)."""
     lib = plan.paths.library
-    if name not in lib.sequences:
-        raise HexaplanError(f"--sequence: got {name!r}; expected one of "
-                            f"{', '.join(lib.sequences) or '(the library has none)'}")
+    require_sequence(lib, name)
     out: list[str] = []
     at = "stand"  # a pose, or a walking move (at its loop seam)
     for step in lib.sequences[name]:

@@ -343,3 +343,22 @@ def test_one_or_two_worker_processes_write_the_same_bytes(tmp_path):
     assert names == sorted(p.name for p in outs[1].iterdir())
     for name in names:
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+
+
+def test_pose_blends_have_finite_toppra_sets_at_every_limit_share():
+    """A pose blend starts and ends with every joint at rest (q' ~ 1e-7): toppra's sets
+    must stay finite there for any share of the limits (they were NaN for some shares
+    while the path-acceleration cap was 1e9)."""
+    import planner.path_profile as pp
+
+    paths = library_paths(load_library(EXAMPLES / "library" / "moves.yaml"), jobs=1)
+    poses = {n: b for n, b in paths.blends.items() if b.kind == "pose"}
+    assert set(poses) == {"sit_down", "stand_up"}
+    for name, blend in poses.items():
+        seg = blend.joints
+        spline = pp.Spline(seg.phase, seg.angles_rad, bc_type="natural")
+        grid = np.asarray(seg.phase)[(seg.phase >= 0) & (seg.phase <= blend.path.length)]
+        for share in np.linspace(0.3, 1.0, 36):
+            inst = pp.toppra_instance(spline, grid, paths.robot, float(share))
+            sets = inst.compute_controllable_sets(0.0, 0.0)
+            assert np.isfinite(sets).all(), (name, share)

@@ -111,14 +111,31 @@ def test_sequence_of_a_gait_spec_is_refused(tmp_path, capsys):
 
 
 def test_too_many_moves_is_refused_before_planning(tmp_path, capsys):
-    moves = "".join(f"  m{i}:\n    body: {{stride: {{x_mm: 10.0}}}}\n" for i in range(65))
+    moves = "".join(f"  m{i}:\n    body: {{stride: {{x_mm: 10.0}}}}\n" for i in range(257))
     text = BASE.replace("  forward:\n    body: {stride: {x_mm: 60.0}}\n", moves)
     path = tmp_path / "lib.yaml"
     path.write_text(text)
     assert main(["plan", str(path), "-o", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     line, col = position(text, "moves:")
-    assert f"{path}:{line}:{col}: moves: " in err and "at most 64 items" in err
+    assert f"{path}:{line}:{col}: moves: " in err and "at most 256 items" in err
+
+
+def test_all_pairs_of_too_many_moves_is_refused_before_planning(tmp_path, capsys):
+    """33 walking moves (32 and ``turn``) make 33 * 32 = 1,056 ordered pairs: over the
+    1,024 allowed."""
+    moves = "".join(f"  m{i}:\n    body: {{stride: {{x_mm: {10.0 + i:.1f}}}}}\n"
+                    for i in range(32))
+    text = BASE.replace("  forward:\n    body: {stride: {x_mm: 60.0}}\n", moves)
+    text = text.replace("pairs: [[forward, turn]]", "pairs: all")
+    path = tmp_path / "lib.yaml"
+    path.write_text(text)
+    assert main(["plan", str(path), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    line, col = position(text, "pairs: all")
+    assert f"{path}:{line}:{col}: transitions.pairs: " in err, err
+    assert "1056 ordered pairs of 33 walking moves" in err and "at most 1024" in err
+    assert not (tmp_path / "o").exists()
 
 
 def test_unreachable_move_names_the_library_and_move(tmp_path, capsys):
