@@ -20,7 +20,7 @@ import numpy as np
 
 from planner import casadi_ik, geometric_ik
 from planner.kinematics import fk_leg
-from planner.robot import Leg, load_robot
+from planner.robot import Leg, Robot, load_robot
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -101,49 +101,111 @@ def analytic_one_branch(targets: np.ndarray, leg: Leg) -> np.ndarray:
     return np.stack([np.arctan2(y, x), q1, q2], axis=1)
 
 
-def bench_ik(lines: list[str]) -> None:
-    """IK figures (µs per leg-frame) on one leg of the bundled robot.
+def _best_of(fns: dict[str, Callable[[], Any]], rounds: int = 15, inner: int = 3
+             ) -> tuple[dict[str, float], dict[str, Any]]:
+    """Best wall time [s] of each function, run in turn (``rounds`` x ``inner`` runs each).
 
-    On the random targets the baseline is :func:`analytic_one_branch`, the closed-form
-    solution of one branch with nothing checked; on the sequence, the geometric IK.
+    Interleaving puts every function under the same machine load, so their ratios hold
+    even when the load changes during the run.
+    """
+    best = {k: float("inf") for k in fns}
+    out: dict[str, Any] = {}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            for _ in range(inner):
+                t0 = time.perf_counter()
+                out[k] = fn()
+                best[k] = min(best[k], time.perf_counter() - t0)
+    return best, out
+
+
+def wide_limit_robot() -> Robot:
+    """The bundled robot with every joint limit at +-179 deg (all four IK branches valid)."""
+    import yaml
+
+    from gaits.yaml_source import parse_yaml
+    from planner.robot import build_robot
+
+    path = EXAMPLES / "robots" / "paper-hexapod.yaml"
+    data = yaml.safe_load(path.read_text())
+    data["servo"]["deg_per_us"] = 0.36
+    for leg in data["legs"].values():
+        for joint in leg["joints"].values():
+            joint["min_deg"], joint["max_deg"] = -179.0, 179.0
+    return build_robot(parse_yaml(yaml.safe_dump(data, sort_keys=False), path))
+
+
+def _ik_case(lines: list[str], label: str, leg: Leg, targets: np.ndarray, ref: np.ndarray,
+             chained: bool, with_casadi: bool) -> None:
+    """One IK figure block: the baseline, the geometric IK and (optionally) CasADi's."""
+    n = targets.shape[0]
+    fns: dict[str, Callable[[], Any]] = {
+        "base": partial(analytic_one_branch, targets, leg),
+        "geo": partial(geometric_ik.solve, targets, leg, ref, chain=chained)}
+    if with_casadi:
+        fns["cas"] = (partial(casadi_ik.solve_sequence, targets, leg, ref) if chained
+                      else partial(casadi_ik.solve_independent, targets, leg, ref))
+    with np.errstate(invalid="ignore"):  # the baseline's NaN where knee up has no answer
+        t, out = _best_of(fns, rounds=15 if n > 1000 else 30)
+    geo = out["geo"]
+    inside = np.all((geo.angles_rad >= leg.lower_rad - 1e-12)
+                    & (geo.angles_rad <= leg.upper_rad + 1e-12), axis=1)
+    lines.append(f"IK, {label} (leg {leg.name}, {n:,} targets, each nearest "
+                 f"{'the previous answer' if chained else 'the reference pose'}):")
+    lines.append(f"  analytic one branch {t['base'] / n * 1e6:8.3f} us/leg-frame   1.00x  "
+                 "(baseline: closed form, knee up, nothing checked)")
+    lines.append(f"  geometric (numpy)   {t['geo'] / n * 1e6:8.3f} us/leg-frame "
+                 f"{t['geo'] / t['base']:6.2f}x  {int(geo.ok.sum()):,} verified: residual <= "
+                 f"{np.max(geo.residual_mm):.1e} mm, {int(inside.sum()):,} inside the limits, "
+                 f"branches used {sorted(set(geo.branch.tolist()))}")
+    if with_casadi:
+        cas = out["cas"]
+        diff = np.max(np.abs(cas.angles_rad - geo.angles_rad))
+        lines.append(f"  casadi              {t['cas'] / n * 1e6:8.3f} us/leg-frame "
+                     f"{t['cas'] / t['base']:6.1f}x  residual <= {np.max(cas.residual_mm):.1e}"
+                     f" mm, |casadi - geometric| {diff:.1e} rad, "
+                     f"{len(cas.fallback_samples)} IPOPT fallbacks")
+        _ikpy_line(lines, leg, targets, ref, chained, t["geo"] / n)
+
+
+def _ikpy_line(lines: list[str], leg: Leg, targets: np.ndarray, ref: np.ndarray,
+               chained: bool, t_geo: float) -> None:
+    try:
+        chain = _ikpy_chain(leg)
+    except ImportError:
+        lines.append("  ikpy                not installed (pip install hexaplan[bench])")
+        return
+    m = min(targets.shape[0], 300)
+    start = np.concatenate([[0.0], ref, [0.0]])
+    t_ik, q_ik = _best(partial(_ikpy_solve, chain, targets[:m], start, chained), 1)
+    res_ik = np.max(np.linalg.norm(fk_leg(q_ik, leg.links_mm) - targets[:m], axis=1))
+    lines.append(f"  ikpy (first {m})     {t_ik / m * 1e6:8.2f} us/leg-frame "
+                 f"{t_ik / m / t_geo:6.0f}x the geometric  residual {res_ik:.1e} mm")
+
+
+def bench_ik(lines: list[str]) -> None:
+    """IK figures (µs per leg-frame) on one leg, against the analytic one-branch baseline.
+
+    The bundled robot (one branch inside its limits) on 10,000 random targets and on a
+    300-frame foot loop; a wide-limit variant (all four branches valid) on 10,000 random
+    targets and a 10,000-sample loop, where the nearest-previous choice does real work.
     """
     robot = load_robot(EXAMPLES / "robots" / "paper-hexapod.yaml")
     leg = robot.leg("LF")
     casadi_ik.warm_up()
     ref = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg).angles_rad[0]
-    for label, targets, chained in (("300-frame sequence", leg_sequence(leg), True),
-                                    ("10,000 random targets", random_targets(leg), False)):
-        n = targets.shape[0]
-        t_geo, geo = _best(partial(geometric_ik.solve, targets, leg, ref, chain=chained), 7)
-        if chained:
-            t_cas, cas = _best(partial(casadi_ik.solve_sequence, targets, leg, ref), 7)
-        else:
-            t_cas, cas = _best(partial(casadi_ik.solve_independent, targets, leg, ref), 5)
-        res = np.max(np.linalg.norm(fk_leg(cas.angles_rad, leg.links_mm) - targets, axis=1))
-        diff = np.max(np.abs(cas.angles_rad - geo.angles_rad))
-        lines.append(f"IK, {label} (leg LF):")
-        if not chained:
-            t_an, an = _best(partial(analytic_one_branch, targets, leg), 15)
-            res_an = np.nanmax(np.linalg.norm(fk_leg(an, leg.links_mm) - targets, axis=1))
-            lines.append(f"  analytic one branch {t_an / n * 1e6:8.3f} us/leg-frame  "
-                         f"(baseline; unchecked, residual {res_an:.1e} mm); geometric "
-                         f"{t_geo / t_an:5.1f}x, casadi {t_cas / t_an:5.1f}x of it")
-        lines.append(f"  geometric (numpy)   {t_geo / n * 1e6:8.2f} us/leg-frame   1.00x  "
-                     f"residual {np.max(geo.residual_mm):.1e} mm")
-        lines.append(f"  casadi              {t_cas / n * 1e6:8.2f} us/leg-frame "
-                     f"{t_cas / t_geo:6.2f}x  residual {res:.1e} mm, |casadi - geometric| "
-                     f"{diff:.1e} rad, {len(cas.fallback_samples)} IPOPT fallbacks")
-        try:
-            chain = _ikpy_chain(leg)
-        except ImportError:
-            lines.append("  ikpy                not installed (pip install hexaplan[bench])")
-            continue
-        m = min(n, 300)
-        start = np.concatenate([[0.0], ref, [0.0]])
-        t_ik, q_ik = _best(partial(_ikpy_solve, chain, targets[:m], start, chained), 1)
-        res_ik = np.max(np.linalg.norm(fk_leg(q_ik, leg.links_mm) - targets[:m], axis=1))
-        lines.append(f"  ikpy (first {m})     {t_ik / m * 1e6:8.2f} us/leg-frame "
-                     f"{t_ik / m / (t_geo / n):6.2f}x  residual {res_ik:.1e} mm")
+    _ik_case(lines, "bundled robot, random", leg, random_targets(leg), ref, False, True)
+    _ik_case(lines, "bundled robot, foot loop", leg, leg_sequence(leg), ref, True, True)
+    wide = wide_limit_robot().leg("LF")
+    rng = np.random.default_rng(0)
+    p = rng.uniform([-150.0, -150.0, -150.0], [150.0, 150.0, 100.0], size=(40_000, 3))
+    p = p[geometric_ik.candidates(p, wide).within_limits.any(axis=1)][:10_000]
+    _ik_case(lines, "wide limits, random", wide, p, ref, False, False)
+    s = np.linspace(0.0, 1.0, 10_000, endpoint=False)
+    loop = np.stack([150 + 60 * np.cos(2 * np.pi * s), 80 * np.sin(2 * np.pi * s),
+                     -60 + 40 * np.sin(4 * np.pi * s)], axis=1)
+    _ik_case(lines, "wide limits, loop", wide, loop,
+             geometric_ik.candidates(loop[:1], wide).angles_rad[0, 1], True, False)
 
 
 def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None:
@@ -202,143 +264,6 @@ def bench_rounding(lines: list[str]) -> None:
                  f"({t_plan * 1000:.1f} ms)")
 
 
-def bench_library(lines: list[str]) -> None:
-    """Plan and export of the example library: the cost of its transitions adds up.
-
-    The library is planned and exported in one process with no pairs (the moves alone),
-    with each third of its 72 pairs (every third pair from the first, second and third),
-    and with all of them: when the cost grows linearly with the number of segments, the
-    three thirds' costs beyond the moves add up to the whole library's. All pairs again
-    on every core give the speed-up. The tripod's single plan, measured in the same run,
-    is the baseline.
-    """
-    from firmware_export.library_export import export_library
-    from gaits.library import load_library
-    from planner.library_paths import library_paths
-    from planner.library_plan import time_library
-    from planner.parallel import default_jobs
-    from planner.plan import plan_walk
-
-    path = EXAMPLES / "library" / "moves.yaml"
-    lib = load_library(path)
-    moves = tuple(lib.moves)
-    every = tuple((a, b) for a in moves for b in moves if a != b)
-    t_walk, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
-    lines.append(f"library, {path.name} ({len(moves)} walking moves; baseline: the tripod's "
-                 f"plan {t_walk * 1000:.0f} ms):")
-
-    def cost(pairs: tuple[tuple[str, str], ...], jobs: int | None = None
-             ) -> tuple[float, float, int, int]:
-        t0 = time.perf_counter()
-        plan = time_library(library_paths(replace(lib, pairs=pairs), jobs=jobs), jobs=jobs)
-        t1 = time.perf_counter()
-        export = export_library(plan, ("ssc32",), jobs=jobs)
-        t2 = time.perf_counter()
-        return t1 - t0, t2 - t1, len(export.plan.segments), export.table.frames
-
-    runs = [("moves only", (), 1)] + [(f"third {k + 1}", every[k::3], 1) for k in range(3)] + [
-        ("all pairs", every, 1), ("all, cores", every, None)]
-    got = {}
-    for label, pairs, jobs in runs:
-        plan_s, export_s, segs, frames = cost(pairs, jobs)
-        got[label] = (plan_s, export_s, segs)
-        lines.append(f"  {label:10s} {len(pairs):3d} pairs, {segs:3d} segments, {frames:5d} "
-                     f"frames: plan {plan_s:6.2f} s, export {export_s:6.2f} s, "
-                     f"{(plan_s + export_s) / segs * 1000:6.1f} ms a segment "
-                     f"({(plan_s + export_s) / segs / t_walk:4.2f}x the tripod plan)")
-    base = got["moves only"]
-    for i, what in ((0, "plan"), (1, "export")):
-        parts = sum(got[f"third {k + 1}"][i] - base[i] for k in range(3))
-        whole = got["all pairs"][i] - base[i]
-        lines.append(f"  {what} of the 72 transitions: {whole:6.2f} s for all at once, "
-                     f"{parts:6.2f} s as three thirds: {whole / parts:4.2f}x (1.00: linear)")
-    one, cores = got["all pairs"], got["all, cores"]
-    lines.append(f"  all pairs on every core ({default_jobs()} processes): plan "
-                 f"{one[0] / cores[0]:4.2f}x, export {one[1] / cores[1]:4.2f}x as fast as in "
-                 "one process (the same bytes: tests/test_library.py)")
-
-
-def bench_startup(lines: list[str], repeat: int = 5) -> None:
-    """Whole-process wall time of CLI commands against ``python -c "import numpy, casadi"``.
-
-    Each command runs ``repeat`` times in a fresh interpreter; the best run counts.
-    """
-    import subprocess
-    import sys
-    import tempfile
-
-    tripod = str(EXAMPLES / "gaits" / "tripod.yaml")
-    cli = [sys.executable, "-m", "firmware_export.cli"]
-    with tempfile.TemporaryDirectory() as tmp:
-        runs = [("python -c 'import numpy, casadi'", [sys.executable, "-c",
-                                                       "import numpy, casadi"]),
-                ("hexaplan --help", [*cli, "--help"]),
-                ("hexaplan validate tripod", [*cli, "validate", tripod]),
-                ("hexaplan plan tripod", [*cli, "plan", tripod, "-o", f"{tmp}/plan"]),
-                ("hexaplan export tripod", [*cli, "export", tripod, "-o", f"{tmp}/export"])]
-        lines.append(f"start-up, whole process, best of {repeat} (baseline: the first):")
-        base = None
-        for label, cmd in runs:
-            best = float("inf")
-            for _ in range(repeat):
-                t0 = time.perf_counter()
-                subprocess.run(cmd, check=True, capture_output=True)
-                best = min(best, time.perf_counter() - t0)
-            base = base or best
-            lines.append(f"  {label:34s} {best * 1000:7.0f} ms  {best / base:5.2f}x")
-
-
-def bench_watch(lines: list[str], rounds: int = 6) -> None:
-    """``hexaplan view --watch``: from a saved change to the tripod spec to the new page.
-
-    The latency is the page's modification time less the spec's (both from the file
-    system), over ``rounds`` edits of the step height; the warm in-process plan of the
-    same spec, measured in the same run, is the baseline.
-    """
-    import statistics
-    import subprocess
-    import sys
-    import tempfile
-
-    from planner.plan import plan_walk
-
-    source = (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace(
-        "../robots/", str(EXAMPLES / "robots") + "/")
-    plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))
-    t_plan, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
-    with tempfile.TemporaryDirectory() as tmp:
-        spec, page = Path(tmp) / "tripod.yaml", Path(tmp) / "out" / "view.html"
-        spec.write_text(source)
-        proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli", "view", str(spec),
-                                 "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
-                                text=True)
-        try:
-            if proc.stdout is None:  # pragma: no cover - asked for a pipe
-                raise RuntimeError("view --watch: no output pipe")
-            for line in proc.stdout:
-                if line.startswith("watching"):
-                    break
-            latency = []
-            for k in range(rounds):
-                before = page.stat().st_mtime_ns
-                spec.write_text(source.replace("step_height_mm: 30.0",
-                                               f"step_height_mm: {30.0 + (k % 2) + 1:.1f}"))
-                changed = spec.stat().st_mtime_ns
-                deadline = time.perf_counter() + 20.0
-                while page.stat().st_mtime_ns == before and time.perf_counter() < deadline:
-                    time.sleep(0.002)
-                latency.append((page.stat().st_mtime_ns - changed) / 1e9)
-                time.sleep(0.2)
-        finally:
-            proc.terminate()
-            proc.wait(timeout=10)
-    lines.append(f"view --watch, tripod (baseline: its warm plan, {t_plan * 1000:.0f} ms):")
-    lines.append(f"  saved change -> new view.html over {rounds} edits: min "
-                 f"{min(latency) * 1000:.0f} ms, median {statistics.median(latency) * 1000:.0f}"
-                 f" ms, max {max(latency) * 1000:.0f} ms "
-                 f"({statistics.median(latency) / t_plan:.2f}x the plan)")
-
-
 def _load(path: Path) -> Any:
     from planner.walk import load_walk
 
@@ -354,10 +279,18 @@ def run(what: str = "all") -> str:
         bench_plan(lines)
     if what in ("all", "rounding"):
         bench_rounding(lines)
-    if what in ("all", "library"):
-        bench_library(lines)
-    if what in ("all", "startup"):
-        bench_startup(lines)
-    if what in ("all", "watch"):
-        bench_watch(lines)
+    if what in ("all", "library", "scale"):
+        from firmware_export.bench_scale import bench_library, bench_scale
+
+        if what in ("all", "library"):
+            bench_library(lines)
+        if what in ("all", "scale"):
+            bench_scale(lines)
+    if what in ("all", "startup", "watch"):
+        from firmware_export.bench_process import bench_startup, bench_watch
+
+        if what in ("all", "startup"):
+            bench_startup(lines)
+        if what in ("all", "watch"):
+            bench_watch(lines)
     return "\n".join(lines)

@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
-                                                 "startup", "watch"),
+                                                 "scale", "startup", "watch"),
                    default="all")
     p.set_defaults(handler=commands.cmd_bench)
 
