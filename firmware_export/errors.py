@@ -46,10 +46,13 @@ class RoundingInfeasibleError(HexaplanError):
 
     Attributes:
         leg: the leg for which none exists.
+        segments: a library's segments with none, all of one rounding pass (empty for a
+            walk or a sequence).
     """
 
-    def __init__(self, leg: str, detail: str) -> None:
+    def __init__(self, leg: str, detail: str, segments: tuple[str, ...] = ()) -> None:
         self.leg = leg
         self.detail = detail
+        self.segments = segments
         super().__init__(f"leg {leg}: no rounding of the frames to servo steps keeps every "
                          f"speed and acceleration limit ({detail})")

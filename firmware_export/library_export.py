@@ -4,8 +4,9 @@ The table stores the segments back to back in the plan's order (holds, each move
 loop, start and stop, the pose blends, the transitions). ``limits`` rounding rounds each
 loop around its own seam first, then every other segment between the already rounded
 frames of its predecessor and successor, so every junction a firmware can take keeps the
-servo limits in integer steps; when no such rounding exists the library is timed again at
-97 % of its acceleration share (down to half), as for a single walk. The table's
+servo limits in integer steps; where no such rounding exists, the moves (or poses) of the
+segments that failed are timed again at 97 % of their share (down to half), the rest of
+the library and its rounding kept, so the cost grows with what failed. The table's
 ``loop_start_frame``/``loop_end_frame`` mark no loop (the segment table tells what
 loops); flash is checked per target with the segment table, and ``memory_per_segment``
 gives each segment's bytes.
@@ -74,17 +75,28 @@ class LibraryExport:
     steps: dict[str, np.ndarray]
 
 
+RoundCache = dict[tuple[str, bytes], Quantised]
+
+
 def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
-                  jobs: int | None = None) -> dict[str, Quantised]:
+                  jobs: int | None = None, cache: RoundCache | None = None
+                  ) -> dict[str, Quantised]:
     """Every segment's quantised frames (see the module for ``limits``).
 
     ``robot``: the robot on a controller's grid (default: the plan's, the PIC18 grid).
     Loops and holds are rounded first, then every other segment between them; each pass
     runs in parallel (:mod:`planner.parallel`), with the same result for any number of
-    processes.
+    processes. ``cache`` (for one grid and rounding) keeps each segment's result by its
+    frames and its neighbours' rounded edges, so a re-timed library rounds again only
+    what changed.
+
+    Raises:
+        RoundingInfeasibleError: with every segment of the pass that has no rounding
+            (``segments``); a segment next to one of them is not tried.
     """
     on_grid = robot or plan.robot
     out: dict[str, Quantised] = {}
+    keys: dict[str, tuple[str, bytes]] = {}
 
     def rounded(name: str) -> Quantised | tuple[str, ...]:
         seg = plan.segments[name]
@@ -101,15 +113,38 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
         except HexaplanError as err:
             return ("error", f"{name}: {err}")
 
+    def key(name: str) -> tuple[str, bytes]:
+        seg = plan.segments[name]
+        parts = [np.ascontiguousarray(seg.angles_rad).tobytes()]
+        if seg.kind not in ("loop", "hold") and rounding == "limits":
+            for n in neighbours(seg):
+                parts.append(out[n].steps.tobytes() if n in out else b"-")
+        return name, b"|".join(parts)
+
     first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
     rest = [n for n in plan.segments if n not in first]
+    failed: list[tuple[str, str, str]] = []
     for names in (first, rest):
-        for name, result in zip(names, parallel_map(rounded, names, jobs), strict=True):
+        todo = []
+        for name in names:
+            if names is rest and any(n and n not in out for n in neighbours(plan.segments[name])):
+                continue  # beside a loop with no rounding: tried after the re-timing
+            keys[name] = key(name)
+            if cache is not None and keys[name] in cache:
+                out[name] = cache[keys[name]]
+            else:
+                todo.append(name)
+        for name, result in zip(todo, parallel_map(rounded, todo, jobs), strict=True):
             if isinstance(result, tuple):
-                if result[0] == "infeasible":
-                    raise RoundingInfeasibleError(result[1], result[2])
-                raise HexaplanError(result[1])
+                if result[0] != "infeasible":
+                    raise HexaplanError(result[1])
+                failed.append((name, result[1], result[2]))
+                continue
             out[name] = result
+            if cache is not None:
+                cache[keys[name]] = result
+    if failed:
+        raise RoundingInfeasibleError(failed[0][1], failed[0][2], tuple(f[0] for f in failed))
     return {name: out[name] for name in plan.segments}
 
 
@@ -134,9 +169,47 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
     """
     report = progress or (lambda _m: None)
     _refuse(targets, rounding, "a library")
-    return _retimed(plan, lambda p: _export(p, targets, rounding, flash_reserve_bytes,
-                                            source_label, allow_quantisation,
-                                            plan.accel_share, jobs), report, progress, jobs)
+    lib = plan.paths.library
+    cache: RoundCache = {}
+    current = plan
+    while True:
+        try:
+            return _export(current, targets, rounding, flash_reserve_bytes, source_label,
+                           allow_quantisation, plan.accel_share, jobs, cache)
+        except RoundingInfeasibleError as err:
+            current = _retime_segments(current, err, report, progress, jobs)
+        except HexaplanError as err:
+            raise err.at(lib.source, lib.key_positions) from None
+
+
+def _retime_segments(plan: LibraryPlan, err: RoundingInfeasibleError,
+                     report: Callable[[str], None], progress: Callable[[str], None] | None,
+                     jobs: int | None) -> LibraryPlan:
+    """The library timed again, what has no rounding at :data:`REPLAN_FACTOR` of its share.
+
+    That is the moves of the failed loops, starts, stops and transitions (a transition:
+    both of its moves), and the poses and their blends for a hold or pose blend.
+    Everything else is lent from ``plan`` unchanged, so the cost grows with what failed,
+    not with the library.
+    """
+    lib = plan.paths.library
+    moves, poses = set(), False
+    for name in err.segments:
+        seg = plan.segments[name]
+        if seg.kind in ("hold", "pose"):
+            poses = True
+        moves |= {m for m in (seg.source, seg.target) if m in plan.paths.moves}
+    starts = dict(plan.start_shares)
+    for m in moves:
+        starts[m] = plan.move_shares[m] * REPLAN_FACTOR
+    share0 = plan.accel_share * REPLAN_FACTOR if poses else plan.accel_share
+    if min(share0, *starts.values()) < MIN_ACCEL_SHARE:
+        raise err.at(lib.source) from None
+    what = ", ".join(sorted(moves)) + (" and the poses" if poses else "")
+    report(f"rounding: {len(err.segments)} segments with no rounding within the limits "
+           f"(first {err.segments[0]}, leg {err.leg}); re-timing {what} at "
+           f"{REPLAN_FACTOR:.2f} of their share")
+    return time_library(plan.paths, share0, progress, jobs, shares=starts, reuse=plan)
 
 
 R = TypeVar("R")
@@ -168,7 +241,7 @@ def _retimed(plan: LibraryPlan, attempt: Callable[[LibraryPlan], R],
 
 def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve: int,
             source_label: str | None, allow: bool, first_share: float,
-            jobs: int | None) -> LibraryExport:
+            jobs: int | None, cache: RoundCache | None = None) -> LibraryExport:
     robot = plan.robot
     lib = plan.paths.library
     names = list(plan.segments)
@@ -182,7 +255,8 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
     check_budgets(frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0,
                               total, rows, moves), targets, reserve)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
-        quantised = round_library(plan, rounding, on_grid, jobs)
+        quantised = round_library(plan, rounding, on_grid, jobs,
+                                  cache if on_grid is robot else None)
         as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
                      for n, s in plan.segments.items()}
         tol = quantisation_allowance(on_grid) if allow else {}
@@ -202,7 +276,9 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
     memory = check_budgets(table, targets, reserve, avr_mcus(robot),
                            {t: tt.table for t, tt in tables.items()})
     files, manifest = _rendered(lib, robot, table, tables, targets, rounding, memory,
-                                source_label, plan.accel_share, first_share)
+                                source_label, min(plan.accel_share, *plan.start_shares.values()),
+                                first_share)
+    manifest["acceleration_shares"] = plan.summary()["acceleration_shares"]
     manifest["quantisation"] = {n: {"foot_worst_mm": round(max(e.foot_worst_mm
                                                                 for e in q.errors), 6),
                                     "joint_worst_deg": round(max(e.joint_worst_deg

@@ -54,7 +54,11 @@ class LibraryPlan:
         timings: each walking move's timing (cycle, start, stop).
         unplanned: (source, target) -> reason, for pairs with no transition.
         through_standing: pairs played through ``stand`` instead (when allowed).
-        accel_share: the share of every acceleration limit it was timed for.
+        accel_share: the share of every acceleration limit the poses and their blends were
+            timed for, and each walking move unless ``start_shares`` says otherwise.
+        start_shares: walking move -> the share its timing started from.
+        move_shares: walking move -> the share it was timed at (lower than its start when
+            a junction needed it); a transition starts from the higher of its two moves'.
     """
 
     paths: LibraryPaths
@@ -63,6 +67,8 @@ class LibraryPlan:
     unplanned: Mapping[tuple[str, str], str]
     through_standing: tuple[tuple[str, str], ...]
     accel_share: float
+    start_shares: Mapping[str, float]
+    move_shares: Mapping[str, float]
 
     @property
     def robot(self) -> Any:
@@ -78,7 +84,8 @@ class LibraryPlan:
             "library": self.paths.library.name,
             "robot": self.paths.robot.name,
             "frame_period_s": self.paths.robot.frame_period_s,
-            "acceleration_share": round(self.accel_share, 6),
+            "acceleration_share": round(min(self.accel_share, *self.start_shares.values()), 6),
+            "acceleration_shares": {m: round(v, 6) for m, v in self.move_shares.items()},
             "segments": segs,
             "frame_count": sum(s.frames for s in self.segments.values()),
             "unplanned_pairs": [{"from": a, "to": b, "reason": why}
@@ -134,11 +141,17 @@ def _blend_timing(blend: BlendPaths, robot: Any, share: float, sd_from: float,
 
 
 def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
-                 progress: Progress | None = None, jobs: int | None = None) -> LibraryPlan:
+                 progress: Progress | None = None, jobs: int | None = None, *,
+                 shares: Mapping[str, float] | None = None,
+                 reuse: LibraryPlan | None = None) -> LibraryPlan:
     """Time every segment of ``paths`` on whole frames and check it with its junctions.
 
     The transitions are timed in ``jobs`` processes (default: one per core), with the
-    same result for any number.
+    same result for any number. ``shares`` starts some walking moves from their own share
+    of the acceleration limits (the rest from ``accel_share``). ``reuse``, an earlier plan
+    of the same paths, lends every segment whose inputs are unchanged (a move started from
+    the same share; a transition between two such moves; a pose blend at the same
+    ``accel_share``): the same result as timing it again, without the cost.
 
     Raises:
         TimingError, ServoLimitError: a move, pose or pose blend cannot be timed within
@@ -147,19 +160,23 @@ def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
     """
     lib = paths.library
     try:
-        return _time_library(paths, accel_share, progress or (lambda _m: None), jobs)
+        return _time_library(paths, accel_share, progress or (lambda _m: None), jobs,
+                             dict(shares or {}), reuse)
     except HexaplanError as err:
         raise err.at(lib.source, lib.key_positions) from None
 
 
 def _time_library(paths: LibraryPaths, share0: float, report: Progress,
-                  jobs: int | None) -> LibraryPlan:
+                  jobs: int | None, start_from: dict[str, float],
+                  reuse: LibraryPlan | None) -> LibraryPlan:
     robot = paths.robot
     period = robot.frame_period_s
+    starts = {name: start_from.get(name, share0) for name in paths.moves}
     shares: dict[str, float] = {}
     timings: dict[str, Timing] = {}
     segments: dict[str, Segment] = {}
     unplanned: dict[tuple[str, str], str] = dict(paths.failed)
+    same_poses = reuse is not None and reuse.accel_share == share0
     for pose, q in paths.poses.items():
         segments[f"hold:{pose}"] = Segment.hold(f"hold:{pose}", pose, q, paths.hold_angles[pose],
                                                 period)
@@ -175,8 +192,15 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         return sample_segment(name, blend.kind, blend.source, blend.target, blend.path,
                               whole, n, period)
 
+    kept: set[str] = set()
     for name, mp in paths.moves.items():
-        share = share0
+        if reuse is not None and reuse.start_shares.get(name) == starts[name]:
+            kept.add(name)
+            shares[name], timings[name] = reuse.move_shares[name], reuse.timings[name]
+            segments.update({k: reuse.segments[k]
+                             for k in (f"loop:{name}", f"start:{name}", f"stop:{name}")})
+            continue
+        share = starts[name]
         for attempt in range(4):
             report(f"{name}: timing (toppra)")
             spec = mp.walk.spec
@@ -198,21 +222,39 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     for name, blend in paths.blends.items():
         if blend.kind != "pose" or "." in name:
             continue
+        if same_poses and reuse is not None and name in reuse.segments:
+            segments[name] = reuse.segments[name]
+            continue
         seg = _checked(name, segments, robot, share0, blend_segment)
         if isinstance(seg, str):
             raise ServoLimitError(f"{name}: {seg}")
         segments[name] = seg
+
     def timed(name: str) -> Segment | str:
+        # Each end must reach its loop's seam velocity, feasible at that loop's share: the
+        # transition starts from the higher of the two (and goes lower if its junctions
+        # need it).
         blend = paths.blends[name]
-        share = min(shares[blend.source], shares[blend.target])
+        share = max(shares[blend.source], shares[blend.target])
         try:
             return _checked(name, segments, robot, share, blend_segment)
         except HexaplanError as err:
             return str(err)
 
     names = [n for n, b in paths.blends.items() if b.kind == "transition"]
-    report(f"{len(names)} transitions: timing (toppra)")
-    for name, result in zip(names, parallel_map(timed, names, jobs), strict=True):
+    lent: dict[str, Segment | str] = {}
+    for name in names:
+        blend = paths.blends[name]
+        pair = (blend.source, blend.target)
+        if reuse is not None and {blend.source, blend.target} <= kept and (
+                name in reuse.segments or pair in reuse.unplanned):
+            lent[name] = reuse.segments[name] if name in reuse.segments \
+                else reuse.unplanned[pair]
+    todo = [n for n in names if n not in lent]
+    report(f"{len(todo)} transitions: timing (toppra)")
+    results = dict(zip(todo, parallel_map(timed, todo, jobs), strict=True))
+    for name in names:
+        result = lent[name] if name in lent else results[name]
         if isinstance(result, str):
             blend = paths.blends[name]
             unplanned[(blend.source, blend.target)] = result
@@ -223,7 +265,8 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     links = _links(paths, list(segments), through)
     linked = {n: s.with_next(links.get(n, ())) for n, s in segments.items()}
     return LibraryPlan(paths, MappingProxyType(linked), MappingProxyType(timings),
-                       MappingProxyType(unplanned), through, share0)
+                       MappingProxyType(unplanned), through, share0,
+                       MappingProxyType(starts), MappingProxyType(shares))
 
 
 def _checked(name: str, segments: dict[str, Segment], robot: Any, share: float,

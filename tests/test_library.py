@@ -362,3 +362,40 @@ def test_pose_blends_have_finite_toppra_sets_at_every_limit_share():
             inst = pp.toppra_instance(spline, grid, paths.robot, float(share))
             sets = inst.compute_controllable_sets(0.0, 0.0)
             assert np.isfinite(sets).all(), (name, share)
+
+
+def test_generated_library_for_the_scale_benchmark_is_valid_at_ten_times(tmp_path):
+    """``bench scale`` plans 90 generated moves (above the old 64-move cap) in a ring."""
+    from firmware_export.bench_scale import generated_library
+
+    path = tmp_path / "gen.yaml"
+    path.write_text(generated_library(90, (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()))
+    lib = load_library(path)
+    assert len(lib.moves) == 90 and len(lib.pairs) == 90
+    names = list(lib.moves)
+    assert lib.pairs == tuple((names[i], names[(i + 1) % 90]) for i in range(90))
+    strides = re.findall(r"stride: (\{[^}]*\})", path.read_text())
+    assert len(strides) == 90 and len(set(strides)) == 90     # every move walks differently
+
+
+def test_retiming_some_moves_lends_the_rest_and_equals_a_fresh_plan():
+    """Re-timing two moves with ``reuse`` gives the bytes a fresh plan gives, and leaves
+    every segment that touches neither move exactly as it was."""
+    lib = load_library(EXAMPLES / "library" / "moves.yaml")
+    paths = library_paths(lib, jobs=1)
+    first = time_library(paths, 0.9, jobs=1)
+    starts = dict(first.start_shares, forward=0.8, turn_left=0.85)
+    lent = time_library(paths, 0.9, jobs=1, shares=starts, reuse=first)
+    fresh = time_library(paths, 0.9, jobs=1, shares=starts)
+    assert list(lent.segments) == list(fresh.segments)
+    assert lent.unplanned == fresh.unplanned and lent.move_shares == fresh.move_shares
+    for name, seg in fresh.segments.items():
+        assert lent.segments[name].angles_rad.tobytes() == seg.angles_rad.tobytes(), name
+        assert lent.segments[name].next == seg.next, name
+    touched = {n for n, s in first.segments.items() if {"forward", "turn_left"} & {s.source,
+                                                                               s.target}}
+    assert "loop:forward" in touched and "forward->turn_left" in touched
+    for name, seg in first.segments.items():
+        if name not in touched:
+            assert lent.segments[name].angles_rad.tobytes() == seg.angles_rad.tobytes(), name
+    assert lent.segments["loop:forward"].frames > first.segments["loop:forward"].frames

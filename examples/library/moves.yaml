@@ -27,7 +27,7 @@ moves:
     swing: {step_height_mm: 25.0}
 transitions:
   # The pairs that fit the PIC18F46K22's flash beside the player: the tour's, forward to
-  # and from backward, slow and fast, and wave to forward (52,232 of 57,344 bytes). All
+  # and from backward, slow and fast, and wave to forward (52,214 of 57,344 bytes). All
   # 72 ordered pairs plan, but take 8,924 frames, 162,464 bytes: `pairs: all` exports
   # them for the streamed targets (ssc32, maestro) and shows the figures for pic18.
   pairs:
