@@ -18,7 +18,7 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from firmware_export.export import (
     TARGETS,
     hexaplan_version,
 )
+from firmware_export.library_rounding import RoundCache, retime_failed, retimed, round_library
 from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
 from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
@@ -40,14 +41,13 @@ from firmware_export.render import (
     table_manifest,
 )
 from firmware_export.segment_table import rows_from
-from firmware_export.table import FrameLayout, FrameTable, SegmentRow, frame_table
+from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors, target_tables
 from gaits.errors import HexaplanError
 from gaits.library import LibrarySpec
-from planner.library_plan import LibraryPlan, time_library
-from planner.parallel import parallel_map
+from planner.library_plan import LibraryPlan
 from planner.robot import Robot
-from planner.segments import edge_frames, junction_checks, neighbours
+from planner.segments import junction_checks
 from planner.sequence import SequencePlan, sequence_plan
 from planner.servo_check import check_frames, quantisation_allowance
 
@@ -75,86 +75,6 @@ class LibraryExport:
     steps: dict[str, np.ndarray]
 
 
-RoundCache = dict[tuple[str, bytes], Quantised]
-
-
-def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
-                  jobs: int | None = None, cache: RoundCache | None = None
-                  ) -> dict[str, Quantised]:
-    """Every segment's quantised frames (see the module for ``limits``).
-
-    ``robot``: the robot on a controller's grid (default: the plan's, the PIC18 grid).
-    Loops and holds are rounded first, then every other segment between them; each pass
-    runs in parallel (:mod:`planner.parallel`), with the same result for any number of
-    processes. ``cache`` (for one grid and rounding) keeps each segment's result by its
-    frames and its neighbours' rounded edges, so a re-timed library rounds again only
-    what changed.
-
-    Raises:
-        RoundingInfeasibleError: with every segment of the pass that has no rounding
-            (``segments``); a segment next to one of them is not tried.
-    """
-    on_grid = robot or plan.robot
-    out: dict[str, Quantised] = {}
-    keys: dict[str, tuple[str, bytes]] = {}
-
-    def rounded(name: str) -> Quantised | tuple[str, ...]:
-        seg = plan.segments[name]
-        layout = context = None
-        if seg.kind in ("loop", "hold"):
-            layout = FrameLayout(0, seg.frames, 1, 0) if seg.frames >= 2 else None
-        elif rounding == "limits":
-            before, after = neighbours(seg)
-            context = (_edge(out.get(before or ""), True), _edge(out.get(after or ""), False))
-        try:
-            return quantise(seg.angles_rad, on_grid, rounding, layout, context)
-        except RoundingInfeasibleError as err:  # errors are raised here, not in a worker
-            return ("infeasible", err.leg, f"{name}: {err.detail}")
-        except HexaplanError as err:
-            return ("error", f"{name}: {err}")
-
-    def key(name: str) -> tuple[str, bytes]:
-        seg = plan.segments[name]
-        parts = [np.ascontiguousarray(seg.angles_rad).tobytes()]
-        if seg.kind not in ("loop", "hold") and rounding == "limits":
-            for n in neighbours(seg):
-                parts.append(out[n].steps.tobytes() if n in out else b"-")
-        return name, b"|".join(parts)
-
-    first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
-    rest = [n for n in plan.segments if n not in first]
-    failed: list[tuple[str, str, str]] = []
-    for names in (first, rest):
-        todo = []
-        for name in names:
-            if names is rest and any(n and n not in out for n in neighbours(plan.segments[name])):
-                continue  # beside a loop with no rounding: tried after the re-timing
-            keys[name] = key(name)
-            if cache is not None and keys[name] in cache:
-                out[name] = cache[keys[name]]
-            else:
-                todo.append(name)
-        for name, result in zip(todo, parallel_map(rounded, todo, jobs), strict=True):
-            if isinstance(result, tuple):
-                if result[0] != "infeasible":
-                    raise HexaplanError(result[1])
-                failed.append((name, result[1], result[2]))
-                continue
-            out[name] = result
-            if cache is not None:
-                cache[keys[name]] = result
-    if failed:
-        raise RoundingInfeasibleError(failed[0][1], failed[0][2], tuple(f[0] for f in failed))
-    return {name: out[name] for name in plan.segments}
-
-
-def _edge(q: Quantised | None, at_end: bool) -> np.ndarray:
-    """A rounded neighbour's two frames next to the segment (none without a neighbour)."""
-    if q is None:
-        return np.zeros((0, 18), dtype=np.int64)
-    return edge_frames(q.steps, at_end)
-
-
 def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                    rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                    source_label: str | None = None, allow_quantisation: bool = False,
@@ -177,64 +97,7 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
             return _export(current, targets, rounding, flash_reserve_bytes, source_label,
                            allow_quantisation, plan.accel_share, jobs, cache)
         except RoundingInfeasibleError as err:
-            current = _retime_segments(current, err, report, progress, jobs)
-        except HexaplanError as err:
-            raise err.at(lib.source, lib.key_positions) from None
-
-
-def _retime_segments(plan: LibraryPlan, err: RoundingInfeasibleError,
-                     report: Callable[[str], None], progress: Callable[[str], None] | None,
-                     jobs: int | None) -> LibraryPlan:
-    """The library timed again, what has no rounding at :data:`REPLAN_FACTOR` of its share.
-
-    That is the moves of the failed loops, starts, stops and transitions (a transition:
-    both of its moves), and the poses and their blends for a hold or pose blend.
-    Everything else is lent from ``plan`` unchanged, so the cost grows with what failed,
-    not with the library.
-    """
-    lib = plan.paths.library
-    moves, poses = set(), False
-    for name in err.segments:
-        seg = plan.segments[name]
-        if seg.kind in ("hold", "pose"):
-            poses = True
-        moves |= {m for m in (seg.source, seg.target) if m in plan.paths.moves}
-    starts = dict(plan.start_shares)
-    for m in moves:
-        starts[m] = plan.move_shares[m] * REPLAN_FACTOR
-    share0 = plan.accel_share * REPLAN_FACTOR if poses else plan.accel_share
-    if min(share0, *starts.values()) < MIN_ACCEL_SHARE:
-        raise err.at(lib.source) from None
-    what = ", ".join(sorted(moves)) + (" and the poses" if poses else "")
-    report(f"rounding: {len(err.segments)} segments with no rounding within the limits "
-           f"(first {err.segments[0]}, leg {err.leg}); re-timing {what} at "
-           f"{REPLAN_FACTOR:.2f} of their share")
-    return time_library(plan.paths, share0, progress, jobs, shares=starts, reuse=plan)
-
-
-R = TypeVar("R")
-
-
-def _retimed(plan: LibraryPlan, attempt: Callable[[LibraryPlan], R],
-             report: Callable[[str], None], progress: Callable[[str], None] | None,
-             jobs: int | None = None) -> R:
-    """``attempt(plan)``, re-timing the library while ``limits`` rounding finds none.
-
-    Each re-timing keeps :data:`REPLAN_FACTOR` of the share, down to
-    :data:`MIN_ACCEL_SHARE`; every error names the library file.
-    """
-    lib = plan.paths.library
-    current = plan
-    while True:
-        try:
-            return attempt(current)
-        except RoundingInfeasibleError as err:
-            share = current.accel_share * REPLAN_FACTOR
-            if share < MIN_ACCEL_SHARE:
-                raise err.at(lib.source) from None
-            report(f"rounding: {err.leg}: no rounding within the limits at "
-                   f"{current.accel_share:.3f}; re-timing the library at {share:.3f}")
-            current = time_library(plan.paths, share, progress, jobs)
+            current = retime_failed(current, err, report, progress, jobs)
         except HexaplanError as err:
             raise err.at(lib.source, lib.key_positions) from None
 
@@ -311,7 +174,7 @@ def export_sequence(seq: SequencePlan, targets: tuple[str, ...] = ("pic18",),
         return _export_sequence(played, targets, rounding, flash_reserve_bytes, source_label,
                                 allow_quantisation, seq.library.accel_share)
 
-    return _retimed(seq.library, attempt, report, progress)
+    return retimed(seq.library, attempt, report, progress)
 
 
 @dataclass(frozen=True)
