@@ -23,12 +23,19 @@ FLOORS = {
 
 
 def _wall(cmd: list[str], repeat: int) -> float:
+    """Best wall time of ``repeat`` runs of ``cmd`` [s].
+
+    Python's bytecode cache is on, as for a user: ``PYTHONDONTWRITEBYTECODE`` is dropped,
+    so the baseline and hexaplan both load compiled bytecode after the first run.
+    """
+    import os
     import subprocess
 
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
         best = min(best, time.perf_counter() - t0)
     return best
 

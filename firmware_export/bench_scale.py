@@ -3,8 +3,8 @@
 ``library``: the example library planned and exported with no pairs, each third of its 72
 pairs and all of them (one process, then every core). ``scale``: generated libraries of
 ``k`` times the example's nine walking moves, each move with a transition to the next
-(a ring), planned and exported with growing ``k``: the time per segment stays flat when
-the cost is linear in segments.
+(rings), planned and exported for ``k = 1`` and ``10``: the time per segment stays flat
+when the cost is linear in segments.
 """
 
 from __future__ import annotations
@@ -88,37 +88,50 @@ def bench_library(lines: list[str]) -> None:
                  "one process (the same bytes: tests/test_library.py)")
 
 
-def generated_library(moves: int, robot_path: Path) -> str:
-    """YAML text of a library of ``moves`` tripod walks, each with a transition to the next.
+def generated_library(moves: int, robot_path: Path, ring: int | None = None) -> str:
+    """YAML text of a library of ``moves`` tripod walks in rings of transitions.
 
-    Move ``i`` walks in the direction ``360 i / moves`` degrees with a stride of 30-50 mm
-    (cycling through three lengths), turning by up to 6 degrees a cycle: the example's
-    range of walks (forward, backward, crab, turn and their mixtures), spread evenly, so
-    a larger library holds the same kinds of move and transition more densely.
+    ``ring=None``: one ring; move ``i`` walks in the direction ``360 i / moves`` degrees with
+    a stride of 30-50 mm (cycling through three lengths), turning by up to 6 degrees a
+    cycle: the example's range of walks (forward, backward, crab, turn and their mixtures),
+    spread evenly, so a larger library holds the same kinds of move more densely and its
+    transitions join closer walks. ``ring=r``: ``moves / r`` copies of the ``r``-move ring
+    (copy ``c`` strides ``0.5 c`` mm longer, so no two moves are the same), each move with a
+    transition to the next in its copy: the same segments, ``moves / r`` times over.
+
+    Raises:
+        ValueError: ``moves`` is not a whole number of rings.
     """
-    rows = []
+    size = ring or moves
+    if moves % size:
+        raise ValueError(f"{moves} moves are not a whole number of {size}-move rings")
+    rows, pairs = [], []
     for i in range(moves):
-        heading = 2.0 * math.pi * i / moves
-        stride = 30.0 + 10.0 * (i % 3)
+        copy, j = divmod(i, size)
+        heading = 2.0 * math.pi * j / size
+        stride = 30.0 + 10.0 * (j % 3) + 0.5 * copy
         rows.append(f"  walk{i:03d}: {{body: {{stride: {{x_mm: {stride * math.cos(heading):.2f}, "
                     f"y_mm: {0.6 * stride * math.sin(heading):.2f}, "
                     f"yaw_deg: {6.0 * math.sin(3.0 * heading):.2f}}}}}}}")
-    pairs = "\n".join(f"    - [walk{i:03d}, walk{(i + 1) % moves:03d}]" for i in range(moves))
+        pairs.append(f"    - [walk{i:03d}, walk{copy * size + (j + 1) % size:03d}]")
     return (f"name: generated-{moves}\nrobot: {robot_path}\n"
             "defaults:\n  pattern: {type: tripod}\n  body: {height_mm: 90.0}\n"
             "  cycle: {time_s: fastest}\n  swing: {step_height_mm: 30.0, profile: smooth}\n"
             "  require_static_stability: true\n"
             "stand: {}\nrest: {height_mm: 55.0}\nmoves:\n" + "\n".join(rows) +
-            f"\ntransitions:\n  pairs:\n{pairs}\n  blend_cycles: 1.0\n"
+            "\ntransitions:\n  pairs:\n" + "\n".join(pairs) + "\n  blend_cycles: 1.0\n"
             "  max_blend_cycles: 3.0\n")
 
 
-def bench_scale(lines: list[str], factors: tuple[int, ...] = (1, 10)) -> None:
+def bench_scale(lines: list[str], factor: int = 10) -> None:
     """Generated libraries of ``k`` times the example's walking moves, in one process.
 
-    For each ``k``: plan and export time, segments, and the time per segment, whose ratio
-    to the ``k = 1`` library's is the growth figure (1.00: linear in segments). The
-    largest library is also run on every core. The baseline is the ``k = 1`` library.
+    For ``k = 1`` and ``k = factor``: plan and export time, segments, and the time per
+    segment, whose ratio to the ``k = 1`` library's is the growth figure (1.00: linear in
+    segments). The larger library is generated twice: as copies of the ``k = 1`` ring (the
+    same kinds of segment ``k`` times over: the pure growth figure) and as one ring of
+    walks spread more densely (closer walks, shorter transitions: the figure with the mix
+    changed). The copies are also run on every core. The baseline is the ``k = 1`` library.
     """
     from gaits.library import load_library
     from planner.library_paths import library_paths
@@ -126,14 +139,17 @@ def bench_scale(lines: list[str], factors: tuple[int, ...] = (1, 10)) -> None:
     from planner.parallel import default_jobs
 
     robot = (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()
-    lines.append(f"library scale, generated: k x {EXAMPLE_WALKING_MOVES} tripod walks, each "
-                 "with a transition to the next (baseline: k = 1):")
+    n = EXAMPLE_WALKING_MOVES
+    lines.append(f"library scale, generated: k x {n} tripod walks, each with a transition to "
+                 "the next (baseline: k = 1):")
     base = None
     with tempfile.TemporaryDirectory() as tmp:
-        runs = [(k, 1) for k in factors] + [(factors[-1], None)]
-        for k, jobs in runs:
-            path = Path(tmp) / f"generated-{k}.yaml"
-            path.write_text(generated_library(k * EXAMPLE_WALKING_MOVES, robot))
+        runs = [(1, n, 1, "one ring"), (factor, n, 1, f"{factor} copies of the ring"),
+                (factor, None, 1, "one ring, spread densely"),
+                (factor, n, None, f"{factor} copies of the ring")]
+        for i, (k, ring, jobs, what) in enumerate(runs):
+            path = Path(tmp) / f"generated-{i}.yaml"
+            path.write_text(generated_library(k * n, robot, ring))
             lib = load_library(path)
 
             def plan_of(j: int | None, lib: Any = lib) -> Any:
@@ -143,7 +159,7 @@ def bench_scale(lines: list[str], factors: tuple[int, ...] = (1, 10)) -> None:
             per = (plan_s + export_s) / segs
             base = base or per
             where = "one process" if jobs == 1 else f"{default_jobs()} processes"
-            lines.append(f"  k = {k:2d}: {len(lib.moves):3d} moves, {len(lib.pairs):3d} "
+            lines.append(f"  k = {k:2d}, {what}: {len(lib.moves):3d} moves, {len(lib.pairs):3d} "
                          f"transitions, {segs:4d} segments, {frames:6d} frames, {where}: plan "
                          f"{plan_s:6.1f} s, export {export_s:6.1f} s, {per * 1000:6.1f} ms a "
                          f"segment, {per / base:4.2f}x")

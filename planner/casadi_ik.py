@@ -4,7 +4,9 @@ Each step solves ``min |q - q_prev|^2  s.t.  fk(q) = p,  lower <= q <= upper`` f
 leg. The fast path is a damped Newton iteration on ``fk(q) = p`` started at ``q_prev``
 (it converges to the root nearest the previous step, on the same branch), unrolled in SX
 and chained over a sequence with ``mapaccum``; it is built once per process and reused,
-and compiled to a shared library cached on disk when a C compiler works. Every answer is
+and compiled to a shared library cached on disk when a C compiler works, then called
+through ctypes on pointers into the numpy arrays (:mod:`planner.native_call`); else
+CasADi's virtual machine computes the same numbers, more slowly. Every answer is
 verified in numpy (forward-kinematics residual and limits); samples that fail go to the
 exact problem above, solved with IPOPT from several starts. A target no solution
 reaches raises :class:`~planner.errors.UnreachableTargetError`, or, when the caller asks
@@ -16,11 +18,8 @@ This module is the only one that imports CasADi.
 from __future__ import annotations
 
 import functools
-import hashlib
 import logging
 import os
-import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,7 @@ import numpy.typing as npt
 from planner.errors import SolverError
 from planner.geometric_ik import candidates, unreachable_error
 from planner.kinematics import fk_leg, foot_terms
+from planner.native_call import NativeFunction, build_library
 from planner.robot import Leg
 
 Array = npt.NDArray[np.float64]
@@ -98,56 +98,43 @@ def _newton(iterations: int) -> ca.Function:
     return ca.Function(f"ik_step_{iterations}", [q, p, prm], [qk])
 
 
-def _cache_dir() -> Path:
-    root = os.environ.get("HEXAPLAN_CACHE_DIR")
-    base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME",
-                                                       Path.home() / ".cache")) / "hexaplan"
-    return base / f"casadi-{ca.CasadiMeta.version()}"
+def _direct(fn: ca.Function) -> NativeFunction | None:
+    """``fn`` compiled and called through ctypes on numpy buffers (None: no compiler)."""
+    if (lib := _library(fn)) is None:
+        return None
+    return NativeFunction(lib, fn.name(), (fn.sz_arg(), fn.sz_res(), fn.sz_iw(), fn.sz_w()),
+                          tuple(fn.size_in(i) for i in range(fn.n_in())), fn.size_out(0))
 
 
-def _native(fn: ca.Function) -> ca.Function:
-    """``fn`` compiled to a shared library (cached on disk by its C code), or ``fn`` itself.
-
-    CasADi's virtual machine is kept when ``HEXAPLAN_NATIVE=0`` or when no C compiler
-    works; the compiled function computes the same numbers, about 2.5x faster.
-    """
+@functools.cache
+def _library(fn: ca.Function) -> Path | None:
+    """The shared library of ``fn``'s C code; None: ``HEXAPLAN_NATIVE=0`` or no compiler."""
     if os.environ.get("HEXAPLAN_NATIVE", "1") == "0":
-        return fn
-    try:
-        gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
-        gen.add(fn)
-        source = gen.dump()
-        key = hashlib.sha256(source.encode()).hexdigest()[:16]
-        folder = _cache_dir()
-        lib = folder / f"{fn.name()}_{key}.so"
-        if not lib.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=folder) as tmp:
-                c_file = Path(tmp) / f"{fn.name()}.c"
-                c_file.write_text(source)
-                built = Path(tmp) / lib.name
-                subprocess.run([os.environ.get("CC", "cc"), "-O2", "-shared", "-fPIC", "-o",
-                                str(built), str(c_file)], check=True, capture_output=True,
-                               timeout=120)
-                os.replace(built, lib)
-        return ca.external(fn.name(), str(lib))
-    except (OSError, subprocess.SubprocessError, RuntimeError) as err:
-        logger.info("CasADi IK runs in CasADi's virtual machine (%s)", err)
-        return fn
+        return None
+    gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+    gen.add(fn)
+    return build_library(fn.name(), gen.dump(), f"casadi-{ca.CasadiMeta.version()}")
 
 
 @functools.cache
-def _chained(iterations: int, chunk: int) -> ca.Function:
-    """``chunk`` IK steps chained: each starts from the previous step's answer."""
-    return _native(_newton(iterations).mapaccum(f"ik_seq_{iterations}_{chunk}", chunk))
+def _steps(chained: bool, iterations: int, chunk: int) -> ca.Function:
+    """``chunk`` IK steps in one CasADi function.
 
-
-@functools.cache
-def _mapped(iterations: int, chunk: int) -> ca.Function:
-    """``chunk`` independent IK steps, each from its own start."""
+    Chained steps start each from the previous step's answer (``mapaccum``); independent
+    ones each from its own start (``map``).
+    """
+    if chained:
+        return _newton(iterations).mapaccum(f"ik_seq_{iterations}_{chunk}", chunk)
     mapped = _newton(iterations).map(chunk, "serial")
     args = mapped.mx_in()
-    return _native(ca.Function(f"ik_map_{iterations}_{chunk}", args, mapped.call(args)))
+    return ca.Function(f"ik_map_{iterations}_{chunk}", args, mapped.call(args))
+
+
+@functools.cache
+def _compiled(chained: bool, iterations: int, chunk: int) -> NativeFunction | ca.Function:
+    """:func:`_steps` compiled and called on numpy buffers, else in CasADi's VM."""
+    fn = _steps(chained, iterations, chunk)
+    return _direct(fn) or fn
 
 
 @functools.cache
@@ -167,34 +154,50 @@ def _nlp(kind: str) -> ca.Function:
     return ca.nlpsol(f"ik_{kind}", "ipopt", problem, opts)
 
 
-def _run_chunks(fn_for: Any, q0: Array, targets: Array, prm: Array, chained: bool) -> Array:
+def _run_chunks(chained: bool, iterations: int, q0: Array, targets: Array,
+                prm: Array) -> Array:
     """Evaluate (n, 3) targets in chunks of :data:`CHUNK`, then :data:`SMALL_CHUNK`.
 
     Chained: ``q0`` (3,) starts the first step, each later step starts from the last
-    answer. Not chained: ``q0`` (n, 3) holds each target's own start.
+    answer. Not chained: ``q0`` (n, 3) holds each target's own start. Full chunks are
+    passed to the compiled code as pointers into the arrays; a short tail is padded.
     """
     n = targets.shape[0]
+    tg = np.ascontiguousarray(targets, dtype=float)
+    starts = np.ascontiguousarray(q0, dtype=float)
     out = np.empty((n, 3))
     k = 0
-    q_run = q0
     while k < n:
         size = CHUNK if n - k >= CHUNK else SMALL_CHUNK
-        block = targets[k:k + size]
-        m = block.shape[0]
-        if m < size:
-            block = np.vstack([block, np.repeat(block[-1:], size - m, axis=0)])
-        start = q_run
-        if not chained:
-            start = q0[k:k + size]
-            if start.shape[0] < size:
-                start = np.vstack([start, np.repeat(start[-1:], size - start.shape[0], axis=0)])
-            start = start.T
-        res = np.asarray(fn_for(size)(start, block.T, np.tile(prm[:, None], (1, size))))
-        out[k:k + m] = res[:, :m].T
-        if chained:
-            q_run = res[:, m - 1]
+        m = min(size, n - k)
+        fn = _compiled(chained, iterations, size)
+        if m == size:
+            block, start, dst, at = tg, starts, out, k
+        else:  # the tail: its last target (and start) repeated
+            block = np.ascontiguousarray(np.vstack([tg[k:], np.repeat(tg[-1:], size - m, 0)]))
+            start = starts if chained else np.ascontiguousarray(
+                np.vstack([starts[k:], np.repeat(starts[-1:], size - m, 0)]))
+            dst, at = np.empty((size, 3)), 0
+        if chained:  # the step before: q0, or the last answer so far
+            first = (start, 0) if k == 0 else (out, 3 * (k - 1))
+        else:
+            first = (start, 3 * at)
+        if isinstance(fn, NativeFunction):
+            fn.call_at((first, (block, 3 * at), (_prm_rows(prm, size), 0)), (dst, 3 * at))
+        else:
+            q_start = first[0].ravel()[first[1]:first[1] + (3 if chained else 3 * size)]
+            res = fn(q_start.reshape(-1, 3).T, block[at:at + size].T,
+                     np.tile(prm[:, None], (1, size)))
+            dst[at:at + size] = np.asarray(res).T
+        if dst is not out:
+            out[k:] = dst[:m]
         k += m
     return out
+
+
+def _prm_rows(prm: Array, size: int) -> Array:
+    """(size, 9) the leg's parameters repeated: a column-major (9, size) block."""
+    return np.ascontiguousarray(np.tile(prm, (size, 1)))
 
 
 def _params(leg: Leg) -> Array:
@@ -269,8 +272,8 @@ def _no_solution(target: Array, leg: Leg, sample: int) -> Exception:
 def warm_up() -> None:
     """Build the CasADi functions now (each is built once per process anyway)."""
     for size in (CHUNK, SMALL_CHUNK):
-        _chained(ITERATIONS, size)
-        _mapped(COLD_ITERATIONS, size)
+        _compiled(True, ITERATIONS, size)
+        _compiled(False, COLD_ITERATIONS, size)
     _newton(3 * COLD_ITERATIONS)
     _nlp("exact")
     _nlp("nearest")
@@ -287,7 +290,7 @@ def solve_independent(targets_leg_mm: npt.ArrayLike, leg: Leg,
     ref = np.zeros(3) if reference_rad is None else np.asarray(reference_rad, dtype=float)
     ref = np.clip(ref, leg.lower_rad, leg.upper_rad)
     starts = np.tile(ref, (p.shape[0], 1))
-    angles = _run_chunks(lambda size: _mapped(COLD_ITERATIONS, size), starts, p, prm, False)
+    angles = _run_chunks(False, COLD_ITERATIONS, starts, p, prm)
     residual, good = _verify(angles, p, leg)
     fallback: list[int] = []
     for i in (int(k) for k in np.flatnonzero(~good)):
@@ -334,7 +337,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
     while start < n:
         # Newton path, chained, from ``start`` to the end (or to the first bad sample).
         rest = p[start:]
-        out = _run_chunks(lambda size: _chained(ITERATIONS, size), q0, rest, prm, True)
+        out = _run_chunks(True, ITERATIONS, q0, rest, prm)
         res, good = _verify(out, rest, leg)
         n_good = len(rest) if good.all() else int(np.argmin(good))
         angles[start:start + n_good] = out[:n_good]

@@ -4,6 +4,7 @@ import pytest
 from planner import casadi_ik, geometric_ik
 from planner.errors import UnreachableTargetError
 from planner.kinematics import fk_leg
+from planner.native_call import NativeFunction
 from tests.conftest import far_loop_path, loop_path, wide_robot
 from tests.test_geometric_ik import paper_targets, random_reachable
 
@@ -84,7 +85,8 @@ def test_compiled_and_virtual_machine_agree(paper_robot, monkeypatch):
         if os.environ.get("CI"):
             pytest.fail("a C compiler is required in CI (.ci/run installs gcc)")
         pytest.skip("no C compiler: the compiled IK cannot be built here")
-    casadi_ik._chained.cache_clear()  # private helpers on purpose: compiled vs VM
+    casadi_ik._compiled.cache_clear()  # private helpers on purpose: compiled vs VM
+    casadi_ik._library.cache_clear()
     leg = paper_robot.leg("LM")
     prm = casadi_ik._params(leg)
     s = np.linspace(0, 1, 16)
@@ -92,9 +94,37 @@ def test_compiled_and_virtual_machine_agree(paper_robot, monkeypatch):
                   -90 + 0 * s], axis=1)
     tiles = np.tile(prm[:, None], (1, 16))
     vm = casadi_ik._newton(casadi_ik.ITERATIONS).mapaccum("vm_check", 16)
-    native = casadi_ik._chained(casadi_ik.ITERATIONS, 16)
-    assert native.is_a("External"), "the compiled library was not loaded"
+    direct = casadi_ik._compiled(True, casadi_ik.ITERATIONS, 16)
+    assert isinstance(direct, NativeFunction), "the compiled library is not called directly"
     assert not vm.is_a("External")
     a = np.asarray(vm(np.zeros(3), t.T, tiles))
-    b = np.asarray(native(np.zeros(3), t.T, tiles))
-    np.testing.assert_allclose(a, b, atol=1e-15)
+    c = np.empty((16, 3))
+    direct.call_at(((np.zeros(3), 0), (np.ascontiguousarray(t), 0),
+                    (np.ascontiguousarray(tiles.T), 0)), (c, 0))
+    np.testing.assert_allclose(a, c.T, atol=1e-15)
+    with pytest.raises(ValueError, match="C-contiguous float64"):    # a strided view
+        direct.call_at(((np.zeros(3), 0), (t.T, 0), (tiles.T, 0)), (c, 0))
+    with pytest.raises(ValueError, match="48 values from 3"):          # one row short
+        direct.call_at(((np.zeros(3), 0), (np.ascontiguousarray(t), 3), (tiles.T.copy(), 0)),
+                       (c, 0))
+    monkeypatch.setenv("HEXAPLAN_NATIVE", "0")
+    casadi_ik._compiled.cache_clear()
+    casadi_ik._library.cache_clear()
+    assert not isinstance(casadi_ik._compiled(True, casadi_ik.ITERATIONS, 16), NativeFunction)
+    casadi_ik._compiled.cache_clear()
+    casadi_ik._library.cache_clear()
+
+
+def test_newton_path_answers_every_chunk_and_tail_without_fallback(paper_robot):
+    """Across full chunks and a padded tail, every step comes from the fast (Newton) path
+    on its own target, and agrees with the closed-form geometric IK."""
+    leg = paper_robot.leg("RF")
+    n = 2 * casadi_ik.CHUNK + casadi_ik.SMALL_CHUNK + 5   # two chunks, one small, a tail
+    path = loop_path(n)
+    seq = casadi_ik.solve_sequence(path, leg, np.zeros(3))
+    geo = geometric_ik.solve(path, leg, np.zeros(3))
+    assert seq.fallback_samples == ()
+    np.testing.assert_allclose(seq.angles_rad, geo.angles_rad, atol=1e-9)
+    ind = casadi_ik.solve_independent(path[::-1], leg)
+    assert ind.fallback_samples == ()
+    np.testing.assert_allclose(fk_leg(ind.angles_rad, leg.links_mm), path[::-1], atol=1e-6)

@@ -365,17 +365,25 @@ def test_pose_blends_have_finite_toppra_sets_at_every_limit_share():
 
 
 def test_generated_library_for_the_scale_benchmark_is_valid_at_ten_times(tmp_path):
-    """``bench scale`` plans 90 generated moves (above the old 64-move cap) in a ring."""
+    """``bench scale`` plans 90 generated moves (above the old 64-move cap): one ring, or
+    ten disjoint copies of the nine-move ring."""
     from firmware_export.bench_scale import generated_library
 
-    path = tmp_path / "gen.yaml"
-    path.write_text(generated_library(90, (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()))
-    lib = load_library(path)
-    assert len(lib.moves) == 90 and len(lib.pairs) == 90
-    names = list(lib.moves)
-    assert lib.pairs == tuple((names[i], names[(i + 1) % 90]) for i in range(90))
-    strides = re.findall(r"stride: (\{[^}]*\})", path.read_text())
-    assert len(strides) == 90 and len(set(strides)) == 90     # every move walks differently
+    robot = (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()
+    for ring, next_of in ((None, lambda i: (i + 1) % 90),
+                          (9, lambda i: 9 * (i // 9) + (i + 1) % 9)):
+        path = tmp_path / f"gen-{ring}.yaml"
+        path.write_text(generated_library(90, robot, ring))
+        lib = load_library(path)
+        assert len(lib.moves) == 90 and len(lib.pairs) == 90
+        names = list(lib.moves)
+        assert lib.pairs == tuple((names[i], names[next_of(i)]) for i in range(90))
+        strides = re.findall(r"stride: (\{[^}]*\})", path.read_text())
+        assert len(strides) == 90 and len(set(strides)) == 90     # every move walks differently
+    one = re.findall(r"stride: (\{[^}]*\})", generated_library(9, robot))
+    assert one == re.findall(r"stride: (\{[^}]*\})", generated_library(9, robot, 9))
+    with pytest.raises(ValueError, match="whole number"):
+        generated_library(91, robot, 9)
 
 
 def test_retiming_some_moves_lends_the_rest_and_equals_a_fresh_plan():
