@@ -100,16 +100,30 @@ def _combine(mode: str, acc: Array, node: Array) -> Array:
     return np.maximum(acc, node) if mode == "max" else acc + node
 
 
+@dataclass(frozen=True)
+class _Path:
+    """What a forward pass leaves to trace its choices back (instead of pointers).
+
+    ``cost`` (R, n, 8, 8): the cost of each state (combination at k-1, at k) after frame
+    k (k >= 1); ``blocked`` (n-2, 8, 8, 8): 0 where (k, k+1, k+2) keep the limits, else
+    inf. The best predecessor of a state is found again from these for the one traced
+    path only: the same sums as the forward pass, so the same (first) minimum.
+    """
+
+    cost: Array
+    blocked: Array
+
+
 def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
          first_two: tuple[Steps, Steps] | None, fixed: npt.NDArray[np.int64] | None,
-         limit: float) -> tuple[Array, npt.NDArray[np.int8]]:
+         limit: float) -> tuple[Array, _Path]:
     """Forward DP over frames, batched over R runs.
 
     ``fixed`` (R, 2): the combinations the first two frames must take in each run
     (None: free). ``first_two``: the step vectors (R, 3) of two frames *before* the
     sequence (None: nothing before). Node costs above ``limit`` are forbidden. Returns
     the cost of each end state (R, 8, 8) = (combination at n-2, at n-1) and the
-    backpointers (R, n, 8, 8): the combination at k-2 for state (k-1, k).
+    :class:`_Path` to trace a run back (memory: 512 R n bytes).
     """
     n = lf.steps.shape[0]
     runs = fixed.shape[0] if fixed is not None else (
@@ -122,7 +136,6 @@ def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
             keep = np.zeros((runs, 8), dtype=bool)
             keep[np.arange(runs), fixed[:, k]] = True
             node[:, k][~keep] = _INF
-    back = np.zeros((runs, n, 8, 8), dtype=np.int8)
     s = lf.steps
     # state after frames 0 and 1: cost (R, 8, 8)
     pair = _ok2(s[0][:, None, :], s[1][None, :, :], v)                     # (8, 8)
@@ -135,25 +148,30 @@ def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
         ok1 = _ok3(pb[:, None, None, :], s[0][None, :, None, :], s[1][None, None, :, :],
                    v, acc)                                                    # (R, 8, 8)
         cost = np.where(ok0[:, :, None] & ok1, cost, _INF)
+    history = np.full((runs, n, 8, 8), _INF)
+    history[:, 1] = cost
+    blocked = np.zeros((0, 8, 8, 8))
     if n > 2:  # every frame's transitions at once: trans[k, a, b, c], (a, b) -> c at k
         trans = _ok3(s[:-2][:, :, None, None, :], s[1:-1][:, None, :, None, :],
                      s[2:][:, None, None, :, :], v, acc)                    # (n-2, 8, 8, 8)
         blocked = np.where(trans, 0.0, _INF)
     for k in range(2, n):
-        total = cost[:, :, :, None] + blocked[k - 2][None]                  # (R, a, b, c)
-        best_a = np.argmin(total, axis=1)                                     # (R, b, c)
-        best = np.min(total, axis=1)
+        if not np.isfinite(cost).any():  # nothing can keep the limits from here on
+            cost = np.full_like(cost, _INF)
+            break
+        best = np.min(cost[:, :, :, None] + blocked[k - 2][None], axis=1)    # (R, b, c)
         cost = _combine(mode, best, node[:, k][:, None, :])
-        back[:, k] = best_a.astype(np.int8)
-    return cost, back
+        history[:, k] = cost
+    return cost, _Path(history, blocked)
 
 
-def _trace(back: npt.NDArray[np.int8], run: int, end: tuple[int, int]) -> list[int]:
-    """The combinations of one run, from its end state back through its pointers."""
-    n = back.shape[1]
+def _trace(path: _Path, run: int, end: tuple[int, int]) -> list[int]:
+    """The combinations of one run, from its end state back to its first frame."""
+    n = path.cost.shape[1]
     out = [end[1], end[0]]
     for k in range(n - 1, 1, -1):
-        out.append(int(back[run, k, out[-1], out[-2]]))
+        b, c = out[-1], out[-2]
+        out.append(int(np.argmin(path.cost[run, k - 1, :, b] + path.blocked[k - 2, :, b, c])))
     return out[::-1][:n] if n >= 2 else [end[1]]
 
 
