@@ -126,12 +126,13 @@ def generated_library(moves: int, robot_path: Path, ring: int | None = None) -> 
 def bench_scale(lines: list[str], factor: int = 10) -> None:
     """Generated libraries of ``k`` times the example's walking moves, in one process.
 
-    For ``k = 1`` and ``k = factor``: plan and export time, segments, and the time per
-    segment, whose ratio to the ``k = 1`` library's is the growth figure (1.00: linear in
-    segments). The larger library is generated twice: as copies of the ``k = 1`` ring (the
-    same kinds of segment ``k`` times over: the pure growth figure) and as one ring of
-    walks spread more densely (closer walks, shorter transitions: the figure with the mix
-    changed). The copies are also run on every core. The baseline is the ``k = 1`` library.
+    For ``k = 1`` and ``k = factor``: plan and export time, segments, the time per segment
+    and the whole time against the ``k = 1`` library's (``k``: linear in the moves; the
+    four pose segments are shared, so segments grow a little slower than moves). The
+    larger library is generated twice: as copies of the ``k = 1`` ring (the same kinds of
+    segment ``k`` times over: the pure growth figure) and as one ring of walks spread more
+    densely (closer walks, shorter transitions: the figure with the mix changed). The
+    copies are also run on every core. The baseline is the ``k = 1`` library.
     """
     from gaits.library import load_library
     from planner.library_paths import library_paths
@@ -156,10 +157,12 @@ def bench_scale(lines: list[str], factor: int = 10) -> None:
                 return time_library(library_paths(lib, jobs=j), jobs=j)
 
             plan_s, export_s, segs, frames = _cost(plan_of, jobs)
-            per = (plan_s + export_s) / segs
-            base = base or per
+            total = plan_s + export_s
+            base = base or (total, total / segs)
             where = "one process" if jobs == 1 else f"{default_jobs()} processes"
-            lines.append(f"  k = {k:2d}, {what}: {len(lib.moves):3d} moves, {len(lib.pairs):3d} "
-                         f"transitions, {segs:4d} segments, {frames:6d} frames, {where}: plan "
-                         f"{plan_s:6.1f} s, export {export_s:6.1f} s, {per * 1000:6.1f} ms a "
-                         f"segment, {per / base:4.2f}x")
+            lines.append(f"  k = {k:2d}, {what}, {where}: {len(lib.moves)} moves, "
+                         f"{len(lib.pairs)} transitions, {segs} segments, {frames} frames")
+            lines.append(f"      plan {plan_s:6.1f} s, export {export_s:6.1f} s: "
+                         f"{total / segs * 1000:5.1f} ms a segment "
+                         f"({total / segs / base[1]:4.2f}x), in all {total / base[0]:5.2f}x "
+                         f"the k = 1 library for {k}x its moves ({k:.2f}x: linear)")

@@ -89,6 +89,27 @@ def _ok3(a: Steps, b: Steps, c: Steps, v: Array, acc: Array) -> npt.NDArray[np.b
             & np.all(np.abs(c - 2 * b + a) <= acc, axis=-1))
 
 
+def _transitions(s: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
+    """(n-2, 8, 8, 8) whether combinations (a, b, c) at frames (k, k+1, k+2) keep the limits.
+
+    ``s`` (n, 8, 3) holds each frame's floor plus :data:`_COMBOS`. The limits are per
+    joint and a joint's steps depend only on its own bit of each combination, so each
+    joint's 2 x 2 x 2 cases are checked and the 512 combinations gathered from them.
+    """
+    floor = s[:, 0, :].T[:, :, None, None, None]                          # (3, n, 1, 1, 1)
+    bit = np.array([0, 1])
+    a = floor[:, :-2] + bit[:, None, None]
+    b = floor[:, 1:-1] + bit[None, :, None]
+    c = floor[:, 2:] + bit[None, None, :]                                  # (3, n-2, 2, 2, 2)
+    ok = ((np.abs(c - b) <= v[:, None, None, None, None])
+          & (np.abs(c - 2 * b + a) <= acc[:, None, None, None, None]))
+    j = _COMBOS.T                                                          # (3, 8)
+    out = ok[0][:, j[0][:, None, None], j[0][None, :, None], j[0][None, None, :]]
+    for i in (1, 2):
+        out &= ok[i][:, j[i][:, None, None], j[i][None, :, None], j[i][None, None, :]]
+    return out
+
+
 def _ok2(a: Steps, b: Steps, v: Array) -> npt.NDArray[np.bool_]:
     return np.all(np.abs(b - a) <= v, axis=-1)
 
@@ -151,15 +172,12 @@ def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
     history = np.full((runs, n, 8, 8), _INF)
     history[:, 1] = cost
     blocked = np.zeros((0, 8, 8, 8))
-    if n > 2:  # every frame's transitions at once: trans[k, a, b, c], (a, b) -> c at k
-        trans = _ok3(s[:-2][:, :, None, None, :], s[1:-1][:, None, :, None, :],
-                     s[2:][:, None, None, :, :], v, acc)                    # (n-2, 8, 8, 8)
-        blocked = np.where(trans, 0.0, _INF)
+    if n > 2:
+        blocked = np.where(_transitions(s, v, acc), 0.0, _INF)
     for k in range(2, n):
-        if not np.isfinite(cost).any():  # nothing can keep the limits from here on
-            cost = np.full_like(cost, _INF)
+        if k % 8 == 0 and not (cost < _INF).any():  # nothing keeps the limits from here on
             break
-        best = np.min(cost[:, :, :, None] + blocked[k - 2][None], axis=1)    # (R, b, c)
+        best = (cost[:, :, :, None] + blocked[k - 2]).min(axis=1)           # (R, b, c)
         cost = _combine(mode, best, node[:, k][:, None, :])
         history[:, k] = cost
     return cost, _Path(history, blocked)

@@ -41,9 +41,15 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = No
     n = min(jobs or default_jobs(), len(items))
     if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         return [fn(x) for x in items]
+    from threadpoolctl import threadpool_limits
+
     _TASK["fn"] = fn
     try:
-        with multiprocessing.get_context("fork").Pool(n) as pool:
+        # One BLAS thread while the workers run (they inherit it): every core already has
+        # a worker, and OpenBLAS's threads on top of them contend for the cores (toppra's
+        # small matrix products ran 2-3x slower in two workers than in one process).
+        with threadpool_limits(limits=1), \
+                multiprocessing.get_context("fork").Pool(n) as pool:
             return pool.map(_run, items, chunksize=1)
     finally:
         _TASK.clear()
