@@ -45,13 +45,14 @@ def build_library(name: str, source: str, tag: str) -> Path | None:
 
     Libraries are cached in :func:`cache_dir` under a hash of the source and written
     whole (built in a temporary folder, then renamed), so concurrent or killed builds
-    never leave a partial library. None when no compiler works (logged).
+    never leave a partial library; a cached file that does not load (damaged, or built
+    elsewhere) is built again. None when no compiler works (logged).
     """
     try:
         key = hashlib.sha256(source.encode()).hexdigest()[:16]
         folder = cache_dir(tag)
         lib = folder / f"{name}_{key}.so"
-        if not lib.exists():
+        if not _loads(lib, name):
             folder.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=folder) as tmp:
                 c_file = Path(tmp) / f"{name}.c"
@@ -61,10 +62,20 @@ def build_library(name: str, source: str, tag: str) -> Path | None:
                                 str(built), str(c_file)], check=True, capture_output=True,
                                timeout=120)
                 os.replace(built, lib)
+        if not _loads(lib, name):
+            raise OSError(f"{lib} does not load")
         return lib
     except (OSError, subprocess.SubprocessError) as err:
         logger.info("%s is not compiled (%s); it runs interpreted", name, err)
         return None
+
+
+def _loads(lib: Path, name: str) -> bool:
+    """Whether ``lib`` exists, loads and holds ``name``."""
+    try:
+        return lib.is_file() and hasattr(ctypes.CDLL(str(lib)), name)
+    except OSError:
+        return False
 
 
 class NativeFunction:

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -128,3 +130,51 @@ def test_newton_path_answers_every_chunk_and_tail_without_fallback(paper_robot):
     ind = casadi_ik.solve_independent(path[::-1], leg)
     assert ind.fallback_samples == ()
     np.testing.assert_allclose(fk_leg(ind.angles_rad, leg.links_mm), path[::-1], atol=1e-6)
+
+
+def test_a_damaged_cached_library_is_built_again(tmp_path):
+    """A cached library that does not load (here: cut short) is rebuilt, not trusted.
+
+    Each run is a fresh process: a library already loaded is never read again.
+    """
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    if shutil.which(os.environ.get("CC", "cc")) is None:
+        if os.environ.get("CI"):
+            pytest.fail("a C compiler is required in CI (.ci/run installs gcc)")
+        pytest.skip("no C compiler: the compiled IK cannot be built here")
+    script = (
+        "import numpy as np\n"
+        "from planner import casadi_ik\n"
+        "from planner.kinematics import fk_leg\n"
+        "from planner.native_call import NativeFunction\n"
+        "from planner.robot import load_robot\n"
+        "from tests.conftest import loop_path\n"
+        "leg = load_robot('examples/robots/paper-hexapod.yaml').leg('LM')\n"
+        "assert isinstance(casadi_ik._compiled(True, casadi_ik.ITERATIONS, 16),"
+        " NativeFunction)\n"
+        "path = loop_path(40)\n"
+        "res = casadi_ik.solve_sequence(path, leg, np.zeros(3))\n"
+        "assert res.fallback_samples == ()\n"
+        "assert np.abs(fk_leg(res.angles_rad, leg.links_mm) - path).max() < 1e-6\n")
+    env = {k: v for k, v in os.environ.items() if k != "HEXAPLAN_NATIVE"}
+    env["HEXAPLAN_CACHE_DIR"] = str(tmp_path)
+    root = Path(__file__).resolve().parents[1]
+
+    def run() -> None:
+        done = subprocess.run([sys.executable, "-c", script], cwd=root, env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+
+    run()
+    libs = sorted(tmp_path.rglob("*.so"))
+    assert libs, "the first run left no library in the cache"
+    for lib in libs:  # a new, short file in its place (the old one stays whole for others)
+        short = lib.with_suffix(".part")
+        short.write_bytes(lib.read_bytes()[:100])
+        short.replace(lib)
+    run()
+    assert all(lib.stat().st_size > 1000 for lib in libs)
