@@ -16,7 +16,7 @@ a frame), chosen for the whole sequence at once so that
 The search is a dynamic programme whose state is the combination chosen at the last two
 frames (64 states). The table is ``start + cycle x N + stop``; the cycle's rounding is the
 same in every repetition (its frames are the same), so the exact optimum over the whole
-table is found by fixing the cycle's first two combinations (64 runs batched in numpy),
+table is found by fixing the cycle's first two combinations (up to 64 runs batched),
 running through the start (before) and the cycle, closing the cycle onto itself and
 continuing into the stop. A plan for which no such rounding exists raises
 :class:`RoundingInfeasibleError`.
@@ -211,9 +211,14 @@ def _solve_looped(lf: _LegFrames, layout: FrameLayout, v: Array, acc: Array, mod
     """Exact optimum over ``start + cycle x N + stop`` (cycle of at least 2 frames)."""
     s0, m, n_cyc, e0 = layout.start, layout.cycle, layout.cycles, layout.stop
     cycle_weight = float(n_cyc) if mode == "sum" else 1.0  # the cycle is played N times
-    runs = np.array([(a, b) for a in range(8) for b in range(8)], dtype=np.int64)  # (64, 2)
-    # The cycle with its first two combinations fixed, one run per pair (batched); the
-    # start's own search gives its best cost ending into each pair.
+    # The cycle with its first two combinations fixed, one run per pair (batched) that
+    # its first two frames allow (R of the 64); the start's own search gives its best
+    # cost ending into each pair.
+    usable = lf.valid[s0:s0 + 2] & (lf.cost[s0:s0 + 2] <= limit)            # (2, 8)
+    pair = _ok2(lf.steps[s0][:, None, :], lf.steps[s0 + 1][None, :, :], v)
+    runs = np.argwhere(usable[0][:, None] & usable[1][None, :] & pair)      # (R, 2)
+    if runs.shape[0] == 0:
+        return _INF, []
     if s0 >= 2:
         start = _LegFrames(lf.steps[:s0], lf.valid[:s0], lf.cost[:s0])
         s_cost, s_back = _run(start, np.ones(s0), v, acc, mode, None, None, limit)
@@ -222,35 +227,36 @@ def _solve_looped(lf: _LegFrames, layout: FrameLayout, v: Array, acc: Array, mod
     c_cost, c_back = _run(cyc, np.full(m, cycle_weight), v, acc, mode, None, runs, limit)
     # c_cost[r, y, z]: cycle cost for first two = runs[r], last two = (y, z)
     st = cyc.steps
-    a_s, b_s = st[0][runs[:, 0]], st[1][runs[:, 1]]                             # (64, 3)
+    r_n = runs.shape[0]
+    a_s, b_s = st[0][runs[:, 0]], st[1][runs[:, 1]]                             # (R, 3)
     close = (_ok3(st[m - 2][None, :, None, :], st[m - 1][None, None, :, :],
                   a_s[:, None, None, :], v, acc)
              & _ok3(st[m - 1][None, None, :, :], a_s[:, None, None, :],
                     b_s[:, None, None, :], v, acc)
-             & _ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (64, 8, 8)
+             & _ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (R, 8, 8)
     if m == 2:  # the last two frames are the first two
         close &= (runs[:, 0][:, None, None] == np.arange(8)[None, :, None]) & \
             (runs[:, 1][:, None, None] == np.arange(8)[None, None, :])
     total = np.where(close, c_cost, _INF)
     # The start: its best cost ending into each cycle start (a, b).
     if s0 == 0:
-        s_into = np.zeros(64)
+        s_into = np.zeros(r_n)
         s_end = None
     elif s0 == 1:
         ok = (_ok2(lf.steps[0][:, None, :], a_s[None], v)
-              & _ok3(lf.steps[0][:, None, :], a_s[None], b_s[None], v, acc))    # (8, 64)
+              & _ok3(lf.steps[0][:, None, :], a_s[None], b_s[None], v, acc))    # (8, R)
         c0 = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], _INF)
         pick = np.where(ok, c0[:, None], _INF)
-        s_end = np.argmin(pick, axis=0)                                         # (64,)
-        s_into = pick[s_end, np.arange(64)]
+        s_end = np.argmin(pick, axis=0)                                         # (R,)
+        s_into = pick[s_end, np.arange(r_n)]
     else:
         p, q = lf.steps[s0 - 2], lf.steps[s0 - 1]
         ok = (_ok3(p[:, None, None, :], q[None, :, None, :], a_s[None, None], v, acc)
               & _ok3(q[None, :, None, :], a_s[None, None], b_s[None, None], v, acc)
-              & _ok2(q[None, :, None, :], a_s[None, None], v))                  # (8, 8, 64)
-        pick = np.where(ok, s_cost[:, :, None], _INF).reshape(64, 64)
+              & _ok2(q[None, :, None, :], a_s[None, None], v))                  # (8, 8, R)
+        pick = np.where(ok, s_cost[:, :, None], _INF).reshape(64, r_n)
         s_end = np.argmin(pick, axis=0)
-        s_into = pick[s_end, np.arange(64)]
+        s_into = pick[s_end, np.arange(r_n)]
     total = _combine(mode, s_into[:, None, None], total)
     # The stop, after the cycle's last two frames (y, z).
     e_end = None
