@@ -24,12 +24,19 @@ continuing into the stop. A plan for which no such rounding exists raises
 
 from __future__ import annotations
 
-import itertools
-from dataclasses import dataclass
-
 import numpy as np
 import numpy.typing as npt
 
+from firmware_export.combination_search import (
+    COMBOS,
+    INF,
+    LegFrames,
+    combine,
+    forward,
+    ok2,
+    ok3,
+    trace,
+)
 from firmware_export.errors import RoundingInfeasibleError
 from firmware_export.table import FrameLayout
 from planner.kinematics import fk_leg
@@ -40,7 +47,6 @@ __all__ = ["limit_rounding", "step_limits"]
 
 Array = npt.NDArray[np.float64]
 Steps = npt.NDArray[np.int64]
-_COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
 _TOL = 1e-9
 
 
@@ -56,22 +62,14 @@ def step_limits(robot: Robot) -> tuple[Array, Array]:
     return v * (1 + _TOL), a * (1 + _TOL)
 
 
-@dataclass(frozen=True)
-class _LegFrames:
-    """One leg's candidates: steps (n, 8, 3), usable (n, 8), foot error cost (n, 8) [mm]."""
 
-    steps: Steps
-    valid: npt.NDArray[np.bool_]
-    cost: Array
-
-
-def _candidates(exact: Array, q: Array, leg: Leg) -> _LegFrames:
+def _candidates(exact: Array, q: Array, leg: Leg) -> LegFrames:
     """Floor/ceil combinations of (n, 3) exact steps with their foot errors."""
     joints = leg.joints
     floor = np.floor(exact + 1e-9).astype(np.int64)
-    cand = floor[:, None, :] + _COMBOS[None, :, :]                      # (n, 8, 3)
+    cand = floor[:, None, :] + COMBOS[None, :, :]                      # (n, 8, 3)
     integral = np.abs(exact - np.round(exact)) <= 1e-9                   # no ceil needed
-    valid = ~np.any(integral[:, None, :] & (_COMBOS[None, :, :] == 1), axis=-1)
+    valid = ~np.any(integral[:, None, :] & (COMBOS[None, :, :] == 1), axis=-1)
     top = np.array([j.servo.steps - 1 for j in joints])
     lo = np.array([j.lower_rad for j in joints])
     hi = np.array([j.upper_rad for j in joints])
@@ -80,133 +78,24 @@ def _candidates(exact: Array, q: Array, leg: Leg) -> _LegFrames:
     valid &= inside & np.all((cand >= 0) & (cand <= top), axis=-1)
     feet = fk_leg(ang, leg.links_mm).reshape(-1, 8, 3)
     cost = np.linalg.norm(feet - fk_leg(q, leg.links_mm)[:, None, :], axis=-1)
-    return _LegFrames(cand, valid, cost)
+    return LegFrames(cand, valid, cost)
 
 
-def _ok3(a: Steps, b: Steps, c: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
-    """Triples (…, 3) of step vectors a, b, c (broadcast): pair b->c and accel at b."""
-    return (np.all(np.abs(c - b) <= v, axis=-1)
-            & np.all(np.abs(c - 2 * b + a) <= acc, axis=-1))
 
-
-def _transitions(s: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
-    """(n-2, 8, 8, 8) whether combinations (a, b, c) at frames (k, k+1, k+2) keep the limits.
-
-    ``s`` (n, 8, 3) holds each frame's floor plus :data:`_COMBOS`. The limits are per
-    joint and a joint's steps depend only on its own bit of each combination, so each
-    joint's 2 x 2 x 2 cases are checked and the 512 combinations gathered from them.
-    """
-    floor = s[:, 0, :].T[:, :, None, None, None]                          # (3, n, 1, 1, 1)
-    bit = np.array([0, 1])
-    a = floor[:, :-2] + bit[:, None, None]
-    b = floor[:, 1:-1] + bit[None, :, None]
-    c = floor[:, 2:] + bit[None, None, :]                                  # (3, n-2, 2, 2, 2)
-    ok = ((np.abs(c - b) <= v[:, None, None, None, None])
-          & (np.abs(c - 2 * b + a) <= acc[:, None, None, None, None]))
-    j = _COMBOS.T                                                          # (3, 8)
-    out = ok[0][:, j[0][:, None, None], j[0][None, :, None], j[0][None, None, :]]
-    for i in (1, 2):
-        out &= ok[i][:, j[i][:, None, None], j[i][None, :, None], j[i][None, None, :]]
-    return out
-
-
-def _ok2(a: Steps, b: Steps, v: Array) -> npt.NDArray[np.bool_]:
-    return np.all(np.abs(b - a) <= v, axis=-1)
-
-
-_INF = np.inf
-
-
-def _combine(mode: str, acc: Array, node: Array) -> Array:
-    return np.maximum(acc, node) if mode == "max" else acc + node
-
-
-@dataclass(frozen=True)
-class _Path:
-    """What a forward pass leaves to trace its choices back (instead of pointers).
-
-    ``cost`` (R, n, 8, 8): the cost of each state (combination at k-1, at k) after frame
-    k (k >= 1); ``blocked`` (n-2, 8, 8, 8): 0 where (k, k+1, k+2) keep the limits, else
-    inf. The best predecessor of a state is found again from these for the one traced
-    path only: the same sums as the forward pass, so the same (first) minimum.
-    """
-
-    cost: Array
-    blocked: Array
-
-
-def _run(lf: _LegFrames, weights: Array, v: Array, acc: Array, mode: str,
-         first_two: tuple[Steps, Steps] | None, fixed: npt.NDArray[np.int64] | None,
-         limit: float) -> tuple[Array, _Path]:
-    """Forward DP over frames, batched over R runs.
-
-    ``fixed`` (R, 2): the combinations the first two frames must take in each run
-    (None: free). ``first_two``: the step vectors (R, 3) of two frames *before* the
-    sequence (None: nothing before). Node costs above ``limit`` are forbidden. Returns
-    the cost of each end state (R, 8, 8) = (combination at n-2, at n-1) and the
-    :class:`_Path` to trace a run back (memory: 512 R n bytes).
-    """
-    n = lf.steps.shape[0]
-    runs = fixed.shape[0] if fixed is not None else (
-        first_two[0].shape[0] if first_two is not None else 1)
-    usable = lf.valid & (lf.cost <= limit)
-    node = np.where(usable, lf.cost * weights[:, None], _INF)              # (n, 8)
-    node = np.broadcast_to(node, (runs, n, 8)).copy()
-    if fixed is not None:
-        for k in (0, 1):
-            keep = np.zeros((runs, 8), dtype=bool)
-            keep[np.arange(runs), fixed[:, k]] = True
-            node[:, k][~keep] = _INF
-    s = lf.steps
-    # state after frames 0 and 1: cost (R, 8, 8)
-    pair = _ok2(s[0][:, None, :], s[1][None, :, :], v)                     # (8, 8)
-    cost = node[:, 0][:, :, None] + 0.0
-    cost = _combine(mode, cost, node[:, 1][:, None, :])
-    cost = np.where(pair[None], cost, _INF)
-    if first_two is not None:
-        pa, pb = first_two                                                   # (R, 3) each
-        ok0 = _ok3(pa[:, None, :], pb[:, None, :], s[0][None], v, acc)        # (R, 8)
-        ok1 = _ok3(pb[:, None, None, :], s[0][None, :, None, :], s[1][None, None, :, :],
-                   v, acc)                                                    # (R, 8, 8)
-        cost = np.where(ok0[:, :, None] & ok1, cost, _INF)
-    history = np.full((runs, n, 8, 8), _INF)
-    history[:, 1] = cost
-    blocked = np.zeros((0, 8, 8, 8))
-    if n > 2:
-        blocked = np.where(_transitions(s, v, acc), 0.0, _INF)
-    for k in range(2, n):
-        if k % 8 == 0 and not (cost < _INF).any():  # nothing keeps the limits from here on
-            break
-        best = (cost[:, :, :, None] + blocked[k - 2]).min(axis=1)           # (R, b, c)
-        cost = _combine(mode, best, node[:, k][:, None, :])
-        history[:, k] = cost
-    return cost, _Path(history, blocked)
-
-
-def _trace(path: _Path, run: int, end: tuple[int, int]) -> list[int]:
-    """The combinations of one run, from its end state back to its first frame."""
-    n = path.cost.shape[1]
-    out = [end[1], end[0]]
-    for k in range(n - 1, 1, -1):
-        b, c = out[-1], out[-2]
-        out.append(int(np.argmin(path.cost[run, k - 1, :, b] + path.blocked[k - 2, :, b, c])))
-    return out[::-1][:n] if n >= 2 else [end[1]]
-
-
-def _solve_linear(lf: _LegFrames, v: Array, acc: Array, mode: str, limit: float
+def _solve_linear(lf: LegFrames, v: Array, acc: Array, mode: str, limit: float
                   ) -> tuple[float, list[int]]:
     if lf.steps.shape[0] == 1:
-        c = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], _INF)
+        c = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], INF)
         k = int(np.argmin(c))
         return float(c[k]), [k]
-    cost, back = _run(lf, np.ones(lf.steps.shape[0]), v, acc, mode, None, None, limit)
+    cost, back = forward(lf, np.ones(lf.steps.shape[0]), v, acc, mode, None, None, limit)
     flat = int(np.argmin(cost[0]))
     best = float(cost[0].flat[flat])
     y, z = divmod(flat, 8)
-    return best, _trace(back, 0, (y, z))
+    return best, trace(back, 0, (y, z))
 
 
-def _solve_looped(lf: _LegFrames, layout: FrameLayout, v: Array, acc: Array, mode: str,
+def _solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode: str,
                   limit: float) -> tuple[float, list[int]]:
     """Exact optimum over ``start + cycle x N + stop`` (cycle of at least 2 frames)."""
     s0, m, n_cyc, e0 = layout.start, layout.cycle, layout.cycles, layout.stop
@@ -215,84 +104,84 @@ def _solve_looped(lf: _LegFrames, layout: FrameLayout, v: Array, acc: Array, mod
     # its first two frames allow (R of the 64); the start's own search gives its best
     # cost ending into each pair.
     usable = lf.valid[s0:s0 + 2] & (lf.cost[s0:s0 + 2] <= limit)            # (2, 8)
-    pair = _ok2(lf.steps[s0][:, None, :], lf.steps[s0 + 1][None, :, :], v)
+    pair = ok2(lf.steps[s0][:, None, :], lf.steps[s0 + 1][None, :, :], v)
     runs = np.argwhere(usable[0][:, None] & usable[1][None, :] & pair)      # (R, 2)
     if runs.shape[0] == 0:
-        return _INF, []
+        return INF, []
     if s0 >= 2:
-        start = _LegFrames(lf.steps[:s0], lf.valid[:s0], lf.cost[:s0])
-        s_cost, s_back = _run(start, np.ones(s0), v, acc, mode, None, None, limit)
+        start = LegFrames(lf.steps[:s0], lf.valid[:s0], lf.cost[:s0])
+        s_cost, s_back = forward(start, np.ones(s0), v, acc, mode, None, None, limit)
         s_cost = s_cost[0]                                                     # (8, 8)
-    cyc = _LegFrames(lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], lf.cost[s0:s0 + m])
-    c_cost, c_back = _run(cyc, np.full(m, cycle_weight), v, acc, mode, None, runs, limit)
+    cyc = LegFrames(lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], lf.cost[s0:s0 + m])
+    c_cost, c_back = forward(cyc, np.full(m, cycle_weight), v, acc, mode, None, runs, limit)
     # c_cost[r, y, z]: cycle cost for first two = runs[r], last two = (y, z)
     st = cyc.steps
     r_n = runs.shape[0]
     a_s, b_s = st[0][runs[:, 0]], st[1][runs[:, 1]]                             # (R, 3)
-    close = (_ok3(st[m - 2][None, :, None, :], st[m - 1][None, None, :, :],
+    close = (ok3(st[m - 2][None, :, None, :], st[m - 1][None, None, :, :],
                   a_s[:, None, None, :], v, acc)
-             & _ok3(st[m - 1][None, None, :, :], a_s[:, None, None, :],
+             & ok3(st[m - 1][None, None, :, :], a_s[:, None, None, :],
                     b_s[:, None, None, :], v, acc)
-             & _ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (R, 8, 8)
+             & ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (R, 8, 8)
     if m == 2:  # the last two frames are the first two
         close &= (runs[:, 0][:, None, None] == np.arange(8)[None, :, None]) & \
             (runs[:, 1][:, None, None] == np.arange(8)[None, None, :])
-    total = np.where(close, c_cost, _INF)
+    total = np.where(close, c_cost, INF)
     # The start: its best cost ending into each cycle start (a, b).
     if s0 == 0:
         s_into = np.zeros(r_n)
         s_end = None
     elif s0 == 1:
-        ok = (_ok2(lf.steps[0][:, None, :], a_s[None], v)
-              & _ok3(lf.steps[0][:, None, :], a_s[None], b_s[None], v, acc))    # (8, R)
-        c0 = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], _INF)
-        pick = np.where(ok, c0[:, None], _INF)
+        ok = (ok2(lf.steps[0][:, None, :], a_s[None], v)
+              & ok3(lf.steps[0][:, None, :], a_s[None], b_s[None], v, acc))    # (8, R)
+        c0 = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], INF)
+        pick = np.where(ok, c0[:, None], INF)
         s_end = np.argmin(pick, axis=0)                                         # (R,)
         s_into = pick[s_end, np.arange(r_n)]
     else:
         p, q = lf.steps[s0 - 2], lf.steps[s0 - 1]
-        ok = (_ok3(p[:, None, None, :], q[None, :, None, :], a_s[None, None], v, acc)
-              & _ok3(q[None, :, None, :], a_s[None, None], b_s[None, None], v, acc)
-              & _ok2(q[None, :, None, :], a_s[None, None], v))                  # (8, 8, R)
-        pick = np.where(ok, s_cost[:, :, None], _INF).reshape(64, r_n)
+        ok = (ok3(p[:, None, None, :], q[None, :, None, :], a_s[None, None], v, acc)
+              & ok3(q[None, :, None, :], a_s[None, None], b_s[None, None], v, acc)
+              & ok2(q[None, :, None, :], a_s[None, None], v))                  # (8, 8, R)
+        pick = np.where(ok, s_cost[:, :, None], INF).reshape(64, r_n)
         s_end = np.argmin(pick, axis=0)
         s_into = pick[s_end, np.arange(r_n)]
-    total = _combine(mode, s_into[:, None, None], total)
+    total = combine(mode, s_into[:, None, None], total)
     # The stop, after the cycle's last two frames (y, z).
     e_end = None
     if e0 > 0:
-        stop = _LegFrames(lf.steps[s0 + m * n_cyc:], lf.valid[s0 + m * n_cyc:],
+        stop = LegFrames(lf.steps[s0 + m * n_cyc:], lf.valid[s0 + m * n_cyc:],
                           lf.cost[s0 + m * n_cyc:])
         ends = np.array([(y, z) for y in range(8) for z in range(8)], dtype=np.int64)
         before = (st[m - 2][ends[:, 0]], st[m - 1][ends[:, 1]])
         if e0 == 1:
-            ok = (_ok3(before[0][:, None, :], before[1][:, None, :], stop.steps[0][None], v,
+            ok = (ok3(before[0][:, None, :], before[1][:, None, :], stop.steps[0][None], v,
                        acc) & stop.valid[0][None] & (stop.cost[0] <= limit)[None])  # (64, 8)
-            pick = np.where(ok, stop.cost[0][None], _INF)
+            pick = np.where(ok, stop.cost[0][None], INF)
             e_choice = np.argmin(pick, axis=1)
             e_cost = pick[np.arange(64), e_choice].reshape(8, 8)
             e_end = ("one", e_choice)
         else:
-            ec, eb = _run(stop, np.ones(e0), v, acc, mode, before, None, limit)
+            ec, eb = forward(stop, np.ones(e0), v, acc, mode, before, None, limit)
             ec = ec.reshape(64, 64)
             pick = np.argmin(ec, axis=1)
             e_cost = ec[np.arange(64), pick].reshape(8, 8)
             e_end = ("run", (eb, pick))
-        total = _combine(mode, total, e_cost[None])
+        total = combine(mode, total, e_cost[None])
     flat = int(np.argmin(total))
     best = float(total.flat[flat])
     if not np.isfinite(best):
         return best, []
     r, rest = divmod(flat, 64)
     y, z = divmod(rest, 8)
-    combos = _trace(c_back, r, (y, z))
+    combos = trace(c_back, r, (y, z))
     # the start
     head: list[int] = []
     if s0 == 1 and s_end is not None:
         head = [int(s_end[r])]
     elif s0 >= 2 and s_end is not None:
         p_q = divmod(int(s_end[r]), 8)
-        head = _trace(s_back, 0, (int(p_q[0]), int(p_q[1])))
+        head = trace(s_back, 0, (int(p_q[0]), int(p_q[1])))
     tail: list[int] = []
     if e_end is not None:
         idx = y * 8 + z
@@ -301,7 +190,7 @@ def _solve_looped(lf: _LegFrames, layout: FrameLayout, v: Array, acc: Array, mod
         else:
             eb, pick = e_end[1]
             y2, z2 = divmod(int(pick[idx]), 8)
-            tail = _trace(eb, idx, (y2, z2))
+            tail = trace(eb, idx, (y2, z2))
     return best, head + combos * n_cyc + tail
 
 
@@ -329,24 +218,24 @@ def limit_rounding(exact: Array, angles_rad: Array, robot: Robot,
         v, acc = v_all[cols], a_all[cols]
         if layout.cycle >= 2:
             rep = _repeats(lf, layout)
-            worst, _ = _solve_looped(rep, layout, v, acc, "max", _INF)
+            worst, _ = _solve_looped(rep, layout, v, acc, "max", INF)
             if not np.isfinite(worst):
                 raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols], v, acc))
             _, combos = _solve_looped(rep, layout, v, acc, "sum", worst + 1e-12)
             if not combos:
-                combos = _solve_looped(rep, layout, v, acc, "max", _INF)[1]
+                combos = _solve_looped(rep, layout, v, acc, "max", INF)[1]
         else:
-            worst, _ = _solve_linear(lf, v, acc, "max", _INF)
+            worst, _ = _solve_linear(lf, v, acc, "max", INF)
             if not np.isfinite(worst):
                 raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols], v, acc))
             _, combos = _solve_linear(lf, v, acc, "sum", worst + 1e-12)
             if not combos:
-                combos = _solve_linear(lf, v, acc, "max", _INF)[1]
+                combos = _solve_linear(lf, v, acc, "max", INF)[1]
         out[:, cols] = lf.steps[np.arange(n), np.array(combos)]
     return out
 
 
-def _repeats(lf: _LegFrames, layout: FrameLayout) -> _LegFrames:
+def _repeats(lf: LegFrames, layout: FrameLayout) -> LegFrames:
     """The leg's candidates with every cycle repetition made the first cycle's.
 
     Their planned values agree to rounding noise; the firmware plays one loop.
@@ -357,10 +246,10 @@ def _repeats(lf: _LegFrames, layout: FrameLayout) -> _LegFrames:
         at = slice(s0 + c * m, s0 + (c + 1) * m)
         steps[at], valid[at], cost[at] = lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], \
             lf.cost[s0:s0 + m]
-    return _LegFrames(steps, valid, cost)
+    return LegFrames(steps, valid, cost)
 
 
-def _why(lf: _LegFrames, exact: Array, v: Array, acc: Array) -> str:
+def _why(lf: LegFrames, exact: Array, v: Array, acc: Array) -> str:
     """Which joint and frame bind, and what the plan asks there.
 
     A per-joint search (floor or ceiling alone) runs until no choice is left.

@@ -14,13 +14,13 @@ never clamped.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from typing import Literal, cast
 
 import numpy as np
 import numpy.typing as npt
 
+from firmware_export.combination_search import COMBOS
 from firmware_export.errors import PulseRangeError
 from firmware_export.limit_rounding import limit_rounding
 from firmware_export.table import FrameLayout
@@ -41,7 +41,6 @@ ROUNDING = ("nearest", "truncate", "foot")
 SEQUENCE_ROUNDING = ("limits", *ROUNDING)
 #: A rounding mode (see the module docstring).
 Rounding = Literal["limits", "nearest", "truncate", "foot"]
-_COMBOS = np.array(list(itertools.product((0, 1), repeat=3)), dtype=np.int64)  # (8, 3)
 
 
 @dataclass(frozen=True)
@@ -175,7 +174,7 @@ def _foot_rounding(exact: Array, q: Array, robot: Robot, top: npt.NDArray[np.int
     for i, leg in enumerate(robot.legs):
         cols = slice(3 * i, 3 * i + 3)
         target = fk_leg(q[:, cols], leg.links_mm)                        # (n, 3)
-        cand = floor[:, None, cols] + _COMBOS[None, :, :]                # (n, 8, 3)
+        cand = floor[:, None, cols] + COMBOS[None, :, :]                # (n, 8, 3)
         joints = leg.joints
         ang = pulses_to_angles(steps_to_pulses(cand.reshape(-1, 3), joints), joints)
         feet = fk_leg(ang, leg.links_mm).reshape(-1, 8, 3)
