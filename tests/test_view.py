@@ -115,9 +115,14 @@ def test_tripod_view_draws_and_the_slider_moves_the_legs(browser, tripod_page):
 def test_play_advances_frames(browser, tripod_page):
     open_page(browser, tripod_page)
     browser.find_element("id", "play").click()
-    time.sleep(1.5)
+    deadline = time.monotonic() + 30.0  # a loaded machine draws slowly: wait for frames
+    while browser.execute_script("return window.viewer.frame()") <= 10:
+        assert time.monotonic() < deadline, "play did not advance past frame 10 in 30 s"
+        time.sleep(0.1)
     browser.find_element("id", "play").click()
-    assert browser.execute_script("return window.viewer.frame()") > 10
+    stopped = browser.execute_script("return window.viewer.frame()")
+    time.sleep(0.5)
+    assert browser.execute_script("return window.viewer.frame()") == stopped  # paused
     assert browser.execute_script("return window.viewerErrors") == []
 
 
