@@ -86,7 +86,8 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
                 out[name] = cache[keys[name]]
             else:
                 todo.append(name)
-        for name, result in zip(todo, parallel_map(rounded, todo, jobs), strict=True):
+        frames = [plan.segments[n].frames for n in todo]
+        for name, result in zip(todo, parallel_map(rounded, todo, jobs, frames), strict=True):
             if isinstance(result, tuple):
                 if result[0] != "infeasible":
                     raise HexaplanError(result[1])

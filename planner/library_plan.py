@@ -192,17 +192,12 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         return sample_segment(name, blend.kind, blend.source, blend.target, blend.path,
                               whole, n, period)
 
-    kept: set[str] = set()
-    for name, mp in paths.moves.items():
-        if reuse is not None and reuse.start_shares.get(name) == starts[name]:
-            kept.add(name)
-            shares[name], timings[name] = reuse.move_shares[name], reuse.timings[name]
-            segments.update({k: reuse.segments[k]
-                             for k in (f"loop:{name}", f"start:{name}", f"stop:{name}")})
-            continue
-        share = starts[name]
+    holds = dict(segments)
+
+    def move(name: str) -> tuple[float, Timing, dict[str, Segment]]:
+        """A walking move timed, slowed while its junctions with the stand need it."""
+        mp, share = paths.moves[name], starts[name]
         for attempt in range(4):
-            report(f"{name}: timing (toppra)")
             spec = mp.walk.spec
             try:
                 t = time_parameterise(mp.joints, robot, spec.cycle_time_s, None, share)
@@ -211,13 +206,35 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                 raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                              lib.key_positions.get(f"moves.{name}")) from None
             move_segs = _move_segments(paths, name, t, period, blend_segment, share)
-            bad = junction_checks(move_segs, segments, robot)
+            bad = junction_checks(move_segs, holds, robot)
             if not bad or attempt == 3:
                 break
             share *= 0.85
         if bad:
             raise ServoLimitError(f"{name}: {bad[0]}")
-        shares[name], timings[name] = share, t
+        return share, t, move_segs
+
+    def timed_move(name: str) -> tuple[float, Timing, dict[str, Segment]] | None:
+        try:
+            return move(name)
+        except HexaplanError:  # timed again here, where the error is raised
+            return None
+
+    kept = {name for name in paths.moves
+            if reuse is not None and reuse.start_shares.get(name) == starts[name]}
+    todo_moves = [name for name in paths.moves if name not in kept]
+    report(f"{len(todo_moves)} moves: timing (toppra)")
+    weights = [float(paths.moves[n].joints.cycle.angles_rad.shape[0]) for n in todo_moves]
+    moved = dict(zip(todo_moves, parallel_map(timed_move, todo_moves, jobs, weights),
+                     strict=True))
+    for name in paths.moves:  # in the library's order, as the segments are listed
+        if reuse is not None and name in kept:
+            shares[name], timings[name] = reuse.move_shares[name], reuse.timings[name]
+            segments.update({k: reuse.segments[k]
+                             for k in (f"loop:{name}", f"start:{name}", f"stop:{name}")})
+            continue
+        share, timing, move_segs = moved[name] or move(name)
+        shares[name], timings[name] = share, timing
         segments.update(move_segs)
     for name, blend in paths.blends.items():
         if blend.kind != "pose" or "." in name:

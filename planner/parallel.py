@@ -33,14 +33,24 @@ def _run(item: Any) -> Any:
     return _TASK["fn"](item)
 
 
-def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = None) -> list[R]:
+def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = None,
+                 weights: Sequence[float] | None = None) -> list[R]:
     """``[fn(x) for x in items]``, in ``jobs`` forked processes when there is more than one.
 
-    ``fn`` may be a closure: the workers inherit it when they fork.
+    ``fn`` may be a closure: the workers inherit it when they fork. ``weights``: each
+    item's expected cost (e.g. its frames); the heaviest are handed out first, so no
+    worker is left with a large item at the end. The results are in ``items``' order.
     """
     n = min(jobs or default_jobs(), len(items))
     if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         return [fn(x) for x in items]
+    if weights is not None:
+        order = sorted(range(len(items)), key=lambda i: -weights[i])
+        done = parallel_map(fn, [items[i] for i in order], jobs)
+        out: list[R] = [done[0]] * len(items)
+        for i, result in zip(order, done, strict=True):
+            out[i] = result
+        return out
     from threadpoolctl import threadpool_limits
 
     _TASK["fn"] = fn

@@ -74,6 +74,10 @@ CASES = [
     ("lean too far", "  turn:\n    body: {stride: {yaw_deg: 12.0}}",
      "  turn:\n    body: {stride: {yaw_deg: 12.0}}\n  lean: {hold: {pose: {roll_deg: 90.0}}}",
      "roll_deg", "moves.lean.hold.pose.roll_deg"),
+    # found while timing, with the two moves timed in parallel (one per core)
+    ("cycle too short to time", "    body: {stride: {yaw_deg: 12.0}}",
+     "    body: {stride: {yaw_deg: 12.0}}\n    cycle: {time_s: 0.2}", "time_s: 0.2",
+     "moves.turn"),
 ]
 
 
