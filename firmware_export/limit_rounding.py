@@ -33,6 +33,7 @@ from firmware_export.combination_search import (
     LegFrames,
     combine,
     forward,
+    forward_legs,
     ok2,
     ok3,
     trace,
@@ -82,17 +83,22 @@ def _candidates(exact: Array, q: Array, leg: Leg) -> LegFrames:
 
 
 
-def _solve_linear(lf: LegFrames, v: Array, acc: Array, mode: str, limit: float
-                  ) -> tuple[float, list[int]]:
-    if lf.steps.shape[0] == 1:
-        c = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], INF)
-        k = int(np.argmin(c))
-        return float(c[k]), [k]
-    cost, back = forward(lf, np.ones(lf.steps.shape[0]), v, acc, mode, None, None, limit)
-    flat = int(np.argmin(cost[0]))
-    best = float(cost[0].flat[flat])
-    y, z = divmod(flat, 8)
-    return best, trace(back, 0, (y, z))
+def _solve_linear(lfs: tuple[LegFrames, ...], v: Array, acc: Array, mode: str,
+                  limits: Array) -> tuple[Array, list[list[int]]]:
+    """Every leg's best (G,) cost and its combinations over one linear sequence (batched)."""
+    if lfs[0].steps.shape[0] == 1:
+        c = np.stack([np.where(lf.valid[0] & (lf.cost[0] <= lim), lf.cost[0], INF)
+                      for lf, lim in zip(lfs, limits, strict=True)])              # (G, 8)
+        k = np.argmin(c, axis=1)
+        return c[np.arange(len(lfs)), k], [[int(x)] for x in k]
+    n = lfs[0].steps.shape[0]
+    cost, path = forward_legs(lfs, np.ones((len(lfs), n)), v, acc, mode, None, None, limits)
+    best, combos = np.empty(len(lfs)), []
+    for g in range(len(lfs)):
+        flat = int(np.argmin(cost[g, 0]))
+        best[g] = cost[g, 0].flat[flat]
+        combos.append(trace(path, 0, divmod(flat, 8), g))
+    return best, combos
 
 
 def _solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode: str,
@@ -212,26 +218,30 @@ def limit_rounding(exact: Array, angles_rad: Array, robot: Robot,
         layout = FrameLayout(n, 0, 0, 0)  # one linear sequence
     v_all, a_all = step_limits(robot)
     out = np.empty((n, 18), dtype=np.int64)
+    cols = [slice(3 * i, 3 * i + 3) for i in range(len(robot.legs))]
+    lfs = tuple(_candidates(exact[:, c], angles_rad[:, c], leg)
+                for c, leg in zip(cols, robot.legs, strict=True))
+    v_legs, a_legs = v_all.reshape(-1, 3), a_all.reshape(-1, 3)               # (legs, 3)
+    if layout.cycle < 2:  # all legs in one pass: the smallest worst, then the smallest sum
+        worst, _ = _solve_linear(lfs, v_legs, a_legs, "max", np.full(len(lfs), INF))
+        for i, leg in enumerate(robot.legs):
+            if not np.isfinite(worst[i]):
+                raise RoundingInfeasibleError(leg.name, _why(lfs[i], exact[:, cols[i]],
+                                                             v_legs[i], a_legs[i]))
+        _, chosen = _solve_linear(lfs, v_legs, a_legs, "sum", worst + 1e-12)
+        for i, lf in enumerate(lfs):
+            out[:, cols[i]] = lf.steps[np.arange(n), np.array(chosen[i])]
+        return out
     for i, leg in enumerate(robot.legs):
-        cols = slice(3 * i, 3 * i + 3)
-        lf = _candidates(exact[:, cols], angles_rad[:, cols], leg)
-        v, acc = v_all[cols], a_all[cols]
-        if layout.cycle >= 2:
-            rep = _repeats(lf, layout)
-            worst, _ = _solve_looped(rep, layout, v, acc, "max", INF)
-            if not np.isfinite(worst):
-                raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols], v, acc))
-            _, combos = _solve_looped(rep, layout, v, acc, "sum", worst + 1e-12)
-            if not combos:
-                combos = _solve_looped(rep, layout, v, acc, "max", INF)[1]
-        else:
-            worst, _ = _solve_linear(lf, v, acc, "max", INF)
-            if not np.isfinite(worst):
-                raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols], v, acc))
-            _, combos = _solve_linear(lf, v, acc, "sum", worst + 1e-12)
-            if not combos:
-                combos = _solve_linear(lf, v, acc, "max", INF)[1]
-        out[:, cols] = lf.steps[np.arange(n), np.array(combos)]
+        lf, v, acc = lfs[i], v_legs[i], a_legs[i]
+        rep = _repeats(lf, layout)
+        best, _ = _solve_looped(rep, layout, v, acc, "max", INF)
+        if not np.isfinite(best):
+            raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols[i]], v, acc))
+        _, combos = _solve_looped(rep, layout, v, acc, "sum", best + 1e-12)
+        if not combos:
+            combos = _solve_looped(rep, layout, v, acc, "max", INF)[1]
+        out[:, cols[i]] = lf.steps[np.arange(n), np.array(combos)]
     return out
 
 

@@ -101,6 +101,29 @@ def test_linear_sequence_is_optimal_against_brute_force():
     assert err[idx[0]].sum() == pytest.approx(total.min(), abs=1e-9)
 
 
+def test_every_leg_of_a_linear_sequence_is_optimal_against_brute_force():
+    """The legs are searched together: each leg, with its own steps, still gets its own
+    optimum (smallest worst foot error, then smallest total)."""
+    k = np.arange(6)
+    exact = np.empty((6, 18))
+    for i in range(6):
+        exact[:, 3 * i:3 * i + 3] = np.stack(
+            [128.3 + (0.2 + 0.03 * i) * k, 128.1 + 0.07 * i + (1.05 - 0.08 * i) * k**2,
+             128.6 + 0.1 * i - (0.15 + 0.02 * i) * k], axis=1)
+    angles = np.radians(np.stack([_angle_deg(exact[:, j], ROBOT.joints[j])
+                                  for j in range(18)], axis=1))
+    got = limit_rounding(exact, angles, ROBOT)
+    for i, leg in enumerate(ROBOT.legs):
+        cols = slice(3 * i, 3 * i + 3)
+        steps, ok, err = _brute(exact[:, cols], np.degrees(angles[:, cols]), leg, lambda s: s)
+        worst = np.where(ok, err.max(axis=1), np.inf)
+        total = np.where(ok & (worst <= worst.min() + 1e-12), err.sum(axis=1), np.inf)
+        idx = np.flatnonzero(np.all(steps == got[None, :, cols], axis=(1, 2)))
+        assert idx.size == 1 and ok[idx[0]], leg.name
+        assert err[idx[0]].max() == pytest.approx(worst.min(), abs=1e-9), leg.name
+        assert err[idx[0]].sum() == pytest.approx(total.min(), abs=1e-9), leg.name
+
+
 def _looped_case(seed):
     if seed is None:
         k = np.arange(5)
