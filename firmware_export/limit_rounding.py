@@ -63,12 +63,11 @@ def step_limits(robot: Robot) -> tuple[Array, Array]:
     return v * (1 + _TOL), a * (1 + _TOL)
 
 
-
 def _candidates(exact: Array, q: Array, leg: Leg) -> LegFrames:
     """Floor/ceil combinations of (n, 3) exact steps with their foot errors."""
     joints = leg.joints
     floor = np.floor(exact + 1e-9).astype(np.int64)
-    cand = floor[:, None, :] + COMBOS[None, :, :]                      # (n, 8, 3)
+    cand = floor[:, None, :] + COMBOS[None, :, :]                       # (n, 8, 3)
     integral = np.abs(exact - np.round(exact)) <= 1e-9                   # no ceil needed
     valid = ~np.any(integral[:, None, :] & (COMBOS[None, :, :] == 1), axis=-1)
     top = np.array([j.servo.steps - 1 for j in joints])
@@ -80,7 +79,6 @@ def _candidates(exact: Array, q: Array, leg: Leg) -> LegFrames:
     feet = fk_leg(ang, leg.links_mm).reshape(-1, 8, 3)
     cost = np.linalg.norm(feet - fk_leg(q, leg.links_mm)[:, None, :], axis=-1)
     return LegFrames(cand, valid, cost)
-
 
 
 def _solve_linear(lfs: tuple[LegFrames, ...], v: Array, acc: Array, mode: str,
@@ -125,9 +123,9 @@ def _solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode
     r_n = runs.shape[0]
     a_s, b_s = st[0][runs[:, 0]], st[1][runs[:, 1]]                             # (R, 3)
     close = (ok3(st[m - 2][None, :, None, :], st[m - 1][None, None, :, :],
-                  a_s[:, None, None, :], v, acc)
+                 a_s[:, None, None, :], v, acc)
              & ok3(st[m - 1][None, None, :, :], a_s[:, None, None, :],
-                    b_s[:, None, None, :], v, acc)
+                   b_s[:, None, None, :], v, acc)
              & ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (R, 8, 8)
     if m == 2:  # the last two frames are the first two
         close &= (runs[:, 0][:, None, None] == np.arange(8)[None, :, None]) & \
@@ -157,12 +155,12 @@ def _solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode
     e_end = None
     if e0 > 0:
         stop = LegFrames(lf.steps[s0 + m * n_cyc:], lf.valid[s0 + m * n_cyc:],
-                          lf.cost[s0 + m * n_cyc:])
+                         lf.cost[s0 + m * n_cyc:])
         ends = np.array([(y, z) for y in range(8) for z in range(8)], dtype=np.int64)
         before = (st[m - 2][ends[:, 0]], st[m - 1][ends[:, 1]])
         if e0 == 1:
             ok = (ok3(before[0][:, None, :], before[1][:, None, :], stop.steps[0][None], v,
-                       acc) & stop.valid[0][None] & (stop.cost[0] <= limit)[None])  # (64, 8)
+                      acc) & stop.valid[0][None] & (stop.cost[0] <= limit)[None])  # (64, 8)
             pick = np.where(ok, stop.cost[0][None], INF)
             e_choice = np.argmin(pick, axis=1)
             e_cost = pick[np.arange(64), e_choice].reshape(8, 8)

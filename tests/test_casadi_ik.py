@@ -7,7 +7,7 @@ from planner import casadi_ik, geometric_ik
 from planner.errors import UnreachableTargetError
 from planner.kinematics import fk_leg
 from planner.native_call import NativeFunction
-from tests.conftest import far_loop_path, loop_path, wide_robot
+from tests.conftest import far_loop_path, loop_path, need, wide_robot
 from tests.test_geometric_ik import paper_targets, random_reachable
 
 
@@ -80,13 +80,9 @@ def test_nearest_option_lists_deviations_and_stays_in_limits(paper_robot):
 def test_compiled_and_virtual_machine_agree(paper_robot, monkeypatch):
     """The compiled IK computes what CasADi's VM computes, and is really compiled."""
     import os
-    import shutil
 
     monkeypatch.delenv("HEXAPLAN_NATIVE", raising=False)
-    if shutil.which(os.environ.get("CC", "cc")) is None:
-        if os.environ.get("CI"):
-            pytest.fail("a C compiler is required in CI (.ci/run installs gcc)")
-        pytest.skip("no C compiler: the compiled IK cannot be built here")
+    need(os.environ.get("CC", "cc"))  # the compiled IK needs a C compiler (CI installs gcc)
     casadi_ik._compiled.cache_clear()  # private helpers on purpose: compiled vs VM
     casadi_ik._library.cache_clear()
     leg = paper_robot.leg("LM")
@@ -138,14 +134,10 @@ def test_a_damaged_cached_library_is_built_again(tmp_path):
     Each run is a fresh process: a library already loaded is never read again.
     """
     import os
-    import shutil
     import subprocess
     import sys
 
-    if shutil.which(os.environ.get("CC", "cc")) is None:
-        if os.environ.get("CI"):
-            pytest.fail("a C compiler is required in CI (.ci/run installs gcc)")
-        pytest.skip("no C compiler: the compiled IK cannot be built here")
+    need(os.environ.get("CC", "cc"))  # the compiled IK needs a C compiler (CI installs gcc)
     script = (
         "import numpy as np\n"
         "from planner import casadi_ik\n"
