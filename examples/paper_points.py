@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from planner import casadi_ik, geometric_ik
-from planner.robot import load_robot
-from planner.servo import angles_to_pulses, pulses_to_steps
+from planner.ik import casadi_ik, geometric_ik
+from planner.model.robot import load_robot
+from planner.model.servo import angles_to_pulses, pulses_to_steps
 
 ROBOT = Path(__file__).resolve().parent / "robots" / "paper-hexapod.yaml"
 

@@ -8,9 +8,9 @@ as ``hexaplan paper-study examples/robots/paper-hexapod.yaml -o OUT_DIR``.
 import sys
 from pathlib import Path
 
-from firmware_export.paper_study import study_files, study_report
-from planner.output import write_files
-from planner.robot import load_robot
+from firmware_export.studies.paper_study import study_files, study_report
+from gaits.infra.output_folder import write_files
+from planner.model.robot import load_robot
 
 ROBOT = Path(__file__).resolve().parent / "robots" / "paper-hexapod.yaml"
 

@@ -12,21 +12,21 @@ named like their module (``quantise.quantise``, ``limit_rounding.limit_rounding`
 reached through the module.
 """
 
-from gaits.lazy import lazy_exports
+from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
-    "export": ("Export", "export_walk", "build_export", "rounding_comparison",
+    ".export": ("Export", "export_walk", "build_export", "rounding_comparison",
         "TARGETS",),
-    "quantise": ("Quantised", "SEQUENCE_ROUNDING",),
-    "table": ("FrameLayout", "FrameTable", "SegmentRow", "frame_table", "frame_layout",),
-    "errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",
+    ".rounding.quantise": ("Quantised", "SEQUENCE_ROUNDING",),
+    ".table": ("FrameLayout", "FrameTable", "SegmentRow", "frame_table", "frame_layout",),
+    ".errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",
         "QuantisedLimitError",),
-    "memory": ("TargetMemory",),
-    "readback": ("Decoded", "read_export", "read_export_frames", "read_export_segments",
+    ".memory": ("TargetMemory",),
+    ".readback": ("Decoded", "read_export", "read_export_frames", "read_export_segments",
         "decode", "robot_order",),
-    "compare": ("Comparison", "compare_walk",),
-    "library_export": ("LibraryExport", "SequenceExport", "export_library", "export_sequence",),
-    "cli": ("main",),
+    ".studies.compare": ("Comparison", "compare_walk",),
+    ".library_export": ("LibraryExport", "SequenceExport", "export_library", "export_sequence",),
+    ".cli.main": ("main",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gaits.errors import HexaplanError
+from gaits.infra.errors import HexaplanError
 
 
 class PulseRangeError(HexaplanError):

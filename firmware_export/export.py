@@ -12,8 +12,6 @@ import numpy as np
 
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
-from firmware_export.pic18_player import player_files, player_manifest, player_memory
-from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
     FORMAT_VERSION,
     quantisation_rows,
@@ -22,13 +20,15 @@ from firmware_export.render import (
     stream_memory,
     table_manifest,
 )
+from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
 from firmware_export.target_tables import Rounded, TargetTable, target_tables
-from gaits.errors import HexaplanError
+from firmware_export.targets.pic18_player import player_files, player_manifest, player_memory
+from gaits.infra.errors import HexaplanError
 from gaits.spec import errors_name
+from planner.checks.servo_limits import CheckReport, check_frames, quantisation_allowance
+from planner.model.robot import Robot
 from planner.plan import Plan, loop_frames, retime
-from planner.robot import Robot
-from planner.servo_check import CheckReport, check_frames, quantisation_allowance
 
 TARGETS = ("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro")
 __all__ = ["TARGETS", "FORMAT_VERSION", "Export", "export_walk", "build_export",

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from firmware_export.codegen.segment_table import rows_from
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.export import (
     DEFAULT_FLASH_RESERVE,
@@ -30,9 +31,7 @@ from firmware_export.export import (
     TARGETS,
     hexaplan_version,
 )
-from firmware_export.library_rounding import RoundCache, retime_failed, retimed, round_library
 from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
-from firmware_export.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.render import (
     quantisation_rows,
     render_targets,
@@ -40,16 +39,22 @@ from firmware_export.render import (
     stream_memory,
     table_manifest,
 )
-from firmware_export.segment_table import rows_from
+from firmware_export.rounding.library_rounding import (
+    RoundCache,
+    retime_failed,
+    retimed,
+    round_library,
+)
+from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors, target_tables
-from gaits.errors import HexaplanError
-from gaits.library import LibrarySpec
-from planner.library_plan import LibraryPlan
-from planner.robot import Robot
-from planner.segments import junction_checks
-from planner.sequence import SequencePlan, sequence_plan
-from planner.servo_check import check_frames, quantisation_allowance
+from gaits.infra.errors import HexaplanError
+from gaits.library.library_file import LibrarySpec
+from planner.checks.servo_limits import check_frames, quantisation_allowance
+from planner.library.library_plan import LibraryPlan
+from planner.library.segments import junction_checks
+from planner.library.sequence import SequencePlan, sequence_plan
+from planner.model.robot import Robot
 
 __all__ = ["LibraryExport", "SequenceExport", "export_library", "export_sequence",
            "round_library", "MIN_ACCEL_SHARE", "REPLAN_FACTOR"]

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from firmware_export import pic18
+from firmware_export.codegen.segment_table import segment_table_bytes
 from firmware_export.errors import FlashBudgetError
-from firmware_export.segment_table import segment_table_bytes
 from firmware_export.table import FrameTable
-from planner.robot import Robot
+from firmware_export.targets import pic18
+from planner.model.robot import Robot
 
 __all__ = ["TargetMemory", "target_memory", "check_budgets", "avr_mcus"]
 

@@ -18,13 +18,13 @@ import numpy.typing as npt
 from pydantic import Field, model_validator
 
 from firmware_export.table import crc16_ccitt
-from gaits.errors import SourceLocation
-from gaits.fields import Direction, LegName, StrictModel, number, whole
-from gaits.yaml_source import YamlDocument, parse_yaml, read_text_bounded, validate
+from gaits.infra.errors import SourceLocation
+from gaits.infra.fields import Direction, LegName, StrictModel, number, whole
+from gaits.infra.yaml_source import YamlDocument, parse_yaml, read_text_bounded, validate
 from planner.errors import FrameDataError
-from planner.frames import MAX_FRAMES
 from planner.frames_io import FrameFile
-from planner.robot import Robot
+from planner.model.robot import Robot
+from planner.timing.servo_frames import MAX_FRAMES
 
 __all__ = ["Decoded", "read_export", "decode", "load_manifest", "read_export_frames",
            "robot_order", "read_export_segments"]

@@ -13,16 +13,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from firmware_export import other_targets, pic18
+from firmware_export.codegen import other_targets
+from firmware_export.codegen.segment_table import segment_manifest, segments_csv
 from firmware_export.memory import TargetMemory, target_memory
-from firmware_export.quantise import LegError, Quantised
-from firmware_export.segment_table import segment_manifest, segments_csv
+from firmware_export.rounding.quantise import LegError, Quantised
 from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable
-from planner.robot import Robot
+from firmware_export.targets import pic18
+from planner.model.robot import Robot
 
 if TYPE_CHECKING:
-    from firmware_export.controllers import Grid
     from firmware_export.target_tables import TargetTable
+    from firmware_export.targets.controllers import Grid
 
 __all__ = ["FORMAT_VERSION", "render_targets", "table_manifest", "quantisation_rows", "error_rows",
            "sha256_hex", "stream_memory"]

@@ -10,8 +10,8 @@ from fractions import Fraction
 import numpy as np
 import numpy.typing as npt
 
+from planner.model.robot import Robot
 from planner.plan import Plan, loop_frames
-from planner.robot import Robot
 
 CHECKSUM_ALGORITHM = "CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xorout)"
 

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from firmware_export.controllers import Grid, check_controller, target_grid, target_robot
 from firmware_export.errors import QuantisedLimitError
-from firmware_export.quantise import LegError, Quantised
 from firmware_export.render import error_rows
+from firmware_export.rounding.quantise import LegError, Quantised
 from firmware_export.table import FrameTable
-from planner.robot import Robot
-from planner.servo_check import CheckReport
+from firmware_export.targets.controllers import Grid, check_controller, target_grid, target_robot
+from planner.checks.servo_limits import CheckReport
+from planner.model.robot import Robot
 
 __all__ = ["TargetTable", "Rounded", "target_tables", "OWN_GRID", "merge_errors"]
 

@@ -10,21 +10,22 @@ Errors: every error hexaplan raises on purpose is a :class:`HexaplanError`; malf
 input is a :class:`SpecError` naming file, line, column, key, value and what was expected.
 """
 
-from gaits.lazy import lazy_exports
+from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
-    "errors": ("HexaplanError", "InputError", "SpecError", "SourceLocation",),
-    "trajectory": ("StabilityError", "GaitGeometry", "FootPath", "FootTrajectory",
+    ".infra.errors": ("HexaplanError", "InputError", "SpecError", "SourceLocation",),
+    ".trajectory": ("StabilityError", "GaitGeometry", "FootPath", "FootTrajectory",
         "foot_trajectory",),
-    "spec": ("GaitSpec", "load_gait_spec", "build_gait_spec", "gait_json_schema",),
-    "patterns": ("Pattern", "built_in",),
-    "stability": ("support_margin",),
-    "yaml_source": ("YamlDocument", "parse_yaml", "read_yaml",),
-    "fields": ("LEG_NAMES",),
-    "library": ("LibrarySpec", "PoseSpec", "SequenceStep", "load_library", "build_library",
+    ".spec": ("GaitSpec", "load_gait_spec", "build_gait_spec", "gait_json_schema",),
+    ".patterns": ("Pattern", "built_in",),
+    ".stability": ("support_margin",),
+    ".infra.yaml_source": ("YamlDocument", "parse_yaml", "read_yaml",),
+    ".infra.fields": ("LEG_NAMES",),
+    ".library.library_file": ("LibrarySpec", "PoseSpec", "SequenceStep", "load_library",
+        "build_library",
         "library_json_schema",),
-    "transition": ("TransitionPath", "TransitionError", "transition_path",),
-    "pose_blend": ("Pose", "PoseBlendPath",),
+    ".library.transition": ("TransitionPath", "TransitionError", "transition_path",),
+    ".library.pose_blend": ("Pose", "PoseBlendPath",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -14,7 +14,7 @@ from types import MappingProxyType
 import numpy as np
 import numpy.typing as npt
 
-from gaits.fields import LEG_NAMES
+from gaits.infra.fields import LEG_NAMES
 
 
 @dataclass(frozen=True)

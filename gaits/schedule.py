@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.body_motion import SpeedProfile, exp_se2, twist_field
-from gaits.errors import HexaplanError
+from gaits.infra.errors import HexaplanError
 from gaits.swing import SwingEnds, swing_lift, swing_xy
 
 if TYPE_CHECKING:

@@ -18,11 +18,11 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from gaits.errors import HexaplanError, SourceLocation, SpecError
-from gaits.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
+from gaits.infra.errors import HexaplanError, SourceLocation, SpecError
+from gaits.infra.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
+from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
 from gaits.patterns import BUILT_IN, Pattern, built_in
 from gaits.swing import PROFILES, Profile
-from gaits.yaml_source import YamlDocument, read_yaml, validate
 
 #: Longest cycle [s] and most cycles a spec may ask for.
 MAX_CYCLE_S = 60.0

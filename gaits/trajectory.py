@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.body_motion import SpeedProfile, exp_se2
-from gaits.errors import HexaplanError
+from gaits.infra.errors import HexaplanError
 from gaits.patterns import Pattern
 from gaits.schedule import Schedule
 from gaits.stability import support_margins

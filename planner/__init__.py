@@ -14,24 +14,24 @@ The second stage of hexaplan (it imports ``gaits`` only). Public API::
 Names are imported on first use, so ``import planner`` stays cheap.
 """
 
-from gaits.lazy import lazy_exports
+from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
-    "robot": ("Robot", "Leg", "Joint", "ServoModel", "load_robot", "build_robot",),
-    "walk": ("Walk", "load_walk",),
-    "plan": ("Plan", "LimitClamp", "plan_walk", "retime",),
-    "frames": ("Frames",),
-    "timing": ("Timing", "Binding",),
-    "servo_check": ("CheckReport", "Violation", "check_frames", "quantisation_allowance",
+    ".model.robot": ("Robot", "Leg", "Joint", "ServoModel", "load_robot", "build_robot",),
+    ".walk": ("Walk", "load_walk",),
+    ".plan": ("Plan", "LimitClamp", "plan_walk", "retime",),
+    ".timing.servo_frames": ("Frames",),
+    ".timing.parameterisation": ("Timing", "Binding",),
+    ".checks.servo_limits": ("CheckReport", "Violation", "check_frames", "quantisation_allowance",
         "check_segments",),
-    "frames_io": ("FrameFile", "read_frames_csv", "trajectory_csv",),
-    "output": ("write_files",),
-    "kinematics": ("fk_leg", "fk_body", "leg_to_body", "body_to_leg",),
-    "library_paths": ("LibraryPaths", "library_robot",),
-    "library_plan": ("LibraryPlan", "time_library",),
-    "segments": ("Segment", "junction_checks",),
-    "sequence": ("SequencePlan", "sequence_plan",),
-    "errors": ("UnreachableTargetError", "TimingError", "ServoLimitError", "SolverError",
+    ".frames_io": ("FrameFile", "read_frames_csv", "trajectory_csv",),
+    "gaits.infra.output_folder": ("write_files",),
+    ".model.kinematics": ("fk_leg", "fk_body", "leg_to_body", "body_to_leg",),
+    ".library.library_paths": ("LibraryPaths", "library_robot",),
+    ".library.library_plan": ("LibraryPlan", "time_library",),
+    ".library.segments": ("Segment", "junction_checks",),
+    ".library.sequence": ("SequencePlan", "sequence_plan",),
+    ".errors": ("UnreachableTargetError", "TimingError", "ServoLimitError", "SolverError",
         "FrameDataError",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]

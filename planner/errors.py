@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gaits.errors import HexaplanError, InputError, SpecError
+from gaits.infra.errors import HexaplanError, InputError, SpecError
 
 __all__ = ["HexaplanError", "InputError", "SpecError", "UnreachableTargetError", "TimingError",
            "ServoLimitError", "SolverError", "FrameDataError"]

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from gaits.errors import SourceLocation
-from gaits.yaml_source import read_text_bounded
+from gaits.infra.errors import SourceLocation
+from gaits.infra.yaml_source import read_text_bounded
 from planner.errors import FrameDataError
-from planner.robot import Robot
-from planner.servo import pulses_to_angles, steps_to_pulses
+from planner.model.robot import Robot
+from planner.model.servo import pulses_to_angles, steps_to_pulses
 
 Array = npt.NDArray[np.float64]
 UNITS = ("deg", "us", "step")

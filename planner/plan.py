@@ -10,17 +10,17 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from gaits.errors import HexaplanError
+from gaits.infra.errors import HexaplanError
 from gaits.spec import SimulationModel, errors_name
-from planner import timing as timing_mod
+from planner.checks.safety import SafetyReport, check_safety, link_points
+from planner.checks.servo_limits import CheckReport, check_frames
 from planner.errors import ServoLimitError
-from planner.frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
-from planner.joint_path import JointPath, joint_path
-from planner.kinematics import fk_body
-from planner.robot import Robot
-from planner.safety import SafetyReport, check_safety, link_points
-from planner.servo_check import CheckReport, check_frames
-from planner.timing import Timing, time_parameterise
+from planner.ik.joint_path import JointPath, joint_path
+from planner.model.kinematics import fk_body
+from planner.model.robot import Robot
+from planner.timing import parameterisation as timing_mod
+from planner.timing.parameterisation import Timing, time_parameterise
+from planner.timing.servo_frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
 from planner.walk import Walk
 
 Array = npt.NDArray[np.float64]
@@ -49,7 +49,7 @@ class Plan:
         clamped: where, with ``nearest``, a frame's spline value overshot a joint limit and
             was set to the limit.
         accel_share: the share of every acceleration limit the timing was planned for.
-        safety: clearances and quasi-static torques (:mod:`planner.safety`).
+        safety: clearances and quasi-static torques (:mod:`planner.checks.safety`).
         lenient: planned with ``nearest``: unreachable targets, limit overshoots and
             safety findings are listed deviations, not errors.
     """
@@ -213,7 +213,7 @@ def frame_contacts(walk: Walk, frames: Frames) -> npt.NDArray[np.bool_]:
 
 
 def plan_safety(walk: Walk, frames: Frames, lenient: bool = False) -> SafetyReport:
-    """Clearance and quasi-static torque of a walk's frames (see :mod:`planner.safety`)."""
+    """Clearance and quasi-static torque of a walk's frames (see :mod:`planner.checks.safety`)."""
     geom = walk.feet.geometry
     angles = np.asarray(frames.angles_rad)
     contact = frame_contacts(walk, frames)

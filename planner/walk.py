@@ -10,8 +10,8 @@ import numpy.typing as npt
 
 from gaits.spec import GaitSpec, load_gait_spec
 from gaits.trajectory import FootTrajectory, GaitGeometry, foot_trajectory
-from planner.kinematics import leg_to_body, rotation_rpy
-from planner.robot import Robot, build_robot, load_robot
+from planner.model.kinematics import leg_to_body, rotation_rpy
+from planner.model.robot import Robot, build_robot, load_robot
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ from typing import Any
 import pytest
 import yaml
 
-from gaits.yaml_source import parse_yaml
-from planner.robot import Robot, build_robot
+from gaits.infra.yaml_source import parse_yaml
+from planner.model.robot import Robot, build_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -51,7 +51,7 @@ def wide_robot() -> Robot:
 
 @pytest.fixture
 def paper_robot() -> Robot:
-    from planner.robot import load_robot
+    from planner.model.robot import load_robot
 
     return load_robot(PAPER_ROBOT)
 

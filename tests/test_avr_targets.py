@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, PAPER_ROBOT, need
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 MCUS = ("atmega328p", "atmega2560")

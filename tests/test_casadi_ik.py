@@ -3,10 +3,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner import casadi_ik, geometric_ik
 from planner.errors import UnreachableTargetError
-from planner.kinematics import fk_leg
-from planner.native_call import NativeFunction
+from planner.ik import casadi_ik, geometric_ik
+from planner.ik.native_call import NativeFunction
+from planner.model.kinematics import fk_leg
 from tests.conftest import far_loop_path, loop_path, need, wide_robot
 from tests.test_geometric_ik import paper_targets, random_reachable
 
@@ -140,10 +140,10 @@ def test_a_damaged_cached_library_is_built_again(tmp_path):
     need(os.environ.get("CC", "cc"))  # the compiled IK needs a C compiler (CI installs gcc)
     script = (
         "import numpy as np\n"
-        "from planner import casadi_ik\n"
-        "from planner.kinematics import fk_leg\n"
-        "from planner.native_call import NativeFunction\n"
-        "from planner.robot import load_robot\n"
+        "from planner.ik import casadi_ik\n"
+        "from planner.model.kinematics import fk_leg\n"
+        "from planner.ik.native_call import NativeFunction\n"
+        "from planner.model.robot import load_robot\n"
         "from tests.conftest import loop_path\n"
         "leg = load_robot('examples/robots/paper-hexapod.yaml').leg('LM')\n"
         "assert isinstance(casadi_ik._compiled(True, casadi_ik.ITERATIONS, 16),"

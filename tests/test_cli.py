@@ -1,7 +1,7 @@
 import subprocess
 import sys
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 from tests.conftest import PAPER_ROBOT
 
 
@@ -16,7 +16,7 @@ def test_ik_prints_both_methods_and_steps(capsys):
 
 def test_ik_unreachable_exits_2_one_line():
     proc = subprocess.run(
-        [sys.executable, "-m", "firmware_export.cli", "ik", str(PAPER_ROBOT), "--leg", "LF",
+        [sys.executable, "-m", "firmware_export.cli.main", "ik", str(PAPER_ROBOT), "--leg", "LF",
          "300", "0", "-75"], capture_output=True, text=True)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr

@@ -3,8 +3,8 @@ import json
 import numpy as np
 import yaml
 
-from firmware_export.cli import main
-from firmware_export.compare import compare_walk
+from firmware_export.cli.main import main
+from firmware_export.studies.compare import compare_walk
 from planner.walk import load_walk
 from tests.conftest import EXAMPLES, paper_robot_data
 
@@ -68,7 +68,7 @@ def test_branch_crossing_is_listed(tmp_path):
 def test_compare_lists_every_rounding_of_the_exported_frames(tmp_path):
     import json
 
-    from firmware_export.cli import main
+    from firmware_export.cli.main import main
     from tests.conftest import EXAMPLES
 
     out = tmp_path / "cmp"

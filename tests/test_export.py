@@ -6,13 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 from firmware_export.errors import FlashBudgetError, PulseRangeError
 from firmware_export.export import build_export, export_walk
-from firmware_export.quantise import quantise
 from firmware_export.readback import read_export
-from planner.kinematics import fk_body
-from planner.output import write_files
+from firmware_export.rounding.quantise import quantise
+from gaits.infra.output_folder import write_files
+from planner.model.kinematics import fk_body
 from planner.plan import plan_walk
 from planner.walk import load_walk
 from tests.conftest import EXAMPLES, need

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from planner import geometric_ik
 from planner.errors import UnreachableTargetError
-from planner.kinematics import fk_leg
+from planner.ik import geometric_ik
+from planner.model.kinematics import fk_leg
 from tests.conftest import far_loop_path, wide_robot
 
 # The paper's test points (x = 0, y, z = 75 mm below the hip), its y measured from the

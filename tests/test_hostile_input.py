@@ -25,7 +25,8 @@ BASE = (f"robot: {PAPER_ROBOT}\npattern: {{type: tripod}}\n"
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, PYTHONWARNINGS="default")
-    return subprocess.run([sys.executable, "-m", "firmware_export.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "firmware_export.cli.main", *args],
+                          capture_output=True,
                           text=True, env=env, cwd=cwd, timeout=300)
 
 

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from planner.kinematics import body_to_leg, fk_body, fk_leg, knee_leg, leg_to_body
+from planner.model.kinematics import body_to_leg, fk_body, fk_leg, knee_leg, leg_to_body
 
 STEP = math.radians(0.46875)  # the paper's step
 
@@ -58,7 +58,7 @@ def test_leg_body_round_trip_and_mount(paper_robot):
 
 
 def test_cos_sin_from_the_half_angle_tangent_matches_libm():
-    from planner.kinematics import cos_sin
+    from planner.model.kinematics import cos_sin
 
     q = np.concatenate([np.linspace(-20.0, 20.0, 100_001), [np.pi, -np.pi, 0.0, np.pi / 2]])
     c, s = cos_sin(q)

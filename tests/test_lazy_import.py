@@ -7,9 +7,9 @@ import pytest
 
 CHECK = """
 import sys, types
-import planner.path_profile, planner.plan
+import planner.timing.path_profile, planner.plan
 import toppra.parametrizer as tp
-from planner.lazy_import import _StandIn
+from gaits.infra.lazy_import import _StandIn
 loaded = [m for m in ("matplotlib", "matplotlib.pyplot", "numpy.f2py", "numpy.ma")
           if m in sys.modules]
 left = [n for n, m in sys.modules.items() if isinstance(m, _StandIn)]
@@ -31,7 +31,7 @@ def test_planning_does_not_import_plotting_or_f2py_and_they_work_after():
 
 
 def test_deferred_module_used_inside_the_block_is_the_real_one():
-    from planner.lazy_import import deferred, is_deferred
+    from gaits.infra.lazy_import import deferred, is_deferred
 
     name = "json.tool"
     if name in sys.modules:

@@ -20,11 +20,11 @@ import pytest
 from conftest import EXAMPLES, need
 from scipy.spatial import ConvexHull
 
-from firmware_export.cli import main
-from gaits.library import load_library
-from planner.kinematics import fk_body
-from planner.library_paths import library_paths
-from planner.library_plan import time_library
+from firmware_export.cli.main import main
+from gaits.library.library_file import load_library
+from planner.library.library_paths import library_paths
+from planner.library.library_plan import time_library
+from planner.model.kinematics import fk_body
 
 LIBRARY = EXAMPLES / "library" / "moves.yaml"
 ROBOT = EXAMPLES / "robots" / "paper-hexapod.yaml"
@@ -349,7 +349,7 @@ def test_pose_blends_have_finite_toppra_sets_at_every_limit_share():
     """A pose blend starts and ends with every joint at rest (q' ~ 1e-7): toppra's sets
     must stay finite there for any share of the limits (they were NaN for some shares
     while the path-acceleration cap was 1e9)."""
-    import planner.path_profile as pp
+    import planner.timing.path_profile as pp
 
     paths = library_paths(load_library(EXAMPLES / "library" / "moves.yaml"), jobs=1)
     poses = {n: b for n, b in paths.blends.items() if b.kind == "pose"}
@@ -367,7 +367,7 @@ def test_pose_blends_have_finite_toppra_sets_at_every_limit_share():
 def test_generated_library_for_the_scale_benchmark_is_valid_at_ten_times(tmp_path):
     """``bench scale`` plans 90 generated moves (above the old 64-move cap): one ring, or
     ten disjoint copies of the nine-move ring."""
-    from firmware_export.bench_scale import generated_library
+    from firmware_export.bench.bench_scale import generated_library
 
     robot = (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()
     for ring, next_of in ((None, lambda i: (i + 1) % 90),

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 from conftest import EXAMPLES
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 
 ROBOT = (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()
 

@@ -16,9 +16,9 @@ import pytest
 from conftest import EXAMPLES, PAPER_ROBOT
 
 from firmware_export import FrameLayout, RoundingInfeasibleError
-from firmware_export.cli import main
-from firmware_export.limit_rounding import limit_rounding
-from planner.robot import load_robot
+from firmware_export.cli.main import main
+from firmware_export.rounding.limit_rounding import limit_rounding
+from planner.model.robot import load_robot
 
 V_STEPS = 250.0 * 0.02 / 0.46875          # 10.667 steps per frame
 A_STEPS = 2500.0 * 0.02**2 / 0.46875      # 2.133 steps per frame^2
@@ -246,7 +246,7 @@ def test_no_rounding_at_the_first_share_triggers_a_re_plan(tmp_path):
     out = tmp_path / "tripod"
     assert main(["export", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(out)]) == 0
     manifest = json.loads((out / "manifest.json").read_text())
-    summary_share = 0.98  # planner.timing.ACCELERATION_SHARE, the plan's first share
+    summary_share = 0.98  # parameterisation.ACCELERATION_SHARE, the plan's first share
     assert manifest["replanned"]["from_acceleration_share"] == summary_share
     assert manifest["acceleration_share"] < summary_share
     assert manifest["replanned"]["to_acceleration_share"] == manifest["acceleration_share"]

@@ -8,9 +8,9 @@ import time
 
 import pytest
 
-import planner.output as output
-from gaits.errors import HexaplanError
-from planner.output import MARKER, write_files
+import gaits.infra.output_folder as output
+from gaits.infra.errors import HexaplanError
+from gaits.infra.output_folder import MARKER, write_files
 
 
 def _names(folder):
@@ -102,7 +102,7 @@ def test_kill_9_at_any_instant_leaves_old_or_new_whole(tmp_path):
     out = tmp_path / "out"
     script = textwrap.dedent(f"""
         import sys
-        from planner.output import write_files
+        from gaits.infra.output_folder import write_files
         tag = sys.argv[1].encode()
         files = {{f"f{{i}}.bin": tag * 200_000 for i in range(8)}}
         while True:

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from firmware_export.cli import main
-from firmware_export.paper_study import points
+from firmware_export.cli.main import main
+from firmware_export.studies.paper_study import points
 from tests.conftest import PAPER_ROBOT
 
 STEP = math.radians(0.46875)
@@ -49,7 +49,7 @@ def test_four_points_steps_under_both_rules(paper_robot, y):
 
 
 def test_classification_rule():
-    from firmware_export.paper_study import classify
+    from firmware_export.studies.paper_study import classify
 
     assert classify([0.05, 0.05, 0.3, 0.3], [0.05, 0.3, 0.05, 0.3], 0.1) == ["I", "II", "III",
                                                                            "IV"]

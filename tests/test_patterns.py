@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from gaits.fields import LEG_NAMES as LEGS
+from gaits.infra.fields import LEG_NAMES as LEGS
 from gaits.patterns import built_in
 
 DENSE = np.arange(7200) / 7200 + 1e-7  # off the exact switching instants

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from firmware_export.cli import main
-from planner.robot import load_robot
+from firmware_export.cli.main import main
+from planner.model.robot import load_robot
 
 
 def _readme_fk_body(q: np.ndarray, leg) -> np.ndarray:

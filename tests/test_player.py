@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, need
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 
 LATCHES = {"lata": "A", "latb": "B", "latc": "C"}
 
@@ -150,10 +150,10 @@ def test_pin_map_from_the_robot_file_is_validated(tmp_path):
     from conftest import paper_robot_data
 
     from firmware_export.errors import HexaplanError
-    from firmware_export.pic18_player import column_pins
-    from gaits.errors import SpecError
-    from gaits.yaml_source import parse_yaml
-    from planner.robot import build_robot
+    from firmware_export.targets.pic18_player import column_pins
+    from gaits.infra.errors import SpecError
+    from gaits.infra.yaml_source import parse_yaml
+    from planner.model.robot import build_robot
 
     data = paper_robot_data()
     data["legs"]["LF"]["joints"]["coxa"]["pin"] = "RB5"

@@ -1,6 +1,6 @@
 from PIL import Image
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 from tests.conftest import EXAMPLES
 
 

@@ -2,10 +2,10 @@ import math
 
 import pytest
 
-from gaits.errors import SpecError
-from gaits.fields import LEG_NAMES
-from gaits.yaml_source import parse_yaml
-from planner.robot import build_robot, load_robot
+from gaits.infra.errors import SpecError
+from gaits.infra.fields import LEG_NAMES
+from gaits.infra.yaml_source import parse_yaml
+from planner.model.robot import build_robot, load_robot
 from tests.conftest import PAPER_ROBOT, paper_robot_data, robot_from_data
 
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_data
 
-from firmware_export.cli import main
-from planner.joint_path import standing_angles
-from planner.robot import load_robot
-from planner.safety import segment_distance
-from planner.torques import joint_torques
+from firmware_export.cli.main import main
+from planner.checks.safety import segment_distance
+from planner.checks.torques import joint_torques
+from planner.ik.joint_path import standing_angles
+from planner.model.robot import load_robot
 
 ROBOT = load_robot(PAPER_ROBOT)
 GAITS = ["tripod", "ripple", "wave", "crab", "turn-on-the-spot", "tetrapod-arc"]

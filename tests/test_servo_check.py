@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from firmware_export.cli import main
-from planner.servo_check import check_frames
+from firmware_export.cli.main import main
+from planner.checks.servo_limits import check_frames
 from tests.conftest import EXAMPLES, PAPER_ROBOT
 
 
@@ -69,7 +69,7 @@ def test_check_finds_seeded_violations(tripod_csv, tmp_path, capsys, case, frame
 
 def test_check_pulse_range_from_us_csv(tmp_path, capsys, paper_robot):
     from planner.frames_io import column_names
-    from planner.servo import angles_to_pulses
+    from planner.model.servo import angles_to_pulses
 
     q = np.zeros((3, 18))
     pulses = angles_to_pulses(q, paper_robot.joints)

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 from firmware_export.export import export_walk
 from planner.plan import plan_walk
 from planner.walk import load_walk
@@ -16,7 +16,7 @@ from tests.conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_d
 
 def _need_mujoco():
     """MuJoCo as hexaplan imports it (a broken OpenGL back-end leaves physics working)."""
-    from planner.mujoco_model import SimulationUnavailable, load_mujoco
+    from planner.simulation.mujoco_model import SimulationUnavailable, load_mujoco
 
     try:
         mujoco = load_mujoco()
@@ -28,7 +28,7 @@ def _need_mujoco():
 
 
 def run(spec_path, robot=None, lenient=False, **spec_changes):
-    from planner.simulate import simulate
+    from planner.simulation.simulate import simulate
 
     walk = load_walk(spec_path)
     if robot is not None or spec_changes:
@@ -45,8 +45,8 @@ def run(spec_path, robot=None, lenient=False, **spec_changes):
 
 def test_model_follows_the_documented_conventions(paper_robot):
     mujoco = _need_mujoco()
-    from planner.kinematics import fk_body
-    from planner.mujoco_model import robot_model
+    from planner.model.kinematics import fk_body
+    from planner.simulation.mujoco_model import robot_model
 
     model = robot_model(paper_robot)
     data = mujoco.MjData(model)
@@ -120,7 +120,7 @@ def test_cli_exit_codes_and_report(tmp_path, capsys):
 def test_render_gif_or_clear_skip_message(tmp_path):
     _need_mujoco()
     env = dict(os.environ)
-    code = ("import sys; from firmware_export.cli import main; "
+    code = ("import sys; from firmware_export.cli.main import main; "
             f"sys.exit(main(['simulate', r'{EXAMPLES / 'gaits' / 'wave.yaml'}', '-o', "
             f"r'{tmp_path}', '--render']))")
     # A backend that does not work here: the check still runs and says why no GIF.
@@ -153,7 +153,7 @@ def test_render_gif_or_clear_skip_message(tmp_path):
 def test_model_name_is_data_not_markup(tmp_path):
     """The robot's name goes into the model through MjSpec, never spliced into XML."""
     _need_mujoco()
-    from planner.mujoco_model import robot_spec
+    from planner.simulation.mujoco_model import robot_spec
 
     data = paper_robot_data()
     data["name"] = "a.b-c_d"

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from firmware_export.cli import main
-from gaits.errors import SpecError
+from firmware_export.cli.main import main
+from gaits.infra.errors import SpecError
 from gaits.spec import load_gait_spec
 from tests.conftest import PAPER_ROBOT, gait_text, write_gait
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 from planner.errors import TimingError
 from planner.plan import plan_walk
 from planner.walk import load_walk

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, need
 
-from firmware_export.cli import main
+from firmware_export.cli.main import main
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 LIBRARY = EXAMPLES / "library" / "moves.yaml"
@@ -151,7 +151,7 @@ def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_p
     source = TRIPOD.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
     spec, page = tmp_path / "tripod.yaml", tmp_path / "out" / "view.html"
     spec.write_text(source)
-    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli", "view", str(spec),
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view", str(spec),
                              "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:

@@ -1,0 +1,3 @@
+"""The ``hexaplan`` command line: argument parsing, one module per command, and the lines
+the commands print. Only this package spells command-line flags.
+"""

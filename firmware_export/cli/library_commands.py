@@ -1,0 +1,199 @@
+"""The ``hexaplan`` commands on a motion library (or one of its sequences).
+
+``plan``, ``export``, ``plot`` and ``simulate`` hand a file whose YAML has ``moves`` here;
+``--sequence NAME`` plans that sequence as one continuous walk. Each returns its exit code
+and the lines to print (:mod:`firmware_export.cli.commands` prints them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from gaits.infra.errors import HexaplanError
+
+if TYPE_CHECKING:
+    from planner.library.library_plan import LibraryPlan
+    from planner.library.sequence import SequencePlan
+
+Progress = Callable[[str], None]
+#: A command's exit code and the lines it prints.
+Said = tuple[int, list[str]]
+
+__all__ = ["is_library_file", "library_plan", "cmd_validate", "cmd_plan", "cmd_export",
+           "cmd_plot", "cmd_simulate", "library_lines"]
+
+
+def is_library_file(path: Path) -> bool:
+    """Whether ``path`` is a motion library (its YAML has ``moves``); errors: SpecError."""
+    from gaits.infra.yaml_source import read_yaml
+
+    data = read_yaml(path).data
+    return isinstance(data, dict) and "moves" in data
+
+
+def library_plan(path: Path, report: Progress, jobs: int | None = None,
+                 sequence: str | None = None) -> LibraryPlan:
+    """Load, lay out, IK and time a library (``report`` gets a line per stage).
+
+    ``sequence``, when given, must be one of the library's sequences: checked before any
+    planning.
+    """
+    from gaits.library.library_file import load_library
+    from planner.library.library_paths import library_paths
+    from planner.library.library_plan import time_library
+    from planner.library.sequence import require_sequence
+
+    lib = load_library(path)
+    if sequence is not None:
+        require_sequence(lib, sequence)
+    return time_library(library_paths(lib, report, jobs=jobs), progress=report, jobs=jobs)
+
+
+def _sequence(args: argparse.Namespace, report: Progress) -> SequencePlan:
+    from planner.library.sequence import sequence_plan
+
+    return sequence_plan(library_plan(args.spec, report, args.jobs, args.sequence),
+                         args.sequence)
+
+
+def library_lines(plan: LibraryPlan) -> list[str]:
+    """A library plan's figures: segments, frames, transitions and unplanned pairs."""
+    s = plan.summary()
+    segs = s["segments"]
+    trans = [g for g in segs if g["kind"] == "transition"]
+    out = [f"{s['library']}: {len(segs)} segments, {s['frame_count']} frames of "
+           f"{s['frame_period_s'] * 1000:g} ms ({len(trans)} transitions, acceleration share "
+           f"{s['acceleration_share']:g})"]
+    for g in trans:
+        out.append(f"  {g['name']}: {g['frames']} frames ({g['duration_s']:g} s), blend "
+                   f"{g['blend_cycles']:.3f} cycles, body speed >= "
+                   f"{g['min_body_speed_mm_s']:.2f} mm/s, margin >= "
+                   f"{g['min_stability_margin_mm']:.2f} mm")
+    for u in s["unplanned_pairs"]:
+        out.append(f"  not planned: {u['from']} -> {u['to']}: {u['reason']}")
+    for u in s["through_standing"]:
+        out.append(f"  through standing: {u['from']} -> {u['to']} (stop, then start)")
+    return out
+
+
+def _segments_csv(plan: LibraryPlan) -> str:
+    robot = plan.robot
+    cols = [f"{j.label}_deg" for j in robot.joints]
+    lines = [",".join(["segment", "frame", "t_s", *cols])]
+    for name, seg in plan.segments.items():
+        deg = np.degrees(seg.angles_rad)
+        for k in range(seg.frames):
+            lines.append(f"{name},{k},{k * seg.period_s:.3f},"
+                         + ",".join(f"{v:.6f}" for v in deg[k]))
+    return "\n".join(lines) + "\n"
+
+
+def cmd_validate(args: argparse.Namespace) -> Said:
+    from gaits.library.library_file import load_library
+
+    lib = load_library(args.spec)
+    out = [f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "
+           f"({', '.join(lib.moves)}), poses {', '.join(lib.poses)}",
+           f"  {len(lib.pairs)} transition pairs (blend {lib.blend_cycles:g} to "
+           f"{lib.max_blend_cycles:g} cycles), through standing "
+           f"{'allowed' if lib.through_standing else 'not allowed'}"]
+    for name, steps in lib.sequences.items():
+        out.append(f"  sequence {name}: " + ", ".join(
+            f"{s.move} x{s.cycles}" if s.cycles else f"{s.move} {s.hold_s:g} s" for s in steps))
+    return 0, out
+
+
+def cmd_plan(args: argparse.Namespace, report: Progress) -> Said:
+    from gaits.infra.output_folder import write_files
+    from planner.frames_io import trajectory_csv
+
+    if args.sequence:
+        seq = _sequence(args, report)
+        n = seq.angles_rad.shape[0]
+        times = np.arange(n, dtype=np.float64) * seq.period_s
+        files = {"trajectory.csv": trajectory_csv(times, seq.angles_rad, seq.robot).encode(),
+                 "summary.json": (json.dumps(seq.summary(), indent=2, sort_keys=True)
+                                  + "\n").encode()}
+        written = write_files(args.output, files)
+        x, y, h = seq.planned_travel()
+        out = [f"{seq.title}: {n} frames ({n * seq.period_s:g} s) in {len(seq.parts)} "
+               f"segments; planned travel x {x:.1f} mm, y {y:.1f} mm, heading {h:.2f} deg"]
+    else:
+        plan = library_plan(args.spec, report, args.jobs)
+        files = {"segments.csv": _segments_csv(plan).encode(),
+                 "summary.json": (json.dumps(plan.summary(), indent=2, sort_keys=True)
+                                  + "\n").encode()}
+        written = write_files(args.output, files)
+        out = library_lines(plan)
+    return 0, [*out, "  wrote " + ", ".join(str(p) for p in written)]
+
+
+def cmd_export(args: argparse.Namespace, report: Progress) -> Said:
+    from firmware_export.cli.report import target_lines
+    from firmware_export.library_export import export_library, export_sequence
+    from gaits.infra.output_folder import write_files
+
+    targets = tuple(dict.fromkeys(args.target or ["pic18"]))
+    kwargs = {"rounding": args.rounding, "flash_reserve_bytes": args.flash_reserve_bytes,
+              "source_label": str(args.spec), "allow_quantisation": args.allow_quantisation,
+              "progress": report}
+    out: list[str] = []
+    if args.sequence:
+        export = export_sequence(_sequence(args, report), targets, **kwargs)
+        title = export.sequence.title
+    else:
+        lib_export = export_library(library_plan(args.spec, report, args.jobs), targets,
+                                    **kwargs, jobs=args.jobs)
+        out += library_lines(lib_export.plan)
+        export = lib_export  # type: ignore[assignment]
+        title = lib_export.plan.paths.library.name
+    written = write_files(args.output, export.files)
+    m = export.manifest
+    out.append(f"{title}: {m['frames']} frames x {m['channels']} servos in "
+               f"{len(m['segments'])} segments, rounding {m['rounding']}, checksum "
+               f"{m['checksum']['value']}")
+    for target, mem in m["memory"].items():
+        if mem["budget_bytes"] is None:
+            out.append(f"  {target}: {mem['table_bytes']} bytes streamed from the host")
+        else:
+            out.append(f"  {target}: {mem['table_bytes']} of {mem['budget_bytes']} bytes of "
+                       f"{mem['part']} {mem['storage']} ({mem['reserve_bytes']} kept for the "
+                       "firmware)")
+    out += target_lines(m)
+    out.append(f"  wrote {len(written)} files to {args.output}: "
+               + ", ".join(p.name for p in written))
+    return 0, out
+
+
+def cmd_plot(args: argparse.Namespace, report: Progress) -> Said:
+    from gaits.infra.output_folder import write_files
+    from planner.visual import plots
+
+    if not args.sequence:
+        raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to plot "
+                            "one of its sequences")
+    seq = _sequence(args, report)
+    files = {"joint_angles.png": plots.sequence_angles_png(seq),
+             "joint_speed.png": plots.sequence_speed_png(seq),
+             "sequence.png": plots.sequence_png(seq)}
+    written = write_files(args.output, files)
+    return 0, [f"{seq.title}: wrote " + ", ".join(str(p) for p in written)]
+
+
+def cmd_simulate(args: argparse.Namespace, report: Progress) -> Said:
+    from firmware_export.cli.simulate_command import run_simulation
+    from firmware_export.library_export import export_sequence
+
+    if not args.sequence:
+        raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to "
+                            "simulate one of its sequences")
+    export = export_sequence(_sequence(args, report), ("pic18",), args.rounding,
+                             allow_quantisation=args.rounding != "limits", progress=report)
+    return run_simulation(args, export.sequence, export.manifest, export.files["frames.bin"],
+                          export.sequence.title)

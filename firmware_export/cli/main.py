@@ -1,0 +1,218 @@
+"""The ``hexaplan`` command line: parses arguments and runs a command.
+
+Every HexaplanError becomes one line on stderr and exit code 2. The CLI lives in the last
+stage of the data flow because it drives every stage; the commands are in
+:mod:`firmware_export.cli.commands`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+import numpy as np
+
+from firmware_export.cli import commands
+from gaits.infra.errors import HexaplanError
+
+__all__ = ["main", "build_parser"]
+
+Handler = Callable[[argparse.Namespace], int]
+DESCRIPTION = ("Plan hexapod gaits from YAML specs, check them against the servo limits and "
+               "export them as firmware frame arrays.")
+
+
+def _number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
+    """An argparse type: a finite decimal number in [lo, hi] (no nan, inf or hex)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"got {text!r}; expected a number") from None
+        if not np.isfinite(value) or not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(
+                f"got {text!r}; expected a finite number from {lo:g} to {hi:g} {unit}".rstrip())
+        return value
+    parse.__name__ = "number"
+    return parse
+
+
+def _whole(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: a whole number in [lo, hi]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"got {text!r}; expected a whole number") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"got {value}; expected {lo} to {hi}")
+        return value
+    parse.__name__ = "whole number"
+    return parse
+
+
+def _folder(text: str) -> Path:
+    """An argparse type: an output folder path (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("got ''; expected a folder path")
+    return Path(text)
+
+
+def _file(text: str) -> Path:
+    """An argparse type: an input file path (not empty)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("got ''; expected a file path")
+    return Path(text)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (and exit code 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
+                  help_text: str, handler: Handler, output: str | None,
+                  progress: bool = True) -> _Parser:
+    """A subcommand taking a gait spec, an output folder and ``--progress``.
+
+    ``output`` None makes ``-o`` required; a string makes it optional, with that help.
+    """
+    p = sub.add_parser(name, help=help_text)
+    p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
+    if output is None:
+        p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
+    else:
+        p.add_argument("-o", "--output", type=_folder, help=output)
+    if progress:  # the commands that plan
+        p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+        p.add_argument("--nearest-reachable", action="store_true",
+                       help="plan unreachable foot targets at the nearest reachable pose, "
+                            "and list them and any clearance or torque finding, instead of "
+                            "failing")
+        p.add_argument("--sequence", metavar="NAME",
+                       help="with a motion library: plan its sequence NAME as one walk "
+                            "(without: every segment of the library)")
+        p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+                       help="with a motion library: worker processes for its transitions "
+                            "(default: one per core; the output is the same for any N)")
+    p.set_defaults(handler=handler)
+    return p
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = _Parser(prog="hexaplan", description=DESCRIPTION)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("ik", help="IK of one foot target with both methods")
+    p.add_argument("robot", type=_file, help="robot YAML file")
+    p.add_argument("--leg", required=True, help="LF, LM, LR, RF, RM or RR")
+    for axis in ("x", "y", "z"):
+        p.add_argument(axis, type=_number(-5000, 5000, "mm"), metavar=axis.upper(),
+                       help=f"foot target {axis} [mm]")
+    p.add_argument("--frame", choices=("leg", "body"), default="leg",
+                   help="frame of the target (default: leg)")
+    p.add_argument("--previous", nargs=3, type=_number(-360, 360, "deg"), metavar="DEG",
+                   help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
+    p.set_defaults(handler=commands.cmd_ik)
+
+    p = sub.add_parser("validate", help="check a gait spec (or motion library) and summarise it")
+    p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
+    p.set_defaults(handler=commands.cmd_validate)
+
+    _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv",
+                  commands.cmd_plan, None)
+
+    p = sub.add_parser("check", help="check a frames file against the servo limits")
+    p.add_argument("frames", type=_file,
+                   help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
+    p.add_argument("--robot", type=_file, required=True, help="robot YAML file")
+    p.add_argument("--units", choices=("deg", "us", "step"),
+                   help="unit of a header-less CSV (default deg), or pick header columns")
+    p.add_argument("--loop", nargs=2, type=_whole(0, 10**7), metavar="FRAME",
+                   help="frames the firmware loops (checks the seam too)")
+    p.add_argument("--allow-quantisation", action="store_true",
+                   help="allow 1 step per frame of speed and 2 steps per frame^2 of "
+                        "acceleration beyond the limits, for integer-step data (as export)")
+    p.set_defaults(handler=commands.cmd_check)
+
+    p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
+                      commands.cmd_export, None)
+    p.add_argument("--target", action="append",
+                   choices=("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro"),
+                   help="output format (repeatable; default pic18)")
+    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
+                   default="limits",
+                   help="limits (default): floor or ceiling per frame so that every speed "
+                        "and acceleration stays within the servo limits, nearest in foot "
+                        "error; or round each frame on its own")
+    p.add_argument("--allow-quantisation", action="store_true",
+                   help="accept rounding noise of 1 step per frame and 2 steps per frame^2 "
+                        "beyond the limits (listed in the manifest)")
+    p.add_argument("--flash-reserve-bytes", type=_whole(0, 65535), default=8192,
+                   help="flash kept free for the player firmware (default 8192)")
+
+    _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", commands.cmd_compare,
+                  None, progress=False)
+
+    p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
+    p.add_argument("robot", type=_file, help="robot YAML file")
+    p.add_argument("-o", "--output", type=_folder, help="write paper_study.json, workspace.png")
+    p.add_argument("--leg", default="LF", choices=("LF", "LM", "LR", "RF", "RM", "RR"))
+    p.add_argument("--threshold-mm", type=_number(1e-6, 100, "mm"), default=0.1,
+                   help="a coordinate mismatches above this difference (default 0.1 mm)")
+    p.set_defaults(handler=commands.cmd_paper_study)
+
+    p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
+                      commands.cmd_plot, None)
+    p.add_argument("--gif-frames", type=_whole(0, 10000), default=60,
+                   help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
+
+    p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
+                      commands.cmd_simulate, "write simulation.json (and the GIF)")
+    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
+                   default="limits",
+                   help="rounding of the exported frames (default limits; the others are "
+                        "checked with the quantisation allowance)")
+    p.add_argument("--render", action="store_true",
+                   help="also render simulation.gif (needs offscreen OpenGL)")
+
+    p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
+                      commands.cmd_view, None)
+    p.add_argument("--watch", action="store_true",
+                   help="keep running: plan again and rewrite view.html on every saved change")
+
+    p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
+    p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
+                                                 "scale", "startup", "watch"),
+                   default="all")
+    p.set_defaults(handler=commands.cmd_bench)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file, "
+                                      "or motion library)")
+    p.add_argument("kind", nargs="?", choices=("gait", "robot", "library"), default="gait")
+    p.set_defaults(handler=commands.cmd_schema)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``hexaplan``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except HexaplanError as err:
+        print(f"hexaplan: error: {err}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # pragma: no cover - e.g. piped into head
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

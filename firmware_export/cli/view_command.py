@@ -1,0 +1,110 @@
+"""``hexaplan view``: a gait spec or motion library as one self-contained ``view.html``.
+
+``--watch`` keeps running: every saved change to the file is planned again and the page
+rewritten (atomically: a browser reloading it never sees half a page); an error in the
+edited file is printed and watching goes on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from firmware_export.cli import library_commands
+from gaits.infra.errors import HexaplanError
+
+#: How often ``--watch`` looks at the spec [s].
+WATCH_POLL_S = 0.01
+
+__all__ = ["view", "page_for", "write_page"]
+
+
+def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[str, str]:
+    """(title, HTML) of the page for ``args.spec`` (a gait spec or a library)."""
+    from firmware_export.cli.commands import is_library_command
+    from planner.visual.view_data import clip_data, view_data
+    from planner.visual.view_page import view_html
+
+    clips: list[dict[str, Any]] = []
+    if is_library_command(args):
+        from planner.library.sequence import sequence_plan
+
+        plan = library_commands.library_plan(args.spec, report, args.jobs)
+        robot = plan.robot
+        for name in plan.paths.library.sequences:
+            seq = sequence_plan(plan, name)
+            clips.append(clip_data(f"sequence {name}", robot, np.asarray(seq.angles_rad),
+                                   np.asarray(seq.contact), np.asarray(seq.body_pose),
+                                   list(seq.parts)))
+        for name, seg in plan.segments.items():
+            clips.append(clip_data(name, robot, np.asarray(seg.angles_rad),
+                                   np.asarray(seg.contact), np.asarray(seg.body_pose),
+                                   [(name, 0, seg.frames)]))
+        title = plan.paths.library.name
+    else:
+        from firmware_export.cli.commands import plan_spec
+
+        walk_plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
+        robot = walk_plan.walk.robot
+        f = walk_plan.frames
+        index = np.asarray(f.segment)
+        parts = [(name, int(np.argmax(index == i)), int(np.sum(index == i)))
+                 for i, name in enumerate(("start", "cycle", "stop")) if np.any(index == i)]
+        geom = walk_plan.walk.feet.geometry
+        pose = walk_plan.walk.feet.body_pose(f.phase)
+        clips.append(clip_data(walk_plan.walk.spec.name, robot, np.asarray(f.angles_rad),
+                               np.asarray(walk_plan.contacts()), pose, parts,
+                               np.asarray(geom.pose_rotation), np.asarray(geom.pose_offset_mm)))
+        title = walk_plan.walk.spec.name
+    return title, view_html(view_data(title, robot, clips))
+
+
+def write_page(args: argparse.Namespace, report: Callable[[str], None]) -> str:
+    """Plan, write ``view.html`` and return the line that says so."""
+    from gaits.infra.output_folder import write_files
+
+    title, html = page_for(args, report)
+    written = write_files(args.output, {"view.html": html.encode()})
+    size = len(html.encode())
+    return (f"{title}: wrote {written[0]} ({size / 1e6:.2f} MB, self-contained: open it in a "
+            "browser, offline)")
+
+
+def _stamp(path: Path) -> tuple[int, int, bytes]:
+    try:
+        st = path.stat()
+        return st.st_mtime_ns, st.st_size, path.read_bytes()
+    except OSError:
+        return 0, -1, b""
+
+
+def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[[str], None],
+         warn: Callable[[str], None]) -> int:
+    """``hexaplan view``; returns the exit code.
+
+    ``say`` gets each line for stdout, ``warn`` each error of a watched edit (watching
+    goes on).
+    """
+    seen = _stamp(args.spec)  # before planning: a save while it plans is seen next
+    say(write_page(args, report))
+    if not args.watch:
+        return 0
+    say(f"watching {args.spec} (Ctrl-C to stop)")
+    try:
+        while True:
+            time.sleep(WATCH_POLL_S)
+            now = _stamp(args.spec)
+            if now == seen:
+                continue
+            seen = now
+            try:
+                say(write_page(args, report))
+            except HexaplanError as err:  # keep watching: the next save may fix it
+                warn(f"hexaplan: error: {err}")
+    except KeyboardInterrupt:
+        return 0

@@ -1,0 +1,3 @@
+"""Generated code shared by the targets: C and gpasm tables, the segment table, the PIC18
+player's playback, and gpasm wrapped.
+"""

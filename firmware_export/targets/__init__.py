@@ -1,0 +1,2 @@
+"""Export targets: one module per controller behind one protocol.
+"""

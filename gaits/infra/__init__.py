@@ -1,0 +1,5 @@
+"""Shared infrastructure of every stage: the root error, YAML with source positions,
+validated field types, lazy exports and imports, the output folder writer, the parallel map.
+
+It imports nothing of hexaplan's stages, so every stage may import it.
+"""

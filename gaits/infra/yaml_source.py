@@ -1,0 +1,336 @@
+"""Read YAML documents with the line and column of every key, and validate them.
+
+A document is read once, at the edge, into plain data plus a map from key path to source
+position; :func:`validate` turns it into a pydantic model and any validation failure into
+a one-line :class:`~gaits.infra.errors.SpecError` naming file, line, column, key path, value and
+what was expected (with the nearest valid key suggested for a misspelt one).
+"""
+
+from __future__ import annotations
+
+import difflib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar, Union, get_args, get_origin
+
+import pydantic
+import yaml
+
+from gaits.infra.errors import InputError, SourceLocation, SpecError
+
+KeyPath = tuple[str | int, ...]
+#: libyaml's safe loader where PyYAML was built with it (same results, faster).
+_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+M = TypeVar("M", bound=pydantic.BaseModel)
+
+
+@dataclass(frozen=True)
+class YamlDocument:
+    """Plain data read from YAML plus the source position of each key path."""
+
+    data: Any
+    path: Path | None
+    marks: dict[KeyPath, tuple[int, int]] = field(default_factory=dict)
+
+    def locate(self, key: KeyPath) -> SourceLocation:
+        """Position of ``key`` or of its nearest ancestor that has one."""
+        probe = tuple(key)
+        while probe:
+            if probe in self.marks:
+                line, col = self.marks[probe]
+                return SourceLocation(self.path, line, col)
+            probe = probe[:-1]
+        if () in self.marks:
+            line, col = self.marks[()]
+            return SourceLocation(self.path, line, col)
+        return SourceLocation(self.path)
+
+    def sub(self, key: KeyPath) -> YamlDocument:
+        """The sub-document at ``key`` (data and marks re-rooted there)."""
+        data = self.data
+        for part in key:
+            data = data[part]
+        n = len(key)
+        marks = {k[n:]: v for k, v in self.marks.items() if k[:n] == tuple(key)}
+        return YamlDocument(data, self.path, marks)
+
+
+#: Largest input file read [bytes]; a gait spec or robot file is a few kB.
+MAX_INPUT_BYTES = 1 << 20
+#: Most values a document may expand to, aliases counted at every use.
+MAX_NODES = 50_000
+#: Deepest nesting of mappings and lists.
+MAX_DEPTH = 32
+
+
+def _walk(root: yaml.Node, marks: dict[KeyPath, tuple[int, int]], path: Path | None) -> None:
+    """Record every key's position; refuse duplicate keys, alias cycles and alias bombs.
+
+    Iterative, so that no nesting depth can exhaust Python's stack, and bounded: an alias
+    is walked at every use, so the count is of values as the validator would see them.
+    """
+    stack: list[tuple[yaml.Node, KeyPath, tuple[int, ...]]] = [(root, (), ())]
+    visited = 0
+    while stack:
+        node, key, ancestors = stack.pop()
+        loc = SourceLocation(path, node.start_mark.line + 1, node.start_mark.column + 1)
+        visited += 1
+        if visited > MAX_NODES:
+            raise SpecError(loc, ".".join(map(str, key)), None,
+                            f"a document of at most {MAX_NODES} values",
+                            problem="the document expands to too many values (aliases?)")
+        if len(key) > MAX_DEPTH:
+            raise SpecError(loc, ".".join(map(str, key[:4])) + "...", None,
+                            f"nesting at most {MAX_DEPTH} levels deep",
+                            problem="the document is nested too deeply")
+        marks.setdefault(key, (node.start_mark.line + 1, node.start_mark.column + 1))
+        if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
+            continue
+        if id(node) in ancestors:
+            raise SpecError(loc, ".".join(map(str, key)), None, "a value that does not "
+                            "contain itself", problem="recursive alias")
+        inner = ancestors + (id(node),)
+        children: list[tuple[yaml.Node, KeyPath, tuple[int, ...]]] = []
+        if isinstance(node, yaml.MappingNode):
+            seen: set[str] = set()
+            for k_node, v_node in node.value:
+                if k_node.tag == "tag:yaml.org,2002:merge":
+                    children.append((v_node, key, inner))
+                    continue
+                if not isinstance(k_node, yaml.ScalarNode):
+                    kloc = SourceLocation(path, k_node.start_mark.line + 1,
+                                          k_node.start_mark.column + 1)
+                    raise SpecError(kloc, ".".join(map(str, key)), None, "a plain key",
+                                    problem="a key that is a mapping or a list")
+                name = str(k_node.value)
+                if name in seen:
+                    kloc = SourceLocation(path, k_node.start_mark.line + 1,
+                                          k_node.start_mark.column + 1)
+                    raise SpecError(kloc, ".".join(map(str, key + (name,))), name,
+                                    "each key once per mapping", problem="duplicate key")
+                seen.add(name)
+                marks[key + (name,)] = (k_node.start_mark.line + 1,
+                                        k_node.start_mark.column + 1)
+                children.append((v_node, key + (name,), inner))
+        else:
+            children = [(item, key + (i,), inner) for i, item in enumerate(node.value)]
+        stack.extend(reversed(children))
+
+
+def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
+    """Parse YAML text; a syntax error becomes a :class:`SpecError` with its position.
+
+    The text is composed once; the node graph is checked (size, depth, alias cycles,
+    duplicate keys) before any value is constructed from it.
+    """
+    if len(text) > MAX_INPUT_BYTES:
+        raise SpecError(SourceLocation(path), "", f"{len(text)} characters",
+                        f"at most {MAX_INPUT_BYTES} characters", problem="input too large")
+    try:
+        loader = _LOADER(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                raise SpecError(SourceLocation(path), "", None, "a YAML mapping",
+                                problem="the document is empty")
+            marks: dict[KeyPath, tuple[int, int]] = {}
+            _walk(node, marks, path)
+            data = loader.construct_document(node)
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark
+        loc = SourceLocation(path, mark.line + 1 if mark else None,
+                             mark.column + 1 if mark else None)
+        raise SpecError(loc, "", None, "valid YAML",
+                        problem=f"YAML syntax error: {err.problem}") from err
+    except yaml.YAMLError as err:
+        raise SpecError(SourceLocation(path), "", None, "valid YAML",
+                        problem=f"YAML error: {err}") from err
+    except RecursionError as err:  # pragma: no cover - _walk bounds the depth first
+        raise SpecError(SourceLocation(path), "", None, "a shallower document",
+                        problem="the document is nested too deeply") from err
+    if not isinstance(data, dict):
+        raise SpecError(SourceLocation(path, 1, 1), "", data, "a YAML mapping at the top")
+    return YamlDocument(data, path, marks)
+
+
+def read_text_bounded(path: Path, what: str = "a readable UTF-8 file",
+                      limit: int = MAX_INPUT_BYTES,
+                      error: type[InputError] = SpecError) -> str:
+    """The text of ``path``, read at most ``limit`` (+1) bytes far.
+
+    A missing, unreadable, non-UTF-8 or larger file is a one-line :class:`SpecError`;
+    a device such as ``/dev/zero`` is refused by size, never read to the end.
+    """
+    loc = SourceLocation(Path(path))
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(limit + 1)
+    except FileNotFoundError as err:
+        raise error(loc, "", str(path), "an existing file",
+                        problem="file not found") from err
+    except IsADirectoryError as err:
+        raise error(loc, "", str(path), "a file", problem="is a folder") from err
+    except OSError as err:
+        raise error(loc, "", str(path), what,
+                        problem=f"cannot read file ({err.strerror or err})") from err
+    if len(raw) > limit:
+        raise error(loc, "", None, f"a file of at most {limit} bytes",
+                        problem="file too large")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw[:err.start].count(b"\n") + 1
+        raise error(SourceLocation(Path(path), line), "", None, what,
+                        problem=f"not UTF-8 text (byte {err.start})") from err
+
+
+def read_yaml(path: Path) -> YamlDocument:
+    """Read and parse a YAML file; a missing, unreadable or huge file is a SpecError."""
+    return parse_yaml(read_text_bounded(Path(path)), Path(path))
+
+
+def _unwrap(annotation: Any) -> list[Any]:
+    origin = get_origin(annotation)
+    if origin in (Union, types.UnionType):
+        out: list[Any] = []
+        for arg in get_args(annotation):
+            out.extend(_unwrap(arg))
+        return out
+    if origin is typing.Annotated:
+        return _unwrap(get_args(annotation)[0])
+    return [annotation]
+
+
+def _model_at(model: type[pydantic.BaseModel], loc: KeyPath) -> type[pydantic.BaseModel] | None:
+    """The model class that validates the mapping at ``loc`` (None if not a model)."""
+    current: list[Any] = [model]
+    for part in loc:
+        nxt: list[Any] = []
+        for ann in current:
+            for cand in _unwrap(ann):
+                if isinstance(cand, type) and issubclass(cand, pydantic.BaseModel):
+                    for name, info in cand.model_fields.items():
+                        if part in (name, info.alias):
+                            nxt.append(info.annotation)
+                elif get_origin(cand) in (dict, list, tuple):
+                    args = get_args(cand)
+                    if args:
+                        nxt.append(args[-1] if get_origin(cand) is dict else args[0])
+        current = nxt
+    for ann in current:
+        for cand in _unwrap(ann):
+            if isinstance(cand, type) and issubclass(cand, pydantic.BaseModel):
+                return cand
+    return None
+
+
+def _expected(err: Any) -> str:
+    kind = err["type"]
+    ctx = err.get("ctx") or {}
+    table = {
+        "greater_than": lambda: f"a number > {ctx.get('gt')}",
+        "greater_than_equal": lambda: f"a number >= {ctx.get('ge')}",
+        "less_than": lambda: f"a number < {ctx.get('lt')}",
+        "less_than_equal": lambda: f"a number <= {ctx.get('le')}",
+        "float_parsing": lambda: "a number",
+        "float_type": lambda: "a number",
+        "int_parsing": lambda: "an integer",
+        "int_type": lambda: "an integer",
+        "int_from_float": lambda: "an integer",
+        "bool_parsing": lambda: "true or false",
+        "bool_type": lambda: "true or false",
+        "string_type": lambda: "a string",
+        "dict_type": lambda: "a mapping",
+        "model_type": lambda: "a mapping",
+        "list_type": lambda: "a list",
+        "missing": lambda: "this key to be present",
+        "literal_error": lambda: f"one of {ctx.get('expected')}",
+        "too_short": lambda: f"at least {ctx.get('min_length')} items",
+        "too_long": lambda: f"at most {ctx.get('max_length')} items",
+        "finite_number": lambda: "a finite number",
+        "tuple_type": lambda: "a list",
+        "string_too_long": lambda: f"at most {ctx.get('max_length')} characters",
+        "string_too_short": lambda: f"at least {ctx.get('min_length')} characters",
+        "string_pattern_mismatch": lambda: f"text matching {ctx.get('pattern')}",
+        "dict_attributes_type": lambda: "a mapping",
+    }
+    if kind in table:
+        return table[kind]()
+    if kind == "value_error":
+        msg = str(err.get("msg", ""))
+        return msg.removeprefix("Value error, ")
+    return str(err.get("msg", "a valid value"))
+
+
+def _data_path(data: Any, loc: tuple[Any, ...], keep_last: bool) -> KeyPath:
+    """``loc`` without pydantic's union and validator tags: only keys found in ``data``.
+
+    The last part is kept when it names a missing key (``keep_last``).
+    """
+    out: list[str | int] = []
+    for i, part in enumerate(loc):
+        if isinstance(data, dict) and part in data:
+            data = data[part]
+            out.append(part)
+        elif isinstance(data, list) and isinstance(part, int) and 0 <= part < len(data):
+            data = data[part]
+            out.append(part)
+        elif keep_last and i == len(loc) - 1 and isinstance(part, str):
+            out.append(part)
+    return tuple(out)
+
+
+def _looks_numeric(text: str) -> bool:
+    """Text that Python reads as a number but YAML 1.1 does not (``1e3``, ``1e-3``)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return any(c in text for c in "eE") and text.strip().lower() not in ("inf", "nan")
+
+
+def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None = None,
+             error: type[InputError] = SpecError) -> M:
+    """Validate ``doc.data`` as ``model``; the first failure becomes a :class:`SpecError`.
+
+    ``error`` picks the subclass raised (e.g. for frame files and manifests).
+
+    Alternatives of one union (``time_s``: a number or ``fastest``) are named together.
+    """
+    try:
+        return model.model_validate(doc.data, context=context)
+    except pydantic.ValidationError as exc:
+        errs: list[dict[str, Any]] = [dict(e) for e in exc.errors()]
+    for e in errs:
+        e["path"] = _data_path(doc.data, tuple(e["loc"]), e["type"] == "missing")
+    errs.sort(key=lambda e: ("[key]" not in e["loc"], e["type"] != "extra_forbidden",
+                             len(e["path"])))
+    err = errs[0]
+    loc: KeyPath = err["path"]
+    key = ".".join(str(p) for p in loc)
+    where = doc.locate(loc)
+    if err["type"] == "extra_forbidden":
+        parent = _model_at(model, loc[:-1])
+        valid = sorted(
+            (info.alias or name) for name, info in parent.model_fields.items()
+        ) if parent else []
+        near = difflib.get_close_matches(str(loc[-1]), valid, n=1)
+        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        raise error(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
+                        problem=f"unknown key '{loc[-1]}'")
+    if err["type"] == "missing":
+        raise error(where, key, None, "this key to be present",
+                        problem="missing required key")
+    alternatives = list(dict.fromkeys(_expected(e) for e in errs if e["path"] == loc))
+    value = err.get("input")
+    if isinstance(value, str) and _looks_numeric(value):
+        alternatives[-1] += (f" (YAML reads {value!r} as text: write a number with a dot "
+                             f"and a signed exponent, like 1.0e+3)")
+    if isinstance(value, (dict, list)) and err["type"] == "value_error":
+        raise error(where, key, None, " or ".join(alternatives),
+                    problem="inconsistent values")  # a whole mapping is no help to print
+    raise error(where, key, value, " or ".join(alternatives))

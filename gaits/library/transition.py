@@ -1,0 +1,332 @@
+"""Foot trajectories from one walking move's loop into another's, without stopping.
+
+The transition runs on its own phase ``u`` in ``[0, L]`` (cycles). ``u = 0`` is move A's
+loop seam (A's phase 0 = 1) and ``u = L`` is B's seam, so the transition starts exactly in
+A's state and ends exactly in B's (positions and their first two derivatives along the
+path). Between them, inside a blend window ``[u0, u1]``, a quintic smoothstep ``b(u)``
+(0 to 1, zero slope and curvature at both ends) blends
+
+- the body twist per cycle ``xi(u) = (1 - b) xi_A + b xi_B`` (body frame); the body pose is
+  its integral (RK4 on a fine grid), so the body's velocity changes continuously and passes
+  through zero only where ``xi_A`` and ``xi_B`` point opposite ways, at one instant;
+- each leg's step phase, ``theta_i(u) = u - phi_A,i + b(u) Delta_i`` with ``Delta_i`` the
+  phase shift (at most half a cycle) that puts the leg on B's schedule: the legs re-phase
+  progressively, with no pause; the duty factor of each step blends the same way;
+- height, body pose, neutral stance and step height.
+
+``u0`` is the last touch-down of the swings A has in progress at its seam and
+``u1 = L - lead_B`` the first lift-off of the swings B has in progress at its seam, so
+those swings are exactly A's and B's. Stances fixed before ``u0`` take A's anchors, those
+ending after ``u1`` B's, the others the blended neutral point at their mid-stance; stance
+feet are fixed in the world throughout, and swings leave and land with the stance foot's
+position, velocity and acceleration (:mod:`gaits.swing`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from gaits.body_motion import exp_se2
+from gaits.infra.errors import HexaplanError
+from gaits.library.body_blend import BodyBlend, smoothstep
+from gaits.stability import support_margins
+from gaits.swing import SwingEnds, swing_lift, swing_xy
+from gaits.trajectory import FootPath, GaitGeometry
+
+__all__ = ["TransitionError", "TransitionPath", "transition_path", "sample_phases"]
+
+Array = npt.NDArray[np.float64]
+_EPS = 1e-9
+
+
+class TransitionError(HexaplanError):
+    """A transition cannot be laid out (its moves, and why)."""
+
+
+@dataclass(frozen=True)
+class _Leg:
+    """One leg's steps: touch-downs (k,) and lift-offs (k,) in u; stance k is td[k]..lo[k]."""
+
+    td: Array
+    lo: Array
+    anchors: Array  # (k, 2) world anchors of each stance [mm]
+
+
+def sample_phases(length: float, per_cycle_a: int, per_cycle_b: int) -> Array:
+    """Sample phases on [0, length]: A's spacing from 0, B's spacing back from the end.
+
+    So the samples next to each end are spaced exactly as the neighbouring loop's.
+    """
+    ha, hb = 1.0 / per_cycle_a, 1.0 / per_cycle_b
+    head = np.arange(0.0, length / 2 + 1e-12, ha)
+    tail = length - np.arange(0.0, length / 2 + 1e-12, hb)
+    u = np.unique(np.round(np.concatenate([head, tail]), 12))
+    keep = np.concatenate([[True], np.diff(u) > 0.25 * min(ha, hb)])
+    u = u[keep]
+    u[-1] = length
+    return u
+
+
+class TransitionPath:
+    """A sampled transition from move A's loop seam to move B's.
+
+    Attributes:
+        name: ``<A>-><B>``.
+        length: ``L`` [cycles of phase].
+        window: ``(u0, u1)``, the blend window.
+        path: the samples (a :class:`~gaits.trajectory.FootPath`, segment ``transition``):
+            ``phase`` (n,) u; ``feet_mm`` (n, 6, 3) body frame; ``contact`` (n, 6);
+            ``margin_mm`` (n,); ``body_pose`` (n, 3) x_mm, y_mm, yaw_rad in A's seam frame.
+        twist: (n, 3) body twist per cycle ``xi(u)`` at the samples (mm, mm, rad).
+        phase_shift: per leg, the re-phasing ``Delta_i`` [cycles].
+    """
+
+    def __init__(self, a: GaitGeometry, b: GaitGeometry, name: str, blend_cycles: float,
+                 samples_per_cycle: int) -> None:
+        self.a, self.b, self.name = a, b, name
+        beta_a, beta_b = a.pattern.duty_factor, b.pattern.duty_factor
+        legs = a.legs
+        phi_a = np.array([a.pattern.phases[leg] for leg in legs])
+        phi_b = np.array([b.pattern.phases[leg] for leg in legs])
+        # A's swings in progress at its seam land by u0; B's in progress at its seam lift
+        # off lead_b before it.
+        # A swing that starts exactly at A's seam counts as in progress there (A's own,
+        # so the path leaves the seam on A's, which toppra enters at A's seam velocity);
+        # likewise a swing that lands exactly at B's seam.
+        loc_a = np.mod(-phi_a, 1.0)          # local phase at u = 0
+        swinging_a = loc_a > beta_a - _EPS
+        u0 = float(np.max(np.where(swinging_a, 1.0 - loc_a, 0.0)))
+        loc_b = np.mod(-phi_b, 1.0)
+        loc_b = np.where((loc_b < _EPS) | (loc_b > 1.0 - _EPS), 1.0, loc_b)  # landing: 1
+        swinging_b = loc_b > beta_b + _EPS
+        lead_b = float(np.max(np.where(swinging_b, loc_b - beta_b, 0.0)))
+        self.length = u0 + blend_cycles + lead_b
+        self.window = (u0, u0 + blend_cycles)
+        delta = np.mod(phi_a - phi_b - self.length + 0.5, 1.0) - 0.5
+        self.phase_shift = delta
+        self._phi_a, self._delta = phi_a, delta
+        self._beta = (beta_a, beta_b)
+        self._pose = BodyBlend(a, b, self.window)
+        self._legs = [self._leg(i) for i in range(len(legs))]
+        u = sample_phases(self.length, samples_per_cycle, samples_per_cycle)
+        self.path = self._sample(u)
+        self.twist = self._pose.twist(u)[0]
+        self.twist.setflags(write=False)
+
+    def blend(self, u: npt.ArrayLike) -> tuple[Array, Array, Array]:
+        """``b(u)`` and its first two derivatives over the blend window, each (n,)."""
+        u0, u1 = self.window
+        x = (np.asarray(u, dtype=float) - u0) / (u1 - u0)
+        b, db, ddb = smoothstep(x)
+        return b, db / (u1 - u0), ddb / (u1 - u0) ** 2
+
+    def _theta(self, i: int, u: Array) -> Array:
+        return u - self._phi_a[i] + self._delta[i] * self.blend(u)[0]
+
+    def _leg(self, i: int) -> _Leg:
+        """Leg i's touch-downs and lift-offs over [-2, L + 2], and its stance anchors."""
+        lo_u, hi_u = -2.0, self.length + 2.0
+        grid = np.linspace(lo_u, hi_u, int((hi_u - lo_u) * 2000) + 1)
+        theta = self._theta(i, grid)
+        if np.any(np.diff(theta) <= 0):
+            raise TransitionError(f"{self.name}: leg {self.a.legs[i]} would step backwards "
+                                  f"in phase; expected a longer blend")
+        ks = np.arange(math.ceil(theta[0]), math.floor(theta[-1]) + 1)
+        td = np.array([self._root(i, grid, theta, float(k)) for k in ks])
+        # Lift-off: the first u after touch-down where theta - k reaches the duty factor
+        # blended at that u (so lift-offs after the window are exactly B's).
+        beta_a, beta_b = self._beta
+        rise = theta - (beta_a + (beta_b - beta_a) * self.blend(grid)[0])
+        lo = np.array([self._root(i, grid, rise, float(k), after=float(t))
+                       for k, t in zip(ks, td, strict=True)])
+        keep = lo < hi_u - 1e-6
+        td, lo = td[keep], lo[keep]
+        anchors = np.array([self._anchor(i, float(t), float(e)) for t, e in zip(td, lo,
+                                                                                 strict=True)])
+        return _Leg(td, lo, anchors.reshape(-1, 2))
+
+    def _root(self, i: int, grid: Array, values: Array, k: float,
+              after: float | None = None) -> float:
+        """The first u (after ``after``) where ``values`` reaches ``k``, refined.
+
+        ``values`` is ``theta_i`` or ``theta_i - duty`` sampled on ``grid``; the crossing
+        is refined by bisection on the same function.
+        """
+        beta_a, beta_b = self._beta
+
+        def f(u: float) -> float:
+            x = np.array([u])
+            out = float(self._theta(i, x)[0])
+            if after is not None:
+                out -= beta_a + (beta_b - beta_a) * float(self.blend(x)[0][0])
+            return out - k
+
+        start = 0 if after is None else int(np.searchsorted(grid, after, side="right"))
+        above = np.nonzero(values[start:] >= k)[0]
+        if above.size == 0:
+            return math.inf
+        j = start + int(above[0])
+        if j == 0:
+            return float(grid[0])
+        lo, hi = float(grid[j - 1]), float(grid[j])
+        if after is not None:
+            lo = max(lo, after)
+        for _ in range(24):
+            mid = 0.5 * (lo + hi)
+            if f(mid) < 0:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    def _anchor(self, i: int, td: float, lo: float) -> Array:
+        """World anchor of a stance [td, lo] of leg i (see the module docstring)."""
+        u0, u1 = self.window
+        beta_a, beta_b = self._beta
+        early, late = td <= u0 + _EPS, lo >= u1 - _EPS
+        if early and late:
+            raise TransitionError(
+                f"{self.name}: leg {self.a.legs[i]} stays down through the whole blend "
+                f"(u {td:.3f} to {lo:.3f}); expected a longer blend")
+        pose = self._pose
+        if early:   # A's periodic anchor: mid-stance under A's schedule
+            m = td + beta_a / 2
+            return exp_se2(np.array([m]), self.a.twist_per_cycle,
+                           self.a.stance_xy_mm[i])[0]
+        if late:    # B's periodic anchor, from the pose at u1 onward
+            m = lo - beta_b / 2
+            rel = exp_se2(np.array([m - u1]), self.b.twist_per_cycle,
+                          self.b.stance_xy_mm[i])[0]
+            return pose.to_world(np.array([u1]), rel[None])[0]
+        m = 0.5 * (td + lo)
+        neutral = pose.stance(np.array([m]))[0, i]
+        return pose.to_world(np.array([m]), neutral[None])[0]
+
+    def _states(self, anchors: Array, u: Array) -> tuple[Array, Array, Array]:
+        """Stance foot position, d/du and d2/du2 (each (m, 2)) in the walking frame."""
+        pose = self.pose_blend
+        p = pose.to_body(u, anchors)
+        xi, dxi = pose.twist(u)
+        w = xi[:, 2:3]
+        jp = np.column_stack([-p[:, 1], p[:, 0]])
+        dp = -(xi[:, :2] + w * jp)
+        jdp = np.column_stack([-dp[:, 1], dp[:, 0]])
+        ddp = -(dxi[:, :2] + dxi[:, 2:3] * jp + w * jdp)
+        return p, dp, ddp
+
+    @property
+    def pose_blend(self) -> BodyBlend:
+        """The blended body motion, pose and stance."""
+        return self._pose
+
+    def walking_feet(self, u: npt.ArrayLike) -> tuple[Array, npt.NDArray[np.bool_]]:
+        """Feet (n, 6, 3) in the walking frame [mm] and contact (n, 6) at phases ``u``."""
+        s = np.atleast_1d(np.asarray(u, dtype=float))
+        n = s.shape[0]
+        nlegs = len(self._legs)
+        feet = np.empty((n, nlegs, 3))
+        contact = np.zeros((n, nlegs), dtype=bool)
+        ground = -self._pose.height(s)
+        b_frac = self.blend
+        for i, leg in enumerate(self._legs):
+            # stance k: [td[k], lo[k]); swing k: [lo[k], td[k + 1])
+            k_st = np.searchsorted(leg.td, s + _EPS, side="right") - 1
+            in_stance = (k_st >= 0) & (s < leg.lo[np.clip(k_st, 0, None)] - _EPS)
+            if np.any(k_st < 0) or np.any(~in_stance & (k_st + 1 >= len(leg.td))):
+                raise HexaplanError(f"{self.name}: phase outside the transition's steps")
+            st = np.nonzero(in_stance)[0]
+            if st.size:
+                p = self._pose.to_body(s[st], leg.anchors[k_st[st]])
+                feet[st, i, :2] = p
+                feet[st, i, 2] = ground[st]
+                contact[st, i] = True
+            sw = np.nonzero(~in_stance)[0]
+            for k in np.unique(k_st[sw]):
+                m = sw[k_st[sw] == k]
+                t0, t1 = float(leg.lo[k]), float(leg.td[k + 1])
+                lift = self._states(leg.anchors[k:k + 1], np.array([t0]))
+                land = self._states(leg.anchors[k + 1:k + 2], np.array([t1]))
+                ends = SwingEnds(lift[0][0], lift[1][0], lift[2][0],
+                                 land[0][0], land[1][0], land[2][0])
+                mid = float(b_frac(np.array([0.5 * (t0 + t1)]))[0][0])
+                profile = self.a.profile if mid < 0.5 else self.b.profile
+                height = self.a.step_height_mm + mid * (self.b.step_height_mm
+                                                        - self.a.step_height_mm)
+                tau = (s[m] - t0) / (t1 - t0)
+                feet[m, i, :2] = swing_xy(profile, tau, t1 - t0, ends)
+                feet[m, i, 2] = ground[m] + swing_lift(profile, tau, height)
+        return feet, contact
+
+    def evaluate(self, u: npt.ArrayLike) -> tuple[Array, npt.NDArray[np.bool_]]:
+        """Body-frame feet (n, 6, 3) [mm] and contact (n, 6) at phases ``u``."""
+        s = np.atleast_1d(np.asarray(u, dtype=float))
+        feet_w, contact = self.walking_feet(s)
+        return self._pose.walking_to_body(s, feet_w), contact
+
+    def _sample(self, u: Array) -> FootPath:
+        feet_w, contact = self.walking_feet(u)
+        com = self._pose.com_walking(u)
+        margin = support_margins(feet_w[:, :, :2], contact, com[:, :2])
+        body = self._pose.body_pose(u)
+        feet_b = self._pose.walking_to_body(u, feet_w)
+        for arr in (u, feet_b, contact, margin, body):
+            arr.setflags(write=False)
+        return FootPath("transition", u, feet_b, contact, margin, body)
+
+
+#: Blend lengths tried, in cycles: from the asked one up by a twelfth of a cycle.
+BLEND_STEP = 1.0 / 12.0
+#: The stability margin [mm] a searched blend keeps at every sample.
+MARGIN_FLOOR_MM = 2.0
+
+
+def transition_path(a: GaitGeometry, b: GaitGeometry, name: str, blend_cycles: float = 1.0,
+                    samples_per_cycle: int = 240, max_blend_cycles: float = 3.0,
+                    margin_floor_mm: float | None = MARGIN_FLOOR_MM) -> TransitionPath:
+    """Lay out and sample the transition from A's loop seam to B's (see the module).
+
+    Blend lengths from ``blend_cycles`` up to ``max_blend_cycles`` in steps of
+    :data:`BLEND_STEP` are tried; the first that lays the steps out (no leg down through
+    the whole window, no phase running backwards) and keeps the stability margin at or
+    above ``margin_floor_mm`` at every sample is taken (first screened at a fifth of the
+    samples). ``margin_floor_mm`` None takes the first that lays out.
+
+    Raises:
+        TransitionError: no blend length qualifies; the message gives the best margin
+            found and where.
+    """
+    tried: list[tuple[float, float, float, tuple[str, ...]]] = []
+    reasons: list[str] = []
+    steps = int(round((max_blend_cycles - blend_cycles) / BLEND_STEP))
+    for k in range(max(steps, 0) + 1):
+        blend = blend_cycles + k * BLEND_STEP
+        try:
+            coarse = TransitionPath(a, b, name, blend, max(24, samples_per_cycle // 5))
+        except TransitionError as err:
+            reasons.append(str(err))
+            continue
+        if margin_floor_mm is not None and float(np.min(coarse.path.margin_mm)) < \
+                margin_floor_mm:
+            tried.append(_worst(coarse, blend))
+            continue
+        full = TransitionPath(a, b, name, blend, samples_per_cycle)
+        if margin_floor_mm is None or float(np.min(full.path.margin_mm)) >= margin_floor_mm:
+            return full
+        tried.append(_worst(full, blend))
+    if not tried:
+        raise TransitionError(reasons[-1] if reasons else f"{name}: no blend laid out")
+    blend, margin, u, down = max(tried, key=lambda t: t[1])
+    raise TransitionError(
+        f"{name}: no blend of {blend_cycles:g} to {max_blend_cycles:g} cycles keeps the "
+        f"stability margin at {margin_floor_mm:g} mm or more; the best ({blend:.3f} cycles) "
+        f"reaches {margin:.2f} mm at phase {u:.3f} with legs {', '.join(down)} down")
+
+
+def _worst(tr: TransitionPath, blend: float) -> tuple[float, float, float, tuple[str, ...]]:
+    k = int(np.argmin(tr.path.margin_mm))
+    down = tuple(leg for leg, c in zip(tr.a.legs, tr.path.contact[k], strict=True) if c)
+    return blend, float(tr.path.margin_mm[k]), float(tr.path.phase[k]), down

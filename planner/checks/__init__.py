@@ -1,0 +1,3 @@
+"""Checks of a plan: servo limits (speed, acceleration, joint limits, pulse range), clearance
+and quasi-static torques.
+"""

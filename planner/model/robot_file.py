@@ -1,0 +1,234 @@
+"""The robot file as written in YAML: pydantic models with strict types and ranges.
+
+Lengths mm, angles degrees, pulses µs, times ms and s, as in the file;
+:func:`planner.model.robot.build_robot` resolves a validated file into the model in mm and
+radians. ``hexaplan schema robot`` prints these models' JSON Schema.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, ValidationInfo, field_validator, model_validator
+
+from gaits.infra.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
+
+__all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSpec",
+           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US",
+           "ControllersSpec", "Pca9685Spec", "AvrSpec", "Ssc32Spec", "MaestroSpec"]
+
+#: Longest pulse any servo model may describe [µs].
+MAX_PULSE_US = 5000.0
+
+PulseUs = Annotated[float, number(100, 3000)]
+StepUs = Annotated[float, number(0.01, 100)]
+Steps = Annotated[int, whole(2, 65536)]
+PeriodMs = Annotated[float, number(2.5, 100)]
+CenterUs = Annotated[float, number(100, MAX_PULSE_US)]
+DegPerUs = Annotated[float, number(0.01, 2)]
+SpeedDegS = Annotated[float, number(1, 10000)]
+AccelDegS2 = Annotated[float, number(10, 1e6)]
+TorqueNm = Annotated[float, number(0.001, 100)]
+Angle = Annotated[float, number(-360, 360)]
+Coordinate = Annotated[float, number(-2000, 2000)]
+
+
+class ServoModelSpec(StrictModel):
+    """Servo model as written in YAML (µs, degrees, seconds)."""
+
+    model: Annotated[str, Field(min_length=1, max_length=64)] = "HS-645MG"
+    pulse_min_us: PulseUs = 900.0
+    step_us: StepUs = 4.6875
+    steps: Steps = 256
+    period_ms: PeriodMs = 20.0
+    center_us: CenterUs = 1500.0
+    deg_per_us: DegPerUs = 0.1
+    max_speed_deg_s: SpeedDegS = 250.0
+    max_accel_deg_s2: AccelDegS2 = 2500.0
+    stall_torque_nm: TorqueNm = 0.94
+
+    @model_validator(mode="after")
+    def _center_inside(self) -> ServoModelSpec:
+        top = self.pulse_min_us + (self.steps - 1) * self.step_us
+        if top > MAX_PULSE_US:
+            raise ValueError(
+                f"a pulse range ending at most at {MAX_PULSE_US:g} µs (pulse_min_us + "
+                f"(steps - 1) * step_us = {top:g} µs)")
+        if top >= self.period_ms * 1000.0:
+            raise ValueError(f"pulses shorter than the frame period ({top:g} µs >= "
+                             f"period_ms {self.period_ms:g})")
+        if not self.pulse_min_us <= self.center_us <= top:
+            raise ValueError(
+                f"center_us {self.center_us} inside the pulse range "
+                f"[{self.pulse_min_us}, {top}] µs"
+            )
+        return self
+
+
+class ServoOverride(StrictModel):
+    """Per-joint changes to the robot's servo model (any subset of its keys)."""
+
+    model: Annotated[str, Field(min_length=1, max_length=64)] | None = None
+    pulse_min_us: PulseUs | None = None
+    step_us: StepUs | None = None
+    steps: Steps | None = None
+    period_ms: PeriodMs | None = None
+    center_us: CenterUs | None = None
+    deg_per_us: DegPerUs | None = None
+    max_speed_deg_s: SpeedDegS | None = None
+    max_accel_deg_s2: AccelDegS2 | None = None
+    stall_torque_nm: TorqueNm | None = None
+
+
+class JointSpec(StrictModel):
+    """One joint: limits (deg), servo channel and calibration."""
+
+    min_deg: Angle
+    max_deg: Angle
+    channel: Annotated[int, whole(0, 255)]
+    direction: Direction = 1
+    zero_deg: Angle = 0.0
+    trim_us: Annotated[float, number(-1000, 1000)] = 0.0
+    servo: ServoOverride | None = None
+    pin: Annotated[str, Field(pattern=r"^R[ABC][0-7]$")] | None = None
+
+    @model_validator(mode="after")
+    def _ordered(self) -> JointSpec:
+        if not self.min_deg < self.max_deg:
+            raise ValueError(f"min_deg < max_deg (got {self.min_deg} >= {self.max_deg})")
+        if self.max_deg - self.min_deg > 360:
+            raise ValueError("a limit range of at most 360 degrees")
+        return self
+
+
+class MountSpec(StrictModel):
+    """Where a leg's coxa axis stands on the body (mm, body frame) and its yaw (deg)."""
+
+    x_mm: Coordinate
+    y_mm: Coordinate
+    z_mm: Coordinate = 0.0
+    yaw_deg: Angle
+
+
+class LinksSpec(StrictModel):
+    """Link lengths (mm): coxa (hip axis to femur axis), femur, tibia (knee to foot)."""
+
+    coxa: Annotated[float, number(0, 1000)]
+    femur: Annotated[float, number(1, 1000)]
+    tibia: Annotated[float, number(1, 1000)]
+
+
+class JointsSpec(StrictModel):
+    coxa: JointSpec
+    femur: JointSpec
+    tibia: JointSpec
+
+
+class LegSpec(StrictModel):
+    mount: MountSpec
+    links_mm: LinksSpec
+    joints: JointsSpec
+
+
+class StandingSpec(StrictModel):
+    """Neutral foot position per leg: horizontal reach from the coxa axis, depth below it."""
+
+    reach_mm: Annotated[float, number(1, 3000)]
+    height_mm: Annotated[float, number(1, 2000)]
+
+
+class SafetySpec(StrictModel):
+    """Collision and torque model of the safety checks (all optional, defaults stated).
+
+    Links are capsules of ``link_radius_mm`` around coxa, femur and tibia; the body is a
+    box of half-extents ``body_half_mm`` (x, y, z; default: the MuJoCo model's box, from
+    the mounts). ``min_clearance_mm``: least distance between neighbouring legs, a tibia
+    and the body, and a swinging foot and the ground. ``torque_safety_factor``: the
+    share of each servo's stall torque a quasi-static pose may ask for. ``friction``:
+    foot-ground friction coefficient of the force split.
+    """
+
+    link_radius_mm: Annotated[float, number(0.1, 100)] = 6.0
+    body_half_mm: Annotated[list[Annotated[float, number(1, 2000)]],
+                            Field(min_length=3, max_length=3)] | None = None
+    min_clearance_mm: Annotated[float, number(0, 200)] = 5.0
+    torque_safety_factor: Annotated[float, number(0.05, 1.0)] = 0.8
+    friction: Annotated[float, number(0.05, 3.0)] = 0.8
+
+
+class Pca9685Spec(StrictModel):
+    """PCA9685 boards: 16 channels each, 12-bit counts of a prescaled oscillator.
+
+    ``oscillator_hz``: the board's oscillator as measured (nominal 25 MHz; real boards run
+    23-27 MHz); ``frequency_hz``: the PWM frequency the prescale is chosen for;
+    ``addresses``: the I²C address of each board, channel ``c`` on board ``c // 16``;
+    ``mcu``: the AVR whose flash holds the table.
+    """
+
+    mcu: Literal["atmega328p", "atmega2560"] = "atmega328p"
+    oscillator_hz: Annotated[float, number(20e6, 30e6)] = 25e6
+    frequency_hz: Annotated[float, number(24, 1526)] = 50.0
+    addresses: Annotated[list[Annotated[int, whole(0x40, 0x7F)]],
+                         Field(min_length=1, max_length=8)] = [0x40]
+
+    @field_validator("addresses")
+    @classmethod
+    def _distinct(cls, value: list[int], info: ValidationInfo) -> list[int]:
+        if len(set(value)) != len(value):
+            raise ValueError("each board address once")
+        return value
+
+
+class AvrSpec(StrictModel):
+    """The AVR that stores the PCA9685 or Arduino table (flash, PROGMEM)."""
+
+    mcu: Literal["atmega328p", "atmega2560"] = "atmega328p"
+
+
+class Ssc32Spec(StrictModel):
+    """Lynxmotion SSC-32 or SSC-32U: 32 channels, pulses of 500-2500 µs in whole µs."""
+
+    model: Literal["ssc32", "ssc32u"] = "ssc32u"
+
+
+class MaestroSpec(StrictModel):
+    """Pololu Maestro model: Micro 6 or Mini 12, 18, 24 channels (quarter-µs targets)."""
+
+    model: Literal["micro6", "mini12", "mini18", "mini24"] = "mini24"
+
+
+class ControllersSpec(StrictModel):
+    """The controllers that drive the servos, one per export target (all optional).
+
+    The PIC18's software PWM grid is the servo section's (``pulse_min_us``, ``step_us``,
+    ``steps``); the other controllers have their own resolution over the servo's pulse
+    range: PCA9685 counts, whole µs (Arduino Servo, SSC-32), quarter µs (Maestro).
+    """
+
+    pca9685: Pca9685Spec = Pca9685Spec()
+    arduino: AvrSpec = AvrSpec()
+    ssc32: Ssc32Spec = Ssc32Spec()
+    maestro: MaestroSpec = MaestroSpec()
+
+
+class RobotSpec(StrictModel):
+    """A robot file as written in YAML."""
+
+    name: Name
+    servo: ServoModelSpec = ServoModelSpec()
+    legs: dict[LegName, LegSpec]
+    standing: StandingSpec
+    center_of_mass_mm: Annotated[list[Coordinate], Field(min_length=3, max_length=3)] = [
+        0.0, 0.0, 0.0]
+    body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
+    leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
+    safety: SafetySpec = SafetySpec()
+    controllers: ControllersSpec = ControllersSpec()
+
+    @field_validator("legs")
+    @classmethod
+    def _six_legs(cls, legs: dict[str, LegSpec], info: ValidationInfo) -> dict[str, LegSpec]:
+        missing = [n for n in LEG_NAMES if n not in legs]
+        if missing:
+            raise ValueError(f"all six legs {', '.join(LEG_NAMES)} (missing: {missing[0]})")
+        return legs

@@ -1,0 +1,3 @@
+"""Timing: toppra's path profile, time-parameterisation onto servo frames, whole-frame
+segments and the sampled servo frames.
+"""

@@ -1,0 +1,185 @@
+"""toppra, wrapped: joint-path splines, the limits as constraints, and a path profile.
+
+The only module that imports toppra. A :class:`SegmentTiming` is a profile of the path
+velocity ``ds/dt`` over a phase grid, constant path acceleration between grid points.
+
+toppra imports ``matplotlib.pyplot`` at import time for its optional plotting helpers, and
+scipy (through toppra) touches numpy's lazily loaded ``f2py`` and ``ma``; those imports
+are deferred (:mod:`gaits.infra.lazy_import`) until something uses them, so planning does
+not pay for them (about 0.15 s) and toppra's files stay as installed.
+
+toppra's own ``ParametrizeConstAccel`` is the parametrizer of every instance, but its
+result is read here from ``compute_parameterization`` (the grid velocities) rather than
+through its trajectory object: hexaplan needs the phase and path velocity at exact
+frame times and the guards below (a failed or NaN solve, a stalled path, a duration past
+a bound), which the trajectory object does not expose.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import TypeAlias
+
+import numpy as np
+import numpy.typing as npt
+
+from gaits.infra.lazy_import import deferred
+
+with deferred("matplotlib", "matplotlib.pyplot", "numpy.f2py", "numpy.ma"):
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+    import toppra.interpolator
+
+from planner.errors import TimingError
+from planner.ik.joint_path import JointSegment
+from planner.model.robot import Robot
+
+__all__ = ["SegmentTiming", "Spline", "Instance", "joint_spline", "phase_grid",
+           "toppra_instance", "time_optimal_profile", "VELOCITY_SHARE", "PATH_VELOCITY_CAP",
+           "PATH_ACCEL_CAP"]
+
+Array = npt.NDArray[np.float64]
+Spline: TypeAlias = toppra.SplineInterpolator
+Instance: TypeAlias = toppra.algorithm.TOPPRA
+
+#: Share of the servo speed limits given to toppra (the rest absorbs between-grid overshoot).
+VELOCITY_SHARE = 0.995
+
+
+@dataclass(frozen=True)
+class SegmentTiming:
+    """A segment's path-velocity profile (constant path acceleration between grid points).
+
+    Attributes:
+        segment: ``start``, ``cycle`` or ``stop``.
+        grid: (m,) gait phases.
+        sd: (m,) path velocity ds/dt [1/s] at the grid points.
+        sdd: (m - 1,) path acceleration on each interval [1/s²].
+        t_grid: (m,) time at each grid point from the segment's start [s].
+        path: the joint path ``q(s)``; ``path(s, k)`` gives the k-th derivative (n, 18).
+    """
+
+    segment: str
+    grid: Array
+    sd: Array
+    sdd: Array
+    t_grid: Array
+    path: Spline
+
+    @property
+    def duration_s(self) -> float:
+        """Duration of the segment [s]."""
+        return float(self.t_grid[-1])
+
+    def phase_at(self, t: Array) -> tuple[Array, Array]:
+        """Phase (n,) and path velocity (n,) at times ``t`` (n,) from the segment start."""
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.duration_s)
+        i = np.clip(np.searchsorted(self.t_grid, t, side="right") - 1, 0, len(self.sdd) - 1)
+        tau = t - self.t_grid[i]
+        s = self.grid[i] + self.sd[i] * tau + 0.5 * self.sdd[i] * tau**2
+        sd = self.sd[i] + self.sdd[i] * tau
+        return np.clip(s, self.grid[0], self.grid[-1]), sd
+
+    def scaled(self, k: float) -> SegmentTiming:
+        """The same profile run ``k`` times as fast (k < 1: slower)."""
+        return SegmentTiming(self.segment, self.grid, self.sd * k, self.sdd * k * k,
+                             self.t_grid / k, self.path)
+
+
+def joint_spline(seg: JointSegment, bc: object) -> Spline:
+    return Spline(seg.phase, seg.angles_rad, bc_type=bc)
+
+
+#: Largest path velocity [1/s] (a cycle of 20 ms), far above any servo-feasible one. It
+#: keeps toppra's velocity sets bounded where every joint is at rest (all q' = 0).
+PATH_VELOCITY_CAP = 50.0
+#: Largest path acceleration [1/s^2], the virtual joint's limit: it binds only where every
+#: joint is (nearly) at rest, the ends of a pose blend, and keeps toppra's linear programs
+#: well scaled there. (With 1e9, the sets came out NaN at such a point for some limit
+#: shares: the joints' q' of 1e-7 against a limit nine orders of magnitude larger.)
+PATH_ACCEL_CAP = 1e4
+
+
+class _CappedPath(toppra.interpolator.AbstractGeometricPath):
+    """The 18-joint path plus a virtual 19th joint ``s`` whose velocity limit caps ds/dt.
+
+    Its interval is the grid's (a spline may run past it, e.g. into neighbouring loops).
+    """
+
+    def __init__(self, path: Spline, interval: Array) -> None:
+        self._path = path
+        self._interval = interval
+
+    def __call__(self, path_positions: Array | float, order: int = 0) -> Array:
+        s = np.atleast_1d(np.asarray(path_positions, dtype=float))
+        q = np.atleast_2d(self._path(s, order))
+        extra = s if order == 0 else (np.ones_like(s) if order == 1 else np.zeros_like(s))
+        return np.column_stack([q, extra])
+
+    @property
+    def dof(self) -> int:
+        return 19
+
+    @property
+    def path_interval(self) -> Array:
+        return self._interval
+
+
+def phase_grid(phase: Array) -> Array:
+    """Toppra's grid: the IK samples (the spline's knots)."""
+    return np.array(phase, dtype=float)
+
+
+@functools.cache
+def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[object]:
+    """The toppra velocity and acceleration constraints of a set of limits, built once.
+
+    (Their constructors are slow enough to matter when a plan makes five instances.)
+    """
+    v = np.array(v_max)
+    a = np.array(a_max)
+    return [
+        toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+        toppra.constraint.JointAccelerationConstraint(
+            np.column_stack([-a, a]),
+            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation),
+    ]
+
+
+def toppra_instance(path: Spline, grid: Array, robot: Robot,
+              accel_share: float) -> Instance:
+    v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
+    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, PATH_ACCEL_CAP)
+    constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
+    interval = np.array([grid[0], grid[-1]], dtype=float)
+    return Instance(constraints, _CappedPath(path, interval), gridpoints=grid,
+                                   solver_wrapper="seidel",
+                                   parametrizer="ParametrizeConstAccel")
+
+
+def time_optimal_profile(name: str, instance: Instance, path: Spline,
+             grid: Array, sd_start: float, sd_end: float, bound_s: float) -> SegmentTiming:
+    out = instance.compute_parameterization(sd_start, sd_end)
+    sdd, sd = out[0], out[1]
+    if sd is None or sdd is None or not np.all(np.isfinite(sd)) or not np.all(np.isfinite(sdd)):
+        code = instance.problem_data.return_code
+        raise TimingError(f"{name}: toppra found no feasible timing from path velocity "
+                          f"{sd_start:.4g} to {sd_end:.4g} 1/s ({code})")
+    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+    ds = np.diff(grid)
+    denom = sd[1:] + sd[:-1]
+    if np.any(denom <= 0):
+        raise TimingError(f"{name}: toppra stopped on the path (zero path velocity at "
+                          f"phase {grid[int(np.argmax(denom <= 0))]:.4f})")
+    dt = 2.0 * ds / denom
+    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
+    # Constant acceleration per interval, consistent with the chosen velocities.
+    sdd = (sd[1:] - sd[:-1]) / dt
+    if t_grid[-1] > bound_s:
+        raise TimingError(f"{name}: toppra returned a {t_grid[-1]:.3f} s timing, longer "
+                          f"than the {bound_s:.3f} s bound a feasible timing stays under")
+    for arr in (grid, sd, sdd, t_grid):
+        arr.setflags(write=False)
+    return SegmentTiming(name, grid, sd, sdd, t_grid, path)
