@@ -1,2 +1,1 @@
-"""``hexaplan bench``: speed figures with ratios to baselines measured in the same run.
-"""
+"""``hexaplan bench``: speed figures with ratios to baselines measured in the same run."""

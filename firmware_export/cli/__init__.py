@@ -1,3 +1,5 @@
-"""The ``hexaplan`` command line: argument parsing, one module per command, and the lines
-the commands print. Only this package spells command-line flags.
+"""The ``hexaplan`` command line.
+
+Argument parsing, one module per command, and the lines the commands print. Only this
+package spells command-line flags.
 """

@@ -1,3 +1,4 @@
-"""Generated code shared by the targets: C and gpasm tables, the segment table, the PIC18
-player's playback, and gpasm wrapped.
+"""Generated code shared by the targets.
+
+C and gpasm tables, the segment table, the PIC18 player's playback, and gpasm wrapped.
 """

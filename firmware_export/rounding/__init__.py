@@ -1,3 +1,4 @@
-"""Rounding planned angles to servo steps: the four modes, the limit-keeping search and the
-rounding of a whole motion library.
+"""Rounding planned angles to servo steps.
+
+The four modes, the limit-keeping search and the rounding of a whole motion library.
 """

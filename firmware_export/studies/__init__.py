@@ -1,3 +1,4 @@
-"""Studies over a plan: the CasADi plan against the paper's geometric IK, and the paper's
-rounding study.
+"""Studies over a plan.
+
+The CasADi plan against the paper's geometric IK, and the paper's rounding study.
 """

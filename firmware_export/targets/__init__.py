@@ -1,2 +1,1 @@
-"""Export targets: one module per controller behind one protocol.
-"""
+"""Export targets: one module per controller behind one protocol."""

@@ -1,5 +1,6 @@
-"""Shared infrastructure of every stage: the root error, YAML with source positions,
-validated field types, lazy exports and imports, the output folder writer, the parallel map.
+"""Shared infrastructure of every stage.
 
-It imports nothing of hexaplan's stages, so every stage may import it.
+The root error, YAML with source positions, validated field types, lazy exports and
+imports, the output folder writer and the parallel map. It imports nothing of hexaplan's
+stages, so every stage may import it.
 """

@@ -1,3 +1,5 @@
-"""Checks of a plan: servo limits (speed, acceleration, joint limits, pulse range), clearance
-and quasi-static torques.
+"""Checks of a plan.
+
+Servo limits (speed, acceleration, joint limits, pulse range), clearance and quasi-static
+torques.
 """

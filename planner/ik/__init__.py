@@ -1,3 +1,5 @@
-"""Inverse kinematics: the paper's geometric IK, the CasADi IK (compiled through
-:mod:`planner.ik.native_call`) and the 18-joint path of a walk.
+"""Inverse kinematics.
+
+The paper's geometric IK, the CasADi IK (compiled through :mod:`planner.ik.native_call`)
+and the 18-joint path of a walk.
 """

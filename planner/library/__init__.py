@@ -1,3 +1,4 @@
-"""A motion library planned: every move, transition and pose blend as a segment of servo
-frames, and sequences of them.
+"""A motion library planned.
+
+Every move, transition and pose blend as a segment of servo frames, and sequences of them.
 """

@@ -1,2 +1,1 @@
-"""The robot model: the robot file, legs, joints and servos, kinematics and servo calibration.
-"""
+"""The robot model: robot file, legs, joints, servos, kinematics, servo calibration."""

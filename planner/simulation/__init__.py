@@ -1,2 +1,1 @@
-"""Physics check in MuJoCo (optional: ``pip install 'hexaplan[sim]'``); off the planning path.
-"""
+"""Physics check in MuJoCo (``pip install 'hexaplan[sim]'``), off the planning path."""

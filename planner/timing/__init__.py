@@ -1,3 +1,5 @@
-"""Timing: toppra's path profile, time-parameterisation onto servo frames, whole-frame
-segments and the sampled servo frames.
+"""Timing onto servo frames.
+
+toppra's path profile, the time-parameterisation, whole-frame segments and the sampled
+servo frames.
 """

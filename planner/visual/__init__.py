@@ -1,2 +1,1 @@
-"""What a person looks at: plots and the 3-D viewer's page; off the planning path.
-"""
+"""What a person looks at: plots and the 3-D viewer's page, off the planning path."""
