@@ -15,8 +15,9 @@ reached through the module.
 from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
-    ".export": ("Export", "export_walk", "build_export", "rounding_comparison",
-        "TARGETS",),
+    ".export": ("Export", "export_walk", "build_export", "rounding_comparison",),
+    ".targets": ("target_names", "get_target", "register", "robot_json_schema",),
+    ".targets.base": ("Target", "TargetJob", "Grid", "ControllerError",),
     ".rounding.quantise": ("Quantised", "SEQUENCE_ROUNDING",),
     ".table": ("FrameLayout", "FrameTable", "SegmentRow", "frame_table", "frame_layout",),
     ".errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",

@@ -11,27 +11,19 @@ from typing import Any
 import numpy as np
 
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
-from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
-from firmware_export.render import (
-    FORMAT_VERSION,
-    quantisation_rows,
-    render_targets,
-    sha256_hex,
-    stream_memory,
-    table_manifest,
-)
+from firmware_export.manifest import FORMAT_VERSION, quantisation_rows, sha256_hex, table_manifest
+from firmware_export.memory import TargetMemory
 from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
-from firmware_export.target_tables import Rounded, TargetTable, target_tables
-from firmware_export.targets.pic18_player import player_files, player_manifest, player_memory
-from gaits.infra.errors import HexaplanError
+from firmware_export.target_run import resolve_targets
+from firmware_export.target_tables import Rounded, TargetTable
+from gaits.infra.errors import HexaplanError, option
 from gaits.spec import errors_name
 from planner.checks.servo_limits import CheckReport, check_frames, quantisation_allowance
 from planner.model.robot import Robot
 from planner.plan import Plan, loop_frames, retime
 
-TARGETS = ("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro")
-__all__ = ["TARGETS", "FORMAT_VERSION", "Export", "export_walk", "build_export",
+__all__ = ["FORMAT_VERSION", "Export", "export_walk", "build_export",
            "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE"]
 #: Flash kept free for the player firmware by default [bytes].
 DEFAULT_FLASH_RESERVE = 8192
@@ -171,25 +163,23 @@ def rounding_comparison(plan: Plan, chosen: Quantised | None = None
 def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
                   flash_reserve_bytes: int, spec_label: str | None,
                   allow_quantisation: bool, replanned_from: float | None) -> Export:
-    unknown = [t for t in targets if t not in TARGETS]
-    if unknown:
-        raise HexaplanError(f"--target: got {unknown[0]!r}; expected one of {', '.join(TARGETS)}")
     _uniform_pulse_model(plan)
     robot = plan.walk.robot
+    run = resolve_targets(targets, robot)
     spec = plan.walk.spec
     frames = plan.frames
     if rounding not in SEQUENCE_ROUNDING:
-        raise HexaplanError(f"--rounding: got {rounding!r}; expected one of "
+        raise HexaplanError(f"{option('rounding')}: got {rounding!r}; expected one of "
                             f"{', '.join(SEQUENCE_ROUNDING)}")
     q = quantise(frames.angles_rad, robot, rounding, frame_layout(plan))
-    period = frames.period_s
     allowance = quantisation_allowance(robot) if allow_quantisation else {}
     check = check_frames(q.angles_rad, robot, loop=loop_frames(frames), pulses_us=q.pulses_us,
                          **allowance)
     if not check.ok:
         beyond = " beyond the quantisation allowance" if allow_quantisation else ""
         hint = "" if allow_quantisation else (
-            "; --rounding limits (the default) keeps them, or --allow-quantisation accepts "
+            f"; {option('rounding')} limits (the default) keeps them, or "
+            f"{option('allow_quantisation')} accepts "
             "rounding noise of 1 step per frame and 2 steps per frame^2")
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
@@ -206,21 +196,16 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         return Rounded.of(qt, ct, frame_table(spec.name, qt.steps, on_grid, frames.loop_start,
                                               frames.loop_end, *segments))
 
-    tables = target_tables(robot, targets, round_on, spec.name, allow_quantisation)
+    tables = run.tables(robot, round_on, spec.name, allow_quantisation)
     plan = plan.with_safety()  # checked once, on the plan that is exported
     comparison = rounding_comparison(plan, q)
-    memory = check_budgets(table, tuple(t for t in targets if t != "pic18-player"),
-                           flash_reserve_bytes, avr_mcus(robot),
-                           {t: tt.table for t, tt in tables.items()})
     version = hexaplan_version()
     source = spec_label or (spec.source.name if spec.source else spec.name)
-    files = render_targets(table, targets, source, version, period, tables, robot)
-    if "pic18-player" in targets:
-        player = player_files(plan, table, source, version)
-        files.update(player)
-        memory["pic18-player"] = player_memory(table, player)
-    stream_memory(memory, table, files)
-    manifest = _manifest(plan, q, table, check, targets, rounding, memory, source, version,
+    jobs = run.jobs(table, tables, robot, source, version, plan)
+    memory = run.budgets(jobs, flash_reserve_bytes, table.frames)
+    files = run.render(table, jobs, tables)
+    extra = run.finish(jobs, files, flash_reserve_bytes, memory, table.frames)
+    manifest = _manifest(plan, q, table, check, run.names, rounding, memory, source, version,
                          files, tables)
     manifest["acceleration_share"] = round(plan.accel_share, 6)
     manifest["replanned"] = None if replanned_from is None else {
@@ -233,8 +218,7 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         manifest["quantised_check"].pop("speed_allowance")
         manifest["quantised_check"].pop("acceleration_allowance")
     manifest["rounding_comparison"] = comparison
-    if "pic18-player" in targets:
-        manifest["player"] = player_manifest(plan, table, files)
+    manifest.update(extra)
     files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
     return Export(files, q, table, check, manifest, plan)
 

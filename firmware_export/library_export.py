@@ -28,17 +28,9 @@ from firmware_export.export import (
     DEFAULT_FLASH_RESERVE,
     MIN_ACCEL_SHARE,
     REPLAN_FACTOR,
-    TARGETS,
     hexaplan_version,
 )
-from firmware_export.memory import TargetMemory, avr_mcus, check_budgets
-from firmware_export.render import (
-    quantisation_rows,
-    render_targets,
-    sha256_hex,
-    stream_memory,
-    table_manifest,
-)
+from firmware_export.manifest import quantisation_rows, sha256_hex, table_manifest
 from firmware_export.rounding.library_rounding import (
     RoundCache,
     retime_failed,
@@ -47,8 +39,9 @@ from firmware_export.rounding.library_rounding import (
 )
 from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
 from firmware_export.table import FrameTable, SegmentRow, frame_table
-from firmware_export.target_tables import Rounded, TargetTable, merge_errors, target_tables
-from gaits.infra.errors import HexaplanError
+from firmware_export.target_run import TargetRun, resolve_targets
+from firmware_export.target_tables import Rounded, TargetTable, merge_errors
+from gaits.infra.errors import HexaplanError, option
 from gaits.library.library_file import LibrarySpec
 from planner.checks.servo_limits import check_frames, quantisation_allowance
 from planner.library.library_plan import LibraryPlan
@@ -93,13 +86,13 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
             walk (naming the library file).
     """
     report = progress or (lambda _m: None)
-    _refuse(targets, rounding, "a library")
+    run = _resolve(targets, rounding, plan.robot, "a library")
     lib = plan.paths.library
     cache: RoundCache = {}
     current = plan
     while True:
         try:
-            return _export(current, targets, rounding, flash_reserve_bytes, source_label,
+            return _export(current, run, rounding, flash_reserve_bytes, source_label,
                            allow_quantisation, plan.accel_share, jobs, cache)
         except RoundingInfeasibleError as err:
             current = retime_failed(current, err, report, progress, jobs)
@@ -107,7 +100,7 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
             raise err.at(lib.source, lib.key_positions) from None
 
 
-def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve: int,
+def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
             source_label: str | None, allow: bool, first_share: float,
             jobs: int | None, cache: RoundCache | None = None) -> LibraryExport:
     robot = plan.robot
@@ -120,8 +113,9 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
                      [s.next for s in segs])
     total = sum(s.frames for s in segs)
     # the budgets depend on the frame count only: refuse before rounding
-    check_budgets(frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0,
-                              total, rows, moves), targets, reserve)
+    blank = frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0, total,
+                        rows, moves)
+    run.budgets(run.jobs(blank, {}, robot, "", ""), reserve, total)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
         quantised = round_library(plan, rounding, on_grid, jobs,
                                   cache if on_grid is robot else None)
@@ -136,14 +130,12 @@ def _export(plan: LibraryPlan, targets: tuple[str, ...], rounding: str, reserve:
 
     rounded, quantised = round_on(robot)
     if rounded.problems:
-        hint = "" if allow else "; --rounding limits (the default) keeps the limits"
+        hint = "" if allow else f"; {option('rounding')} limits (the default) keeps the limits"
         raise QuantisedLimitError(f"{lib.name}: quantised ({rounding}) frames break servo "
                                   f"limits, first: {rounded.problems[0]}{hint}")
     table = rounded.table
-    tables = target_tables(robot, targets, lambda r: round_on(r)[0], lib.name, allow)
-    memory = check_budgets(table, targets, reserve, avr_mcus(robot),
-                           {t: tt.table for t, tt in tables.items()})
-    files, manifest = _rendered(lib, robot, table, tables, targets, rounding, memory,
+    tables = run.tables(robot, lambda r: round_on(r)[0], lib.name, allow)
+    files, manifest = _rendered(lib, robot, table, tables, run, rounding, reserve,
                                 source_label, min(plan.accel_share, *plan.start_shares.values()),
                                 first_share)
     manifest["acceleration_shares"] = plan.summary()["acceleration_shares"]
@@ -172,11 +164,11 @@ def export_sequence(seq: SequencePlan, targets: tuple[str, ...] = ("pic18",),
     library is timed again at 97 % of its share (down to half) and the sequence rebuilt.
     """
     report = progress or (lambda _m: None)
-    _refuse(targets, rounding, "a sequence")
+    run = _resolve(targets, rounding, seq.robot, "a sequence")
 
     def attempt(plan: LibraryPlan) -> SequenceExport:
         played = seq if plan is seq.library else sequence_plan(plan, seq.name)
-        return _export_sequence(played, targets, rounding, flash_reserve_bytes, source_label,
+        return _export_sequence(played, run, rounding, flash_reserve_bytes, source_label,
                                 allow_quantisation, seq.library.accel_share)
 
     return retimed(seq.library, attempt, report, progress)
@@ -193,7 +185,7 @@ class SequenceExport:
     quantised: Quantised
 
 
-def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
+def _export_sequence(seq: SequencePlan, run: TargetRun, rounding: str,
                      reserve: int, source_label: str | None, allow: bool,
                      first_share: float) -> SequenceExport:
     robot = seq.robot
@@ -222,10 +214,8 @@ def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
         ct = check_frames(qt.angles_rad, on_grid, loop=None, pulses_us=qt.pulses_us, **tol)
         return Rounded.of(qt, ct, frame_table(name, qt.steps, on_grid, 0, n, rows, moves))
 
-    tables = target_tables(robot, targets, round_on, seq.title, allow)
-    memory = check_budgets(table, targets, reserve, avr_mcus(robot),
-                           {t: tt.table for t, tt in tables.items()})
-    files, manifest = _rendered(lib, robot, table, tables, targets, rounding, memory,
+    tables = run.tables(robot, round_on, seq.title, allow)
+    files, manifest = _rendered(lib, robot, table, tables, run, rounding, reserve,
                                 source_label, seq.library.accel_share, first_share)
     manifest["sequence"] = seq.summary()
     manifest["quantisation"] = quantisation_rows(q)
@@ -238,16 +228,19 @@ def _export_sequence(seq: SequencePlan, targets: tuple[str, ...], rounding: str,
 
 
 def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
-              tables: dict[str, TargetTable], targets: tuple[str, ...], rounding: str,
-              memory: dict[str, TargetMemory], source_label: str | None, share: float,
+              tables: dict[str, TargetTable], run: TargetRun, rounding: str,
+              reserve: int, source_label: str | None, share: float,
               first_share: float) -> tuple[dict[str, bytes], dict[str, Any]]:
     """Every target's files and the manifest keys a library or sequence export shares."""
     version = hexaplan_version()
     source = source_label or (lib.source.name if lib.source else lib.name)
-    files = render_targets(table, targets, source, version, robot.frame_period_s, tables,
-                           robot)
-    stream_memory(memory, table, files)
-    manifest = table_manifest(robot, table, targets, rounding, memory, version, files, tables)
+    jobs = run.jobs(table, tables, robot, source, version)
+    memory = run.budgets(jobs, reserve, table.frames)
+    files = run.render(table, jobs, tables)
+    extra = run.finish(jobs, files, reserve, memory, table.frames)
+    manifest = table_manifest(robot, table, run.names, rounding, memory, version, files,
+                              tables)
+    manifest.update(extra)
     lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
     manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
     manifest["acceleration_share"] = round(share, 6)
@@ -258,14 +251,9 @@ def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
     return files, manifest
 
 
-def _refuse(targets: tuple[str, ...], rounding: str, what: str) -> None:
-    unknown = [t for t in targets if t not in TARGETS]
-    if unknown:
-        raise HexaplanError(f"--target: got {unknown[0]!r}; expected one of {', '.join(TARGETS)}")
-    if "pic18-player" in targets:
-        raise HexaplanError(f"--target: got 'pic18-player' for {what}; the PIC18 player plays "
-                            "one gait spec's walk: expected pic18 (the header and include "
-                            "with the segment table)")
+def _resolve(targets: tuple[str, ...], rounding: str, robot: Robot, what: str) -> TargetRun:
+    run = resolve_targets(targets, robot, what)
     if rounding not in SEQUENCE_ROUNDING:
-        raise HexaplanError(f"--rounding: got {rounding!r}; expected one of "
+        raise HexaplanError(f"{option('rounding')}: got {rounding!r}; expected one of "
                             f"{', '.join(SEQUENCE_ROUNDING)}")
+    return run

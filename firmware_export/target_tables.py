@@ -9,24 +9,20 @@ reports its own quantisation error and memory.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from firmware_export.errors import QuantisedLimitError
-from firmware_export.render import error_rows
 from firmware_export.rounding.quantise import LegError, Quantised
 from firmware_export.table import FrameTable
-from firmware_export.targets.controllers import Grid, check_controller, target_grid, target_robot
 from planner.checks.servo_limits import CheckReport
 from planner.model.robot import Robot
 
-__all__ = ["TargetTable", "Rounded", "target_tables", "OWN_GRID", "merge_errors"]
+if TYPE_CHECKING:
+    from firmware_export.targets.base import Grid
 
-#: Targets rounded to their own grid (``pic18`` and the player use the primary table).
-OWN_GRID = ("pca9685", "arduino", "ssc32", "maestro")
+__all__ = ["TargetTable", "Rounded", "error_rows", "merge_errors"]
 
 
 @dataclass(frozen=True)
@@ -73,36 +69,12 @@ class TargetTable:
                 "peak_accel_fraction": round(r.peak_accel_fraction, 6)}
 
 
-Rounder = Callable[[Robot], Rounded]
-
-
-def target_tables(robot: Robot, targets: tuple[str, ...], round_on: Rounder, title: str,
-                  allow: bool) -> dict[str, TargetTable]:
-    """The table of every requested target with its own grid.
-
-    ``round_on(robot_on_grid)`` rounds the plan on that robot (a :class:`Rounded`); a
-    limit finding is an error naming the target.
-
-    Raises:
-        ControllerError: the target's controller cannot drive the robot.
-        QuantisedLimitError: its rounded frames break a servo limit.
-        RoundingInfeasibleError: ``limits`` found no rounding on its grid.
-    """
-    out: dict[str, TargetTable] = {}
-    for target in targets:
-        if target not in OWN_GRID:
-            continue
-        check_controller(robot, target)
-        grid = target_grid(robot, target)
-        on_grid = target_robot(robot, grid)
-        rounded = round_on(on_grid)
-        if rounded.problems:
-            beyond = " beyond the quantisation allowance" if allow else ""
-            raise QuantisedLimitError(
-                f"{title}: {target} frames rounded to its {grid.step_us:g} µs grid break "
-                f"{rounded.problems[0]}{beyond}")
-        out[target] = TargetTable(target, grid, on_grid, rounded)
-    return out
+def error_rows(errors: tuple[LegError, ...]) -> list[dict[str, Any]]:
+    """Per-leg quantisation errors as manifest rows."""
+    return [{"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
+             "joint_mean_deg": round(e.joint_mean_deg, 6),
+             "foot_worst_mm": round(e.foot_worst_mm, 6),
+             "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in errors]
 
 
 def merge_errors(parts: list[tuple[tuple[LegError, ...], int]]) -> tuple[LegError, ...]:

@@ -145,35 +145,74 @@ def test_stop_command_mid_loop_plays_the_stop_at_the_next_boundary(player):
     np.testing.assert_array_equal(steps, table[expected[:len(steps)]])
 
 
-def test_pin_map_from_the_robot_file_is_validated(tmp_path):
+def _export_with_robot(tmp_path, robot_text, capsys):
+    """Export the tripod for the player on a robot file of ``robot_text``: (code, stderr)."""
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(robot_text)
+    spec = tmp_path / "tripod.yaml"
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/paper-hexapod.yaml", str(robot)))
+    capsys.readouterr()
+    code = main(["export", str(spec), "-o", str(tmp_path / "out"), "--target", "pic18-player"])
+    return code, capsys.readouterr().err
+
+
+PINS = dict(zip([f"{leg}_{j}" for leg in ("LF", "LM", "LR", "RF", "RM", "RR")
+                 for j in ("coxa", "femur", "tibia")],
+                [f"RA{k}" for k in range(8)] + [f"RB{k}" for k in range(8)] + ["RC0", "RC1"],
+                strict=True))
+
+
+def _with_pins(pins):
     import yaml
     from conftest import paper_robot_data
 
-    from firmware_export.errors import HexaplanError
-    from firmware_export.targets.pic18_player import column_pins
-    from gaits.infra.errors import SpecError
-    from gaits.infra.yaml_source import parse_yaml
-    from planner.model.robot import build_robot
+    data = paper_robot_data()
+    data["controllers"] = {"pic18_player": {"pins": pins}}
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def test_pin_map_from_the_robot_file_reaches_the_player(tmp_path, capsys):
+    """A full pin map of the robot file's player section is the manifest's and the code's."""
+    code, err = _export_with_robot(tmp_path, _with_pins(PINS), capsys)
+    assert code == 0, err
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert manifest["player"]["pins"] == PINS
+    asm = (tmp_path / "out" / "player.asm").read_text()
+    channel = {j["leg"] + "_" + j["joint"]: j["channel"] for j in manifest["servo_order"]}
+    for label, pin in PINS.items():
+        assert f":{channel[label]} {pin}" in asm
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda p: p.update(LM_coxa=p["LF_coxa"]),
+     r"controllers\.pic18_player\.pins: .*each pin once \(RA0 for LF_coxa and LM_coxa\)"),
+    (lambda p: p.pop("RR_tibia"),
+     r"controllers\.pic18_player\.pins: .*every joint .*\(missing: RR_tibia\)"),
+    (lambda p: p.update(LF_coxa="RC5"),
+     r"controllers\.pic18_player\.pins: .*LF_coxa: RC5: one of RA0"),
+    (lambda p: p.update(LF_coxa="RD1"), r"controllers\.pic18_player\.pins\.LF_coxa: got 'RD1'"),
+    (lambda p: p.update(LF_knee="RC4"), r"controllers\.pic18_player\.pins\.LF_knee"),
+])
+def test_pin_map_errors_name_the_robot_file_line_and_key(tmp_path, capsys, change, message):
+    pins = dict(PINS)
+    change(pins)
+    code, err = _export_with_robot(tmp_path, _with_pins(pins), capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert re.search(rf"robot\.yaml:\d+:\d+: {message}", err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_pin_on_a_joint_is_refused_where_it_is_written(tmp_path, capsys):
+    """Pins belong to the player's section, not to the planner's joints."""
+    import yaml
+    from conftest import paper_robot_data
 
     data = paper_robot_data()
     data["legs"]["LF"]["joints"]["coxa"]["pin"] = "RB5"
-    data["legs"]["LM"]["joints"]["coxa"]["pin"] = "RB5"
-    with pytest.raises(SpecError, match=r"legs\.LM\.joints\.coxa\.pin: got 'RB5'; expected a "
-                                        r"pin not used already \(by LF_coxa\)"):
-        build_robot(parse_yaml(yaml.safe_dump(data)))
-    from firmware_export.table import frame_table
-    robot = build_robot(parse_yaml(yaml.safe_dump(paper_robot_data())))
-    table = frame_table("t", np.full((3, 18), 128), robot, 0, 2)
-    pins = {j.label: None for j in robot.joints}
-    assert column_pins(table, pins)[:3] == ("RB0", "RB1", "RB2")
-    pins["LF_coxa"] = "RB0"  # one pin given: every joint must give one
-    with pytest.raises(HexaplanError, match="pin: missing; expected a pin for every joint"):
-        column_pins(table, pins)
-    pins = dict(zip(table.labels, [f"RB{k}" for k in range(8)] + [f"RA{k}" for k in range(6)]
-                    + [f"RC{k}" for k in range(4)], strict=True))
-    pins[table.labels[0]] = "RC5"  # the stop input
-    with pytest.raises(HexaplanError, match=r"LF\.joints\.coxa\.pin: pin 'RC5'; expected one of"):
-        column_pins(table, pins)
+    code, err = _export_with_robot(tmp_path, yaml.safe_dump(data, sort_keys=False), capsys)
+    assert code == 2
+    assert re.search(r"robot\.yaml:\d+:\d+: legs\.LF\.joints\.coxa\.pin: unknown key", err)
 
 
 def test_walk_without_start_or_stop_loops_from_the_first_frame(tmp_path):

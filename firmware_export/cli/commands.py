@@ -111,12 +111,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_schema(args: argparse.Namespace) -> int:
     import json
 
+    from firmware_export.targets import robot_json_schema
     from gaits.spec import gait_json_schema
-    from planner.model.robot_file import RobotSpec
 
     if args.kind == "robot":
-        schema = RobotSpec.model_json_schema()
-        schema["title"] = "hexaplan robot file"
+        schema = robot_json_schema()
     elif args.kind == "library":
         from gaits.library.library_file import library_json_schema
 

@@ -8,6 +8,7 @@ stage of the data flow because it drives every stage; the commands are in
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -16,6 +17,7 @@ from typing import NoReturn
 import numpy as np
 
 from firmware_export.cli import commands
+from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["main", "build_parser"]
@@ -144,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
                       commands.cmd_export, None)
     p.add_argument("--target", action="append",
-                   choices=("pic18", "pic18-player", "pca9685", "arduino", "ssc32", "maestro"),
+                   choices=target_names(),
                    help="output format (repeatable; default pic18)")
     p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
                    default="limits",
@@ -200,6 +202,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The API options error messages name (:func:`gaits.infra.errors.option`), as flags.
+FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
+         "allow_quantisation": "--allow-quantisation", "sequence": "--sequence",
+         "targets": "--target", "jobs": "--jobs"}
+
+
+def as_flags(message: str) -> str:
+    """An error message with every option it names shown as its command-line flag."""
+    return re.sub(r"`([a-z_]+)`", lambda m: FLAGS.get(m.group(1), m.group(0)), message)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``hexaplan``; returns the exit code."""
     parser = build_parser()
@@ -208,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return handler(args)
     except HexaplanError as err:
-        print(f"hexaplan: error: {err}", file=sys.stderr)
+        print(f"hexaplan: error: {as_flags(str(err))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # pragma: no cover - e.g. piped into head
         return 0

@@ -1,1 +1,129 @@
-"""Export targets: one module per controller behind one protocol."""
+"""Export targets: one module per controller behind one protocol (:class:`Target`).
+
+Every module of this package but :mod:`~firmware_export.targets.base` is a target: it
+defines ``TARGET``, an instance of a :class:`~firmware_export.targets.base.Target`
+subclass named like the module (``pic18_player.py`` is ``pic18-player``). Adding a
+controller is adding one module here; a target defined elsewhere joins with
+:func:`register`. Every list of targets (the command's choices, the streamed ones, the
+files an export folder may hold) is derived from this registry.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from typing import TYPE_CHECKING, Any
+
+from gaits.infra.errors import HexaplanError, option
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+
+    from firmware_export.targets.base import Target
+    from planner.model.robot import Robot
+
+__all__ = ["target_names", "all_targets", "get_target", "register", "UnknownTargetError",
+           "controller_configs", "controllers_model", "robot_json_schema"]
+
+_NOT_TARGETS = frozenset({"base"})
+_REGISTERED: dict[str, Target] = {}
+
+
+class UnknownTargetError(HexaplanError):
+    """A target name no module defines (``value``; ``expected``: the known names)."""
+
+    def __init__(self, value: str, expected: tuple[str, ...]) -> None:
+        super().__init__(f"{option('targets')}: got {value!r}; expected one of "
+                         f"{', '.join(expected)}")
+        self.value = value
+        self.expected = expected
+
+
+def _module_names() -> list[str]:
+    return sorted(m.name for m in pkgutil.iter_modules(__path__)
+                  if m.name not in _NOT_TARGETS and not m.name.startswith("_"))
+
+
+def target_names() -> tuple[str, ...]:
+    """Every target's name, without importing any target (for a command's choices)."""
+    names = [n.replace("_", "-") for n in _module_names()]
+    return tuple(names + [n for n in _REGISTERED if n not in names])
+
+
+def all_targets() -> dict[str, Target]:
+    """Every target by name, in their files' order (``Target.order``, then name)."""
+    found: dict[str, Target] = {}
+    for module in _module_names():
+        target = importlib.import_module(f"{__name__}.{module}").TARGET
+        found[target.name] = target
+    found.update(_REGISTERED)
+    return dict(sorted(found.items(), key=lambda item: (item[1].order, item[0])))
+
+
+def get_target(name: str) -> Target:
+    """The target called ``name``.
+
+    Raises:
+        UnknownTargetError: no target has that name.
+    """
+    if name in _REGISTERED:
+        return _REGISTERED[name]
+    module = name.replace("-", "_")
+    if module not in _module_names():
+        raise UnknownTargetError(name, target_names())
+    target: Target = importlib.import_module(f"{__name__}.{module}").TARGET
+    return target
+
+
+def register(target: Target) -> Target:
+    """Add a target defined outside this package (its name must be new); returns it."""
+    if not target.name or target.name in target_names():
+        raise HexaplanError(f"target name {target.name!r}; expected a new, non-empty name")
+    _REGISTERED[target.name] = target
+    return target
+
+
+def controllers_model() -> type[BaseModel]:
+    """The robot file's ``controllers`` section: every target's config model, by its key."""
+    from pydantic import create_model
+
+    from gaits.infra.fields import StrictModel
+
+    fields: dict[str, Any] = {t.config_key: (t.config_model, t.config_model())
+                              for t in all_targets().values()
+                              if t.config_key and t.config_model is not None}
+    model: type[BaseModel] = create_model("ControllersSpec", __base__=StrictModel, **fields)
+    model.__doc__ = ("The controllers that drive the servos, one section per export target "
+                     "(all optional).")
+    return model
+
+
+def controller_configs(robot: Robot) -> dict[str, BaseModel]:
+    """Every target's validated ``controllers`` section of ``robot``, by config key.
+
+    Raises:
+        SpecError: a section that is not valid, naming the file, line, column and key.
+    """
+    from pydantic import create_model
+
+    from gaits.infra.yaml_source import YamlDocument, validate
+
+    sections = controllers_model()
+    wrapper = create_model("RobotControllers", controllers=(sections, sections()))
+    doc = robot.controllers or YamlDocument({}, robot.source)
+    spec: Any = validate(doc, wrapper)
+    return {key: getattr(spec.controllers, key) for key in type(spec.controllers).model_fields}
+
+
+def robot_json_schema() -> dict[str, Any]:
+    """JSON Schema of the robot file, its ``controllers`` section from every target."""
+    from pydantic import create_model
+
+    from planner.model.robot_file import RobotSpec
+
+    sections = controllers_model()
+    model = create_model("RobotSpec", __base__=RobotSpec, controllers=(sections, sections()))
+    model.__doc__ = RobotSpec.__doc__
+    schema = model.model_json_schema()
+    schema["title"] = "hexaplan robot file"
+    return schema

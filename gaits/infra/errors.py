@@ -13,6 +13,15 @@ from pathlib import Path
 from typing import Any
 
 
+def option(name: str) -> str:
+    """How an error message names one of the API's options (``nearest_reachable``).
+
+    Library code never spells a command-line flag: it writes ``option("nearest_reachable")``
+    (rendered `` `nearest_reachable` ``), and the CLI shows the option as its flag.
+    """
+    return f"`{name}`"
+
+
 class HexaplanError(Exception):
     """Root of every error hexaplan raises on purpose.
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from gaits.infra.errors import option
 from gaits.trajectory import FootPath, FootTrajectory
 from planner.errors import UnreachableTargetError
 from planner.ik import casadi_ik
@@ -80,7 +81,8 @@ def solve_segment(robot: Robot, name: str, phase: Array, feet_body: Array,
             detail = f"{err.detail}; {where}" if err.detail else where
             raise UnreachableTargetError(
                 err.leg, err.sample, err.target_mm, err.reason, err.reach_mm, err.distance_mm,
-                err.off_by, detail + "; --nearest-reachable plans the nearest pose instead"
+                err.off_by,
+                detail + f"; {option('nearest_reachable')} plans the nearest pose instead"
             ) from err
         deviations += [(leg.name, k, r) for k, r in res.deviations]
         angles[:, 3 * i:3 * i + 3] = res.angles_rad

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from gaits.infra.errors import HexaplanError
+from gaits.infra.errors import HexaplanError, option
 from gaits.library.library_file import LibrarySpec
 from gaits.spec import SimulationModel
 from planner.library.library_plan import LibraryPlan
@@ -108,7 +108,7 @@ def require_sequence(lib: LibrarySpec, name: str) -> None:
     """Raise :class:`HexaplanError` unless ``lib`` has a sequence ``name`` (before planning)."""
     if name not in lib.sequences:
         where = f"{lib.source}: " if lib.source else ""
-        raise HexaplanError(f"{where}--sequence: got {name!r}; expected one of "
+        raise HexaplanError(f"{where}{option('sequence')}: got {name!r}; expected one of "
                             f"{', '.join(lib.sequences) or '(the library has none)'}")
 
 

@@ -21,7 +21,6 @@ from gaits.infra.errors import SourceLocation, SpecError
 from gaits.infra.fields import read_only
 from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
 from planner.model.robot_file import (
-    ControllersSpec,
     JointSpec,
     RobotSpec,
     SafetySpec,
@@ -76,7 +75,6 @@ class Joint:
     zero_rad: float
     trim_us: float
     servo: ServoModel
-    pin: str | None = None
 
     @property
     def label(self) -> str:
@@ -145,7 +143,7 @@ class Robot(_JointLimits):
     leg_mass_kg: float
     source: Path | None = None
     safety: SafetySpec = SafetySpec()
-    controllers: ControllersSpec = ControllersSpec()
+    controllers: YamlDocument | None = None
 
     def leg(self, name: str) -> Leg:
         """The leg called ``name`` (LF, LM, LR, RF, RM, RR)."""
@@ -199,7 +197,6 @@ def build_robot(doc: YamlDocument) -> Robot:
     spec = validate(doc, RobotSpec)
     legs: list[Leg] = []
     channels: dict[int, str] = {}
-    pins: dict[str, str] = {}
     periods: set[float] = set()
     for name, leg in spec.legs.items():
         joints: list[Joint] = []
@@ -240,13 +237,7 @@ def build_robot(doc: YamlDocument) -> Robot:
                 leg=name, name=jname,
                 lower_rad=math.radians(js.min_deg), upper_rad=math.radians(js.max_deg),
                 channel=js.channel, direction=js.direction,
-                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo,
-                pin=js.pin))
-            if js.pin is not None:
-                if js.pin in pins:
-                    raise SpecError(doc.locate(key + ("pin",)), ".".join(key) + ".pin", js.pin,
-                                    f"a pin not used already (by {pins[js.pin]})")
-                pins[js.pin] = f"{name}_{jname}"
+                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo))
         legs.append(Leg(
             name=name,
             mount_mm=read_only([leg.mount.x_mm, leg.mount.y_mm, leg.mount.z_mm]),
@@ -261,7 +252,15 @@ def build_robot(doc: YamlDocument) -> Robot:
         standing_reach_mm=spec.standing.reach_mm, standing_height_mm=spec.standing.height_mm,
         center_of_mass_mm=read_only(spec.center_of_mass_mm),
         body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path,
-        safety=spec.safety, controllers=spec.controllers)
+        safety=spec.safety, controllers=_controllers(doc))
+
+
+def _controllers(doc: YamlDocument) -> YamlDocument | None:
+    """The ``controllers`` section as written, keys and positions kept for the targets."""
+    if not isinstance(doc.data, dict) or "controllers" not in doc.data:
+        return None
+    marks = {k: v for k, v in doc.marks.items() if k[:1] == ("controllers",)}
+    return YamlDocument({"controllers": doc.data["controllers"]}, doc.path, marks)
 
 
 def load_robot(path: str | Path) -> Robot:

@@ -2,20 +2,21 @@
 
 Lengths mm, angles degrees, pulses µs, times ms and s, as in the file;
 :func:`planner.model.robot.build_robot` resolves a validated file into the model in mm and
-radians. ``hexaplan schema robot`` prints these models' JSON Schema.
+radians. ``hexaplan schema robot`` prints these models' JSON Schema. The ``controllers``
+section is each export target's (:mod:`firmware_export.targets`): the planner keeps it as
+written, with its source positions, and the targets validate it.
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from gaits.infra.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
 
 __all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSpec",
-           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US",
-           "ControllersSpec", "Pca9685Spec", "AvrSpec", "Ssc32Spec", "MaestroSpec"]
+           "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US"]
 
 #: Longest pulse any servo model may describe [µs].
 MAX_PULSE_US = 5000.0
@@ -90,7 +91,6 @@ class JointSpec(StrictModel):
     zero_deg: Angle = 0.0
     trim_us: Annotated[float, number(-1000, 1000)] = 0.0
     servo: ServoOverride | None = None
-    pin: Annotated[str, Field(pattern=r"^R[ABC][0-7]$")] | None = None
 
     @model_validator(mode="after")
     def _ordered(self) -> JointSpec:
@@ -156,61 +156,6 @@ class SafetySpec(StrictModel):
     friction: Annotated[float, number(0.05, 3.0)] = 0.8
 
 
-class Pca9685Spec(StrictModel):
-    """PCA9685 boards: 16 channels each, 12-bit counts of a prescaled oscillator.
-
-    ``oscillator_hz``: the board's oscillator as measured (nominal 25 MHz; real boards run
-    23-27 MHz); ``frequency_hz``: the PWM frequency the prescale is chosen for;
-    ``addresses``: the I²C address of each board, channel ``c`` on board ``c // 16``;
-    ``mcu``: the AVR whose flash holds the table.
-    """
-
-    mcu: Literal["atmega328p", "atmega2560"] = "atmega328p"
-    oscillator_hz: Annotated[float, number(20e6, 30e6)] = 25e6
-    frequency_hz: Annotated[float, number(24, 1526)] = 50.0
-    addresses: Annotated[list[Annotated[int, whole(0x40, 0x7F)]],
-                         Field(min_length=1, max_length=8)] = [0x40]
-
-    @field_validator("addresses")
-    @classmethod
-    def _distinct(cls, value: list[int], info: ValidationInfo) -> list[int]:
-        if len(set(value)) != len(value):
-            raise ValueError("each board address once")
-        return value
-
-
-class AvrSpec(StrictModel):
-    """The AVR that stores the PCA9685 or Arduino table (flash, PROGMEM)."""
-
-    mcu: Literal["atmega328p", "atmega2560"] = "atmega328p"
-
-
-class Ssc32Spec(StrictModel):
-    """Lynxmotion SSC-32 or SSC-32U: 32 channels, pulses of 500-2500 µs in whole µs."""
-
-    model: Literal["ssc32", "ssc32u"] = "ssc32u"
-
-
-class MaestroSpec(StrictModel):
-    """Pololu Maestro model: Micro 6 or Mini 12, 18, 24 channels (quarter-µs targets)."""
-
-    model: Literal["micro6", "mini12", "mini18", "mini24"] = "mini24"
-
-
-class ControllersSpec(StrictModel):
-    """The controllers that drive the servos, one per export target (all optional).
-
-    The PIC18's software PWM grid is the servo section's (``pulse_min_us``, ``step_us``,
-    ``steps``); the other controllers have their own resolution over the servo's pulse
-    range: PCA9685 counts, whole µs (Arduino Servo, SSC-32), quarter µs (Maestro).
-    """
-
-    pca9685: Pca9685Spec = Pca9685Spec()
-    arduino: AvrSpec = AvrSpec()
-    ssc32: Ssc32Spec = Ssc32Spec()
-    maestro: MaestroSpec = MaestroSpec()
-
-
 class RobotSpec(StrictModel):
     """A robot file as written in YAML."""
 
@@ -223,7 +168,8 @@ class RobotSpec(StrictModel):
     body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
     leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
     safety: SafetySpec = SafetySpec()
-    controllers: ControllersSpec = ControllersSpec()
+    controllers: dict[Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,31}$")],
+                      dict[str, Any]] = {}
 
     @field_validator("legs")
     @classmethod

@@ -1,0 +1,181 @@
+"""The targets of one export, run together: resolved, rounded, budgeted, rendered.
+
+Shared by the export of a walk, of a motion library and of a sequence. Every step asks the
+targets themselves (:class:`~firmware_export.targets.base.Target`); nothing here knows a
+target by name.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from firmware_export.codegen.segment_table import segments_csv
+from firmware_export.errors import QuantisedLimitError
+from firmware_export.memory import TargetMemory, require_fit
+from firmware_export.target_tables import Rounded, TargetTable
+from firmware_export.targets import controller_configs, get_target
+from firmware_export.targets.base import Grid, Target, TargetJob, robot_on_grid
+from gaits.infra.errors import HexaplanError, option
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+
+    from firmware_export.table import FrameTable
+    from planner.model.robot import Robot
+    from planner.plan import Plan
+
+__all__ = ["TargetRun", "resolve_targets", "frames_csv", "target_csv"]
+
+
+def frames_csv(table: FrameTable, period_s: float) -> str:
+    """The table as CSV: frame, t_s (its index times the period) and one step per servo."""
+    buf = io.StringIO()
+    buf.write(",".join(["frame", "t_s"] + [f"{lab}_step" for lab in table.labels]) + "\n")
+    for k in range(table.frames):
+        buf.write(f"{k},{k * period_s:.3f}," + ",".join(str(int(v)) for v in table.steps[k])
+                  + "\n")
+    return buf.getvalue()
+
+
+def target_csv(table: FrameTable, grid: Grid, period_s: float) -> str:
+    """A target's own values as CSV: frame, t_s and ``<leg>_<joint>_<unit>`` per servo."""
+    buf = io.StringIO()
+    buf.write(",".join(["frame", "t_s"] + [f"{lab}_{grid.unit}" for lab in table.labels])
+              + "\n")
+    vals = np.asarray(table.steps, dtype=np.int64) + grid.unit_offset
+    for k in range(table.frames):
+        buf.write(f"{k},{k * period_s:.3f}," + ",".join(str(int(v)) for v in vals[k]) + "\n")
+    return buf.getvalue()
+
+
+def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None) -> TargetRun:
+    """The targets called ``names`` with their validated robot file sections.
+
+    ``what`` (``a library``, ``a sequence``): the export is not of one walk, so a target
+    that plays one walk is refused.
+
+    Raises:
+        UnknownTargetError: a name no target has.
+        SpecError: a ``controllers`` section that is not valid.
+        HexaplanError: a target that needs one walk, for a library or a sequence.
+    """
+    targets = tuple(get_target(n) for n in names)
+    for target in targets:
+        if what is not None and target.needs_walk is not None:
+            raise HexaplanError(f"{option('targets')}: got {target.name!r} for {what}; "
+                                f"{target.needs_walk}")
+    return TargetRun(targets, controller_configs(robot))
+
+
+@dataclass(frozen=True)
+class TargetRun:
+    """The requested targets of one export (in the order asked) and their configs."""
+
+    targets: tuple[Target, ...]
+    configs: dict[str, BaseModel]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The targets' names, in the order asked."""
+        return tuple(t.name for t in self.targets)
+
+    def tables(self, robot: Robot, round_on: Callable[[Robot], Rounded], title: str,
+               allow: bool) -> dict[str, TargetTable]:
+        """Check every controller; round for every target with its own grid.
+
+        ``round_on(robot_on_grid)`` rounds the export's frames on that robot.
+
+        Raises:
+            ControllerError: a controller that cannot drive the robot.
+            QuantisedLimitError: a target's rounded frames break a servo limit.
+            RoundingInfeasibleError: ``limits`` found no rounding on a target's grid.
+        """
+        out: dict[str, TargetTable] = {}
+        for target in self.targets:
+            config = target.config(self.configs)
+            target.check_controller(robot, config)
+            if not target.own_grid:
+                continue
+            grid = target.grid(robot, config)
+            on_grid = robot_on_grid(robot, grid)
+            rounded = round_on(on_grid)
+            if rounded.problems:
+                beyond = " beyond the quantisation allowance" if allow else ""
+                raise QuantisedLimitError(
+                    f"{title}: {target.name} frames rounded to its {grid.step_us:g} µs grid "
+                    f"break {rounded.problems[0]}{beyond}")
+            out[target.name] = TargetTable(target.name, grid, on_grid, rounded)
+        return out
+
+    def jobs(self, table: FrameTable, tables: dict[str, TargetTable], robot: Robot,
+             source: str, version: str, plan: Plan | None = None) -> dict[str, TargetJob]:
+        """What each target renders from: its own table, or the primary ``table``."""
+        out = {}
+        for target in self.targets:
+            config = target.config(self.configs)
+            own = tables.get(target.name)
+            grid = own.grid if own else target.grid(robot, config)
+            out[target.name] = TargetJob(own.table if own else table, grid,
+                                         own.robot if own else robot, config, source,
+                                         version, robot.frame_period_s, plan)
+        return out
+
+    def budgets(self, jobs: dict[str, TargetJob], reserve_bytes: int,
+                frames: int) -> dict[str, TargetMemory]:
+        """Each target's memory known before rendering; raises for a table that does not fit.
+
+        Raises:
+            FlashBudgetError: the first target (in the order asked) whose table does not fit.
+        """
+        out = {}
+        for target in self.targets:
+            mem = target.memory(jobs[target.name], None, reserve_bytes)
+            if mem is not None:
+                out[target.name] = mem
+        require_fit(out.values(), frames)
+        return out
+
+    def render(self, table: FrameTable, jobs: dict[str, TargetJob],
+               tables: dict[str, TargetTable]) -> dict[str, bytes]:
+        """``frames.bin``, ``frames.csv`` and every target's files.
+
+        The targets' files come in their order; then each own-grid table's values as
+        ``<name>_<target>.csv``; then ``<name>.segments.csv`` when a streamed target has no
+        room for the segment table; then the files of the targets built from one walk.
+        """
+        period = next(iter(jobs.values())).period_s if jobs else 0.0
+        ordered = sorted(self.targets, key=lambda t: (t.order, t.name))
+        files: dict[str, bytes] = {"frames.bin": table.data,
+                                   "frames.csv": frames_csv(table, period).encode()}
+        for target in ordered:
+            if target.needs_walk is None:
+                files.update(target.render(jobs[target.name]))
+        for name, t in tables.items():
+            files[f"{table.name}_{name}.csv"] = target_csv(t.table, t.grid, period).encode()
+        if table.segments and any(t.streamed for t in self.targets):
+            files[f"{table.name}.segments.csv"] = segments_csv(table).encode()
+        for target in ordered:
+            if target.needs_walk is not None:
+                files.update(target.render(jobs[target.name]))
+        return files
+
+    def finish(self, jobs: dict[str, TargetJob], files: dict[str, bytes], reserve_bytes: int,
+               memory: dict[str, TargetMemory], frames: int) -> dict[str, Any]:
+        """Memory figures from the rendered files (into ``memory``); the targets' manifest keys.
+
+        Raises:
+            FlashBudgetError: a rendered program and its table do not fit.
+        """
+        extra: dict[str, Any] = {}
+        for target in self.targets:
+            mem = target.memory(jobs[target.name], files, reserve_bytes)
+            if mem is not None:
+                memory[target.name] = mem
+            extra.update(target.manifest(jobs[target.name], files))
+        require_fit(memory.values(), frames)
+        return extra

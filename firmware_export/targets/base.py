@@ -1,0 +1,178 @@
+"""The export-target protocol: what one controller contributes to an export.
+
+A target is one module of :mod:`firmware_export.targets` that defines ``TARGET``, an
+instance of a :class:`Target` subclass. The export asks it, in this order:
+
+1. :meth:`Target.config`: its section of the robot file's ``controllers`` (a pydantic model,
+   validated with the file's line and column for every key), or None when it has none;
+2. :meth:`Target.check_controller`: refuse a robot the controller cannot drive (channels,
+   pulse range, frame period);
+3. :meth:`Target.grid`: the pulse grid it writes over the servo's range. A target with
+   ``own_grid`` gets the planned angles rounded again onto that grid (with the same
+   rounding mode, ``limits`` keeping every servo limit there too); the others use the
+   export's primary table, on the servo section's grid;
+4. :meth:`Target.memory`: where its table lives and whether it fits (before rendering,
+   ``files`` None; after, with the rendered files);
+5. :meth:`Target.render`: its files, name -> bytes;
+6. :meth:`Target.manifest`: keys it adds to the manifest.
+
+Lengths mm, angles rad, pulses µs, as everywhere inside hexaplan.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from pydantic import BaseModel
+
+from firmware_export.memory import TargetMemory
+from gaits.infra.errors import HexaplanError
+
+if TYPE_CHECKING:
+    from firmware_export.table import FrameTable
+    from planner.model.robot import Robot
+    from planner.plan import Plan
+
+__all__ = ["Grid", "ControllerError", "TargetJob", "Target", "covering_grid", "robot_on_grid",
+           "require_pulses_within"]
+
+
+class ControllerError(HexaplanError):
+    """The chosen controller cannot drive this robot (its channels or pulse range)."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A controller's pulse grid: pulse ``offset_us + k step_us`` for ``k < steps``.
+
+    Attributes:
+        target: the export target.
+        offset_us: pulse of step 0 [µs].
+        step_us: resolution [µs].
+        steps: number of steps over the servo's range.
+        unit: what the target writes (``step``, ``count``, ``us``, ``quarter_us``).
+        unit_offset: the written value of step 0 (a PCA9685 count, µs or quarter µs).
+    """
+
+    target: str
+    offset_us: float
+    step_us: float
+    steps: int
+    unit: str
+    unit_offset: int
+
+
+def covering_grid(robot: Robot, target: str, step_us: float, unit: str) -> Grid:
+    """The grid of ``step_us`` multiples inside the servo's pulse range.
+
+    Step ``k`` is the pulse ``(first + k) * step_us`` with ``first`` the first multiple at or
+    above ``pulse_min_us``; the last step is the last multiple at or below ``pulse_max_us``.
+    """
+    servo = robot.joints[0].servo
+    first = math.ceil(servo.pulse_min_us / step_us - 1e-9)
+    last = math.floor(servo.pulse_max_us / step_us + 1e-9)
+    return Grid(target, first * step_us, step_us, last - first + 1, unit, first)
+
+
+def robot_on_grid(robot: Robot, grid: Grid) -> Robot:
+    """``robot`` with every servo's pulse grid replaced by ``grid``."""
+    legs = []
+    for leg in robot.legs:
+        a, b, c = (replace(j, servo=replace(j.servo, pulse_min_us=grid.offset_us,
+                                            step_us=grid.step_us, steps=grid.steps))
+                   for j in leg.joints)
+        legs.append(replace(leg, joints=(a, b, c)))
+    return replace(robot, legs=tuple(legs))
+
+
+def require_pulses_within(where: str, robot: Robot, allowed_us: tuple[float, float]) -> None:
+    """Refuse servo pulses outside what the controller's firmware accepts [µs]."""
+    servo = robot.joints[0].servo
+    lo, hi = servo.pulse_min_us, servo.pulse_max_us
+    if lo < allowed_us[0] or hi > allowed_us[1]:
+        raise ControllerError(f"{where}: servo pulses {lo:g}-{hi:g} µs; expected them "
+                              f"within the controller's {allowed_us[0]:g}-{allowed_us[1]:g} µs")
+
+
+@dataclass(frozen=True)
+class TargetJob:
+    """What a target renders from.
+
+    Attributes:
+        table: its frame table: steps of its own grid, or the primary table.
+        grid: that table's grid.
+        robot: the robot on that grid.
+        config: its validated ``controllers`` section (None: it has none).
+        source: the spec or library file named in generated comments.
+        version: the hexaplan version written into the files.
+        period_s: the frame period [s].
+        plan: the walk exported (None for a library or a sequence).
+    """
+
+    table: FrameTable
+    grid: Grid
+    robot: Robot
+    config: Any
+    source: str
+    version: str
+    period_s: float
+    plan: Plan | None
+
+
+class Target(ABC):
+    """One export target: a controller, its grid, its limits, its files and its memory.
+
+    Class attributes:
+        name: the target's name (``--target`` value; the module's name, ``_`` as ``-``).
+        summary: one line for the command's help.
+        order: where its files come among the others' (lower first).
+        config_key: its section under the robot file's ``controllers`` (None: none).
+        config_model: the pydantic model of that section (every key with a default).
+        own_grid: rounded to its own grid (else the primary table's).
+        streamed: its output is streamed by a host (no room for the segment table, which
+            goes beside it as ``<name>.segments.csv``).
+        needs_walk: None when it plays any table (a library's too); else why it is
+            built from one walk's start, loop and stop, for the refusal of a library.
+    """
+
+    name: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
+    order: ClassVar[int] = 100
+    config_key: ClassVar[str | None] = None
+    config_model: ClassVar[type[BaseModel] | None] = None
+    own_grid: ClassVar[bool] = True
+    streamed: ClassVar[bool] = False
+    needs_walk: ClassVar[str | None] = None
+
+    def config(self, configs: Mapping[str, BaseModel]) -> Any:
+        """Its validated section of ``controllers`` (None when it has none)."""
+        return configs.get(self.config_key) if self.config_key else None
+
+    def where(self, robot: Robot) -> str:
+        """The robot file key its refusals name."""
+        return f"{robot.name}: controllers.{self.config_key or self.name}"
+
+    def grid(self, robot: Robot, config: Any) -> Grid:
+        """The pulse grid this target writes for ``robot``'s servos (one grid for all)."""
+        servo = robot.joints[0].servo
+        return Grid(self.name, servo.pulse_min_us, servo.step_us, servo.steps, "step", 0)
+
+    def check_controller(self, robot: Robot, config: Any) -> None:  # noqa: B027 - optional
+        """Refuse a robot the controller cannot drive (:class:`ControllerError`)."""
+
+    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
+               reserve_bytes: int) -> TargetMemory | None:
+        """Its storage figures (``files`` None: before rendering; None: not known yet)."""
+        return None
+
+    def manifest(self, job: TargetJob, files: Mapping[str, bytes]) -> dict[str, Any]:
+        """Keys it adds to the manifest (none by default)."""
+        return {}
+
+    @abstractmethod
+    def render(self, job: TargetJob) -> dict[str, bytes]:
+        """Its files, name -> bytes."""

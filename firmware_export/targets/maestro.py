@@ -1,0 +1,100 @@
+"""``maestro``: Pololu Maestro compact-protocol commands, sent by a host frame by frame.
+
+Per frame, one "Set Multiple Targets" command (0x9F, the Mini Maestro 12, 18 and 24) per run
+of consecutive channels: ``0x9F count first-channel`` then each target in quarter µs as a
+low and a high 7-bit byte (14-bit targets).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Literal
+
+from firmware_export.codegen.avr_tables import values
+from firmware_export.memory import TargetMemory, streamed_memory
+from firmware_export.targets.base import ControllerError, Grid, Target, TargetJob, covering_grid
+from gaits.infra.fields import StrictModel
+
+if TYPE_CHECKING:
+    from planner.model.robot import Robot
+
+__all__ = ["MaestroSpec", "MaestroTarget", "TARGET", "MAESTRO_CHANNELS", "MAESTRO_SCRIPT_BYTES",
+           "maestro_stream", "channel_runs"]
+
+#: Channels of each Maestro model, and its script memory [bytes].
+MAESTRO_CHANNELS = {"micro6": 6, "mini12": 12, "mini18": 18, "mini24": 24}
+MAESTRO_SCRIPT_BYTES = {"micro6": 1024, "mini12": 8192, "mini18": 8192, "mini24": 8192}
+#: The largest 14-bit target [quarter µs].
+MAESTRO_MAX_QUARTERS = (1 << 14) - 1
+
+
+class MaestroSpec(StrictModel):
+    """Pololu Maestro model: Micro 6 or Mini 12, 18, 24 channels (quarter-µs targets)."""
+
+    model: Literal["micro6", "mini12", "mini18", "mini24"] = "mini24"
+
+
+def channel_runs(channels: tuple[int, ...]) -> list[tuple[int, int]]:
+    """(first column, count) of each run of consecutive channels."""
+    runs: list[tuple[int, int]] = []
+    start = 0
+    for i in range(1, len(channels) + 1):
+        if i == len(channels) or channels[i] != channels[i - 1] + 1:
+            runs.append((start, i - start))
+            start = i
+    return runs
+
+
+def maestro_stream(job: TargetJob) -> bytes:
+    """Maestro compact-protocol bytes: per frame, 0x9F count first-channel lo hi ..."""
+    table = job.table
+    q = values(table, job.grid.unit_offset)
+    out = bytearray()
+    for k in range(table.frames):
+        for first, count in channel_runs(table.channels):
+            out += bytes([0x9F, count, table.channels[first]])
+            for v in q[k, first:first + count]:
+                out += bytes([int(v) & 0x7F, (int(v) >> 7) & 0x7F])
+    return bytes(out)
+
+
+class MaestroTarget(Target):
+    """A Pololu Mini Maestro: quarter µs, streamed by a host."""
+
+    name = "maestro"
+    summary = "Pololu Maestro compact-protocol 0x9F commands (quarter µs)"
+    order = 60
+    config_key = "maestro"
+    config_model = MaestroSpec
+    streamed = True
+
+    def grid(self, robot: Robot, config: Any) -> Grid:
+        """Quarter µs over the servo's range."""
+        return covering_grid(robot, self.name, 0.25, "quarter_us")
+
+    def check_controller(self, robot: Robot, config: Any) -> None:
+        """Enough channels on the model, and 14-bit targets."""
+        where = self.where(robot)
+        top = max(j.channel for j in robot.joints)
+        model = config.model
+        have = MAESTRO_CHANNELS[model]
+        if top >= have:
+            raise ControllerError(
+                f"{where}.model: got {model} ({have} channels) for channels up to {top}; "
+                f"expected a Maestro with at least {top + 1} channels (mini18 or mini24)")
+        servo = robot.joints[0].servo
+        if round(servo.pulse_max_us * 4) > MAESTRO_MAX_QUARTERS:
+            raise ControllerError(f"{where}: pulses up to {servo.pulse_max_us:g} µs; expected "
+                                  f"at most {MAESTRO_MAX_QUARTERS / 4:g} µs (14-bit targets)")
+
+    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
+               reserve_bytes: int) -> TargetMemory:
+        """Streamed: the stream's size."""
+        return streamed_memory(self.name, files, f"{job.table.name}.maestro.bin")
+
+    def render(self, job: TargetJob) -> dict[str, bytes]:
+        """``<name>.maestro.bin``."""
+        return {f"{job.table.name}.maestro.bin": maestro_stream(job)}
+
+
+TARGET = MaestroTarget()

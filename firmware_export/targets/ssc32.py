@@ -1,0 +1,88 @@
+"""``ssc32``: a Lynxmotion SSC-32 (or SSC-32U) command stream, sent by a host frame by frame.
+
+One line per frame: ``#<ch>P<us>`` for every servo, then ``T<ms>`` (the frame period) and a
+carriage return (no line feed). 32 channels, pulses of 500-2500 µs in whole µs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Literal
+
+from firmware_export.codegen.avr_tables import values
+from firmware_export.memory import TargetMemory, streamed_memory
+from firmware_export.targets.base import (
+    ControllerError,
+    Grid,
+    Target,
+    TargetJob,
+    covering_grid,
+    require_pulses_within,
+)
+from gaits.infra.fields import StrictModel
+
+if TYPE_CHECKING:
+    from planner.model.robot import Robot
+
+__all__ = ["Ssc32Spec", "Ssc32Target", "TARGET", "SSC32_US", "SSC32_CHANNELS", "ssc32_stream"]
+
+#: Pulses the SSC-32 accepts [µs] and its channels.
+SSC32_US = (500, 2500)
+SSC32_CHANNELS = 32
+
+
+class Ssc32Spec(StrictModel):
+    """Lynxmotion SSC-32 or SSC-32U: 32 channels, pulses of 500-2500 µs in whole µs."""
+
+    model: Literal["ssc32", "ssc32u"] = "ssc32u"
+
+
+def ssc32_stream(job: TargetJob) -> str:
+    """SSC-32 commands: one line per frame, ``#<ch>P<us>`` each servo, ``T<ms>``."""
+    table = job.table
+    us = values(table, job.grid.unit_offset)
+    period_ms = table.period_us // 1000
+    lines = []
+    for k in range(table.frames):
+        cmds = "".join(f"#{ch}P{int(p)}" for ch, p in zip(table.channels, us[k], strict=True))
+        lines.append(f"{cmds}T{period_ms}\r")
+    return "".join(lines)
+
+
+class Ssc32Target(Target):
+    """The SSC-32: whole µs, streamed by a host."""
+
+    name = "ssc32"
+    summary = "SSC-32 ASCII command stream (#<ch>P<us>...T<ms>)"
+    order = 50
+    config_key = "ssc32"
+    config_model = Ssc32Spec
+    streamed = True
+
+    def grid(self, robot: Robot, config: Any) -> Grid:
+        """Whole µs over the servo's range."""
+        return covering_grid(robot, self.name, 1.0, "us")
+
+    def check_controller(self, robot: Robot, config: Any) -> None:
+        """32 channels, its pulse range, and a frame period its ``T`` time can say."""
+        where = self.where(robot)
+        top = max(j.channel for j in robot.joints)
+        if top >= SSC32_CHANNELS:
+            raise ControllerError(f"{where}: channels up to {top}; expected at most "
+                                  f"{SSC32_CHANNELS - 1} (32 channels)")
+        require_pulses_within(where, robot, SSC32_US)
+        if not 1 <= round(robot.frame_period_s * 1000) <= 65535:
+            raise ControllerError(f"{where}: a frame period of {robot.frame_period_s:g} s; "
+                                  "expected a T time of 1 to 65535 ms")
+
+    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
+               reserve_bytes: int) -> TargetMemory:
+        """Streamed: the stream's size."""
+        return streamed_memory(self.name, files, f"{job.table.name}.ssc32.txt")
+
+    def render(self, job: TargetJob) -> dict[str, bytes]:
+        """``<name>.ssc32.txt``."""
+        return {f"{job.table.name}.ssc32.txt": ssc32_stream(job).encode()}
+
+
+TARGET = Ssc32Target()
