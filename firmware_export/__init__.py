@@ -27,7 +27,6 @@ _MODULES = {
         "decode", "robot_order",),
     ".studies.compare": ("Comparison", "compare_walk",),
     ".library_export": ("LibraryExport", "SequenceExport", "export_library", "export_sequence",),
-    ".cli.main": ("main",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

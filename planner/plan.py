@@ -12,11 +12,11 @@ import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError
 from gaits.spec import SimulationModel, errors_name
-from planner.checks.safety import SafetyReport, check_safety, link_points
+from planner.checks.safety import SafetyReport, check_safety
 from planner.checks.servo_limits import CheckReport, check_frames
 from planner.errors import ServoLimitError
 from planner.ik.joint_path import JointPath, joint_path
-from planner.model.kinematics import fk_body
+from planner.model.kinematics import fk_body, link_points
 from planner.model.robot import Robot
 from planner.timing import parameterisation as timing_mod
 from planner.timing.parameterisation import Timing, time_parameterise

@@ -125,8 +125,9 @@ ROBOT_CASES = {
     "pulses beyond the period": ("step_us: 4.6875", "step_us: 80.0",
                                  ["servo", "at most at 5000"]),
     "robot name markup": ("name: paper-hexapod", 'name: "a\\"/><x"', ["name: got"]),
-    "pin that does not exist": ("channel: 0, direction: 1}", "channel: 0, direction: 1, pin: RD9}",
-                                ["legs.LF.joints.coxa.pin: got 'RD9'"]),
+    # the pins are the PIC18 player's (controllers.pic18_player.pins), not a joint's
+    "pin on a joint": ("channel: 0, direction: 1}", "channel: 0, direction: 1, pin: RB1}",
+                       ["legs.LF.joints.coxa.pin: unknown key"]),
 }
 
 

@@ -13,26 +13,14 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from firmware_export.bench.common import EXAMPLES, best_time, load
 from planner.ik import casadi_ik, geometric_ik
 from planner.model.kinematics import fk_leg
 from planner.model.robot import Leg, Robot, load_robot
-
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-
-
-def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    best = float("inf")
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def leg_sequence(leg: Leg, n: int = 300) -> np.ndarray:
@@ -101,7 +89,7 @@ def analytic_one_branch(targets: np.ndarray, leg: Leg) -> np.ndarray:
     return np.stack([np.arctan2(y, x), q1, q2], axis=1)
 
 
-def _best_of(fns: dict[str, Callable[[], Any]], rounds: int = 15, inner: int = 3
+def best_of(fns: dict[str, Callable[[], Any]], rounds: int = 15, inner: int = 3
              ) -> tuple[dict[str, float], dict[str, Any]]:
     """Best wall time [s] of each function, run in turn (``rounds`` x ``inner`` runs each).
 
@@ -146,7 +134,7 @@ def _ik_case(lines: list[str], label: str, leg: Leg, targets: np.ndarray, ref: n
         fns["cas"] = (partial(casadi_ik.solve_sequence, targets, leg, ref) if chained
                       else partial(casadi_ik.solve_independent, targets, leg, ref))
     with np.errstate(invalid="ignore"):  # the baseline's NaN where knee up has no answer
-        t, out = _best_of(fns, rounds=15 if n > 1000 else 30)
+        t, out = best_of(fns, rounds=15 if n > 1000 else 30)
     geo = out["geo"]
     inside = np.all((geo.angles_rad >= leg.lower_rad - 1e-12)
                     & (geo.angles_rad <= leg.upper_rad + 1e-12), axis=1)
@@ -177,7 +165,7 @@ def _ikpy_line(lines: list[str], leg: Leg, targets: np.ndarray, ref: np.ndarray,
         return
     m = min(targets.shape[0], 300)
     start = np.concatenate([[0.0], ref, [0.0]])
-    t_ik, q_ik = _best(partial(_ikpy_solve, chain, targets[:m], start, chained), 1)
+    t_ik, q_ik = best_time(partial(_ikpy_solve, chain, targets[:m], start, chained), 1)
     res_ik = np.max(np.linalg.norm(fk_leg(q_ik, leg.links_mm) - targets[:m], axis=1))
     lines.append(f"  ikpy (first {m})     {t_ik / m * 1e6:8.2f} us/leg-frame "
                  f"{t_ik / m / t_geo:6.0f}x the geometric  residual {res_ik:.1e} mm")
@@ -217,7 +205,7 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
 
     spec_path = EXAMPLES / "gaits" / "tripod.yaml"
     lines.append("plan, tripod example (load -> IK -> toppra -> frames -> checks):")
-    plan_walk(_load(spec_path))  # warm caches (CasADi functions are built once)
+    plan_walk(load(spec_path))  # warm caches (CasADi functions are built once)
     base = None
     for n in cycles:
         def run(count: int = n) -> Any:
@@ -228,7 +216,7 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle)
             return plan_walk(Walk(spec, robot, feet))
 
-        t, plan = _best(run, 5)
+        t, plan = best_time(run, 5)
         walk_s = float(plan.frames.times_s[-1])
         base = base or t
         lines.append(f"  {n:4d} cycles: {t * 1000:8.1f} ms for a {walk_s:7.2f} s walk "
@@ -246,51 +234,19 @@ def bench_rounding(lines: list[str]) -> None:
     from firmware_export.table import frame_layout
     from planner.plan import plan_walk
 
-    plan = export_walk(plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))).plan
+    plan = export_walk(plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))).plan
     robot = plan.walk.robot
     layout = frame_layout(plan)
     n = plan.frames.times_s.shape[0]
     lines.append(f"rounding, tripod example ({n} frames, planned at "
                  f"{plan.accel_share * 100:.1f} % of the acceleration limits):")
-    t_near, _ = _best(lambda: quantise(plan.frames.angles_rad, robot, "nearest"), 5)
+    t_near, _ = best_time(lambda: quantise(plan.frames.angles_rad, robot, "nearest"), 5)
     for mode in ("nearest", "foot", "limits"):
-        t, _ = _best(partial(quantise, plan.frames.angles_rad, robot, mode, layout), 3)
+        t, _ = best_time(partial(quantise, plan.frames.angles_rad, robot, mode, layout), 3)
         lines.append(f"  {mode:8s} {t * 1000:8.2f} ms  {t / t_near:8.1f}x nearest")
-    first = plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))
-    t_plan, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
-    t_exp, exported = _best(lambda: export_walk(first), 3)
+    first = plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))
+    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    t_exp, exported = best_time(lambda: export_walk(first), 3)
     lines.append(f"  export with re-plans to {exported.plan.accel_share * 100:.1f} %: "
                  f"{t_exp * 1000:.1f} ms, {t_exp / t_plan:.2f}x the plan itself "
                  f"({t_plan * 1000:.1f} ms)")
-
-
-def _load(path: Path) -> Any:
-    from planner.walk import load_walk
-
-    return load_walk(path)
-
-
-def run(what: str = "all") -> str:
-    """Run the benchmark and return its report."""
-    lines: list[str] = []
-    if what in ("all", "ik"):
-        bench_ik(lines)
-    if what in ("all", "plan"):
-        bench_plan(lines)
-    if what in ("all", "rounding"):
-        bench_rounding(lines)
-    if what in ("all", "library", "scale"):
-        from firmware_export.bench.bench_scale import bench_library, bench_scale
-
-        if what in ("all", "library"):
-            bench_library(lines)
-        if what in ("all", "scale"):
-            bench_scale(lines)
-    if what in ("all", "startup", "watch"):
-        from firmware_export.bench.bench_process import bench_startup, bench_watch
-
-        if what in ("all", "startup"):
-            bench_startup(lines)
-        if what in ("all", "watch"):
-            bench_watch(lines)
-    return "\n".join(lines)

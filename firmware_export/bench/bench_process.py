@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from firmware_export.bench.bench import EXAMPLES, _best, _load
+from firmware_export.bench.common import EXAMPLES, best_time, load
 
 __all__ = ["bench_startup", "bench_watch"]
 
@@ -87,8 +87,8 @@ def bench_watch(lines: list[str], rounds: int = 6) -> None:
 
     source = (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace(
         "../robots/", str(EXAMPLES / "robots") + "/")
-    plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml"))
-    t_plan, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))
+    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
     with tempfile.TemporaryDirectory() as tmp:
         spec, page = Path(tmp) / "tripod.yaml", Path(tmp) / "out" / "view.html"
         spec.write_text(source)

@@ -17,7 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from firmware_export.bench.bench import EXAMPLES, _best, _load
+from firmware_export.bench.common import EXAMPLES, best_time, load
 
 __all__ = ["bench_library", "bench_scale", "generated_library"]
 
@@ -58,7 +58,7 @@ def bench_library(lines: list[str]) -> None:
     lib = load_library(path)
     moves = tuple(lib.moves)
     every = tuple((a, b) for a in moves for b in moves if a != b)
-    t_walk, _ = _best(lambda: plan_walk(_load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    t_walk, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
     lines.append(f"library, {path.name} ({len(moves)} walking moves; baseline: the tripod's "
                  f"plan {t_walk * 1000:.0f} ms):")
 

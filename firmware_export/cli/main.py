@@ -8,6 +8,7 @@ stage of the data flow because it drives every stage; the commands are in
 from __future__ import annotations
 
 import argparse
+import importlib
 import re
 import sys
 from collections.abc import Callable, Sequence
@@ -16,13 +17,11 @@ from typing import NoReturn
 
 import numpy as np
 
-from firmware_export.cli import commands
 from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["main", "build_parser"]
 
-Handler = Callable[[argparse.Namespace], int]
 DESCRIPTION = ("Plan hexapod gaits from YAML specs, check them against the servo limits and "
                "export them as firmware frame arrays.")
 
@@ -78,7 +77,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
-                  help_text: str, handler: Handler, output: str | None,
+                  help_text: str, handler: str, output: str | None,
                   progress: bool = True) -> _Parser:
     """A subcommand taking a gait spec, an output folder and ``--progress``.
 
@@ -121,14 +120,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="frame of the target (default: leg)")
     p.add_argument("--previous", nargs=3, type=_number(-360, 360, "deg"), metavar="DEG",
                    help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
-    p.set_defaults(handler=commands.cmd_ik)
+    p.set_defaults(handler="ik")
 
     p = sub.add_parser("validate", help="check a gait spec (or motion library) and summarise it")
     p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
-    p.set_defaults(handler=commands.cmd_validate)
+    p.set_defaults(handler="validate")
 
     _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv",
-                  commands.cmd_plan, None)
+                  "plan", None)
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
     p.add_argument("frames", type=_file,
@@ -141,10 +140,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-quantisation", action="store_true",
                    help="allow 1 step per frame of speed and 2 steps per frame^2 of "
                         "acceleration beyond the limits, for integer-step data (as export)")
-    p.set_defaults(handler=commands.cmd_check)
+    p.set_defaults(handler="check")
 
     p = _spec_command(sub, "export", "plan a gait and export firmware frame arrays",
-                      commands.cmd_export, None)
+                      "export", None)
     p.add_argument("--target", action="append",
                    choices=target_names(),
                    help="output format (repeatable; default pic18)")
@@ -159,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--flash-reserve-bytes", type=_whole(0, 65535), default=8192,
                    help="flash kept free for the player firmware (default 8192)")
 
-    _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", commands.cmd_compare,
+    _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", "compare",
                   None, progress=False)
 
     p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
@@ -168,15 +167,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--leg", default="LF", choices=("LF", "LM", "LR", "RF", "RM", "RR"))
     p.add_argument("--threshold-mm", type=_number(1e-6, 100, "mm"), default=0.1,
                    help="a coordinate mismatches above this difference (default 0.1 mm)")
-    p.set_defaults(handler=commands.cmd_paper_study)
+    p.set_defaults(handler="paper_study")
 
     p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
-                      commands.cmd_plot, None)
+                      "plot", None)
     p.add_argument("--gif-frames", type=_whole(0, 10000), default=60,
                    help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
 
     p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
-                      commands.cmd_simulate, "write simulation.json (and the GIF)")
+                      "simulate", "write simulation.json (and the GIF)")
     p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
                    default="limits",
                    help="rounding of the exported frames (default limits; the others are "
@@ -185,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also render simulation.gif (needs offscreen OpenGL)")
 
     p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
-                      commands.cmd_view, None)
+                      "view", None)
     p.add_argument("--watch", action="store_true",
                    help="keep running: plan again and rewrite view.html on every saved change")
 
@@ -193,12 +192,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
                                                  "scale", "startup", "watch"),
                    default="all")
-    p.set_defaults(handler=commands.cmd_bench)
+    p.set_defaults(handler="bench")
 
     p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file, "
                                       "or motion library)")
     p.add_argument("kind", nargs="?", choices=("gait", "robot", "library"), default="gait")
-    p.set_defaults(handler=commands.cmd_schema)
+    p.set_defaults(handler="schema")
     return parser
 
 
@@ -213,13 +212,19 @@ def as_flags(message: str) -> str:
     return re.sub(r"`([a-z_]+)`", lambda m: FLAGS.get(m.group(1), m.group(0)), message)
 
 
+def run_command(name: str, args: argparse.Namespace) -> int:
+    """Import command ``name``'s module (only now: ``--help`` stays cheap) and run it."""
+    module = importlib.import_module(f"firmware_export.cli.commands.{name}")
+    code: int = module.run(args)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``hexaplan``; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    handler: Handler = args.handler
     try:
-        return handler(args)
+        return run_command(args.handler, args)
     except HexaplanError as err:
         print(f"hexaplan: error: {as_flags(str(err))}", file=sys.stderr)
         return 2

@@ -26,10 +26,10 @@ import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError
 from planner.checks.torques import joint_torques
-from planner.model.kinematics import rot_z
+from planner.model.kinematics import link_points
 from planner.model.robot import Robot
 
-__all__ = ["NEIGHBOURS", "ClearanceError", "TorqueError", "SafetyReport", "link_points",
+__all__ = ["NEIGHBOURS", "ClearanceError", "TorqueError", "SafetyReport",
            "segment_distance", "box_distance", "check_safety"]
 
 Array = npt.NDArray[np.float64]
@@ -63,27 +63,6 @@ class TorqueError(HexaplanError):
         super().__init__(f"torque: {joint} needs {torque_nm:.3f} N m at frame {frame}; "
                          f"expected at most {limit_nm:.3f} N m (stall torque x "
                          f"safety.torque_safety_factor)")
-
-
-def link_points(angles_rad: npt.ArrayLike, robot: Robot) -> Array:
-    """(n, 6, 4, 3) body-frame points [mm]: mount, femur joint, knee, foot of each leg."""
-    q = np.asarray(angles_rad, dtype=float).reshape(-1, 6, 3)
-    out = np.empty(q.shape[:2] + (4, 3))
-    for i, leg in enumerate(robot.legs):
-        l1, l2, l3 = leg.links_mm
-        q0, q1, q2 = q[:, i, 0], q[:, i, 1], q[:, i, 2]
-        c0, s0 = np.cos(q0), np.sin(q0)
-        r_knee = l1 + l2 * np.cos(q1)
-        r_foot = r_knee + l3 * np.sin(q1 + q2)
-        z_knee = l2 * np.sin(q1)
-        z_foot = z_knee - l3 * np.cos(q1 + q2)
-        zero = np.zeros_like(q0)
-        pts = np.stack([np.stack([zero, zero, zero], -1),
-                        np.stack([l1 * c0, l1 * s0, zero], -1),
-                        np.stack([r_knee * c0, r_knee * s0, z_knee], -1),
-                        np.stack([r_foot * c0, r_foot * s0, z_foot], -1)], axis=1)
-        out[:, i] = pts @ rot_z(leg.mount_yaw_rad).T + leg.mount_mm
-    return out
 
 
 def segment_distance(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError
-from planner.model.kinematics import rot_z
+from planner.model.kinematics import link_points, rot_z
 from planner.model.robot import Robot
 
 __all__ = ["G", "foot_forces", "joint_torques"]
@@ -112,7 +112,6 @@ def joint_torques(angles_rad: Array, contact: npt.NDArray[np.bool_], robot: Robo
     n = angles_rad.shape[0]
     mass = robot.body_mass_kg + 6 * robot.leg_mass_kg
     weight = -mass * G * up_body
-    from planner.checks.safety import link_points
 
     feet = link_points(angles_rad, robot)[:, :, 3]
     com = np.asarray(robot.center_of_mass_mm, dtype=float)

@@ -29,7 +29,8 @@ import numpy as np
 import numpy.typing as npt
 
 from planner.errors import SolverError
-from planner.ik.geometric_ik import candidates, unreachable_error
+from planner.ik.answers import no_solution_error, restart_seeds, verify
+from planner.ik.geometric_ik import candidates
 from planner.ik.native_call import NativeFunction, build_library
 from planner.model.kinematics import fk_leg, foot_terms
 from planner.model.robot import Leg
@@ -37,8 +38,6 @@ from planner.model.robot import Leg
 Array = npt.NDArray[np.float64]
 logger = logging.getLogger(__name__)
 
-#: Largest foot error accepted as "on the target" [mm].
-RESIDUAL_TOL_MM = 1e-6
 #: Newton iterations unrolled per chained step (warm start from the previous sample).
 ITERATIONS = 5
 #: Newton iterations for independent targets (cold start from one reference pose).
@@ -46,7 +45,6 @@ COLD_ITERATIONS = 16
 #: Frames per CasADi call, and the smaller block used for the tail of a sequence.
 CHUNK = 256
 SMALL_CHUNK = 16
-_LIMIT_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -204,14 +202,6 @@ def _params(leg: Leg) -> Array:
     return np.concatenate([np.array(leg.links_mm), leg.lower_rad, leg.upper_rad])
 
 
-def _verify(angles: Array, targets: Array, leg: Leg) -> tuple[Array, npt.NDArray[np.bool_]]:
-    residual = np.linalg.norm(fk_leg(angles, leg.links_mm) - targets, axis=1)
-    inside = np.all((angles >= leg.lower_rad - _LIMIT_TOL)
-                    & (angles <= leg.upper_rad + _LIMIT_TOL), axis=1)
-    good = np.isfinite(residual) & (residual <= RESIDUAL_TOL_MM) & inside
-    return residual, good
-
-
 def _ipopt(fn: ca.Function, q_prev: Array, target: Array, prm: Array, leg: Leg) -> Array:
     par = np.concatenate([q_prev, target, prm])
     x0 = np.clip(q_prev, leg.lower_rad, leg.upper_rad)
@@ -223,33 +213,22 @@ def _ipopt(fn: ca.Function, q_prev: Array, target: Array, prm: Array, leg: Leg) 
     return np.array(sol["x"], dtype=float).reshape(3)
 
 
-def _seeds(q_before: Array, target: Array) -> list[Array]:
-    """Starting points for a sample the warm-started Newton path did not solve."""
-    heading = float(np.arctan2(target[1], target[0]))
-    seeds = [q_before]
-    for coxa in (heading, heading - np.sign(heading) * np.pi):
-        for tibia in (0.0, -0.8, 0.8, 2.4, -2.4):       # knee up near 0, knee down near +-2.4
-            for femur in (0.0, 0.8, -0.8):
-                seeds.append(np.array([coxa, femur, tibia]))
-    return seeds
-
-
 def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | None:
     """Solve one sample from several starts; the verified answer nearest ``q_before``."""
     best: Array | None = None
     best_d = np.inf
-    for seed in _seeds(q_before, target):
+    for seed in restart_seeds(q_before, target):
         q = np.asarray(_newton(3 * COLD_ITERATIONS)(seed, target, prm), dtype=float).reshape(3)
-        _, ok = _verify(q[None, :], target[None, :], leg)
+        _, ok = verify(q[None, :], target[None, :], leg)
         if not ok[0]:
             q = _ipopt(_nlp("exact"), seed, target, prm, leg)
             # Polish IPOPT's answer (tolerance ~1e-8 rad) with Newton steps on its root.
             polished = np.asarray(_newton(ITERATIONS)(q, target, prm), dtype=float).reshape(3)
-            _, ok = _verify(polished[None, :], target[None, :], leg)
+            _, ok = verify(polished[None, :], target[None, :], leg)
             if ok[0]:
                 q = polished
             else:
-                _, ok = _verify(q[None, :], target[None, :], leg)
+                _, ok = verify(q[None, :], target[None, :], leg)
         if ok[0]:
             d = float(np.sum((q - q_before) ** 2))
             if d < best_d:
@@ -257,16 +236,6 @@ def _repair(q_before: Array, target: Array, prm: Array, leg: Leg) -> Array | Non
             if seed is q_before:
                 break
     return best
-
-
-def _no_solution(target: Array, leg: Leg, sample: int) -> Exception:
-    """The error for a target the CasADi IK did not solve: unreachable, or a solver miss."""
-    if candidates(target[None, :], leg).within_limits.any():
-        return SolverError(
-            f"leg {leg.name}, sample {sample}: the CasADi IK found no pose for target "
-            f"({target[0]:.3f}, {target[1]:.3f}, {target[2]:.3f}) mm although the geometric "
-            "IK has one inside the limits")
-    return unreachable_error(target, leg, sample)
 
 
 def warm_up() -> None:
@@ -291,12 +260,12 @@ def solve_independent(targets_leg_mm: npt.ArrayLike, leg: Leg,
     ref = np.clip(ref, leg.lower_rad, leg.upper_rad)
     starts = np.tile(ref, (p.shape[0], 1))
     angles = _run_chunks(False, COLD_ITERATIONS, starts, p, prm)
-    residual, good = _verify(angles, p, leg)
+    residual, good = verify(angles, p, leg)
     fallback: list[int] = []
     for i in (int(k) for k in np.flatnonzero(~good)):
         q = _repair(ref, p[i], prm, leg)
         if q is None:
-            raise _no_solution(p[i], leg, i)
+            raise no_solution_error(p[i], leg, i)
         angles[i] = q
         residual[i] = np.linalg.norm(fk_leg(q, leg.links_mm) - p[i])
         fallback.append(i)
@@ -338,7 +307,7 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
         # Newton path, chained, from ``start`` to the end (or to the first bad sample).
         rest = p[start:]
         out = _run_chunks(True, ITERATIONS, q0, rest, prm)
-        res, good = _verify(out, rest, leg)
+        res, good = verify(out, rest, leg)
         n_good = len(rest) if good.all() else int(np.argmin(good))
         angles[start:start + n_good] = out[:n_good]
         residual[start:start + n_good] = res[:n_good]
@@ -353,13 +322,13 @@ def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
         repaired = _repair(q_before, p[i], prm, leg) if solvable else None
         if repaired is not None:
             q = repaired
-            r, _ = _verify(q[None, :], p[i:i + 1], leg)
+            r, _ = verify(q[None, :], p[i:i + 1], leg)
             fallback.append(i + sample_offset)
         elif not nearest or solvable:  # unreachable, or (a solver miss) reachable after all
-            raise _no_solution(p[i], leg, i + sample_offset)
+            raise no_solution_error(p[i], leg, i + sample_offset)
         else:
             q = _ipopt(_nlp("nearest"), q_before, p[i], prm, leg)
-            r, _ = _verify(q[None, :], p[i:i + 1], leg)
+            r, _ = verify(q[None, :], p[i:i + 1], leg)
             deviations.append((i + sample_offset, float(r[0])))
         angles[i] = q
         residual[i] = r[0]

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from planner.errors import UnreachableTargetError
-from planner.model.kinematics import foot_terms, wrap_angle
+from planner.model.kinematics import angle_distance_sq, foot_terms, wrap_angle
 from planner.model.robot import Leg
 
 Array = npt.NDArray[np.float64]
@@ -219,27 +219,6 @@ def unreachable_error(target_leg_mm: npt.ArrayLike, leg: Leg, sample: int,
         msg = f"{msg}; {detail}"
     return UnreachableTargetError(leg.name, sample, target, "outside joint limits",
                                   (lo_r, hi_r), b_front, float(np.degrees(excess[best])), msg)
-
-
-def angle_distance_sq(a: npt.ArrayLike, b: npt.ArrayLike, axis: int = -1,
-                      work: Array | None = None) -> Array:
-    """Sum over ``axis`` (the joints) of squared wrapped differences [rad^2].
-
-    The paper's nearness of two poses; ``a`` and ``b`` broadcast, and each difference is
-    taken the short way round the circle. ``work``, when given, is a float array of the
-    broadcast shape used for the intermediate values (no large temporaries).
-    """
-    d = np.subtract(a, b, out=work)
-    np.abs(d, out=d)
-    if not np.fmax.reduce(d, axis=None, initial=0.0) <= 2 * np.pi:   # NaN ignored here
-        np.fmod(d, 2 * np.pi, out=d)
-    np.minimum(d, np.subtract(2 * np.pi, d), out=d)
-    d *= d
-    d = np.moveaxis(d, axis, 0)
-    total = d[0].copy()
-    for k in range(1, d.shape[0]):
-        total += d[k]
-    return total
 
 
 def _chain_links(cand: Array, valid: npt.NDArray[np.bool_], good: npt.NDArray[np.bool_],

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from planner.model.robot import Leg
+from planner.model.robot import Leg, Robot
 
 Array = npt.NDArray[np.float64]
 _TWO_PI = 2.0 * np.pi
@@ -150,3 +150,45 @@ def wrap_angle(angle_rad: npt.ArrayLike) -> Array:
     """Angles wrapped into [-pi, pi) (to round-off)."""
     a = np.asarray(angle_rad, dtype=float)
     return a - _TWO_PI * np.floor((a + np.pi) * (1.0 / _TWO_PI))
+
+
+def link_points(angles_rad: npt.ArrayLike, robot: Robot) -> Array:
+    """(n, 6, 4, 3) body-frame points [mm]: mount, femur joint, knee, foot of each leg."""
+    q = np.asarray(angles_rad, dtype=float).reshape(-1, 6, 3)
+    out = np.empty(q.shape[:2] + (4, 3))
+    for i, leg in enumerate(robot.legs):
+        l1, l2, l3 = leg.links_mm
+        q0, q1, q2 = q[:, i, 0], q[:, i, 1], q[:, i, 2]
+        c0, s0 = np.cos(q0), np.sin(q0)
+        r_knee = l1 + l2 * np.cos(q1)
+        r_foot = r_knee + l3 * np.sin(q1 + q2)
+        z_knee = l2 * np.sin(q1)
+        z_foot = z_knee - l3 * np.cos(q1 + q2)
+        zero = np.zeros_like(q0)
+        pts = np.stack([np.stack([zero, zero, zero], -1),
+                        np.stack([l1 * c0, l1 * s0, zero], -1),
+                        np.stack([r_knee * c0, r_knee * s0, z_knee], -1),
+                        np.stack([r_foot * c0, r_foot * s0, z_foot], -1)], axis=1)
+        out[:, i] = pts @ rot_z(leg.mount_yaw_rad).T + leg.mount_mm
+    return out
+
+
+def angle_distance_sq(a: npt.ArrayLike, b: npt.ArrayLike, axis: int = -1,
+                      work: Array | None = None) -> Array:
+    """Sum over ``axis`` (the joints) of squared wrapped differences [rad^2].
+
+    The paper's nearness of two poses; ``a`` and ``b`` broadcast, and each difference is
+    taken the short way round the circle. ``work``, when given, is a float array of the
+    broadcast shape used for the intermediate values (no large temporaries).
+    """
+    d = np.subtract(a, b, out=work)
+    np.abs(d, out=d)
+    if not np.fmax.reduce(d, axis=None, initial=0.0) <= 2 * np.pi:   # NaN ignored here
+        np.fmod(d, 2 * np.pi, out=d)
+    np.minimum(d, np.subtract(2 * np.pi, d), out=d)
+    d *= d
+    d = np.moveaxis(d, axis, 0)
+    total = d[0].copy()
+    for k in range(1, d.shape[0]):
+        total += d[k]
+    return total

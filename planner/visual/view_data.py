@@ -19,7 +19,7 @@ import numpy.typing as npt
 from scipy.spatial import ConvexHull, QhullError
 
 from gaits.stability import support_margins
-from planner.checks.safety import link_points
+from planner.model.kinematics import link_points
 from planner.model.robot import Robot
 
 __all__ = ["clip_data", "view_data"]

@@ -8,6 +8,7 @@ edited file is printed and watching goes on.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -16,22 +17,22 @@ from typing import Any
 import numpy as np
 
 from firmware_export.cli import library_commands
+from firmware_export.cli.common import is_library, library_report, plan_spec
 from gaits.infra.errors import HexaplanError
 
 #: How often ``--watch`` looks at the spec [s].
 WATCH_POLL_S = 0.01
 
-__all__ = ["view", "page_for", "write_page"]
+__all__ = ["run", "view", "page_for", "write_page"]
 
 
 def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[str, str]:
     """(title, HTML) of the page for ``args.spec`` (a gait spec or a library)."""
-    from firmware_export.cli.commands import is_library_command
     from planner.visual.view_data import clip_data, view_data
     from planner.visual.view_page import view_html
 
     clips: list[dict[str, Any]] = []
-    if is_library_command(args):
+    if is_library(args):
         from planner.library.sequence import sequence_plan
 
         plan = library_commands.library_plan(args.spec, report, args.jobs)
@@ -47,7 +48,6 @@ def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[s
                                    [(name, 0, seg.frames)]))
         title = plan.paths.library.name
     else:
-        from firmware_export.cli.commands import plan_spec
 
         walk_plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
         robot = walk_plan.walk.robot
@@ -108,3 +108,9 @@ def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[
                 warn(f"hexaplan: error: {err}")
     except KeyboardInterrupt:
         return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hexaplan view``; returns the exit code."""
+    return view(args, library_report(args), lambda line: print(line, flush=True),
+                lambda line: print(line, file=sys.stderr, flush=True))

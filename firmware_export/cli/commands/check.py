@@ -10,13 +10,14 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
+from firmware_export.cli.common import said
 from gaits.infra.errors import HexaplanError
 
 if TYPE_CHECKING:
     from planner.frames_io import FrameFile
     from planner.model.robot import Robot
 
-__all__ = ["check"]
+__all__ = ["run", "check"]
 
 
 def check(args: argparse.Namespace) -> tuple[int, list[str]]:
@@ -66,3 +67,8 @@ def _check_segments(args: argparse.Namespace, frames: FrameFile,
                    "acceleration, joint and pulse limits"]
     return 1, [f"{args.frames}: {len(found)} segments or junctions break a servo limit",
                *(f"  {line}" for line in found[:50])]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hexaplan check``; returns the exit code."""
+    return said(check(args))

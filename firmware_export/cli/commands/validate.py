@@ -1,0 +1,35 @@
+"""``hexaplan validate``: validate a gait spec or a motion library and summarise it."""
+
+from __future__ import annotations
+
+import argparse
+
+from firmware_export.cli import library_commands
+from firmware_export.cli.common import said
+
+__all__ = ["run"]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hexaplan validate``; returns the exit code."""
+    from planner.walk import load_walk
+
+    if library_commands.is_library_file(args.spec):
+        return said(library_commands.cmd_validate(args))
+    walk = load_walk(args.spec)
+    feet = walk.feet
+    spec = walk.spec
+    print(f"{args.spec}: valid gait '{spec.name}' for robot {walk.robot.name}")
+    print(f"  pattern {spec.pattern.name}, duty factor {spec.pattern.duty_factor:.4f}; phases "
+          + ", ".join(f"{leg} {spec.pattern.phases[leg]:.4f}" for leg in walk.robot.leg_names))
+    for path in feet.segments:
+        down = path.contact.sum(axis=1)
+        print(f"  {path.segment:5s}: {len(path.phase)} samples, phase "
+              f"[{path.phase[0]:.3f}, {path.phase[-1]:.3f}], feet on the ground "
+              f"{int(down.min())}-{int(down.max())}, min margin {path.margin_mm.min():.2f} mm")
+    print(f"  minimum stability margin {feet.min_margin_mm:.2f} mm in the "
+          f"{feet.min_margin_segment} at phase {feet.min_margin_phase:.4f} "
+          f"(on the ground: {', '.join(feet.min_margin_legs)})")
+    for w in feet.warnings:
+        print(f"  warning: {w}")
+    return 0
