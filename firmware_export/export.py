@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import metadata
@@ -18,6 +17,7 @@ from firmware_export.table import FrameTable, frame_layout, frame_table, walk_se
 from firmware_export.target_run import resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable
 from gaits.infra.errors import HexaplanError, option
+from gaits.infra.output_folder import json_file
 from gaits.spec import errors_name
 from planner.checks.servo_limits import CheckReport, check_frames, quantisation_allowance
 from planner.model.robot import Robot
@@ -219,7 +219,7 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         manifest["quantised_check"].pop("acceleration_allowance")
     manifest["rounding_comparison"] = comparison
     manifest.update(extra)
-    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    files["manifest.json"] = json_file(manifest)
     return Export(files, q, table, check, manifest, plan)
 
 

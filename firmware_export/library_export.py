@@ -14,7 +14,6 @@ gives each segment's bytes.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -42,6 +41,7 @@ from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_run import TargetRun, resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors
 from gaits.infra.errors import HexaplanError, option
+from gaits.infra.output_folder import json_file
 from gaits.library.library_file import LibrarySpec
 from planner.checks.servo_limits import check_frames, quantisation_allowance
 from planner.library.library_plan import LibraryPlan
@@ -149,7 +149,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
     manifest["unplanned_pairs"] = [{"from": a, "to": b, "reason": why}
                                    for (a, b), why in plan.unplanned.items()]
     manifest["through_standing"] = [{"from": a, "to": b} for a, b in plan.through_standing]
-    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    files["manifest.json"] = json_file(manifest)
     return LibraryExport(files, table, manifest, plan,
                          {n: np.asarray(quantised[n].steps) for n in names})
 
@@ -223,7 +223,7 @@ def _export_sequence(seq: SequencePlan, run: TargetRun, rounding: str,
         "allowance": allow,
         "peak_speed_fraction": round(float(np.max(check.peak_speed_ratio)), 6),
         "peak_accel_fraction": round(float(np.max(check.peak_accel_ratio)), 6)}
-    files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode()
+    files["manifest.json"] = json_file(manifest)
     return SequenceExport(files, table, manifest, seq, q)
 
 

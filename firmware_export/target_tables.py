@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from firmware_export.rounding.quantise import LegError, Quantised
+from firmware_export.rounding.quantise import LegQuantisation, Quantised
 from firmware_export.table import FrameTable
 from planner.checks.servo_limits import CheckReport
 from planner.model.robot import Robot
@@ -29,7 +29,7 @@ __all__ = ["TargetTable", "Rounded", "error_rows", "merge_errors"]
 class Rounded:
     """A plan rounded on one grid: per-leg errors, limit findings, peaks and the table."""
 
-    errors: tuple[LegError, ...]
+    errors: tuple[LegQuantisation, ...]
     problems: tuple[str, ...]
     peak_speed_fraction: float
     peak_accel_fraction: float
@@ -69,7 +69,7 @@ class TargetTable:
                 "peak_accel_fraction": round(r.peak_accel_fraction, 6)}
 
 
-def error_rows(errors: tuple[LegError, ...]) -> list[dict[str, Any]]:
+def error_rows(errors: tuple[LegQuantisation, ...]) -> list[dict[str, Any]]:
     """Per-leg quantisation errors as manifest rows."""
     return [{"leg": e.leg, "joint_worst_deg": round(e.joint_worst_deg, 6),
              "joint_mean_deg": round(e.joint_mean_deg, 6),
@@ -77,7 +77,8 @@ def error_rows(errors: tuple[LegError, ...]) -> list[dict[str, Any]]:
              "foot_mean_mm": round(e.foot_mean_mm, 6)} for e in errors]
 
 
-def merge_errors(parts: list[tuple[tuple[LegError, ...], int]]) -> tuple[LegError, ...]:
+def merge_errors(parts: list[tuple[tuple[LegQuantisation, ...], int]]
+                 ) -> tuple[LegQuantisation, ...]:
     """Per-leg errors over several runs of frames: worst of worsts, frame-weighted means.
 
     ``parts``: each run's errors and its frame count.
@@ -86,7 +87,7 @@ def merge_errors(parts: list[tuple[tuple[LegError, ...], int]]) -> tuple[LegErro
     out = []
     for i, first in enumerate(parts[0][0]):
         rows = [(errs[i], n) for errs, n in parts]
-        out.append(LegError(first.leg, max(e.joint_worst_deg for e, _ in rows),
+        out.append(LegQuantisation(first.leg, max(e.joint_worst_deg for e, _ in rows),
                             sum(e.joint_mean_deg * n for e, n in rows) / total,
                             max(e.foot_worst_mm for e, _ in rows),
                             sum(e.foot_mean_mm * n for e, n in rows) / total))

@@ -21,7 +21,7 @@ _MODULES = {
     ".stability": ("support_margin",),
     ".infra.yaml_source": ("YamlDocument", "parse_yaml", "read_yaml",),
     ".infra.fields": ("LEG_NAMES",),
-    ".library.library_file": ("LibrarySpec", "PoseSpec", "SequenceStep", "load_library",
+    ".library.library_file": ("LibrarySpec", "PoseSpec", "SequenceEntry", "load_library",
         "build_library",
         "library_json_schema",),
     ".library.transition": ("TransitionPath", "TransitionError", "transition_path",),

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from planner.plan import Plan
 
 __all__ = ["print_lines", "said", "library_report", "is_library", "progress_report",
-           "plan_spec", "plan_files"]
+           "plan_spec"]
 
 
 def print_lines(lines: list[str]) -> None:
@@ -61,20 +61,10 @@ def progress_report(enabled: bool) -> Callable[[str], None]:
 def plan_spec(spec: Path, progress: bool, nearest: bool = False) -> Plan:
     """Plan a gait spec (progress on stderr when asked, for long plans or on a tty)."""
     from planner.plan import plan_walk
+    from planner.plan_files import is_long_plan
     from planner.walk import load_walk
 
     walk = load_walk(spec)
-    samples = walk.spec.samples_per_cycle * (1 + (walk.feet.start is not None)
-                                             + (walk.feet.stop is not None))
-    long_plan = samples * 6 > 20000 or walk.spec.cycles > 50
+    parts = 1 + (walk.feet.start is not None) + (walk.feet.stop is not None)
+    long_plan = is_long_plan(walk.spec.samples_per_cycle, parts, walk.spec.cycles)
     return plan_walk(walk, progress_report(progress or long_plan or sys.stderr.isatty()), nearest)
-
-
-def plan_files(plan: Plan) -> dict[str, bytes]:
-    import json
-
-    from planner.frames_io import trajectory_csv
-
-    csv_text = trajectory_csv(plan.frames.times_s, plan.frames.angles_rad, plan.walk.robot)
-    summary = json.dumps(plan.summary(), indent=2, sort_keys=True) + "\n"
-    return {"trajectory.csv": csv_text.encode(), "summary.json": summary.encode()}

@@ -8,12 +8,9 @@ and the lines to print (:mod:`firmware_export.cli.commands` prints them).
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
-
-import numpy as np
 
 from gaits.infra.errors import HexaplanError
 
@@ -82,18 +79,6 @@ def library_lines(plan: LibraryPlan) -> list[str]:
     return out
 
 
-def _segments_csv(plan: LibraryPlan) -> str:
-    robot = plan.robot
-    cols = [f"{j.label}_deg" for j in robot.joints]
-    lines = [",".join(["segment", "frame", "t_s", *cols])]
-    for name, seg in plan.segments.items():
-        deg = np.degrees(seg.angles_rad)
-        for k in range(seg.frames):
-            lines.append(f"{name},{k},{k * seg.period_s:.3f},"
-                         + ",".join(f"{v:.6f}" for v in deg[k]))
-    return "\n".join(lines) + "\n"
-
-
 def cmd_validate(args: argparse.Namespace) -> Said:
     from gaits.library.library_file import load_library
 
@@ -111,25 +96,18 @@ def cmd_validate(args: argparse.Namespace) -> Said:
 
 def cmd_plan(args: argparse.Namespace, report: Progress) -> Said:
     from gaits.infra.output_folder import write_files
-    from planner.frames_io import trajectory_csv
+    from planner.plan_files import library_plan_files, sequence_plan_files
 
     if args.sequence:
         seq = _sequence(args, report)
         n = seq.angles_rad.shape[0]
-        times = np.arange(n, dtype=np.float64) * seq.period_s
-        files = {"trajectory.csv": trajectory_csv(times, seq.angles_rad, seq.robot).encode(),
-                 "summary.json": (json.dumps(seq.summary(), indent=2, sort_keys=True)
-                                  + "\n").encode()}
-        written = write_files(args.output, files)
+        written = write_files(args.output, sequence_plan_files(seq))
         x, y, h = seq.planned_travel()
         out = [f"{seq.title}: {n} frames ({n * seq.period_s:g} s) in {len(seq.parts)} "
                f"segments; planned travel x {x:.1f} mm, y {y:.1f} mm, heading {h:.2f} deg"]
     else:
         plan = library_plan(args.spec, report, args.jobs)
-        files = {"segments.csv": _segments_csv(plan).encode(),
-                 "summary.json": (json.dumps(plan.summary(), indent=2, sort_keys=True)
-                                  + "\n").encode()}
-        written = write_files(args.output, files)
+        written = write_files(args.output, library_plan_files(plan))
         out = library_lines(plan)
     return 0, [*out, "  wrote " + ", ".join(str(p) for p in written)]
 
@@ -179,10 +157,7 @@ def cmd_plot(args: argparse.Namespace, report: Progress) -> Said:
         raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to plot "
                             "one of its sequences")
     seq = _sequence(args, report)
-    files = {"joint_angles.png": plots.sequence_angles_png(seq),
-             "joint_speed.png": plots.sequence_speed_png(seq),
-             "sequence.png": plots.sequence_png(seq)}
-    written = write_files(args.output, files)
+    written = write_files(args.output, plots.sequence_plot_files(seq))
     return 0, [f"{seq.title}: wrote " + ", ".join(str(p) for p in written)]
 
 

@@ -204,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: The API options error messages name (:func:`gaits.infra.errors.option`), as flags.
 FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
          "allow_quantisation": "--allow-quantisation", "sequence": "--sequence",
-         "targets": "--target", "jobs": "--jobs"}
+         "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames"}
 
 
 def as_flags(message: str) -> str:

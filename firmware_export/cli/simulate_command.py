@@ -8,12 +8,12 @@ from ``frames.bin`` alone, played in MuJoCo, the figures printed and, with ``-o`
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 import numpy as np
 
 from firmware_export.cli.report import simulation_lines
+from gaits.infra.output_folder import json_file
 
 __all__ = ["run_simulation"]
 
@@ -35,7 +35,7 @@ def run_simulation(args: argparse.Namespace, playable: Any, manifest: dict[str, 
     d = result.as_dict()
     out = simulation_lines(title, args.rounding, commands.shape[0], d)
     if args.output is not None:
-        files = {"simulation.json": (json.dumps(d, indent=2, sort_keys=True) + "\n").encode()}
+        files = {"simulation.json": json_file(d)}
         if args.render:
             gif, message = render_gif(playable, commands)
             out.append(f"  {message}")

@@ -9,6 +9,7 @@ ATmega2560 of an Arduino Mega (less its 8 KB stk500v2 boot loader).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Literal
 
 import numpy as np
@@ -17,9 +18,10 @@ import numpy.typing as npt
 from firmware_export.codegen.segment_table import c_segment_lines, segment_table_bytes
 from firmware_export.memory import TargetMemory
 from firmware_export.table import FrameTable
+from firmware_export.targets.base import OneFileTarget, TargetJob
 
 __all__ = ["AvrMcu", "AVR_PARTS", "AVR_ARRAY_BYTES", "PROGMEM", "values", "c_table",
-           "avr_memory"]
+           "avr_memory", "AvrTableTarget"]
 
 #: The AVRs that may hold a table.
 AvrMcu = Literal["atmega328p", "atmega2560"]
@@ -104,3 +106,12 @@ def avr_memory(target: str, table: FrameTable, reserve_bytes: int, mcu: str) -> 
     seg = segment_table_bytes(table)
     return TargetMemory(target, part, "flash (PROGMEM)", capacity, reserve_bytes,
                         table.frames * row + seg, budget, max(budget - seg, 0) // row)
+
+
+class AvrTableTarget(OneFileTarget):
+    """A C header whose table an AVR keeps in flash; its config names the AVR (``mcu``)."""
+
+    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
+               reserve_bytes: int) -> TargetMemory:
+        """The table in the AVR's flash."""
+        return avr_memory(self.name, job.table, reserve_bytes, job.config.mcu)

@@ -44,7 +44,7 @@ Rounding = Literal["limits", "nearest", "truncate", "foot"]
 
 
 @dataclass(frozen=True)
-class LegError:
+class LegQuantisation:
     """Quantisation error of one leg over all frames.
 
     Attributes:
@@ -76,7 +76,7 @@ class Quantised:
     pulses_us: Array
     angles_rad: Array
     rounding: Rounding
-    errors: tuple[LegError, ...]
+    errors: tuple[LegQuantisation, ...]
 
 
 def _check_range(pulses: Array, robot: Robot) -> None:
@@ -185,7 +185,8 @@ def _foot_rounding(exact: Array, q: Array, robot: Robot, top: npt.NDArray[np.int
     return steps
 
 
-def leg_errors(planned_rad: Array, quantised_rad: Array, robot: Robot) -> tuple[LegError, ...]:
+def leg_errors(planned_rad: Array, quantised_rad: Array,
+               robot: Robot) -> tuple[LegQuantisation, ...]:
     """Per-leg joint and foot errors of quantised (n, 18) angles against planned ones."""
     out = []
     for i, leg in enumerate(robot.legs):
@@ -193,6 +194,6 @@ def leg_errors(planned_rad: Array, quantised_rad: Array, robot: Robot) -> tuple[
         dj = np.degrees(np.abs(quantised_rad[:, cols] - planned_rad[:, cols]))
         df = np.linalg.norm(fk_leg(quantised_rad[:, cols], leg.links_mm)
                             - fk_leg(planned_rad[:, cols], leg.links_mm), axis=1)
-        out.append(LegError(leg.name, float(dj.max()), float(dj.mean()),
+        out.append(LegQuantisation(leg.name, float(dj.max()), float(dj.mean()),
                             float(df.max()), float(df.mean())))
     return tuple(out)

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
-from firmware_export.rounding.quantise import ROUNDING, LegError, quantise
+from firmware_export.rounding.quantise import ROUNDING, LegQuantisation, quantise
 from planner.ik import geometric_ik
 from planner.ik.joint_path import JointPath, joint_path, standing_angles
 from planner.model.kinematics import body_to_leg
 from planner.walk import Walk
+
+if TYPE_CHECKING:
+    from firmware_export.export import Export
 
 Array = npt.NDArray[np.float64]
 
@@ -48,7 +51,7 @@ class Comparison:
     geometric_failed: dict[str, list[tuple[str, int]]]
     other_branch: dict[str, list[tuple[str, int]]]
     branch_changes: dict[str, list[tuple[str, int]]]
-    quantisation: dict[str, tuple[LegError, ...]]
+    quantisation: dict[str, tuple[LegQuantisation, ...]]
     angles_casadi: dict[str, Array]
     angles_geometric: dict[str, Array]
     phase: dict[str, Array]
@@ -134,3 +137,39 @@ def compare_walk(walk: Walk, jpath: JointPath | None = None) -> Comparison:
     all_angles = np.concatenate([cas[s.segment] for s in jp.segments], axis=0)
     quant = {mode: quantise(all_angles, robot, mode).errors for mode in ROUNDING}
     return Comparison(tuple(diffs), failed, other, changes, quant, cas, geo, phases)
+
+
+@dataclass(frozen=True)
+class CompareStudy:
+    """What ``hexaplan compare`` reports and writes.
+
+    Attributes:
+        comparison: the CasADi plan against the geometric IK on its foot targets.
+        exported: the plan exported with ``limits`` rounding (maybe re-timed).
+        data: ``compare.json``'s content (the comparison and every rounding of the frames).
+        files: ``compare.json`` and ``compare.png``.
+    """
+
+    comparison: Comparison
+    exported: Export
+    data: dict[str, Any]
+    files: dict[str, bytes]
+
+
+def compare_study(walk: Walk) -> CompareStudy:
+    """Plan ``walk``, compare its IK with the geometric IK, and round its frames every way."""
+    from firmware_export.export import export_walk, rounding_comparison
+    from gaits.infra.output_folder import json_file
+    from planner.plan import plan_walk
+    from planner.visual.plots import compare_png
+
+    plan = plan_walk(walk)
+    cmp = compare_walk(walk, plan.joints)  # the plan's IK, solved once
+    data = cmp.as_dict()
+    exported = export_walk(plan)
+    data["frame_rounding"] = {
+        "acceleration_share": round(exported.plan.accel_share, 6),
+        "modes": rounding_comparison(exported.plan, exported.quantised)}
+    files = {"compare.json": json_file(data),
+             "compare.png": compare_png(cmp, walk.robot, walk.spec.name)}
+    return CompareStudy(cmp, exported, data, files)

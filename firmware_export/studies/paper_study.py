@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from firmware_export.rounding.quantise import ROUNDING, quantise, round_steps
+from gaits.infra.output_folder import json_file
 from planner.ik import geometric_ik
 from planner.model.kinematics import fk_leg
 from planner.model.robot import Leg, Robot
@@ -202,13 +203,11 @@ def study_report(robot: Robot, leg_name: str = "LF", threshold_mm: float = 0.1) 
 
 def study_files(robot: Robot, leg_name: str = "LF", threshold_mm: float = 0.1) -> dict[str, bytes]:
     """``paper_study.json`` and ``workspace.png``."""
-    import json
-
     from planner.visual.plots import workspace_png
 
     data = study_data(robot, leg_name, threshold_mm)
     x, y, errors = workspace_errors(robot, leg_name)
     title = (f"{robot.name} leg {leg_name}: foot error after quantisation at height "
              f"{robot.standing_height_mm:g} mm")
-    return {"paper_study.json": (json.dumps(data, indent=2, sort_keys=True) + "\n").encode(),
+    return {"paper_study.json": json_file(data),
             "workspace.png": workspace_png(title, x, y, errors)}

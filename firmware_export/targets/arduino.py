@@ -6,13 +6,11 @@ The header holds ``PROGMEM`` pulse widths for ``Servo.writeMicroseconds()``, whi
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, avr_memory, c_table, values
+from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
 from firmware_export.targets.base import (
     Grid,
-    Target,
     TargetJob,
     covering_grid,
     require_pulses_within,
@@ -20,7 +18,6 @@ from firmware_export.targets.base import (
 from gaits.infra.fields import StrictModel
 
 if TYPE_CHECKING:
-    from firmware_export.memory import TargetMemory
     from planner.model.robot import Robot
 
 __all__ = ["ArduinoSpec", "ArduinoTarget", "TARGET", "ARDUINO_SERVO_US"]
@@ -53,7 +50,7 @@ def arduino_header(job: TargetJob) -> str:
     return c_table(table, values(table, job.grid.unit_offset), "arduino", head)
 
 
-class ArduinoTarget(Target):
+class ArduinoTarget(AvrTableTarget):
     """The Arduino Servo library on an AVR: whole µs, the table in flash."""
 
     name = "arduino"
@@ -61,6 +58,7 @@ class ArduinoTarget(Target):
     order = 40
     config_key = "arduino"
     config_model = ArduinoSpec
+    file_name = "{name}_arduino.h"
 
     def grid(self, robot: Robot, config: Any) -> Grid:
         """Whole µs over the servo's range."""
@@ -70,14 +68,9 @@ class ArduinoTarget(Target):
         """Pulses within the Servo library's range."""
         require_pulses_within(self.where(robot), robot, ARDUINO_SERVO_US)
 
-    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
-               reserve_bytes: int) -> TargetMemory:
-        """The table in the AVR's flash."""
-        return avr_memory(self.name, job.table, reserve_bytes, job.config.mcu)
-
-    def render(self, job: TargetJob) -> dict[str, bytes]:
-        """``<name>_arduino.h``."""
-        return {f"{job.table.name}_arduino.h": arduino_header(job).encode()}
+    def content(self, job: TargetJob) -> bytes:
+        """The header."""
+        return arduino_header(job).encode()
 
 
 TARGET = ArduinoTarget()

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from pydantic import BaseModel
 
-from firmware_export.memory import TargetMemory
+from firmware_export.memory import TargetMemory, streamed_memory
 from gaits.infra.errors import HexaplanError
 
 if TYPE_CHECKING:
@@ -37,8 +37,8 @@ if TYPE_CHECKING:
     from planner.model.robot import Robot
     from planner.plan import Plan
 
-__all__ = ["Grid", "ControllerError", "TargetJob", "Target", "covering_grid", "robot_on_grid",
-           "require_pulses_within"]
+__all__ = ["Grid", "ControllerError", "TargetJob", "Target", "OneFileTarget", "covering_grid",
+           "robot_on_grid", "require_pulses_within"]
 
 
 class ControllerError(HexaplanError):
@@ -176,3 +176,29 @@ class Target(ABC):
     @abstractmethod
     def render(self, job: TargetJob) -> dict[str, bytes]:
         """Its files, name -> bytes."""
+
+
+class OneFileTarget(Target):
+    """A target whose output is one file, ``file_name`` with ``{name}`` the table's name.
+
+    A streamed one's memory is that file's size.
+    """
+
+    file_name: ClassVar[str] = "{name}.out"
+
+    @abstractmethod
+    def content(self, job: TargetJob) -> bytes:
+        """The file's bytes."""
+
+    def output(self, job: TargetJob) -> str:
+        """The file's name for ``job``'s table."""
+        return self.file_name.format(name=job.table.name)
+
+    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
+               reserve_bytes: int) -> TargetMemory | None:
+        """A streamed target's figures: its file's size (None when not streamed)."""
+        return streamed_memory(self.name, files, self.output(job)) if self.streamed else None
+
+    def render(self, job: TargetJob) -> dict[str, bytes]:
+        """The one file."""
+        return {self.output(job): self.content(job)}

@@ -7,12 +7,16 @@ low and a high 7-bit byte (14-bit targets).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 from firmware_export.codegen.avr_tables import values
-from firmware_export.memory import TargetMemory, streamed_memory
-from firmware_export.targets.base import ControllerError, Grid, Target, TargetJob, covering_grid
+from firmware_export.targets.base import (
+    ControllerError,
+    Grid,
+    OneFileTarget,
+    TargetJob,
+    covering_grid,
+)
 from gaits.infra.fields import StrictModel
 
 if TYPE_CHECKING:
@@ -58,7 +62,7 @@ def maestro_stream(job: TargetJob) -> bytes:
     return bytes(out)
 
 
-class MaestroTarget(Target):
+class MaestroTarget(OneFileTarget):
     """A Pololu Mini Maestro: quarter µs, streamed by a host."""
 
     name = "maestro"
@@ -67,6 +71,7 @@ class MaestroTarget(Target):
     config_key = "maestro"
     config_model = MaestroSpec
     streamed = True
+    file_name = "{name}.maestro.bin"
 
     def grid(self, robot: Robot, config: Any) -> Grid:
         """Quarter µs over the servo's range."""
@@ -87,14 +92,9 @@ class MaestroTarget(Target):
             raise ControllerError(f"{where}: pulses up to {servo.pulse_max_us:g} µs; expected "
                                   f"at most {MAESTRO_MAX_QUARTERS / 4:g} µs (14-bit targets)")
 
-    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
-               reserve_bytes: int) -> TargetMemory:
-        """Streamed: the stream's size."""
-        return streamed_memory(self.name, files, f"{job.table.name}.maestro.bin")
-
-    def render(self, job: TargetJob) -> dict[str, bytes]:
-        """``<name>.maestro.bin``."""
-        return {f"{job.table.name}.maestro.bin": maestro_stream(job)}
+    def content(self, job: TargetJob) -> bytes:
+        """The stream."""
+        return maestro_stream(job)
 
 
 TARGET = MaestroTarget()

@@ -9,17 +9,15 @@ and output.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator
 
-from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, avr_memory, c_table, values
-from firmware_export.targets.base import ControllerError, Grid, Target, TargetJob, covering_grid
+from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
+from firmware_export.targets.base import ControllerError, Grid, TargetJob, covering_grid
 from gaits.infra.fields import StrictModel, number, whole
 
 if TYPE_CHECKING:
-    from firmware_export.memory import TargetMemory
     from planner.model.robot import Robot
 
 __all__ = ["Pca9685Spec", "Pca9685Target", "pca9685_prescale", "TARGET", "PCA9685_CHANNELS"]
@@ -87,7 +85,7 @@ def pca9685_header(job: TargetJob) -> str:
     return c_table(table, values(table, grid.unit_offset), "pca9685", head)
 
 
-class Pca9685Target(Target):
+class Pca9685Target(AvrTableTarget):
     """PCA9685 boards: counts of the prescaled oscillator, the table in an AVR's flash."""
 
     name = "pca9685"
@@ -95,6 +93,7 @@ class Pca9685Target(Target):
     order = 30
     config_key = "pca9685"
     config_model = Pca9685Spec
+    file_name = "{name}_pca9685.h"
 
     def grid(self, robot: Robot, config: Any) -> Grid:
         """Counts of ``(PRE_SCALE + 1) / oscillator`` over the servo's range."""
@@ -113,14 +112,9 @@ class Pca9685Target(Target):
                 f"channels for channels up to {top}; expected {need} board addresses (channel "
                 f"c on board c // 16), e.g. [{', '.join(hex(0x40 + i) for i in range(need))}]")
 
-    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
-               reserve_bytes: int) -> TargetMemory:
-        """The table in the AVR's flash."""
-        return avr_memory(self.name, job.table, reserve_bytes, job.config.mcu)
-
-    def render(self, job: TargetJob) -> dict[str, bytes]:
-        """``<name>_pca9685.h``."""
-        return {f"{job.table.name}_pca9685.h": pca9685_header(job).encode()}
+    def content(self, job: TargetJob) -> bytes:
+        """The header."""
+        return pca9685_header(job).encode()
 
 
 TARGET = Pca9685Target()

@@ -6,15 +6,13 @@ carriage return (no line feed). 32 channels, pulses of 500-2500 µs in whole µs
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal
 
 from firmware_export.codegen.avr_tables import values
-from firmware_export.memory import TargetMemory, streamed_memory
 from firmware_export.targets.base import (
     ControllerError,
     Grid,
-    Target,
+    OneFileTarget,
     TargetJob,
     covering_grid,
     require_pulses_within,
@@ -49,7 +47,7 @@ def ssc32_stream(job: TargetJob) -> str:
     return "".join(lines)
 
 
-class Ssc32Target(Target):
+class Ssc32Target(OneFileTarget):
     """The SSC-32: whole µs, streamed by a host."""
 
     name = "ssc32"
@@ -58,6 +56,7 @@ class Ssc32Target(Target):
     config_key = "ssc32"
     config_model = Ssc32Spec
     streamed = True
+    file_name = "{name}.ssc32.txt"
 
     def grid(self, robot: Robot, config: Any) -> Grid:
         """Whole µs over the servo's range."""
@@ -75,14 +74,9 @@ class Ssc32Target(Target):
             raise ControllerError(f"{where}: a frame period of {robot.frame_period_s:g} s; "
                                   "expected a T time of 1 to 65535 ms")
 
-    def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
-               reserve_bytes: int) -> TargetMemory:
-        """Streamed: the stream's size."""
-        return streamed_memory(self.name, files, f"{job.table.name}.ssc32.txt")
-
-    def render(self, job: TargetJob) -> dict[str, bytes]:
-        """``<name>.ssc32.txt``."""
-        return {f"{job.table.name}.ssc32.txt": ssc32_stream(job).encode()}
+    def content(self, job: TargetJob) -> bytes:
+        """The stream."""
+        return ssc32_stream(job).encode()
 
 
 TARGET = Ssc32Target()

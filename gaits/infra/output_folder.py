@@ -23,7 +23,7 @@ from pathlib import Path
 
 from gaits.infra.errors import HexaplanError
 
-__all__ = ["write_files", "MARKER"]
+__all__ = ["write_files", "json_file", "MARKER"]
 
 #: The file in every output folder that lists what hexaplan wrote there.
 MARKER = ".hexaplan-output"
@@ -109,6 +109,11 @@ def _remove_stale(parent: Path, name: str) -> None:
             except PermissionError:
                 continue
         shutil.rmtree(entry, ignore_errors=True)
+
+
+def json_file(data: object) -> bytes:
+    """``data`` as the JSON every output file holds: indented, keys sorted, a final newline."""
+    return (json.dumps(data, indent=2, sort_keys=True) + "\n").encode()
 
 
 def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:

@@ -46,7 +46,7 @@ from gaits.spec import (
     stance_xy,
 )
 
-__all__ = ["LibrarySpec", "PoseSpec", "SequenceStep", "load_library", "build_library",
+__all__ = ["LibrarySpec", "PoseSpec", "SequenceEntry", "load_library", "build_library",
            "library_json_schema"]
 
 #: Most moves a library may hold.
@@ -146,7 +146,7 @@ class PoseSpec:
 
 
 @dataclass(frozen=True)
-class SequenceStep:
+class SequenceEntry:
     """A sequence step: ``move`` for ``cycles`` loops (walking) or ``hold_s`` (pose)."""
 
     move: str
@@ -183,7 +183,7 @@ class LibrarySpec:
     blend_cycles: float
     max_blend_cycles: float
     through_standing: bool
-    sequences: Mapping[str, tuple[SequenceStep, ...]]
+    sequences: Mapping[str, tuple[SequenceEntry, ...]]
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
@@ -281,7 +281,7 @@ def _pairs(doc: YamlDocument, t: TransitionsModel, walking: tuple[str, ...]
 
 def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],
               moves: Mapping[str, GaitSpec], poses: Mapping[str, PoseSpec]
-              ) -> tuple[SequenceStep, ...]:
+              ) -> tuple[SequenceEntry, ...]:
     out = []
     for i, item in enumerate(items):
         key = ("sequences", name, i)
@@ -290,12 +290,12 @@ def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],
             if item.hold_s is not None:
                 raise SpecError(doc.locate((*key, "hold_s")), dotted + ".hold_s", item.hold_s,
                                 f"cycles for the walking move {item.move}")
-            out.append(SequenceStep(item.move, item.cycles or 1, 0.0))
+            out.append(SequenceEntry(item.move, item.cycles or 1, 0.0))
         elif item.move in poses:
             if item.cycles is not None:
                 raise SpecError(doc.locate((*key, "cycles")), dotted + ".cycles", item.cycles,
                                 f"hold_s for the pose {item.move}")
-            out.append(SequenceStep(item.move, 0, item.hold_s or 0.0))
+            out.append(SequenceEntry(item.move, 0, item.hold_s or 0.0))
         else:
             raise SpecError(doc.locate((*key, "move")), dotted + ".move", item.move,
                             f"a move of the library ({', '.join([*moves, *poses])})",

@@ -1,8 +1,8 @@
-"""Leg IK solved per step with CasADi: the solution nearest the previous step's angles.
+"""Leg IK per foot sample with CasADi: the solution nearest the previous sample's angles.
 
-Each step solves ``min |q - q_prev|^2  s.t.  fk(q) = p,  lower <= q <= upper`` for one
+Each sample solves ``min |q - q_prev|^2  s.t.  fk(q) = p,  lower <= q <= upper`` for one
 leg. The fast path is a damped Newton iteration on ``fk(q) = p`` started at ``q_prev``
-(it converges to the root nearest the previous step, on the same branch), unrolled in SX
+(it converges to the root nearest the previous sample, on the same branch), unrolled in SX
 and chained over a sequence with ``mapaccum``; it is built once per process and reused,
 and compiled to a shared library cached on disk when a C compiler works, then called
 through ctypes on pointers into the numpy arrays (:mod:`planner.ik.native_call`); else
@@ -31,7 +31,7 @@ import numpy.typing as npt
 from planner.errors import SolverError
 from planner.ik.answers import no_solution_error, restart_seeds, verify
 from planner.ik.geometric_ik import candidates
-from planner.ik.native_call import NativeFunction, build_library
+from planner.ik.native_call import NativeFunction, compile_shared_object
 from planner.model.kinematics import fk_leg, foot_terms
 from planner.model.robot import Leg
 
@@ -111,14 +111,14 @@ def _library(fn: ca.Function) -> Path | None:
         return None
     gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
     gen.add(fn)
-    return build_library(fn.name(), gen.dump(), f"casadi-{ca.CasadiMeta.version()}")
+    return compile_shared_object(fn.name(), gen.dump(), f"casadi-{ca.CasadiMeta.version()}")
 
 
 @functools.cache
 def _steps(chained: bool, iterations: int, chunk: int) -> ca.Function:
     """``chunk`` IK steps in one CasADi function.
 
-    Chained steps start each from the previous step's answer (``mapaccum``); independent
+    Chained samples start each from the previous sample's answer (``mapaccum``); independent
     ones each from its own start (``map``).
     """
     if chained:
@@ -277,7 +277,7 @@ def solve_independent(targets_leg_mm: npt.ArrayLike, leg: Leg,
 def solve_sequence(targets_leg_mm: npt.ArrayLike, leg: Leg,
                    previous_rad: npt.ArrayLike | None = None, *,
                    nearest: bool = False, sample_offset: int = 0) -> CasadiIKResult:
-    """IK of a leg's (n, 3) leg-frame target sequence [mm], each step nearest the last.
+    """IK of a leg's (n, 3) leg-frame target sequence [mm], each sample nearest the last.
 
     Args:
         targets_leg_mm: (n, 3) targets in the leg frame [mm].

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["NativeFunction", "build_library", "cache_dir"]
+__all__ = ["NativeFunction", "compile_shared_object", "cache_dir"]
 
 Array = npt.NDArray[np.float64]
 logger = logging.getLogger(__name__)
@@ -40,7 +40,7 @@ def cache_dir(tag: str) -> Path:
     return base / tag
 
 
-def build_library(name: str, source: str, tag: str) -> Path | None:
+def compile_shared_object(name: str, source: str, tag: str) -> Path | None:
     """The shared library of C ``source``, compiled once with ``$CC`` (default ``cc``).
 
     Libraries are cached in :func:`cache_dir` under a hash of the source and written

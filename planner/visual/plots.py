@@ -18,6 +18,7 @@ import numpy.typing as npt  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from gaits.infra.errors import HexaplanError, option  # noqa: E402
 from planner.model.kinematics import fk_body, knee_leg, leg_to_body, rot_z  # noqa: E402
 from planner.model.robot import JOINT_NAMES, Robot  # noqa: E402
 from planner.plan import Plan  # noqa: E402
@@ -187,13 +188,17 @@ def _stick(robot: Robot, angles_rad: Array) -> tuple[Array, Array]:
     return pts, pts[order, 0]
 
 
-def walk_gif(plan: Plan, frames: int = 60, fps: int = 10) -> bytes:
-    """A stick-figure GIF of the walk, top and side views, ``frames`` evenly spaced instants."""
+def walk_gif(plan: Plan, instants: int = 60, fps: int = 10) -> bytes:
+    """A stick-figure GIF of the walk, top and side views.
+
+    One GIF image at each of ``instants`` evenly spaced servo frames.
+    """
     walk, f = plan.walk, plan.frames
     robot = walk.robot
-    idx = np.unique(np.linspace(0, f.times_s.shape[0] - 1, frames).round().astype(int))
-    if idx.shape[0] < frames:  # fewer planned frames than asked: repeat none, say so
-        raise ValueError(f"the plan has {f.times_s.shape[0]} frames; asked for {frames}")
+    idx = np.unique(np.linspace(0, f.times_s.shape[0] - 1, instants).round().astype(int))
+    if idx.shape[0] < instants:  # fewer planned frames than asked: repeat none, say so
+        raise HexaplanError(f"{option('gif_frames')}: got {instants}; expected at most the "
+                            f"plan's {f.times_s.shape[0]} frames")
     pose = walk.feet.body_pose(f.phase[idx])
     fig, (top, side) = plt.subplots(1, 2, figsize=(10.0, 5.0), dpi=80, layout="constrained")
     span = np.ptp(pose[:, :2], axis=0).max() + 500.0
@@ -245,6 +250,22 @@ def walk_gif(plan: Plan, frames: int = 60, fps: int = 10) -> bytes:
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
                    duration=round(1000 / fps), loop=0)
     return buf.getvalue()
+
+
+def walk_plot_files(plan: Plan, gif_instants: int) -> dict[str, bytes]:
+    """What ``hexaplan plot`` writes for a walk: five PNGs and ``walk.gif`` (0: no GIF)."""
+    files = {"joint_angles.png": joint_angles_png(plan), "joint_speed.png": joint_speed_png(plan),
+             "foot_paths.png": foot_paths_png(plan), "stability.png": stability_png(plan),
+             "torque.png": torque_png(plan)}
+    if gif_instants > 0:
+        files["walk.gif"] = walk_gif(plan, gif_instants)
+    return files
+
+
+def sequence_plot_files(seq: SequencePlan) -> dict[str, bytes]:
+    """What ``hexaplan plot`` writes for a sequence of a library."""
+    return {"joint_angles.png": sequence_angles_png(seq),
+            "joint_speed.png": sequence_speed_png(seq), "sequence.png": sequence_png(seq)}
 
 
 def compare_png(cmp: Comparison, robot: Robot, title: str) -> bytes:

@@ -12,26 +12,14 @@ __all__ = ["run"]
 
 def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan compare``; returns the exit code."""
-    import json
-
-    from firmware_export.export import export_walk, rounding_comparison
-    from firmware_export.studies.compare import compare_walk
+    from firmware_export.studies.compare import compare_study
     from gaits.infra.output_folder import write_files
-    from planner.plan import plan_walk
-    from planner.visual.plots import compare_png
     from planner.walk import load_walk
 
     walk = load_walk(args.spec)
-    plan = plan_walk(walk)
-    cmp = compare_walk(walk, plan.joints)  # the plan's IK, solved once
-    data = cmp.as_dict()
-    exported = export_walk(plan)
-    data["frame_rounding"] = {
-        "acceleration_share": round(exported.plan.accel_share, 6),
-        "modes": rounding_comparison(exported.plan, exported.quantised)}
-    files = {"compare.json": (json.dumps(data, indent=2, sort_keys=True) + "\n").encode(),
-             "compare.png": compare_png(cmp, walk.robot, walk.spec.name)}
-    write_files(args.output, files)
+    study = compare_study(walk)
+    cmp, exported, data = study.comparison, study.exported, study.data
+    write_files(args.output, study.files)
     print(f"{walk.spec.name}: CasADi plan vs geometric IK on the same foot targets")
     print(f"  {'joint':12s} {'max |diff| rad':>14s}  where")
     for d in cmp.differences:

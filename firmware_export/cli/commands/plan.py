@@ -8,7 +8,6 @@ from firmware_export.cli import library_commands, report
 from firmware_export.cli.common import (
     is_library,
     library_report,
-    plan_files,
     plan_spec,
     print_lines,
     said,
@@ -22,9 +21,10 @@ def run(args: argparse.Namespace) -> int:
     if is_library(args):
         return said(library_commands.cmd_plan(args, library_report(args)))
     from gaits.infra.output_folder import write_files
+    from planner.plan_files import walk_plan_files
 
     plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
-    written = write_files(args.output, plan_files(plan))
+    written = write_files(args.output, walk_plan_files(plan))
     print_lines(report.plan_lines(plan))
     print("  wrote " + ", ".join(str(p) for p in written))
     return 0
