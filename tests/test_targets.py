@@ -143,3 +143,25 @@ def test_an_unknown_target_names_the_known_ones():
 def test_a_target_name_is_registered_once(fake_target):
     with pytest.raises(registry.HexaplanError, match="expected a new, non-empty name"):
         registry.register(fake_target)
+
+
+def test_the_readme_target_example_exports_what_it_says(tmp_path, monkeypatch):
+    """The README's one-module target, registered, writes its grid's values frame by frame."""
+    import re
+
+    from conftest import ROOT
+
+    monkeypatch.setattr(registry, "_REGISTERED", {})
+    section = (ROOT / "README.md").read_text().split("## Code layout", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - the README's own code
+    registry.register(namespace["TARGET"])
+    out = tmp_path / "out"
+    spec = EXAMPLES / "gaits" / "tripod.yaml"
+    assert main(["export", str(spec), "-o", str(out), "--target", "myboard"]) == 0
+    rows = np.loadtxt(out / "tripod.my.txt", dtype=np.int64, ndmin=2)
+    theirs = np.loadtxt(out / "tripod_myboard.csv", delimiter=",", skiprows=1)[:, 2:]
+    np.testing.assert_array_equal(rows, theirs)        # whole µs, as the grid says
+    primary = np.loadtxt(out / "frames.csv", delimiter=",", skiprows=1)[:, 2:] * 4.6875 + 900
+    assert np.max(np.abs(rows - primary)) < 1.0 + 4.6875

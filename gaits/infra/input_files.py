@@ -1,0 +1,84 @@
+"""Read an input file with a bound, never blocking: regular files only, at most N bytes.
+
+A FIFO, a device (``/dev/zero``), a socket or a folder in place of an input is refused
+before a byte is read (the file is opened non-blocking, so opening a FIFO with no writer
+returns at once); a regular file larger than the bound is refused after reading one byte
+past it. Every refusal is one line naming the file.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+from gaits.infra.errors import InputError, SourceLocation, SpecError
+
+__all__ = ["read_bytes_bounded", "file_stamp", "MAX_INPUT_BYTES"]
+
+#: Largest input file read [bytes]; a gait spec or robot file is a few kB.
+MAX_INPUT_BYTES = 1 << 20
+
+_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def _kind(mode: int) -> str:
+    for test, name in _KINDS:
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_bytes_bounded(path: Path, what: str = "a readable file", limit: int = MAX_INPUT_BYTES,
+                       error: type[InputError] = SpecError) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them.
+
+    Raises:
+        InputError (``error``): missing, unreadable, not a regular file, or larger.
+    """
+    loc = SourceLocation(Path(path))
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except FileNotFoundError as err:
+        raise error(loc, "", str(path), "an existing file", problem="file not found") from err
+    except IsADirectoryError as err:
+        raise error(loc, "", str(path), "a file", problem="is a folder") from err
+    except OSError as err:
+        raise error(loc, "", str(path), what,
+                    problem=f"cannot read file ({err.strerror or err})") from err
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise error(loc, "", str(path), f"{what} (a regular file)",
+                        problem=f"is {_kind(mode)}")
+        chunks: list[bytes] = []
+        size = 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as err:
+        raise error(loc, "", str(path), what,
+                    problem=f"cannot read file ({err.strerror or err})") from err
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise error(loc, "", None, f"a file of at most {limit} bytes", problem="file too large")
+    return b"".join(chunks)
+
+
+def file_stamp(path: Path) -> tuple[int, int, int, int] | None:
+    """(device, inode, size, mtime in ns) of ``path`` without opening it; None if absent.
+
+    A change of any of them is a change of the file: an edit in place, a replacement by
+    rename, a truncation. Costs one ``stat``, whatever the file's size or kind.
+    """
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
