@@ -14,7 +14,6 @@ gives each segment's bytes.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
@@ -126,7 +125,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
         steps = np.concatenate([quantised[n].steps for n in names])
         table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves)
         errors = merge_errors([(quantised[n].errors, plan.segments[n].frames) for n in names])
-        return Rounded(errors, tuple(bad), math.nan, math.nan, table), quantised
+        return Rounded(errors, tuple(bad), None, None, table), quantised
 
     rounded, quantised = round_on(robot)
     if rounded.problems:

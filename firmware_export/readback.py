@@ -17,9 +17,11 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
+from firmware_export.export_checks import verify_files, verify_robot, verify_segments
 from firmware_export.table import crc16_ccitt
 from gaits.infra.errors import SourceLocation
 from gaits.infra.fields import Direction, LegName, StrictModel, number, whole
+from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 from gaits.infra.yaml_source import YamlDocument, parse_yaml, read_text_bounded, validate
 from planner.errors import FrameDataError
 from planner.frames_io import FrameFile
@@ -149,10 +151,13 @@ def _parse_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
     """Read ``manifest.json`` as a JSON object, with its keys' positions (not validated)."""
     text = read_text_bounded(path, "a readable manifest.json", error=FrameDataError)
     try:
-        data = json.loads(text)
+        data = parse_json_bounded(text)
     except json.JSONDecodeError as err:
         raise FrameDataError(SourceLocation(path, err.lineno, err.colno), "", None,
                              "valid JSON", problem=f"JSON syntax error: {err.msg}") from None
+    except (ValueError, RecursionError) as err:
+        raise FrameDataError(SourceLocation(path), "", None, str(err),
+                             problem="not a manifest hexaplan writes") from None
     try:  # key positions, for messages (JSON is YAML; tolerate what PyYAML does not read)
         doc = YamlDocument(data, path, parse_yaml(text, path).marks)
     except Exception:  # noqa: BLE001 - positions are a courtesy
@@ -169,16 +174,15 @@ def read_export(out_dir: str | Path) -> Decoded:
     Raises:
         FrameDataError: a missing, malformed or inconsistent manifest or frames.bin.
     """
-    folder = Path(out_dir)
+    return _read(Path(out_dir))[0]
+
+
+def _read(folder: Path) -> tuple[Decoded, dict[str, Any], YamlDocument]:
     manifest, doc = _parse_manifest(folder / "manifest.json")  # decode validates it
     bin_path = folder / "frames.bin"
-    try:
-        with open(bin_path, "rb") as fh:
-            data = fh.read(MAX_FRAMES_BIN_BYTES + 1)
-    except OSError as err:
-        raise FrameDataError(SourceLocation(bin_path), "", str(bin_path), "a readable file",
-                             problem=f"cannot read file ({err.strerror or err})") from None
-    return decode(manifest, data, doc, bin_path)
+    data = read_bytes_bounded(bin_path, "a readable frames.bin", MAX_FRAMES_BIN_BYTES,
+                              FrameDataError)
+    return decode(manifest, data, doc, bin_path), manifest, doc
 
 
 def decode(manifest: dict[str, Any], data: bytes, doc: YamlDocument | None = None,
@@ -259,7 +263,11 @@ def read_export_segments(folder: str | Path, robot: Robot
 
 
 def _export_frames(folder: Path, robot: Robot) -> tuple[FrameFile, Decoded]:
-    decoded = read_export(folder)
+    """The frames of a verified export (:mod:`firmware_export.export_checks`)."""
+    decoded, manifest, doc = _read(folder)
+    verify_files(folder, manifest, doc)
+    verify_robot(manifest, doc, robot)
+    verify_segments(manifest, doc, decoded.steps)
     if not decoded.checksum_ok:
         raise FrameDataError(SourceLocation(folder / "frames.bin"), "checksum", None,
                              "the CRC in manifest.json",

@@ -27,12 +27,16 @@ __all__ = ["TargetTable", "Rounded", "error_rows", "merge_errors"]
 
 @dataclass(frozen=True)
 class Rounded:
-    """A plan rounded on one grid: per-leg errors, limit findings, peaks and the table."""
+    """A plan rounded on one grid: per-leg errors, limit findings, peaks and the table.
+
+    The peaks (fractions of the speed and acceleration limits) are None for a library,
+    whose segments are checked one by one and at every junction instead.
+    """
 
     errors: tuple[LegQuantisation, ...]
     problems: tuple[str, ...]
-    peak_speed_fraction: float
-    peak_accel_fraction: float
+    peak_speed_fraction: float | None
+    peak_accel_fraction: float | None
     table: FrameTable
 
     @staticmethod
@@ -65,8 +69,12 @@ class TargetTable:
                          "steps": g.steps, "unit": g.unit, "unit_offset": g.unit_offset},
                 "quantisation": error_rows(r.errors),
                 "foot_worst_mm": round(max(e.foot_worst_mm for e in r.errors), 6),
-                "peak_speed_fraction": round(r.peak_speed_fraction, 6),
-                "peak_accel_fraction": round(r.peak_accel_fraction, 6)}
+                "peak_speed_fraction": _rounded(r.peak_speed_fraction),
+                "peak_accel_fraction": _rounded(r.peak_accel_fraction)}
+
+
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 6)
 
 
 def error_rows(errors: tuple[LegQuantisation, ...]) -> list[dict[str, Any]]:

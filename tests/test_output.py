@@ -48,13 +48,57 @@ def test_a_home_like_folder_is_never_replaced(tmp_path):
     assert _names(tmp_path) == [".bashrc"]
 
 
-def test_earlier_output_without_marker_is_replaced(tmp_path):
+@pytest.mark.parametrize("name", ["main.h", "pins.inc", "summary.json", "walk.gif",
+                                  "notes.ssc32.txt", ".draft.tmp", "frames.bin"])
+def test_a_user_file_named_like_hexaplan_output_is_never_deleted(tmp_path, name):
+    """Only the marker's list counts: a name that merely looks like hexaplan's is foreign."""
+    out = tmp_path / "out"
+    write_files(out, {"a.txt": b"1"})
+    if name != "frames.bin":
+        (out / name).write_text("mine")
+    else:  # listed before, but this marker lists only a.txt: it is the user's now
+        (out / name).write_bytes(b"mine")
+    with pytest.raises(HexaplanError, match=f"'{name}', which hexaplan did not write"):
+        write_files(out, {"a.txt": b"2", "frames.bin": b"\x01"})
+    assert (out / name).read_bytes() == b"mine" and (out / "a.txt").read_bytes() == b"1"
+
+
+@pytest.mark.parametrize("marker", [None, "not json", '{"files": ["a.txt"]}',
+                                    '{"written_by": "hexaplan", "files": "a.txt"}',
+                                    '[1, 2]', "[" * 100_000])
+def test_a_folder_without_a_valid_marker_is_refused_whole(tmp_path, marker):
     out = tmp_path / "out"
     out.mkdir()
-    for name in ("trajectory.csv", "summary.json", "tripod.h", "tripod_arduino.h"):
+    for name in ("trajectory.csv", "summary.json", "a.txt"):
         (out / name).write_text("old")
-    write_files(out, {"frames.bin": b"\x01"})
-    assert _names(out) == [MARKER, "frames.bin"]
+    if marker is not None:
+        (out / MARKER).write_text(marker)
+    with pytest.raises(HexaplanError, match="no valid list of hexaplan's files"):
+        write_files(out, {"a.txt": b"new"})
+    assert (out / "a.txt").read_text() == "old" and (out / "summary.json").exists()
+
+
+def test_a_listed_name_that_is_a_folder_or_a_fifo_is_refused(tmp_path):
+    out = tmp_path / "out"
+    write_files(out, {"a.txt": b"1", "b.txt": b"2"})
+    (out / "b.txt").unlink()
+    (out / "b.txt").mkdir()
+    with pytest.raises(HexaplanError, match="holds the folder 'b.txt'"):
+        write_files(out, {"a.txt": b"3"})
+    (out / "b.txt").rmdir()
+    os.mkfifo(out / "b.txt")
+    with pytest.raises(HexaplanError, match="holds the file 'b.txt'"):
+        write_files(out, {"a.txt": b"3"})
+    assert (out / "a.txt").read_bytes() == b"1"
+
+
+def test_a_fifo_marker_does_not_block(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.txt").write_text("old")
+    os.mkfifo(out / MARKER)
+    with pytest.raises(HexaplanError, match="no valid list"):
+        write_files(out, {"a.txt": b"new"})
 
 
 def test_failure_while_writing_changes_nothing_and_leaves_nothing(tmp_path, monkeypatch):

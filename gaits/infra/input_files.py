@@ -8,13 +8,15 @@ past it. Every refusal is one line naming the file.
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 from pathlib import Path
+from typing import Any
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
 
-__all__ = ["read_bytes_bounded", "file_stamp", "MAX_INPUT_BYTES"]
+__all__ = ["read_bytes_bounded", "file_stamp", "parse_json_bounded", "MAX_INPUT_BYTES"]
 
 #: Largest input file read [bytes]; a gait spec or robot file is a few kB.
 MAX_INPUT_BYTES = 1 << 20
@@ -82,3 +84,52 @@ def file_stamp(path: Path) -> tuple[int, int, int, int] | None:
     except OSError:
         return None
     return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+#: Deepest nesting and longest number a JSON input may hold.
+MAX_JSON_DEPTH = 32
+MAX_JSON_NUMBER_CHARS = 40
+
+
+def json_depth(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` in JSON ``text`` (strings skipped)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def _number(text: str) -> float | int:
+    if len(text) > MAX_JSON_NUMBER_CHARS:
+        raise ValueError(f"a number of at most {MAX_JSON_NUMBER_CHARS} characters (got "
+                         f"{len(text)})")
+    return float(text) if any(c in text for c in ".eE") else int(text)
+
+
+def _constant(text: str) -> float:
+    raise ValueError(f"a finite number (got {text})")
+
+
+def parse_json_bounded(text: str) -> Any:
+    """``text`` parsed as JSON, refusing deep nesting, huge numbers and NaN or Infinity.
+
+    Raises:
+        ValueError: naming the bound (``json.JSONDecodeError`` for a syntax error).
+    """
+    if json_depth(text) > MAX_JSON_DEPTH:
+        raise ValueError(f"nesting at most {MAX_JSON_DEPTH} levels deep")
+    return json.loads(text, parse_int=_number, parse_float=_number, parse_constant=_constant)

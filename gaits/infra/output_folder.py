@@ -4,8 +4,8 @@ The whole folder is written as a hidden sibling (``.<name>.hexaplan-<pid>-<rando
 flushed to disk, and swapped in with one atomic rename: ``renameat2(RENAME_EXCHANGE)``
 where the kernel has it, so a reader sees either the old folder or the new one and never
 a mix, even when the process is killed at any instant. A folder that is replaced must hold
-nothing but an earlier hexaplan output (listed in its ``.hexaplan-output`` file, or named
-as hexaplan names its files); anything else in it is refused, never deleted. A kill
+nothing but an earlier hexaplan output, every file listed in its ``.hexaplan-output``;
+anything else in it (whatever its name) is refused, never deleted. A kill
 leaves at most the hidden sibling, which the next write to that folder removes.
 """
 
@@ -22,18 +22,12 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from gaits.infra.errors import HexaplanError
+from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 
 __all__ = ["write_files", "json_file", "MARKER"]
 
 #: The file in every output folder that lists what hexaplan wrote there.
 MARKER = ".hexaplan-output"
-#: Names hexaplan writes (for folders written before the marker existed).
-_KNOWN = re.compile(
-    r"^(trajectory\.csv|summary\.json|frames\.bin|frames\.csv|manifest\.json|compare\.json|"
-    r"compare\.png|paper_study\.json|workspace\.png|joint_angles\.png|joint_speed\.png|"
-    r"foot_paths\.png|stability\.png|torque\.png|walk\.gif|simulation\.json|simulation\.gif|"
-    r"[a-z_][a-z0-9_]*(\.h|\.inc|_pca9685\.h|_arduino\.h|\.ssc32\.txt|\.maestro\.bin)|"
-    r"\..+\.tmp)$")
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
@@ -69,27 +63,45 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def _listed(folder: Path) -> set[str] | None:
+    """The files hexaplan's marker in ``folder`` lists (None: no valid marker)."""
+    marker = folder / MARKER
+    try:
+        data = parse_json_bounded(read_bytes_bounded(marker, "hexaplan's output list").decode())
+    except (HexaplanError, ValueError, UnicodeDecodeError, RecursionError):
+        return None
+    if not isinstance(data, dict) or data.get("written_by") != "hexaplan":
+        return None
+    files = data.get("files")
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        return None
+    return set(files)
+
+
 def _replaceable(folder: Path) -> None:
-    """Refuse to replace a folder holding anything but an earlier hexaplan output."""
+    """Refuse to replace a folder holding anything hexaplan's own marker does not list.
+
+    Only the files the folder's ``.hexaplan-output`` lists (and the marker) may be there:
+    a file hexaplan did not write is never deleted, whatever its name.
+    """
     if not folder.exists():
         return
     if not folder.is_dir():
         raise HexaplanError(f"{folder}: is a file; expected a folder to write into")
-    listed: set[str] = set()
-    marker = folder / MARKER
-    if marker.is_file():
-        try:
-            listed = set(json.loads(marker.read_text(encoding="utf-8"))["files"])
-        except (OSError, ValueError, KeyError, TypeError):
-            listed = set()
-    for entry in sorted(os.scandir(folder), key=lambda e: e.name):
-        ours = entry.name == MARKER or entry.name in listed or _KNOWN.match(entry.name)
+    entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    if not entries:
+        return
+    listed = _listed(folder)
+    for entry in entries:
+        ours = listed is not None and (entry.name == MARKER or entry.name in listed)
         if not ours or not entry.is_file(follow_symlinks=False):
             kind = "folder" if entry.is_dir(follow_symlinks=False) else "file"
+            why = "" if listed is not None else (
+                " (the folder has no valid list of hexaplan's files, .hexaplan-output)")
             raise HexaplanError(
-                f"{folder}: holds the {kind} '{entry.name}', which hexaplan did not write; "
-                f"expected a new or empty folder or an earlier hexaplan output (nothing "
-                f"was changed)")
+                f"{folder}: holds the {kind} '{entry.name}', which hexaplan did not write"
+                f"{why}; expected a new or empty folder or an earlier hexaplan output "
+                f"(nothing was changed)")
 
 
 def _remove_stale(parent: Path, name: str) -> None:
@@ -112,8 +124,11 @@ def _remove_stale(parent: Path, name: str) -> None:
 
 
 def json_file(data: object) -> bytes:
-    """``data`` as the JSON every output file holds: indented, keys sorted, a final newline."""
-    return (json.dumps(data, indent=2, sort_keys=True) + "\n").encode()
+    """``data`` as the JSON every output file holds: indented, keys sorted, a final newline.
+
+    Strict JSON: a NaN or an infinity is a bug to raise (``ValueError``), never written.
+    """
+    return (json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n").encode()
 
 
 def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:

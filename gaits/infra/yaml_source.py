@@ -19,6 +19,7 @@ import pydantic
 import yaml
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
+from gaits.infra.input_files import MAX_INPUT_BYTES, read_bytes_bounded
 
 KeyPath = tuple[str | int, ...]
 #: libyaml's safe loader where PyYAML was built with it (same results, faster).
@@ -57,8 +58,6 @@ class YamlDocument:
         return YamlDocument(data, self.path, marks)
 
 
-#: Largest input file read [bytes]; a gait spec or robot file is a few kB.
-MAX_INPUT_BYTES = 1 << 20
 #: Most values a document may expand to, aliases counted at every use.
 MAX_NODES = 50_000
 #: Deepest nesting of mappings and lists.
@@ -160,32 +159,18 @@ def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
 def read_text_bounded(path: Path, what: str = "a readable UTF-8 file",
                       limit: int = MAX_INPUT_BYTES,
                       error: type[InputError] = SpecError) -> str:
-    """The text of ``path``, read at most ``limit`` (+1) bytes far.
+    """The UTF-8 text of the regular file ``path``, at most ``limit`` bytes.
 
-    A missing, unreadable, non-UTF-8 or larger file is a one-line :class:`SpecError`;
-    a device such as ``/dev/zero`` is refused by size, never read to the end.
+    A missing, unreadable, non-UTF-8 or larger file, or a FIFO or device in its place, is
+    a one-line error (:func:`gaits.infra.input_files.read_bytes_bounded`; nothing blocks).
     """
-    loc = SourceLocation(Path(path))
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read(limit + 1)
-    except FileNotFoundError as err:
-        raise error(loc, "", str(path), "an existing file",
-                        problem="file not found") from err
-    except IsADirectoryError as err:
-        raise error(loc, "", str(path), "a file", problem="is a folder") from err
-    except OSError as err:
-        raise error(loc, "", str(path), what,
-                        problem=f"cannot read file ({err.strerror or err})") from err
-    if len(raw) > limit:
-        raise error(loc, "", None, f"a file of at most {limit} bytes",
-                        problem="file too large")
+    raw = read_bytes_bounded(Path(path), what, limit, error)
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
         line = raw[:err.start].count(b"\n") + 1
         raise error(SourceLocation(Path(path), line), "", None, what,
-                        problem=f"not UTF-8 text (byte {err.start})") from err
+                    problem=f"not UTF-8 text (byte {err.start})") from err
 
 
 def read_yaml(path: Path) -> YamlDocument:
