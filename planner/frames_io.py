@@ -88,6 +88,7 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
     t_col: int | None = None
     if has_header:
         names = [c.strip() for c in header]
+        _refuse_repeated(p, header_line, names)
         found_unit = None
         for u in ([unit] if unit else list(UNITS)):
             if all(n in names for n in column_names(robot, u)):
@@ -125,6 +126,9 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
                                      "a finite number")
             if c == 18:
                 times[r] = float(cell)
+            elif found_unit == "step" and not float(cell).is_integer():
+                raise FrameDataError(SourceLocation(p, line, i + 1), name, cell,
+                                     "a whole number of steps")
             else:
                 values[r, c] = float(cell)
     if t_col is not None:
@@ -133,6 +137,17 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
         return FrameFile(np.radians(values), None, "deg")
     pulses = values if found_unit == "us" else steps_to_pulses(values, robot.joints)
     return FrameFile(pulses_to_angles(pulses, robot.joints), pulses, found_unit)
+
+
+def _refuse_repeated(path: Path, line: int, names: list[str]) -> None:
+    """A header names each column once (which of two ``LF_coxa_deg`` would be the joint?)."""
+    seen: dict[str, int] = {}
+    for i, name in enumerate(names):
+        if name and name in seen:
+            raise FrameDataError(SourceLocation(path, line, i + 1), "header", name,
+                                 f"each column once (also column {seen[name] + 1})",
+                                 problem="a repeated column")
+        seen[name] = i
 
 
 def _check_times(path: Path, lines: list[int], times: Array, period_s: float) -> None:

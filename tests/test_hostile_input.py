@@ -322,3 +322,26 @@ def test_frames_csv_errors(tmp_path):
     empty = tmp_path / "empty.csv"
     empty.write_text("# nothing\n\n")
     assert_one_line_error(run("check", str(empty), "--robot", robot), "no rows")
+
+
+def test_frames_csv_with_a_repeated_column_is_refused(tmp_path):
+    lines = _trajectory(tmp_path)
+    header = lines[0].split(",")
+    header[5] = header[2]          # a second LF_coxa_deg where another joint was
+    twice = tmp_path / "twice.csv"
+    twice.write_text("\n".join([",".join(header)] + lines[1:]) + "\n")
+    assert_one_line_error(run("check", str(twice), "--robot", str(PAPER_ROBOT)),
+                          f"{twice}:1:6: header", "each column once (also column 3)")
+
+
+@pytest.mark.parametrize(("cell", "ok"), [("128.5", False), ("128.0", True), ("1.28e2", True),
+                                          ("127.999", False)])
+def test_frames_csv_in_steps_takes_whole_steps_only(tmp_path, cell, ok):
+    steps = tmp_path / "steps.csv"
+    row = ",".join(["128"] * 18)
+    steps.write_text(row + "\n" + ",".join([cell] + ["128"] * 17) + "\n" + row + "\n")
+    out = run("check", str(steps), "--robot", str(PAPER_ROBOT), "--units", "step")
+    if ok:
+        assert out.returncode == 0, out.stderr
+    else:
+        assert_one_line_error(out, f"{steps}:2:1: LF_coxa_step", "a whole number of steps")

@@ -182,3 +182,50 @@ def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_p
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_watch_survives_any_replacement_of_the_watched_file(tmp_path):
+    """A FIFO, a device-sized file or a huge file in place of the spec: one error line each,
+    memory stays small (the file is stat'ed, and read only within the YAML bound), and the
+    next good save is planned."""
+    import os
+    import subprocess
+    import sys
+
+    source = TRIPOD.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+    spec, page = tmp_path / "tripod.yaml", tmp_path / "out" / "view.html"
+    spec.write_text(source)
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view", str(spec),
+                             "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stderr is not None
+        for line in proc.stdout:
+            if line.startswith("watching"):
+                break
+        first = page.read_bytes()
+        spec.unlink()
+        os.mkfifo(spec)
+        line = proc.stderr.readline()
+        assert "FIFO" in line and proc.poll() is None
+        spec.unlink()
+        with open(spec, "wb") as fh:           # 300 MB, sparse: cheap on disk
+            fh.truncate(300 << 20)
+        line = proc.stderr.readline()
+        assert "file too large" in line and proc.poll() is None
+        with open(f"/proc/{proc.pid}/status") as fh:
+            peak_kb = next(int(v.split()[1]) for v in fh if v.startswith("VmHWM"))
+        assert peak_kb < 200 * 1024, f"{peak_kb} kB"
+        fresh = tmp_path / "fresh.yaml"
+        fresh.write_text(source.replace("step_height_mm: 30.0", "step_height_mm: 35.0"))
+        os.replace(fresh, spec)
+        for _ in range(600):
+            time.sleep(0.05)
+            if page.read_bytes() != first:
+                break
+        else:
+            raise AssertionError("the page was not rewritten after a good save")
+        assert proc.poll() is None
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)

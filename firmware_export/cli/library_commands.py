@@ -8,6 +8,7 @@ and the lines to print (:mod:`firmware_export.cli.commands` prints them).
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -41,14 +42,21 @@ def library_plan(path: Path, report: Progress, jobs: int | None = None,
     ``sequence``, when given, must be one of the library's sequences: checked before any
     planning.
     """
+    from gaits.infra.parallel import default_jobs
     from gaits.library.library_file import load_library
-    from planner.library.library_paths import library_paths
+    from planner.library.library_paths import MANY_TRANSITIONS, library_paths, planning_estimate_s
     from planner.library.library_plan import time_library
     from planner.library.sequence import require_sequence
 
     lib = load_library(path)
     if sequence is not None:
         require_sequence(lib, sequence)
+    if len(lib.pairs) > MANY_TRANSITIONS:
+        workers = jobs or default_jobs()
+        print(f"hexaplan: {path}: {len(lib.pairs)} transitions to plan, about "
+              f"{planning_estimate_s(lib, workers) / 60:.1f} min on {workers} worker(s) "
+              "(list fewer pairs under transitions.pairs to plan less)", file=sys.stderr,
+              flush=True)
     return time_library(library_paths(lib, report, jobs=jobs), progress=report, jobs=jobs)
 
 

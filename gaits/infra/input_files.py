@@ -73,8 +73,8 @@ def read_bytes_bounded(path: Path, what: str = "a readable file", limit: int = M
     return b"".join(chunks)
 
 
-def file_stamp(path: Path) -> tuple[int, int, int, int] | None:
-    """(device, inode, size, mtime in ns) of ``path`` without opening it; None if absent.
+def file_stamp(path: Path) -> tuple[int, int, int, int, int] | None:
+    """(device, inode, size, mtime, ctime in ns) of ``path``, not opened; None if absent.
 
     A change of any of them is a change of the file: an edit in place, a replacement by
     rename, a truncation. Costs one ``stat``, whatever the file's size or kind.
@@ -83,7 +83,7 @@ def file_stamp(path: Path) -> tuple[int, int, int, int] | None:
         st = os.stat(path)
     except OSError:
         return None
-    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
 
 
 #: Deepest nesting and longest number a JSON input may hold.

@@ -54,8 +54,9 @@ MAX_MOVES = 256
 #: Most transitions (ordered pairs) a library may plan: ``pairs: all`` grows with the
 #: square of the walking moves (1,024 is every pair of 32 moves).
 MAX_PAIRS = 1024
-#: Most steps a sequence may have.
+#: Most steps a sequence may have, and most cycles and seconds of holds they add up to.
 MAX_SEQUENCE_STEPS = 200
+MAX_SEQUENCE_HOLD_S = 600.0
 
 
 class HoldModel(StrictModel):
@@ -300,6 +301,15 @@ def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],
             raise SpecError(doc.locate((*key, "move")), dotted + ".move", item.move,
                             f"a move of the library ({', '.join([*moves, *poses])})",
                             problem=f"unknown move {item.move!r}")
+    cycles = sum(e.cycles for e in out)
+    held = sum(e.hold_s for e in out)
+    if cycles > MAX_CYCLES or held > MAX_SEQUENCE_HOLD_S:
+        what, got, most = ((f"{cycles} cycles", cycles, f"{MAX_CYCLES} cycles")
+                           if cycles > MAX_CYCLES else
+                           (f"{held:g} s of holds", held, f"{MAX_SEQUENCE_HOLD_S:g} s of holds"))
+        raise SpecError(doc.locate(("sequences", name)), f"sequences.{name}", got,
+                        f"at most {most} in one sequence (its steps add up to {what})",
+                        problem="the sequence is too long")
     return tuple(out)
 
 

@@ -124,6 +124,18 @@ def _hold_angles(pose: Pose, robot: Robot) -> Array:
     return out
 
 
+#: Planning cost of one transition on one core, measured on the example library [s]
+#: (blend search, IK and timing; ``hexaplan bench library``).
+TRANSITION_COST_S = 0.3
+#: Transitions above which a library's planning time is said before it starts.
+MANY_TRANSITIONS = 100
+
+
+def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
+    """About how long planning ``lib``'s transitions takes on ``jobs`` workers [s]."""
+    return len(lib.pairs) * TRANSITION_COST_S / max(1, jobs)
+
+
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
                   pairs: tuple[tuple[str, str], ...] | None = None,
                   jobs: int | None = None) -> LibraryPaths:

@@ -24,6 +24,7 @@ from gaits.spec import SimulationModel
 from planner.library.library_plan import LibraryPlan
 from planner.library.segments import Segment, compose_se2
 from planner.model.robot import Robot
+from planner.timing.servo_frames import MAX_FRAMES
 
 __all__ = ["SequencePlan", "sequence_plan", "segment_names", "require_sequence"]
 
@@ -166,11 +167,21 @@ def sequence_plan(plan: LibraryPlan, name: str) -> SequencePlan:
     """Chain the segments of sequence ``name`` into one continuous walk."""
     names = segment_names(plan, name)
     segs: list[Segment] = [plan.segments[n] for n in names]
-    parts, first = [], 0
+    total = sum(s.frames for s in segs)
+    if total > MAX_FRAMES:
+        lib = plan.paths.library
+        raise HexaplanError(f"{lib.source or lib.name}: sequences.{name}: {total} frames "
+                            f"({total * plan.paths.robot.frame_period_s:.0f} s); expected at "
+                            f"most {MAX_FRAMES} frames a walk: fewer cycles or shorter holds")
+    parts: list[tuple[str, int, int]] = []
+    first = 0
     pose = np.zeros(3)
     poses = []
     for n, seg in zip(names, segs, strict=True):
-        parts.append((n, first, seg.frames))
+        if parts and n == parts[-1][0] and seg.kind == "hold":   # a hold held on: one part
+            parts[-1] = (n, parts[-1][1], parts[-1][2] + seg.frames)
+        else:
+            parts.append((n, first, seg.frames))
         first += seg.frames
         poses.append(compose_se2(pose, seg.body_pose))
         pose = compose_se2(pose, seg.end_pose[None])[0]

@@ -11,7 +11,6 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,6 +18,7 @@ import numpy as np
 from firmware_export.cli import library_commands
 from firmware_export.cli.common import is_library, library_report, plan_spec
 from gaits.infra.errors import HexaplanError
+from gaits.infra.input_files import file_stamp
 
 #: How often ``--watch`` looks at the spec [s].
 WATCH_POLL_S = 0.01
@@ -75,14 +75,6 @@ def write_page(args: argparse.Namespace, report: Callable[[str], None]) -> str:
             "browser, offline)")
 
 
-def _stamp(path: Path) -> tuple[int, int, bytes]:
-    try:
-        st = path.stat()
-        return st.st_mtime_ns, st.st_size, path.read_bytes()
-    except OSError:
-        return 0, -1, b""
-
-
 def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[[str], None],
          warn: Callable[[str], None]) -> int:
     """``hexaplan view``; returns the exit code.
@@ -90,7 +82,7 @@ def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[
     ``say`` gets each line for stdout, ``warn`` each error of a watched edit (watching
     goes on).
     """
-    seen = _stamp(args.spec)  # before planning: a save while it plans is seen next
+    seen = file_stamp(args.spec)  # before planning: a save while it plans is seen next
     say(write_page(args, report))
     if not args.watch:
         return 0
@@ -98,7 +90,7 @@ def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[
     try:
         while True:
             time.sleep(WATCH_POLL_S)
-            now = _stamp(args.spec)
+            now = file_stamp(args.spec)  # one stat: the file is read only to plan it
             if now == seen:
                 continue
             seen = now
