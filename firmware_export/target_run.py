@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from firmware_export.codegen.comments import comment_text
 from firmware_export.codegen.segment_table import segments_csv
 from firmware_export.errors import QuantisedLimitError
 from firmware_export.memory import TargetMemory, require_fit
@@ -121,8 +122,9 @@ class TargetRun:
             own = tables.get(target.name)
             grid = own.grid if own else target.grid(robot, config)
             out[target.name] = TargetJob(own.table if own else table, grid,
-                                         own.robot if own else robot, config, source,
-                                         version, robot.frame_period_s, plan)
+                                         own.robot if own else robot, config,
+                                         comment_text(source), version,
+                                         robot.frame_period_s, plan)
         return out
 
     def budgets(self, jobs: dict[str, TargetJob], reserve_bytes: int,

@@ -16,10 +16,11 @@ successor list at ``<name>_seg_next``.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 from firmware_export.table import SEGMENT_KINDS, FrameTable, SegmentRow
+from gaits.infra.errors import HexaplanError
+from gaits.infra.fields import c_name
 
 __all__ = ["segment_arrays", "c_segment_lines", "gpasm_segment_lines", "segments_csv",
            "segment_manifest", "segment_table_bytes", "ROW_WORDS"]
@@ -29,9 +30,25 @@ ROW_WORDS = 7
 
 
 def macro(name: str) -> str:
-    """An upper-case C identifier part for a segment or move name."""
-    text = name.replace("->", "_to_").replace(":", "_")
-    return re.sub(r"[^0-9A-Za-z]+", "_", text).strip("_").upper()
+    """An upper-case C identifier part for a segment or move name (:func:`c_name`)."""
+    return c_name(name)
+
+
+def require_distinct_macros(table: FrameTable) -> None:
+    """Refuse two moves or two segments that would become the same C macro.
+
+    Raises:
+        HexaplanError: naming both and the macro.
+    """
+    for what, names in (("moves", list(table.moves)), ("segments",
+                                                        [r.name for r in table.segments])):
+        seen: dict[str, str] = {}
+        for name in names:
+            other = seen.setdefault(macro(name), name)
+            if other != name:
+                raise HexaplanError(f"{what}: {other!r} and {name!r} would both be the C "
+                                    f"name {macro(name)}; expected names that differ in more "
+                                    "than '-', '_', '.', '->' and case")
 
 
 def segment_arrays(table: FrameTable) -> dict[str, list[int]]:
@@ -65,6 +82,7 @@ def c_segment_lines(table: FrameTable, up: str, rom: str, attribute: str = "") -
     """
     if not table.segments:
         return []
+    require_distinct_macros(table)
     arrays = segment_arrays(table)
     lines = ["/* Segment table: play seg_count[k] frames from seg_first[k], then one of",
              " * seg_next[seg_next_at[k] ...] (seg_next_count[k] of them). Kinds: "

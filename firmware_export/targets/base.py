@@ -107,7 +107,7 @@ class TargetJob:
         grid: that table's grid.
         robot: the robot on that grid.
         config: its validated ``controllers`` section (None: it has none).
-        source: the spec or library file named in generated comments.
+        source: the spec or library file named in generated comments (comment-safe).
         version: the hexaplan version written into the files.
         period_s: the frame period [s].
         plan: the walk exported (None for a library or a sequence).

@@ -7,13 +7,14 @@ the JSON Schema (``minimum``/``maximum``) so editors show them too.
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
-__all__ = ["StrictModel", "number", "whole", "LegName", "LEG_NAMES", "Direction", "Name",
+__all__ = ["c_name", "StrictModel", "number", "whole", "LegName", "LEG_NAMES", "Direction", "Name",
            "read_only"]
 
 LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
@@ -62,6 +63,16 @@ def _name(value: str) -> str:
         raise ValueError("a name of letters, digits, '-', '_' and '.', starting with a "
                          "letter or digit")
     return value
+
+
+def c_name(name: str) -> str:
+    """The upper-case C identifier part a move or segment name becomes in generated code.
+
+    ``turn-left`` and ``turn_left`` (and ``a->b`` and ``a_to_b``) become the same
+    ``TURN_LEFT`` (``A_TO_B``): names that must stay apart in C must differ here.
+    """
+    text = name.replace("->", "_to_").replace(":", "_")
+    return re.sub(r"[^0-9A-Za-z]+", "_", text).strip("_").upper()
 
 
 #: A name that becomes part of file names and C identifiers.

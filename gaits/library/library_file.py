@@ -34,7 +34,7 @@ import numpy.typing as npt
 from pydantic import Field, model_validator
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
-from gaits.infra.fields import LegName, Name, StrictModel, number, read_only, whole
+from gaits.infra.fields import LegName, Name, StrictModel, c_name, number, read_only, whole
 from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, validate
 from gaits.library.moves import move_spec
 from gaits.spec import (
@@ -223,6 +223,7 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         raise SpecError(doc.locate(("moves",)), "moves", sorted(m.moves),
                         "at least one walking move (a gait)", problem="no walking move")
     pairs = _pairs(doc, m.transitions, tuple(moves))
+    _require_distinct_c_names(doc, moves, poses, pairs)
     sequences = {name: _sequence(doc, name, items, moves, poses)
                  for name, items in m.sequences.items()}
     first = next(iter(moves.values()))
@@ -278,6 +279,39 @@ def _pairs(doc: YamlDocument, t: TransitionsModel, walking: tuple[str, ...]
                             [a, b], "each pair once", problem="duplicate pair")
         out.append((a, b))
     return tuple(out)
+
+
+def _segment_sources(moves: Mapping[str, GaitSpec], poses: Mapping[str, PoseSpec],
+                     pairs: tuple[tuple[str, str], ...]) -> list[tuple[str, str]]:
+    """(segment name, the move or pose whose key it comes from) of every segment planned."""
+    out = [(f"{kind}:{m}", m) for m in moves for kind in ("start", "loop", "stop")]
+    for p in poses:
+        out.append((f"hold:{p}", p))
+        if p == "rest":
+            out += [("sit_down", p), ("stand_up", p)]
+        elif p != "stand":
+            out += [(f"stand->{p}", p), (f"{p}->stand", p)]
+    return out + [(f"{a}->{b}", b) for a, b in pairs]
+
+
+def _require_distinct_c_names(doc: YamlDocument, moves: Mapping[str, GaitSpec],
+                              poses: Mapping[str, PoseSpec],
+                              pairs: tuple[tuple[str, str], ...]) -> None:
+    """Refuse names that generated C would merge into one macro (``walk-fast``, ``walk_fast``)."""
+    def key(name: str) -> tuple[str, ...]:
+        return (name,) if name in ("stand", "rest") else ("moves", name)
+
+    for what, items in (("move", [(n, n) for n in [*poses, *moves]]),
+                        ("segment", _segment_sources(moves, poses, pairs))):
+        seen: dict[str, str] = {}
+        for name, source in items:
+            other = seen.setdefault(c_name(name), name)
+            if other != name:
+                raise SpecError(doc.locate(key(source)), ".".join(key(source)), source,
+                                f"a name whose {what} {name!r} stays apart from {other!r} in "
+                                f"generated C (both would be {c_name(name)}): names that "
+                                "differ in more than '-', '_', '.', '->' and case",
+                                problem="two names become one C name")
 
 
 def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],
