@@ -265,13 +265,13 @@ def read_export_segments(folder: str | Path, robot: Robot
 def _export_frames(folder: Path, robot: Robot) -> tuple[FrameFile, Decoded]:
     """The frames of a verified export (:mod:`firmware_export.export_checks`)."""
     decoded, manifest, doc = _read(folder)
-    verify_files(folder, manifest, doc)
-    verify_robot(manifest, doc, robot)
-    verify_segments(manifest, doc, decoded.steps)
     if not decoded.checksum_ok:
         raise FrameDataError(SourceLocation(folder / "frames.bin"), "checksum", None,
                              "the CRC in manifest.json",
                              problem="frames.bin does not match the manifest's checksum")
+    verify_files(folder, manifest, doc)
+    verify_robot(manifest, doc, robot)
+    verify_segments(manifest, doc, decoded.steps)
     try:
         order = robot_order(decoded, robot)
     except FrameDataError as err:

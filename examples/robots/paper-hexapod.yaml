@@ -31,11 +31,11 @@ standing:
   height_mm: 90.0     # foot below the hip plane
 
 # The other controllers hexaplan exports for (each rounds to its own grid): two PCA9685
-# boards at 0x40 and 0x41 (16 channels each) on an Arduino Uno, an SSC-32U and a Mini
-# Maestro 24.
+# boards at 0x40 and 0x41 (16 channels each) on an Arduino Uno, the Servo library on an
+# Arduino Mega (an Uno's drives at most 12 servos), an SSC-32U and a Mini Maestro 24.
 controllers:
   pca9685: {addresses: [0x40, 0x41], oscillator_hz: 25000000.0, mcu: atmega328p}
-  arduino: {mcu: atmega328p}
+  arduino: {mcu: atmega2560}
   ssc32: {model: ssc32u}
   maestro: {model: mini24}
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
 from firmware_export.targets.base import (
+    ControllerError,
     Grid,
     TargetJob,
     covering_grid,
@@ -24,6 +25,9 @@ __all__ = ["ArduinoSpec", "ArduinoTarget", "TARGET", "ARDUINO_SERVO_US"]
 
 #: Pulses the Servo library's ``writeMicroseconds`` accepts [µs].
 ARDUINO_SERVO_US = (544, 2400)
+#: Servos the Servo library drives on each AVR (12 a 16-bit timer: one on the Uno's
+#: ATmega328P, four on the Mega's ATmega2560).
+SERVO_LIBRARY_SERVOS = {"atmega328p": 12, "atmega2560": 48}
 
 
 class ArduinoSpec(StrictModel):
@@ -65,8 +69,16 @@ class ArduinoTarget(AvrTableTarget):
         return covering_grid(robot, self.name, 1.0, "us")
 
     def check_controller(self, robot: Robot, config: Any) -> None:
-        """Pulses within the Servo library's range."""
+        """Pulses within the Servo library's range, and no more servos than it drives."""
         require_pulses_within(self.where(robot), robot, ARDUINO_SERVO_US)
+        most = SERVO_LIBRARY_SERVOS[config.mcu]
+        servos = len(robot.joints)
+        if servos > most:
+            raise ControllerError(self.where(robot, "mcu"),
+                                  f"got {config.mcu} for {servos} servos: the Arduino Servo "
+                                  f"library drives at most {most} on it; expected atmega2560 "
+                                  f"(an Arduino Mega, {SERVO_LIBRARY_SERVOS['atmega2560']} "
+                                  "servos), or the pca9685 target (16 servos a board)")
 
     def content(self, job: TargetJob) -> bytes:
         """The header."""

@@ -42,7 +42,15 @@ __all__ = ["Grid", "ControllerError", "TargetJob", "Target", "OneFileTarget", "c
 
 
 class ControllerError(HexaplanError):
-    """The chosen controller cannot drive this robot (its channels or pulse range)."""
+    """The chosen controller cannot drive this robot (its channels or pulse range).
+
+    Attributes: ``key`` (``controllers.<target>...``), and ``source``: the robot file with
+    the key's line and column, which leads the message.
+    """
+
+    def __init__(self, where: tuple[str, str], message: str) -> None:
+        self.source, self.key = where
+        super().__init__(f"{self.key}: {message}")
 
 
 @dataclass(frozen=True)
@@ -89,13 +97,15 @@ def robot_on_grid(robot: Robot, grid: Grid) -> Robot:
     return replace(robot, legs=tuple(legs))
 
 
-def require_pulses_within(where: str, robot: Robot, allowed_us: tuple[float, float]) -> None:
+def require_pulses_within(where: tuple[str, str], robot: Robot,
+                          allowed_us: tuple[float, float]) -> None:
     """Refuse servo pulses outside what the controller's firmware accepts [µs]."""
     servo = robot.joints[0].servo
     lo, hi = servo.pulse_min_us, servo.pulse_max_us
     if lo < allowed_us[0] or hi > allowed_us[1]:
-        raise ControllerError(f"{where}: servo pulses {lo:g}-{hi:g} µs; expected them "
-                              f"within the controller's {allowed_us[0]:g}-{allowed_us[1]:g} µs")
+        raise ControllerError(where, f"servo pulses {lo:g}-{hi:g} µs (servo.pulse_min_us and "
+                              f"its steps); expected them within the controller's "
+                              f"{allowed_us[0]:g}-{allowed_us[1]:g} µs")
 
 
 @dataclass(frozen=True)
@@ -152,9 +162,18 @@ class Target(ABC):
         """Its validated section of ``controllers`` (None when it has none)."""
         return configs.get(self.config_key) if self.config_key else None
 
-    def where(self, robot: Robot) -> str:
-        """The robot file key its refusals name."""
-        return f"{robot.name}: controllers.{self.config_key or self.name}"
+    def where(self, robot: Robot, *keys: str) -> tuple[str, str]:
+        """(robot file with line and column, key) that its refusals name.
+
+        The key is ``controllers.<config_key>[.<keys>]``, located where the file writes it
+        (or its section, or the file when the file has no section for this target).
+        """
+        key = ("controllers", self.config_key or self.name, *keys)
+        if robot.controllers is not None:
+            loc = str(robot.controllers.locate(key))
+        else:
+            loc = str(robot.source) if robot.source else robot.name
+        return loc, ".".join(key)
 
     def grid(self, robot: Robot, config: Any) -> Grid:
         """The pulse grid this target writes for ``robot``'s servos (one grid for all)."""

@@ -79,18 +79,22 @@ class MaestroTarget(OneFileTarget):
 
     def check_controller(self, robot: Robot, config: Any) -> None:
         """Enough channels on the model, and 14-bit targets."""
-        where = self.where(robot)
         top = max(j.channel for j in robot.joints)
         model = config.model
         have = MAESTRO_CHANNELS[model]
         if top >= have:
-            raise ControllerError(
-                f"{where}.model: got {model} ({have} channels) for channels up to {top}; "
-                f"expected a Maestro with at least {top + 1} channels (mini18 or mini24)")
+            fits = [m for m, n in MAESTRO_CHANNELS.items() if n > top and m != "micro6"]
+            expected = (f"a Maestro with at least {top + 1} channels ({' or '.join(fits)})"
+                        if fits else f"servo channels below {max(MAESTRO_CHANNELS.values())}: "
+                        f"no Maestro has {top + 1} channels (renumber the channels)")
+            raise ControllerError(self.where(robot, "model"),
+                                  f"got {model} ({have} channels) for channels up to "
+                                  f"{top}; expected {expected}")
         servo = robot.joints[0].servo
         if round(servo.pulse_max_us * 4) > MAESTRO_MAX_QUARTERS:
-            raise ControllerError(f"{where}: pulses up to {servo.pulse_max_us:g} µs; expected "
-                                  f"at most {MAESTRO_MAX_QUARTERS / 4:g} µs (14-bit targets)")
+            raise ControllerError(self.where(robot), f"pulses up to {servo.pulse_max_us:g} µs; "
+                                  f"expected at most {MAESTRO_MAX_QUARTERS / 4:g} µs (14-bit "
+                                  "targets)")
 
     def content(self, job: TargetJob) -> bytes:
         """The stream."""

@@ -15,6 +15,7 @@ from pydantic import Field, ValidationInfo, field_validator
 
 from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
 from firmware_export.targets.base import ControllerError, Grid, TargetJob, covering_grid
+from gaits.infra.errors import HexaplanError
 from gaits.infra.fields import StrictModel, number, whole
 
 if TYPE_CHECKING:
@@ -22,8 +23,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Pca9685Spec", "Pca9685Target", "pca9685_prescale", "TARGET", "PCA9685_CHANNELS"]
 
-#: Channels of one board.
+#: Channels of one board, and the boards a robot file may list.
 PCA9685_CHANNELS = 16
+MAX_BOARDS = 8
 
 
 class Pca9685Spec(StrictModel):
@@ -39,7 +41,7 @@ class Pca9685Spec(StrictModel):
     oscillator_hz: Annotated[float, number(20e6, 30e6)] = 25e6
     frequency_hz: Annotated[float, number(24, 1526)] = 50.0
     addresses: Annotated[list[Annotated[int, whole(0x40, 0x7F)]],
-                         Field(min_length=1, max_length=8)] = [0x40]
+                         Field(min_length=1, max_length=MAX_BOARDS)] = [0x40]
 
     @field_validator("addresses")
     @classmethod
@@ -50,8 +52,16 @@ class Pca9685Spec(StrictModel):
 
 
 def pca9685_prescale(oscillator_hz: float, frequency_hz: float) -> int:
-    """PRE_SCALE for ``frequency_hz`` (datasheet: round(osc / (4096 f)) - 1, 3..255)."""
-    return max(3, min(255, round(oscillator_hz / (4096.0 * frequency_hz)) - 1))
+    """PRE_SCALE for ``frequency_hz`` (datasheet: round(osc / (4096 f)) - 1).
+
+    Raises:
+        HexaplanError: outside the chip's 3 to 255 (the controller check names the key).
+    """
+    prescale = round(oscillator_hz / (4096.0 * frequency_hz)) - 1
+    if not 3 <= prescale <= 255:
+        raise HexaplanError(f"PRE_SCALE {prescale} for {frequency_hz:g} Hz at "
+                            f"{oscillator_hz:g} Hz; expected 3 to 255")
+    return prescale
 
 
 def pca9685_header(job: TargetJob) -> str:
@@ -102,15 +112,44 @@ class Pca9685Target(AvrTableTarget):
         return covering_grid(robot, self.name, count_us, "count")
 
     def check_controller(self, robot: Robot, config: Any) -> None:
-        """One board address for every 16 channels the robot uses."""
+        """A prescale the chip has, pulses and PWM period that fit, and enough boards.
+
+        Every pulse within the 12-bit counter, one PWM period within the frame, and one
+        board address for every 16 channels the robot uses.
+        """
+        exact = round(config.oscillator_hz / (4096.0 * config.frequency_hz)) - 1
+        if not 3 <= exact <= 255:
+            raise ControllerError(self.where(robot, "frequency_hz"),
+                                  f"got {config.frequency_hz:g} Hz, PRE_SCALE {exact} at "
+                                  f"{config.oscillator_hz:g} Hz; expected a frequency whose "
+                                  "PRE_SCALE is 3 to 255 (the chip's range)")
+        count_us = (exact + 1) / config.oscillator_hz * 1e6
+        period_us = 4096 * count_us
+        servo = robot.joints[0].servo
+        if servo.pulse_max_us >= 4095 * count_us:
+            raise ControllerError(self.where(robot, "frequency_hz"),
+                                  f"got {config.frequency_hz:g} Hz: a PWM period of "
+                                  f"{period_us:.0f} µs, shorter than the servo's "
+                                  f"{servo.pulse_max_us:g} µs pulses; expected a frequency "
+                                  f"below {1e6 / (servo.pulse_max_us * 4096 / 4095):.0f} Hz")
+        if period_us > robot.frame_period_s * 1e6 + 1e-6:
+            raise ControllerError(self.where(robot, "frequency_hz"),
+                                  f"got {config.frequency_hz:g} Hz: a PWM period of "
+                                  f"{period_us / 1000:.2f} ms, longer than the "
+                                  f"{robot.frame_period_s * 1000:g} ms frame (servo.period_ms); "
+                                  "expected at least one pulse a frame")
         top = max(j.channel for j in robot.joints)
         boards = len(config.addresses)
         if top >= boards * PCA9685_CHANNELS:
             need = top // PCA9685_CHANNELS + 1
-            raise ControllerError(
-                f"{self.where(robot)}.addresses: got {boards} board(s) of {PCA9685_CHANNELS} "
-                f"channels for channels up to {top}; expected {need} board addresses (channel "
-                f"c on board c // 16), e.g. [{', '.join(hex(0x40 + i) for i in range(need))}]")
+            most = MAX_BOARDS * PCA9685_CHANNELS
+            fix = (f"{need} board addresses (channel c on board c // 16), e.g. "
+                   f"[{', '.join(hex(0x40 + i) for i in range(need))}]" if need <= MAX_BOARDS
+                   else f"servo channels below {most}: {MAX_BOARDS} boards at most "
+                   "(renumber the channels)")
+            raise ControllerError(self.where(robot, "addresses"),
+                                  f"got {boards} board(s) of {PCA9685_CHANNELS} channels for "
+                                  f"channels up to {top}; expected {fix}")
 
     def content(self, job: TargetJob) -> bytes:
         """The header."""

@@ -67,12 +67,13 @@ class Ssc32Target(OneFileTarget):
         where = self.where(robot)
         top = max(j.channel for j in robot.joints)
         if top >= SSC32_CHANNELS:
-            raise ControllerError(f"{where}: channels up to {top}; expected at most "
-                                  f"{SSC32_CHANNELS - 1} (32 channels)")
+            raise ControllerError(where, f"servo channels up to {top}; expected at most "
+                                  f"{SSC32_CHANNELS - 1} (the SSC-32 has 32 channels)")
         require_pulses_within(where, robot, SSC32_US)
-        if not 1 <= round(robot.frame_period_s * 1000) <= 65535:
-            raise ControllerError(f"{where}: a frame period of {robot.frame_period_s:g} s; "
-                                  "expected a T time of 1 to 65535 ms")
+        period_ms = robot.frame_period_s * 1000
+        if not period_ms.is_integer() or not 1 <= period_ms <= 65535:
+            raise ControllerError(where, f"a frame period of {period_ms:g} ms "
+                                  "(servo.period_ms); expected a whole T time of 1 to 65535 ms")
 
     def content(self, job: TargetJob) -> bytes:
         """The stream."""
