@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib import metadata
 from typing import Any
 
 import numpy as np
@@ -18,6 +17,7 @@ from firmware_export.target_run import resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.output_folder import json_file
+from gaits.infra.version import hexaplan_version
 from gaits.spec import errors_name
 from planner.checks.servo_limits import CheckReport, check_frames, quantisation_allowance
 from planner.model.robot import Robot
@@ -27,14 +27,6 @@ __all__ = ["FORMAT_VERSION", "Export", "export_walk", "build_export",
            "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE"]
 #: Flash kept free for the player firmware by default [bytes].
 DEFAULT_FLASH_RESERVE = 8192
-
-
-def hexaplan_version() -> str:
-    """The installed hexaplan version."""
-    try:
-        return metadata.version("hexaplan")
-    except metadata.PackageNotFoundError:  # pragma: no cover - running from a checkout
-        return "0+unknown"
 
 
 @dataclass(frozen=True)

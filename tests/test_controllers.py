@@ -66,7 +66,8 @@ CASES = {
     "maestro for 25 channels": ("maestro", _channels_from(7),
                                 "no Maestro has 25 channels"),
     "maestro for 24 channels": ("maestro", _channels_from(6), None),
-    "ssc32 channel 32": ("ssc32", _channels_from(15), "servo channels up to 32; expected at most 31"),
+    "ssc32 channel 32": ("ssc32", _channels_from(15),
+                         "servo channels up to 32; expected at most 31"),
     "ssc32 channel 31": ("ssc32", _channels_from(14), None),
 }
 

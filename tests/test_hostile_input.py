@@ -125,6 +125,12 @@ ROBOT_CASES = {
     "pulses beyond the period": ("step_us: 4.6875", "step_us: 80.0",
                                  ["servo", "at most at 5000"]),
     "robot name markup": ("name: paper-hexapod", 'name: "a\\"/><x"', ["name: got"]),
+    # no servo figure is assumed: each missing one is named, even for a known model
+    "no servo speed": ("  max_speed_deg_s: 250.0\n", "", ["servo.max_speed_deg_s", "missing"]),
+    "no stall torque": ("  stall_torque_nm: 0.94\n", "", ["servo.stall_torque_nm", "missing"]),
+    "another servo, its grid not given": ("  model: HS-645MG\n  pulse_min_us: 900.0\n",
+                                          "  model: SG90\n",
+                                          ["servo.pulse_min_us", "missing"]),
     # the pins are the PIC18 player's (controllers.pic18_player.pins), not a joint's
     "pin on a joint": ("channel: 0, direction: 1}", "channel: 0, direction: 1, pin: RB1}",
                        ["legs.LF.joints.coxa.pin: unknown key"]),

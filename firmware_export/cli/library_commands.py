@@ -88,9 +88,14 @@ def library_lines(plan: LibraryPlan) -> list[str]:
 
 
 def cmd_validate(args: argparse.Namespace) -> Said:
+    from firmware_export.targets import controller_configs
     from gaits.library.library_file import load_library
+    from planner.library.library_paths import library_robot, move_paths
 
     lib = load_library(args.spec)
+    robot = library_robot(lib)        # the robot file, and its controllers' sections
+    controller_configs(robot)
+    move_paths(lib, robot, lambda _m: None)   # every move stable and reachable
     out = [f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "
            f"({', '.join(lib.moves)}), poses {', '.join(lib.poses)}",
            f"  {len(lib.pairs)} transition pairs (blend {lib.blend_cycles:g} to "

@@ -19,6 +19,7 @@ import numpy as np
 
 from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
+from gaits.infra.version import hexaplan_version
 
 __all__ = ["main", "build_parser"]
 
@@ -62,6 +63,13 @@ def _folder(text: str) -> Path:
     return Path(text)
 
 
+def _name(text: str) -> str:
+    """An argparse type: a name (not empty, no surrounding spaces)."""
+    if not text.strip() or text != text.strip():
+        raise argparse.ArgumentTypeError(f"got {text!r}; expected a name")
+    return text
+
+
 def _file(text: str) -> Path:
     """An argparse type: an input file path (not empty)."""
     if not text.strip():
@@ -78,10 +86,11 @@ class _Parser(argparse.ArgumentParser):
 
 def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
                   help_text: str, handler: str, output: str | None,
-                  progress: bool = True) -> _Parser:
+                  progress: bool = True, whole_library: bool = True) -> _Parser:
     """A subcommand taking a gait spec, an output folder and ``--progress``.
 
     ``output`` None makes ``-o`` required; a string makes it optional, with that help.
+    ``whole_library`` False: a motion library needs ``--sequence`` (plot, simulate).
     """
     p = sub.add_parser(name, help=help_text)
     p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
@@ -95,9 +104,10 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
                        help="plan unreachable foot targets at the nearest reachable pose, "
                             "and list them and any clearance or torque finding, instead of "
                             "failing")
-        p.add_argument("--sequence", metavar="NAME",
+        p.add_argument("--sequence", metavar="NAME", type=_name,
                        help="with a motion library: plan its sequence NAME as one walk "
-                            "(without: every segment of the library)")
+                            + ("(without: every segment of the library)" if whole_library
+                               else "(required for a library: it works on one sequence)"))
         p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
                        help="with a motion library: worker processes for its transitions "
                             "(default: one per core; the output is the same for any N)")
@@ -108,6 +118,7 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = _Parser(prog="hexaplan", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"hexaplan {hexaplan_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("ik", help="IK of one foot target with both methods")
@@ -170,12 +181,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler="paper_study")
 
     p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
-                      "plot", None)
+                      "plot", None, whole_library=False)
     p.add_argument("--gif-frames", type=_whole(0, 10000), default=60,
                    help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
 
     p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
-                      "simulate", "write simulation.json (and the GIF)")
+                      "simulate", "write simulation.json (and the GIF)", whole_library=False)
     p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
                    default="limits",
                    help="rounding of the exported frames (default limits; the others are "

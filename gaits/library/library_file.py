@@ -226,6 +226,9 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
     _require_distinct_c_names(doc, moves, poses, pairs)
     sequences = {name: _sequence(doc, name, items, moves, poses)
                  for name, items in m.sequences.items()}
+    for name, entries in sequences.items():
+        _require_transitions(doc, name, entries, moves, set(pairs),
+                             m.transitions.through_standing)
     first = next(iter(moves.values()))
     robot_path, robot_doc = first.robot_path, first.robot_doc
     stem = doc.path.stem if doc.path is not None else "library"
@@ -312,6 +315,27 @@ def _require_distinct_c_names(doc: YamlDocument, moves: Mapping[str, GaitSpec],
                                 f"generated C (both would be {c_name(name)}): names that "
                                 "differ in more than '-', '_', '.', '->' and case",
                                 problem="two names become one C name")
+
+
+def _require_transitions(doc: YamlDocument, name: str, entries: tuple[SequenceEntry, ...],
+                         moves: Mapping[str, GaitSpec], pairs: set[tuple[str, str]],
+                         through_standing: bool) -> None:
+    """Refuse a walking move that follows another in a sequence with no transition.
+
+    A pair in ``transitions.pairs`` (or ``through_standing``) is needed: refused here,
+    before anything is planned.
+    """
+    at = "stand"
+    for i, entry in enumerate(entries):
+        if at in moves and entry.move in moves and at != entry.move \
+                and (at, entry.move) not in pairs and not through_standing:
+            key = ("sequences", name, i, "move")
+            raise SpecError(doc.locate(key), ".".join(map(str, key)), entry.move,
+                            f"a move with a transition from {at} (transitions.pairs lists no "
+                            f"[{at}, {entry.move}]): add the pair, or set "
+                            "transitions.through_standing: true",
+                            problem=f"no transition {at} -> {entry.move}")
+        at = entry.move
 
 
 def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],

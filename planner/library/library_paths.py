@@ -136,6 +136,27 @@ def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
     return len(lib.pairs) * TRANSITION_COST_S / max(1, jobs)
 
 
+def move_paths(lib: LibrarySpec, robot: Robot, report: Progress) -> dict[str, MovePaths]:
+    """Every walking move's foot paths and IK (``validate`` stops here).
+
+    Raises:
+        HexaplanError: a move that is unstable or unreachable, naming the library file and
+            the move's key.
+    """
+    moves: dict[str, MovePaths] = {}
+    for name, spec in lib.moves.items():
+        report(f"{name}: foot paths and IK")
+        try:
+            feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
+                                   spec.require_static_stability, f"moves.{name}")
+            walk = Walk(spec, robot, feet)
+            moves[name] = MovePaths(name, walk, joint_path(robot, feet))
+        except HexaplanError as err:
+            raise err.at(lib.source, spec.key_positions, f"moves.{name}",
+                         lib.key_positions.get(f"moves.{name}")) from None
+    return moves
+
+
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
                   pairs: tuple[tuple[str, str], ...] | None = None,
                   jobs: int | None = None) -> LibraryPaths:
@@ -154,17 +175,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     """
     report = progress or (lambda _msg: None)
     robot = library_robot(lib)
-    moves: dict[str, MovePaths] = {}
-    for name, spec in lib.moves.items():
-        report(f"{name}: foot paths and IK")
-        try:
-            feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
-                                   spec.require_static_stability, f"moves.{name}")
-            walk = Walk(spec, robot, feet)
-            moves[name] = MovePaths(name, walk, joint_path(robot, feet))
-        except HexaplanError as err:
-            raise err.at(lib.source, spec.key_positions, f"moves.{name}",
-                         lib.key_positions.get(f"moves.{name}")) from None
+    moves = move_paths(lib, robot, report)
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}
     blends: dict[str, BlendPaths] = {}
     hold: dict[str, Array] = {}

@@ -35,18 +35,22 @@ Coordinate = Annotated[float, number(-2000, 2000)]
 
 
 class ServoModelSpec(StrictModel):
-    """Servo model as written in YAML (µs, degrees, seconds)."""
+    """Servo model as written in YAML (µs, degrees, seconds): every figure required.
 
-    model: Annotated[str, Field(min_length=1, max_length=64)] = "HS-645MG"
-    pulse_min_us: PulseUs = 900.0
-    step_us: StepUs = 4.6875
-    steps: Steps = 256
-    period_ms: PeriodMs = 20.0
-    center_us: CenterUs = 1500.0
-    deg_per_us: DegPerUs = 0.1
-    max_speed_deg_s: SpeedDegS = 250.0
-    max_accel_deg_s2: AccelDegS2 = 2500.0
-    stall_torque_nm: TorqueNm = 0.94
+    A servo's limits decide every plan, so none is assumed: a robot file names its servo
+    (``model``, a label) and gives each figure of its datasheet (or of a measurement).
+    """
+
+    model: Annotated[str, Field(min_length=1, max_length=64)]
+    pulse_min_us: PulseUs
+    step_us: StepUs
+    steps: Steps
+    period_ms: PeriodMs
+    center_us: CenterUs
+    deg_per_us: DegPerUs
+    max_speed_deg_s: SpeedDegS
+    max_accel_deg_s2: AccelDegS2
+    stall_torque_nm: TorqueNm
 
     @model_validator(mode="after")
     def _center_inside(self) -> ServoModelSpec:
@@ -160,7 +164,7 @@ class RobotSpec(StrictModel):
     """A robot file as written in YAML."""
 
     name: Name
-    servo: ServoModelSpec = ServoModelSpec()
+    servo: ServoModelSpec
     legs: dict[LegName, LegSpec]
     standing: StandingSpec
     center_of_mass_mm: Annotated[list[Coordinate], Field(min_length=3, max_length=3)] = [

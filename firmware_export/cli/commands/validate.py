@@ -1,4 +1,8 @@
-"""``hexaplan validate``: validate a gait spec or a motion library and summarise it."""
+"""``hexaplan validate``: validate a gait spec or a motion library and summarise it.
+
+Everything but timing is checked: the files, the robot and its controllers' sections, the
+stability of every foot path, and that every foot target is reachable (the plan's IK).
+"""
 
 from __future__ import annotations
 
@@ -12,11 +16,17 @@ __all__ = ["run"]
 
 def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan validate``; returns the exit code."""
+    from firmware_export.targets import controller_configs
+    from gaits.spec import errors_name
+    from planner.ik.joint_path import joint_path
     from planner.walk import load_walk
 
     if library_commands.is_library_file(args.spec):
         return said(library_commands.cmd_validate(args))
     walk = load_walk(args.spec)
+    controller_configs(walk.robot)            # the robot file's controllers' sections
+    with errors_name(walk.spec):              # every foot target reachable, as plan finds it
+        joint_path(walk.robot, walk.feet)
     feet = walk.feet
     spec = walk.spec
     print(f"{args.spec}: valid gait '{spec.name}' for robot {walk.robot.name}")

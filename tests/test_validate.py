@@ -1,0 +1,91 @@
+"""``validate`` checks all that planning would find before timing: the robot file, its
+controllers, reachability and a library's sequences and totals."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+from conftest import EXAMPLES, PAPER_ROBOT
+
+from firmware_export.cli.main import main
+
+ROBOTS = EXAMPLES / "robots"
+LIBRARY = (EXAMPLES / "library" / "moves.yaml").read_text().replace("../robots/",
+                                                                      str(ROBOTS) + "/")
+
+
+def _run(capsys, *args):
+    capsys.readouterr()
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.err
+
+
+def test_validate_finds_the_unreachable_target_plan_finds(tmp_path, capsys):
+    spec = tmp_path / "far.yaml"
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/", str(ROBOTS) + "/")
+                    .replace("height_mm: 90.0", "height_mm: 200.0"))
+    code, err = _run(capsys, "validate", str(spec))
+    assert code == 2 and "far.yaml" in err, err
+    plan_code, plan_err = _run(capsys, "plan", str(spec), "-o", str(tmp_path / "out"))
+    assert plan_code == 2 and plan_err == err     # the same line as planning gives
+
+
+def test_validate_of_a_library_checks_its_robot_file(tmp_path, capsys):
+    data = yaml.safe_load(PAPER_ROBOT.read_text())
+    data["legs"]["LF"]["links_mm"]["femur"] = 0.0
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(yaml.safe_dump(data, sort_keys=False))
+    lib = tmp_path / "lib.yaml"
+    lib.write_text(LIBRARY.replace(str(ROBOTS / "paper-hexapod.yaml"), str(robot)))
+    code, err = _run(capsys, "validate", str(lib))
+    assert code == 2 and "robot.yaml" in err and "legs.LF.links_mm.femur" in err, err
+
+
+def test_validate_of_a_library_checks_its_controllers(tmp_path, capsys):
+    data = yaml.safe_load(PAPER_ROBOT.read_text())
+    data["controllers"]["maestro"]["model"] = "mini32"
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(yaml.safe_dump(data, sort_keys=False))
+    lib = tmp_path / "lib.yaml"
+    lib.write_text(LIBRARY.replace(str(ROBOTS / "paper-hexapod.yaml"), str(robot)))
+    code, err = _run(capsys, "validate", str(lib))
+    assert code == 2 and "controllers.maestro.model" in err, err
+
+
+def test_a_sequence_step_without_a_transition_is_refused_at_its_line(tmp_path, capsys):
+    text = LIBRARY.replace("tour: [", "tour: [{move: backward, cycles: 1}, ", 1)
+    if text == LIBRARY:  # the example writes the sequence as a block list
+        text = LIBRARY.replace("  tour:\n", "  tour:\n    - {move: forward, cycles: 1}\n"
+                               "    - {move: crab_left, cycles: 1}\n", 1)
+    assert text != LIBRARY
+    lib = tmp_path / "lib.yaml"
+    lib.write_text(text)
+    code, err = _run(capsys, "validate", str(lib))
+    assert code == 2 and "no transition forward -> crab_left" in err, err
+    line = int(err.split("lib.yaml:", 1)[1].split(":", 1)[0])
+    assert "crab_left" in text.splitlines()[line - 1]
+    # with through_standing the same sequence is valid (it stops and starts)
+    lib.write_text(text.replace("through_standing: false", "through_standing: true")
+                   if "through_standing: false" in text else
+                   text.replace("transitions:\n", "transitions:\n  through_standing: true\n", 1))
+    code, err = _run(capsys, "validate", str(lib))
+    assert code == 0, err
+
+
+@pytest.mark.parametrize(("steps", "ok"), [
+    ("[{move: forward, cycles: 500}, {move: forward, cycles: 500}]", True),
+    ("[{move: forward, cycles: 500}, {move: forward, cycles: 501}]", False),
+    ("[{move: rest, hold_s: 300.0}, {move: rest, hold_s: 300.0}]", True),
+    ("[{move: rest, hold_s: 300.0}, {move: rest, hold_s: 300.5}]", False),
+])
+def test_a_sequence_is_bounded_in_total_before_planning(tmp_path, capsys, steps, ok):
+    lib = tmp_path / "lib.yaml"
+    body = LIBRARY.split("sequences:", 1)[0]
+    lib.write_text(body + f"sequences:\n  long: {steps}\n")
+    code, err = _run(capsys, "validate", str(lib))
+    if ok:
+        assert code == 0, err
+    else:
+        assert code == 2 and "sequences.long" in err and "too long" in err, err
