@@ -168,7 +168,7 @@ def test_input_files_are_read_with_a_bound(tmp_path):
     big = tmp_path / "big.yaml"
     big.write_text("a: " + "x" * (3 << 20) + "\n")
     assert_one_line_error(run("validate", str(big)), "file too large")
-    assert_one_line_error(run("validate", "/dev/zero"), "file too large")
+    assert_one_line_error(run("validate", "/dev/zero"), "is a character device")
     assert_one_line_error(run("validate", str(tmp_path)), "is a folder")
     binary = tmp_path / "bin.yaml"
     binary.write_bytes(b"name: \xff\xfe\n")
@@ -351,3 +351,12 @@ def test_frames_csv_in_steps_takes_whole_steps_only(tmp_path, cell, ok):
         assert out.returncode == 0, out.stderr
     else:
         assert_one_line_error(out, f"{steps}:2:1: LF_coxa_step", "a whole number of steps")
+
+
+@pytest.mark.parametrize("height", ["200.0", "400.0"])
+def test_nearest_reachable_of_a_body_height_no_leg_reaches_is_no_traceback(tmp_path, height):
+    spec = spec_with(tmp_path, BASE.replace("height_mm: 90.0", f"height_mm: {height}"))
+    out = run("plan", str(spec), "-o", str(tmp_path / "out"), "--nearest-reachable")
+    assert "Traceback" not in out.stderr and out.returncode in (0, 2), out.stderr
+    if out.returncode == 2:
+        assert len(out.stderr.strip().splitlines()) == 1, out.stderr

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import binascii
 import dataclasses
+import hashlib
 import json
 import math
 import re
+import shutil
 import subprocess
 
 import numpy as np
@@ -190,9 +192,11 @@ def test_check_finds_a_broken_junction(exported, tmp_path, capsys):
     data = bytearray((exported / "frames.bin").read_bytes())
     data[seg["first_frame"] * 18 + 1] += 12  # first frame of the transition, one servo
     bad = tmp_path / "bad"
-    bad.mkdir()
+    shutil.copytree(exported, bad)
     (bad / "frames.bin").write_bytes(bytes(data))
+    # a consistent forgery (checksum and hash updated): only the junction check can tell
     m["checksum"]["value"] = f"0x{binascii.crc_hqx(bytes(data), 0xFFFF):04X}"
+    m["files"]["frames.bin"] = hashlib.sha256(bytes(data)).hexdigest()
     (bad / "manifest.json").write_text(json.dumps(m))
     assert main(["check", str(bad), "--robot", str(ROBOT)]) == 1
     assert "loop:forward -> forward->turn_left" in capsys.readouterr().out

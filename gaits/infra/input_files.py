@@ -120,16 +120,15 @@ def _number(text: str) -> float | int:
     return float(text) if any(c in text for c in ".eE") else int(text)
 
 
-def _constant(text: str) -> float:
-    raise ValueError(f"a finite number (got {text})")
-
-
 def parse_json_bounded(text: str) -> Any:
-    """``text`` parsed as JSON, refusing deep nesting, huge numbers and NaN or Infinity.
+    """``text`` parsed as JSON, refusing deep nesting and huge numbers.
+
+    ``NaN`` and ``Infinity`` are read as floats: the validation that follows names the key
+    that holds one.
 
     Raises:
         ValueError: naming the bound (``json.JSONDecodeError`` for a syntax error).
     """
     if json_depth(text) > MAX_JSON_DEPTH:
         raise ValueError(f"nesting at most {MAX_JSON_DEPTH} levels deep")
-    return json.loads(text, parse_int=_number, parse_float=_number, parse_constant=_constant)
+    return json.loads(text, parse_int=_number, parse_float=_number)

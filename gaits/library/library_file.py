@@ -34,8 +34,9 @@ import numpy.typing as npt
 from pydantic import Field, model_validator
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
-from gaits.infra.fields import LegName, Name, StrictModel, c_name, number, read_only, whole
+from gaits.infra.fields import LegName, Name, StrictModel, number, read_only, whole
 from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, validate
+from gaits.library.library_checks import require_distinct_c_names, require_transitions
 from gaits.library.moves import move_spec
 from gaits.spec import (
     MAX_CYCLES,
@@ -223,11 +224,11 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         raise SpecError(doc.locate(("moves",)), "moves", sorted(m.moves),
                         "at least one walking move (a gait)", problem="no walking move")
     pairs = _pairs(doc, m.transitions, tuple(moves))
-    _require_distinct_c_names(doc, moves, poses, pairs)
+    require_distinct_c_names(doc, moves, poses, pairs)
     sequences = {name: _sequence(doc, name, items, moves, poses)
                  for name, items in m.sequences.items()}
     for name, entries in sequences.items():
-        _require_transitions(doc, name, entries, moves, set(pairs),
+        require_transitions(doc, name, entries, moves, set(pairs),
                              m.transitions.through_standing)
     first = next(iter(moves.values()))
     robot_path, robot_doc = first.robot_path, first.robot_doc
@@ -282,60 +283,6 @@ def _pairs(doc: YamlDocument, t: TransitionsModel, walking: tuple[str, ...]
                             [a, b], "each pair once", problem="duplicate pair")
         out.append((a, b))
     return tuple(out)
-
-
-def _segment_sources(moves: Mapping[str, GaitSpec], poses: Mapping[str, PoseSpec],
-                     pairs: tuple[tuple[str, str], ...]) -> list[tuple[str, str]]:
-    """(segment name, the move or pose whose key it comes from) of every segment planned."""
-    out = [(f"{kind}:{m}", m) for m in moves for kind in ("start", "loop", "stop")]
-    for p in poses:
-        out.append((f"hold:{p}", p))
-        if p == "rest":
-            out += [("sit_down", p), ("stand_up", p)]
-        elif p != "stand":
-            out += [(f"stand->{p}", p), (f"{p}->stand", p)]
-    return out + [(f"{a}->{b}", b) for a, b in pairs]
-
-
-def _require_distinct_c_names(doc: YamlDocument, moves: Mapping[str, GaitSpec],
-                              poses: Mapping[str, PoseSpec],
-                              pairs: tuple[tuple[str, str], ...]) -> None:
-    """Refuse names that generated C would merge into one macro (``walk-fast``, ``walk_fast``)."""
-    def key(name: str) -> tuple[str, ...]:
-        return (name,) if name in ("stand", "rest") else ("moves", name)
-
-    for what, items in (("move", [(n, n) for n in [*poses, *moves]]),
-                        ("segment", _segment_sources(moves, poses, pairs))):
-        seen: dict[str, str] = {}
-        for name, source in items:
-            other = seen.setdefault(c_name(name), name)
-            if other != name:
-                raise SpecError(doc.locate(key(source)), ".".join(key(source)), source,
-                                f"a name whose {what} {name!r} stays apart from {other!r} in "
-                                f"generated C (both would be {c_name(name)}): names that "
-                                "differ in more than '-', '_', '.', '->' and case",
-                                problem="two names become one C name")
-
-
-def _require_transitions(doc: YamlDocument, name: str, entries: tuple[SequenceEntry, ...],
-                         moves: Mapping[str, GaitSpec], pairs: set[tuple[str, str]],
-                         through_standing: bool) -> None:
-    """Refuse a walking move that follows another in a sequence with no transition.
-
-    A pair in ``transitions.pairs`` (or ``through_standing``) is needed: refused here,
-    before anything is planned.
-    """
-    at = "stand"
-    for i, entry in enumerate(entries):
-        if at in moves and entry.move in moves and at != entry.move \
-                and (at, entry.move) not in pairs and not through_standing:
-            key = ("sequences", name, i, "move")
-            raise SpecError(doc.locate(key), ".".join(map(str, key)), entry.move,
-                            f"a move with a transition from {at} (transitions.pairs lists no "
-                            f"[{at}, {entry.move}]): add the pair, or set "
-                            "transitions.through_standing: true",
-                            problem=f"no transition {at} -> {entry.move}")
-        at = entry.move
 
 
 def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],

@@ -89,7 +89,31 @@ class SegmentTiming:
 
 
 def joint_spline(seg: JointSegment, bc: object) -> Spline:
-    return Spline(seg.phase, seg.angles_rad, bc_type=bc)
+    """The cubic spline of a segment's (n, 18) joint angles over its (n,) phases.
+
+    A periodic segment must close: its last sample within :data:`CLOSURE_RAD` of its first
+    (float noise, e.g. of nearest poses for unreachable targets, is closed exactly).
+
+    Raises:
+        TimingError: a periodic segment whose joint path does not close.
+    """
+    angles = seg.angles_rad
+    if bc == "periodic":
+        gap = np.abs(angles[-1] - angles[0])
+        if np.any(gap > CLOSURE_RAD):
+            j = int(np.argmax(gap))
+            raise TimingError(f"{seg.segment}: the joint path does not close over the cycle "
+                              f"(joint {j} ends {np.degrees(gap[j]):.3g} deg from where it "
+                              "starts, after the nearest poses of unreachable targets); "
+                              "expected reachable foot targets: a lower body.height_mm, a "
+                              "shorter body.stride or a smaller swing.step_height_mm")
+        if np.any(gap > 0):
+            angles = np.concatenate([angles[:-1], angles[:1]])
+    return Spline(seg.phase, angles, bc_type=bc)
+
+
+#: How far a cycle's last joint sample may be from its first and still close [rad].
+CLOSURE_RAD = 1e-9
 
 
 #: Largest path velocity [1/s] (a cycle of 20 ms), far above any servo-feasible one. It
