@@ -101,6 +101,23 @@ def test_weak_servos_fail_the_torque_check():
     assert max(r.saturated_s.values()) > 0.5
 
 
+@pytest.mark.parametrize(("stall_nm", "fails"), [(0.66, True), (0.68, False)])
+def test_servos_held_at_stall_fail_the_torque_check(stall_nm, fails):
+    """The tripod's middle femurs need 0.671 N m quasi-statically: with a 0.66 N m stall they
+    sit past it (MuJoCo's actuators may still carry the walk; a servo would not), at 0.68 N m
+    they do not. Both planned leniently (safety factor 1)."""
+    _need_mujoco()
+    data = paper_robot_data()
+    data["servo"]["stall_torque_nm"] = stall_nm
+    data.setdefault("safety", {})["torque_safety_factor"] = 1.0
+    r = run(EXAMPLES / "gaits" / "tripod.yaml", robot=robot_from_data(data, PAPER_ROBOT),
+            lenient=True)
+    stall = [f for f in r.failures if "quasi-statically" in f]
+    assert bool(stall) == fails, r.failures
+    if fails:
+        assert "LM_femur needs 0.67" in stall[0] or "RM_femur needs 0.67" in stall[0]
+
+
 def test_cli_exit_codes_and_report(tmp_path, capsys):
     _need_mujoco()
     assert main(["simulate", str(EXAMPLES / "gaits" / "wave.yaml"), "-o", str(tmp_path)]) == 0

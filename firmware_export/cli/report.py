@@ -107,7 +107,9 @@ def simulation_lines(title: str, rounding: str, frames: int, d: dict[str, Any]) 
            f"  travel planned x {p['x_mm']:.1f} y {p['y_mm']:.1f} mm heading "
            f"{p['heading_deg']:.2f} deg; simulated x {q['x_mm']:.1f} y {q['y_mm']:.1f} mm "
            f"heading {q['heading_deg']:.2f} deg",
-           f"  body height >= {d['min_body_height_mm']:.1f} mm, peak roll "
+           f"  body height >= {d['min_body_height_mm']:.1f} mm (hip plane above the floor: "
+           f"planned {d['planned_body_height_mm']:g} mm, plus {d['foot_radius_mm']:g} mm "
+           "foot spheres, less sag), peak roll "
            f"{d['peak_roll_deg']:.2f} deg, pitch {d['peak_pitch_deg']:.2f} deg",
            "  foot slip per stance [mm]: " + ", ".join(
                f"{k} {v:.2f}" for k, v in d["slip_per_stance_mm"].items())]

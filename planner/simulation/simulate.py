@@ -29,6 +29,9 @@ from planner.simulation.mujoco_model import (
 )
 
 Array = npt.NDArray[np.float64]
+#: The share of its stall torque at which a servo counts as saturated: it cannot hold its
+#: position against more (a servo near stall sags; at exactly stall it stalls).
+SATURATED = 0.95
 
 
 @dataclass(frozen=True)
@@ -38,7 +41,12 @@ class SimReport:
     Attributes:
         planned: (x_mm, y_mm, heading_deg) travel of the plan.
         simulated: the same measured in the simulation.
-        min_body_height_mm: lowest body height during playback.
+        min_body_height_mm: lowest body height during playback: the body frame's origin
+            (the hip plane) above the floor, which stands ``foot_radius_mm`` above the
+            planned height (the model's feet are spheres around the planned foot points),
+            less the sag of its joints.
+        planned_height_mm: the planned body height.
+        foot_radius_mm: the model's foot sphere radius.
         peak_roll_deg, peak_pitch_deg: largest |roll| and |pitch|.
         slip_mm: leg -> mean horizontal foot travel per stance while loaded [mm].
         saturated_s: actuator -> time at its torque limit [s].
@@ -55,6 +63,8 @@ class SimReport:
     saturated_s: Mapping[str, float]
     peak_torque_fraction: Mapping[str, float]
     failures: tuple[str, ...] = field(default=())
+    planned_height_mm: float = 0.0
+    foot_radius_mm: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -68,6 +78,8 @@ class SimReport:
             "planned_travel": _travel(self.planned),
             "simulated_travel": _travel(self.simulated),
             "min_body_height_mm": round(self.min_body_height_mm, r),
+            "planned_body_height_mm": round(self.planned_height_mm, r),
+            "foot_radius_mm": round(self.foot_radius_mm, r),
             "peak_roll_deg": round(self.peak_roll_deg, r),
             "peak_pitch_deg": round(self.peak_pitch_deg, r),
             "slip_per_stance_mm": {k: round(v, r) for k, v in self.slip_mm.items()},
@@ -153,7 +165,7 @@ class _Meter:
         """Account for the physics step just taken."""
         tau = np.abs(data.actuator_force)
         self.peak_torque = np.maximum(self.peak_torque, tau)
-        self.saturated += (tau >= 0.999 * self.stall) * self.dt
+        self.saturated += (tau >= SATURATED * self.stall) * self.dt
         loaded = self._loaded(data)
         xy = self._feet_xy(data)
         moved = np.linalg.norm(xy - self.last_xy, axis=1)
@@ -207,6 +219,28 @@ def _failures(limits: SimulationModel, planned: tuple[float, float, float],
     return failures
 
 
+def _quasi_static_stall(plan: Playable, robot: Robot) -> list[str]:
+    """The plan's own quasi-static torques above stall: servos that sit at their limit.
+
+    MuJoCo's position actuators may still carry such a walk (the load spreads over more
+    feet than the planner's split assumes); a real servo held at stall sags or stalls, so
+    the physics check does not pass it. Plans that carry no torque figures (a sequence)
+    give nothing here.
+    """
+    peaks = plan.summary().get("peak_torque") if hasattr(plan, "summary") else None
+    if not peaks:
+        return []
+    stall = {j.label: j.servo.stall_torque_nm for j in robot.joints}
+    over = [(p["torque_nm"] / stall[lab], lab, p) for lab, p in peaks.items()
+            if p["torque_nm"] > stall[lab]]
+    if not over:
+        return []
+    share, lab, p = max(over)
+    return [f"torque: {lab} needs {p['torque_nm']:.3f} N m quasi-statically at frame "
+            f"{p['frame']}, {share * 100:.0f} % of its {stall[lab]:g} N m stall; expected at "
+            "most its stall torque"]
+
+
 def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: SimulationModel | None = None,
              settings: SimSettings | None = None, settle_s: float = 1.0,
              on_frame: FrameHook | None = None) -> SimReport:
@@ -225,7 +259,8 @@ def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: Simulation
     robot = plan.robot
     cmd = np.asarray(commands_rad, dtype=float)
     height = plan.height_mm
-    model = robot_model(robot, settings or SimSettings(), height + 5.0)
+    settings = settings or SimSettings()
+    model = robot_model(robot, settings, height + 5.0)
     data = mujoco.MjData(model)
     data.qpos[7:] = cmd[0]
     data.ctrl[:] = cmd[0]
@@ -258,7 +293,9 @@ def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: Simulation
                                       zip(labels, meter.saturated, strict=True)}),
         peak_torque_fraction=MappingProxyType({lab: float(v) for lab, v in zip(
             labels, meter.peak_torque / meter.stall, strict=True)}),
-        failures=tuple(_failures(limits, planned, sim, meter, robot)))
+        failures=tuple(_failures(limits, planned, sim, meter, robot)
+                       + _quasi_static_stall(plan, robot)),
+        planned_height_mm=height, foot_radius_mm=settings.foot_radius_mm)
 
 
 def _renderer_or_reason(mujoco: Any, model: Any, size: tuple[int, int]) -> tuple[Any, str]:
