@@ -15,9 +15,10 @@ from gaits.spec import SimulationModel, errors_name
 from planner.checks.safety import SafetyReport, check_safety
 from planner.checks.servo_limits import CheckReport, check_frames
 from planner.errors import ServoLimitError
-from planner.ik.joint_path import JointPath, joint_path
+from planner.ik.joint_path import JointPath
 from planner.model.kinematics import fk_body, link_points
 from planner.model.robot import Robot
+from planner.reach_hint import walk_ik
 from planner.timing import parameterisation as timing_mod
 from planner.timing.parameterisation import Timing, time_parameterise
 from planner.timing.servo_frames import MAX_FRAMES, SEGMENTS, Frames, sample_frames
@@ -264,7 +265,7 @@ def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
     """
     report = progress or (lambda _msg: None)
     _frames_up_front(walk)
-    jpath = joint_path(walk.robot, walk.feet, report, nearest)
+    jpath = walk_ik(walk, report, nearest)
     return _timed(walk, jpath, timing_mod.ACCELERATION_SHARE, nearest, report)
 
 

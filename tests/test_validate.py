@@ -89,3 +89,38 @@ def test_a_sequence_is_bounded_in_total_before_planning(tmp_path, capsys, steps,
         assert code == 0, err
     else:
         assert code == 2 and "sequences.long" in err and "too long" in err, err
+
+
+def _tripod(tmp_path, old, new):
+    spec = tmp_path / "gait.yaml"
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/", str(ROBOTS) + "/").replace(old, new))
+    return spec
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("step_height_mm: 30.0", "step_height_mm: 120.0", "swing.step_height_mm"),
+    ("stride: {x_mm: 60.0}", "stride: {x_mm: 300.0}", "body.stride"),
+    ("height_mm: 90.0", "height_mm: 200.0", "body.height_mm"),
+])
+def test_an_unreachable_walk_names_the_key_and_what_keeps_it_in_reach(tmp_path, capsys, old,
+                                                                        new, key):
+    import re
+
+    code, err = _run(capsys, "validate", str(_tripod(tmp_path, old, new)))
+    assert code == 2 and key in err, err
+    if key == "swing.step_height_mm":
+        best = float(re.search(r"at most ([\d.]+) mm keeps every foot in reach", err).group(1))
+        # the figure itself is in reach, 1 mm more is not (the plan's own IK decides)
+        inside = _tripod(tmp_path, old, f"step_height_mm: {best}")
+        assert _run(capsys, "validate", str(inside))[0] == 0
+        outside = _tripod(tmp_path, old, f"step_height_mm: {best + 1.0}")
+        assert "swing.step_height_mm" in _run(capsys, "validate", str(outside))[1]
+    if key == "body.stride":
+        share = float(re.search(r"at most ([\d.]+) % of it", err).group(1))
+        x = float(re.search(r"x_mm ([\d.]+) per cycle", err).group(1))
+        assert abs(x - 300.0 * share / 100) < 0.2
+        assert _run(capsys, "validate", str(_tripod(tmp_path, old, f"stride: {{x_mm: {x}}}")))[0] \
+            == 0
+        assert _run(capsys, "validate",
+                    str(_tripod(tmp_path, old, f"stride: {{x_mm: {x + 5.0}}}")))[0] == 2

@@ -18,7 +18,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan validate``; returns the exit code."""
     from firmware_export.targets import controller_configs
     from gaits.spec import errors_name
-    from planner.ik.joint_path import joint_path
+    from planner.reach_hint import walk_ik
     from planner.walk import load_walk
 
     if library_commands.is_library_file(args.spec):
@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     walk = load_walk(args.spec)
     controller_configs(walk.robot)            # the robot file's controllers' sections
     with errors_name(walk.spec):              # every foot target reachable, as plan finds it
-        joint_path(walk.robot, walk.feet)
+        walk_ik(walk)
     feet = walk.feet
     spec = walk.spec
     print(f"{args.spec}: valid gait '{spec.name}' for robot {walk.robot.name}")
