@@ -19,6 +19,8 @@ class UnreachableTargetError(HexaplanError):
         reach_mm: (min, max) distance from the femur joint the leg can reach [mm].
         distance_mm: femur-joint-to-foot distance of the target [mm].
         off_by: how far outside: mm for reach, degrees for joint limits.
+        key: the spec key that put the target out of reach, where known (its line and
+            column then lead the message).
 
     """
 
@@ -33,6 +35,7 @@ class UnreachableTargetError(HexaplanError):
         self.distance_mm = distance_mm
         self.off_by = off_by
         self.detail = detail
+        self.key: str | None = None
         x, y, z = target_mm
         unit = "deg" if reason == "outside joint limits" else "mm"
         extra = f" ({detail})" if detail else ""

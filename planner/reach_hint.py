@@ -64,14 +64,15 @@ def _stride_key(spec: GaitSpec) -> str:
     return "body.stride"
 
 
-def reach_hint(spec: GaitSpec, robot: Robot) -> str:
-    """A clause naming the key that puts a foot out of reach (and what would plan)."""
+def reach_hint(spec: GaitSpec, robot: Robot) -> tuple[str, str]:
+    """(key, clause): the spec key that puts a foot out of reach, and what keeps it in."""
     try:
         flat = replace(spec, step_height_mm=1.0)
         if reachable(flat, robot):
             best = _largest(lambda h: reachable(replace(spec, step_height_mm=h), robot),
                             1.0, spec.step_height_mm)
-            return (f"swing.step_height_mm {spec.step_height_mm:g} lifts a foot out of reach; "
+            return ("swing.step_height_mm",
+                    f"swing.step_height_mm {spec.step_height_mm:g} lifts a foot out of reach; "
                     f"at most {np.floor(best * 10) / 10:g} mm keeps every foot in reach")
         still = replace(spec, twist_per_cycle=spec.twist_per_cycle * 0.0)
         if reachable(still, robot):
@@ -82,11 +83,11 @@ def reach_hint(spec: GaitSpec, robot: Robot) -> str:
             parts = [f"x_mm {dx:.1f}" if dx else "", f"y_mm {dy:.1f}" if dy else "",
                      f"yaw_deg {np.degrees(dyaw):.1f}" if dyaw else ""]
             per = " per cycle" if key == "body.stride" else " per cycle at this cycle time"
-            return (f"{key} reaches too far; at most {np.floor(scale * 1000) / 10:g} % of it "
+            return (key, f"{key} reaches too far; at most {np.floor(scale * 1000) / 10:g} % of it "
                     f"keeps every foot in reach ({', '.join(p for p in parts if p)}{per})")
     except Exception:  # noqa: BLE001 - a hint is a courtesy: never hide the IK error
-        return ""
-    return "body.height_mm or the stance puts the standing feet out of reach"
+        return "", ""
+    return "body.height_mm", "body.height_mm or the stance puts the standing feet out of reach"
 
 
 def walk_ik(walk: Walk, progress: Progress | None = None, nearest: bool = False) -> JointPath:
@@ -101,10 +102,11 @@ def walk_ik(walk: Walk, progress: Progress | None = None, nearest: bool = False)
     try:
         return joint_path(walk.robot, walk.feet, progress, nearest)
     except UnreachableTargetError as err:
-        hint = reach_hint(walk.spec, walk.robot)
+        key, hint = reach_hint(walk.spec, walk.robot)
         if not hint:
             raise
-        raise UnreachableTargetError(err.leg, err.sample, err.target_mm, err.reason,
+        out = UnreachableTargetError(err.leg, err.sample, err.target_mm, err.reason,
                                      err.reach_mm, err.distance_mm, err.off_by,
-                                     f"{err.detail}; {hint}" if err.detail else hint
-                                     ) from err
+                                     f"{err.detail}; {hint}" if err.detail else hint)
+        out.key = key
+        raise out from err

@@ -46,7 +46,7 @@ class HexaplanError(Exception):
         text = super().__str__()
         if source is None or self.source is not None or text.startswith(f"{source}:"):
             return self
-        key = text.split(":", 1)[0]
+        key = getattr(self, "key", None) or text.split(":", 1)[0]
         if positions and key in positions:
             line, column = positions[key]
             self.source = str(SourceLocation(Path(source), line, column))

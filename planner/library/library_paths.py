@@ -27,12 +27,12 @@ from gaits.trajectory import foot_trajectory
 from planner.ik.joint_path import (
     JointPath,
     JointSegment,
-    joint_path,
     solve_segment,
     standing_angles,
 )
 from planner.model.kinematics import rotation_rpy
 from planner.model.robot import Robot, build_robot, load_robot
+from planner.reach_hint import walk_ik
 from planner.walk import Walk, default_stance_xy, geometry
 
 __all__ = ["LibraryPaths", "MovePaths", "BlendPaths", "library_paths", "library_robot"]
@@ -150,7 +150,7 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress) -> dict[str, Mo
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                    spec.require_static_stability, f"moves.{name}")
             walk = Walk(spec, robot, feet)
-            moves[name] = MovePaths(name, walk, joint_path(robot, feet))
+            moves[name] = MovePaths(name, walk, walk_ik(walk))
         except HexaplanError as err:
             raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                          lib.key_positions.get(f"moves.{name}")) from None
