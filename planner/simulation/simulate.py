@@ -27,6 +27,7 @@ from planner.simulation.mujoco_model import (
     load_mujoco,
     robot_model,
 )
+from planner.simulation.sim_checks import failures_of, quasi_static_stall
 
 Array = npt.NDArray[np.float64]
 #: The share of its stall torque at which a servo counts as saturated: it cannot hold its
@@ -121,7 +122,7 @@ def thresholds_of(plan: Playable) -> SimulationModel:
 FrameHook = Callable[[Any, Any, int], None]
 
 
-class _Meter:
+class WalkMeter:
     """What one simulated walk measures, updated after every physics step.
 
     Attributes (SI units, as MuJoCo gives them): ``saturated`` (18,) seconds at the
@@ -187,60 +188,6 @@ def _travel_since(data: Any, start_pos: Array, start_yaw: float) -> tuple[float,
             math.degrees(turn))
 
 
-def _failures(limits: SimulationModel, planned: tuple[float, float, float],
-              sim: tuple[float, float, float], meter: _Meter, robot: Robot) -> list[str]:
-    """Every threshold the simulated walk breaks, one line each."""
-    failures = []
-    dist_plan = math.hypot(planned[0], planned[1])
-    dist_err = math.hypot(sim[0] - planned[0], sim[1] - planned[1])
-    if dist_plan >= limits.drift_mm:
-        if dist_err > limits.travel_tolerance * dist_plan:
-            failures.append(f"travel: simulated ({sim[0]:.1f}, {sim[1]:.1f}) mm vs planned "
-                            f"({planned[0]:.1f}, {planned[1]:.1f}) mm, off by {dist_err:.1f} mm; "
-                            f"expected within {limits.travel_tolerance * 100:g} %")
-    elif math.hypot(sim[0], sim[1]) > limits.drift_mm:
-        failures.append(f"drift: {math.hypot(sim[0], sim[1]):.1f} mm; expected under "
-                        f"{limits.drift_mm:g} mm")
-    if abs(planned[2]) >= 1.0 and abs(sim[2] - planned[2]) > limits.heading_tolerance * \
-            abs(planned[2]):
-        failures.append(f"heading: simulated {sim[2]:.2f} deg vs planned {planned[2]:.2f} deg; "
-                        f"expected within {limits.heading_tolerance * 100:g} %")
-    if meter.min_height * 1000 < limits.min_body_height_mm:
-        failures.append(f"fall: body height {meter.min_height * 1000:.1f} mm; expected above "
-                        f"{limits.min_body_height_mm:g} mm")
-    tilt = math.degrees(max(meter.peak_roll, meter.peak_pitch))
-    if tilt > limits.max_tilt_deg:
-        failures.append(f"tilt: {tilt:.1f} deg; expected at most {limits.max_tilt_deg:g}")
-    worst = int(np.argmax(meter.saturated))
-    if meter.saturated[worst] > limits.max_saturated_s:
-        failures.append(f"torque: {robot.joints[worst].label} at its torque limit for "
-                        f"{meter.saturated[worst]:.2f} s; expected at most "
-                        f"{limits.max_saturated_s:g} s")
-    return failures
-
-
-def _quasi_static_stall(plan: Playable, robot: Robot) -> list[str]:
-    """The plan's own quasi-static torques above stall: servos that sit at their limit.
-
-    MuJoCo's position actuators may still carry such a walk (the load spreads over more
-    feet than the planner's split assumes); a real servo held at stall sags or stalls, so
-    the physics check does not pass it. Plans that carry no torque figures (a sequence)
-    give nothing here.
-    """
-    peaks = plan.summary().get("peak_torque") if hasattr(plan, "summary") else None
-    if not peaks:
-        return []
-    stall = {j.label: j.servo.stall_torque_nm for j in robot.joints}
-    over = [(p["torque_nm"] / stall[lab], lab, p) for lab, p in peaks.items()
-            if p["torque_nm"] > stall[lab]]
-    if not over:
-        return []
-    share, lab, p = max(over)
-    return [f"torque: {lab} needs {p['torque_nm']:.3f} N m quasi-statically at frame "
-            f"{p['frame']}, {share * 100:.0f} % of its {stall[lab]:g} N m stall; expected at "
-            "most its stall torque"]
-
-
 def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: SimulationModel | None = None,
              settings: SimSettings | None = None, settle_s: float = 1.0,
              on_frame: FrameHook | None = None) -> SimReport:
@@ -271,7 +218,7 @@ def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: Simulation
         mujoco.mj_step(model, data)
     start_pos = data.qpos[:3].copy()
     start_yaw = yaw_roll_pitch(data.qpos[3:7])[0]
-    meter = _Meter(mujoco, model, data, robot)
+    meter = WalkMeter(mujoco, model, data, robot)
     for k in range(cmd.shape[0]):
         data.ctrl[:] = cmd[k]
         for _ in range(per_frame):
@@ -293,8 +240,8 @@ def simulate(plan: Playable, commands_rad: npt.ArrayLike, thresholds: Simulation
                                       zip(labels, meter.saturated, strict=True)}),
         peak_torque_fraction=MappingProxyType({lab: float(v) for lab, v in zip(
             labels, meter.peak_torque / meter.stall, strict=True)}),
-        failures=tuple(_failures(limits, planned, sim, meter, robot)
-                       + _quasi_static_stall(plan, robot)),
+        failures=tuple(failures_of(limits, planned, sim, meter, robot)
+                       + quasi_static_stall(plan, robot)),
         planned_height_mm=height, foot_radius_mm=settings.foot_radius_mm)
 
 
