@@ -88,3 +88,14 @@ def test_a_controller_that_cannot_drive_the_robot_is_refused(tmp_path, capsys, c
     assert m.group(2) in line or line.lstrip().startswith(("frequency_hz", "mcu", "model",
                                                           "addresses", m.group(2))), line
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("key", "value"), [("step_us", 4.7), ("steps", 260),
+                                            ("pulse_min_us", 950.0)])
+def test_the_pic18_player_refuses_another_grid_at_the_servo_key(tmp_path, capsys, key, value):
+    def change(data):
+        data["servo"][key] = value
+    code, err, robot = _export(tmp_path, capsys, "pic18-player", change)
+    assert code == 2 and f"servo.{key}: got {value:g}" in err, err
+    m = re.match(rf"hexaplan: error: {re.escape(str(robot))}:(\d+):\d+: servo\.{key}", err)
+    assert m and robot.read_text().splitlines()[int(m.group(1)) - 1].strip().startswith(key)

@@ -7,6 +7,8 @@ found in the case's own text.
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from conftest import EXAMPLES
 
@@ -148,8 +150,11 @@ def test_unreachable_move_names_the_library_and_move(tmp_path, capsys):
     path.write_text(text)
     assert main(["plan", str(path), "-o", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    line, col = position(text, "forward:")
-    assert len(err) == 1 and f"{path}:{line}:{col}: moves.forward: leg " in err[0], err
+    # at the line of the key that puts the foot out of reach (the move's stride)
+    m = re.search(rf"{re.escape(str(path))}:(\d+):\d+: moves\.forward: leg ", err[0])
+    assert len(err) == 1 and m, err
+    assert "x_mm: 400.0" in text.splitlines()[int(m.group(1)) - 1]
+    assert "body.stride reaches too far" in err[0]
 
 
 def test_library_validate_and_schema(tmp_path, capsys):

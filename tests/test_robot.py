@@ -49,7 +49,7 @@ BAD = [
     (("legs", "XX"), {"a": 1}, "legs.XX: got 'XX'; expected one of 'LF'"),
     (("legs", "LR"), KeyError, "missing: LR"),
     (("standing",), KeyError, "standing: missing required key"),
-    (("servo", "max_sped_deg_s"), 3.0, "unknown key 'max_sped_deg_s'; expected one of"),
+    (("servo", "max_sped_deg_s"), 3.0, "max_sped_deg_s: unknown key; expected one of"),
 ]
 
 

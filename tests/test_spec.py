@@ -14,7 +14,7 @@ MALFORMED = [
     ("wrong type", {"step_height_mm": "  step_height_mm: high"},
      "swing.step_height_mm: got 'high'; expected a number"),
     ("unknown key", {"step_height_mm": "  stepheight_mm: 30.0"},
-     "swing.stepheight_mm: unknown key 'stepheight_mm'; expected one of profile, "
+     "swing.stepheight_mm: unknown key; expected one of profile, "
      "step_height_mm (did you mean 'step_height_mm'?)"),
     ("negative height", {"step_height_mm": "  step_height_mm: -5"},
      "swing.step_height_mm: got -5; expected a number >= 0"),

@@ -168,7 +168,11 @@ class Target(ABC):
         The key is ``controllers.<config_key>[.<keys>]``, located where the file writes it
         (or its section, or the file when the file has no section for this target).
         """
-        key = ("controllers", self.config_key or self.name, *keys)
+        return self.robot_key(robot, "controllers", self.config_key or self.name, *keys)
+
+    @staticmethod
+    def robot_key(robot: Robot, *key: str) -> tuple[str, str]:
+        """(robot file with the line and column of ``key``, the dotted key)."""
         if robot.controllers is not None:
             loc = str(robot.controllers.locate(key))
         else:

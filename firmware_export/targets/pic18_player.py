@@ -29,11 +29,12 @@ from firmware_export.codegen.pic18_tables import FLASH_BYTES
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.table import FrameTable, frame_layout
-from firmware_export.targets.base import Target, TargetJob
+from firmware_export.targets.base import ControllerError, Target, TargetJob
 from gaits.infra.errors import HexaplanError
 from gaits.infra.fields import LEG_NAMES, StrictModel
 
 if TYPE_CHECKING:
+    from planner.model.robot import Robot
     from planner.plan import Plan
 
 __all__ = ["PlayerSpec", "Pic18PlayerTarget", "TARGET", "column_pins", "player_layout"]
@@ -109,6 +110,19 @@ class Pic18PlayerTarget(Target):
     own_grid = False
     needs_walk = ("the PIC18 player plays one gait spec's walk: expected pic18 (the header "
                   "and include with the segment table)")
+
+    def check_controller(self, robot: Robot, config: Any) -> None:
+        """The player's software PWM is the paper's: the servo section must be its grid."""
+        servo = robot.joints[0].servo
+        for key, got, want, unit in (("pulse_min_us", servo.pulse_min_us, 900.0, " µs"),
+                                     ("step_us", servo.step_us, 4.6875, " µs"),
+                                     ("steps", servo.steps, 256, ""),
+                                     ("period_ms", servo.period_s * 1000, 20.0, " ms")):
+            if abs(got - want) > 1e-9:
+                raise ControllerError(self.robot_key(robot, "servo", key),
+                                      f"got {got:g}{unit}; expected {want:g}{unit}: the PIC18 "
+                                      "player's software PWM is the paper's grid (900 us + "
+                                      "step x 4.6875 us, 256 steps, 20 ms frames)")
 
     def render(self, job: TargetJob) -> dict[str, bytes]:
         """player.asm (PIC18F46K22) and player_26k22.asm, assembled where gpasm is installed."""

@@ -306,7 +306,7 @@ def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None =
         near = difflib.get_close_matches(str(loc[-1]), valid, n=1)
         hint = f" (did you mean '{near[0]}'?)" if near else ""
         raise error(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
-                        problem=f"unknown key '{loc[-1]}'")
+                        problem="unknown key")
     if err["type"] == "missing":
         raise error(where, key, None, "this key to be present",
                         problem="missing required key")

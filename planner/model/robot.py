@@ -256,11 +256,16 @@ def build_robot(doc: YamlDocument) -> Robot:
 
 
 def _controllers(doc: YamlDocument) -> YamlDocument | None:
-    """The ``controllers`` section as written, keys and positions kept for the targets."""
-    if not isinstance(doc.data, dict) or "controllers" not in doc.data:
+    """The ``controllers`` section as written, with the file's key positions, for the targets.
+
+    (The positions of every key are kept, so a target's refusal about the servo section
+    also names its line.) A file without the section gets an empty one.
+    """
+    if not isinstance(doc.data, dict):
         return None
-    marks = {k: v for k, v in doc.marks.items() if k[:1] == ("controllers",)}
-    return YamlDocument({"controllers": doc.data["controllers"]}, doc.path, marks)
+    if "controllers" not in doc.data:
+        return YamlDocument({"controllers": {}}, doc.path, dict(doc.marks))
+    return YamlDocument({"controllers": doc.data["controllers"]}, doc.path, dict(doc.marks))
 
 
 def load_robot(path: str | Path) -> Robot:
