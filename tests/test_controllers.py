@@ -99,3 +99,21 @@ def test_the_pic18_player_refuses_another_grid_at_the_servo_key(tmp_path, capsys
     assert code == 2 and f"servo.{key}: got {value:g}" in err, err
     m = re.match(rf"hexaplan: error: {re.escape(str(robot))}:(\d+):\d+: servo\.{key}", err)
     assert m and robot.read_text().splitlines()[int(m.group(1)) - 1].strip().startswith(key)
+
+
+@pytest.mark.parametrize(("mcu", "part", "budget"), [("atmega2560", "ATmega2560", 65536),
+                                                     ("atmega328p", "ATmega328P", 24064)])
+def test_a_library_too_large_for_the_avr_is_refused_for_the_robots_avr(tmp_path, capsys, mcu,
+                                                                        part, budget):
+    """Refused before rounding, with the figures of the AVR the robot file names."""
+    data = yaml.safe_load(PAPER_ROBOT.read_text())
+    data["controllers"]["pca9685"]["mcu"] = mcu
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(yaml.safe_dump(data, sort_keys=False))
+    lib = tmp_path / "lib.yaml"
+    lib.write_text((EXAMPLES / "library" / "moves.yaml").read_text()
+                   .replace("../robots/paper-hexapod.yaml", str(robot)))
+    capsys.readouterr()
+    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "pca9685"])
+    err = capsys.readouterr().err
+    assert code == 2 and f"pca9685 ({part})" in err and f"at most {budget} bytes" in err, err

@@ -124,3 +124,10 @@ def test_an_unreachable_walk_names_the_key_and_what_keeps_it_in_reach(tmp_path, 
             == 0
         assert _run(capsys, "validate",
                     str(_tripod(tmp_path, old, f"stride: {{x_mm: {x + 5.0}}}")))[0] == 2
+
+
+def test_validate_says_how_long_the_transitions_take_to_plan(tmp_path, capsys):
+    """10 pairs at 0.3 s each on 2 workers: 1.5 s, said before anything is planned."""
+    code = main(["validate", str(EXAMPLES / "library" / "moves.yaml"), "--jobs", "2"])
+    out = capsys.readouterr().out
+    assert code == 0 and "10 transition pairs" in out and "about 2 s on 2 worker(s)" in out

@@ -89,18 +89,21 @@ def library_lines(plan: LibraryPlan) -> list[str]:
 
 def cmd_validate(args: argparse.Namespace) -> Said:
     from firmware_export.targets import controller_configs
+    from gaits.infra.parallel import default_jobs
     from gaits.library.library_file import load_library
-    from planner.library.library_paths import library_robot, move_paths
+    from planner.library.library_paths import library_robot, move_paths, planning_estimate_s
 
     lib = load_library(args.spec)
     robot = library_robot(lib)        # the robot file, and its controllers' sections
     controller_configs(robot)
     move_paths(lib, robot, lambda _m: None)   # every move stable and reachable
+    workers = args.jobs or default_jobs()
     out = [f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "
            f"({', '.join(lib.moves)}), poses {', '.join(lib.poses)}",
            f"  {len(lib.pairs)} transition pairs (blend {lib.blend_cycles:g} to "
            f"{lib.max_blend_cycles:g} cycles), through standing "
-           f"{'allowed' if lib.through_standing else 'not allowed'}"]
+           f"{'allowed' if lib.through_standing else 'not allowed'}; planning them takes "
+           f"about {planning_estimate_s(lib, workers):.0f} s on {workers} worker(s)"]
     for name, steps in lib.sequences.items():
         out.append(f"  sequence {name}: " + ", ".join(
             f"{s.move} x{s.cycles}" if s.cycles else f"{s.move} {s.hold_s:g} s" for s in steps))

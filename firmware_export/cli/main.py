@@ -135,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="check a gait spec (or motion library) and summarise it")
     p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
+    p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+                   help="with a motion library: the workers its planning estimate is for "
+                        "(default: one per core)")
     p.set_defaults(handler="validate")
 
     _spec_command(sub, "plan", "plan a gait: IK, timing, checks -> trajectory.csv",

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from firmware_export.cli import library_commands
-from firmware_export.cli.common import said
+from firmware_export.cli.common import is_library, said
 
 __all__ = ["run"]
 
@@ -21,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
     from planner.reach_hint import walk_ik
     from planner.walk import load_walk
 
-    if library_commands.is_library_file(args.spec):
+    if is_library(args):          # (refuses --jobs for a gait spec)
         return said(library_commands.cmd_validate(args))
     walk = load_walk(args.spec)
     controller_configs(walk.robot)            # the robot file's controllers' sections
