@@ -12,14 +12,14 @@ from conftest import EXAMPLES, PAPER_ROBOT
 from firmware_export.cli.main import main
 
 
-def _export(tmp_path, capsys, target, change):
+def _export(tmp_path, capsys, target, change, source=EXAMPLES / "gaits" / "tripod.yaml"):
+    """Export ``source`` for ``target`` on the paper robot changed by ``change``."""
     data = yaml.safe_load(PAPER_ROBOT.read_text())
     change(data)
     robot = tmp_path / "robot.yaml"
     robot.write_text(yaml.safe_dump(data, sort_keys=False))
-    spec = tmp_path / "tripod.yaml"
-    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
-                    .replace("../robots/paper-hexapod.yaml", str(robot)))
+    spec = tmp_path / source.name
+    spec.write_text(source.read_text().replace("../robots/paper-hexapod.yaml", str(robot)))
     capsys.readouterr()
     code = main(["export", str(spec), "-o", str(tmp_path / "out"), "--target", target])
     return code, capsys.readouterr().err, robot
@@ -106,14 +106,6 @@ def test_the_pic18_player_refuses_another_grid_at_the_servo_key(tmp_path, capsys
 def test_a_library_too_large_for_the_avr_is_refused_for_the_robots_avr(tmp_path, capsys, mcu,
                                                                         part, budget):
     """Refused before rounding, with the figures of the AVR the robot file names."""
-    data = yaml.safe_load(PAPER_ROBOT.read_text())
-    data["controllers"]["pca9685"]["mcu"] = mcu
-    robot = tmp_path / "robot.yaml"
-    robot.write_text(yaml.safe_dump(data, sort_keys=False))
-    lib = tmp_path / "lib.yaml"
-    lib.write_text((EXAMPLES / "library" / "moves.yaml").read_text()
-                   .replace("../robots/paper-hexapod.yaml", str(robot)))
-    capsys.readouterr()
-    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "pca9685"])
-    err = capsys.readouterr().err
+    code, err, _ = _export(tmp_path, capsys, "pca9685", _pca(mcu=mcu),
+                           EXAMPLES / "library" / "moves.yaml")
     assert code == 2 and f"pca9685 ({part})" in err and f"at most {budget} bytes" in err, err

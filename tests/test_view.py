@@ -144,7 +144,8 @@ def test_library_view_selects_moves_and_transitions(browser, tmp_path):
     assert browser.execute_script("return window.viewerErrors") == []
 
 
-def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_path):
+def _watching(tmp_path):
+    """``view --watch`` of a copy of the tripod, once it watches: (source, spec, page, proc)."""
     import subprocess
     import sys
 
@@ -154,11 +155,17 @@ def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_p
     proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view", str(spec),
                              "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stderr is not None
+    for line in proc.stdout:
+        if line.startswith("watching"):
+            break
+    return source, spec, page, proc
+
+
+def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_path):
+
+    source, spec, page, proc = _watching(tmp_path)
     try:
-        assert proc.stdout is not None and proc.stderr is not None
-        for line in proc.stdout:
-            if line.startswith("watching"):
-                break
         first = page.read_bytes()
 
         def wait_change(old: bytes) -> bytes:
@@ -189,20 +196,9 @@ def test_watch_survives_any_replacement_of_the_watched_file(tmp_path):
     memory stays small (the file is stat'ed, and read only within the YAML bound), and the
     next good save is planned."""
     import os
-    import subprocess
-    import sys
 
-    source = TRIPOD.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
-    spec, page = tmp_path / "tripod.yaml", tmp_path / "out" / "view.html"
-    spec.write_text(source)
-    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view", str(spec),
-                             "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    source, spec, page, proc = _watching(tmp_path)
     try:
-        assert proc.stdout is not None and proc.stderr is not None
-        for line in proc.stdout:
-            if line.startswith("watching"):
-                break
         first = page.read_bytes()
         spec.unlink()
         os.mkfifo(spec)
