@@ -35,7 +35,8 @@ from firmware_export.table import FrameTable
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["PARTS", "DEFAULT_PINS", "USABLE", "PlayerLayout", "player_asm", "STEP_CYCLES",
-           "FRAME_CYCLES", "BASE_CYCLES", "parse_pin"]
+           "FRAME_CYCLES", "BASE_CYCLES", "parse_pin", "config_lines", "init_lines",
+           "pulse_lines", "check_table"]
 
 PARTS = ("18f46k22", "18f26k22")
 #: One step of 4.6875 µs at 16 MIPS, the 0.9 ms base pulse and the 20 ms frame, in cycles.
@@ -106,18 +107,7 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
 
     ``pins`` gives the pin of each table column (ascending servo channel).
     """
-    if part not in PARTS:
-        raise HexaplanError(f"part {part!r}; expected one of {', '.join(PARTS)}")
-    if table.bytes_per_step != 1 or table.steps_per_servo != 256:
-        raise HexaplanError(f"the PIC18 player drives 256-step servos (1 byte a step); the "
-                            f"table has {table.steps_per_servo} steps")
-    if len(pins) != table.width or len(set(pins)) != len(pins):
-        raise HexaplanError(f"pins: got {len(pins)} ({len(set(pins))} distinct) for "
-                            f"{table.width} channels; expected one distinct pin each")
-    if table.period_us != 20000 or abs(float(table.step_us) - 4.6875) > 1e-12 \
-            or abs(float(table.pulse_min_us) - 900.0) > 1e-12:
-        raise HexaplanError("the PIC18 player plays the paper's model: 20 ms frames, "
-                            "900 us + step x 4.6875 us")
+    check_table(table, pins, part)
     ports = [parse_pin(p) for p in pins]
     w = table.width
     stop_first = layout.stop_first if layout.stop_first is not None else -1
@@ -130,12 +120,7 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
             f"{c}:{ch} {p}" for c, (ch, p) in enumerate(zip(table.channels, pins,
                                                              strict=True))),
         "; Stop: drive RC5 low; the stop segment starts at the next loop boundary.",
-        f"    list p={part}",
-        f"    #include <p{part}.inc>",
-        "    errorlevel -302, -1301",
-        "    config FOSC = INTIO67, PLLCFG = ON, PRICLKEN = ON, FCMEN = OFF, IESO = OFF",
-        "    config PWRTEN = ON, BOREN = SBORDIS, WDTEN = OFF, MCLRE = EXTMCLR",
-        "    config PBADEN = OFF, LVP = OFF, XINST = OFF, STVREN = ON",
+        *config_lines(part),
         "",
         "    cblock 0x000",
         "        " + ", ".join(f"cnt{k}" for k in range(w)),
@@ -150,6 +135,59 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
         f"STOP_LAST equ D'{max(stop_last, 0)}'",
         f"STAND     equ D'{layout.stand_frames}'",
         "",
+        *init_lines(),
+        "    movlw STAND",
+        "    movwf stand, A",
+        "    clrf state, A",
+        "    clrf frm_l, A",
+        "    clrf frm_h, A",
+        "    call fetch                 ; frame 0 into nxt",
+        "wait:",
+        "    btfss PIR1, TMR2IF, A",
+        "    bra wait",
+        "    bcf PIR1, TMR2IF, A",
+        "    decfsz tick, F, A",
+        "    bra wait",
+        "    movlw D'5'",
+        "    movwf tick, A",
+        *pulse_lines(ports, w),
+    ]
+    lines += next_frame_logic(has_stop=stop_first >= 0, has_start=layout.loop_first > 0)
+    lines += fetch_and_table(table)
+    return "\n".join(lines) + "\n"
+
+
+def check_table(table: FrameTable, pins: tuple[str, ...], part: str) -> None:
+    """Refuse a table or wiring the player cannot play (its grid, its pins, its part)."""
+    if part not in PARTS:
+        raise HexaplanError(f"part {part!r}; expected one of {', '.join(PARTS)}")
+    if table.bytes_per_step != 1 or table.steps_per_servo != 256:
+        raise HexaplanError(f"the PIC18 player drives 256-step servos (1 byte a step); the "
+                            f"table has {table.steps_per_servo} steps")
+    if len(pins) != table.width or len(set(pins)) != len(pins):
+        raise HexaplanError(f"pins: got {len(pins)} ({len(set(pins))} distinct) for "
+                            f"{table.width} channels; expected one distinct pin each")
+    if table.period_us != 20000 or abs(float(table.step_us) - 4.6875) > 1e-12 \
+            or abs(float(table.pulse_min_us) - 900.0) > 1e-12:
+        raise HexaplanError("the PIC18 player plays the paper's model: 20 ms frames, "
+                            "900 us + step x 4.6875 us")
+
+
+def config_lines(part: str) -> list[str]:
+    """The part, its include, and the configuration: 16 MHz internal x 4 PLL, no watchdog."""
+    return [
+        f"    list p={part}",
+        f"    #include <p{part}.inc>",
+        "    errorlevel -302, -1301",
+        "    config FOSC = INTIO67, PLLCFG = ON, PRICLKEN = ON, FCMEN = OFF, IESO = OFF",
+        "    config PWRTEN = ON, BOREN = SBORDIS, WDTEN = OFF, MCLRE = EXTMCLR",
+        "    config PBADEN = OFF, LVP = OFF, XINST = OFF, STVREN = ON",
+    ]
+
+
+def init_lines() -> list[str]:
+    """Reset vector, clock, ports (RC5 stop input, RC6/RC7 EUSART) and Timer2 (4 ms flags)."""
+    return [
         "    org 0x0000",
         "    goto start",
         "    org 0x0040",
@@ -175,22 +213,12 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
         "    movwf T2CON, A",
         "    movlw D'5'",
         "    movwf tick, A",
-        "    movlw STAND",
-        "    movwf stand, A",
-        "    clrf state, A",
-        "    clrf frm_l, A",
-        "    clrf frm_h, A",
-        "    call fetch                 ; frame 0 into nxt",
-        "wait:",
-        "    btfss PIR1, TMR2IF, A",
-        "    bra wait",
-        "    bcf PIR1, TMR2IF, A",
-        "    decfsz tick, F, A",
-        "    bra wait",
-        "    movlw D'5'",
-        "    movwf tick, A",
-        "; ---- frame start: rise in the test order and rhythm (3 cycles a channel) ----",
     ]
+
+
+def pulse_lines(ports: list[tuple[str, int]], w: int) -> list[str]:
+    """One frame's pulses, every width exact to the cycle (the counted path)."""
+    lines = ["; ---- frame start: rise in the test order and rhythm (3 cycles a channel) ----"]
     for port, bit in ports:
         lines += [f"    bsf LAT{port}, {bit}, A", "    nop", "    nop"]
     lines.append("; ---- counters = step + 1 (2 cycles a channel) ----")
@@ -206,6 +234,4 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
                   f"    bcf LAT{port}, {bit}, A"]
     lines += ["    nop"] * (STEP_CYCLES - 3 * w - 3)
     lines += ["    decfsz iter, F, A", "    bra steploop"]
-    lines += next_frame_logic(has_stop=stop_first >= 0, has_start=layout.loop_first > 0)
-    lines += fetch_and_table(table)
-    return "\n".join(lines) + "\n"
+    return lines

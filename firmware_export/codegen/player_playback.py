@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from firmware_export.table import FrameTable
 
-__all__ = ["next_frame_logic", "fetch_and_table"]
+__all__ = ["next_frame_logic", "fetch_and_table", "fetch_lines", "table_lines"]
 
 
 def next_frame_logic(has_stop: bool, has_start: bool) -> list[str]:
@@ -96,6 +96,11 @@ def next_frame_logic(has_stop: bool, has_start: bool) -> list[str]:
 
 def fetch_and_table(table: FrameTable) -> list[str]:
     """``fetch``: TBLPTR = table + 18 * frame; 18 TBLRD*+ into nxt; then the table."""
+    return fetch_lines(table) + ["", "    org 0x0800"] + table_lines(table) + ["    end"]
+
+
+def fetch_lines(table: FrameTable) -> list[str]:
+    """``fetch``: TBLPTR = table + width * frame; width TBLRD*+ into ``nxt0..``."""
     w = table.width
     lines = [
         "",
@@ -118,11 +123,16 @@ def fetch_and_table(table: FrameTable) -> list[str]:
     ]
     for k in range(w):
         lines += ["    tblrd*+", f"    movff TABLAT, nxt{k}"]
-    lines += ["    return", "", "    org 0x0800", "table:"]
+    return lines + ["    return"]
+
+
+def table_lines(table: FrameTable) -> list[str]:
+    """The frames as ``db`` lines at label ``table`` (two bytes a program word)."""
+    w = table.width
+    lines = ["table:"]
     data = table.data
     row = w * table.bytes_per_step
     for k in range(table.frames):
         chunk = data[k * row:(k + 1) * row]
         lines.append("    db " + ", ".join(f"0x{b:02X}" for b in chunk) + f"  ; frame {k}")
-    lines.append("    end")
     return lines

@@ -1,9 +1,12 @@
-"""``pic18-player``: a complete PIC18F46K22 / PIC18F26K22 firmware that plays one walk.
+"""``pic18-player``: a complete PIC18F46K22 / PIC18F26K22 firmware for the export's table.
 
-The program (:mod:`firmware_export.codegen.pic18_player_asm`) holds the export's primary
-table (the servo section's 256-step grid) in program flash, plays the standing pose, the
-start transition and the loop, and plays the stop segment after RC5 goes low. It is
-assembled with gpasm where gpasm is installed (``.hex`` and ``.cod`` beside the ``.asm``).
+For one walk (:mod:`firmware_export.codegen.pic18_player_asm`) it plays the standing pose,
+the start transition and the loop, and the stop segment after RC5 goes low. For a motion
+library or a sequence (:mod:`firmware_export.codegen.pic18_library_asm`) it plays the
+segment graph and moves from move to move on one-byte commands on the EUSART, reporting
+each segment it starts on TX. The table (the servo section's 256-step grid) is in program
+flash. It is assembled with gpasm where gpasm is installed (``.hex`` and ``.cod`` beside
+the ``.asm``).
 
 Its robot file section, ``controllers.pic18_player``, may give every joint's pin
 (``pins: {LF_coxa: RB0, ...}``: all 18 or none, each pin once); without it the pins are
@@ -18,6 +21,13 @@ from typing import TYPE_CHECKING, Annotated, Any
 from pydantic import Field, field_validator
 
 from firmware_export.codegen.gpasm import assemble, hex_program_bytes
+from firmware_export.codegen.pic18_library_asm import (
+    BAUD,
+    BYTES_PER_FRAME,
+    SPBRG,
+    STAND_FRAMES,
+    library_player_asm,
+)
 from firmware_export.codegen.pic18_player_asm import (
     DEFAULT_PINS,
     USABLE,
@@ -25,6 +35,7 @@ from firmware_export.codegen.pic18_player_asm import (
     parse_pin,
     player_asm,
 )
+from firmware_export.codegen.pic18_routes import routes_of
 from firmware_export.codegen.pic18_tables import FLASH_BYTES
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
@@ -92,11 +103,26 @@ def player_layout(plan: Plan) -> PlayerLayout:
                         layout.frames - 1 if layout.stop else None)
 
 
-def _walk(job: TargetJob) -> Plan:
-    if job.plan is None:
-        raise HexaplanError("the PIC18 player plays one gait spec's walk: expected pic18 (the "
-                            "header and include with the segment table) for a library")
-    return job.plan
+def _library_manifest(table: FrameTable, pins: tuple[str, ...],
+                      files: Mapping[str, bytes]) -> dict[str, Any]:
+    """The ``player`` section of a library or sequence player."""
+    routes = routes_of(table)
+    names = [r.name for r in table.segments]
+    return {
+        "parts": ["PIC18F46K22 (player.asm)", "PIC18F26K22 (player_26k22.asm)"],
+        "clock": "16 MHz internal oscillator x 4 PLL = 64 MHz, 62.5 ns a cycle",
+        "pins": {label: pin for label, pin in zip(table.labels, pins, strict=True)},
+        "uart": {"rx": "RC7", "tx": "RC6", "format": "8N1", "spbrg": SPBRG,
+                 "reports": "the index of each segment as it starts, one byte"},
+        "baud": BAUD,
+        "commands": dict(routes.commands),
+        "command_bytes_per_frame": BYTES_PER_FRAME,
+        "stop_pin": "RC5 (low: stand at the next segment boundary)",
+        "stand_frames": STAND_FRAMES,
+        "goals": {g: names[s] for g, s in zip(routes.goals, routes.goal_segments, strict=True)},
+        "routes": {names[s]: {g: names[row[k]] for k, g in enumerate(routes.goals)}
+                   for s, row in enumerate(routes.table)},
+        "assembled": "player.hex" in files}
 
 
 class Pic18PlayerTarget(Target):
@@ -108,8 +134,6 @@ class Pic18PlayerTarget(Target):
     config_key = "pic18_player"
     config_model = PlayerSpec
     own_grid = False
-    needs_walk = ("the PIC18 player plays one gait spec's walk: expected pic18 (the header "
-                  "and include with the segment table)")
 
     def check_controller(self, robot: Robot, config: Any) -> None:
         """The player's software PWM is the paper's: the servo section must be its grid."""
@@ -127,10 +151,14 @@ class Pic18PlayerTarget(Target):
     def render(self, job: TargetJob) -> dict[str, bytes]:
         """player.asm (PIC18F46K22) and player_26k22.asm, assembled where gpasm is installed."""
         pins = column_pins(job.table, job.config.pins)
-        layout = player_layout(_walk(job))
         out: dict[str, bytes] = {}
         for part, stem in (("18f46k22", "player"), ("18f26k22", "player_26k22")):
-            asm = player_asm(job.table, layout, pins, part, job.source, job.version)
+            if job.plan is not None:
+                asm = player_asm(job.table, player_layout(job.plan), pins, part, job.source,
+                                 job.version)
+            else:
+                asm = library_player_asm(job.table, routes_of(job.table), pins, part,
+                                         job.source, job.version)
             out[f"{stem}.asm"] = asm.encode()
             out.update(assemble(asm, stem))
         return out
@@ -162,7 +190,9 @@ class Pic18PlayerTarget(Target):
         """The manifest's ``player`` section: parts, clock, pins, stop pin and segments."""
         table = job.table
         pins = column_pins(table, job.config.pins)
-        lay = player_layout(_walk(job))
+        if job.plan is None:
+            return {"player": _library_manifest(table, pins, files)}
+        lay = player_layout(job.plan)
         return {"player": {
             "parts": ["PIC18F46K22 (player.asm)", "PIC18F26K22 (player_26k22.asm)"],
             "clock": "16 MHz internal oscillator x 4 PLL = 64 MHz, 62.5 ns a cycle",

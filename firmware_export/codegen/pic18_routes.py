@@ -1,0 +1,151 @@
+"""What the PIC18 library player plays next: goals, command bytes and the route table.
+
+A *goal* is where a command sends the robot: a walking move's loop (``loop:<move>``) or a
+pose's hold (``hold:<pose>``; ``stand`` is the stop command). At every segment's end the
+player takes ``route[segment][goal]``, the first segment of the cheapest way from there to
+the goal's segment through the segment graph, computed here on the PC:
+
+- the cost of a way is the frames it plays, plus :data:`STOP_PENALTY` for every hold it
+  passes through on the way (so a walking-to-walking change takes the transition when the
+  table has one, and goes through stop and start only when it has none);
+- a loop or hold that is its own goal repeats (``route[loop:m][m] = loop:m``);
+- a segment from which a goal cannot be reached keeps to its first successor (a sequence's
+  chain), and one without successors holds itself.
+
+Command bytes: each goal has one printable ASCII character, chosen in the library file
+(``commands``) or by default: space for ``stand`` (stop), else the first letter of the
+goal's name not yet taken, then any later letter, then a digit.
+"""
+
+from __future__ import annotations
+
+import heapq
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from firmware_export.table import FrameTable
+from gaits.infra.errors import HexaplanError
+
+__all__ = ["Routes", "routes_of", "default_commands", "STOP_PENALTY", "MAX_SEGMENTS"]
+
+#: Extra cost of passing through a hold on the way to another goal [frames].
+STOP_PENALTY = 100_000
+#: Segments and goals a one-byte route entry can name.
+MAX_SEGMENTS = 255
+
+
+@dataclass(frozen=True)
+class Routes:
+    """The player's goals and its route table.
+
+    Attributes:
+        goals: goal names (a move or a pose), in the table's order.
+        goal_segments: each goal's segment index.
+        commands: goal -> its command character.
+        table: (segments, goals) next segment index at each segment's end.
+        stand_goal: the goal index of ``stand`` (the stop command and RC5), or None.
+    """
+
+    goals: tuple[str, ...]
+    goal_segments: tuple[int, ...]
+    commands: Mapping[str, str]
+    table: tuple[tuple[int, ...], ...]
+    stand_goal: int | None
+
+
+def default_commands(goals: tuple[str, ...]) -> dict[str, str]:
+    """A command character for every goal (space for ``stand``)."""
+    taken: set[str] = {" "}
+    out: dict[str, str] = {}
+    for goal in goals:
+        if goal == "stand":
+            out[goal] = " "
+            continue
+        letters = [c for c in goal.lower() if c.isalpha()]
+        pick = next((c for c in letters if c not in taken), None)
+        pick = pick or next(c for c in "123456789abcdefghijklmnopqrstuvwxyz" if c not in taken)
+        taken.add(pick)
+        out[goal] = pick
+    return out
+
+
+def _goal_of(name: str) -> str | None:
+    m = re.fullmatch(r"(loop|hold):(.+?)(@\d+)?", name)
+    return m.group(2) if m else None
+
+
+def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> Routes:
+    """The goals, commands and route table of ``table``'s segments.
+
+    A sequence's table (names ending ``@<index>``) has one goal, ``stand``: its last hold.
+
+    Raises:
+        HexaplanError: more than :data:`MAX_SEGMENTS` segments, or a command that is not
+            one printable character of its own.
+    """
+    rows = table.segments
+    if not rows or len(rows) > MAX_SEGMENTS:
+        raise HexaplanError(f"{table.name}: {len(rows)} segments; expected 1 to "
+                            f"{MAX_SEGMENTS} for the PIC18 player's one-byte route table")
+    sequence = all(re.search(r"@\d+$", r.name) for r in rows)
+    goal_seg: dict[str, int] = {}
+    for i, r in enumerate(rows):
+        goal = _goal_of(r.name)
+        if goal is not None and (not sequence or (goal == "stand" and i == len(rows) - 1)):
+            goal_seg.setdefault(goal, i)
+    goals = tuple(goal_seg)
+    chosen = dict(default_commands(goals))
+    for goal, char in (commands or {}).items():
+        if goal in chosen:
+            chosen[goal] = char
+    seen: dict[str, str] = {}
+    for goal, char in chosen.items():
+        if len(char) != 1 or not " " <= char <= "~" or char in seen:
+            raise HexaplanError(f"commands.{goal}: got {char!r}; expected one printable "
+                                "character of its own" + (f" (also {seen[char]}'s)"
+                                                          if char in seen else ""))
+        seen[char] = goal
+    table_rows = []
+    for goal in goals:
+        table_rows.append(_routes_to(rows, goal_seg[goal]))
+    by_segment = tuple(tuple(col[s] for col in table_rows) for s in range(len(rows)))
+    stand = goals.index("stand") if "stand" in goals else None
+    return Routes(goals, tuple(goal_seg[g] for g in goals), chosen, by_segment, stand)
+
+
+def _routes_to(rows: tuple, target: int) -> list[int]:
+    """For every segment, the successor to take toward segment ``target``."""
+    n = len(rows)
+    into: list[list[int]] = [[] for _ in range(n)]
+    for u, r in enumerate(rows):
+        for v in r.next:
+            into[v].append(u)
+
+    def cost(v: int) -> int:
+        hold = rows[v].kind == "hold" and v != target
+        return rows[v].frames + (STOP_PENALTY if hold else 0)
+
+    # dist[v]: cost from entering v to entering the target (Dijkstra over reversed edges)
+    inf = float("inf")
+    dist = [inf] * n
+    dist[target] = 0.0
+    heap = [(0.0, target)]
+    while heap:
+        d, v = heapq.heappop(heap)
+        if d > dist[v]:
+            continue
+        for u in into[v]:
+            du = cost(u) + d if u != target else 0.0
+            if du < dist[u]:
+                dist[u] = du
+                heapq.heappush(heap, (du, u))
+    out = []
+    for s, r in enumerate(rows):
+        nxt = list(r.next)
+        if not nxt:
+            out.append(s)
+            continue
+        best = min(nxt, key=lambda v: (dist[v], nxt.index(v)))
+        out.append(best if dist[best] < inf else nxt[0])
+    return out
