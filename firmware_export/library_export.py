@@ -112,8 +112,9 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
                      [s.next for s in segs])
     total = sum(s.frames for s in segs)
     # the budgets depend on the frame count only: refuse before rounding
+    commands = tuple(lib.commands.items())
     blank = frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0, total,
-                        rows, moves)
+                        rows, moves, commands)
     run.budgets(run.jobs(blank, {}, robot, "", ""), reserve, total)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
         quantised = round_library(plan, rounding, on_grid, jobs,
@@ -123,7 +124,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
         tol = quantisation_allowance(on_grid) if allow else {}
         bad = junction_checks(as_played, {}, on_grid, **tol)
         steps = np.concatenate([quantised[n].steps for n in names])
-        table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves)
+        table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves, commands)
         errors = merge_errors([(quantised[n].errors, plan.segments[n].frames) for n in names])
         return Rounded(errors, tuple(bad), None, None, table), quantised
 

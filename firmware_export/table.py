@@ -88,6 +88,7 @@ class FrameTable:
         steps_per_servo: number of steps of the servo model.
         segments: the segment table (what the firmware may play after what).
         moves: the move names the segment table's from/to indices refer to.
+        commands: (move or pose, command character) a library chose for its player.
     """
 
     name: str
@@ -102,6 +103,7 @@ class FrameTable:
     steps_per_servo: int
     segments: tuple[SegmentRow, ...] = ()
     moves: tuple[str, ...] = ()
+    commands: tuple[tuple[str, str], ...] = ()
 
     @property
     def frames(self) -> int:
@@ -144,7 +146,8 @@ def c_identifier(name: str) -> str:
 
 def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_start: int,
                 loop_end: int, segments: tuple[SegmentRow, ...] = (),
-                moves: tuple[str, ...] = ()) -> FrameTable:
+                moves: tuple[str, ...] = (),
+                commands: tuple[tuple[str, str], ...] = ()) -> FrameTable:
     """Reorder (n, 18) steps from robot-file order into channel order."""
     steps = np.asarray(steps_robot_order, dtype=np.int64)
     joints = robot.joints
@@ -160,7 +163,8 @@ def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_
         loop_start=loop_start, loop_end=loop_end,
         period_us=round(robot.frame_period_s * 1e6),
         pulse_min_us=Fraction(servo.pulse_min_us).limit_denominator(1 << 20),
-        step_us=step, steps_per_servo=servo.steps, segments=segments, moves=moves)
+        step_us=step, steps_per_servo=servo.steps, segments=segments, moves=moves,
+        commands=commands)
 
 
 def walk_segments(plan: Plan) -> tuple[tuple[SegmentRow, ...], tuple[str, ...]]:

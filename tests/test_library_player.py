@@ -214,3 +214,79 @@ def test_rc5_stops_at_the_next_boundary_whatever_is_commanded(library_player):
     seq = names(manifest, tx)
     i = seq.index("loop:forward")
     assert seq[i:] == ["loop:forward", "stop:forward", "hold:stand"], seq
+
+
+def test_a_library_that_does_not_fit_is_refused_with_the_figures(tmp_path, capsys):
+    """Four moves of 20 s cycles: 4 x (65 + 1000 + 65) + 1 frames, refused before rounding
+    with the table's bytes (18 a frame, plus its segment rows, routes and command map)
+    against the 63,488 bytes above the player's code."""
+    lib = tmp_path / "slow.yaml"
+    lib.write_text(f"name: slow\nrobot: {EXAMPLES / 'robots' / 'paper-hexapod.yaml'}\n"
+                   "defaults: {pattern: {type: tripod}, body: {height_mm: 90.0}, cycle: "
+                   "{time_s: 20.0}, swing: {step_height_mm: 30.0}}\nstand: {}\nmoves:\n"
+                   + "".join(f"  {m}: {{body: {{stride: {{x_mm: {20.0 + 5 * k}}}}}}}\n"
+                             for k, m in enumerate("abcd"))
+                   + "transitions: {pairs: []}\n")
+    capsys.readouterr()
+    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "pic18-player"])
+    err = capsys.readouterr().err
+    m = re.search(r"the (\d+)-frame table needs (\d+) bytes of flash; expected at most 63488 "
+                  r"bytes, which hold (\d+) frames", err)
+    assert code == 2 and m and "pic18-player" in err, err
+    frames, need, fit = map(int, m.groups())
+    segments, goals = 4 * 3 + 1, 4 + 1
+    extra = 4 * segments + segments * goals + (segments * goals) % 2 + 128
+    assert need == frames * 18 + extra and fit == (63488 - extra) // 18
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_sequence_player_plays_its_chain_once_and_holds(tmp_path):
+    need("gpasm")
+    out = tmp_path / "tour"
+    assert main(["export", str(EXAMPLES / "library" / "moves.yaml"), "--sequence", "tour",
+                 "-o", str(out), "--target", "pic18-player"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    total = manifest["player"]["stand_frames"] + manifest["frames"] + 30
+    log = run(out, total)
+    manifest, rise, tx = check_play(out, log, _table(out))
+    assert [s for _, s in tx] == list(range(len(manifest["segments"])))
+    _, _, _, steps = played(out, log)
+    tail = steps[-20:]
+    assert np.all(tail == _table(out)[-1])
+
+
+def _small_library(tmp_path, commands):
+    lib = tmp_path / "small.yaml"
+    lib.write_text(f"name: small\nrobot: {EXAMPLES / 'robots' / 'paper-hexapod.yaml'}\n"
+                   "defaults: {pattern: {type: tripod}, body: {height_mm: 90.0}, cycle: "
+                   "{time_s: fastest}, swing: {step_height_mm: 30.0}}\nstand: {}\n"
+                   "rest: {height_mm: 55.0}\nmoves:\n"
+                   "  forward: {body: {stride: {x_mm: 60.0}}}\n"
+                   "  fast: {body: {stride: {x_mm: 70.0}}}\n"
+                   f"transitions: {{pairs: [[forward, fast]]}}\ncommands: {commands}\n")
+    return lib
+
+
+def test_the_library_chooses_its_commands_and_the_rest_are_listed(tmp_path):
+    lib = _small_library(tmp_path, "{forward: w, stand: x, rest: f}")
+    out = tmp_path / "out"
+    assert main(["export", str(lib), "-o", str(out), "--target", "pic18-player"]) == 0
+    commands = json.loads((out / "manifest.json").read_text())["player"]["commands"]
+    assert commands["forward"] == "w" and commands["stand"] == "x" and commands["rest"] == "f"
+    assert len(set(commands.values())) == len(commands) == 4       # fast got its own
+    assert set(commands) == {"forward", "fast", "stand", "rest"}
+
+
+@pytest.mark.parametrize(("commands", "message"), [
+    ("{forward: w, fast: w}", "commands.fast: got 'w'; expected one printable ASCII "
+                              "character of its own, not forward's too"),
+    ("{backward: b}", "commands.backward: unknown move 'backward'"),
+    ("{forward: ww}", "commands.forward"),
+    ("{forward: \"\\t\"}", "commands.forward"),
+])
+def test_bad_commands_are_refused_at_their_line(tmp_path, capsys, commands, message):
+    lib = _small_library(tmp_path, commands)
+    capsys.readouterr()
+    assert main(["validate", str(lib)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and re.search(r"small\.yaml:\d+:\d+: commands", err), err

@@ -15,8 +15,8 @@ step. Around them:
   bytes a frame are never lost; more within those 6.2 ms may overrun (and are dropped).
 - **Routing**: at each segment's end the next segment is ``routes[segment][goal]``, computed
   on the PC (:mod:`firmware_export.codegen.pic18_routes`); its index is sent on TX as one byte
-  when it starts (a one-frame hold held on is reported once). RC5 low sets the goal to ``stand`` (an emergency stop at the next segment
-  boundary, whatever was commanded).
+  when it starts (a one-frame hold held on is reported once). RC5 low sets the goal to
+  ``stand`` (an emergency stop at the next segment boundary, whatever was commanded).
 - At power-up the first frame is held for ``STAND`` frames, then segment 0 starts (a
   library's ``hold:stand``, which holds until a command; a sequence's first segment).
 

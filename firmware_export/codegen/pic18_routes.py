@@ -96,7 +96,13 @@ def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> R
             goal_seg.setdefault(goal, i)
     goals = tuple(goal_seg)
     chosen = dict(default_commands(goals))
-    for goal, char in (commands or {}).items():
+    wanted = dict(table.commands) if commands is None else dict(commands)
+    taken = {c for g, c in wanted.items() if g in chosen}
+    for goal in chosen:                      # defaults step aside for chosen characters
+        if goal not in wanted and chosen[goal] in taken:
+            chosen[goal] = next(c for c in "123456789abcdefghijklmnopqrstuvwxyz"
+                                if c not in taken and c not in chosen.values())
+    for goal, char in wanted.items():
         if goal in chosen:
             chosen[goal] = char
     seen: dict[str, str] = {}

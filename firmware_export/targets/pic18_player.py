@@ -103,6 +103,20 @@ def player_layout(plan: Plan) -> PlayerLayout:
                         layout.frames - 1 if layout.stop else None)
 
 
+#: Where the player's tables start in program flash (its code fits below) [bytes].
+TABLE_AT = 0x0800
+
+
+def _table_extra(table: FrameTable) -> int:
+    """Flash of a library player's tables beside the frames [bytes].
+
+    Segment rows (4 bytes a segment), routes (one byte a segment and goal, padded to a
+    word) and the 128-byte command map.
+    """
+    routes = len(table.segments) * len(routes_of(table).goals)
+    return 4 * len(table.segments) + routes + routes % 2 + 128
+
+
 def _library_manifest(table: FrameTable, pins: tuple[str, ...],
                       files: Mapping[str, bytes]) -> dict[str, Any]:
     """The ``player`` section of a library or sequence player."""
@@ -165,10 +179,20 @@ class Pic18PlayerTarget(Target):
 
     def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
                reserve_bytes: int) -> TargetMemory | None:
-        """The player's flash: its code and the table, against the part's 65,536 bytes."""
-        if files is None:
-            return None
+        """The player's flash: its code and the table, against the part's 65,536 bytes.
+
+        Before rendering (``files`` None) the tables alone are checked against the flash
+        above the code (:data:`TABLE_AT`), so a library too large is refused before it is
+        rounded; after, the assembled program's own size.
+        """
         table = job.table
+        if files is None:
+            extra = _table_extra(table) if job.plan is None else 0
+            budget = FLASH_BYTES - TABLE_AT
+            tables = table.frames * table.width + extra
+            return TargetMemory(self.name, "PIC18F46K22", "program flash above the player "
+                                f"code at 0x{TABLE_AT:04X}", FLASH_BYTES, TABLE_AT, tables,
+                                budget, max(budget - extra, 0) // table.width)
         used = hex_program_bytes(files["player.hex"]) if "player.hex" in files else None
         table_bytes = table.frames * table.width
         if used is not None and used > FLASH_BYTES:

@@ -126,6 +126,7 @@ class LibraryModel(StrictModel):
     sequences: dict[Name, Annotated[list[SequenceItem],
                                     Field(min_length=1, max_length=MAX_SEQUENCE_STEPS)]] = {}
     simulation: SimulationModel = SimulationModel()
+    commands: dict[Name, Annotated[str, Field(min_length=1, max_length=1)]] = {}
 
 
 @dataclass(frozen=True)
@@ -172,6 +173,8 @@ class LibrarySpec:
         through_standing: unplannable pairs play stop + start instead (listed).
         sequences: name -> its steps.
         simulation: thresholds of ``hexaplan simulate`` for sequences.
+        commands: move or pose -> the one-character command a player takes for it (the
+            ones not given get defaults: space for ``stand``, else a letter of the name).
         key_positions: dotted key -> (line, column), for later stages' errors.
     """
 
@@ -188,6 +191,7 @@ class LibrarySpec:
     sequences: Mapping[str, tuple[SequenceEntry, ...]]
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
+    commands: Mapping[str, str] = field(default_factory=dict)
 
 
 def _pose(doc: YamlDocument, name: str, m: HoldModel, key: KeyPath) -> PoseSpec:
@@ -240,6 +244,7 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         max_blend_cycles=m.transitions.max_blend_cycles,
         through_standing=m.transitions.through_standing,
         sequences=MappingProxyType(sequences), simulation=m.simulation,
+        commands=MappingProxyType(_commands(doc, m.commands, moves, poses)),
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}))
 
@@ -316,6 +321,24 @@ def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],
                         f"at most {most} in one sequence (its steps add up to {what})",
                         problem="the sequence is too long")
     return tuple(out)
+
+
+def _commands(doc: YamlDocument, commands: Mapping[str, str], moves: Mapping[str, GaitSpec],
+              poses: Mapping[str, PoseSpec]) -> dict[str, str]:
+    """The ``commands`` a library chooses: a move or pose each, printable, each once."""
+    seen: dict[str, str] = {}
+    for name, char in commands.items():
+        key = ("commands", name)
+        if name not in moves and name not in poses:
+            raise SpecError(doc.locate(key), f"commands.{name}", name,
+                            f"a move or pose of the library ({', '.join([*poses, *moves])})",
+                            problem=f"unknown move {name!r}")
+        if not " " <= char <= "~" or char in seen:
+            also = f", not {seen[char]}'s too" if char in seen else ""
+            raise SpecError(doc.locate(key), f"commands.{name}", char,
+                            f"one printable ASCII character of its own{also}")
+        seen[char] = name
+    return dict(commands)
 
 
 def load_library(path: str | Path) -> LibrarySpec:
