@@ -202,6 +202,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--watch", action="store_true",
                    help="keep running: plan again and rewrite view.html on every saved change")
 
+    p = sub.add_parser("play", help="play an export, gait spec or library on a connected "
+                                    "servo controller")
+    p.add_argument("source", type=Path, help="export folder, gait spec or motion library")
+    p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
+    p.add_argument("--protocol", required=True, choices=("ssc32", "maestro", "pic18-player"))
+    p.add_argument("--baud", type=_whole(300, 4_000_000),
+                   help="baud rate (default: 9600 for ssc32 and maestro, 57600 for "
+                        "pic18-player)")
+    p.add_argument("--robot", type=_file, help="robot file the export must be for")
+    p.add_argument("--cycles", type=_whole(1, 1000), help="a walk's loops (default: the "
+                                                            "export's)")
+    p.add_argument("--moves", metavar="M1,M2,...",
+                   help="with a library: play these moves in turn, each once, then stand")
+    p.add_argument("--sequence", metavar="NAME", type=_name,
+                   help="with a library file: play its sequence NAME")
+    p.set_defaults(handler="play")
+
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
                                                  "scale", "startup", "watch"),

@@ -14,7 +14,7 @@ step. Around them:
   a frame unread, which the EUSART's 2-byte FIFO covers. So :data:`BYTES_PER_FRAME` command
   bytes a frame are never lost; more within those 6.2 ms may overrun (and are dropped).
 - **Routing**: at each segment's end the next segment is ``routes[segment][goal]``, computed
-  on the PC (:mod:`firmware_export.codegen.pic18_routes`); its index is sent on TX as one byte
+  on the PC (:mod:`firmware_export.routes`); its index is sent on TX as one byte
   when it starts (a one-frame hold held on is reported once). RC5 low sets the goal to
   ``stand`` (an emergency stop at the next segment boundary, whatever was commanded).
 - At power-up the first frame is held for ``STAND`` frames, then segment 0 starts (a
@@ -34,8 +34,8 @@ from firmware_export.codegen.pic18_player_asm import (
     parse_pin,
     pulse_lines,
 )
-from firmware_export.codegen.pic18_routes import Routes
 from firmware_export.codegen.player_playback import fetch_lines, table_lines
+from firmware_export.routes import Routes
 from firmware_export.table import FrameTable
 
 __all__ = ["library_player_asm", "BAUD", "SPBRG", "BYTES_PER_FRAME", "STAND_FRAMES"]

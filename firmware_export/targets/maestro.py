@@ -7,6 +7,7 @@ low and a high 7-bit byte (14-bit targets).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
 from firmware_export.codegen.avr_tables import values
@@ -23,7 +24,7 @@ if TYPE_CHECKING:
     from planner.model.robot import Robot
 
 __all__ = ["MaestroSpec", "MaestroTarget", "TARGET", "MAESTRO_CHANNELS", "MAESTRO_SCRIPT_BYTES",
-           "maestro_stream", "channel_runs"]
+           "maestro_stream", "maestro_frame", "channel_runs"]
 
 #: Channels of each Maestro model, and its script memory [bytes].
 MAESTRO_CHANNELS = {"micro6": 6, "mini12": 12, "mini18": 18, "mini24": 24}
@@ -49,17 +50,21 @@ def channel_runs(channels: tuple[int, ...]) -> list[tuple[int, int]]:
     return runs
 
 
+def maestro_frame(channels: tuple[int, ...], quarters: Sequence[int]) -> bytes:
+    """One frame's Set Multiple Targets commands: per run, 0x9F count first lo hi ..."""
+    out = bytearray()
+    for first, count in channel_runs(channels):
+        out += bytes([0x9F, count, channels[first]])
+        for v in quarters[first:first + count]:
+            out += bytes([int(v) & 0x7F, (int(v) >> 7) & 0x7F])
+    return bytes(out)
+
+
 def maestro_stream(job: TargetJob) -> bytes:
     """Maestro compact-protocol bytes: per frame, 0x9F count first-channel lo hi ..."""
     table = job.table
     q = values(table, job.grid.unit_offset)
-    out = bytearray()
-    for k in range(table.frames):
-        for first, count in channel_runs(table.channels):
-            out += bytes([0x9F, count, table.channels[first]])
-            for v in q[k, first:first + count]:
-                out += bytes([int(v) & 0x7F, (int(v) >> 7) & 0x7F])
-    return bytes(out)
+    return b"".join(maestro_frame(table.channels, q[k]) for k in range(table.frames))
 
 
 class MaestroTarget(OneFileTarget):

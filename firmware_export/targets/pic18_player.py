@@ -35,10 +35,10 @@ from firmware_export.codegen.pic18_player_asm import (
     parse_pin,
     player_asm,
 )
-from firmware_export.codegen.pic18_routes import routes_of
 from firmware_export.codegen.pic18_tables import FLASH_BYTES
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
+from firmware_export.routes import routes_of
 from firmware_export.table import FrameTable, frame_layout
 from firmware_export.targets.base import ControllerError, Target, TargetJob
 from gaits.infra.errors import HexaplanError

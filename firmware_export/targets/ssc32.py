@@ -6,6 +6,7 @@ carriage return (no line feed). 32 channels, pulses of 500-2500 µs in whole µs
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
 from firmware_export.codegen.avr_tables import values
@@ -22,7 +23,8 @@ from gaits.infra.fields import StrictModel
 if TYPE_CHECKING:
     from planner.model.robot import Robot
 
-__all__ = ["Ssc32Spec", "Ssc32Target", "TARGET", "SSC32_US", "SSC32_CHANNELS", "ssc32_stream"]
+__all__ = ["Ssc32Spec", "Ssc32Target", "TARGET", "SSC32_US", "SSC32_CHANNELS", "ssc32_stream",
+           "ssc32_frame"]
 
 #: Pulses the SSC-32 accepts [µs] and its channels.
 SSC32_US = (500, 2500)
@@ -35,16 +37,18 @@ class Ssc32Spec(StrictModel):
     model: Literal["ssc32", "ssc32u"] = "ssc32u"
 
 
+def ssc32_frame(channels: tuple[int, ...], us: Sequence[int], period_ms: int) -> str:
+    """One frame's SSC-32 command: ``#<ch>P<us>`` for every servo, ``T<ms>``, CR."""
+    cmds = "".join(f"#{ch}P{int(p)}" for ch, p in zip(channels, us, strict=True))
+    return f"{cmds}T{period_ms}\r"
+
+
 def ssc32_stream(job: TargetJob) -> str:
     """SSC-32 commands: one line per frame, ``#<ch>P<us>`` each servo, ``T<ms>``."""
     table = job.table
     us = values(table, job.grid.unit_offset)
     period_ms = table.period_us // 1000
-    lines = []
-    for k in range(table.frames):
-        cmds = "".join(f"#{ch}P{int(p)}" for ch, p in zip(table.channels, us[k], strict=True))
-        lines.append(f"{cmds}T{period_ms}\r")
-    return "".join(lines)
+    return "".join(ssc32_frame(table.channels, us[k], period_ms) for k in range(table.frames))
 
 
 class Ssc32Target(OneFileTarget):

@@ -1,4 +1,7 @@
-"""What the PIC18 library player plays next: goals, command bytes and the route table.
+"""What a library player plays next: goals, command bytes and the route table.
+
+Shared by the PIC18 library player (in flash) and ``hexaplan play`` (on the PC).
+
 
 A *goal* is where a command sends the robot: a walking move's loop (``loop:<move>``) or a
 pose's hold (``hold:<pose>``; ``stand`` is the stop command). At every segment's end the
@@ -24,10 +27,10 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from firmware_export.table import FrameTable
+from firmware_export.table import FrameTable, SegmentRow
 from gaits.infra.errors import HexaplanError
 
-__all__ = ["Routes", "routes_of", "default_commands", "STOP_PENALTY", "MAX_SEGMENTS"]
+__all__ = ["Routes", "routes_of", "routes_for", "default_commands", "STOP_PENALTY", "MAX_SEGMENTS"]
 
 #: Extra cost of passing through a hold on the way to another goal [frames].
 STOP_PENALTY = 100_000
@@ -76,6 +79,13 @@ def _goal_of(name: str) -> str | None:
 
 
 def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> Routes:
+    """The goals, commands and route table of ``table``'s segments (see :func:`routes_for`)."""
+    return routes_for(table.segments, table.name,
+                      dict(table.commands) if commands is None else commands)
+
+
+def routes_for(rows: tuple[SegmentRow, ...], name: str,
+               commands: Mapping[str, str] | None = None) -> Routes:
     """The goals, commands and route table of ``table``'s segments.
 
     A sequence's table (names ending ``@<index>``) has one goal, ``stand``: its last hold.
@@ -84,9 +94,8 @@ def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> R
         HexaplanError: more than :data:`MAX_SEGMENTS` segments, or a command that is not
             one printable character of its own.
     """
-    rows = table.segments
     if not rows or len(rows) > MAX_SEGMENTS:
-        raise HexaplanError(f"{table.name}: {len(rows)} segments; expected 1 to "
+        raise HexaplanError(f"{name}: {len(rows)} segments; expected 1 to "
                             f"{MAX_SEGMENTS} for the PIC18 player's one-byte route table")
     sequence = all(re.search(r"@\d+$", r.name) for r in rows)
     goal_seg: dict[str, int] = {}
@@ -96,7 +105,7 @@ def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> R
             goal_seg.setdefault(goal, i)
     goals = tuple(goal_seg)
     chosen = dict(default_commands(goals))
-    wanted = dict(table.commands) if commands is None else dict(commands)
+    wanted = dict(commands or {})
     taken = {c for g, c in wanted.items() if g in chosen}
     for goal in chosen:                      # defaults step aside for chosen characters
         if goal not in wanted and chosen[goal] in taken:
@@ -120,7 +129,7 @@ def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> R
     return Routes(goals, tuple(goal_seg[g] for g in goals), chosen, by_segment, stand)
 
 
-def _routes_to(rows: tuple, target: int) -> list[int]:
+def _routes_to(rows: tuple[SegmentRow, ...], target: int) -> list[int]:
     """For every segment, the successor to take toward segment ``target``."""
     n = len(rows)
     into: list[list[int]] = [[] for _ in range(n)]

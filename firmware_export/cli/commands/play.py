@@ -1,0 +1,157 @@
+"""``hexaplan play``: an export, a gait spec or a library on a connected servo controller.
+
+SOURCE is an export folder, or a gait spec or motion library planned and exported for the
+protocol's target here. SSC-32 and Maestro frames are streamed as exported, one per frame
+period on absolute deadlines; a PIC18 library player is sent its command bytes and shows
+the segments it reports. A walk plays start, ``--cycles`` loops and stop; a library plays
+``--moves`` (or ``--sequence``), or the keys typed: each move's command key, space to
+stand, ``q`` to stand and quit. Ctrl-C stands (a walk: its stop segment) and exits; a
+second Ctrl-C stops at once and releases the servos.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING
+
+from firmware_export.cli import library_commands
+from firmware_export.cli.common import plan_spec, progress_report
+from gaits.infra.errors import HexaplanError
+
+if TYPE_CHECKING:
+    from firmware_export.live.keys import KeyReader
+    from firmware_export.live.pacing import Pacer
+    from firmware_export.live.session import Session
+    from firmware_export.live.show import Show
+
+__all__ = ["run"]
+
+#: Each protocol's default baud rate: 115200 for the SSC-32 and Maestro (a frame of 18
+#: servos takes 12 ms and 3.4 ms there; at their factory 9600 it would not fit 20 ms), the
+#: PIC18 library player's EUSART.
+BAUDS = {"ssc32": 115200, "maestro": 115200, "pic18-player": 57600}
+
+
+def _files(args: argparse.Namespace) -> dict[str, bytes]:
+    """The export's files: read from a folder, or planned and exported here."""
+    from firmware_export.live.show import PROTOCOLS, load_export_files
+
+    source: Path = args.source
+    if source.is_dir():
+        return load_export_files(source)
+    target = PROTOCOLS[args.protocol]
+    report = progress_report(False)
+    if library_commands.is_library_file(source):
+        from firmware_export.library_export import export_library, export_sequence
+        from planner.library.sequence import sequence_plan
+
+        plan = library_commands.library_plan(source, report, None, args.sequence)
+        if args.sequence:
+            return export_sequence(sequence_plan(plan, args.sequence), (target,),
+                                   source_label=str(source)).files
+        return export_library(plan, (target,), source_label=str(source)).files
+    from firmware_export.export import export_walk
+
+    return export_walk(plan_spec(source, False), (target,), spec_label=str(source)).files
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hexaplan play``; returns the exit code."""
+    from firmware_export.live.keys import KeyReader
+    from firmware_export.live.player_link import command_player
+    from firmware_export.live.serial_link import PortLostError, open_link
+    from firmware_export.live.session import Script, Session
+    from firmware_export.live.show import show_of
+    from planner.model.robot import load_robot
+
+    robot = load_robot(args.robot).name if args.robot else None
+    show = show_of(_files(args), args.protocol, robot)
+    moves = [m for m in (args.moves or "").split(",") if m]
+    if moves and show.kind != "library":
+        raise HexaplanError(f"--moves: got {args.moves!r} for a {show.kind}; expected a "
+                            "motion library (or its export)")
+    baud = args.baud or BAUDS[args.protocol]
+    _require_baud(show, baud)
+    link = open_link(args.port, baud)
+
+    def say(line: str) -> None:
+        print(line, flush=True)
+
+    try:
+        if args.protocol == "pic18-player":
+            interrupted = {"n": 0}
+            signal.signal(signal.SIGINT, lambda *_: interrupted.update(n=interrupted["n"] + 1))
+            command_player(show, link, moves, say, lambda: interrupted["n"] > 0)
+            return 0
+        session = Session(show, link, say, cycles=args.cycles or _spec_cycles(show))
+
+        def on_sigint(_sig: int, _frame: FrameType | None) -> None:
+            if session.stopping:
+                session.abort()
+            else:
+                say("stopping: to standing at the segment's end (Ctrl-C again: at once)")
+                session.stop()
+
+        signal.signal(signal.SIGINT, on_sigint)
+        if moves or show.kind != "library" or not sys.stdin.isatty():
+            if moves:
+                for m in moves:
+                    session.command(m)   # refuses a move the library has not
+                session.goal = None
+            pacer = session.run(Script(moves) if moves else None)
+        else:
+            pacer = _interactive(session, KeyReader(), say)
+        say(pacer.summary())
+        return 0
+    except PortLostError as err:
+        print(f"hexaplan: error: {err}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        link.close()
+
+
+def _require_baud(show: Show, baud: int) -> None:
+    """Refuse a baud rate at which a frame takes longer to send than it lasts."""
+    if not show.frames:
+        return
+    longest = max(len(f) for f in show.frames)
+    send_s = longest * 10 / baud                     # 8N1: 10 bits a byte
+    if send_s > show.period_s:
+        need = longest * 10 / show.period_s
+        raise HexaplanError(f"--baud: got {baud}: a {longest}-byte frame takes "
+                            f"{send_s * 1000:.1f} ms to send, more than the "
+                            f"{show.period_s * 1000:g} ms frame; expected at least "
+                            f"{need:.0f} baud")
+
+
+def _spec_cycles(show: Show) -> int:
+    """A walk export's loops: the frames between its loop's start and its stop."""
+    segs = show.manifest.get("segments") or []
+    loop = next((s for s in segs if s["kind"] == "loop"), None)
+    stop = next((s for s in segs if s["kind"] == "stop"), None)
+    if loop is None:
+        return 1
+    end = stop["first_frame"] if stop else show.manifest["frames"]
+    return max(1, (end - loop["first_frame"]) // loop["frames"])
+
+
+def _interactive(session: Session, keys: KeyReader, say: Callable[[str], None]) -> Pacer:
+    """Keys pick moves (space stands, ``q`` stands and quits); each segment is shown."""
+    routes = session.show.routes
+    commands = dict(routes.commands) if routes else {}
+    by_key = {c: g for g, c in commands.items()}
+    say("keys: " + ", ".join(f"{c!r} {g}" for g, c in commands.items())
+        + ", 'q' stand and quit")
+    with keys:
+        def between() -> None:
+            for ch in keys.poll():
+                if ch == "q":
+                    session.stop()
+                elif ch in by_key:
+                    session.command(by_key[ch])
+        return session.run(None, between)
