@@ -1,0 +1,219 @@
+"""``hexaplan play`` against emulators of the controllers' protocols on pseudo-terminals:
+what the emulator decodes is checked against the export's own files."""
+
+from __future__ import annotations
+
+import json
+import signal
+import statistics
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, PAPER_ROBOT
+
+from firmware_export.bench.emulators import MaestroEmulator, PtyEmulator, Ssc32Emulator
+from firmware_export.cli.main import main
+
+TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
+LIBRARY = EXAMPLES / "library" / "moves.yaml"
+
+
+def hexaplan(*args):
+    return [sys.executable, "-m", "firmware_export.cli.main", *map(str, args)]
+
+
+@pytest.fixture(scope="module")
+def walk_export(tmp_path_factory):
+    out = tmp_path_factory.mktemp("walk") / "tripod"
+    assert main(["export", str(TRIPOD), "-o", str(out), "--target", "ssc32", "--target",
+                 "maestro"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def library_export(tmp_path_factory):
+    out = tmp_path_factory.mktemp("library") / "moves"
+    assert main(["export", str(LIBRARY), "-o", str(out), "--target", "ssc32"]) == 0
+    return out
+
+
+def test_the_ssc32_receives_exactly_the_export_paced_at_the_frame_period(walk_export):
+    with Ssc32Emulator() as emu:
+        r = subprocess.run(hexaplan("play", walk_export, "--port", emu.port, "--protocol",
+                                    "ssc32", "--robot", PAPER_ROBOT),
+                           capture_output=True, text=True, timeout=120)
+        time.sleep(0.2)
+    assert r.returncode == 0, r.stderr
+    assert bytes(emu.raw) == (walk_export / "tripod.ssc32.txt").read_bytes()
+    times = np.array([c[0] for c in emu.commands])
+    gaps = np.diff(times)
+    n = len(emu.commands)
+    assert abs(statistics.median(gaps) - 0.020) < 0.002            # loose: a loaded CI host
+    assert abs((times[-1] - times[0]) - (n - 1) * 0.020) < 0.03 * (n - 1) * 0.020
+    assert "frames/s" in r.stdout and "worst lateness" in r.stdout
+    # decoded pulses: the export's own whole-us values, channel by channel
+    csv = np.loadtxt(walk_export / "tripod_ssc32.csv", delimiter=",", skiprows=1)[:, 2:]
+    manifest = json.loads((walk_export / "manifest.json").read_text())
+    channels = [s["channel"] for s in manifest["servo_order"]]
+    decoded = np.array([[c[1][ch] for ch in channels] for c in emu.commands])
+    np.testing.assert_array_equal(decoded, csv)
+    assert {c[2] for c in emu.commands} == {20}
+
+
+def test_the_maestro_decodes_the_exported_quarter_us_targets(walk_export):
+    with MaestroEmulator() as emu:
+        r = subprocess.run(hexaplan("play", walk_export, "--port", emu.port, "--protocol",
+                                    "maestro"), capture_output=True, text=True, timeout=120)
+        time.sleep(0.2)
+    assert r.returncode == 0, r.stderr
+    csv = np.loadtxt(walk_export / "tripod_maestro.csv", delimiter=",", skiprows=1)[:, 2:]
+    manifest = json.loads((walk_export / "manifest.json").read_text())
+    channels = [s["channel"] for s in manifest["servo_order"]]
+    decoded = np.array([[c[1][ch] for ch in channels] for c in emu.commands])
+    np.testing.assert_array_equal(decoded, csv)
+
+
+def test_sigint_mid_walk_plays_the_stop_segment_then_exits_0(walk_export):
+    manifest = json.loads((walk_export / "manifest.json").read_text())
+    stop = next(s for s in manifest["segments"] if s["kind"] == "stop")
+    with Ssc32Emulator() as emu:
+        proc = subprocess.Popen(hexaplan("play", walk_export, "--port", emu.port,
+                                         "--protocol", "ssc32", "--cycles", "50"),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(3.0)                                   # well inside the 50 loops
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        time.sleep(0.2)
+    assert proc.returncode == 0, err
+    assert "stopping" in out and out.count("playing stop:tripod") == 1
+    frames = (walk_export / "tripod.ssc32.txt").read_bytes().split(b"\r")[:-1]
+    want = frames[stop["first_frame"]:stop["first_frame"] + stop["frames"]]
+    got = bytes(emu.raw).split(b"\r")[:-1]
+    assert got[-len(want):] == want                      # the whole stop segment, last
+    assert len(got) < 50 * 44                            # and not the 50 loops
+
+
+def test_a_port_that_vanishes_is_one_line_and_exit_1(walk_export):
+    emu = Ssc32Emulator().__enter__()
+    proc = subprocess.Popen(hexaplan("play", walk_export, "--port", emu.port, "--protocol",
+                                     "ssc32", "--cycles", "50"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    emu.close()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, (out, err)
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+
+
+def test_a_port_that_cannot_be_opened_is_one_line_and_exit_2(walk_export, tmp_path):
+    r = subprocess.run(hexaplan("play", walk_export, "--port", tmp_path / "ttyNONE",
+                                "--protocol", "ssc32"), capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "cannot open the serial port" in r.stderr
+
+
+def test_an_export_for_another_controller_or_robot_is_refused(walk_export, tmp_path):
+    only_pic = tmp_path / "pic"
+    assert main(["export", str(TRIPOD), "-o", str(only_pic)]) == 0
+    r = subprocess.run(hexaplan("play", only_pic, "--port", "/dev/null", "--protocol",
+                                "ssc32"), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "expected an export for the ssc32 target" in r.stderr
+    other = tmp_path / "other.yaml"
+    other.write_text(PAPER_ROBOT.read_text().replace("name: paper-hexapod", "name: other"))
+    r = subprocess.run(hexaplan("play", walk_export, "--port", "/dev/null", "--protocol",
+                                "ssc32", "--robot", other), capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "an export for another robot" in r.stderr
+
+
+def test_a_baud_too_slow_for_the_frames_is_refused(walk_export):
+    r = subprocess.run(hexaplan("play", walk_export, "--port", "/dev/null", "--protocol",
+                                "ssc32", "--baud", "9600"), capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "--baud: got 9600" in r.stderr and "expected at least" in \
+        r.stderr
+
+
+def _segments_of(stream, manifest, frames):
+    """Cut the received frames into whole segments of the export (in the order played)."""
+    segs = manifest["segments"]
+    out, k = [], 0
+    while k < len(stream):
+        match = [i for i, s in enumerate(segs)
+                 if stream[k:k + s["frames"]] == frames[s["first_frame"]:s["first_frame"]
+                                                        + s["frames"]]]
+        assert match, f"frame {k} starts no segment"
+        best = max(match, key=lambda i: segs[i]["frames"])
+        out.append(best)
+        k += segs[best]["frames"]
+    return out
+
+
+def test_a_library_in_moves_mode_switches_at_segment_boundaries(library_export):
+    manifest = json.loads((library_export / "manifest.json").read_text())
+    frames = (library_export / "moves.ssc32.txt").read_bytes().split(b"\r")[:-1]
+    with Ssc32Emulator() as emu:
+        r = subprocess.run(hexaplan("play", library_export, "--port", emu.port, "--protocol",
+                                    "ssc32", "--moves", "forward,turn_left,crab_right"),
+                           capture_output=True, text=True, timeout=300)
+        time.sleep(0.2)
+    assert r.returncode == 0, r.stderr
+    got = bytes(emu.raw).split(b"\r")[:-1]
+    order = _segments_of(got, manifest, frames)
+    names = [manifest["segments"][i]["name"] for i in order]
+    for a, b in zip(order, order[1:], strict=False):
+        assert b in manifest["segments"][a]["next_index"], (names[order.index(a)], b)
+    loops = [n for n in names if n.startswith("loop:")]
+    assert list(dict.fromkeys(loops)) == ["loop:forward", "loop:turn_left", "loop:crab_right"]
+    assert "forward->turn_left" in names and "turn_left->crab_right" in names
+    assert names[0] == "hold:stand" and names[-1] == "hold:stand"
+    assert "stop:crab_right" in names
+
+
+class FakePlayer(PtyEmulator):
+    """A PIC18 library player on a pty: on each command byte it reports (one byte each) the
+    segments its manifest's routes take to the goal, and then the goal again."""
+
+    def __init__(self, manifest):
+        super().__init__()
+        self.manifest = manifest
+        self.received = bytearray()
+        self.seg = "hold:stand"
+
+    def feed(self, data, now):
+        player = self.manifest["player"]
+        index = {s["name"]: i for i, s in enumerate(self.manifest["segments"])}
+        by_char = {c: g for g, c in player["commands"].items()}
+        for b in data:
+            self.received.append(b)
+            goal = by_char.get(chr(b))
+            if goal is None:
+                continue
+            target = player["goals"][goal]
+            path = []
+            while self.seg != target:
+                self.seg = player["routes"][self.seg][goal]
+                path.append(self.seg)
+            if goal != "stand":
+                path.append(target)              # the loop once more: played once
+            threading.Timer(0.01, self.send, [bytes(index[s] for s in path)]).start()
+
+
+def test_play_sends_the_player_its_documented_command_bytes(tmp_path):
+    out = tmp_path / "player"
+    assert main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    commands = manifest["player"]["commands"]
+    with FakePlayer(manifest) as fake:
+        r = subprocess.run(hexaplan("play", out, "--port", fake.port, "--protocol",
+                                    "pic18-player", "--moves", "forward,turn_left"),
+                           capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert bytes(fake.received) == (commands["forward"] + commands["turn_left"]
+                                    + commands["stand"]).encode()
+    assert "player: loop:turn_left" in r.stdout and "player: hold:stand" in r.stdout
