@@ -219,6 +219,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with a library file: play its sequence NAME")
     p.set_defaults(handler="play")
 
+    p = sub.add_parser("calibrate", help="set each servo's trim and direction with the robot "
+                                         "connected")
+    p.add_argument("robot", type=_file, help="robot YAML file (written back on w)")
+    p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
+    p.add_argument("--protocol", required=True, choices=("ssc32", "maestro"))
+    p.add_argument("--baud", type=_whole(300, 4_000_000), help="baud rate (default 115200)")
+    p.set_defaults(handler="calibrate")
+
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
                                                  "scale", "startup", "watch"),

@@ -1,0 +1,190 @@
+"""Setting each servo's trim (and direction) with the robot connected.
+
+The robot holds its standing pose; one joint at a time is nudged by ±1 or ±10 µs and the
+pulse is sent at once. Keys:
+
+- ``n`` / ``p``: the next / previous joint (robot-file order: LF coxa, LF femur, ...);
+- ``+`` / ``-``: trim +1 / -1 µs; ``]`` / ``[``: +10 / -10 µs;
+- ``d``: direction test: the joint moves :data:`TEST_DEG` positive (by the README's
+  convention: coxa counter-clockwise seen from above, femur up, tibia outward) for a
+  second and back: if it moved the other way, ``r`` reverses its ``direction``;
+- ``w``: write the trims and directions into the robot file (the previous file kept as
+  ``<file>.bak``) and quit; ``q``: quit without writing.
+
+A nudge that would take the joint's pulse outside the servo's range or the controller's
+is refused (said, not sent). Pulses are whole µs for the SSC-32 and quarter µs for the
+Maestro.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from firmware_export.live.robot_edit import edit_joints, format_trim
+from firmware_export.live.serial_link import Link
+from firmware_export.targets.maestro import MAESTRO_MAX_QUARTERS, maestro_frame
+from firmware_export.targets.ssc32 import SSC32_US, ssc32_frame
+from gaits.infra.errors import HexaplanError
+from planner.model.robot import Robot
+
+__all__ = ["Calibration", "TEST_DEG", "NUDGES"]
+
+#: The direction test's move [deg] and how long it is held [s].
+TEST_DEG = 5.0
+TEST_S = 1.0
+#: Keys that nudge the trim, and by how much [µs].
+NUDGES = {"+": 1.0, "-": -1.0, "]": 10.0, "[": -10.0}
+
+
+@dataclass
+class Calibration:
+    """One calibration session: the robot, its standing angles and the trims so far.
+
+    Attributes:
+        robot: the robot file's robot.
+        path: the robot file.
+        protocol: ``ssc32`` or ``maestro``.
+        angles_rad: (18,) the standing pose [rad], robot-file order.
+        trims: (18,) each joint's trim [µs], starting from the file's.
+        directions: (18,) each joint's direction (1 or -1).
+        selected: the joint being nudged (its index).
+    """
+
+    robot: Robot
+    path: Path
+    protocol: str
+    angles_rad: np.ndarray
+    trims: np.ndarray = field(init=False)
+    directions: np.ndarray = field(init=False)
+    selected: int = 0
+
+    def __post_init__(self) -> None:
+        self.trims = np.array([j.trim_us for j in self.robot.joints], dtype=float)
+        self.directions = np.array([j.direction for j in self.robot.joints], dtype=int)
+
+    def pulses_us(self, extra_deg: float = 0.0) -> np.ndarray:
+        """(18,) each joint's pulse [µs], robot-file order.
+
+        The README's calibration with the session's trims and directions; ``extra_deg`` is
+        added to the selected joint's angle.
+        """
+        out = np.empty(18)
+        for k, j in enumerate(self.robot.joints):
+            deg = math.degrees(self.angles_rad[k]) + (extra_deg if k == self.selected else 0.0)
+            out[k] = (j.servo.center_us + self.trims[k]
+                      + self.directions[k] * (deg - math.degrees(j.zero_rad))
+                      / j.servo.deg_per_us)
+        return out
+
+    def frame(self, pulses_us: np.ndarray) -> bytes:
+        """The controller's command that sets every servo to ``pulses_us``."""
+        joints = self.robot.joints
+        order = sorted(range(18), key=lambda k: joints[k].channel)
+        channels = tuple(joints[k].channel for k in order)
+        if self.protocol == "ssc32":
+            return ssc32_frame(channels, [round(pulses_us[k]) for k in order],
+                               round(self.robot.frame_period_s * 1000)).encode()
+        return maestro_frame(channels, [round(pulses_us[k] * 4) for k in order])
+
+    def refusal(self, pulses_us: np.ndarray) -> str | None:
+        """Why ``pulses_us`` cannot be sent (outside a range), or None."""
+        k = self.selected
+        servo = self.robot.joints[k].servo
+        lo, hi = servo.pulse_min_us, servo.pulse_max_us
+        c_lo, c_hi = (SSC32_US if self.protocol == "ssc32" else (0, MAESTRO_MAX_QUARTERS / 4))
+        p = pulses_us[k]
+        if not lo <= p <= hi:
+            return f"{p:.1f} µs is outside the servo's {lo:g}-{hi:g} µs"
+        if not c_lo <= p <= c_hi:
+            return f"{p:.1f} µs is outside the controller's {c_lo:g}-{c_hi:g} µs"
+        return None
+
+    def status(self) -> str:
+        """The selected joint, its trim, direction and pulse."""
+        k = self.selected
+        j = self.robot.joints[k]
+        return (f"{j.label} (channel {j.channel}): trim {self.trims[k]:+.1f} µs, direction "
+                f"{self.directions[k]:+d}, pulse {self.pulses_us()[k]:.2f} µs")
+
+    def key(self, ch: str, send: Callable[[bytes], None], say: Callable[[str], None]) -> str:
+        """Act on one key; returns ``write``, ``quit`` or ``""`` (go on)."""
+        if ch in "np":
+            self.selected = (self.selected + (1 if ch == "n" else -1)) % 18
+        elif ch in NUDGES:
+            before = self.trims[self.selected]
+            self.trims[self.selected] += NUDGES[ch]
+            why = self.refusal(self.pulses_us())
+            if why:
+                self.trims[self.selected] = before
+                say(f"refused: {why}")
+                return ""
+        elif ch == "r":
+            self.directions[self.selected] *= -1
+            why = self.refusal(self.pulses_us())
+            if why:
+                self.directions[self.selected] *= -1
+                say(f"refused: {why}")
+                return ""
+        elif ch == "d":
+            moved = self.pulses_us(TEST_DEG)
+            why = self.refusal(moved)
+            if why:
+                say(f"refused: {why}")
+                return ""
+            say(f"direction test: {self.robot.joints[self.selected].label} +{TEST_DEG:g} deg")
+            send(self.frame(moved))
+            time.sleep(TEST_S)
+        elif ch == "w":
+            return "write"
+        elif ch == "q":
+            return "quit"
+        else:
+            return ""
+        send(self.frame(self.pulses_us()))
+        say(self.status())
+        return ""
+
+    def changes(self) -> dict[tuple[str, str], dict[str, float]]:
+        """(leg, joint) -> the values that differ from the file's."""
+        out: dict[tuple[str, str], dict[str, float]] = {}
+        for k, j in enumerate(self.robot.joints):
+            values: dict[str, float] = {}
+            if abs(self.trims[k] - j.trim_us) > 1e-9:
+                values["trim_us"] = float(self.trims[k])
+            if self.directions[k] != j.direction:
+                values["direction"] = int(self.directions[k])
+            if values:
+                out[(j.leg, j.name)] = values
+        return out
+
+    def write(self) -> list[str]:
+        """Write the changes into the robot file (the previous kept as ``.bak``)."""
+        changes = self.changes()
+        if not changes:
+            return ["no change: the robot file is as it was"]
+        text = self.path.read_text(encoding="utf-8")
+        new = edit_joints(text, self.path, changes)
+        backup = self.path.with_name(self.path.name + ".bak")
+        tmp = self.path.with_name(f".{self.path.name}.hexaplan-{os.getpid()}")
+        try:
+            backup.write_text(text, encoding="utf-8")
+            tmp.write_text(new, encoding="utf-8")
+            os.replace(tmp, self.path)
+        except OSError as err:
+            raise HexaplanError(f"{self.path}: cannot write ({err.strerror or err})") from None
+        return [f"wrote {self.path} (previous: {backup})"] + [
+            f"  legs.{leg}.joints.{joint}: " + ", ".join(
+                f"{k} {format_trim(v) if k == 'trim_us' else int(v)}" for k, v in vals.items())
+            for (leg, joint), vals in sorted(changes.items())]
+
+
+def hold(link: Link, cal: Calibration) -> None:
+    """Send the standing pose."""
+    link.write(cal.frame(cal.pulses_us()))
