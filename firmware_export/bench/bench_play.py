@@ -1,0 +1,51 @@
+"""``hexaplan bench play``: frame pacing of ``hexaplan play`` against an SSC-32 emulator.
+
+The bundled tripod is exported for the SSC-32 and played (as a separate process, as a
+user runs it) into an emulator on a pseudo-terminal that timestamps every command it
+decodes. Goals: median interval within 0.5 ms of the 20 ms frame, 99 % of intervals
+within ±4 ms, the whole run within 1 % of frames x 20 ms.
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from firmware_export.bench.common import EXAMPLES
+from firmware_export.bench.emulators import Ssc32Emulator
+
+__all__ = ["bench_play"]
+
+
+def bench_play(lines: list[str], cycles: int = 20) -> None:
+    """Play the tripod (``cycles`` loops) into the emulator; append the pacing figures."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "tripod"
+        subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "export",
+                        str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(out), "--target",
+                        "ssc32"], check=True, capture_output=True)
+        emu = Ssc32Emulator()
+        with emu:
+            subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "play", str(out),
+                            "--port", emu.port, "--protocol", "ssc32", "--cycles",
+                            str(cycles)], check=True, capture_output=True)
+            time.sleep(0.2)
+            times = np.array([c[0] for c in emu.commands])
+    gaps = np.diff(times) * 1000
+    n = len(times)
+    within = float(np.mean(np.abs(gaps - 20.0) <= 4.0)) * 100
+    run_ms = (times[-1] - times[0]) * 1000
+    planned = (n - 1) * 20.0
+    lines += [
+        f"play (SSC-32 emulator on a pty, tripod x {cycles} cycles, {n} frames):",
+        f"  median interval {statistics.median(gaps):.3f} ms (goal 20 +- 0.5), "
+        f"{within:.1f} % within +-4 ms (goal 99 %), min {gaps.min():.2f} ms, max "
+        f"{gaps.max():.2f} ms",
+        f"  whole run {run_ms:.1f} ms for {planned:.0f} ms planned: "
+        f"{(run_ms / planned - 1) * 100:+.3f} % (goal within 1 %)"]
