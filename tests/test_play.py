@@ -217,3 +217,65 @@ def test_play_sends_the_player_its_documented_command_bytes(tmp_path):
     assert bytes(fake.received) == (commands["forward"] + commands["turn_left"]
                                     + commands["stand"]).encode()
     assert "player: loop:turn_left" in r.stdout and "player: hold:stand" in r.stdout
+
+
+def test_a_gait_spec_is_planned_and_exported_first_and_plays_as_its_export(walk_export):
+    with Ssc32Emulator() as emu:
+        r = subprocess.run(hexaplan("play", TRIPOD, "--port", emu.port, "--protocol", "ssc32"),
+                           capture_output=True, text=True, timeout=180)
+        time.sleep(0.2)
+    assert r.returncode == 0, r.stderr
+    assert bytes(emu.raw) == (walk_export / "tripod.ssc32.txt").read_bytes()
+
+
+def test_a_second_sigint_stops_at_once_and_releases_the_servos(walk_export):
+    manifest = json.loads((walk_export / "manifest.json").read_text())
+    channels = [s["channel"] for s in manifest["servo_order"]]
+    with Ssc32Emulator() as emu:
+        proc = subprocess.Popen(hexaplan("play", walk_export, "--port", emu.port,
+                                         "--protocol", "ssc32", "--cycles", "50"),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        time.sleep(0.2)
+    assert proc.returncode == 0, err
+    assert "released" in out
+    assert emu.commands[-1][1] == {c: 0 for c in channels}      # every pulse off
+
+
+def test_keys_pick_moves_through_a_terminal(library_export):
+    import os
+
+    master, slave = os.openpty()
+    with Ssc32Emulator() as emu:
+        proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
+                                         "--protocol", "ssc32"), stdin=slave,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(1.5)
+        os.write(master, b"f")          # forward (the library's command key)
+        time.sleep(4.0)
+        os.write(master, b"q")          # stand, then quit
+        out, err = proc.communicate(timeout=120)
+        time.sleep(0.2)
+    os.close(master)
+    os.close(slave)
+    assert proc.returncode == 0, err
+    assert "'f' forward" in out
+    played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
+    assert "start:forward" in played and "loop:forward" in played
+    assert played[-2:] == ["stop:forward", "hold:stand"]
+
+
+def test_a_library_sequence_plays_its_chain(tmp_path):
+    out = tmp_path / "tour"
+    assert main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(out), "--target",
+                 "ssc32"]) == 0
+    with Ssc32Emulator() as emu:
+        r = subprocess.run(hexaplan("play", out, "--port", emu.port, "--protocol", "ssc32"),
+                           capture_output=True, text=True, timeout=180)
+        time.sleep(0.2)
+    assert r.returncode == 0, r.stderr
+    assert bytes(emu.raw) == (out / "moves_tour.ssc32.txt").read_bytes()

@@ -3,7 +3,8 @@
 - names that generated C would merge (``walk-fast`` and ``walk_fast``, or the transitions
   ``a->b_to_c`` and ``a_to_b->c``) are refused at the move's line;
 - a sequence whose walking move follows another with no transition pair (and no
-  ``through_standing``) is refused at the step's line, before anything is planned.
+  ``through_standing``) is refused at the step's line, before anything is planned;
+- ``commands``: a move or pose each, one printable character each, each once.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from gaits.spec import GaitSpec
 if TYPE_CHECKING:
     from gaits.library.library_file import PoseSpec, SequenceEntry
 
-__all__ = ["require_distinct_c_names", "require_transitions"]
+__all__ = ["require_distinct_c_names", "require_transitions", "require_commands"]
 
 
 def _segment_sources(moves: Mapping[str, GaitSpec], poses: Mapping[str, PoseSpec],
@@ -75,3 +76,21 @@ def require_transitions(doc: YamlDocument, name: str, entries: tuple[SequenceEnt
                             "transitions.through_standing: true",
                             problem=f"no transition {at} -> {entry.move}")
         at = entry.move
+
+
+def require_commands(doc: YamlDocument, commands: Mapping[str, str], moves: Mapping[str, GaitSpec],
+              poses: Mapping[str, PoseSpec]) -> dict[str, str]:
+    """The ``commands`` a library chooses: a move or pose each, printable, each once."""
+    seen: dict[str, str] = {}
+    for name, char in commands.items():
+        key = ("commands", name)
+        if name not in moves and name not in poses:
+            raise SpecError(doc.locate(key), f"commands.{name}", name,
+                            f"a move or pose of the library ({', '.join([*poses, *moves])})",
+                            problem=f"unknown move {name!r}")
+        if not " " <= char <= "~" or char in seen:
+            also = f", not {seen[char]}'s too" if char in seen else ""
+            raise SpecError(doc.locate(key), f"commands.{name}", char,
+                            f"one printable ASCII character of its own{also}")
+        seen[char] = name
+    return dict(commands)

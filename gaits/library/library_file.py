@@ -36,7 +36,11 @@ from pydantic import Field, model_validator
 from gaits.infra.errors import InputError, SourceLocation, SpecError
 from gaits.infra.fields import LegName, Name, StrictModel, number, read_only, whole
 from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, validate
-from gaits.library.library_checks import require_distinct_c_names, require_transitions
+from gaits.library.library_checks import (
+    require_commands,
+    require_distinct_c_names,
+    require_transitions,
+)
 from gaits.library.moves import move_spec
 from gaits.spec import (
     MAX_CYCLES,
@@ -244,7 +248,7 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         max_blend_cycles=m.transitions.max_blend_cycles,
         through_standing=m.transitions.through_standing,
         sequences=MappingProxyType(sequences), simulation=m.simulation,
-        commands=MappingProxyType(_commands(doc, m.commands, moves, poses)),
+        commands=MappingProxyType(require_commands(doc, m.commands, moves, poses)),
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}))
 
@@ -321,24 +325,6 @@ def _sequence(doc: YamlDocument, name: str, items: list[SequenceItem],
                         f"at most {most} in one sequence (its steps add up to {what})",
                         problem="the sequence is too long")
     return tuple(out)
-
-
-def _commands(doc: YamlDocument, commands: Mapping[str, str], moves: Mapping[str, GaitSpec],
-              poses: Mapping[str, PoseSpec]) -> dict[str, str]:
-    """The ``commands`` a library chooses: a move or pose each, printable, each once."""
-    seen: dict[str, str] = {}
-    for name, char in commands.items():
-        key = ("commands", name)
-        if name not in moves and name not in poses:
-            raise SpecError(doc.locate(key), f"commands.{name}", name,
-                            f"a move or pose of the library ({', '.join([*poses, *moves])})",
-                            problem=f"unknown move {name!r}")
-        if not " " <= char <= "~" or char in seen:
-            also = f", not {seen[char]}'s too" if char in seen else ""
-            raise SpecError(doc.locate(key), f"commands.{name}", char,
-                            f"one printable ASCII character of its own{also}")
-        seen[char] = name
-    return dict(commands)
 
 
 def load_library(path: str | Path) -> LibrarySpec:
