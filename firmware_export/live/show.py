@@ -120,8 +120,8 @@ def show_of(files: Mapping[str, bytes], protocol: str, robot_name: str | None = 
     target = PROTOCOLS[protocol]
     if target not in manifest.get("targets", []):
         raise HexaplanError(f"manifest.json: targets {manifest.get('targets')}; expected an "
-                            f"export for the {target} target (export it with --target "
-                            f"{target})")
+                            f"export for the {target} target (export it with "
+                            f"{option('targets')} {target})")
     if robot_name is not None and manifest.get("robot") != robot_name:
         raise HexaplanError(f"manifest.json: robot {manifest.get('robot')!r}; expected "
                             f"{robot_name!r}, the robot file's (an export for another robot)")
