@@ -19,7 +19,7 @@ from typing import Any
 from firmware_export.routes import Routes, routes_for
 from firmware_export.table import SegmentRow
 from firmware_export.targets.maestro import channel_runs
-from gaits.infra.errors import HexaplanError
+from gaits.infra.errors import HexaplanError, option
 from gaits.infra.input_files import read_bytes_bounded
 
 __all__ = ["Show", "PROTOCOLS", "show_of", "load_export_files"]
