@@ -80,13 +80,13 @@ def _frames(manifest: Mapping[str, Any], files: Mapping[str, bytes], protocol: s
         data = files.get(f"{name}.ssc32.txt")
         if data is None:
             raise HexaplanError(f"{name}: the export has no {name}.ssc32.txt; expected an "
-                                "export with --target ssc32")
+                                f"export with {option('targets')} ssc32")
         frames = tuple(line + b"\r" for line in data.split(b"\r")[:-1])
     elif protocol == "maestro":
         data = files.get(f"{name}.maestro.bin")
         if data is None:
             raise HexaplanError(f"{name}: the export has no {name}.maestro.bin; expected an "
-                                "export with --target maestro")
+                                f"export with {option('targets')} maestro")
         channels = tuple(s["channel"] for s in manifest["servo_order"])
         size = sum(3 + 2 * count for _, count in channel_runs(channels))
         frames = tuple(data[k:k + size] for k in range(0, len(data), size))
