@@ -112,13 +112,19 @@ class StanceFoot(StrictModel):
 
 
 class CycleModel(StrictModel):
-    """``time_s``: seconds (0.02 to 60) or ``fastest``; ``count`` 1 to 1000 cycles."""
+    """``time_s``: seconds (0.02 to 60) or ``fastest``; ``count`` 1 to 1000 cycles.
+
+    ``transition_pace``: the share of every servo's speed and acceleration limit the start
+    and stop transitions may use (1: as fast as the servos allow; lower: gentler, for a
+    slow fixed cycle).
+    """
 
     time_s: Annotated[float, number(0.02, MAX_CYCLE_S)] | Literal["fastest"]
     count: Annotated[int, whole(1, MAX_CYCLES)] = 1
     start_from_standing: bool = True
     end_standing: bool = True
     samples: Annotated[int, whole(24, 20000)] = 240
+    transition_pace: Annotated[float, number(0.05, 1.0)] = 1.0
 
 
 class SwingModel(StrictModel):
@@ -178,6 +184,7 @@ class GaitSpec:
         cycles: number of cycles.
         start_from_standing, end_standing: add the start and stop transitions.
         samples_per_cycle: foot-trajectory samples per gait cycle.
+        transition_pace: share of the servo limits the start and stop transitions use.
         height_mm: body height above the ground (None: the robot's standing height).
         pose_rpy_rad: (3,) body roll, pitch, yaw offsets [rad].
         pose_offset_mm: (3,) body translation offset [mm].
@@ -210,6 +217,7 @@ class GaitSpec:
     require_static_stability: bool
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
+    transition_pace: float = 1.0
 
 
 
@@ -263,6 +271,7 @@ def build_gait_spec(doc: YamlDocument) -> GaitSpec:
         pattern=pattern, twist_per_cycle=read_only(twist), cycle_time_s=fixed_t,
         cycles=m.cycle.count, start_from_standing=m.cycle.start_from_standing,
         end_standing=m.cycle.end_standing, samples_per_cycle=m.cycle.samples,
+        transition_pace=m.cycle.transition_pace,
         height_mm=m.body.height_mm,
         pose_rpy_rad=read_only(np.radians([pose.roll_deg, pose.pitch_deg, pose.yaw_deg])),
         pose_offset_mm=read_only([pose.x_mm, pose.y_mm, pose.z_mm]),

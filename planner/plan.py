@@ -295,7 +295,8 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
     """
     clamped: tuple[LimitClamp, ...] = ()
     for attempt in range(4):
-        timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share)
+        timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share,
+                                   walk.spec.transition_pace)
         frames = sample_frames(timing, walk.spec.cycles)
         if nearest:
             frames, clamped = _clamp_to_limits(frames, walk)

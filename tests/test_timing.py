@@ -1,4 +1,5 @@
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -160,3 +161,34 @@ def test_unreachable_targets_fail_or_are_listed_on_request(tmp_path, capsys):
     _, rows = read_csv(out / "trajectory.csv")
     deg = np.array([[float(v) for v in r[1:]] for r in rows])
     assert deg.max() <= 55.0 + 1e-6 and deg.min() >= -55.0 - 1e-6
+
+
+@pytest.mark.parametrize(("pace", "gentle"), [(0.3, True), (1.0, False)])
+def test_transition_pace_caps_the_start_and_stop_speeds(tmp_path, pace, gentle):
+    """With a slow fixed cycle, ``cycle.transition_pace`` 0.3 keeps the start and stop at
+    30 % of the servo speed (measured from trajectory.csv); 1.0 runs them at the limits."""
+    spec = write_gait(tmp_path, (EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                      .replace("../robots/", str(EXAMPLES / "robots") + "/")
+                      .replace("time_s: fastest", f"time_s: 1.6\n  transition_pace: {pace}"))
+    out = tmp_path / "out"
+    assert main(["plan", str(spec), "-o", str(out)]) == 0
+    rows = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    summary = json.loads((out / "summary.json").read_text())
+    deg = rows[:, 1:]
+    speed = np.abs(np.diff(deg, axis=0)) / 0.020 / 250.0     # fraction of 250 deg/s
+    start = speed[:summary["loop_start_frame"]].max()
+    stop = speed[-round(summary["stop_transition_s"] / 0.020):].max()
+    if gentle:
+        assert start <= 0.3 * 1.005 and stop <= 0.3 * 1.005, (start, stop)
+    else:
+        assert start > 0.5 and stop > 0.5
+
+
+def test_a_pace_too_gentle_for_the_cycle_is_refused_naming_it(tmp_path, capsys):
+    spec = write_gait(tmp_path, (EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                      .replace("../robots/", str(EXAMPLES / "robots") + "/")
+                      .replace("time_s: fastest", "time_s: 1.6\n  transition_pace: 0.05"))
+    capsys.readouterr()
+    assert main(["plan", str(spec), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "cycle.transition_pace 0.05" in err and "expected a cycle of at least" in err

@@ -200,7 +200,8 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         for attempt in range(4):
             spec = mp.walk.spec
             try:
-                t = time_parameterise(mp.joints, robot, spec.cycle_time_s, None, share)
+                t = time_parameterise(mp.joints, robot, spec.cycle_time_s, None, share,
+                                      spec.transition_pace)
             except HexaplanError as err:
                 lib = paths.library
                 raise err.at(lib.source, spec.key_positions, f"moves.{name}",

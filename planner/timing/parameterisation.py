@@ -120,7 +120,8 @@ def uniform_min_cycle(path: Spline, phase: Array,
 
 def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None,
                       progress: Progress | None = None,
-                      accel_share: float = ACCELERATION_SHARE) -> Timing:
+                      accel_share: float = ACCELERATION_SHARE,
+                      transition_pace: float = 1.0) -> Timing:
     """Time the walk's joint path.
 
     Args:
@@ -129,6 +130,8 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
         cycle_time_s: fixed cycle time [s], or None for ``fastest``.
         progress: called with a short message per stage.
         accel_share: share of each acceleration limit given to toppra.
+        transition_pace: the further share of every speed and acceleration limit the start
+            and stop transitions use (``cycle.transition_pace``).
 
     Raises:
         TimingError: the cycle time is too short or not a whole number of frames, or
@@ -139,8 +142,9 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
     cyc_path = joint_spline(jpath.cycle, "periodic")
     t_uniform, binding = uniform_min_cycle(cyc_path, jpath.cycle.phase, robot)
     _refuse_slow_servos(t_uniform, binding)
-    start_setup, stop_setup = _transition_setups(jpath, cyc_path, robot, accel_share)
-    cap = _seam_cap(start_setup, stop_setup, robot, accel_share)
+    start_setup, stop_setup = _transition_setups(jpath, cyc_path, robot, accel_share,
+                                                 transition_pace)
+    cap = _seam_cap(start_setup, stop_setup, robot, accel_share, transition_pace)
     if cycle_time_s is None:
         report("timing: time-optimal periodic cycle (toppra)")
         cycle, frames, optimal = _fastest(cyc_path, jpath.cycle, robot, accel_share, cap,
@@ -157,10 +161,12 @@ def time_parameterise(jpath: JointPath, robot: Robot, cycle_time_s: float | None
         mode = "fixed"
     seam = float(cycle.sd[0])
     if seam > cap * (1 + 1e-9):
+        pace = (f" at cycle.transition_pace {transition_pace:g}" if transition_pace < 1
+                else "")
         raise TimingError(
-            f"cycle.time_s: got {cycle_time_s:g} s; the start/stop transitions cannot reach "
-            f"or leave its path velocity {seam:.4g} 1/s (at most {cap:.4g} 1/s): expected a "
-            f"cycle of at least {1.0 / cap:.4f} s")
+            f"cycle.time_s: got {cycle_time_s:g} s; the start/stop transitions{pace} cannot "
+            f"reach or leave its path velocity {seam:.4g} 1/s (at most {cap:.4g} 1/s): "
+            f"expected a cycle of at least {1.0 / cap:.4f} s")
     bound = max(t_uniform, period)
     start = None if start_setup is None else _transition(start_setup, 0.0, seam, bound, report)
     stop = None if stop_setup is None else _transition(stop_setup, seam, 0.0, bound, report)
@@ -186,8 +192,8 @@ def _refuse_slow_servos(t_uniform: float, binding: Binding) -> None:
             f"at most {MAX_CYCLE_S:g} s")
 
 
-def _transition_setups(jpath: JointPath, cyc_path: Spline, robot: Robot,
-                       accel_share: float) -> tuple[_Setup | None, _Setup | None]:
+def _transition_setups(jpath: JointPath, cyc_path: Spline, robot: Robot, accel_share: float,
+                       pace: float = 1.0) -> tuple[_Setup | None, _Setup | None]:
     """Start (rest -> seam velocity) and stop (seam -> rest) transitions for toppra."""
     v0 = cyc_path(np.array([0.0]), 1)[0]
     rest = np.zeros(18)
@@ -197,26 +203,27 @@ def _transition_setups(jpath: JointPath, cyc_path: Spline, robot: Robot,
             return None
         path = joint_spline(seg, ((1, v_from), (1, v_to)))
         grid = phase_grid(seg.phase)
-        return _Setup(seg, path, grid, toppra_instance(path, grid, robot, accel_share))
+        return _Setup(seg, path, grid, toppra_instance(path, grid, robot, accel_share * pace,
+                                                       pace))
 
     return setup(jpath.start, rest, v0), setup(jpath.stop, v0, rest)
 
 
 def _seam_cap(start: _Setup | None, stop: _Setup | None, robot: Robot,
-              accel_share: float) -> float:
+              accel_share: float, pace: float = 1.0) -> float:
     """The largest seam path velocity the start can reach from rest and the stop leave.
 
     Probed on their own toppra instances: an instance is not reused across queries.
     """
     cap = math.inf
     if start is not None:
-        reach = toppra_instance(start.path, start.grid, robot, accel_share
-                          ).compute_reachable_sets(0.0, 0.0)
+        reach = toppra_instance(start.path, start.grid, robot, accel_share * pace, pace
+                                ).compute_reachable_sets(0.0, 0.0)
         if not np.isnan(reach).any():
             cap = min(cap, math.sqrt(max(reach[-1, 1], 0.0)))
     if stop is not None:
-        ctrl = toppra_instance(stop.path, stop.grid, robot, accel_share
-                         ).compute_controllable_sets(0.0, 0.0)
+        ctrl = toppra_instance(stop.path, stop.grid, robot, accel_share * pace, pace
+                               ).compute_controllable_sets(0.0, 0.0)
         if not np.isnan(ctrl).any():
             cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
     return cap

@@ -173,8 +173,14 @@ def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[obj
 
 
 def toppra_instance(path: Spline, grid: Array, robot: Robot,
-              accel_share: float) -> Instance:
-    v = np.append(np.asarray(robot.max_speed_rad_s) * VELOCITY_SHARE, PATH_VELOCITY_CAP)
+              accel_share: float, speed_share: float = 1.0) -> Instance:
+    """A toppra instance of ``path`` on ``grid`` within the servo limits.
+
+    ``accel_share`` of every acceleration limit and ``speed_share`` x
+    :data:`VELOCITY_SHARE` of every speed limit.
+    """
+    v = np.append(np.asarray(robot.max_speed_rad_s) * (VELOCITY_SHARE * speed_share),
+                  PATH_VELOCITY_CAP)
     a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, PATH_ACCEL_CAP)
     constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
     interval = np.array([grid[0], grid[-1]], dtype=float)
