@@ -28,10 +28,12 @@ segment and goal) and ``cmdmap``.
 from __future__ import annotations
 
 from firmware_export.codegen.pic18_player_asm import (
+    cblock_lines,
     check_table,
     config_lines,
     init_lines,
     parse_pin,
+    pins_comment,
     pulse_lines,
 )
 from firmware_export.codegen.player_playback import fetch_lines, table_lines
@@ -185,19 +187,14 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         f"; hexaplan {version}: PIC{part.upper()} library player for {table.name} ({source})",
         f"; {table.frames} frames x {w} channels in {len(table.segments)} segments; software "
         "PWM, 20 ms frames, 900 us + step x 4.6875 us (75 cycles at 64 MHz).",
-        "; Pins (column: channel pin): " + ", ".join(
-            f"{c}:{ch} {p}" for c, (ch, p) in enumerate(zip(table.channels, pins,
-                                                             strict=True))),
+        pins_comment(table, pins),
         f"; EUSART {BAUD} baud 8N1, RX RC7, TX RC6 (the segment playing). Commands: "
         + ", ".join(f"{g} {routes.commands[g]!r}" for g in routes.goals),
         "; RC5 low: stand at the next segment boundary.",
         *config_lines(part),
         "",
-        "    cblock 0x000",
-        "        " + ", ".join(f"cnt{k}" for k in range(w)),
-        "        " + ", ".join(f"nxt{k}" for k in range(w)),
-        "        iter, dly, tick, stand, seg, prev, goal, rxb, frm_l, frm_h, rem_l, rem_h",
-        "    endc",
+        *cblock_lines(w, "iter, dly, tick, stand, seg, prev, goal, rxb, frm_l, frm_h, rem_l, "
+                         "rem_h"),
         "",
         *init_lines(),
         f"    movlw D'{STAND_FRAMES}'",

@@ -36,7 +36,7 @@ from gaits.infra.errors import HexaplanError
 
 __all__ = ["PARTS", "DEFAULT_PINS", "USABLE", "PlayerLayout", "player_asm", "STEP_CYCLES",
            "FRAME_CYCLES", "BASE_CYCLES", "parse_pin", "config_lines", "init_lines",
-           "pulse_lines", "check_table"]
+           "pulse_lines", "check_table", "pins_comment", "cblock_lines"]
 
 PARTS = ("18f46k22", "18f26k22")
 #: One step of 4.6875 µs at 16 MIPS, the 0.9 ms base pulse and the 20 ms frame, in cycles.
@@ -116,17 +116,11 @@ def player_asm(table: FrameTable, layout: PlayerLayout, pins: tuple[str, ...],
         f"; hexaplan {version}: PIC{part.upper()} servo player for {table.name} ({source})",
         f"; {table.frames} frames x {w} channels; software PWM, 20 ms frames, 900 us + "
         "step x 4.6875 us (75 cycles at 64 MHz).",
-        "; Pins (column: channel pin): " + ", ".join(
-            f"{c}:{ch} {p}" for c, (ch, p) in enumerate(zip(table.channels, pins,
-                                                             strict=True))),
+        pins_comment(table, pins),
         "; Stop: drive RC5 low; the stop segment starts at the next loop boundary.",
         *config_lines(part),
         "",
-        "    cblock 0x000",
-        "        " + ", ".join(f"cnt{k}" for k in range(w)),
-        "        " + ", ".join(f"nxt{k}" for k in range(w)),
-        "        iter, dly, tick, stand, state, frm_l, frm_h",
-        "    endc",
+        *cblock_lines(w, "iter, dly, tick, stand, state, frm_l, frm_h"),
         "; state: 0 stand, 1 start, 2 loop, 3 stop requested, 4 stop, 5 hold",
         f"FRAMES    equ D'{table.frames}'",
         f"LOOP_FIRST equ D'{layout.loop_first}'",
@@ -171,6 +165,21 @@ def check_table(table: FrameTable, pins: tuple[str, ...], part: str) -> None:
             or abs(float(table.pulse_min_us) - 900.0) > 1e-12:
         raise HexaplanError("the PIC18 player plays the paper's model: 20 ms frames, "
                             "900 us + step x 4.6875 us")
+
+
+def pins_comment(table: FrameTable, pins: tuple[str, ...]) -> str:
+    """The program's comment line of each column's channel and pin."""
+    return "; Pins (column: channel pin): " + ", ".join(
+        f"{c}:{ch} {p}" for c, (ch, p) in enumerate(zip(table.channels, pins, strict=True)))
+
+
+def cblock_lines(width: int, variables: str) -> list[str]:
+    """The RAM: a counter and a next step per channel, then ``variables``."""
+    return ["    cblock 0x000",
+            "        " + ", ".join(f"cnt{k}" for k in range(width)),
+            "        " + ", ".join(f"nxt{k}" for k in range(width)),
+            f"        {variables}",
+            "    endc"]
 
 
 def config_lines(part: str) -> list[str]:
