@@ -135,7 +135,7 @@ class TargetRun:
             FlashBudgetError: the first target (in the order asked) whose table does not fit.
         """
         out = {}
-        for target in self.targets:
+        for target in sorted(self.targets, key=lambda t: t.program):  # programs last
             mem = target.memory(jobs[target.name], None, reserve_bytes)
             if mem is not None:
                 out[target.name] = mem
@@ -148,21 +148,21 @@ class TargetRun:
 
         The targets' files come in their order; then each own-grid table's values as
         ``<name>_<target>.csv``; then ``<name>.segments.csv`` when a streamed target has no
-        room for the segment table; then the files of the targets built from one walk.
+        room for the segment table; then the files of the firmware programs.
         """
         period = next(iter(jobs.values())).period_s if jobs else 0.0
         ordered = sorted(self.targets, key=lambda t: (t.order, t.name))
         files: dict[str, bytes] = {"frames.bin": table.data,
                                    "frames.csv": frames_csv(table, period).encode()}
         for target in ordered:
-            if target.needs_walk is None:
+            if not target.program:
                 files.update(target.render(jobs[target.name]))
         for name, t in tables.items():
             files[f"{table.name}_{name}.csv"] = target_csv(t.table, t.grid, period).encode()
         if table.segments and any(t.streamed for t in self.targets):
             files[f"{table.name}.segments.csv"] = segments_csv(table).encode()
         for target in ordered:
-            if target.needs_walk is not None:
+            if target.program:
                 files.update(target.render(jobs[target.name]))
         return files
 

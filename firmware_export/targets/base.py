@@ -147,6 +147,7 @@ class Target(ABC):
             goes beside it as ``<name>.segments.csv``).
         needs_walk: None when it plays any table (a library's too); else why it is
             built from one walk's start, loop and stop, for the refusal of a library.
+        program: a firmware program around the data (its files come after the data's).
     """
 
     name: ClassVar[str] = ""
@@ -157,6 +158,7 @@ class Target(ABC):
     own_grid: ClassVar[bool] = True
     streamed: ClassVar[bool] = False
     needs_walk: ClassVar[str | None] = None
+    program: ClassVar[bool] = False
 
     def config(self, configs: Mapping[str, BaseModel]) -> Any:
         """Its validated section of ``controllers`` (None when it has none)."""

@@ -148,6 +148,7 @@ class Pic18PlayerTarget(Target):
     config_key = "pic18_player"
     config_model = PlayerSpec
     own_grid = False
+    program = True
 
     def check_controller(self, robot: Robot, config: Any) -> None:
         """The player's software PWM is the paper's: the servo section must be its grid."""
