@@ -11,6 +11,7 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -75,6 +76,22 @@ def write_page(args: argparse.Namespace, report: Callable[[str], None]) -> str:
             "browser, offline)")
 
 
+Stamp = tuple[int, int, int, int, int] | None
+
+
+def _settled(path: Path, stamp: Stamp) -> Stamp:
+    """The file's stamp once it holds still for one poll.
+
+    A save caught half-written (truncated, not yet filled) is planned once it is whole.
+    """
+    while True:
+        time.sleep(WATCH_POLL_S)
+        again = file_stamp(path)
+        if again == stamp:
+            return stamp
+        stamp = again
+
+
 def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[[str], None],
          warn: Callable[[str], None]) -> int:
     """``hexaplan view``; returns the exit code.
@@ -93,7 +110,7 @@ def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[
             now = file_stamp(args.spec)  # one stat: the file is read only to plan it
             if now == seen:
                 continue
-            seen = now
+            seen = _settled(args.spec, now)
             try:
                 say(write_page(args, report))
             except HexaplanError as err:  # keep watching: the next save may fix it
