@@ -141,3 +141,49 @@ def test_bundled_examples_pass_with_their_clearances_listed(tmp_path, name):
     assert min(v for v in clearance.values() if v is not None) >= 5.0
     assert max(p["fraction_of_allowed"] for p in s["peak_torque"].values()) <= 1.0
     assert not s["safety_deviations"]
+
+
+def _tripod_with_safety(tmp_path, **safety):
+    import yaml
+
+    data = paper_robot_data()
+    data.setdefault("safety", {}).update(safety)
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(yaml.safe_dump(data, sort_keys=False))
+    spec = tmp_path / "tripod.yaml"
+    spec.write_text((EXAMPLES / "gaits" / "tripod.yaml").read_text()
+                    .replace("../robots/paper-hexapod.yaml", str(robot)))
+    return spec
+
+
+def test_the_torque_limit_holds_from_both_sides(tmp_path, capsys):
+    """The tripod's largest quasi-static torque over the stall torque is the factor at which
+    the check turns: 0.5 % above it plans, 0.5 % below it is refused."""
+    out = tmp_path / "base"
+    assert main(["plan", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(out)]) == 0
+    peaks = json.loads((out / "summary.json").read_text())["peak_torque"]
+    need = max(p["torque_nm"] for p in peaks.values()) / 0.94          # share of stall
+    inside = _tripod_with_safety(tmp_path / "a", torque_safety_factor=round(need * 1.005, 4))
+    assert main(["plan", str(inside), "-o", str(tmp_path / "a" / "out")]) == 0
+    outside = _tripod_with_safety(tmp_path / "b", torque_safety_factor=round(need * 0.995, 4))
+    capsys.readouterr()
+    assert main(["plan", str(outside), "-o", str(tmp_path / "b" / "out")]) == 2
+    assert "torque: " in capsys.readouterr().err
+
+
+def test_the_clearance_minimum_holds_from_both_sides(tmp_path, capsys):
+    """The tripod's smallest clearance is where the check turns: 0.2 mm under it plans,
+    0.2 mm over it is refused naming the pair."""
+    out = tmp_path / "base"
+    assert main(["plan", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(out)]) == 0
+    clearance = json.loads((out / "summary.json").read_text())["min_clearance_mm"]
+    pair, least = min(((k, v) for k, v in clearance.items() if v is not None),
+                      key=lambda kv: kv[1])
+    inside = _tripod_with_safety(tmp_path / "a", min_clearance_mm=round(least - 0.2, 3))
+    assert main(["plan", str(inside), "-o", str(tmp_path / "a" / "out")]) == 0
+    outside = _tripod_with_safety(tmp_path / "b", min_clearance_mm=round(least + 0.2, 3))
+    capsys.readouterr()
+    assert main(["plan", str(outside), "-o", str(tmp_path / "b" / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "clearance: " in err, err
