@@ -279,3 +279,11 @@ def test_a_library_sequence_plays_its_chain(tmp_path):
         time.sleep(0.2)
     assert r.returncode == 0, r.stderr
     assert bytes(emu.raw) == (out / "moves_tour.ssc32.txt").read_bytes()
+
+
+def test_an_unknown_move_is_refused_before_the_port_is_opened(library_export, tmp_path):
+    r = subprocess.run(hexaplan("play", library_export, "--port", tmp_path / "ttyNONE",
+                                "--protocol", "ssc32", "--moves", "forward,moonwalk"),
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--moves: got 'moonwalk'; expected one of" in r.stderr
+    assert "cannot open" not in r.stderr

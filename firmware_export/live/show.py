@@ -10,7 +10,6 @@ what.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +19,7 @@ from firmware_export.routes import Routes, routes_for
 from firmware_export.table import SegmentRow
 from firmware_export.targets.maestro import channel_runs
 from gaits.infra.errors import HexaplanError, option
-from gaits.infra.input_files import read_bytes_bounded
+from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 
 __all__ = ["Show", "PROTOCOLS", "show_of", "load_export_files"]
 
@@ -68,7 +67,8 @@ class Show:
 
 def load_export_files(folder: Path) -> dict[str, bytes]:
     """An export folder's files (its manifest's list), each read with a bound."""
-    manifest = json.loads(read_bytes_bounded(folder / "manifest.json", "manifest.json"))
+    manifest = parse_json_bounded(read_bytes_bounded(folder / "manifest.json",
+                                                     "manifest.json").decode())
     names = sorted(manifest.get("files") or {}) + ["manifest.json"]
     return {n: read_bytes_bounded(folder / n, n, MAX_FILE_BYTES) for n in names}
 
@@ -116,7 +116,7 @@ def show_of(files: Mapping[str, bytes], protocol: str, robot_name: str | None = 
     if protocol not in PROTOCOLS:
         raise HexaplanError(f"protocol: got {protocol!r}; expected one of "
                             f"{', '.join(PROTOCOLS)}")
-    manifest = json.loads(files["manifest.json"])
+    manifest = parse_json_bounded(files["manifest.json"].decode())
     target = PROTOCOLS[protocol]
     if target not in manifest.get("targets", []):
         raise HexaplanError(f"manifest.json: targets {manifest.get('targets')}; expected an "

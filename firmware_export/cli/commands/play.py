@@ -75,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
     if moves and show.kind != "library":
         raise HexaplanError(f"--moves: got {args.moves!r} for a {show.kind}; expected a "
                             "motion library (or its export)")
+    goals = show.routes.goals if show.routes else ()
+    unknown = [m for m in moves if m not in goals]
+    if unknown:       # refused before the port is opened
+        raise HexaplanError(f"--moves: got {unknown[0]!r}; expected one of {', '.join(goals)}")
     baud = args.baud or BAUDS[args.protocol]
     _require_baud(show, baud)
     link = open_link(args.port, baud)
@@ -99,10 +103,6 @@ def run(args: argparse.Namespace) -> int:
 
         signal.signal(signal.SIGINT, on_sigint)
         if moves or show.kind != "library" or not sys.stdin.isatty():
-            if moves:
-                for m in moves:
-                    session.command(m)   # refuses a move the library has not
-                session.goal = None
             pacer = session.run(Script(moves) if moves else None)
         else:
             pacer = _interactive(session, KeyReader(), say)
