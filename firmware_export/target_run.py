@@ -70,6 +70,9 @@ def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None)
         if what is not None and target.needs_walk is not None:
             raise HexaplanError(f"{option('targets')}: got {target.name!r} for {what}; "
                                 f"{target.needs_walk}")
+        if what is None and target.needs_segments is not None:
+            raise HexaplanError(f"{option('targets')}: got {target.name!r} for one walk; "
+                                f"{target.needs_segments}")
     return TargetRun(targets, controller_configs(robot))
 
 

@@ -23,14 +23,15 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from pydantic import BaseModel
 
 from firmware_export.memory import TargetMemory, streamed_memory
 from gaits.infra.errors import HexaplanError
+from gaits.infra.fields import JOINT_LABELS
 
 if TYPE_CHECKING:
     from firmware_export.table import FrameTable
@@ -38,7 +39,7 @@ if TYPE_CHECKING:
     from planner.plan import Plan
 
 __all__ = ["Grid", "ControllerError", "TargetJob", "Target", "OneFileTarget", "covering_grid",
-           "robot_on_grid", "require_pulses_within"]
+           "robot_on_grid", "require_pulses_within", "every_joint_once"]
 
 
 class ControllerError(HexaplanError):
@@ -108,6 +109,31 @@ def require_pulses_within(where: tuple[str, str], robot: Robot,
                               f"{allowed_us[0]:g}-{allowed_us[1]:g} µs")
 
 
+P = TypeVar("P")
+
+
+def every_joint_once(pins: dict[str, P] | None,
+                     check: Callable[[str, P], None]) -> dict[str, P] | None:
+    """A player's pin map: a pin for all 18 joints or none, each pin once, each ``check``-ed.
+
+    Raises:
+        ValueError: a joint without a pin, a pin twice, or what ``check`` raises.
+    """
+    if pins is None:
+        return None
+    missing = [label for label in JOINT_LABELS if label not in pins]
+    if missing:
+        raise ValueError(f"a pin for every joint once any joint names one (missing: "
+                         f"{missing[0]})")
+    seen: dict[P, str] = {}
+    for label, pin in pins.items():
+        check(label, pin)
+        if pin in seen:
+            raise ValueError(f"each pin once ({pin} for {seen[pin]} and {label})")
+        seen[pin] = label
+    return pins
+
+
 @dataclass(frozen=True)
 class TargetJob:
     """What a target renders from.
@@ -147,6 +173,8 @@ class Target(ABC):
             goes beside it as ``<name>.segments.csv``).
         needs_walk: None when it plays any table (a library's too); else why it is
             built from one walk's start, loop and stop, for the refusal of a library.
+        needs_segments: None when it plays one walk too; else why it plays only a library's
+            or a sequence's segments, for the refusal of a walk.
         program: a firmware program around the data (its files come after the data's).
     """
 
@@ -158,6 +186,7 @@ class Target(ABC):
     own_grid: ClassVar[bool] = True
     streamed: ClassVar[bool] = False
     needs_walk: ClassVar[str | None] = None
+    needs_segments: ClassVar[str | None] = None
     program: ClassVar[bool] = False
 
     def config(self, configs: Mapping[str, BaseModel]) -> Any:

@@ -40,9 +40,9 @@ from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
 from firmware_export.table import FrameTable, frame_layout
-from firmware_export.targets.base import ControllerError, Target, TargetJob
+from firmware_export.targets.base import ControllerError, Target, TargetJob, every_joint_once
 from gaits.infra.errors import HexaplanError
-from gaits.infra.fields import LEG_NAMES, StrictModel
+from gaits.infra.fields import JointLabel, StrictModel
 
 if TYPE_CHECKING:
     from planner.model.robot import Robot
@@ -50,9 +50,6 @@ if TYPE_CHECKING:
 
 __all__ = ["PlayerSpec", "Pic18PlayerTarget", "TARGET", "column_pins", "player_layout"]
 
-#: ``<leg>_<joint>`` of every joint.
-JOINT_LABELS = tuple(f"{leg}_{joint}" for leg in LEG_NAMES for joint in ("coxa", "femur", "tibia"))
-JointLabel = Annotated[str, Field(pattern=r"^(LF|LM|LR|RF|RM|RR)_(coxa|femur|tibia)$")]
 Pin = Annotated[str, Field(pattern=r"^R[ABC][0-7]$")]
 
 
@@ -64,21 +61,13 @@ class PlayerSpec(StrictModel):
     @field_validator("pins")
     @classmethod
     def _every_joint_once(cls, pins: dict[str, str] | None) -> dict[str, str] | None:
-        if pins is None:
-            return None
-        missing = [label for label in JOINT_LABELS if label not in pins]
-        if missing:
-            raise ValueError(f"a pin for every joint once any joint names one (missing: "
-                             f"{missing[0]})")
-        seen: dict[str, str] = {}
-        for label, pin in pins.items():
-            if pin not in USABLE:
-                raise ValueError(f"{label}: {pin}: one of {', '.join(USABLE)} (RC5 is the "
-                                 "stop input, RC6/RC7 the EUSART)")
-            if pin in seen:
-                raise ValueError(f"each pin once ({pin} for {seen[pin]} and {label})")
-            seen[pin] = label
-        return pins
+        return every_joint_once(pins, _usable)
+
+
+def _usable(label: str, pin: str) -> None:
+    if pin not in USABLE:
+        raise ValueError(f"{label}: {pin}: one of {', '.join(USABLE)} (RC5 is the stop input, "
+                         "RC6/RC7 the EUSART)")
 
 
 def column_pins(table: FrameTable, pins: Mapping[str, str] | None) -> tuple[str, ...]:

@@ -14,12 +14,15 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
-__all__ = ["c_name", "StrictModel", "number", "whole", "LegName", "LEG_NAMES", "Direction", "Name",
-           "read_only"]
+__all__ = ["c_name", "StrictModel", "number", "whole", "LegName", "LEG_NAMES", "JOINT_LABELS",
+           "JointLabel", "Direction", "Name", "read_only"]
 
 LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
 #: The six legs in their usual order: left front, middle, rear, then right.
 LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
+#: ``<leg>_<joint>`` of every joint, and the field type of one (a controller's pin map key).
+JOINT_LABELS = tuple(f"{leg}_{joint}" for leg in LEG_NAMES for joint in ("coxa", "femur", "tibia"))
+JointLabel = Annotated[str, Field(pattern=r"^(LF|LM|LR|RF|RM|RR)_(coxa|femur|tibia)$")]
 
 
 class StrictModel(BaseModel):

@@ -1,0 +1,340 @@
+"""The AVR library player on an ATmega2560 in simavr, commanded on UART0.
+
+Everything asserted about the running player comes from a C harness against libsimavr
+(tests/simavr_harness.c): the cycle of every port change and of every byte sent on TX,
+with command bytes given to UART0 at chosen cycles. Expected values come from the export's
+own CSV of pulses in µs (``<name>_avr-player.csv``), its manifest and the Arduino core's
+pin table.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, PAPER_ROBOT, need
+
+from firmware_export.cli.main import main
+
+FRAME = 320_000                     # 20 ms at 16 MHz
+CYCLES_PER_US = 16
+HEADERS = Path("/usr/include/simavr/sim_avr.h")
+MEGA_VARIANT = Path("/usr/share/arduino/hardware/arduino/avr/variants/mega/pins_arduino.h")
+LIBRARY = EXAMPLES / "library" / "moves.yaml"
+
+
+def _need_file(path: Path, package: str) -> None:
+    if not path.exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"{path} is required in CI (.ci/run installs {package})")
+        pytest.skip(f"{path} not installed ({package})")
+
+
+@pytest.fixture(scope="module")
+def harness(tmp_path_factory):
+    gcc = need("gcc")
+    need("simavr")
+    _need_file(HEADERS, "libsimavr-dev")
+    exe = tmp_path_factory.mktemp("harness") / "simavr_harness"
+    subprocess.run([gcc, "-O2", "-Wall", "-Wextra", "-Werror", f"-I{HEADERS.parent}", "-o",
+                    str(exe), str(Path(__file__).with_name("simavr_harness.c")), "-lsimavr",
+                    "-lelf"], check=True, capture_output=True, timeout=300)
+    return exe
+
+
+@pytest.fixture(scope="module")
+def library_player(tmp_path_factory):
+    need("avr-gcc")
+    out = tmp_path_factory.mktemp("avr") / "moves"
+    assert main(["export", str(LIBRARY), "-o", str(out), "--target", "avr-player"]) == 0
+    return out
+
+
+class Run:
+    """One simavr run: port changes, TX bytes, and per channel its pulses."""
+
+    def __init__(self, folder: Path, log: str):
+        self.manifest = json.loads((folder / "manifest.json").read_text())
+        pins = self.manifest["player"]["pins"]
+        self.labels = list(pins)
+        where = {(p["port"][1], int(p["port"][2])): k for k, p in enumerate(pins.values())}
+        self.tx: list[tuple[int, int]] = []
+        rises: list[list[int]] = [[] for _ in pins]
+        falls: list[list[int]] = [[] for _ in pins]
+        level = {}
+        for line in log.splitlines():
+            kind, *rest = line.split()
+            if kind == "T":
+                self.tx.append((int(rest[0]), int(rest[1])))
+                continue
+            cycle, port, value = int(rest[0]), rest[1], int(rest[2])
+            for bit in range(8):
+                k = where.get((port, bit))
+                if k is None:
+                    continue
+                high = bool(value >> bit & 1)
+                if high != level.get(k, False):
+                    (rises if high else falls)[k].append(cycle)
+                level[k] = high
+        n = min(min(len(r) for r in rises), min(len(f) for f in falls))
+        self.rise = np.array([r[:n] for r in rises]).T          # (frames, channels)
+        self.fall = np.array([f[:n] for f in falls]).T
+        self.width = self.fall - self.rise
+        self.first_rise = int(self.rise[0, 0])
+
+    def names(self) -> list[str]:
+        return [self.manifest["segments"][s]["name"] for _, s in self.tx]
+
+
+def run(harness, folder: Path, frames: int, sends=()) -> Run:
+    """Run player.elf for ``frames`` frames after the first; ``sends``: (frame, byte)."""
+    first = 350_000                                   # frame 0 rises near cycle 344,000
+    (folder / "inputs.txt").write_text("".join(f"{first + int(f * FRAME)} {b}\n"
+                                               for f, b in sends))
+    subprocess.run([str(harness), "player.elf", str(first + frames * FRAME), "inputs.txt",
+                    "run.log"], cwd=folder, check=True, capture_output=True, timeout=900)
+    return Run(folder, (folder / "run.log").read_text())
+
+
+def pulses_us(folder: Path) -> np.ndarray:
+    """(frames, channels) the export's CSV of the player's pulses [µs]."""
+    (path,) = folder.glob("*_avr-player.csv")
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    assert rows[0][2].endswith("_us")
+    return np.array([[int(v) for v in r[2:]] for r in rows[1:]])
+
+
+def expected_frames(r: Run) -> np.ndarray:
+    """The table frame each played frame should be, from the reported segments alone."""
+    segs = r.manifest["segments"]
+    out = []
+    for j, rise in enumerate(r.rise[:, 0]):
+        started = [(c, s) for c, s in r.tx if c < rise]
+        if not started:
+            out.append(0)                             # power-up: the first frame held
+            continue
+        c, s = started[-1]
+        j0 = int(np.searchsorted(r.rise[:, 0], c))
+        out.append(segs[s]["first_frame"] + min(j - j0, segs[s]["frames"] - 1))
+    return np.array(out)
+
+
+def check_play(folder: Path, r: Run) -> None:
+    """Frames 20 ms apart without drift, widths the CSV's, segments a path of the graph."""
+    period = np.diff(r.rise[:, 0])
+    assert np.all(np.abs(period - FRAME) <= 16), (period.min(), period.max())
+    drift = r.rise[-1, 0] - r.rise[0, 0] - FRAME * (len(r.rise) - 1)
+    assert abs(drift) <= 16, drift
+    assert np.all(np.abs(np.diff(r.rise, axis=0) - FRAME) <= 16)    # every channel
+    want = pulses_us(folder)[expected_frames(r)] * CYCLES_PER_US
+    err = np.abs(r.width - want)
+    assert err.max() <= CYCLES_PER_US, (err.max(), np.unravel_index(err.argmax(), err.shape))
+    assert err.max() == 0                        # on the grid to the cycle
+    segs = r.manifest["segments"]
+    order = [s for _, s in r.tx]
+    for a, b in zip(order, order[1:], strict=False):
+        assert b in segs[a]["next_index"], (segs[a]["name"], segs[b]["name"])
+
+
+def _route_path(manifest, start, goal):
+    routes, target = manifest["player"]["routes"], manifest["player"]["goals"][goal]
+    path, seg = [], start
+    while seg != target:
+        seg = routes[seg][goal]
+        path.append(seg)
+    return path
+
+
+def test_the_avr_player_walks_the_tour_on_commands(harness, library_player):
+    """forward, turn_left, crab_right (sent during a transition), wave_forward, stop, with an
+    unknown byte and a command replaced before it took effect."""
+    manifest = json.loads((library_player / "manifest.json").read_text())
+    cmd = manifest["player"]["commands"]
+    frames = {s["name"]: s["frames"] for s in manifest["segments"]}
+    stand = manifest["player"]["stand_frames"]
+    f_at = stand + 5
+    t_at = f_at + 1 + frames["start:forward"] + frames["loop:forward"] + 10
+    in_transition = t_at + frames["loop:forward"] + 20
+    bw_at = in_transition + 400
+    stop_at = bw_at + 400
+    total = stop_at + 300
+    sends = [(f_at - 3, ord("#")),                   # no such command: ignored
+             (f_at, ord(cmd["forward"])),
+             (t_at, ord(cmd["turn_left"])),
+             (in_transition, ord(cmd["crab_right"])),
+             (bw_at, ord(cmd["backward"])),          # replaced in the same frame
+             (bw_at + 0.2, ord(cmd["wave_forward"])),
+             (stop_at, ord(cmd["stand"]))]
+    r = run(harness, library_player, total, sends)
+    check_play(library_player, r)
+    seq = r.names()
+    assert seq[0] == "hold:stand"
+    # held at power-up for stand_frames frames, then hold:stand reported
+    assert r.tx[0][0] - r.first_rise == pytest.approx(stand * FRAME, abs=FRAME)
+    start_at = next(c for c, s in r.tx if manifest["segments"][s]["name"] == "start:forward")
+    assert start_at > r.first_rise + f_at * FRAME        # not started by the '#'
+    for frame, goal in ((f_at, "forward"), (t_at, "turn_left"), (in_transition, "crab_right"),
+                        (bw_at, "wave_forward"), (stop_at, "stand")):
+        at = 350_000 + frame * FRAME
+        before = [(c, s) for c, s in r.tx if c < at]
+        start = manifest["segments"][before[-1][1]]["name"]
+        path = _route_path(manifest, start, goal)
+        after = [manifest["segments"][s]["name"] for c, s in r.tx if c >= at]
+        assert path and after[:len(path)] == path, (goal, after[:len(path)], path)
+        bound = sum(frames[n] for n in [start, *path[:-1]])
+        reached = next(c for c, s in r.tx if c >= at
+                       and manifest["segments"][s]["name"] == path[-1])
+        assert reached - at <= (bound + 1) * FRAME
+    assert "loop:backward" not in seq and "forward->backward" not in seq
+    assert "forward->turn_left" in seq and "turn_left->crab_right" in seq
+    assert "crab_right->wave_forward" in seq and "stop:wave_forward" in seq
+    assert seq[-1] == "hold:stand"
+    # after the stop: the standing pose held to the end
+    held = r.width[r.rise[:, 0] > r.tx[-1][0] + FRAME]
+    assert held.shape[0] > 10 and np.all(held == held[0])
+    by = {s["name"]: s for s in manifest["segments"]}
+    stand_row = by[manifest["player"]["goals"]["stand"]]
+    assert np.array_equal(held[0], pulses_us(library_player)[stand_row["first_frame"]] * 16)
+
+
+def test_a_sequence_plays_its_chain_once_and_holds(harness, tmp_path):
+    need("avr-gcc")
+    out = tmp_path / "tour"
+    assert main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(out), "--target",
+                 "avr-player"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    r = run(harness, out, manifest["player"]["stand_frames"] + manifest["frames"] + 30)
+    check_play(out, r)
+    assert [s for _, s in r.tx] == list(range(len(manifest["segments"])))
+    assert np.all(r.width[-20:] == pulses_us(out)[-1] * 16)
+
+
+def test_a_pin_map_drives_those_port_pins(harness, tmp_path):
+    """Pins on ports A, L (written with sts) and F; the manifest names both numbers."""
+    need("avr-gcc")
+    pins = [22, 23, 24, 25, 26, 27, 28, 29, 49, 48, 47, 46, 45, 44, 43, 42, 55, 54]
+    text = PAPER_ROBOT.read_text()
+    labels = [f"{leg}_{j}" for leg in ("LF", "LM", "LR", "RF", "RM", "RR")
+              for j in ("coxa", "femur", "tibia")]
+    text = text.replace("controllers:\n", "controllers:\n  avr_player:\n    pins: {"
+                        + ", ".join(f"{lab}: {p}" for lab, p in zip(labels, pins, strict=True))
+                        + "}\n", 1)
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(text)
+    lib = tmp_path / "lib.yaml"
+    lib.write_text(LIBRARY.read_text().replace("robot: ../robots/paper-hexapod.yaml",
+                                               f"robot: {robot}"))
+    assert f"robot: {robot}" in lib.read_text()
+    out = tmp_path / "out"
+    assert main(["export", str(lib), "--sequence", "tour", "-o", str(out), "--target",
+                 "avr-player"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    got = manifest["player"]["pins"]
+    assert got["LF_coxa"] == {"arduino": 22, "port": "PA0"}
+    assert got["LR_tibia"] == {"arduino": 49, "port": "PL0"}
+    assert got["RR_coxa"] == {"arduino": 42, "port": "PL7"}
+    assert got["RR_femur"] == {"arduino": 55, "port": "PF1"}
+    assert got["RR_tibia"] == {"arduino": 54, "port": "PF0"}
+    r = run(harness, out, 60)
+    check_play(out, r)
+
+
+def test_the_pin_map_is_the_arduino_mega_variant():
+    """Every Mega pin's port and bit as the Arduino core's variants/mega/pins_arduino.h."""
+    from firmware_export.codegen.avr_pins import MEGA_PINS
+
+    _need_file(MEGA_VARIANT, "arduino-core-avr")
+    text = MEGA_VARIANT.read_text()
+    ports = re.search(r"digital_pin_to_port_PGM\[\] = \{(.*?)\};", text, re.S).group(1)
+    bits = re.search(r"digital_pin_to_bit_mask_PGM\[\] = \{(.*?)\};", text, re.S).group(1)
+    strip = re.compile(r"//[^\n]*")
+    port_list = re.findall(r"\bP([A-L])\b", strip.sub("", ports))
+    bit_list = [int(b) for b in re.findall(r"_BV\(\s*(\d)\s*\)", strip.sub("", bits))]
+    assert len(port_list) == len(bit_list) == 70
+    assert {n: (p, b) for n, (p, b) in enumerate(zip(port_list, bit_list, strict=True))} \
+        == MEGA_PINS
+
+
+@pytest.mark.parametrize(("pins", "message"), [
+    ({"LF_coxa": 0}, "LF_coxa: got pin 0: it is USART0 RX"),
+    ({"LF_coxa": 70}, "LF_coxa: got pin 70; expected an Arduino Mega pin"),
+    ({"LF_femur": 22}, "each pin once (22 for LF_coxa and LF_femur)"),
+    ({"LF_coxa": True}, "pins.LF_coxa"),
+    ("five ports", "the pins use ports A, B, C, D, E, 15 cycles a 1 µs tick to write; "
+                   "expected at most 12"),
+    ("four with L", "the pins use ports A, C, D, L, 13 cycles"),
+])
+def test_bad_pin_maps_are_refused_at_their_line(tmp_path, capsys, pins, message):
+    numbers = dict(zip([f"{leg}_{j}" for leg in ("LF", "LM", "LR", "RF", "RM", "RR")
+                        for j in ("coxa", "femur", "tibia")], range(22, 40), strict=True))
+    if pins == "five ports":
+        numbers.update(RM_tibia=38, RR_femur=10, RR_tibia=2)   # PD7, PB4, PE4
+    elif pins == "four with L":
+        numbers.update(RR_tibia=49)                      # PL0 in place of PG2
+    else:
+        numbers.update(pins)
+    body = ", ".join(f"{k}: {'true' if v is True else v}" for k, v in numbers.items())
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(PAPER_ROBOT.read_text().replace(
+        "controllers:\n", f"controllers:\n  avr_player:\n    pins: {{{body}}}\n", 1))
+    lib = tmp_path / "lib.yaml"
+    lib.write_text(LIBRARY.read_text().replace("robot: ../robots/paper-hexapod.yaml",
+                                               f"robot: {robot}"))
+    capsys.readouterr()
+    code = main(["export", str(lib), "--sequence", "tour", "-o", str(tmp_path / "o"),
+                 "--target", "avr-player"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err, err
+    assert re.search(r"robot\.yaml:\d+:\d+: controllers\.avr_player\.pins", err), err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+def test_a_walk_is_refused_in_one_line(tmp_path, capsys):
+    capsys.readouterr()
+    code = main(["export", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(tmp_path / "o"),
+                 "--target", "avr-player"])
+    err = capsys.readouterr().err
+    assert code == 2 and "got 'avr-player' for one walk" in err
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+def test_a_library_too_large_for_the_flash_is_refused_with_the_figures(tmp_path, capsys):
+    """Eight moves of 30 s cycles: over 12,000 frames of 36 bytes, refused before anything
+    is written, with the frames that fit the 253,952 bytes below the boot loader less the
+    4,096 kept for the code."""
+    lib = tmp_path / "slow.yaml"
+    lib.write_text(f"name: slow\nrobot: {PAPER_ROBOT}\n"
+                   "defaults: {pattern: {type: tripod}, body: {height_mm: 90.0}, cycle: "
+                   "{time_s: 30.0}, swing: {step_height_mm: 30.0}}\nstand: {}\nmoves:\n"
+                   + "".join(f"  {m}: {{body: {{stride: {{x_mm: {20.0 + 5 * k}}}}}}}\n"
+                             for k, m in enumerate("abcdefgh"))
+                   + "transitions: {pairs: []}\n")
+    capsys.readouterr()
+    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "avr-player"])
+    err = capsys.readouterr().err
+    m = re.search(r"avr-player \(ATmega2560\): the (\d+)-frame table needs (\d+) bytes of "
+                  r"flash; expected at most 249856 bytes, which hold (\d+) frames", err)
+    assert code == 2 and m, err
+    frames, need_bytes, fit = map(int, m.groups())
+    segments, goals = 8 * 3 + 1, 8 + 1
+    extra = 4 * segments + segments * goals + 128
+    assert need_bytes == frames * 36 + extra and fit == (249856 - extra) // 36
+    assert not (tmp_path / "out").exists()
+
+
+def test_check_verifies_the_player_folder(library_player, tmp_path, capsys):
+    copy = tmp_path / "copy"
+    shutil.copytree(library_player, copy)
+    assert main(["check", str(copy), "--robot", str(PAPER_ROBOT)]) == 0
+    (copy / "pulse.S").write_text((copy / "pulse.S").read_text().replace("nop", "nop\n nop", 1))
+    capsys.readouterr()
+    assert main(["check", str(copy), "--robot", str(PAPER_ROBOT)]) == 2
+    assert "pulse.S" in capsys.readouterr().err
