@@ -7,11 +7,21 @@
  * INPUTS: lines "cycle byte" (ascending cycles): the byte is given to UART0's receiver
  * (UART_IRQ_INPUT) at that cycle. LOG: "P cycle port value" when a port's pins change
  * (IOPORT_IRQ_PIN_ALL), "T cycle byte" for each byte the firmware sends (UART_IRQ_OUTPUT).
+ *
+ * INPUTS "-pty": UART0 is a pseudo-terminal instead, whose name goes to stdout as
+ * "PTY /dev/pts/N"; the simulation then runs no faster than real time, bytes written to
+ * the terminal reach the receiver one a byte time apart, and TX bytes go back to it.
+ * SIGTERM ends the run with the log complete.
  */
+#define _XOPEN_SOURCE 600
+#include <fcntl.h>
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "sim_avr.h"
 #include "sim_elf.h"
@@ -22,6 +32,21 @@ static avr_t *avr;
 static FILE *log_file;
 static const char PORTS[] = "ABCDEFGHJKL";
 static int last[sizeof PORTS];
+static int pty = -1;
+static volatile sig_atomic_t ended;
+
+static void on_term(int sig)
+{
+    (void)sig;
+    ended = 1;
+}
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + (double)t.tv_nsec * 1e-9;
+}
 
 static void on_port(struct avr_irq_t *irq, uint32_t value, void *param)
 {
@@ -38,7 +63,28 @@ static void on_tx(struct avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     (void)param;
-    fprintf(log_file, "T %llu %u\n", (unsigned long long)avr->cycle, (unsigned)(value & 0xFF));
+    uint8_t b = (uint8_t)value;
+    fprintf(log_file, "T %llu %u\n", (unsigned long long)avr->cycle, (unsigned)b);
+    if (pty >= 0 && write(pty, &b, 1) != 1)
+        ended = 1;
+}
+
+/* the next byte from the terminal, one byte time (11 bits at 57,143 baud) after the last */
+static void pty_input(avr_irq_t *rx, double start)
+{
+    static unsigned long long ready;
+    uint8_t b;
+    double ahead = (double)avr->cycle / 16e6 - (now_s() - start);
+    if (ahead > 0.001) {
+        struct timespec d = {0, (long)(ahead * 1e9)};
+        nanosleep(&d, NULL);
+    }
+    if (avr->cycle < ready)
+        return;
+    if (read(pty, &b, 1) == 1) {
+        avr_raise_irq(rx, b);
+        ready = avr->cycle + 3080;
+    }
 }
 
 int main(int argc, char **argv)
@@ -56,12 +102,22 @@ int main(int argc, char **argv)
         return 2;
     }
     cycles = strtoull(argv[2], NULL, 10);
-    in = fopen(argv[3], "r");
-    if (!in)
-        return 2;
-    while (inputs < 4096 && fscanf(in, "%llu %u", &at[inputs], &bytes[inputs]) == 2)
-        inputs++;
-    fclose(in);
+    if (strcmp(argv[3], "-pty") == 0) {
+        pty = posix_openpt(O_RDWR | O_NOCTTY);
+        if (pty < 0 || grantpt(pty) != 0 || unlockpt(pty) != 0)
+            return 2;
+        fcntl(pty, F_SETFL, O_NONBLOCK);
+        printf("PTY %s\n", ptsname(pty));
+        fflush(stdout);
+    } else {
+        in = fopen(argv[3], "r");
+        if (!in)
+            return 2;
+        while (inputs < 4096 && fscanf(in, "%llu %u", &at[inputs], &bytes[inputs]) == 2)
+            inputs++;
+        fclose(in);
+    }
+    signal(SIGTERM, on_term);
     memset(&firmware, 0, sizeof firmware);
     if (elf_read_firmware(argv[1], &firmware) != 0)
         return 2;
@@ -88,9 +144,15 @@ int main(int argc, char **argv)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_tx, NULL);
     rx = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
-    while (avr->cycle < cycles) {
+    double start = now_s();
+    unsigned long long polled = 0;
+    while (avr->cycle < cycles && !ended) {
         while (next < inputs && avr->cycle >= at[next])
             avr_raise_irq(rx, bytes[next++]);
+        if (pty >= 0 && avr->cycle >= polled) {
+            pty_input(rx, start);
+            polled = avr->cycle + 1600;             /* every 100 us of the AVR's time */
+        }
         state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "the firmware stopped at cycle %llu (state %d)\n",

@@ -338,3 +338,32 @@ def test_check_verifies_the_player_folder(library_player, tmp_path, capsys):
     capsys.readouterr()
     assert main(["check", str(copy), "--robot", str(PAPER_ROBOT)]) == 2
     assert "pulse.S" in capsys.readouterr().err
+
+
+def test_play_commands_the_player_in_simavr_through_a_terminal(harness, library_player):
+    """``hexaplan play --protocol avr-player`` on the pseudo-terminal of UART0 of the
+    firmware running in simavr (at real time): forward, then turn_left, then stand."""
+    import signal
+    import sys
+
+    sim = subprocess.Popen([str(harness), "player.elf", str(120 * 16_000_000), "-pty",
+                            "pty.log"], cwd=library_player, stdout=subprocess.PIPE, text=True)
+    try:
+        port = sim.stdout.readline().split()[1]
+        r = subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "play",
+                            str(library_player), "--port", port, "--protocol", "avr-player",
+                            "--moves", "forward,turn_left"], capture_output=True, text=True,
+                           timeout=120)
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        sim.wait(timeout=30)
+    assert r.returncode == 0, r.stderr
+    assert "player: loop:turn_left" in r.stdout and "player: hold:stand" in r.stdout
+    played = Run(library_player, (library_player / "pty.log").read_text())
+    check_play(library_player, played)
+    seq = played.names()
+    assert seq[:3] == ["hold:stand", "start:forward", "loop:forward"], seq
+    assert "forward->turn_left" in seq and seq[-1] == "hold:stand"
+    reported = [line.split(": ", 1)[1] for line in r.stdout.splitlines()
+                if line.startswith("player: ")]
+    assert reported == seq[1:] or reported == seq, (reported, seq)

@@ -206,10 +206,11 @@ def build_parser() -> argparse.ArgumentParser:
                                     "servo controller")
     p.add_argument("source", type=Path, help="export folder, gait spec or motion library")
     p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
-    p.add_argument("--protocol", required=True, choices=("ssc32", "maestro", "pic18-player"))
+    p.add_argument("--protocol", required=True,
+                   choices=("ssc32", "maestro", "pic18-player", "avr-player"))
     p.add_argument("--baud", type=_whole(300, 4_000_000),
-                   help="baud rate (default: 9600 for ssc32 and maestro, 57600 for "
-                        "pic18-player)")
+                   help="baud rate (default: 115200 for ssc32 and maestro, 57600 for "
+                        "pic18-player and avr-player)")
     p.add_argument("--robot", type=_file, help="robot file the export must be for")
     p.add_argument("--cycles", type=_whole(1, 1000), help="a walk's loops (default: the "
                                                             "export's)")

@@ -21,10 +21,13 @@ from firmware_export.targets.maestro import channel_runs
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 
-__all__ = ["Show", "PROTOCOLS", "show_of", "load_export_files"]
+__all__ = ["Show", "PROTOCOLS", "PLAYERS", "show_of", "load_export_files"]
 
-#: The live protocols and the export target each streams.
-PROTOCOLS = {"ssc32": "ssc32", "maestro": "maestro", "pic18-player": "pic18-player"}
+#: The live protocols and the export target each streams (or commands).
+PROTOCOLS = {"ssc32": "ssc32", "maestro": "maestro", "pic18-player": "pic18-player",
+             "avr-player": "avr-player"}
+#: The protocols of library players: command bytes out, reported segments in.
+PLAYERS = ("pic18-player", "avr-player")
 #: The stream file of each streamed protocol.
 STREAMS = {"ssc32": ".ssc32.txt", "maestro": ".maestro.bin"}
 #: Largest export file read [bytes].
@@ -37,7 +40,7 @@ class Show:
 
     Attributes:
         name: the table's name.
-        protocol: ``ssc32``, ``maestro`` or ``pic18-player``.
+        protocol: a key of :data:`PROTOCOLS`.
         frames: each frame's bytes for the controller (none for the PIC18 player).
         rows: the segment table.
         kind: ``walk``, ``library`` or ``sequence``.

@@ -2,7 +2,7 @@
 
 SOURCE is an export folder, or a gait spec or motion library planned and exported for the
 protocol's target here. SSC-32 and Maestro frames are streamed as exported, one per frame
-period on absolute deadlines; a PIC18 library player is sent its command bytes and shows
+period on absolute deadlines; a library player (PIC18 or AVR) is sent its command bytes and shows
 the segments it reports. A walk plays start, ``--cycles`` loops and stop; a library plays
 ``--moves`` (or ``--sequence``), or the keys typed: each move's command key, space to
 stand, ``q`` to stand and quit. Ctrl-C stands (a walk: its stop segment) and exits; a
@@ -33,8 +33,8 @@ __all__ = ["run"]
 
 #: Each protocol's default baud rate: 115200 for the SSC-32 and Maestro (a frame of 18
 #: servos takes 12 ms and 3.4 ms there; at their factory 9600 it would not fit 20 ms), the
-#: PIC18 library player's EUSART.
-BAUDS = {"ssc32": 115200, "maestro": 115200, "pic18-player": 57600}
+#: library players' UARTs (the PIC18's EUSART, the ATmega2560's USART0).
+BAUDS = {"ssc32": 115200, "maestro": 115200, "pic18-player": 57600, "avr-player": 57600}
 
 
 def _files(args: argparse.Namespace) -> dict[str, bytes]:
@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from firmware_export.live.player_link import command_player
     from firmware_export.live.serial_link import PortLostError, open_link
     from firmware_export.live.session import Script, Session
-    from firmware_export.live.show import show_of
+    from firmware_export.live.show import PLAYERS, show_of
     from planner.model.robot import load_robot
 
     robot = load_robot(args.robot).name if args.robot else None
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         print(line, flush=True)
 
     try:
-        if args.protocol == "pic18-player":
+        if args.protocol in PLAYERS:
             interrupted = {"n": 0}
             signal.signal(signal.SIGINT, lambda *_: interrupted.update(n=interrupted["n"] + 1))
             command_player(show, link, moves, say, lambda: interrupted["n"] > 0)
