@@ -66,7 +66,14 @@ def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None)
         HexaplanError: a target that needs one walk, for a library or a sequence.
     """
     targets = tuple(get_target(n) for n in names)
+    sections: dict[str, str] = {}
     for target in targets:
+        section = target.manifest_section
+        if section is not None and sections.setdefault(section, target.name) != target.name:
+            raise HexaplanError(f"{option('targets')}: got {sections[section]!r} and "
+                                f"{target.name!r}: both describe the manifest's {section!r} "
+                                "section; expected one of them an export (export the other "
+                                "to its own folder)")
         if what is not None and target.needs_walk is not None:
             raise HexaplanError(f"{option('targets')}: got {target.name!r} for {what}; "
                                 f"{target.needs_walk}")

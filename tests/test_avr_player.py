@@ -367,3 +367,45 @@ def test_play_commands_the_player_in_simavr_through_a_terminal(harness, library_
     reported = [line.split(": ", 1)[1] for line in r.stdout.splitlines()
                 if line.startswith("player: ")]
     assert reported == seq[1:] or reported == seq, (reported, seq)
+
+
+@pytest.mark.parametrize(("span_us", "fits"), [(1790, True), (1791, False)])
+def test_the_pulse_stream_must_fit_the_ram(span_us, fits):
+    """A frame whose pulses span s µs needs s + 1 ticks and the rise: (s + 2) x 4 bytes on
+    the default pins' four ports, against 8,192 - 1,024 = 7,168 bytes: 1,790 µs fits
+    (7,168 bytes), 1,791 does not (7,172)."""
+    from fractions import Fraction
+
+    from firmware_export.table import FrameTable, SegmentRow
+    from firmware_export.targets import get_target
+    from firmware_export.targets.avr_player import AvrPlayerSpec
+    from firmware_export.targets.base import Grid, TargetJob
+    from gaits.infra.errors import HexaplanError
+
+    steps = np.full((2, 18), 100, dtype=np.int64)
+    steps[1, 5] += span_us
+    rows = (SegmentRow("hold:stand", "hold", "stand", "stand", 0, 1, (0, 1)),
+            SegmentRow("pose:x", "pose", "stand", "stand", 1, 1, (0,)))
+    labels = tuple(f"{leg}_{j}" for leg in ("LF", "LM", "LR", "RF", "RM", "RR")
+                   for j in ("coxa", "femur", "tibia"))
+    table = FrameTable("wide", steps, tuple(range(18)), labels, 0, 1, 20000, Fraction(500),
+                       Fraction(1), 2500, rows)
+    job = TargetJob(table, Grid("avr-player", 500.0, 1.0, 2500, "us", 500), None,
+                    AvrPlayerSpec(), "wide.yaml", "test", 0.02, None)
+    target = get_target("avr-player")
+    if fits:
+        assert target.memory(job, None, 0).fits
+    else:
+        with pytest.raises(HexaplanError, match=r"a frame's pulses span 1791 µs, a 7172-byte "
+                                                r"stream; expected at most 7168 bytes"):
+            target.memory(job, None, 0)
+
+
+def test_two_players_in_one_export_are_refused(tmp_path, capsys):
+    capsys.readouterr()
+    code = main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(tmp_path / "o"),
+                 "--target", "pic18-player", "--target", "avr-player"])
+    err = capsys.readouterr().err
+    assert code == 2 and "got 'pic18-player' and 'avr-player': both describe the manifest's "\
+        "'player' section" in err, err
+    assert not (tmp_path / "o").exists()

@@ -58,7 +58,8 @@ CASES = {
     "arduino servo library on an uno": (
         "arduino", lambda d: d["controllers"]["arduino"].update(mcu="atmega328p"),
         "controllers.arduino.mcu: got atmega328p for 18 servos: the Arduino Servo library "
-        "drives at most 12"),
+        "drives at most 12 on it; expected atmega2560 (an Arduino Mega, 48 servos), the "
+        "pca9685 target (16 servos a board) or the avr-player target"),
     "arduino servo library on a mega": (
         "arduino", lambda d: d["controllers"]["arduino"].update(mcu="atmega2560"), None),
     "maestro mini12": ("maestro", lambda d: d["controllers"]["maestro"].update(model="mini12"),

@@ -1,5 +1,4 @@
-"""The Arduino Mega 2560's pins: Arduino pin numbers, the ATmega2560's port pins, and how
-fast a player can write each port.
+"""The Arduino Mega 2560's pins: Arduino numbers, port pins, and how fast each port is written.
 
 The map is the Mega board's (the Arduino core's ``variants/mega/pins_arduino.h``): digital
 pins 0-53 and the analog pins A0-A15 as 54-69. Ports A-G sit in the I/O space, written

@@ -64,8 +64,7 @@ def table_extra_bytes(segments: int, goals: int) -> int:
 
 
 def max_ticks(table: FrameTable) -> int:
-    """The most 1 µs ticks any frame's pulse window needs: its longest less its shortest
-    pulse, plus one."""
+    """The most 1 µs ticks any frame's pulse window needs (longest less shortest, plus 1)."""
     steps = np.asarray(table.steps, dtype=np.int64)
     return int((steps.max(axis=1) - steps.min(axis=1)).max()) + 1
 
@@ -239,11 +238,13 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "        hexaplan_pulse(stream, delay_iterations, ticks);",
         "        sei();",
         "        if (stand) {              /* power-up: the first frame held */",
-        "            if (--stand) goto fetch;",
+        "            stand -= 1u;",
+        "            if (stand) goto fetch;",
         "            seg = 0;",
         "            goto start;",
         "        }",
-        "        if (--rem) {",
+        "        rem -= 1u;",
+        "        if (rem) {",
         "            frm++;",
         "            goto fetch;",
         "        }",

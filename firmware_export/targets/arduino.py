@@ -78,7 +78,8 @@ class ArduinoTarget(AvrTableTarget):
                                   f"got {config.mcu} for {servos} servos: the Arduino Servo "
                                   f"library drives at most {most} on it; expected atmega2560 "
                                   f"(an Arduino Mega, {SERVO_LIBRARY_SERVOS['atmega2560']} "
-                                  "servos), or the pca9685 target (16 servos a board)")
+                                  "servos), the pca9685 target (16 servos a board) or the "
+                                  "avr-player target (a complete Mega firmware)")
 
     def content(self, job: TargetJob) -> bytes:
         """The header."""

@@ -60,7 +60,8 @@ SRAM_BYTES = 8192
 CODE_RESERVE_BYTES = 4096
 RAM_RESERVE_BYTES = 1024
 #: Flashing a Mega through its boot loader.
-FLASH_COMMAND = "avrdude -p atmega2560 -c wiring -P /dev/ttyACM0 -b 115200 -D -U flash:w:player.hex:i"
+FLASH_COMMAND = ("avrdude -p atmega2560 -c wiring -P /dev/ttyACM0 -b 115200 -D "
+                 "-U flash:w:player.hex:i")
 
 
 class AvrPlayerSpec(StrictModel):
@@ -103,6 +104,7 @@ class AvrPlayerTarget(Target):
     config_key = "avr_player"
     config_model = AvrPlayerSpec
     program = True
+    manifest_section = "player"
     needs_segments = ("it plays a motion library's or a sequence's segments on commands; "
                       "expected a library file (a walk is one of its moves)")
 

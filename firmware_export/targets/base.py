@@ -176,6 +176,8 @@ class Target(ABC):
         needs_segments: None when it plays one walk too; else why it plays only a library's
             or a sequence's segments, for the refusal of a walk.
         program: a firmware program around the data (its files come after the data's).
+        manifest_section: the manifest key its :meth:`manifest` fills (one target a key
+            in an export).
     """
 
     name: ClassVar[str] = ""
@@ -187,6 +189,7 @@ class Target(ABC):
     streamed: ClassVar[bool] = False
     needs_walk: ClassVar[str | None] = None
     needs_segments: ClassVar[str | None] = None
+    manifest_section: ClassVar[str | None] = None
     program: ClassVar[bool] = False
 
     def config(self, configs: Mapping[str, BaseModel]) -> Any:

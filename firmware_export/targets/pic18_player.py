@@ -138,6 +138,7 @@ class Pic18PlayerTarget(Target):
     config_model = PlayerSpec
     own_grid = False
     program = True
+    manifest_section = "player"
 
     def check_controller(self, robot: Robot, config: Any) -> None:
         """The player's software PWM is the paper's: the servo section must be its grid."""
