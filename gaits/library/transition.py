@@ -111,7 +111,7 @@ class TransitionPath:
         self._phi_a, self._delta = phi_a, delta
         self._beta = (beta_a, beta_b)
         self._pose = BodyBlend(a, b, self.window)
-        self._legs = [self._leg(i) for i in range(len(legs))]
+        self._legs = self._steps()
         u = sample_phases(self.length, samples_per_cycle, samples_per_cycle)
         self.path = self._sample(u)
         self.twist = self._pose.twist(u)[0]
@@ -124,64 +124,77 @@ class TransitionPath:
         b, db, ddb = smoothstep(x)
         return b, db / (u1 - u0), ddb / (u1 - u0) ** 2
 
-    def _theta(self, i: int, u: Array) -> Array:
+    def _theta(self, i: int | Array, u: Array) -> Array:
+        """Leg ``i``'s step phase at ``u`` (``i`` an index array: one leg per element)."""
         return u - self._phi_a[i] + self._delta[i] * self.blend(u)[0]
 
-    def _leg(self, i: int) -> _Leg:
-        """Leg i's touch-downs and lift-offs over [-2, L + 2], and its stance anchors."""
+    def _steps(self) -> list[_Leg]:
+        """Every leg's touch-downs and lift-offs over [-2, L + 2], and its stance anchors."""
         lo_u, hi_u = -2.0, self.length + 2.0
         grid = np.linspace(lo_u, hi_u, int((hi_u - lo_u) * 2000) + 1)
-        theta = self._theta(i, grid)
-        if np.any(np.diff(theta) <= 0):
-            raise TransitionError(f"{self.name}: leg {self.a.legs[i]} would step backwards "
-                                  f"in phase; expected a longer blend")
-        ks = np.arange(math.ceil(theta[0]), math.floor(theta[-1]) + 1)
-        td = np.array([self._root(i, grid, theta, float(k)) for k in ks])
+        beta_a, beta_b = self._beta
+        duty = beta_a + (beta_b - beta_a) * self.blend(grid)[0]
+        thetas, ks, legs = [], [], []
+        for i in range(len(self.a.legs)):
+            theta = self._theta(i, grid)
+            if np.any(np.diff(theta) <= 0):
+                raise TransitionError(f"{self.name}: leg {self.a.legs[i]} would step "
+                                      "backwards in phase; expected a longer blend")
+            k = np.arange(math.ceil(theta[0]), math.floor(theta[-1]) + 1).astype(float)
+            thetas.append(theta)
+            ks.append(k)
+            legs.append(np.full(k.shape, i))
+        k_all, leg_all = np.concatenate(ks), np.concatenate(legs)
+        td = self._roots(leg_all, grid, thetas, k_all)
         # Lift-off: the first u after touch-down where theta - k reaches the duty factor
         # blended at that u (so lift-offs after the window are exactly B's).
-        beta_a, beta_b = self._beta
-        rise = theta - (beta_a + (beta_b - beta_a) * self.blend(grid)[0])
-        lo = np.array([self._root(i, grid, rise, float(k), after=float(t))
-                       for k, t in zip(ks, td, strict=True)])
-        keep = lo < hi_u - 1e-6
-        td, lo = td[keep], lo[keep]
-        anchors = np.array([self._anchor(i, float(t), float(e)) for t, e in zip(td, lo,
-                                                                                 strict=True)])
-        return _Leg(td, lo, anchors.reshape(-1, 2))
+        lo = self._roots(leg_all, grid, [t - duty for t in thetas], k_all, after=td)
+        out = []
+        for i in range(len(self.a.legs)):
+            mine = leg_all == i
+            keep = lo[mine] < hi_u - 1e-6
+            td_i, lo_i = td[mine][keep], lo[mine][keep]
+            anchors = np.array([self._anchor(i, float(t), float(e))
+                                for t, e in zip(td_i, lo_i, strict=True)])
+            out.append(_Leg(td_i, lo_i, anchors.reshape(-1, 2)))
+        return out
 
-    def _root(self, i: int, grid: Array, values: Array, k: float,
-              after: float | None = None) -> float:
-        """The first u (after ``after``) where ``values`` reaches ``k``, refined.
+    def _roots(self, legs: npt.NDArray[np.int64], grid: Array, values: list[Array], ks: Array,
+               after: Array | None = None) -> Array:
+        """For each ``ks[n]``: where leg ``legs[n]``'s ``values`` first reach it, refined.
 
-        ``values`` is ``theta_i`` or ``theta_i - duty`` sampled on ``grid``; the crossing
-        is refined by bisection on the same function.
+        The first u (after ``after[n]``, when given). ``values[i]`` is leg i's ``theta_i``
+        (``after`` None) or ``theta_i - duty`` (lift-offs after their touch-downs) sampled
+        on ``grid``; each crossing's grid interval is refined by 24 bisections of the same
+        function, all crossings at once.
+        inf: never reached.
         """
         beta_a, beta_b = self._beta
-
-        def f(u: float) -> float:
-            x = np.array([u])
-            out = float(self._theta(i, x)[0])
+        out = np.full(ks.shape, math.inf)
+        lo, hi = np.zeros(ks.shape), np.zeros(ks.shape)
+        refine = np.zeros(ks.shape, dtype=bool)
+        for n, k in enumerate(ks):
+            start = 0 if after is None else int(np.searchsorted(grid, after[n], side="right"))
+            above = np.nonzero(values[legs[n]][start:] >= k)[0]
+            if above.size == 0:
+                continue
+            j = start + int(above[0])
+            if j == 0:
+                out[n] = grid[0]
+                continue
+            lo[n], hi[n], refine[n] = grid[j - 1], grid[j], True
             if after is not None:
-                out -= beta_a + (beta_b - beta_a) * float(self.blend(x)[0][0])
-            return out - k
-
-        start = 0 if after is None else int(np.searchsorted(grid, after, side="right"))
-        above = np.nonzero(values[start:] >= k)[0]
-        if above.size == 0:
-            return math.inf
-        j = start + int(above[0])
-        if j == 0:
-            return float(grid[0])
-        lo, hi = float(grid[j - 1]), float(grid[j])
-        if after is not None:
-            lo = max(lo, after)
+                lo[n] = max(lo[n], after[n])
+        lo, hi, k, leg = lo[refine], hi[refine], ks[refine], legs[refine]
         for _ in range(24):
             mid = 0.5 * (lo + hi)
-            if f(mid) < 0:
-                lo = mid
-            else:
-                hi = mid
-        return 0.5 * (lo + hi)
+            f = self._theta(leg, mid)
+            if after is not None:
+                f = f - (beta_a + (beta_b - beta_a) * self.blend(mid)[0])
+            below = f - k < 0
+            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+        out[refine] = 0.5 * (lo + hi)
+        return out
 
     def _anchor(self, i: int, td: float, lo: float) -> Array:
         """World anchor of a stance [td, lo] of leg i (see the module docstring)."""
