@@ -18,6 +18,7 @@ a bound), which the trajectory object does not expose.
 from __future__ import annotations
 
 import functools
+import time
 from dataclasses import dataclass
 from typing import TypeAlias
 
@@ -37,8 +38,8 @@ from planner.ik.joint_path import JointSegment
 from planner.model.robot import Robot
 
 __all__ = ["SegmentTiming", "Spline", "Instance", "joint_spline", "phase_grid",
-           "toppra_instance", "time_optimal_profile", "VELOCITY_SHARE", "PATH_VELOCITY_CAP",
-           "PATH_ACCEL_CAP"]
+           "toppra_instance", "time_optimal_profile", "toppra_seconds", "VELOCITY_SHARE",
+           "PATH_VELOCITY_CAP", "PATH_ACCEL_CAP"]
 
 Array = npt.NDArray[np.float64]
 Spline: TypeAlias = toppra.SplineInterpolator
@@ -172,6 +173,15 @@ def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[obj
     ]
 
 
+#: Wall time this process has spent in toppra: building instances and solving them [s].
+_IN_TOPPRA_S = [0.0]
+
+
+def toppra_seconds() -> float:
+    """Wall time this process has spent in toppra so far [s] (for ``hexaplan bench``)."""
+    return _IN_TOPPRA_S[0]
+
+
 def toppra_instance(path: Spline, grid: Array, robot: Robot,
               accel_share: float, speed_share: float = 1.0) -> Instance:
     """A toppra instance of ``path`` on ``grid`` within the servo limits.
@@ -184,14 +194,18 @@ def toppra_instance(path: Spline, grid: Array, robot: Robot,
     a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, PATH_ACCEL_CAP)
     constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
     interval = np.array([grid[0], grid[-1]], dtype=float)
-    return Instance(constraints, _CappedPath(path, interval), gridpoints=grid,
-                                   solver_wrapper="seidel",
-                                   parametrizer="ParametrizeConstAccel")
+    began = time.perf_counter()
+    inst = Instance(constraints, _CappedPath(path, interval), gridpoints=grid,
+                    solver_wrapper="seidel", parametrizer="ParametrizeConstAccel")
+    _IN_TOPPRA_S[0] += time.perf_counter() - began
+    return inst
 
 
 def time_optimal_profile(name: str, instance: Instance, path: Spline,
              grid: Array, sd_start: float, sd_end: float, bound_s: float) -> SegmentTiming:
+    began = time.perf_counter()
     out = instance.compute_parameterization(sd_start, sd_end)
+    _IN_TOPPRA_S[0] += time.perf_counter() - began
     sdd, sd = out[0], out[1]
     if sd is None or sdd is None or not np.all(np.isfinite(sd)) or not np.all(np.isfinite(sdd)):
         code = instance.problem_data.return_code
