@@ -86,7 +86,12 @@ class TransitionPath:
     """
 
     def __init__(self, a: GaitGeometry, b: GaitGeometry, name: str, blend_cycles: float,
-                 samples_per_cycle: int) -> None:
+                 samples_per_cycle: int, like: TransitionPath | None = None) -> None:
+        """Lay out the blend of ``blend_cycles`` and sample it ``samples_per_cycle`` a cycle.
+
+        ``like``: the same transition sampled otherwise, whose layout (the body's blend and
+        every leg's steps, which do not depend on the samples) is taken as it is.
+        """
         self.a, self.b, self.name = a, b, name
         beta_a, beta_b = a.pattern.duty_factor, b.pattern.duty_factor
         legs = a.legs
@@ -110,8 +115,11 @@ class TransitionPath:
         self.phase_shift = delta
         self._phi_a, self._delta = phi_a, delta
         self._beta = (beta_a, beta_b)
-        self._pose = BodyBlend(a, b, self.window)
-        self._legs = self._steps()
+        if like is not None and like.window == self.window and like.a is a and like.b is b:
+            self._pose, self._legs = like._pose, like._legs
+        else:
+            self._pose = BodyBlend(a, b, self.window)
+            self._legs = self._steps()
         u = sample_phases(self.length, samples_per_cycle, samples_per_cycle)
         self.path = self._sample(u)
         self.twist = self._pose.twist(u)[0]
@@ -154,9 +162,7 @@ class TransitionPath:
             mine = leg_all == i
             keep = lo[mine] < hi_u - 1e-6
             td_i, lo_i = td[mine][keep], lo[mine][keep]
-            anchors = np.array([self._anchor(i, float(t), float(e))
-                                for t, e in zip(td_i, lo_i, strict=True)])
-            out.append(_Leg(td_i, lo_i, anchors.reshape(-1, 2)))
+            out.append(_Leg(td_i, lo_i, self._anchors(i, td_i, lo_i)))
         return out
 
     def _roots(self, legs: npt.NDArray[np.int64], grid: Array, values: list[Array], ks: Array,
@@ -196,28 +202,31 @@ class TransitionPath:
         out[refine] = 0.5 * (lo + hi)
         return out
 
-    def _anchor(self, i: int, td: float, lo: float) -> Array:
-        """World anchor of a stance [td, lo] of leg i (see the module docstring)."""
+    def _anchors(self, i: int, td: Array, lo: Array) -> Array:
+        """(k, 2) world anchors of leg i's stances [td, lo] (see the module docstring)."""
         u0, u1 = self.window
         beta_a, beta_b = self._beta
         early, late = td <= u0 + _EPS, lo >= u1 - _EPS
-        if early and late:
+        both = np.nonzero(early & late)[0]
+        if both.size:
+            k = int(both[0])
             raise TransitionError(
                 f"{self.name}: leg {self.a.legs[i]} stays down through the whole blend "
-                f"(u {td:.3f} to {lo:.3f}); expected a longer blend")
+                f"(u {td[k]:.3f} to {lo[k]:.3f}); expected a longer blend")
         pose = self._pose
-        if early:   # A's periodic anchor: mid-stance under A's schedule
-            m = td + beta_a / 2
-            return exp_se2(np.array([m]), self.a.twist_per_cycle,
-                           self.a.stance_xy_mm[i])[0]
-        if late:    # B's periodic anchor, from the pose at u1 onward
-            m = lo - beta_b / 2
-            rel = exp_se2(np.array([m - u1]), self.b.twist_per_cycle,
-                          self.b.stance_xy_mm[i])[0]
-            return pose.to_world(np.array([u1]), rel[None])[0]
-        m = 0.5 * (td + lo)
-        neutral = pose.stance(np.array([m]))[0, i]
-        return pose.to_world(np.array([m]), neutral[None])[0]
+        out = np.empty((td.shape[0], 2))
+        if early.any():   # A's periodic anchor: mid-stance under A's schedule
+            out[early] = exp_se2(td[early] + beta_a / 2, self.a.twist_per_cycle,
+                                 self.a.stance_xy_mm[i])
+        if late.any():    # B's periodic anchor, from the pose at u1 onward
+            rel = exp_se2(lo[late] - beta_b / 2 - u1, self.b.twist_per_cycle,
+                          self.b.stance_xy_mm[i])
+            out[late] = pose.to_world(np.full(rel.shape[0], u1), rel)
+        mid = ~early & ~late
+        if mid.any():
+            m = 0.5 * (td[mid] + lo[mid])
+            out[mid] = pose.to_world(m, pose.stance(m)[:, i])
+        return out
 
     def _states(self, anchors: Array, u: Array) -> tuple[Array, Array, Array]:
         """Stance foot position, d/du and d2/du2 (each (m, 2)) in the walking frame."""
@@ -258,13 +267,14 @@ class TransitionPath:
                 feet[st, i, 2] = ground[st]
                 contact[st, i] = True
             sw = np.nonzero(~in_stance)[0]
-            for k in np.unique(k_st[sw]):
+            swings = np.unique(k_st[sw])
+            lift = self._states(leg.anchors[swings], leg.lo[swings])
+            land = self._states(leg.anchors[swings + 1], leg.td[swings + 1])
+            for n, k in enumerate(swings):
                 m = sw[k_st[sw] == k]
                 t0, t1 = float(leg.lo[k]), float(leg.td[k + 1])
-                lift = self._states(leg.anchors[k:k + 1], np.array([t0]))
-                land = self._states(leg.anchors[k + 1:k + 2], np.array([t1]))
-                ends = SwingEnds(lift[0][0], lift[1][0], lift[2][0],
-                                 land[0][0], land[1][0], land[2][0])
+                ends = SwingEnds(lift[0][n], lift[1][n], lift[2][n],
+                                 land[0][n], land[1][n], land[2][n])
                 mid = float(b_frac(np.array([0.5 * (t0 + t1)]))[0][0])
                 profile = self.a.profile if mid < 0.5 else self.b.profile
                 height = self.a.step_height_mm + mid * (self.b.step_height_mm
@@ -326,7 +336,7 @@ def transition_path(a: GaitGeometry, b: GaitGeometry, name: str, blend_cycles: f
                 margin_floor_mm:
             tried.append(_worst(coarse, blend))
             continue
-        full = TransitionPath(a, b, name, blend, samples_per_cycle)
+        full = TransitionPath(a, b, name, blend, samples_per_cycle, like=coarse)
         if margin_floor_mm is None or float(np.min(full.path.margin_mm)) >= margin_floor_mm:
             return full
         tried.append(_worst(full, blend))
