@@ -225,3 +225,60 @@ def test_watch_survives_any_replacement_of_the_watched_file(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_a_watched_page_reloads_itself_and_keeps_its_clip_frame_and_camera(browser, tmp_path):
+    """``view --watch`` of the library: after a one-move edit the open page reloads on its
+    own (its stamp becomes the new page's) with the same clip, frame and camera."""
+    import subprocess
+    import sys
+
+    lib = tmp_path / "moves.yaml"
+    source = LIBRARY.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+    lib.write_text(source)
+    page = tmp_path / "out" / "view.html"
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view", str(lib),
+                             "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        for line in proc.stdout:
+            if line.startswith("watching"):
+                break
+        open_page(browser, page)
+        first = browser.execute_script("return window.viewer.stamp")
+        assert first and f'"{first}"' in (page.parent / "view.stamp.js").read_text()
+        names = browser.execute_script(
+            "return Array.from(document.getElementById('clip').options).map(o => o.text)")
+        index = names.index("loop:turn_left")
+        browser.execute_script(f"var s = document.getElementById('clip'); s.value = {index}; "
+                               "s.dispatchEvent(new Event('change'));")
+        time.sleep(1.0)
+        browser.execute_script("window.viewer.show(17); return Plotly.relayout("
+                               "document.getElementById('scene'), {'scene.camera': "
+                               "{eye: {x: 0.3, y: -2.0, z: 0.5}}})")
+        time.sleep(0.5)
+        lib.write_text(source.replace("cycle: {time_s: 1.6}", "cycle: {time_s: 1.7}"))
+        for _ in range(600):
+            time.sleep(0.1)
+            stamp = browser.execute_script("return window.viewer && window.viewer.ready && "
+                                           "window.viewer.stamp")
+            if stamp and stamp != first:
+                break
+        else:
+            raise AssertionError("the page did not reload itself")
+        assert f'"{stamp}"' in (page.parent / "view.stamp.js").read_text()
+        assert browser.execute_script("return window.viewer.clip()") == "loop:turn_left"
+        assert browser.execute_script("return window.viewer.frame()") == 17
+        eye = browser.execute_script("return window.viewer.camera().eye")
+        assert abs(eye["x"] - 0.3) < 1e-6 and abs(eye["y"] + 2.0) < 1e-6
+        assert abs(eye["z"] - 0.5) < 1e-6
+        assert browser.execute_script("return window.viewerErrors") == []
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def test_a_page_written_once_is_not_live(tripod_page):
+    html = tripod_page.read_text()
+    assert '<script type="application/json" id="live-stamp">null</script>' in html
+    assert not (tripod_page.parent / "view.stamp.js").exists()

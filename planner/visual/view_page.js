@@ -137,14 +137,51 @@ function viewerMain() {
   });
   select.addEventListener("change", function () { load(Number(select.value)); });
   slider.addEventListener("input", function () { show(Number(slider.value)); });
-  document.getElementById("play").addEventListener("click", function () {
-    playing = !playing;
-    this.textContent = playing ? "pause" : "play";
+  document.getElementById("play").addEventListener("click", function () { setPlaying(!playing); });
+  function setPlaying(on) {
+    playing = on;
+    document.getElementById("play").textContent = playing ? "pause" : "play";
     if (playing) { window.requestAnimationFrame(tick); }
-  });
+  }
+  // A live page (view --watch) reloads itself when the page on disk changes, keeping the
+  // clip, frame, camera, speed and playing state for this tab in sessionStorage.
+  var STAMP = JSON.parse(document.getElementById("live-stamp").textContent);
+  var STATE_KEY = "hexaplan-view:" + location.pathname;
+  function camera() { return (scene.layout && scene.layout.scene && scene.layout.scene.camera) || null; }
+  function keep() {
+    sessionStorage.setItem(STATE_KEY, JSON.stringify({clip: clip ? clip.name : null, frame: k,
+      camera: camera(), speed: speedSel.value, playing: playing}));
+  }
+  function kept() {
+    try { return JSON.parse(sessionStorage.getItem(STATE_KEY) || "null"); } catch (e) { return null; }
+  }
+  var state = STAMP ? kept() : null, first = 0, reloading = false;
+  if (state) {
+    D.clips.forEach(function (c, i) { if (c.name === state.clip) { first = i; } });
+    select.value = first;
+    if (state.speed) { speedSel.value = state.speed; }
+  }
+  if (STAMP) {
+    window.hexaplanLive = function (onDisk) {
+      if (onDisk !== STAMP && !reloading) { reloading = true; keep(); window.location.reload(); }
+    };
+    var polls = 0;
+    window.setInterval(function () {
+      var s = document.createElement("script");
+      s.src = "view.stamp.js?" + (polls++);
+      s.onload = s.onerror = function () { s.remove(); };
+      document.head.appendChild(s);
+    }, 500);
+  }
   window.viewer = {ready: false, show: function (f) { show(f); }, frame: function () { return k; },
-                   load: function (i) { return load(i); }};
-  load(0).then(function () { window.viewer.ready = true; }, fail);
+                   load: function (i) { return load(i); }, camera: camera,
+                   clip: function () { return clip.name; }, stamp: STAMP};
+  load(first).then(function () {
+    if (!state) { return null; }
+    show(state.frame || 0);
+    if (state.playing) { setPlaying(true); }
+    return state.camera ? Plotly.relayout(scene, {"scene.camera": state.camera}) : null;
+  }).then(function () { window.viewer.ready = true; }, fail);
 }
 
 (function () {

@@ -10,6 +10,12 @@ charts with their limits and a cursor, play and pause, a time slider, playback s
 clip selector and the frame's figures. Errors the page meets are listed in it
 (``#errors``) and kept in ``window.viewerErrors``; ``window.viewer.ready`` turns true once
 it has drawn.
+
+A *live* page (written by ``view --watch``) carries its stamp, a hash of its data, and
+twice a second loads :data:`STAMP_FILE` beside it (a ``<script>`` element, which a page
+opened from a file may load, unlike ``fetch``). That script calls ``hexaplanLive`` with
+the stamp of the page now on disk; when it differs the page keeps its clip, frame, camera
+and playing state in ``sessionStorage`` and reloads itself, and the new page restores them.
 """
 
 from __future__ import annotations
@@ -17,11 +23,15 @@ from __future__ import annotations
 import base64
 import functools
 import gzip
+import hashlib
 import json
 from importlib import resources
 from typing import Any
 
-__all__ = ["view_html"]
+__all__ = ["view_html", "live_stamp", "stamp_script", "STAMP_FILE"]
+
+#: The file beside a live page that names the page on disk.
+STAMP_FILE = "view.stamp.js"
 
 _STYLE = """
 body { font-family: sans-serif; margin: 8px; }
@@ -48,10 +58,28 @@ def _script() -> str:
     return (resources.files("planner.visual") / "view_page.js").read_text(encoding="utf-8")
 
 
-def view_html(data: dict[str, Any]) -> str:
-    """The page for ``data`` (see :func:`planner.visual.view_data.view_data`)."""
+def _payload(data: dict[str, Any]) -> str:
+    return json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+
+
+def live_stamp(data: dict[str, Any]) -> str:
+    """The stamp of the page for ``data``: the first 16 hex digits of its data's SHA-256."""
+    return hashlib.sha256(_payload(data).encode()).hexdigest()[:16]
+
+
+def stamp_script(stamp: str) -> str:
+    """The content of :data:`STAMP_FILE` for a page of ``stamp``."""
+    return f'hexaplanLive("{stamp}");\n'
+
+
+def view_html(data: dict[str, Any], live: bool = False) -> str:
+    """The page for ``data`` (see :func:`planner.visual.view_data.view_data`).
+
+    ``live``: the page reloads itself when :data:`STAMP_FILE` names another page.
+    """
     packed = _packed_plotly()
-    payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    payload = _payload(data)
+    stamp = json.dumps(live_stamp(data) if live else None)
     title = str(data["title"]).replace("<", "&lt;")
     return "\n".join([
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -67,5 +95,6 @@ def view_html(data: dict[str, Any]) -> str:
         '<div id="main"><div id="scene"></div><div id="charts">'
         '<div id="angles" class="chart"></div><div id="speeds" class="chart"></div></div></div>',
         f'<script type="application/json" id="view-data">{payload}</script>',
+        f'<script type="application/json" id="live-stamp">{stamp}</script>',
         f'<script type="application/octet-stream" id="plotly-gz">{packed}</script>',
         f"<script>{_script()}</script>", "</body>", "</html>", ""])

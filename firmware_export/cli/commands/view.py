@@ -2,7 +2,9 @@
 
 ``--watch`` keeps running: every saved change to the file is planned again and the page
 rewritten (atomically: a browser reloading it never sees half a page); an error in the
-edited file is printed and watching goes on.
+edited file is printed and watching goes on. The page it writes is live: open in a
+browser, it reloads itself on a rewrite (it polls ``view.stamp.js`` beside it) and keeps
+its clip, frame, camera and playing state.
 """
 
 from __future__ import annotations
@@ -27,10 +29,9 @@ WATCH_POLL_S = 0.01
 __all__ = ["run", "view", "page_for", "write_page"]
 
 
-def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[str, str]:
-    """(title, HTML) of the page for ``args.spec`` (a gait spec or a library)."""
+def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[str, dict[str, Any]]:
+    """(title, page data) of the page for ``args.spec`` (a gait spec or a library)."""
     from planner.visual.view_data import clip_data, view_data
-    from planner.visual.view_page import view_html
 
     clips: list[dict[str, Any]] = []
     if is_library(args):
@@ -62,15 +63,20 @@ def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[s
                                np.asarray(walk_plan.contacts()), pose, parts,
                                np.asarray(geom.pose_rotation), np.asarray(geom.pose_offset_mm)))
         title = walk_plan.walk.spec.name
-    return title, view_html(view_data(title, robot, clips))
+    return title, view_data(title, robot, clips)
 
 
 def write_page(args: argparse.Namespace, report: Callable[[str], None]) -> str:
     """Plan, write ``view.html`` and return the line that says so."""
     from gaits.infra.output_folder import write_files
+    from planner.visual.view_page import STAMP_FILE, live_stamp, stamp_script, view_html
 
-    title, html = page_for(args, report)
-    written = write_files(args.output, {"view.html": html.encode()})
+    title, data = page_for(args, report)
+    html = view_html(data, live=args.watch)
+    files = {"view.html": html.encode()}
+    if args.watch:
+        files[STAMP_FILE] = stamp_script(live_stamp(data)).encode()
+    written = write_files(args.output, files)
     size = len(html.encode())
     return (f"{title}: wrote {written[0]} ({size / 1e6:.2f} MB, self-contained: open it in a "
             "browser, offline)")
