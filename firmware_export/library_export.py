@@ -92,7 +92,7 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
     while True:
         try:
             return _export(current, run, rounding, flash_reserve_bytes, source_label,
-                           allow_quantisation, plan.accel_share, jobs, cache)
+                           allow_quantisation, plan.accel_share, jobs, cache, progress)
         except RoundingInfeasibleError as err:
             current = retime_failed(current, err, report, progress, jobs)
         except HexaplanError as err:
@@ -101,7 +101,8 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
 
 def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
             source_label: str | None, allow: bool, first_share: float,
-            jobs: int | None, cache: RoundCache | None = None) -> LibraryExport:
+            jobs: int | None, cache: RoundCache | None = None,
+            progress: Callable[[str], None] | None = None) -> LibraryExport:
     robot = plan.robot
     lib = plan.paths.library
     names = list(plan.segments)
@@ -118,7 +119,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
     run.budgets(run.jobs(blank, {}, robot, "", ""), reserve, total)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
         quantised = round_library(plan, rounding, on_grid, jobs,
-                                  cache if on_grid is robot else None)
+                                  cache if on_grid is robot else None, progress)
         as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
                      for n, s in plan.segments.items()}
         tol = quantisation_allowance(on_grid) if allow else {}

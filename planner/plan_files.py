@@ -20,17 +20,7 @@ if TYPE_CHECKING:
     from planner.library.sequence import SequencePlan
     from planner.plan import Plan
 
-__all__ = ["walk_plan_files", "sequence_plan_files", "library_plan_files", "segments_csv",
-           "is_long_plan"]
-
-#: Foot samples (all six legs) and cycles above which planning takes seconds.
-LONG_PLAN_SAMPLES = 20_000
-LONG_PLAN_CYCLES = 50
-
-
-def is_long_plan(samples_per_cycle: int, parts: int, cycles: int) -> bool:
-    """Whether planning a walk of ``parts`` (start, cycle, stop) parts takes seconds."""
-    return samples_per_cycle * parts * 6 > LONG_PLAN_SAMPLES or cycles > LONG_PLAN_CYCLES
+__all__ = ["walk_plan_files", "sequence_plan_files", "library_plan_files", "segments_csv"]
 
 
 def walk_plan_files(plan: Plan) -> dict[str, bytes]:

@@ -168,7 +168,7 @@ def bench_scale(lines: list[str], factor: int = 10) -> None:
             def plan_of(j: int | None, lib: Any = lib) -> Any:
                 return time_library(library_paths(lib, jobs=j), jobs=j)
 
-            plan_s, export_s, segs, frames = _cost(plan_of, jobs)
+            plan_s, export_s, segs, frames, _ = _cost(plan_of, jobs)
             total = plan_s + export_s
             base = base or (total, total / segs)
             where = "one process" if jobs == 1 else f"{default_jobs()} processes"

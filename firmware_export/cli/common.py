@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from firmware_export.cli import library_commands
 from gaits.infra.errors import HexaplanError
+from gaits.infra.progress import Progress
 
 if TYPE_CHECKING:
     from planner.plan import Plan
 
 __all__ = ["print_lines", "said", "library_report", "is_library", "progress_report",
-           "plan_spec"]
+           "wants_progress", "plan_spec"]
 
 
 def print_lines(lines: list[str]) -> None:
@@ -30,9 +30,16 @@ def said(said: tuple[int, list[str]]) -> int:
     return code
 
 
-def library_report(args: argparse.Namespace) -> Callable[[str], None]:
-    """Progress of a library command: on stderr when asked, or on a terminal."""
-    return progress_report(args.progress or sys.stderr.isatty())
+def wants_progress(args: argparse.Namespace) -> bool:
+    """Progress on stderr: with ``--progress``, none with ``--quiet``, else on a terminal."""
+    if getattr(args, "quiet", False):
+        return False
+    return bool(getattr(args, "progress", False)) or sys.stderr.isatty()
+
+
+def library_report(args: argparse.Namespace) -> Progress:
+    """Progress of a library command (:func:`wants_progress`)."""
+    return progress_report(wants_progress(args))
 
 
 def is_library(args: argparse.Namespace) -> bool:
@@ -51,20 +58,14 @@ def is_library(args: argparse.Namespace) -> bool:
     return False
 
 
-def progress_report(enabled: bool) -> Callable[[str], None]:
-    def report(message: str) -> None:
-        if enabled:
-            print(f"hexaplan: {message}", file=sys.stderr, flush=True)
-    return report
+def progress_report(enabled: bool) -> Progress:
+    """Stage lines and counts on stderr when ``enabled`` (:mod:`gaits.infra.progress`)."""
+    return Progress(enabled)
 
 
 def plan_spec(spec: Path, progress: bool, nearest: bool = False) -> Plan:
-    """Plan a gait spec (progress on stderr when asked, for long plans or on a tty)."""
+    """Plan a gait spec (progress on stderr when ``progress``)."""
     from planner.plan import plan_walk
-    from planner.plan_files import is_long_plan
     from planner.walk import load_walk
 
-    walk = load_walk(spec)
-    parts = 1 + (walk.feet.start is not None) + (walk.feet.stop is not None)
-    long_plan = is_long_plan(walk.spec.samples_per_cycle, parts, walk.spec.cycles)
-    return plan_walk(walk, progress_report(progress or long_plan or sys.stderr.isatty()), nearest)
+    return plan_walk(load_walk(spec), progress_report(progress), nearest)

@@ -187,4 +187,4 @@ def cmd_simulate(args: argparse.Namespace, report: Progress) -> Said:
     export = export_sequence(_sequence(args, report), ("pic18",), args.rounding,
                              allow_quantisation=args.rounding != "limits", progress=report)
     return run_simulation(args, export.sequence, export.manifest, export.files["frames.bin"],
-                          export.sequence.title)
+                          export.sequence.title, report)

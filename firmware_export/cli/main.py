@@ -99,7 +99,12 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
     else:
         p.add_argument("-o", "--output", type=_folder, help=output)
     if progress:  # the commands that plan
-        p.add_argument("--progress", action="store_true", help="report each stage on stderr")
+        talk = p.add_mutually_exclusive_group()
+        talk.add_argument("--progress", action="store_true",
+                          help="report each stage and count on stderr (default: on a "
+                               "terminal)")
+        talk.add_argument("--quiet", action="store_true",
+                          help="no progress on stderr, even on a terminal")
         p.add_argument("--nearest-reachable", action="store_true",
                        help="plan unreachable foot targets at the nearest reachable pose, "
                             "and list them and any clearance or torque finding, instead of "

@@ -8,21 +8,25 @@ from ``frames.bin`` alone, played in MuJoCo, the figures printed and, with ``-o`
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from firmware_export.cli.report import simulation_lines
 from gaits.infra.output_folder import json_file
+from gaits.infra.progress import counter
 
 __all__ = ["run_simulation"]
 
 
 def run_simulation(args: argparse.Namespace, playable: Any, manifest: dict[str, Any],
-                   frames_bin: bytes, title: str) -> tuple[int, list[str]]:
+                   frames_bin: bytes, title: str,
+                   report: Callable[[str], None] | None = None) -> tuple[int, list[str]]:
     """Simulate an export's frames for ``playable`` (a plan or a sequence).
 
-    Returns the exit code (1 when a check fails) and the lines to print.
+    ``report`` counts the frames played (:mod:`gaits.infra.progress`). Returns the exit
+    code (1 when a check fails) and the lines to print.
     """
     from firmware_export.readback import decode, robot_order
     from gaits.infra.output_folder import write_files
@@ -31,7 +35,8 @@ def run_simulation(args: argparse.Namespace, playable: Any, manifest: dict[str, 
     decoded = decode(manifest, frames_bin)
     order = robot_order(decoded, playable.robot)
     commands = np.radians(decoded.angles_deg[:, order])   # robot-file joint order
-    result = simulate(playable, commands)
+    tick = counter(report, "simulate: frames in MuJoCo", int(commands.shape[0]))
+    result = simulate(playable, commands, on_frame=lambda _m, _d, _k: tick())
     d = result.as_dict()
     out = simulation_lines(title, args.rounding, commands.shape[0], d)
     if args.output is not None:

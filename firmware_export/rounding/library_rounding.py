@@ -21,6 +21,7 @@ from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.table import FrameLayout
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
+from gaits.infra.progress import counter
 from planner.library.library_plan import LibraryPlan, time_library
 from planner.library.segments import edge_frames, neighbours
 from planner.model.robot import Robot
@@ -31,8 +32,8 @@ RoundCache = dict[tuple[str, bytes], Quantised]
 
 
 def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
-                  jobs: int | None = None, cache: RoundCache | None = None
-                  ) -> dict[str, Quantised]:
+                  jobs: int | None = None, cache: RoundCache | None = None,
+                  report: Callable[[str], None] | None = None) -> dict[str, Quantised]:
     """Every segment's quantised frames (see the module for ``limits``).
 
     ``robot``: the robot on a controller's grid (default: the plan's, the PIC18 grid).
@@ -40,7 +41,7 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
     runs in parallel (:mod:`gaits.infra.parallel`), with the same result for any number of
     processes. ``cache`` (for one grid and rounding) keeps each segment's result by its
     frames and its neighbours' rounded edges, so a re-timed library rounds again only
-    what changed.
+    what changed. ``report`` counts the segments rounded (:mod:`gaits.infra.progress`).
 
     Raises:
         RoundingInfeasibleError: with every segment of the pass that has no rounding
@@ -87,7 +88,10 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
             else:
                 todo.append(name)
         frames = [plan.segments[n].frames for n in todo]
-        for name, result in zip(todo, parallel_map(rounded, todo, jobs, frames), strict=True):
+        tick = counter(report, f"rounding ({rounding}, {on_grid.joints[0].servo.step_us:g} "
+                               "us grid)", len(todo))
+        for name, result in zip(todo, parallel_map(rounded, todo, jobs, frames, tick),
+                                strict=True):
             if isinstance(result, tuple):
                 if result[0] != "infeasible":
                     raise HexaplanError(result[1])

@@ -34,19 +34,26 @@ def _run(item: Any) -> Any:
 
 
 def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = None,
-                 weights: Sequence[float] | None = None) -> list[R]:
+                 weights: Sequence[float] | None = None,
+                 tick: Callable[[], None] | None = None) -> list[R]:
     """``[fn(x) for x in items]``, in ``jobs`` forked processes when there is more than one.
 
     ``fn`` may be a closure: the workers inherit it when they fork. ``weights``: each
     item's expected cost (e.g. its frames); the heaviest are handed out first, so no
-    worker is left with a large item at the end. The results are in ``items``' order.
+    worker is left with a large item at the end. ``tick`` is called here as each result
+    arrives (progress). The results are in ``items``' order.
     """
     n = min(jobs or default_jobs(), len(items))
     if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return [fn(x) for x in items]
+        out_here = []
+        for x in items:
+            out_here.append(fn(x))
+            if tick is not None:
+                tick()
+        return out_here
     if weights is not None:
         order = sorted(range(len(items)), key=lambda i: -weights[i])
-        done = parallel_map(fn, [items[i] for i in order], jobs)
+        done = parallel_map(fn, [items[i] for i in order], jobs, tick=tick)
         out: list[R] = [done[0]] * len(items)
         for i, result in zip(order, done, strict=True):
             out[i] = result
@@ -60,6 +67,11 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = No
         # small matrix products ran 2-3x slower in two workers than in one process).
         with threadpool_limits(limits=1), \
                 multiprocessing.get_context("fork").Pool(n) as pool:
-            return pool.map(_run, items, chunksize=1)
+            results = []
+            for result in pool.imap(_run, items, chunksize=1):
+                results.append(result)
+                if tick is not None:
+                    tick()
+            return results
     finally:
         _TASK.clear()

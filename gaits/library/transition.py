@@ -115,8 +115,10 @@ class TransitionPath:
         self.phase_shift = delta
         self._phi_a, self._delta = phi_a, delta
         self._beta = (beta_a, beta_b)
+        self._pose: BodyBlend
+        self._legs: list[_Leg]
         if like is not None and like.window == self.window and like.a is a and like.b is b:
-            self._pose, self._legs = like._pose, like._legs
+            self._pose, self._legs = like.pose_blend, like._legs
         else:
             self._pose = BodyBlend(a, b, self.window)
             self._legs = self._steps()
@@ -132,7 +134,7 @@ class TransitionPath:
         b, db, ddb = smoothstep(x)
         return b, db / (u1 - u0), ddb / (u1 - u0) ** 2
 
-    def _theta(self, i: int | Array, u: Array) -> Array:
+    def _theta(self, i: int | npt.NDArray[np.int64], u: Array) -> Array:
         """Leg ``i``'s step phase at ``u`` (``i`` an index array: one leg per element)."""
         return u - self._phi_a[i] + self._delta[i] * self.blend(u)[0]
 

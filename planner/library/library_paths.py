@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
+from gaits.infra.progress import counter
 from gaits.library.library_file import LibrarySpec, PoseSpec
 from gaits.library.pose_blend import Pose, PoseBlendPath, pose_blend, pose_of
 from gaits.library.transition import TransitionPath, transition_path
@@ -144,13 +145,14 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress) -> dict[str, Mo
             the move's key.
     """
     moves: dict[str, MovePaths] = {}
+    tick = counter(report, "moves: foot paths and IK", len(lib.moves))
     for name, spec in lib.moves.items():
-        report(f"{name}: foot paths and IK")
         try:
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                    spec.require_static_stability, f"moves.{name}")
             walk = Walk(spec, robot, feet)
             moves[name] = MovePaths(name, walk, walk_ik(walk))
+            tick()
         except HexaplanError as err:
             raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                          lib.key_positions.get(f"moves.{name}")) from None
@@ -237,8 +239,9 @@ def _transitions(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
                  pairs: list[tuple[str, str]], jobs: int | None,
                  report: Progress) -> list[BlendPaths | str]:
     """Every pair's transition, in order (in parallel: :mod:`gaits.infra.parallel`)."""
-    report(f"{len(pairs)} transitions: layout and IK")
-    return parallel_map(lambda pair: _transition(lib, robot, moves, pair), pairs, jobs)
+    tick = counter(report, "transitions: layout and IK", len(pairs))
+    return parallel_map(lambda pair: _transition(lib, robot, moves, pair), pairs, jobs,
+                        tick=tick)
 
 
 #: Samples of each neighbouring loop a transition's joint path carries past its ends.

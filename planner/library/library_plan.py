@@ -30,6 +30,7 @@ import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
+from gaits.infra.progress import counter
 from planner.errors import ServoLimitError
 from planner.library.library_paths import BlendPaths, LibraryPaths
 from planner.library.segments import Segment, SegmentKind, junction_checks, sample_segment
@@ -224,9 +225,9 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     kept = {name for name in paths.moves
             if reuse is not None and reuse.start_shares.get(name) == starts[name]}
     todo_moves = [name for name in paths.moves if name not in kept]
-    report(f"{len(todo_moves)} moves: timing (toppra)")
     weights = [float(paths.moves[n].joints.cycle.angles_rad.shape[0]) for n in todo_moves]
-    moved = dict(zip(todo_moves, parallel_map(timed_move, todo_moves, jobs, weights),
+    tick = counter(report, "moves: timing (toppra)", len(todo_moves))
+    moved = dict(zip(todo_moves, parallel_map(timed_move, todo_moves, jobs, weights, tick),
                      strict=True))
     for name in paths.moves:  # in the library's order, as the segments are listed
         if reuse is not None and name in kept:
@@ -269,8 +270,8 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
             lent[name] = reuse.segments[name] if name in reuse.segments \
                 else reuse.unplanned[pair]
     todo = [n for n in names if n not in lent]
-    report(f"{len(todo)} transitions: timing (toppra)")
-    results = dict(zip(todo, parallel_map(timed, todo, jobs), strict=True))
+    tick = counter(report, "transitions: timing (toppra)", len(todo))
+    results = dict(zip(todo, parallel_map(timed, todo, jobs, tick=tick), strict=True))
     for name in names:
         result = lent[name] if name in lent else results[name]
         if isinstance(result, str):

@@ -12,6 +12,7 @@ from firmware_export.cli.common import (
     print_lines,
     progress_report,
     said,
+    wants_progress,
 )
 
 __all__ = ["run"]
@@ -24,11 +25,11 @@ def run(args: argparse.Namespace) -> int:
     from firmware_export.export import export_walk
     from gaits.infra.output_folder import write_files
 
-    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, wants_progress(args), args.nearest_reachable)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     export = export_walk(plan, targets, args.rounding, args.flash_reserve_bytes,
                          spec_label=str(args.spec), allow_quantisation=args.allow_quantisation,
-                         progress=progress_report(args.progress))
+                         progress=progress_report(wants_progress(args)))
     written = write_files(args.output, export.files)
     m = export.manifest
     print(f"{plan.walk.spec.name}: {m['frames']} frames x {m['channels']} servos, loop frames "

@@ -11,6 +11,7 @@ from firmware_export.cli.common import (
     plan_spec,
     print_lines,
     said,
+    wants_progress,
 )
 
 __all__ = ["run"]
@@ -23,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     from gaits.infra.output_folder import write_files
     from planner.plan_files import walk_plan_files
 
-    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, wants_progress(args), args.nearest_reachable)
     written = write_files(args.output, walk_plan_files(plan))
     print_lines(report.plan_lines(plan))
     print("  wrote " + ", ".join(str(p) for p in written))

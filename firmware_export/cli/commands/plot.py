@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from firmware_export.cli import library_commands
-from firmware_export.cli.common import is_library, library_report, plan_spec, said
+from firmware_export.cli.common import is_library, library_report, plan_spec, said, wants_progress
 
 __all__ = ["run"]
 
@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     from gaits.infra.output_folder import write_files
     from planner.visual import plots
 
-    plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
+    plan = plan_spec(args.spec, wants_progress(args), args.nearest_reachable)
     files = plots.walk_plot_files(plan, args.gif_frames)
     written = write_files(args.output, files)
     print(f"{plan.walk.spec.name}: wrote " + ", ".join(str(p) for p in written))

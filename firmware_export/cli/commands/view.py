@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from firmware_export.cli import library_commands
-from firmware_export.cli.common import is_library, library_report, plan_spec
+from firmware_export.cli.common import is_library, library_report, plan_spec, wants_progress
 from gaits.infra.errors import HexaplanError
 from gaits.infra.input_files import file_stamp
 
@@ -51,7 +51,7 @@ def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[s
         title = plan.paths.library.name
     else:
 
-        walk_plan = plan_spec(args.spec, args.progress, args.nearest_reachable)
+        walk_plan = plan_spec(args.spec, wants_progress(args), args.nearest_reachable)
         robot = walk_plan.walk.robot
         f = walk_plan.frames
         index = np.asarray(f.segment)
