@@ -39,6 +39,7 @@ from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quan
 from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_run import TargetRun, resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors
+from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.output_folder import json_file
 from gaits.library.library_file import LibrarySpec
@@ -76,8 +77,11 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                    rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                    source_label: str | None = None, allow_quantisation: bool = False,
                    progress: Callable[[str], None] | None = None,
-                   jobs: int | None = None) -> LibraryExport:
+                   jobs: int | None = None, disk: DiskCache | None = None) -> LibraryExport:
     """Quantise, check and render a library; re-time it when ``limits`` rounding needs it.
+
+    ``disk`` keeps each segment's rounding on each grid across runs (and a re-timing's
+    timings): the same files, to the byte, as without it.
 
     Raises:
         HexaplanError: an unknown target or rounding, or ``pic18-player`` (it plays one
@@ -92,9 +96,9 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
     while True:
         try:
             return _export(current, run, rounding, flash_reserve_bytes, source_label,
-                           allow_quantisation, plan.accel_share, jobs, cache, progress)
+                           allow_quantisation, plan.accel_share, jobs, cache, progress, disk)
         except RoundingInfeasibleError as err:
-            current = retime_failed(current, err, report, progress, jobs)
+            current = retime_failed(current, err, report, progress, jobs, disk)
         except HexaplanError as err:
             raise err.at(lib.source, lib.key_positions) from None
 
@@ -102,7 +106,8 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
 def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
             source_label: str | None, allow: bool, first_share: float,
             jobs: int | None, cache: RoundCache | None = None,
-            progress: Callable[[str], None] | None = None) -> LibraryExport:
+            progress: Callable[[str], None] | None = None,
+            disk: DiskCache | None = None) -> LibraryExport:
     robot = plan.robot
     lib = plan.paths.library
     names = list(plan.segments)
@@ -119,7 +124,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
     run.budgets(run.jobs(blank, {}, robot, "", ""), reserve, total)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
         quantised = round_library(plan, rounding, on_grid, jobs,
-                                  cache if on_grid is robot else None, progress)
+                                  cache if on_grid is robot else None, progress, disk)
         as_played = {n: replace(s, angles_rad=quantised[n].angles_rad)
                      for n, s in plan.segments.items()}
         tol = quantisation_allowance(on_grid) if allow else {}

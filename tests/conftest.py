@@ -19,6 +19,12 @@ EXAMPLES = ROOT / "examples"
 PAPER_ROBOT = EXAMPLES / "robots" / "paper-hexapod.yaml"
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _own_cache_folder(tmp_path_factory):
+    """Planning caches in a folder of this run's, not the user's (subprocesses too)."""
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg-cache"))
+
+
 def need(tool: str) -> str:
     """A system tool the test needs: skip without it, except in CI where it must exist."""
     path = shutil.which(tool)

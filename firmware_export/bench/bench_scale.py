@@ -94,10 +94,51 @@ def bench_library(lines: list[str]) -> None:
                      f"{toppra_s:5.2f} s on its {segs} segments ({plan_s / toppra_s:4.2f}x; "
                      f"target 3x); on {default_jobs()} processes {cores_s:5.2f} s "
                      f"({cores_s / toppra_s:4.2f}x)")
+    bench_replan(lines)
     one, cores = got["all pairs"], got["all, cores"]
     lines.append(f"  all pairs on every core ({default_jobs()} processes): plan "
                  f"{one[0] / cores[0]:4.2f}x, export {one[1] / cores[1]:4.2f}x as fast as in "
                  "one process (the same bytes: tests/test_library.py)")
+
+
+def bench_replan(lines: list[str]) -> None:
+    """Re-planning the example library after one edit, with the cache, against a cold plan.
+
+    In one process: a cold plan into an empty cache folder, then slow_forward's cycle
+    time edited (1.6 s to 1.7 s) and planned again with that cache, and the edited file
+    planned without one; the re-plan's wall time over the cold plan's (target: 0.3x) and
+    whether its segments are the cold plan's to the bit.
+    """
+    import tempfile
+
+    from gaits.infra.disk_cache import DiskCache, fingerprint
+    from gaits.library.library_file import load_library
+    from planner.library.library_paths import library_paths
+    from planner.library.library_plan import time_library
+
+    def plan(path: Path, cache: DiskCache | None) -> tuple[float, str]:
+        t0 = time.perf_counter()
+        lib = load_library(path)
+        p = time_library(library_paths(lib, cache=cache), cache=cache)
+        took = time.perf_counter() - t0
+        return took, fingerprint([(n, s.angles_rad, s.next) for n, s in p.segments.items()])
+
+    source = EXAMPLES / "library" / "moves.yaml"
+    with tempfile.TemporaryDirectory() as tmp:
+        edited = Path(tmp) / "moves.yaml"
+        text = source.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+        edited.write_text(text.replace("cycle: {time_s: 1.6}", "cycle: {time_s: 1.7}"))
+        cache = DiskCache(Path(tmp) / "cache")
+        cold_s, _ = plan(source, cache)
+        again = DiskCache(Path(tmp) / "cache")
+        warm_s, warm = plan(edited, again)
+        fresh_s, fresh = plan(edited, None)
+    lines.append(f"  re-plan after one move's edit (slow_forward cycle 1.6 -> 1.7 s), cached: "
+                 f"{warm_s:5.2f} s against the cold plan's {cold_s:5.2f} s "
+                 f"({warm_s / cold_s:4.2f}x; target 0.3x), {again.hits} of "
+                 f"{again.hits + again.misses} results from the cache; the edited file cold "
+                 f"{fresh_s:5.2f} s; {'the same' if warm == fresh else 'NOT the same'} "
+                 "segments, to the bit")
 
 
 def generated_library(moves: int, robot_path: Path, ring: int | None = None) -> str:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 from gaits.infra.errors import HexaplanError
 
 if TYPE_CHECKING:
+    from gaits.infra.disk_cache import DiskCache
     from planner.library.library_plan import LibraryPlan
     from planner.library.sequence import SequencePlan
 
@@ -35,12 +36,20 @@ def is_library_file(path: Path) -> bool:
     return isinstance(data, dict) and "moves" in data
 
 
+def cache_of(args: argparse.Namespace) -> DiskCache | None:
+    """The planning cache in the user's cache folder, or none with ``--no-cache``."""
+    from gaits.infra.disk_cache import DiskCache
+
+    return None if getattr(args, "no_cache", False) else DiskCache()
+
+
 def library_plan(path: Path, report: Progress, jobs: int | None = None,
-                 sequence: str | None = None) -> LibraryPlan:
+                 sequence: str | None = None, cache: DiskCache | None = None) -> LibraryPlan:
     """Load, lay out, IK and time a library (``report`` gets a line per stage).
 
     ``sequence``, when given, must be one of the library's sequences: checked before any
-    planning.
+    planning. ``cache``: what an earlier run planned from the same content is taken from
+    it (:mod:`gaits.infra.disk_cache`).
     """
     from gaits.infra.parallel import default_jobs
     from gaits.library.library_file import load_library
@@ -57,14 +66,15 @@ def library_plan(path: Path, report: Progress, jobs: int | None = None,
               f"{planning_estimate_s(lib, workers) / 60:.1f} min on {workers} worker(s) "
               "(list fewer pairs under transitions.pairs to plan less)", file=sys.stderr,
               flush=True)
-    return time_library(library_paths(lib, report, jobs=jobs), progress=report, jobs=jobs)
+    return time_library(library_paths(lib, report, jobs=jobs, cache=cache), progress=report,
+                        jobs=jobs, cache=cache)
 
 
 def _sequence(args: argparse.Namespace, report: Progress) -> SequencePlan:
     from planner.library.sequence import sequence_plan
 
-    return sequence_plan(library_plan(args.spec, report, args.jobs, args.sequence),
-                         args.sequence)
+    return sequence_plan(library_plan(args.spec, report, args.jobs, args.sequence,
+                                      cache_of(args)), args.sequence)
 
 
 def library_lines(plan: LibraryPlan) -> list[str]:
@@ -122,7 +132,7 @@ def cmd_plan(args: argparse.Namespace, report: Progress) -> Said:
         out = [f"{seq.title}: {n} frames ({n * seq.period_s:g} s) in {len(seq.parts)} "
                f"segments; planned travel x {x:.1f} mm, y {y:.1f} mm, heading {h:.2f} deg"]
     else:
-        plan = library_plan(args.spec, report, args.jobs)
+        plan = library_plan(args.spec, report, args.jobs, cache=cache_of(args))
         written = write_files(args.output, library_plan_files(plan))
         out = library_lines(plan)
     return 0, [*out, "  wrote " + ", ".join(str(p) for p in written)]
@@ -142,8 +152,9 @@ def cmd_export(args: argparse.Namespace, report: Progress) -> Said:
         export = export_sequence(_sequence(args, report), targets, **kwargs)
         title = export.sequence.title
     else:
-        lib_export = export_library(library_plan(args.spec, report, args.jobs), targets,
-                                    **kwargs, jobs=args.jobs)
+        cache = cache_of(args)
+        lib_export = export_library(library_plan(args.spec, report, args.jobs, cache=cache),
+                                    targets, **kwargs, jobs=args.jobs, disk=cache)
         out += library_lines(lib_export.plan)
         export = lib_export  # type: ignore[assignment]
         title = lib_export.plan.paths.library.name

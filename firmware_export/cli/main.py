@@ -105,6 +105,9 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
                                "terminal)")
         talk.add_argument("--quiet", action="store_true",
                           help="no progress on stderr, even on a terminal")
+        p.add_argument("--no-cache", action="store_true",
+                       help="plan a library without the cache of earlier runs' results "
+                            "(in $XDG_CACHE_HOME/hexaplan, else ~/.cache/hexaplan)")
         p.add_argument("--nearest-reachable", action="store_true",
                        help="plan unreachable foot targets at the nearest reachable pose, "
                             "and list them and any clearance or torque finding, instead of "

@@ -19,6 +19,7 @@ from firmware_export.errors import RoundingInfeasibleError
 from firmware_export.export import MIN_ACCEL_SHARE, REPLAN_FACTOR
 from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.table import FrameLayout
+from gaits.infra.disk_cache import DiskCache, fingerprint
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
@@ -33,7 +34,8 @@ RoundCache = dict[tuple[str, bytes], Quantised]
 
 def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
                   jobs: int | None = None, cache: RoundCache | None = None,
-                  report: Callable[[str], None] | None = None) -> dict[str, Quantised]:
+                  report: Callable[[str], None] | None = None,
+                  disk: DiskCache | None = None) -> dict[str, Quantised]:
     """Every segment's quantised frames (see the module for ``limits``).
 
     ``robot``: the robot on a controller's grid (default: the plan's, the PIC18 grid).
@@ -41,7 +43,9 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
     runs in parallel (:mod:`gaits.infra.parallel`), with the same result for any number of
     processes. ``cache`` (for one grid and rounding) keeps each segment's result by its
     frames and its neighbours' rounded edges, so a re-timed library rounds again only
-    what changed. ``report`` counts the segments rounded (:mod:`gaits.infra.progress`).
+    what changed; ``disk`` keeps the same results across runs by the grid's robot, the
+    rounding and that key (:mod:`gaits.infra.disk_cache`). ``report`` counts the segments
+    rounded (:mod:`gaits.infra.progress`).
 
     Raises:
         RoundingInfeasibleError: with every segment of the pass that has no rounding
@@ -74,6 +78,11 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
                 parts.append(out[n].steps.tobytes() if n in out else b"-")
         return name, b"|".join(parts)
 
+    space = fingerprint("rounding", on_grid, rounding) if disk is not None else ""
+
+    def disk_key(k: tuple[str, bytes]) -> str:
+        return fingerprint(space, k[0], k[1])
+
     first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
     rest = [n for n in plan.segments if n not in first]
     failed: list[tuple[str, str, str]] = []
@@ -85,6 +94,12 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
             keys[name] = key(name)
             if cache is not None and keys[name] in cache:
                 out[name] = cache[keys[name]]
+                continue
+            kept = disk.get("rounding", disk_key(keys[name])) if disk is not None else None
+            if kept is not None:
+                out[name] = kept
+                if cache is not None:
+                    cache[keys[name]] = kept
             else:
                 todo.append(name)
         frames = [plan.segments[n].frames for n in todo]
@@ -100,6 +115,8 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
             out[name] = result
             if cache is not None:
                 cache[keys[name]] = result
+            if disk is not None:
+                disk.put("rounding", disk_key(keys[name]), result)
     if failed:
         raise RoundingInfeasibleError(failed[0][1], failed[0][2], tuple(f[0] for f in failed))
     return {name: out[name] for name in plan.segments}
@@ -114,13 +131,13 @@ def _edge(q: Quantised | None, at_end: bool) -> np.ndarray:
 
 def retime_failed(plan: LibraryPlan, err: RoundingInfeasibleError,
                      report: Callable[[str], None], progress: Callable[[str], None] | None,
-                     jobs: int | None) -> LibraryPlan:
+                     jobs: int | None, disk: DiskCache | None = None) -> LibraryPlan:
     """The library timed again, what has no rounding at :data:`REPLAN_FACTOR` of its share.
 
     That is the moves of the failed loops, starts, stops and transitions (a transition:
     both of its moves), and the poses and their blends for a hold or pose blend.
     Everything else is lent from ``plan`` unchanged, so the cost grows with what failed,
-    not with the library.
+    not with the library; ``disk`` keeps the re-timings across runs.
     """
     lib = plan.paths.library
     moves, poses = set(), False
@@ -139,7 +156,8 @@ def retime_failed(plan: LibraryPlan, err: RoundingInfeasibleError,
     report(f"rounding: {len(err.segments)} segments with no rounding within the limits "
            f"(first {err.segments[0]}, leg {err.leg}); re-timing {what} at "
            f"{REPLAN_FACTOR:.2f} of their share")
-    return time_library(plan.paths, share0, progress, jobs, shares=starts, reuse=plan)
+    return time_library(plan.paths, share0, progress, jobs, shares=starts, reuse=plan,
+                        cache=disk)
 
 
 R = TypeVar("R")

@@ -10,14 +10,16 @@ layout or IK fails is kept with its reason, not raised.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Literal
+from typing import Any, Literal, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 
+from gaits.infra.disk_cache import DiskCache, fingerprint
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
@@ -44,11 +46,16 @@ Progress = Callable[[str], None]
 
 @dataclass(frozen=True)
 class MovePaths:
-    """A walking move's walk (one cycle, start and stop) and its joint path."""
+    """A walking move's walk (one cycle, start and stop) and its joint path.
+
+    ``key``: the fingerprint of what it is computed from (its spec and the robot), when
+    planned with a cache (:mod:`gaits.infra.disk_cache`); empty otherwise.
+    """
 
     name: str
     walk: Walk
     joints: JointPath
+    key: str = ""
 
 
 @dataclass(frozen=True)
@@ -61,6 +68,8 @@ class BlendPaths:
         source, target: the moves (or poses) it joins.
         path: the foot path (``path.path`` holds the samples).
         joints: the IK of its samples.
+        key: a transition's fingerprint (its moves' keys and the blend bounds) when
+            planned with a cache; empty otherwise.
     """
 
     name: str
@@ -69,6 +78,7 @@ class BlendPaths:
     target: str
     path: TransitionPath | PoseBlendPath
     joints: JointSegment
+    key: str = ""
 
 
 @dataclass(frozen=True)
@@ -137,8 +147,12 @@ def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
     return len(lib.pairs) * TRANSITION_COST_S / max(1, jobs)
 
 
-def move_paths(lib: LibrarySpec, robot: Robot, report: Progress) -> dict[str, MovePaths]:
+def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
+               cache: DiskCache | None = None) -> dict[str, MovePaths]:
     """Every walking move's foot paths and IK (``validate`` stops here).
+
+    ``cache``: each move's foot paths and IK are kept by its spec's and the robot's
+    content (:mod:`gaits.infra.disk_cache`).
 
     Raises:
         HexaplanError: a move that is unstable or unreachable, naming the library file and
@@ -146,12 +160,22 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress) -> dict[str, Mo
     """
     moves: dict[str, MovePaths] = {}
     tick = counter(report, "moves: foot paths and IK", len(lib.moves))
+    robot_key = fingerprint(robot) if cache is not None else ""
     for name, spec in lib.moves.items():
         try:
+            key = fingerprint("move", robot_key, spec) if cache is not None else ""
+            kept = cache.get("move-paths", key) if cache is not None else None
+            if kept is not None:
+                feet, joints = kept
+                moves[name] = MovePaths(name, Walk(spec, robot, feet), joints, key)
+                tick()
+                continue
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                    spec.require_static_stability, f"moves.{name}")
             walk = Walk(spec, robot, feet)
-            moves[name] = MovePaths(name, walk, walk_ik(walk))
+            moves[name] = MovePaths(name, walk, walk_ik(walk), key)
+            if cache is not None:
+                cache.put("move-paths", key, (feet, moves[name].joints))
             tick()
         except HexaplanError as err:
             raise err.at(lib.source, spec.key_positions, f"moves.{name}",
@@ -161,7 +185,7 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress) -> dict[str, Mo
 
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
                   pairs: tuple[tuple[str, str], ...] | None = None,
-                  jobs: int | None = None) -> LibraryPaths:
+                  jobs: int | None = None, cache: DiskCache | None = None) -> LibraryPaths:
     """Lay out and IK every move, pose, pose blend and transition pair of ``lib``.
 
     Args:
@@ -170,6 +194,8 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
         pairs: the transition pairs to lay out (default: the library's).
         jobs: worker processes for the transitions (default: one per core, at most one
             per pair); the result is the same, to the bit, for any number.
+        cache: keeps each move's and each transition's paths by the content that
+            determines them; the result is the same, to the bit, with or without it.
 
     Raises:
         HexaplanError: a move, pose or pose blend fails (each names the library file);
@@ -177,36 +203,40 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     """
     report = progress or (lambda _msg: None)
     robot = library_robot(lib)
-    moves = move_paths(lib, robot, report)
+    robot_key = fingerprint(robot) if cache is not None else ""
+    moves = move_paths(lib, robot, report, cache)
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}
     blends: dict[str, BlendPaths] = {}
     hold: dict[str, Array] = {}
     stand = poses["stand"]
     try:
         for name, pose in poses.items():
-            hold[name] = _hold_angles(pose, robot)
+            hold[name] = _cached(cache, "hold", functools.partial(_hold_angles, pose, robot),
+                                 robot_key, pose)
         step = next(iter(lib.moves.values())).step_height_mm
         for name, pose in poses.items():
             if name == "stand":
                 continue
             there = "sit_down" if name == "rest" else f"stand->{name}"
             back = "stand_up" if name == "rest" else f"{name}->stand"
-            blends[there] = _pose_blend(there, stand, pose, "stand", name, robot, hold, step)
-            blends[back] = _pose_blend(back, pose, stand, name, "stand", robot, hold, step)
+            blends[there] = _pose_blend(there, stand, pose, "stand", name, robot, hold, step,
+                                        cache, robot_key)
+            blends[back] = _pose_blend(back, pose, stand, name, "stand", robot, hold, step,
+                                       cache, robot_key)
         for name, mp in moves.items():
             own = pose_of(mp.walk.feet.geometry, f"{name}.standing")
             if not own.same_as(stand):
                 blends[f"stand->{name}.standing"] = _pose_blend(
                     f"stand->{name}.standing", stand, own, "stand", name, robot, hold,
-                    mp.walk.spec.step_height_mm)
+                    mp.walk.spec.step_height_mm, cache, robot_key)
                 blends[f"{name}.standing->stand"] = _pose_blend(
                     f"{name}.standing->stand", own, stand, name, "stand", robot, hold,
-                    mp.walk.spec.step_height_mm)
+                    mp.walk.spec.step_height_mm, cache, robot_key)
     except HexaplanError as err:
         raise err.at(lib.source, lib.key_positions) from None
     failed: dict[tuple[str, str], str] = {}
     todo = list(lib.pairs if pairs is None else pairs)
-    for (a, b), result in zip(todo, _transitions(lib, robot, moves, todo, jobs, report),
+    for (a, b), result in zip(todo, _transitions(lib, robot, moves, todo, jobs, report, cache),
                               strict=True):
         if isinstance(result, str):
             failed[(a, b)] = result
@@ -218,7 +248,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
 
 
 def _transition(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
-                pair: tuple[str, str]) -> BlendPaths | str:
+                pair: tuple[str, str], key: str = "") -> BlendPaths | str:
     """One pair's transition laid out and IK'd, or why it could not be."""
     a, b = pair
     name = f"{a}->{b}"
@@ -232,16 +262,35 @@ def _transition(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
                           moves[b].joints.cycle, tr.length)
     except HexaplanError as err:
         return str(err)
-    return BlendPaths(name, "transition", a, b, tr, seg)
+    return BlendPaths(name, "transition", a, b, tr, seg, key)
 
 
 def _transitions(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
                  pairs: list[tuple[str, str]], jobs: int | None,
-                 report: Progress) -> list[BlendPaths | str]:
-    """Every pair's transition, in order (in parallel: :mod:`gaits.infra.parallel`)."""
+                 report: Progress, cache: DiskCache | None) -> list[BlendPaths | str]:
+    """Every pair's transition, in order (in parallel: :mod:`gaits.infra.parallel`).
+
+    With a cache, a pair whose moves and blend bounds are unchanged is taken from it (a
+    failure too: the same inputs fail the same way).
+    """
     tick = counter(report, "transitions: layout and IK", len(pairs))
-    return parallel_map(lambda pair: _transition(lib, robot, moves, pair), pairs, jobs,
-                        tick=tick)
+    keys = {pair: fingerprint("transition", moves[pair[0]].key, moves[pair[1]].key,
+                              lib.blend_cycles, lib.max_blend_cycles)
+            for pair in pairs} if cache is not None else {}
+    out: dict[tuple[str, str], BlendPaths | str] = {}
+    for pair in pairs:
+        kept = cache.get("transition-paths", keys[pair]) if cache is not None else None
+        if kept is not None:
+            out[pair] = kept
+            tick()
+    todo = [pair for pair in pairs if pair not in out]
+    done = parallel_map(lambda pair: _transition(lib, robot, moves, pair, keys.get(pair, "")),
+                        todo, jobs, tick=tick)
+    for pair, result in zip(todo, done, strict=True):
+        out[pair] = result
+        if cache is not None:
+            cache.put("transition-paths", keys[pair], result)
+    return [out[pair] for pair in pairs]
 
 
 #: Samples of each neighbouring loop a transition's joint path carries past its ends.
@@ -269,9 +318,32 @@ def _with_loops(seg: JointSegment, a: JointSegment, b: JointSegment,
 
 
 def _pose_blend(name: str, a: Pose, b: Pose, source: str, target: str, robot: Robot,
-                hold: Mapping[str, Array], step_height_mm: float) -> BlendPaths:
-    path = pose_blend(a, b, name, step_height_mm)
+                hold: Mapping[str, Array], step_height_mm: float,
+                cache: DiskCache | None = None, robot_key: str = "") -> BlendPaths:
     start = hold.get(a.name)
-    previous = np.array(start) if start is not None else standing_angles(robot)
-    seg = solve_segment(robot, name, path.path.phase, path.path.feet_mm, previous)
-    return BlendPaths(name, "pose", source, target, path, seg)
+    key = fingerprint("pose-blend", robot_key, name, a, b, source, target, step_height_mm,
+                      start) if cache is not None else ""
+
+    def compute() -> BlendPaths:
+        path = pose_blend(a, b, name, step_height_mm)
+        previous = np.array(start) if start is not None else standing_angles(robot)
+        seg = solve_segment(robot, name, path.path.phase, path.path.feet_mm, previous)
+        return BlendPaths(name, "pose", source, target, path, seg, key)
+
+    return _cached(cache, "pose-blend", compute, key)
+
+
+T = TypeVar("T")
+
+
+def _cached(cache: DiskCache | None, kind: str, compute: Callable[[], T], *key: Any) -> T:
+    """``compute()``, or the cache's entry of ``kind`` for ``key`` (written when missing)."""
+    if cache is None:
+        return compute()
+    k = key[0] if len(key) == 1 and isinstance(key[0], str) else fingerprint(kind, *key)
+    kept = cache.get(kind, k)
+    if kept is not None:
+        return cast(T, kept)
+    value = compute()
+    cache.put(kind, k, value)
+    return value

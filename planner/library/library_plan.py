@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from gaits.infra.disk_cache import DiskCache, fingerprint
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
@@ -144,7 +145,8 @@ def _blend_timing(blend: BlendPaths, robot: Any, share: float, sd_from: float,
 def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
                  progress: Progress | None = None, jobs: int | None = None, *,
                  shares: Mapping[str, float] | None = None,
-                 reuse: LibraryPlan | None = None) -> LibraryPlan:
+                 reuse: LibraryPlan | None = None,
+                 cache: DiskCache | None = None) -> LibraryPlan:
     """Time every segment of ``paths`` on whole frames and check it with its junctions.
 
     The transitions are timed in ``jobs`` processes (default: one per core), with the
@@ -152,7 +154,10 @@ def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
     of the acceleration limits (the rest from ``accel_share``). ``reuse``, an earlier plan
     of the same paths, lends every segment whose inputs are unchanged (a move started from
     the same share; a transition between two such moves; a pose blend at the same
-    ``accel_share``): the same result as timing it again, without the cost.
+    ``accel_share``): the same result as timing it again, without the cost. ``cache``
+    (paths planned with it) keeps each move's timing by its paths' key, its starting
+    share, the frame period and the standing pose, and each transition's by its paths'
+    key and its two moves' timing keys: the same result, to the bit, as without it.
 
     Raises:
         TimingError, ServoLimitError: a move, pose or pose blend cannot be timed within
@@ -162,14 +167,14 @@ def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
     lib = paths.library
     try:
         return _time_library(paths, accel_share, progress or (lambda _m: None), jobs,
-                             dict(shares or {}), reuse)
+                             dict(shares or {}), reuse, cache)
     except HexaplanError as err:
         raise err.at(lib.source, lib.key_positions) from None
 
 
 def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                   jobs: int | None, start_from: dict[str, float],
-                  reuse: LibraryPlan | None) -> LibraryPlan:
+                  reuse: LibraryPlan | None, cache: DiskCache | None) -> LibraryPlan:
     robot = paths.robot
     period = robot.frame_period_s
     starts = {name: start_from.get(name, share0) for name in paths.moves}
@@ -224,18 +229,35 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
 
     kept = {name for name in paths.moves
             if reuse is not None and reuse.start_shares.get(name) == starts[name]}
-    todo_moves = [name for name in paths.moves if name not in kept]
+    use_cache = cache is not None and all(m.key for m in paths.moves.values())
+    stand_key = fingerprint(paths.library.poses["stand"], paths.hold_angles["stand"]) \
+        if use_cache else ""
+    timing_keys = {name: fingerprint("move-timing", mp.key, starts[name], period, stand_key)
+                   for name, mp in paths.moves.items()} if use_cache else {}
+    from_cache: dict[str, tuple[float, Timing, dict[str, Segment]]] = {}
+    for name in paths.moves:
+        if name not in kept and cache is not None and use_cache:
+            got = cache.get("move-timing", timing_keys[name])
+            if got is not None:
+                from_cache[name] = got
+    todo_moves = [name for name in paths.moves if name not in kept and name not in from_cache]
     weights = [float(paths.moves[n].joints.cycle.angles_rad.shape[0]) for n in todo_moves]
-    tick = counter(report, "moves: timing (toppra)", len(todo_moves))
-    moved = dict(zip(todo_moves, parallel_map(timed_move, todo_moves, jobs, weights, tick),
-                     strict=True))
+    tick = counter(report, "moves: timing (toppra)", len(paths.moves))
+    for _ in range(len(paths.moves) - len(todo_moves)):
+        tick()                                   # lent or cached
+    moved: dict[str, tuple[float, Timing, dict[str, Segment]] | None] = dict(zip(
+        todo_moves, parallel_map(timed_move, todo_moves, jobs, weights, tick), strict=True))
+    moved.update(from_cache)
     for name in paths.moves:  # in the library's order, as the segments are listed
         if reuse is not None and name in kept:
             shares[name], timings[name] = reuse.move_shares[name], reuse.timings[name]
             segments.update({k: reuse.segments[k]
                              for k in (f"loop:{name}", f"start:{name}", f"stop:{name}")})
             continue
-        share, timing, move_segs = moved[name] or move(name)
+        timed_move_result = moved[name] or move(name)
+        if cache is not None and use_cache and name not in from_cache:
+            cache.put("move-timing", timing_keys[name], timed_move_result)
+        share, timing, move_segs = timed_move_result
         shares[name], timings[name] = share, timing
         segments.update(move_segs)
     for name, blend in paths.blends.items():
@@ -244,9 +266,17 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         if same_poses and reuse is not None and name in reuse.segments:
             segments[name] = reuse.segments[name]
             continue
-        seg = _checked(name, segments, robot, share0, blend_segment)
-        if isinstance(seg, str):
-            raise ServoLimitError(f"{name}: {seg}")
+        pose_key = fingerprint("pose-timing", blend.key, share0, period,
+                               paths.hold_angles[blend.source],
+                               paths.hold_angles[blend.target]) \
+            if cache is not None and blend.key else ""
+        seg = cache.get("pose-timing", pose_key) if cache is not None and pose_key else None
+        if seg is None:
+            seg = _checked(name, segments, robot, share0, blend_segment)
+            if isinstance(seg, str):
+                raise ServoLimitError(f"{name}: {seg}")
+            if cache is not None and pose_key:
+                cache.put("pose-timing", pose_key, seg)
         segments[name] = seg
 
     def timed(name: str) -> Segment | str:
@@ -269,9 +299,23 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                 name in reuse.segments or pair in reuse.unplanned):
             lent[name] = reuse.segments[name] if name in reuse.segments \
                 else reuse.unplanned[pair]
+    blend_keys = {n: fingerprint("transition-timing", paths.blends[n].key,
+                                 timing_keys[paths.blends[n].source],
+                                 timing_keys[paths.blends[n].target])
+                  for n in names if paths.blends[n].key} if use_cache else {}
+    for name in names:
+        if name not in lent and cache is not None and name in blend_keys:
+            got = cache.get("transition-timing", blend_keys[name])
+            if got is not None:
+                lent[name] = got
     todo = [n for n in names if n not in lent]
-    tick = counter(report, "transitions: timing (toppra)", len(todo))
+    tick = counter(report, "transitions: timing (toppra)", len(names))
+    for _ in range(len(names) - len(todo)):
+        tick()                                   # lent or cached
     results = dict(zip(todo, parallel_map(timed, todo, jobs, tick=tick), strict=True))
+    for name, timed_result in results.items():
+        if cache is not None and name in blend_keys:
+            cache.put("transition-timing", blend_keys[name], timed_result)
     for name in names:
         result = lent[name] if name in lent else results[name]
         if isinstance(result, str):

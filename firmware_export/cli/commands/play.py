@@ -50,11 +50,12 @@ def _files(args: argparse.Namespace) -> dict[str, bytes]:
         from firmware_export.library_export import export_library, export_sequence
         from planner.library.sequence import sequence_plan
 
-        plan = library_commands.library_plan(source, report, None, args.sequence)
+        cache = library_commands.cache_of(args)
+        plan = library_commands.library_plan(source, report, None, args.sequence, cache)
         if args.sequence:
             return export_sequence(sequence_plan(plan, args.sequence), (target,),
                                    source_label=str(source)).files
-        return export_library(plan, (target,), source_label=str(source)).files
+        return export_library(plan, (target,), source_label=str(source), disk=cache).files
     from firmware_export.export import export_walk
 
     return export_walk(plan_spec(source, False), (target,), spec_label=str(source)).files

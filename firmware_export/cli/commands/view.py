@@ -37,7 +37,8 @@ def page_for(args: argparse.Namespace, report: Callable[[str], None]) -> tuple[s
     if is_library(args):
         from planner.library.sequence import sequence_plan
 
-        plan = library_commands.library_plan(args.spec, report, args.jobs)
+        plan = library_commands.library_plan(args.spec, report, args.jobs,
+                                             cache=library_commands.cache_of(args))
         robot = plan.robot
         for name in plan.paths.library.sequences:
             seq = sequence_plan(plan, name)
