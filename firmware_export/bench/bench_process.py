@@ -71,31 +71,23 @@ def bench_startup(lines: list[str], repeat: int = 5) -> None:
             lines.append(f"  {label:34s} {best * 1000:7.0f} ms  {best / base:5.2f}x")
 
 
-def bench_watch(lines: list[str], rounds: int = 6) -> None:
-    """``hexaplan view --watch``: from a saved change to the tripod spec to the new page.
+def _watch_latency(source: str, name: str, edits: list[tuple[str, str]], env: dict[str, str]
+                   ) -> list[float]:
+    """Seconds from each saved edit of ``source`` to the rewritten page of ``view --watch``.
 
-    The latency is the page's modification time less the spec's (both from the file
-    system), over ``rounds`` edits of the step height; the warm in-process plan of the
-    same spec, measured in the same run, is the baseline.
+    Each edit is a (old, new) replacement of the original text; the latency is the page's
+    modification time less the file's (both from the file system).
     """
-    import statistics
     import subprocess
     import sys
     import tempfile
 
-    from planner.plan import plan_walk
-
-    source = (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace(
-        "../robots/", str(EXAMPLES / "robots") + "/")
-    plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))
-    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
     with tempfile.TemporaryDirectory() as tmp:
-        spec, page = Path(tmp) / "tripod.yaml", Path(tmp) / "out" / "view.html"
+        spec, page = Path(tmp) / name, Path(tmp) / "out" / "view.html"
         spec.write_text(source)
         proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view",
-                                 str(spec),
-                                 "-o", str(page.parent), "--watch"], stdout=subprocess.PIPE,
-                                text=True)
+                                 str(spec), "-o", str(page.parent), "--watch", "--quiet"],
+                                stdout=subprocess.PIPE, text=True, env=env)
         try:
             if proc.stdout is None:  # pragma: no cover - asked for a pipe
                 raise RuntimeError("view --watch: no output pipe")
@@ -103,23 +95,64 @@ def bench_watch(lines: list[str], rounds: int = 6) -> None:
                 if line.startswith("watching"):
                     break
             latency = []
-            for k in range(rounds):
+            for old, new in edits:
                 before = page.stat().st_mtime_ns
-                spec.write_text(source.replace("step_height_mm: 30.0",
-                                               f"step_height_mm: {30.0 + (k % 2) + 1:.1f}"))
+                spec.write_text(source.replace(old, new))
                 changed = spec.stat().st_mtime_ns
-                deadline = time.perf_counter() + 20.0
+                deadline = time.perf_counter() + 60.0
                 while page.stat().st_mtime_ns == before and time.perf_counter() < deadline:
                     time.sleep(0.002)
                 latency.append((page.stat().st_mtime_ns - changed) / 1e9)
-                time.sleep(0.2)
+                time.sleep(0.3)
         finally:
             proc.terminate()
             proc.wait(timeout=10)
+    return latency
+
+
+def bench_watch(lines: list[str], rounds: int = 6) -> None:
+    """``hexaplan view --watch``: from a saved change to the new page.
+
+    The tripod, over ``rounds`` edits of the step height, against its warm in-process plan
+    measured in the same run; and the example library, over ``rounds`` edits of one move
+    (slow_forward's cycle time), with a cache folder of its own that the first page
+    filled, against the library's cold in-process plan (target: 1.5 s).
+    """
+    import os
+    import statistics
+    import tempfile
+
+    from gaits.library.library_file import load_library
+    from planner.library.library_paths import library_paths
+    from planner.library.library_plan import time_library
+    from planner.plan import plan_walk
+
+    def figures(latency: list[float], base: float, what: str) -> str:
+        return (f"  saved change -> new view.html over {len(latency)} edits: min "
+                f"{min(latency) * 1000:.0f} ms, median {statistics.median(latency) * 1000:.0f}"
+                f" ms, max {max(latency) * 1000:.0f} ms "
+                f"({statistics.median(latency) / base:.2f}x {what})")
+
+    robots = str(EXAMPLES / "robots") + "/"
+    tripod = (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace("../robots/", robots)
+    plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))
+    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    edits = [("step_height_mm: 30.0", f"step_height_mm: {30.0 + (k % 2) + 1:.1f}")
+             for k in range(rounds)]
+    latency = _watch_latency(tripod, "tripod.yaml", edits, dict(os.environ))
     lines.append(f"view --watch, tripod (baseline: its warm plan, {t_plan * 1000:.0f} ms):")
-    lines.append(f"  saved change -> new view.html over {rounds} edits: min "
-                 f"{min(latency) * 1000:.0f} ms, median {statistics.median(latency) * 1000:.0f}"
-                 f" ms, max {max(latency) * 1000:.0f} ms "
-                 f"({statistics.median(latency) / t_plan:.2f}x the plan)")
+    lines.append(figures(latency, t_plan, "the plan"))
+    library = (EXAMPLES / "library" / "moves.yaml").read_text().replace("../robots/", robots)
+    t0 = time.perf_counter()
+    time_library(library_paths(load_library(EXAMPLES / "library" / "moves.yaml")))
+    t_lib = time.perf_counter() - t0
+    edits = [("cycle: {time_s: 1.6}", f"cycle: {{time_s: {1.6 + 0.1 * (k + 1):.1f}}}")
+             for k in range(rounds)]
+    with tempfile.TemporaryDirectory() as cache:
+        latency = _watch_latency(library, "moves.yaml", edits,
+                                 dict(os.environ, XDG_CACHE_HOME=cache))
+    lines.append(f"view --watch, the example library, one move edited, cached (baseline: its "
+                 f"cold plan, {t_lib * 1000:.0f} ms; target 1.5 s):")
+    lines.append(figures(latency, t_lib, "the cold plan"))
 
 
