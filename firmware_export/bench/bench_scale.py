@@ -26,20 +26,22 @@ EXAMPLE_WALKING_MOVES = 9
 
 
 def _cost(plan_of: Callable[[int | None], Any], jobs: int | None
-          ) -> tuple[float, float, int, int, float]:
+          ) -> tuple[float, float, int, int, tuple[float, float]]:
     """(plan s, export s, segments, frames, the plan's toppra s) of one plan and export.
 
-    toppra's time is counted in this process: all of it when ``jobs`` is 1.
+    toppra's time is counted in this process (all of it when ``jobs`` is 1): everything
+    it did, and its parameterisations alone.
     """
     from firmware_export.library_export import export_library
     from planner.timing.path_profile import toppra_seconds
 
-    t0, in0 = time.perf_counter(), toppra_seconds()
+    t0, in0, par0 = time.perf_counter(), toppra_seconds(), toppra_seconds(True)
     plan = plan_of(jobs)
-    t1, in1 = time.perf_counter(), toppra_seconds()
+    t1, in1, par1 = time.perf_counter(), toppra_seconds(), toppra_seconds(True)
     export = export_library(plan, ("ssc32",), jobs=jobs)
     t2 = time.perf_counter()
-    return t1 - t0, t2 - t1, len(export.plan.segments), export.table.frames, in1 - in0
+    return (t1 - t0, t2 - t1, len(export.plan.segments), export.table.frames,
+            (in1 - in0, par1 - par0))
 
 
 def bench_library(lines: list[str]) -> None:
@@ -73,10 +75,11 @@ def bench_library(lines: list[str]) -> None:
     runs = [("example", lib.pairs, 1), ("example, cores", lib.pairs, None),
             ("moves only", (), 1)] + [(f"third {k + 1}", every[k::3], 1) for k in range(3)] + [
         ("all pairs", every, 1), ("all, cores", every, None)]
-    got = {}
+    got: dict[str, tuple[float, float, int]] = {}
+    toppra: dict[str, tuple[float, float]] = {}
     for label, pairs, jobs in runs:
-        plan_s, export_s, segs, frames, toppra_s = _cost(plan_of(pairs), jobs)
-        got[label] = (plan_s, export_s, segs, toppra_s)
+        plan_s, export_s, segs, frames, toppra[label] = _cost(plan_of(pairs), jobs)
+        got[label] = (plan_s, export_s, segs)
         lines.append(f"  {label:10s} {len(pairs):3d} pairs, {segs:3d} segments, {frames:5d} "
                      f"frames: plan {plan_s:6.2f} s, export {export_s:6.2f} s, "
                      f"{(plan_s + export_s) / segs * 1000:6.1f} ms a segment "
@@ -88,12 +91,14 @@ def bench_library(lines: list[str]) -> None:
         lines.append(f"  {what} of the 72 transitions: {whole:6.2f} s for all at once, "
                      f"{parts:6.2f} s as three thirds: {whole / parts:4.2f}x (1.00: linear)")
     for label in ("example", "all pairs"):
-        plan_s, _, segs, toppra_s = got[label]
+        plan_s, _, segs = got[label]
+        toppra_s, solves_s = toppra[label]
         cores_s = got["example, cores" if label == "example" else "all, cores"][0]
         lines.append(f"  {label}: plan {plan_s:5.2f} s in one process against toppra's own "
                      f"{toppra_s:5.2f} s on its {segs} segments ({plan_s / toppra_s:4.2f}x; "
-                     f"target 3x); on {default_jobs()} processes {cores_s:5.2f} s "
-                     f"({cores_s / toppra_s:4.2f}x)")
+                     f"target 3x), {solves_s:5.2f} s of it the parameterisations "
+                     f"({plan_s / solves_s:4.2f}x them); on {default_jobs()} processes "
+                     f"{cores_s:5.2f} s ({cores_s / toppra_s:4.2f}x, {cores_s / solves_s:4.2f}x)")
     bench_replan(lines)
     one, cores = got["all pairs"], got["all, cores"]
     lines.append(f"  all pairs on every core ({default_jobs()} processes): plan "

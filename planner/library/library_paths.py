@@ -26,7 +26,7 @@ from gaits.infra.progress import counter
 from gaits.library.library_file import LibrarySpec, PoseSpec
 from gaits.library.pose_blend import Pose, PoseBlendPath, pose_blend, pose_of
 from gaits.library.transition import TransitionPath, transition_path
-from gaits.trajectory import foot_trajectory
+from gaits.trajectory import FootTrajectory, foot_trajectory
 from planner.ik.joint_path import (
     JointPath,
     JointSegment,
@@ -148,39 +148,58 @@ def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
 
 
 def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
-               cache: DiskCache | None = None) -> dict[str, MovePaths]:
+               cache: DiskCache | None = None, jobs: int | None = None
+               ) -> dict[str, MovePaths]:
     """Every walking move's foot paths and IK (``validate`` stops here).
 
-    ``cache``: each move's foot paths and IK are kept by its spec's and the robot's
-    content (:mod:`gaits.infra.disk_cache`).
+    The moves are planned in ``jobs`` processes (:mod:`gaits.infra.parallel`; the same
+    result for any number). ``cache``: each move's foot paths and IK are kept by its
+    spec's and the robot's content (:mod:`gaits.infra.disk_cache`).
 
     Raises:
         HexaplanError: a move that is unstable or unreachable, naming the library file and
             the move's key.
     """
-    moves: dict[str, MovePaths] = {}
     tick = counter(report, "moves: foot paths and IK", len(lib.moves))
     robot_key = fingerprint(robot) if cache is not None else ""
-    for name, spec in lib.moves.items():
-        try:
-            key = fingerprint("move", robot_key, spec) if cache is not None else ""
-            kept = cache.get("move-paths", key) if cache is not None else None
-            if kept is not None:
-                feet, joints = kept
-                moves[name] = MovePaths(name, Walk(spec, robot, feet), joints, key)
-                tick()
-                continue
-            feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
-                                   spec.require_static_stability, f"moves.{name}")
-            walk = Walk(spec, robot, feet)
-            moves[name] = MovePaths(name, walk, walk_ik(walk), key)
-            if cache is not None:
-                cache.put("move-paths", key, (feet, moves[name].joints))
+    keys = {name: fingerprint("move", robot_key, spec) if cache is not None else ""
+            for name, spec in lib.moves.items()}
+    found: dict[str, tuple[FootTrajectory, JointPath] | None] = {}
+    for name in lib.moves:
+        kept = cache.get("move-paths", keys[name]) if cache is not None else None
+        if kept is not None:
+            found[name] = kept
             tick()
-        except HexaplanError as err:
-            raise err.at(lib.source, spec.key_positions, f"moves.{name}",
-                         lib.key_positions.get(f"moves.{name}")) from None
+
+    def planned(name: str) -> tuple[FootTrajectory, JointPath] | None:
+        try:
+            return _move_paths(lib, robot, name)
+        except HexaplanError:
+            return None                  # planned again here, where the error is raised
+
+    todo = [name for name in lib.moves if name not in found]
+    weights = [float(lib.moves[n].samples_per_cycle) for n in todo]
+    found.update(zip(todo, parallel_map(planned, todo, jobs, weights, tick), strict=True))
+    moves: dict[str, MovePaths] = {}
+    for name, spec in lib.moves.items():
+        got = found[name] or _move_paths(lib, robot, name)
+        if cache is not None and name in todo:
+            cache.put("move-paths", keys[name], got)
+        moves[name] = MovePaths(name, Walk(spec, robot, got[0]), got[1], keys[name])
     return moves
+
+
+def _move_paths(lib: LibrarySpec, robot: Robot, name: str
+                ) -> tuple[FootTrajectory, JointPath]:
+    """One walking move's foot paths and IK (errors name the library file and the move)."""
+    spec = lib.moves[name]
+    try:
+        feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
+                               spec.require_static_stability, f"moves.{name}")
+        return feet, walk_ik(Walk(spec, robot, feet))
+    except HexaplanError as err:
+        raise err.at(lib.source, spec.key_positions, f"moves.{name}",
+                     lib.key_positions.get(f"moves.{name}")) from None
 
 
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
@@ -204,7 +223,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     report = progress or (lambda _msg: None)
     robot = library_robot(lib)
     robot_key = fingerprint(robot) if cache is not None else ""
-    moves = move_paths(lib, robot, report, cache)
+    moves = move_paths(lib, robot, report, cache, jobs)
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}
     blends: dict[str, BlendPaths] = {}
     hold: dict[str, Array] = {}
@@ -284,8 +303,11 @@ def _transitions(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
             out[pair] = kept
             tick()
     todo = [pair for pair in pairs if pair not in out]
+    # a change of pattern searches longer blends: those go to the workers first
+    weights = [1.0 + 10.0 * abs(lib.moves[a].pattern.duty_factor - lib.moves[b].pattern.duty_factor)
+               for a, b in todo]
     done = parallel_map(lambda pair: _transition(lib, robot, moves, pair, keys.get(pair, "")),
-                        todo, jobs, tick=tick)
+                        todo, jobs, weights, tick)
     for pair, result in zip(todo, done, strict=True):
         out[pair] = result
         if cache is not None:

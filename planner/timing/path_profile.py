@@ -173,13 +173,44 @@ def _constraints(v_max: tuple[float, ...], a_max: tuple[float, ...]) -> list[obj
     ]
 
 
-#: Wall time this process has spent in toppra: building instances and solving them [s].
-_IN_TOPPRA_S = [0.0]
+#: Wall time this process has spent in toppra [s]: everything (building instances, the
+#: parameterisations and the controllable and reachable sets), and the parameterisations.
+_IN_TOPPRA_S = [0.0, 0.0]
 
 
-def toppra_seconds() -> float:
-    """Wall time this process has spent in toppra so far [s] (for ``hexaplan bench``)."""
-    return _IN_TOPPRA_S[0]
+def toppra_seconds(parameterisations_only: bool = False) -> float:
+    """Wall time this process has spent in toppra so far [s] (for ``hexaplan bench``).
+
+    All of it, or only in ``compute_parameterization`` (one solve a segment timed).
+    """
+    return _IN_TOPPRA_S[1 if parameterisations_only else 0]
+
+
+class _Counted(toppra.algorithm.TOPPRA):
+    """toppra's TOPPRA whose solves count into :func:`toppra_seconds`."""
+
+    def compute_parameterization(self, *args: object, **kwargs: object) -> object:
+        began = time.perf_counter()
+        try:
+            return super().compute_parameterization(*args, **kwargs)
+        finally:
+            took = time.perf_counter() - began
+            _IN_TOPPRA_S[0] += took
+            _IN_TOPPRA_S[1] += took
+
+    def compute_controllable_sets(self, *args: object, **kwargs: object) -> object:
+        began = time.perf_counter()
+        try:
+            return super().compute_controllable_sets(*args, **kwargs)
+        finally:
+            _IN_TOPPRA_S[0] += time.perf_counter() - began
+
+    def compute_reachable_sets(self, *args: object, **kwargs: object) -> object:
+        began = time.perf_counter()
+        try:
+            return super().compute_reachable_sets(*args, **kwargs)
+        finally:
+            _IN_TOPPRA_S[0] += time.perf_counter() - began
 
 
 def toppra_instance(path: Spline, grid: Array, robot: Robot,
@@ -195,7 +226,7 @@ def toppra_instance(path: Spline, grid: Array, robot: Robot,
     constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
     interval = np.array([grid[0], grid[-1]], dtype=float)
     began = time.perf_counter()
-    inst = Instance(constraints, _CappedPath(path, interval), gridpoints=grid,
+    inst = _Counted(constraints, _CappedPath(path, interval), gridpoints=grid,
                     solver_wrapper="seidel", parametrizer="ParametrizeConstAccel")
     _IN_TOPPRA_S[0] += time.perf_counter() - began
     return inst
@@ -203,9 +234,7 @@ def toppra_instance(path: Spline, grid: Array, robot: Robot,
 
 def time_optimal_profile(name: str, instance: Instance, path: Spline,
              grid: Array, sd_start: float, sd_end: float, bound_s: float) -> SegmentTiming:
-    began = time.perf_counter()
     out = instance.compute_parameterization(sd_start, sd_end)
-    _IN_TOPPRA_S[0] += time.perf_counter() - began
     sdd, sd = out[0], out[1]
     if sd is None or sdd is None or not np.all(np.isfinite(sd)) or not np.all(np.isfinite(sdd)):
         code = instance.problem_data.return_code
