@@ -24,7 +24,8 @@ _MODULES = {
     ".library.library_file": ("LibrarySpec", "PoseSpec", "SequenceEntry", "load_library",
         "build_library",
         "library_json_schema",),
-    ".library.transition": ("TransitionPath", "TransitionError", "transition_path",),
+    ".library.transition": ("TransitionPath", "TransitionError",),
+    ".library.blend_search": ("transition_path",),
     ".library.pose_blend": ("Pose", "PoseBlendPath",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from conftest import EXAMPLES
 
-from gaits.infra.disk_cache import DiskCache, fingerprint
+from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.library.library_file import load_library
 from planner.library.library_paths import library_paths
 from planner.library.library_plan import time_library
@@ -41,7 +41,7 @@ def _plan(path: Path, cache: DiskCache | None):
 
 
 def _digest(plan) -> str:
-    return fingerprint([(n, s.angles_rad, s.next, s.frames) for n, s in plan.segments.items()],
+    return content_digest([(n, s.angles_rad, s.next, s.frames) for n, s in plan.segments.items()],
                        dict(plan.unplanned))
 
 

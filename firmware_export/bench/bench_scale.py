@@ -116,7 +116,7 @@ def bench_replan(lines: list[str]) -> None:
     """
     import tempfile
 
-    from gaits.infra.disk_cache import DiskCache, fingerprint
+    from gaits.infra.disk_cache import DiskCache, content_digest
     from gaits.library.library_file import load_library
     from planner.library.library_paths import library_paths
     from planner.library.library_plan import time_library
@@ -126,7 +126,7 @@ def bench_replan(lines: list[str]) -> None:
         lib = load_library(path)
         p = time_library(library_paths(lib, cache=cache), cache=cache)
         took = time.perf_counter() - t0
-        return took, fingerprint([(n, s.angles_rad, s.next) for n, s in p.segments.items()])
+        return took, content_digest([(n, s.angles_rad, s.next) for n, s in p.segments.items()])
 
     source = EXAMPLES / "library" / "moves.yaml"
     with tempfile.TemporaryDirectory() as tmp:

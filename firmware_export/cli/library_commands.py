@@ -101,7 +101,8 @@ def cmd_validate(args: argparse.Namespace) -> Said:
     from firmware_export.targets import controller_configs
     from gaits.infra.parallel import default_jobs
     from gaits.library.library_file import load_library
-    from planner.library.library_paths import library_robot, move_paths, planning_estimate_s
+    from planner.library.library_paths import library_robot, planning_estimate_s
+    from planner.library.move_paths import move_paths
 
     lib = load_library(args.spec)
     robot = library_robot(lib)        # the robot file, and its controllers' sections

@@ -19,7 +19,7 @@ from firmware_export.errors import RoundingInfeasibleError
 from firmware_export.export import MIN_ACCEL_SHARE, REPLAN_FACTOR
 from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.table import FrameLayout
-from gaits.infra.disk_cache import DiskCache, fingerprint
+from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
@@ -78,10 +78,10 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
                 parts.append(out[n].steps.tobytes() if n in out else b"-")
         return name, b"|".join(parts)
 
-    space = fingerprint("rounding", on_grid, rounding) if disk is not None else ""
+    space = content_digest("rounding", on_grid, rounding) if disk is not None else ""
 
     def disk_key(k: tuple[str, bytes]) -> str:
-        return fingerprint(space, k[0], k[1])
+        return content_digest(space, k[0], k[1])
 
     first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
     rest = [n for n in plan.segments if n not in first]

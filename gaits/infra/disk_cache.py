@@ -2,7 +2,7 @@
 
 Entries live in the user's cache folder (``$XDG_CACHE_HOME/hexaplan``, else
 ``~/.cache/hexaplan``), one file each, named by the SHA-256 of their key: the caller's
-*fingerprint* (:func:`fingerprint`) of everything the result depends on, plus
+digest (:func:`content_digest`) of everything the result depends on, plus
 :func:`code_version` (hexaplan's version and a digest of its own source files, so an entry
 from any other code is never found). A file holds a header (magic, the code version, the
 payload's length and SHA-256) and the pickled payload:
@@ -38,7 +38,7 @@ import numpy as np
 
 from gaits.infra.version import hexaplan_version
 
-__all__ = ["DiskCache", "fingerprint", "code_version", "default_cache_dir", "MAX_BYTES"]
+__all__ = ["DiskCache", "content_digest", "code_version", "default_cache_dir", "MAX_BYTES"]
 
 #: Largest total size of the cache folder [bytes].
 MAX_BYTES = 512 << 20
@@ -56,7 +56,7 @@ def default_cache_dir() -> Path:
 
 @functools.cache
 def code_version() -> str:
-    """hexaplan's version and the SHA-256 of its packages' source files."""
+    """Hexaplan's version and the SHA-256 of its packages' source files."""
     h = hashlib.sha256(hexaplan_version().encode())
     root = Path(__file__).resolve().parents[2]
     for package in ("gaits", "planner", "firmware_export"):
@@ -95,7 +95,7 @@ def _feed(h: Any, x: Any) -> None:
         for v in x:
             _feed(h, v)
     elif isinstance(x, set | frozenset):
-        h.update(b"S" + b",".join(sorted(fingerprint(v).encode() for v in x)))
+        h.update(b"S" + b",".join(sorted(content_digest(v).encode() for v in x)))
     elif dataclasses.is_dataclass(x) and not isinstance(x, type):
         h.update(b"d" + type(x).__qualname__.encode() + b"(")
         for f in dataclasses.fields(x):
@@ -107,12 +107,15 @@ def _feed(h: Any, x: Any) -> None:
         h.update(b"M" + type(x).__qualname__.encode())
         _feed(h, {k: getattr(x, k) for k in type(x).model_fields if k not in _SKIP})
     else:
-        raise TypeError(f"no fingerprint for {type(x).__qualname__}")
+        raise TypeError(f"no content digest for {type(x).__qualname__}")
 
 
-def fingerprint(*parts: Any) -> str:
-    """SHA-256 (hex) of ``parts``' content: numbers to the bit, arrays by dtype, shape and
-    bytes, dataclasses and models field by field (not their source positions)."""
+def content_digest(*parts: Any) -> str:
+    """SHA-256 (hex) of ``parts``' content, not their source positions.
+
+    Numbers to the bit, arrays by dtype, shape and bytes, dataclasses and models field by
+    field.
+    """
     h = hashlib.sha256()
     for part in parts:
         _feed(h, part)

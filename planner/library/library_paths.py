@@ -19,43 +19,28 @@ from typing import Any, Literal, TypeVar, cast
 import numpy as np
 import numpy.typing as npt
 
-from gaits.infra.disk_cache import DiskCache, fingerprint
+from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
+from gaits.library.blend_search import transition_path
 from gaits.library.library_file import LibrarySpec, PoseSpec
 from gaits.library.pose_blend import Pose, PoseBlendPath, pose_blend, pose_of
-from gaits.library.transition import TransitionPath, transition_path
-from gaits.trajectory import FootTrajectory, foot_trajectory
+from gaits.library.transition import TransitionPath
 from planner.ik.joint_path import (
-    JointPath,
     JointSegment,
     solve_segment,
     standing_angles,
 )
+from planner.library.move_paths import MovePaths, move_paths
 from planner.model.kinematics import rotation_rpy
 from planner.model.robot import Robot, build_robot, load_robot
-from planner.reach_hint import walk_ik
-from planner.walk import Walk, default_stance_xy, geometry
+from planner.walk import default_stance_xy
 
 __all__ = ["LibraryPaths", "MovePaths", "BlendPaths", "library_paths", "library_robot"]
 
 Array = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
-
-
-@dataclass(frozen=True)
-class MovePaths:
-    """A walking move's walk (one cycle, start and stop) and its joint path.
-
-    ``key``: the fingerprint of what it is computed from (its spec and the robot), when
-    planned with a cache (:mod:`gaits.infra.disk_cache`); empty otherwise.
-    """
-
-    name: str
-    walk: Walk
-    joints: JointPath
-    key: str = ""
 
 
 @dataclass(frozen=True)
@@ -68,7 +53,7 @@ class BlendPaths:
         source, target: the moves (or poses) it joins.
         path: the foot path (``path.path`` holds the samples).
         joints: the IK of its samples.
-        key: a transition's fingerprint (its moves' keys and the blend bounds) when
+        key: a transition's content_digest (its moves' keys and the blend bounds) when
             planned with a cache; empty otherwise.
     """
 
@@ -147,61 +132,6 @@ def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
     return len(lib.pairs) * TRANSITION_COST_S / max(1, jobs)
 
 
-def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
-               cache: DiskCache | None = None, jobs: int | None = None
-               ) -> dict[str, MovePaths]:
-    """Every walking move's foot paths and IK (``validate`` stops here).
-
-    The moves are planned in ``jobs`` processes (:mod:`gaits.infra.parallel`; the same
-    result for any number). ``cache``: each move's foot paths and IK are kept by its
-    spec's and the robot's content (:mod:`gaits.infra.disk_cache`).
-
-    Raises:
-        HexaplanError: a move that is unstable or unreachable, naming the library file and
-            the move's key.
-    """
-    tick = counter(report, "moves: foot paths and IK", len(lib.moves))
-    robot_key = fingerprint(robot) if cache is not None else ""
-    keys = {name: fingerprint("move", robot_key, spec) if cache is not None else ""
-            for name, spec in lib.moves.items()}
-    found: dict[str, tuple[FootTrajectory, JointPath] | None] = {}
-    for name in lib.moves:
-        kept = cache.get("move-paths", keys[name]) if cache is not None else None
-        if kept is not None:
-            found[name] = kept
-            tick()
-
-    def planned(name: str) -> tuple[FootTrajectory, JointPath] | None:
-        try:
-            return _move_paths(lib, robot, name)
-        except HexaplanError:
-            return None                  # planned again here, where the error is raised
-
-    todo = [name for name in lib.moves if name not in found]
-    weights = [float(lib.moves[n].samples_per_cycle) for n in todo]
-    found.update(zip(todo, parallel_map(planned, todo, jobs, weights, tick), strict=True))
-    moves: dict[str, MovePaths] = {}
-    for name, spec in lib.moves.items():
-        got = found[name] or _move_paths(lib, robot, name)
-        if cache is not None and name in todo:
-            cache.put("move-paths", keys[name], got)
-        moves[name] = MovePaths(name, Walk(spec, robot, got[0]), got[1], keys[name])
-    return moves
-
-
-def _move_paths(lib: LibrarySpec, robot: Robot, name: str
-                ) -> tuple[FootTrajectory, JointPath]:
-    """One walking move's foot paths and IK (errors name the library file and the move)."""
-    spec = lib.moves[name]
-    try:
-        feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
-                               spec.require_static_stability, f"moves.{name}")
-        return feet, walk_ik(Walk(spec, robot, feet))
-    except HexaplanError as err:
-        raise err.at(lib.source, spec.key_positions, f"moves.{name}",
-                     lib.key_positions.get(f"moves.{name}")) from None
-
-
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
                   pairs: tuple[tuple[str, str], ...] | None = None,
                   jobs: int | None = None, cache: DiskCache | None = None) -> LibraryPaths:
@@ -222,7 +152,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     """
     report = progress or (lambda _msg: None)
     robot = library_robot(lib)
-    robot_key = fingerprint(robot) if cache is not None else ""
+    robot_key = content_digest(robot) if cache is not None else ""
     moves = move_paths(lib, robot, report, cache, jobs)
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}
     blends: dict[str, BlendPaths] = {}
@@ -293,7 +223,7 @@ def _transitions(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
     failure too: the same inputs fail the same way).
     """
     tick = counter(report, "transitions: layout and IK", len(pairs))
-    keys = {pair: fingerprint("transition", moves[pair[0]].key, moves[pair[1]].key,
+    keys = {pair: content_digest("transition", moves[pair[0]].key, moves[pair[1]].key,
                               lib.blend_cycles, lib.max_blend_cycles)
             for pair in pairs} if cache is not None else {}
     out: dict[tuple[str, str], BlendPaths | str] = {}
@@ -343,7 +273,7 @@ def _pose_blend(name: str, a: Pose, b: Pose, source: str, target: str, robot: Ro
                 hold: Mapping[str, Array], step_height_mm: float,
                 cache: DiskCache | None = None, robot_key: str = "") -> BlendPaths:
     start = hold.get(a.name)
-    key = fingerprint("pose-blend", robot_key, name, a, b, source, target, step_height_mm,
+    key = content_digest("pose-blend", robot_key, name, a, b, source, target, step_height_mm,
                       start) if cache is not None else ""
 
     def compute() -> BlendPaths:
@@ -362,7 +292,7 @@ def _cached(cache: DiskCache | None, kind: str, compute: Callable[[], T], *key: 
     """``compute()``, or the cache's entry of ``kind`` for ``key`` (written when missing)."""
     if cache is None:
         return compute()
-    k = key[0] if len(key) == 1 and isinstance(key[0], str) else fingerprint(kind, *key)
+    k = key[0] if len(key) == 1 and isinstance(key[0], str) else content_digest(kind, *key)
     kept = cache.get(kind, k)
     if kept is not None:
         return cast(T, kept)

@@ -19,7 +19,6 @@ segment that fails is timed again with 85 % of its acceleration share, at most t
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -28,15 +27,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from gaits.infra.disk_cache import DiskCache, fingerprint
+from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
 from planner.errors import ServoLimitError
-from planner.library.library_paths import BlendPaths, LibraryPaths
-from planner.library.segments import Segment, SegmentKind, junction_checks, sample_segment
+from planner.library.library_paths import LibraryPaths
+from planner.library.segment_timing import blend_timing, checked, move_segments
+from planner.library.segments import Segment, junction_checks, sample_segment
 from planner.timing.parameterisation import ACCELERATION_SHARE, Timing, time_parameterise
-from planner.timing.path_profile import SegmentTiming, Spline, time_optimal_profile, toppra_instance
 from planner.timing.whole_frames import to_whole_frames
 
 __all__ = ["LibraryPlan", "time_library"]
@@ -122,26 +121,6 @@ def _links(paths: LibraryPaths, names: list[str],
     return {k: tuple(v) for k, v in nxt.items()}
 
 
-def _blend_timing(blend: BlendPaths, robot: Any, share: float, sd_from: float,
-                  sd_to: float) -> SegmentTiming:
-    """Toppra's profile of a blend between two path velocities.
-
-    A transition's spline runs through the neighbouring loops' samples past its ends
-    (:mod:`planner.library.library_paths`), so it meets them smoothly; a pose blend, at rest at
-    both ends, takes a natural spline (its foot path already starts and ends still, and
-    clamping every derivative to zero makes toppra's sets degenerate). Only the segment's
-    own samples form toppra's grid.
-    """
-    seg = blend.joints
-    spline = Spline(seg.phase, seg.angles_rad,
-                    bc_type="natural" if blend.kind == "pose" else "not-a-knot")
-    phase = np.asarray(seg.phase, dtype=float)
-    grid = phase[(phase >= -1e-12) & (phase <= blend.path.length + 1e-12)]
-    inst = toppra_instance(spline, grid, robot, share)
-    bound = 60.0 * (grid[-1] - grid[0]) + 30.0
-    return time_optimal_profile(blend.name, inst, spline, grid, sd_from, sd_to, bound)
-
-
 def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
                  progress: Progress | None = None, jobs: int | None = None, *,
                  shares: Mapping[str, float] | None = None,
@@ -190,10 +169,10 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     def blend_segment(name: str, share: float) -> Segment:
         blend = paths.blends[name]
         if blend.kind == "pose":
-            prof = _blend_timing(blend, robot, share, 0.0, 0.0)
+            prof = blend_timing(blend, robot, share, 0.0, 0.0)
         else:
             ta, tb = timings[blend.source].cycle, timings[blend.target].cycle
-            prof = _blend_timing(blend, robot, share, float(ta.sd[-1]), float(tb.sd[0]))
+            prof = blend_timing(blend, robot, share, float(ta.sd[-1]), float(tb.sd[0]))
         whole, n = to_whole_frames(prof, period)
         return sample_segment(name, blend.kind, blend.source, blend.target, blend.path,
                               whole, n, period)
@@ -212,7 +191,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                 lib = paths.library
                 raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                              lib.key_positions.get(f"moves.{name}")) from None
-            move_segs = _move_segments(paths, name, t, period, blend_segment, share)
+            move_segs = move_segments(paths, name, t, period, blend_segment, share)
             bad = junction_checks(move_segs, holds, robot)
             if not bad or attempt == 3:
                 break
@@ -230,9 +209,9 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     kept = {name for name in paths.moves
             if reuse is not None and reuse.start_shares.get(name) == starts[name]}
     use_cache = cache is not None and all(m.key for m in paths.moves.values())
-    stand_key = fingerprint(paths.library.poses["stand"], paths.hold_angles["stand"]) \
+    stand_key = content_digest(paths.library.poses["stand"], paths.hold_angles["stand"]) \
         if use_cache else ""
-    timing_keys = {name: fingerprint("move-timing", mp.key, starts[name], period, stand_key)
+    timing_keys = {name: content_digest("move-timing", mp.key, starts[name], period, stand_key)
                    for name, mp in paths.moves.items()} if use_cache else {}
     from_cache: dict[str, tuple[float, Timing, dict[str, Segment]]] = {}
     for name in paths.moves:
@@ -266,13 +245,13 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         if same_poses and reuse is not None and name in reuse.segments:
             segments[name] = reuse.segments[name]
             continue
-        pose_key = fingerprint("pose-timing", blend.key, share0, period,
+        pose_key = content_digest("pose-timing", blend.key, share0, period,
                                paths.hold_angles[blend.source],
                                paths.hold_angles[blend.target]) \
             if cache is not None and blend.key else ""
         seg = cache.get("pose-timing", pose_key) if cache is not None and pose_key else None
         if seg is None:
-            seg = _checked(name, segments, robot, share0, blend_segment)
+            seg = checked(name, segments, robot, share0, blend_segment)
             if isinstance(seg, str):
                 raise ServoLimitError(f"{name}: {seg}")
             if cache is not None and pose_key:
@@ -286,7 +265,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         blend = paths.blends[name]
         share = max(shares[blend.source], shares[blend.target])
         try:
-            return _checked(name, segments, robot, share, blend_segment)
+            return checked(name, segments, robot, share, blend_segment)
         except HexaplanError as err:
             return str(err)
 
@@ -299,7 +278,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                 name in reuse.segments or pair in reuse.unplanned):
             lent[name] = reuse.segments[name] if name in reuse.segments \
                 else reuse.unplanned[pair]
-    blend_keys = {n: fingerprint("transition-timing", paths.blends[n].key,
+    blend_keys = {n: content_digest("transition-timing", paths.blends[n].key,
                                  timing_keys[paths.blends[n].source],
                                  timing_keys[paths.blends[n].target])
                   for n in names if paths.blends[n].key} if use_cache else {}
@@ -330,45 +309,3 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     return LibraryPlan(paths, MappingProxyType(linked), MappingProxyType(timings),
                        MappingProxyType(unplanned), through, share0,
                        MappingProxyType(starts), MappingProxyType(shares))
-
-
-def _checked(name: str, segments: dict[str, Segment], robot: Any, share: float,
-             make: Callable[[str, float], Segment]) -> Segment | str:
-    """The segment timed at ``share``, or lower until its junctions pass (else why not)."""
-    bad: list[str] = []
-    for _ in range(4):
-        seg = make(name, share)
-        bad = junction_checks({name: seg}, segments, robot)
-        if not bad:
-            return seg
-        share *= 0.85
-    return bad[0]
-
-
-def _move_segments(paths: LibraryPaths, name: str, t: Timing, period: float,
-                   blend_segment: Callable[[str, float], Segment], share: float
-                   ) -> dict[str, Segment]:
-    """A walking move's start, loop and stop segments."""
-    walk = paths.moves[name].walk
-    feet = walk.feet
-    out: dict[str, Segment] = {}
-    loop = t.cycle
-    out[f"loop:{name}"] = sample_segment(f"loop:{name}", "loop", name, name, feet, loop,
-                                         t.frames_per_cycle, period, part="cycle")
-    parts: tuple[tuple[SegmentKind, SegmentTiming | None], ...] = (
-        ("start", t.start), ("stop", t.stop))
-    for kind, prof in parts:
-        if prof is None:  # pragma: no cover - a library move always has both
-            raise HexaplanError(f"{name}: no {kind} transition")
-        whole, n = to_whole_frames(prof, period)
-        seg = sample_segment(f"{kind}:{name}", kind, "stand" if kind == "start" else name,
-                             name if kind == "start" else "stand", feet, whole, n, period,
-                             part=kind)
-        pose = f"stand->{name}.standing" if kind == "start" else f"{name}.standing->stand"
-        if pose in paths.blends:
-            extra = blend_segment(pose, share)
-            seg = extra.then(seg) if kind == "start" else seg.then(extra)
-        out[f"{kind}:{name}"] = seg
-    if not math.isfinite(float(loop.sd[0])):  # pragma: no cover - toppra guards
-        raise HexaplanError(f"{name}: no seam velocity")
-    return out
