@@ -110,3 +110,16 @@ def far_loop_path():
     """A 60-sample loop far out (femur-to-foot > sqrt(femur^2 + tibia^2)), where both knee
     branches stay inside +-179 deg limits."""
     return loop_path(60, 185.0, 15.0, 20.0, -60.0, 10.0)
+
+
+def slow_library(path: Path, moves: str, cycle_s: float) -> Path:
+    """A library at ``path`` of tripod moves named by ``moves``' letters, ``cycle_s`` a
+    cycle and strides 20, 25, 30 ... mm, without transitions: a table as long as asked."""
+    path.write_text(f"name: slow\nrobot: {PAPER_ROBOT}\n"
+                    "defaults: {pattern: {type: tripod}, body: {height_mm: 90.0}, cycle: "
+                    f"{{time_s: {cycle_s}}}, swing: {{step_height_mm: 30.0}}}}\nstand: {{}}\n"
+                    "moves:\n" + "".join(f"  {m}: {{body: {{stride: {{x_mm: {20.0 + 5 * k}}}}}}}\n"
+                                         for k, m in enumerate(moves))
+                    + "transitions: {pairs: []}\n")
+    return path
+

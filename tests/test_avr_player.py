@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, PAPER_ROBOT, need
+from conftest import EXAMPLES, PAPER_ROBOT, need, slow_library
 
 from firmware_export.cli.main import main
 
@@ -310,13 +310,7 @@ def test_a_library_too_large_for_the_flash_is_refused_with_the_figures(tmp_path,
     """Eight moves of 30 s cycles: over 12,000 frames of 36 bytes, refused before anything
     is written, with the frames that fit the 253,952 bytes below the boot loader less the
     4,096 kept for the code."""
-    lib = tmp_path / "slow.yaml"
-    lib.write_text(f"name: slow\nrobot: {PAPER_ROBOT}\n"
-                   "defaults: {pattern: {type: tripod}, body: {height_mm: 90.0}, cycle: "
-                   "{time_s: 30.0}, swing: {step_height_mm: 30.0}}\nstand: {}\nmoves:\n"
-                   + "".join(f"  {m}: {{body: {{stride: {{x_mm: {20.0 + 5 * k}}}}}}}\n"
-                             for k, m in enumerate("abcdefgh"))
-                   + "transitions: {pairs: []}\n")
+    lib = slow_library(tmp_path / "slow.yaml", "abcdefgh", 30.0)
     capsys.readouterr()
     code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "avr-player"])
     err = capsys.readouterr().err

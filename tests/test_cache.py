@@ -162,3 +162,19 @@ def test_the_folder_is_pruned_to_its_bound_and_keeps_other_files(tmp_path):
     sizes = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
     assert sizes <= bound and (folder / "notes.txt").read_text() == "mine\n"
     assert cache.get("blob", "39") is not None          # the newest kept
+
+
+def test_a_temporary_file_a_kill_left_is_cleared_and_a_fresh_one_kept(tmp_path):
+    """A write cut short by kill -9 leaves ``.tmp-*`` beside the entries: one older than an
+    hour goes at the next prune, one of a write still under way stays."""
+    folder = tmp_path / "c"
+    cache = DiskCache(folder)
+    cache.put("blob", "x", b"1")
+    bucket = next(p.parent for p in folder.rglob("*") if p.is_file())
+    old, fresh = bucket / ".tmp-old", bucket / ".tmp-new"
+    old.write_bytes(b"half")
+    fresh.write_bytes(b"half")
+    hour_ago = os.stat(old).st_mtime - 3700
+    os.utime(old, (hour_ago, hour_ago))
+    cache.prune()
+    assert not old.exists() and fresh.exists() and cache.get("blob", "x") == b"1"

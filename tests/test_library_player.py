@@ -17,7 +17,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, need
+from conftest import EXAMPLES, need, slow_library
 from test_player import pulses
 
 from firmware_export.cli.main import main
@@ -220,13 +220,7 @@ def test_a_library_that_does_not_fit_is_refused_with_the_figures(tmp_path, capsy
     """Four moves of 20 s cycles: 4 x (65 + 1000 + 65) + 1 frames, refused before rounding
     with the table's bytes (18 a frame, plus its segment rows, routes and command map)
     against the 63,488 bytes above the player's code."""
-    lib = tmp_path / "slow.yaml"
-    lib.write_text(f"name: slow\nrobot: {EXAMPLES / 'robots' / 'paper-hexapod.yaml'}\n"
-                   "defaults: {pattern: {type: tripod}, body: {height_mm: 90.0}, cycle: "
-                   "{time_s: 20.0}, swing: {step_height_mm: 30.0}}\nstand: {}\nmoves:\n"
-                   + "".join(f"  {m}: {{body: {{stride: {{x_mm: {20.0 + 5 * k}}}}}}}\n"
-                             for k, m in enumerate("abcd"))
-                   + "transitions: {pairs: []}\n")
+    lib = slow_library(tmp_path / "slow.yaml", "abcd", 20.0)
     capsys.readouterr()
     code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "pic18-player"])
     err = capsys.readouterr().err

@@ -14,7 +14,8 @@ payload's length and SHA-256) and the pickled payload:
 - a folder that cannot be written (read-only, or not a folder) is used for reading only,
   or not at all: results are computed as without a cache;
 - the folder is bounded: past :data:`MAX_BYTES` the least recently used entries are
-  deleted down to three quarters of it (at most once every :data:`PRUNE_EVERY` writes).
+  deleted down to three quarters of it (at most once every :data:`PRUNE_EVERY` writes),
+  and a temporary file older than an hour (a write cut short by a kill) is deleted.
 
 Payloads are unpickled only from the user's own cache folder and only when their digest
 matches; the folder is as trusted as the user's home.
@@ -30,6 +31,7 @@ import os
 import pickle
 import struct
 import tempfile
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -217,6 +219,11 @@ class DiskCache:
                        for p in self.folder.glob("*/??/*") if _ours(p)]
         except OSError:
             return
+        stale = time.time() - 3600           # a write a kill cut short leaves its temp file
+        for when, _, path in entries:
+            if path.name.startswith(".tmp-") and when < stale:
+                path.unlink(missing_ok=True)
+        entries = [e for e in entries if e[2].exists()]
         total = sum(size for _, size, _ in entries)
         if total <= self.max_bytes:
             return

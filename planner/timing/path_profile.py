@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeAlias
 
@@ -186,31 +187,30 @@ def toppra_seconds(parameterisations_only: bool = False) -> float:
     return _IN_TOPPRA_S[1 if parameterisations_only else 0]
 
 
-class _Counted(toppra.algorithm.TOPPRA):
-    """toppra's TOPPRA whose solves count into :func:`toppra_seconds`."""
+def _counted(method: Callable[..., object], parameterisation: bool = False
+             ) -> Callable[..., object]:
+    """``method`` with its wall time added to :func:`toppra_seconds`."""
 
-    def compute_parameterization(self, *args: object, **kwargs: object) -> object:
+    @functools.wraps(method)
+    def timed(*args: object, **kwargs: object) -> object:
         began = time.perf_counter()
         try:
-            return super().compute_parameterization(*args, **kwargs)
+            return method(*args, **kwargs)
         finally:
             took = time.perf_counter() - began
             _IN_TOPPRA_S[0] += took
-            _IN_TOPPRA_S[1] += took
+            if parameterisation:
+                _IN_TOPPRA_S[1] += took
 
-    def compute_controllable_sets(self, *args: object, **kwargs: object) -> object:
-        began = time.perf_counter()
-        try:
-            return super().compute_controllable_sets(*args, **kwargs)
-        finally:
-            _IN_TOPPRA_S[0] += time.perf_counter() - began
+    return timed
 
-    def compute_reachable_sets(self, *args: object, **kwargs: object) -> object:
-        began = time.perf_counter()
-        try:
-            return super().compute_reachable_sets(*args, **kwargs)
-        finally:
-            _IN_TOPPRA_S[0] += time.perf_counter() - began
+
+class _Counted(toppra.algorithm.TOPPRA):
+    """toppra's TOPPRA whose solves count into :func:`toppra_seconds`."""
+
+    compute_parameterization = _counted(toppra.algorithm.TOPPRA.compute_parameterization, True)
+    compute_controllable_sets = _counted(toppra.algorithm.TOPPRA.compute_controllable_sets)
+    compute_reachable_sets = _counted(toppra.algorithm.TOPPRA.compute_reachable_sets)
 
 
 def toppra_instance(path: Spline, grid: Array, robot: Robot,
