@@ -127,7 +127,7 @@ def test_an_unreachable_walk_names_the_key_and_what_keeps_it_in_reach(tmp_path, 
 
 
 def test_validate_says_how_long_the_transitions_take_to_plan(tmp_path, capsys):
-    """10 pairs at 0.3 s each on 2 workers: 1.5 s, said before anything is planned."""
+    """10 pairs at 0.06 s each on 2 workers: 0.3 s, said before anything is planned."""
     code = main(["validate", str(EXAMPLES / "library" / "moves.yaml"), "--jobs", "2"])
     out = capsys.readouterr().out
-    assert code == 0 and "10 transition pairs" in out and "about 2 s on 2 worker(s)" in out
+    assert code == 0 and "10 transition pairs" in out and "about 0.3 s on 2 worker(s)" in out

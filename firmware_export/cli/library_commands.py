@@ -114,7 +114,7 @@ def cmd_validate(args: argparse.Namespace) -> Said:
            f"  {len(lib.pairs)} transition pairs (blend {lib.blend_cycles:g} to "
            f"{lib.max_blend_cycles:g} cycles), through standing "
            f"{'allowed' if lib.through_standing else 'not allowed'}; planning them takes "
-           f"about {planning_estimate_s(lib, workers):.0f} s on {workers} worker(s)"]
+           f"about {planning_estimate_s(lib, workers):.1f} s on {workers} worker(s)"]
     for name, steps in lib.sequences.items():
         out.append(f"  sequence {name}: " + ", ".join(
             f"{s.move} x{s.cycles}" if s.cycles else f"{s.move} {s.hold_s:g} s" for s in steps))

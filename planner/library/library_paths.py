@@ -120,9 +120,9 @@ def _hold_angles(pose: Pose, robot: Robot) -> Array:
     return out
 
 
-#: Planning cost of one transition on one core, measured on the example library [s]
-#: (blend search, IK and timing; ``hexaplan bench library``).
-TRANSITION_COST_S = 0.3
+#: Planning cost of one transition on one core, measured on the example library's 72
+#: pairs [s] (blend search, IK and timing: 4.36 s for 72 in ``hexaplan bench library``).
+TRANSITION_COST_S = 0.06
 #: Transitions above which a library's planning time is said before it starts.
 MANY_TRANSITIONS = 100
 
