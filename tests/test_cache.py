@@ -95,7 +95,7 @@ def test_the_edited_library_exports_the_cold_bytes_from_a_warm_cache(tmp_path):
     assert _files(tmp_path / "warm") == _files(tmp_path / "cold")
 
 
-@pytest.mark.parametrize("damage", ["truncated", "flipped", "empty"])
+@pytest.mark.parametrize("damage", ["truncated", "flipped", "empty", "fifo", "folder"])
 def test_a_damaged_entry_is_rebuilt_not_trusted(tmp_path, damage):
     folder = tmp_path / "c"
     want = _digest(_plan(LIBRARY, DiskCache(folder)))
@@ -107,14 +107,21 @@ def test_a_damaged_entry_is_rebuilt_not_trusted(tmp_path, damage):
             p.write_bytes(data[:len(data) // 2])
         elif damage == "flipped":                  # one bit of the payload
             p.write_bytes(data[:-100] + bytes([data[-100] ^ 1]) + data[-99:])
+        elif damage == "fifo":                     # never waited on
+            p.unlink()
+            os.mkfifo(p)
+        elif damage == "folder":
+            p.unlink()
+            p.mkdir()
         else:
             p.write_bytes(b"")
     cache = DiskCache(folder)
     assert _digest(_plan(LIBRARY, cache)) == want
-    assert (cache.hits, cache.misses, cache.writes) == (0, ENTRIES, ENTRIES)
+    rewritten = 0 if damage == "folder" else ENTRIES      # a folder is not replaced
+    assert (cache.hits, cache.misses, cache.writes) == (0, ENTRIES, rewritten)
     healed = DiskCache(folder)
-    _plan(LIBRARY, healed)
-    assert healed.hits == ENTRIES
+    assert _digest(_plan(LIBRARY, healed)) == want
+    assert healed.hits == rewritten
 
 
 def test_an_entry_of_another_version_is_not_found(tmp_path):

@@ -7,8 +7,9 @@ digest (:func:`content_digest`) of everything the result depends on, plus
 from any other code is never found). A file holds a header (magic, the code version, the
 payload's length and SHA-256) and the pickled payload:
 
-- an entry that is truncated, corrupt, from another version or unreadable is ignored (and
-  rebuilt by the caller): its header or digest does not match, or it does not unpickle;
+- an entry that is truncated, corrupt, from another version, unreadable, too large or not
+  a regular file (a FIFO is not waited on) is ignored and rebuilt by the caller: its
+  header or digest does not match, or it does not unpickle;
 - a write goes to a unique temporary file renamed over the entry, so two processes
   writing the same entry at once each leave a whole one, and a reader never sees half;
 - a folder that cannot be written (read-only, or not a folder) is used for reading only,
@@ -38,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from gaits.infra.errors import HexaplanError
+from gaits.infra.input_files import read_bytes_bounded
 from gaits.infra.version import hexaplan_version
 
 __all__ = ["DiskCache", "content_digest", "code_version", "default_cache_dir", "MAX_BYTES"]
@@ -154,10 +157,10 @@ class DiskCache:
 
     def get(self, kind: str, key: str) -> Any | None:
         """The entry of ``kind`` and ``key``, or None (absent, or not to be trusted)."""
-        try:
-            with open(self._path(kind, key), "rb") as f:
-                data = f.read(self.max_bytes + 4096)
-        except OSError:
+        try:     # a regular file only, read without blocking and within the entry bound
+            data = read_bytes_bounded(self._path(kind, key), "a cache entry",
+                                      self.max_bytes // 8 + 4096)
+        except HexaplanError:
             self.misses += 1
             return None
         value = self._decode(data)
