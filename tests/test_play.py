@@ -287,3 +287,33 @@ def test_an_unknown_move_is_refused_before_the_port_is_opened(library_export, tm
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--moves: got 'moonwalk'; expected one of" in r.stderr
     assert "cannot open" not in r.stderr
+
+
+@pytest.mark.parametrize("where", ["write", "flush", "in_waiting"])
+def test_a_termios_error_of_a_vanished_port_is_a_lost_port(where):
+    """pyserial's flush calls tcdrain, which raises termios.error (not an OSError) when
+    the other end of a pty has gone: that too is a lost port (exit 1, one line)."""
+    import termios
+
+    from firmware_export.live.serial_link import Link, PortLostError
+
+    class Gone:
+        def __getattr__(self, name):
+            if name == where:
+                raise termios.error(5, "Input/output error")
+            return lambda *a: 0
+
+        def write(self, data):
+            if where == "write":
+                raise termios.error(5, "Input/output error")
+
+        def flush(self):
+            if where == "flush":
+                raise termios.error(5, "Input/output error")
+
+    link = Link(Gone(), "/dev/pts/99")
+    with pytest.raises(PortLostError, match="/dev/pts/99: the port failed"):
+        if where == "in_waiting":
+            link.read_available()
+        else:
+            link.write(b"#0P1500\r")

@@ -22,6 +22,22 @@ class PortLostError(HexaplanError):
     """The serial port failed or vanished while in use."""
 
 
+def _lost() -> tuple[type[BaseException], ...]:
+    """What a port that fails or vanishes raises.
+
+    pyserial's error, an OS error, or (from ``flush``'s ``tcdrain`` and the attribute
+    calls on POSIX) a ``termios.error``, which is neither.
+    """
+    import serial
+
+    out: tuple[type[BaseException], ...] = (serial.SerialException, OSError)
+    try:
+        import termios
+    except ImportError:  # pragma: no cover - not POSIX
+        return out
+    return (*out, termios.error)
+
+
 class Link:
     """An open serial port: whole writes, non-blocking reads."""
 
@@ -31,24 +47,20 @@ class Link:
 
     def write(self, data: bytes) -> None:
         """Send ``data`` (all of it)."""
-        import serial
-
         try:
             self._port.write(data)
             self._port.flush()
-        except (serial.SerialException, OSError) as err:
+        except _lost() as err:
             raise PortLostError(f"{self.name}: the port failed while sending "
                                 f"({err.__class__.__name__}: {err}); expected it to stay "
                                 "connected") from None
 
     def read_available(self) -> bytes:
         """The bytes received so far (none: b"")."""
-        import serial
-
         try:
             waiting = self._port.in_waiting
             return bytes(self._port.read(waiting)) if waiting else b""
-        except (serial.SerialException, OSError) as err:
+        except _lost() as err:
             raise PortLostError(f"{self.name}: the port failed while receiving "
                                 f"({err.__class__.__name__}: {err}); expected it to stay "
                                 "connected") from None
