@@ -403,3 +403,80 @@ def test_two_players_in_one_export_are_refused(tmp_path, capsys):
     assert code == 2 and "got 'pic18-player' and 'avr-player': both describe the manifest's "\
         "'player' section" in err, err
     assert not (tmp_path / "o").exists()
+
+
+ARDUINO_AVR = Path("/usr/share/arduino/hardware/arduino/avr")
+
+
+def test_the_sketch_builds_as_the_arduino_ide_builds_it_and_plays_the_same(harness, tmp_path):
+    """player.ino compiled as the Arduino IDE compiles a Mega sketch (platform.txt's flags,
+    Arduino.h first, C++, LTO, linked with the core's archive), run in simavr: every pulse
+    is the CSV's to the cycle, frames 320,000 cycles apart, the sequence's chain reported."""
+    need("avr-g++")
+    _need_file(ARDUINO_AVR / "cores" / "arduino" / "Arduino.h", "arduino-core-avr")
+    out = tmp_path / "tour"
+    assert main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(out), "--target",
+                 "avr-player", "--quiet"]) == 0
+    build = tmp_path / "build"
+    build.mkdir()
+    flags = ["-mmcu=atmega2560", "-DF_CPU=16000000L", "-DARDUINO=10819",
+             "-DARDUINO_AVR_MEGA2560", "-DARDUINO_ARCH_AVR",
+             f"-I{ARDUINO_AVR / 'cores' / 'arduino'}", f"-I{ARDUINO_AVR / 'variants' / 'mega'}"]
+    c_flags = ["-c", "-g", "-Os", "-w", "-std=gnu11", "-ffunction-sections", "-fdata-sections",
+               "-flto", "-fno-fat-lto-objects"]
+    cpp_flags = ["-c", "-g", "-Os", "-w", "-std=gnu++11", "-fpermissive", "-fno-exceptions",
+                 "-ffunction-sections", "-fdata-sections", "-fno-threadsafe-statics",
+                 "-Wno-error=narrowing", "-flto"]
+    objects = []
+    for src in sorted((ARDUINO_AVR / "cores" / "arduino").glob("*.c*")):
+        obj = build / f"{src.name}.o"
+        cmd = (["avr-gcc", *c_flags] if src.suffix == ".c" else ["avr-g++", *cpp_flags])
+        r = subprocess.run([*cmd, *flags, str(src), "-o", str(obj)], capture_output=True)
+        if r.returncode == 0:      # (Debian's avr-g++ 5.4 cannot build WString.cpp; unused)
+            objects.append(str(obj))
+    subprocess.run(["avr-gcc-ar", "rcs", str(build / "core.a"), *objects], check=True)
+    sketch = build / "sketch.cpp"      # what the IDE's preprocessor makes of the .ino
+    sketch.write_text('#include <Arduino.h>\n#line 1 "player.ino"\n'
+                      + (out / "player.ino").read_text())
+    subprocess.run(["avr-g++", *cpp_flags, *flags, str(sketch), "-o", str(build / "sketch.o")],
+                   check=True, capture_output=True)
+    subprocess.run(["avr-gcc", "-w", "-Os", "-g", "-flto", "-fuse-linker-plugin",
+                    "-Wl,--gc-sections", "-mmcu=atmega2560", "-o", str(out / "player.elf"),
+                    str(build / "sketch.o"), str(build / "core.a"), "-lm"],
+                   check=True, capture_output=True)
+    manifest = json.loads((out / "manifest.json").read_text())
+    r = run(harness, out, manifest["player"]["stand_frames"] + 120)
+    check_play(out, r)
+    assert [s for _, s in r.tx] == list(range(len(r.tx))) and len(r.tx) >= 3
+
+
+def test_the_mega_figures_are_the_arduino_cores():
+    """The flash budget is boards.txt's upload.maximum_size for the Mega 2560, and the
+    avrdude line its upload protocol and speed."""
+    from firmware_export.targets.avr_player import FLASH_BYTES, FLASH_COMMAND
+
+    boards = ARDUINO_AVR / "boards.txt"
+    _need_file(boards, "arduino-core-avr")
+    got = dict(line.split("=", 1) for line in boards.read_text().splitlines()
+               if line.startswith("mega.menu.cpu.atmega2560.upload."))
+    assert int(got["mega.menu.cpu.atmega2560.upload.maximum_size"]) == FLASH_BYTES
+    assert f"-c {got['mega.menu.cpu.atmega2560.upload.protocol']} " in FLASH_COMMAND
+    assert f"-b {got['mega.menu.cpu.atmega2560.upload.speed']} " in FLASH_COMMAND
+
+
+def test_the_sketchs_numeric_addresses_are_avr_libcs(tmp_path):
+    """The one-file sketch writes ports by number: each is avr/io.h's for the ATmega2560
+    (a C file of static assertions, compiled by avr-gcc)."""
+    from firmware_export.codegen.avr_pulse_asm import OCF1A_BIT, PORT_ADDRESSES, TIFR1_IO
+
+    gcc = need("avr-gcc")
+    lines = ["#include <avr/io.h>"]
+    for port, addr in PORT_ADDRESSES.items():
+        lines.append(f"_Static_assert(_SFR_MEM_ADDR(PORT{port}) == {addr}, \"PORT{port}\");")
+    lines += [f"_Static_assert(_SFR_IO_ADDR(TIFR1) == {TIFR1_IO}, \"TIFR1\");",
+              f"_Static_assert(OCF1A == {OCF1A_BIT}, \"OCF1A\");"]
+    src = tmp_path / "addresses.c"
+    src.write_text("\n".join(lines) + "\n")
+    r = subprocess.run([gcc, "-mmcu=atmega2560", "-c", str(src), "-o", str(tmp_path / "a.o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -6,7 +6,9 @@ player does (:mod:`firmware_export.codegen.avr_player_c`). It drives the 18 serv
 port pins from cycle-counted code (:mod:`firmware_export.codegen.avr_pulse_asm`): every
 pulse is its whole-µs value to the cycle, every frame exactly 20 ms of Timer1. It is built
 with avr-gcc and avr-libc where they are installed (``player.elf`` and ``player.hex``
-beside ``player.c`` and ``pulse.S``).
+beside ``player.c`` and ``pulse.S``), and ``player.ino`` holds the same program in one
+file for the Arduino IDE (Tools > Board: Arduino Mega 2560; its own ``main``, so none of
+the Arduino core runs).
 
 Its robot file section, ``controllers.avr_player``, may give every joint's Arduino pin
 (``pins: {LF_coxa: 22, ...}``: all 18 or none, each pin once, on at most four ports);
@@ -32,7 +34,12 @@ from firmware_export.codegen.avr_player_c import (
     stream_bytes,
     table_extra_bytes,
 )
-from firmware_export.codegen.avr_pulse_asm import TICK_WRITE_CYCLES, port_write_cycles, pulse_asm
+from firmware_export.codegen.avr_pulse_asm import (
+    TICK_WRITE_CYCLES,
+    port_write_cycles,
+    pulse_asm,
+    pulse_inline,
+)
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
@@ -136,12 +143,17 @@ class AvrPlayerTarget(Target):
         return len({p.port for p in column_pins(job.table, job.config.pins)})
 
     def render(self, job: TargetJob) -> dict[str, bytes]:
-        """player.c and pulse.S, built to player.elf and player.hex where avr-gcc is installed."""
+        """player.c and pulse.S, and player.ino, the same program in one file for the IDE.
+
+        Built to player.elf and player.hex where avr-gcc is installed.
+        """
         pins = column_pins(job.table, job.config.pins)
+        ports = sorted({p.port for p in pins})
         sources = {"player.c": player_c(job.table, routes_of(job.table), pins,
                                         job.grid.unit_offset, job.source, job.version),
-                   "pulse.S": pulse_asm(sorted({p.port for p in pins}), job.version)}
+                   "pulse.S": pulse_asm(ports, job.version)}
         out = {name: text.encode() for name, text in sources.items()}
+        out["player.ino"] = (sources["player.c"] + "\n" + pulse_inline(ports)).encode()
         built = avr_build(sources, "player", "atmega2560")
         if built is not None:
             out.update(built.files)
