@@ -123,3 +123,12 @@ def slow_library(path: Path, moves: str, cycle_s: float) -> Path:
                     + "transitions: {pairs: []}\n")
     return path
 
+
+def route_path(manifest: dict[str, Any], start: str, goal: str) -> list[str]:
+    """The segments a library player's manifest routes take from ``start`` to ``goal``'s."""
+    routes, target = manifest["player"]["routes"], manifest["player"]["goals"][goal]
+    path, seg = [], start
+    while seg != target:
+        seg = routes[seg][goal]
+        path.append(seg)
+    return path

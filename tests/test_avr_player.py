@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, PAPER_ROBOT, need, slow_library
+from conftest import EXAMPLES, PAPER_ROBOT, need, route_path, slow_library
 
 from firmware_export.cli.main import main
 
@@ -144,15 +144,6 @@ def check_play(folder: Path, r: Run) -> None:
         assert b in segs[a]["next_index"], (segs[a]["name"], segs[b]["name"])
 
 
-def _route_path(manifest, start, goal):
-    routes, target = manifest["player"]["routes"], manifest["player"]["goals"][goal]
-    path, seg = [], start
-    while seg != target:
-        seg = routes[seg][goal]
-        path.append(seg)
-    return path
-
-
 def test_the_avr_player_walks_the_tour_on_commands(harness, library_player):
     """forward, turn_left, crab_right (sent during a transition), wave_forward, stop, with an
     unknown byte and a command replaced before it took effect."""
@@ -186,7 +177,7 @@ def test_the_avr_player_walks_the_tour_on_commands(harness, library_player):
         at = 350_000 + frame * FRAME
         before = [(c, s) for c, s in r.tx if c < at]
         start = manifest["segments"][before[-1][1]]["name"]
-        path = _route_path(manifest, start, goal)
+        path = route_path(manifest, start, goal)
         after = [manifest["segments"][s]["name"] for c, s in r.tx if c >= at]
         assert path and after[:len(path)] == path, (goal, after[:len(path)], path)
         bound = sum(frames[n] for n in [start, *path[:-1]])

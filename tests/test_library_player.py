@@ -17,7 +17,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, need, slow_library
+from conftest import EXAMPLES, need, route_path, slow_library
 from test_player import pulses
 
 from firmware_export.cli.main import main
@@ -134,16 +134,6 @@ def _table(folder):
     return np.frombuffer((folder / "frames.bin").read_bytes(), dtype=np.uint8).reshape(-1, 18)
 
 
-def _route_path(manifest, start, goal):
-    """The segments the manifest's routes take from ``start`` to ``goal``'s segment."""
-    routes, target = manifest["player"]["routes"], manifest["player"]["goals"][goal]
-    path, seg = [], start
-    while seg != target:
-        seg = routes[seg][goal]
-        path.append(seg)
-    return path
-
-
 def test_the_library_player_walks_the_tour_on_commands(library_player):
     """forward, turn_left, crab_right, wave_forward, stop, with an unknown byte, a framing
     error, a command during a transition and two commands in one frame."""
@@ -180,7 +170,7 @@ def test_the_library_player_walks_the_tour_on_commands(library_player):
         at = FIRST + frame * FRAME
         before = [(c, s) for c, s in tx if c < at]
         start = manifest["segments"][before[-1][1]]["name"]
-        path = _route_path(manifest, start, goal)
+        path = route_path(manifest, start, goal)
         after = [manifest["segments"][s]["name"] for c, s in tx if c >= at]
         if path:
             assert after[:len(path)] == path, (goal, after[:len(path)], path)
