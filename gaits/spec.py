@@ -23,6 +23,7 @@ from gaits.infra.fields import LEG_NAMES, LegName, Name, StrictModel, number, re
 from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
 from gaits.patterns import BUILT_IN, Pattern, built_in
 from gaits.swing import PROFILES, Profile
+from gaits.tune_section import TuneModel
 
 #: Longest cycle [s] and most cycles a spec may ask for.
 MAX_CYCLE_S = 60.0
@@ -166,6 +167,7 @@ class GaitModel(StrictModel):
     swing: SwingModel
     require_static_stability: bool = False
     simulation: SimulationModel = SimulationModel()
+    tune: TuneModel | None = None
 
 
 @dataclass(frozen=True)
@@ -218,7 +220,6 @@ class GaitSpec:
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
     transition_pace: float = 1.0
-
 
 
 def build_gait_spec(doc: YamlDocument) -> GaitSpec:

@@ -123,6 +123,27 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
     return p
 
 
+def _tune_options(p: _Parser) -> None:
+    """The options ``tune`` and ``envelope`` share."""
+    p.add_argument("--target", choices=target_names(), default="pic18",
+                   help="the controller every candidate is rounded for (default pic18)")
+    p.add_argument("--min-margin", type=_number(0, 500, "mm"), metavar="MM",
+                   help="least static stability margin of a candidate (default: the smaller "
+                        "of 20 mm and the spec's own; 20 mm for an envelope)")
+    p.add_argument("--budget", type=_whole(1, 5000), metavar="N",
+                   help="most candidate plans (a tune's, or each heading's; default 200)")
+    p.add_argument("--seed", type=_whole(0, 2**32 - 1), metavar="N",
+                   help="the optimiser's seed (default: the spec's tune.seed, else 0)")
+    p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+                   help="worker processes (default: one per core; the same result for any N)")
+    p.add_argument("--no-cache", action="store_true",
+                   help="plan every candidate again, without the planning cache")
+    talk = p.add_mutually_exclusive_group()
+    talk.add_argument("--progress", action="store_true",
+                      help="report each stage and count on stderr (default: on a terminal)")
+    talk.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = _Parser(prog="hexaplan", description=DESCRIPTION)
@@ -205,6 +226,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--render", action="store_true",
                    help="also render simulation.gif (needs offscreen OpenGL)")
 
+    p = sub.add_parser("tune", help="find a gait spec's fastest variant -> tuned.yaml, "
+                                    "tune.json, tune.png")
+    p.add_argument("spec", type=_file, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
+    p.add_argument("--vary", action="append", metavar="KEY[=LOW:HIGH]",
+                   help="vary KEY (repeatable; replaces the spec's tune.vary): stride_mm, "
+                        "stride_deg, step_height_mm, body_height_mm, stance_radius_mm, "
+                        "duty_factor; default bounds without =LOW:HIGH")
+    _tune_options(p)
+    p.set_defaults(handler="tune")
+
+    p = sub.add_parser("envelope", help="a robot's highest sustained speed at each heading "
+                                        "and turning on the spot")
+    p.add_argument("robot", type=_file, help="robot YAML file")
+    p.add_argument("--pattern", required=True, choices=("tripod", "tetrapod", "ripple", "wave"))
+    p.add_argument("-o", "--output", type=_folder, help="write envelope.json, envelope.png")
+    p.add_argument("--heading-step-deg", type=_number(5, 180, "deg"), default=15.0,
+                   help="headings every this many degrees from forward (a divisor of 360; "
+                        "default 15)")
+    _tune_options(p)
+    p.set_defaults(handler="envelope")
+
     p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
                       "view", None)
     p.add_argument("--watch", action="store_true",
@@ -252,7 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
 #: The API options error messages name (:func:`gaits.infra.errors.option`), as flags.
 FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
          "allow_quantisation": "--allow-quantisation", "sequence": "--sequence",
-         "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames"}
+         "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames",
+         "budget": "--budget", "pattern": "--pattern", "heading_step": "--heading-step-deg",
+         "vary": "--vary", "min_margin": "--min-margin"}
 
 
 def as_flags(message: str) -> str:

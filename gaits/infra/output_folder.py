@@ -24,7 +24,7 @@ from pathlib import Path
 from gaits.infra.errors import HexaplanError
 from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 
-__all__ = ["write_files", "json_file", "MARKER"]
+__all__ = ["write_files", "check_writable", "json_file", "MARKER"]
 
 #: The file in every output folder that lists what hexaplan wrote there.
 MARKER = ".hexaplan-output"
@@ -102,6 +102,15 @@ def _replaceable(folder: Path) -> None:
                 f"{folder}: holds the {kind} '{entry.name}', which hexaplan did not write"
                 f"{why}; expected a new or empty folder or an earlier hexaplan output "
                 f"(nothing was changed)")
+
+
+def check_writable(out_dir: str | Path) -> None:
+    """Refuse, before long work, an output folder :func:`write_files` would refuse.
+
+    It would refuse it for the same reasons later, with nothing written.
+    """
+    out = Path(out_dir)
+    _replaceable(out.resolve() if out.is_symlink() else out.absolute())
 
 
 def _remove_stale(parent: Path, name: str) -> None:

@@ -131,6 +131,7 @@ class LibraryModel(StrictModel):
                                     Field(min_length=1, max_length=MAX_SEQUENCE_STEPS)]] = {}
     simulation: SimulationModel = SimulationModel()
     commands: dict[Name, Annotated[str, Field(min_length=1, max_length=1)]] = {}
+    envelope: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
 
 
 @dataclass(frozen=True)
@@ -179,6 +180,7 @@ class LibrarySpec:
         simulation: thresholds of ``hexaplan simulate`` for sequences.
         commands: move or pose -> the one-character command a player takes for it (the
             ones not given get defaults: space for ``stand``, else a letter of the name).
+        envelope_path: the speed envelope the fixed-cycle moves are held to, or None.
         key_positions: dotted key -> (line, column), for later stages' errors.
     """
 
@@ -196,6 +198,7 @@ class LibrarySpec:
     simulation: SimulationModel = SimulationModel()
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
     commands: Mapping[str, str] = field(default_factory=dict)
+    envelope_path: Path | None = None
 
 
 def _pose(doc: YamlDocument, name: str, m: HoldModel, key: KeyPath) -> PoseSpec:
@@ -250,7 +253,21 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         sequences=MappingProxyType(sequences), simulation=m.simulation,
         commands=MappingProxyType(require_commands(doc, m.commands, moves, poses)),
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
-                                        if k}))
+                                        if k}),
+        envelope_path=_envelope_path(doc, m.envelope))
+
+
+def _envelope_path(doc: YamlDocument, envelope: str | None) -> Path | None:
+    """The cited envelope file, resolved against the library's folder (it must exist)."""
+    if envelope is None:
+        return None
+    base = doc.path.parent if doc.path is not None else Path.cwd()
+    path = Path(envelope) if Path(envelope).is_absolute() else (base / envelope).resolve()
+    if not path.is_file():
+        raise SpecError(doc.locate(("envelope",)), "envelope", envelope,
+                        f"an envelope.json of hexaplan envelope (looked for {path})",
+                        problem="envelope file not found")
+    return path
 
 
 def _stem_name(doc: YamlDocument, stem: str) -> str:

@@ -42,7 +42,8 @@ def _keys(data: Any, prefix: KeyPath = ()) -> list[KeyPath]:
 _FIXED_BY_LIBRARY = {("cycle", "count"): "a sequence sets the cycles of a move",
                      ("cycle", "start_from_standing"): "the library plans every start",
                      ("cycle", "end_standing"): "the library plans every stop",
-                     ("name",): "the move's key names it", ("robot",): "the library's robot"}
+                     ("name",): "the move's key names it", ("robot",): "the library's robot",
+                     ("tune",): "hexaplan tune takes a gait spec, not a library"}
 
 
 def move_spec(doc: YamlDocument, name: str, raw: dict[str, Any]) -> GaitSpec:

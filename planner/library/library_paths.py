@@ -35,6 +35,7 @@ from planner.ik.joint_path import (
 from planner.library.move_paths import MovePaths, move_paths
 from planner.model.kinematics import rotation_rpy
 from planner.model.robot import Robot, build_robot, load_robot
+from planner.speed_envelope import check_move_speeds, read_envelope
 from planner.walk import default_stance_xy
 
 __all__ = ["LibraryPaths", "MovePaths", "BlendPaths", "library_paths", "library_robot"]
@@ -90,12 +91,24 @@ class LibraryPaths:
 
 
 def library_robot(lib: LibrarySpec) -> Robot:
-    """The library's robot (its file, or the inline section)."""
+    """The library's robot (its file, or the inline section).
+
+    A library that cites a speed envelope has its fixed-cycle moves checked against it
+    here (:func:`planner.speed_envelope.check_move_speeds`).
+    """
     if lib.robot_path is not None:
-        return load_robot(lib.robot_path)
-    if lib.robot_doc is not None:
-        return build_robot(lib.robot_doc)
-    raise HexaplanError(f"{lib.name}: no robot")  # pragma: no cover - validated
+        robot = load_robot(lib.robot_path)
+    elif lib.robot_doc is not None:
+        robot = build_robot(lib.robot_doc)
+    else:  # pragma: no cover - validated
+        raise HexaplanError(f"{lib.name}: no robot")
+    if lib.envelope_path is not None:
+        env = read_envelope(lib.envelope_path, robot)
+        try:
+            check_move_speeds(env, lib.moves, lib.envelope_path.name)
+        except HexaplanError as err:
+            raise err.at(lib.source, lib.key_positions) from None
+    return robot
 
 
 def _pose(spec: PoseSpec, robot: Robot) -> Pose:

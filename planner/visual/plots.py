@@ -32,7 +32,8 @@ DPI = 100
 SIZE_IN = (12.0, 9.0)  # 1200 x 900 px
 
 
-def _png(fig: Figure) -> bytes:
+def figure_png(fig: Figure) -> bytes:
+    """The figure as PNG bytes (no software tag: the same bytes on every run); closes it."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
     plt.close(fig)
@@ -70,7 +71,7 @@ def _angles_png(robot: Robot, times_s: Array, angles_rad: Array, title: str) -> 
         ax.set_ylabel(f"{name} angle [deg]")
         ax.legend(ncol=6, fontsize=8, loc="upper right")
     axes[-1].set_xlabel("time [s]")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def _speed_png(robot: Robot, times_s: Array, angles_rad: Array, period_s: float,
@@ -87,7 +88,7 @@ def _speed_png(robot: Robot, times_s: Array, angles_rad: Array, period_s: float,
         ax.set_ylabel(f"{name} speed [deg/s]")
         ax.legend(ncol=7, fontsize=8, loc="upper right")
     axes[-1].set_xlabel("time [s]")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def sequence_angles_png(seq: SequencePlan) -> bytes:
@@ -123,7 +124,7 @@ def sequence_png(seq: SequencePlan) -> bytes:
     axes[2].set_aspect("equal", adjustable="datalim")
     axes[2].set_xlabel("x [mm] (first frame's walking frame)")
     axes[2].set_ylabel("y [mm]")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def torque_png(plan: Plan) -> bytes:
@@ -143,7 +144,7 @@ def torque_png(plan: Plan) -> bytes:
         ax.set_ylabel(f"{name} |torque| [N m]")
         ax.legend(ncol=4, fontsize=8, loc="upper right")
     axes[-1].set_xlabel("time [s]")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def foot_paths_png(plan: Plan) -> bytes:
@@ -160,7 +161,7 @@ def foot_paths_png(plan: Plan) -> bytes:
     side.set(xlabel="x [mm]", ylabel="z [mm]", title="side view (equal axes)")
     side.set_aspect("equal", adjustable="datalim")
     top.legend(fontsize=8)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def stability_png(plan: Plan) -> bytes:
@@ -173,7 +174,7 @@ def stability_png(plan: Plan) -> bytes:
     ax.set(xlabel="gait phase [cycles]", ylabel="stability margin [mm]",
            title=f"{walk.spec.name}: static stability margin (centre of mass to support edge)")
     ax.legend()
-    return _png(fig)
+    return figure_png(fig)
 
 
 def _stick(robot: Robot, angles_rad: Array) -> tuple[Array, Array]:
@@ -288,7 +289,7 @@ def compare_png(cmp: Comparison, robot: Robot, title: str) -> bytes:
         axes[1, k].set(title=f"{name}: |casadi - geometric|", xlabel="gait phase [cycles]",
                        ylabel="difference [rad]")
     axes[1, 0].legend(fontsize=8)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def workspace_png(title: str, x: Array, y: Array, errors: dict[str, Array]) -> bytes:
@@ -303,5 +304,5 @@ def workspace_png(title: str, x: Array, y: Array, errors: dict[str, Array]) -> b
                xlabel="x, outward [mm]", ylabel="y, sideways [mm]", aspect="equal")
     fig.colorbar(images[0], ax=axes, label="foot error [mm]")
     fig.suptitle(title)
-    return _png(fig)
+    return figure_png(fig)
 

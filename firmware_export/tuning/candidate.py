@@ -1,0 +1,150 @@
+"""One candidate of a tune: a full plan and export with every check, and what binds.
+
+A candidate passes when its spec plans (reach, joint limits, servo speed and
+acceleration, static stability), its frames round for the chosen target with every servo
+limit kept (``limits`` rounding, re-planned as ``export`` does), its clearances and
+torques pass the robot's ``safety`` section, and its least stability margin is at least
+the tune's minimum. Its speed is then the exported plan's: stride / cycle time (mm/s),
+or yaw per cycle / cycle time for a turn (deg/s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from firmware_export.errors import (
+    FlashBudgetError,
+    PulseRangeError,
+    QuantisedLimitError,
+    RoundingInfeasibleError,
+)
+from firmware_export.export import export_walk
+from firmware_export.tuning.space import TuneSpace
+from gaits.infra.disk_cache import DiskCache, content_digest
+from gaits.infra.errors import HexaplanError
+from gaits.infra.yaml_source import YamlDocument
+from gaits.spec import build_gait_spec
+from gaits.trajectory import StabilityError, foot_trajectory
+from planner.checks.safety import ClearanceError, TorqueError
+from planner.errors import ServoLimitError, TimingError, UnreachableTargetError
+from planner.plan import plan_walk
+from planner.walk import Walk, geometry
+
+__all__ = ["Evaluation", "Evaluator", "constraint_of"]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """What one candidate planned to.
+
+    Attributes:
+        values: the candidate's key values (on their grids), in the space's key order.
+        feasible: every check passed.
+        speed: mean body speed (mm/s, or deg/s for a turn); None if not feasible.
+        cycle_time_s: the exported plan's cycle [s]; None if it did not plan.
+        constraint: what binds: for a passing candidate the servo limit that sets its
+            cycle (e.g. ``RF tibia acceleration``); otherwise the check that failed
+            (e.g. ``swing-foot ground clearance``, ``LM femur torque``, ``reach of LF``).
+        detail: the failing check's message (empty for a passing candidate).
+        margin_mm: least static stability margin [mm]; None if the feet did not plan.
+    """
+
+    values: tuple[float, ...]
+    feasible: bool
+    speed: float | None
+    cycle_time_s: float | None
+    constraint: str
+    detail: str
+    margin_mm: float | None
+
+    def record(self, names: tuple[str, ...]) -> dict[str, Any]:
+        """As plain data (``tune.json``)."""
+        return {"values": dict(zip(names, self.values, strict=True)),
+                "feasible": self.feasible,
+                "speed": None if self.speed is None else round(self.speed, 6),
+                "cycle_time_s": None if self.cycle_time_s is None else round(
+                    self.cycle_time_s, 6),
+                "binding": self.constraint, "detail": self.detail,
+                "min_stability_margin_mm": None if self.margin_mm is None else round(
+                    self.margin_mm, 6)}
+
+
+def constraint_of(err: HexaplanError) -> str:
+    """The constraint a failed candidate broke, in a few words."""
+    if isinstance(err, ClearanceError):
+        if err.what.endswith("ground"):
+            return "swing-foot ground clearance"
+        return f"clearance {err.what}"
+    if isinstance(err, TorqueError):
+        return f"{err.joint.replace('_', ' ')} torque"
+    if isinstance(err, UnreachableTargetError):
+        return f"reach of {err.leg} ({err.reason})"
+    if isinstance(err, StabilityError):
+        return "static stability"
+    if isinstance(err, (ServoLimitError, QuantisedLimitError, RoundingInfeasibleError)):
+        return "servo limits after rounding"
+    if isinstance(err, PulseRangeError):
+        return "servo pulse range"
+    if isinstance(err, FlashBudgetError):
+        return "target memory"
+    if isinstance(err, TimingError):
+        return "timing"
+    return "planning"
+
+
+class Evaluator:
+    """Plans candidates of one :class:`TuneSpace` for one target (picklable: fork-safe).
+
+    Results are kept in the planning cache (``$XDG_CACHE_HOME/hexaplan``) by the
+    candidate's spec data, robot, target and minimum margin, unless ``cache`` is None.
+    """
+
+    def __init__(self, space: TuneSpace, source: Path | None, target: str,
+                 min_margin_mm: float, cache: DiskCache | None) -> None:
+        self.space, self.source, self.target = space, source, target
+        self.min_margin_mm = min_margin_mm
+        self.cache = cache
+        controllers = space.robot.controllers
+        self._robot_key = content_digest(space.robot, controllers.data if controllers else None)
+
+    def __call__(self, x: tuple[float, ...]) -> Evaluation:
+        """Plan the candidate ``x`` (already on the grids) and check it."""
+        data = self.space.variant(x)
+        key = content_digest("tune-candidate", data, self._robot_key, self.target,
+                             self.min_margin_mm, str(self.source))
+        if self.cache is not None:
+            hit = self.cache.get("tune", key)
+            if isinstance(hit, Evaluation) and hit.values == tuple(x):
+                return hit
+        result = self._plan(tuple(x), data)
+        if self.cache is not None:
+            self.cache.put("tune", key, result)
+        return result
+
+    def _plan(self, x: tuple[float, ...], data: dict[str, Any]) -> Evaluation:
+        margin: float | None = None
+        cycle: float | None = None
+        robot = self.space.robot
+        try:
+            spec = build_gait_spec(YamlDocument(data, self.source, {}))
+            feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
+                                   spec.require_static_stability, spec.name)
+            margin = float(feet.min_margin_mm)
+            plan = plan_walk(Walk(spec, robot, feet))
+            exported = export_walk(plan, (self.target,)).plan
+        except HexaplanError as err:
+            return Evaluation(x, False, None, cycle, constraint_of(err), str(err), margin)
+        cycle = float(exported.timing.cycle_time_s)
+        if margin < self.min_margin_mm:
+            return Evaluation(x, False, None, cycle, "stability margin",
+                              f"least stability margin {margin:.2f} mm; expected at least "
+                              f"{self.min_margin_mm:g} mm", margin)
+        twist = spec.twist_per_cycle
+        size = math.degrees(abs(float(twist[2]))) if self.space.turn else \
+            math.hypot(float(twist[0]), float(twist[1]))
+        joint, quantity, _ = exported.timing.binding
+        return Evaluation(x, True, size / cycle, cycle,
+                          f"{joint.replace('_', ' ')} {quantity}", "", margin)

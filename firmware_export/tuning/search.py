@@ -1,0 +1,184 @@
+"""The search for a spec's fastest variant: differential evolution, then a pattern search.
+
+Why :func:`scipy.optimize.differential_evolution`: a candidate's speed is a plateau
+function of its keys (the cycle is a whole number of 20 ms frames) with hard, unmodelled
+edges (reach, clearance, torque, rounding), so there is no gradient to follow; differential
+evolution needs none, keeps a population spread over the bounds (so it does not stop in
+the first feasible pocket), is seeded, and with ``updating="deferred"`` evaluates each
+generation as one batch, so the result is the same for any number of worker processes.
+It is in scipy, which hexaplan already needs (CMA-ES or Optuna would be a new dependency
+for no gain on five keys). The best member is then refined by a pattern search (each key
+up and down by a step that halves when no move helps), which also tells, for each key,
+what stops it going further: the constraint a step beyond the optimum breaks.
+
+A failed candidate scores 0 (every passing one scores minus its speed, so any passing
+candidate beats any failed one). The budget is the number of candidate plans: the start,
+the population times its generations, and the pattern search's probes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import differential_evolution
+from scipy.stats import qmc
+
+from firmware_export.tuning.candidate import Evaluation
+from firmware_export.tuning.space import TuneSpace
+from gaits.infra.errors import HexaplanError
+from gaits.infra.parallel import parallel_map
+from gaits.infra.progress import Tick
+from gaits.tune_section import MAX_BUDGET, MIN_GENERATIONS
+
+__all__ = ["SearchResult", "search", "population_size", "least_budget", "BudgetError"]
+
+#: Pattern-search rounds kept out of the budget's share for differential evolution.
+PROBE_ROUNDS = 3
+
+
+class BudgetError(HexaplanError):
+    """The budget cannot hold the start, one population's generations and the probes."""
+
+    def __init__(self, budget: int, least: int, keys: int, where: str) -> None:
+        self.budget, self.least = budget, least
+        super().__init__(f"{where}: got {budget}; expected at least {least} candidate plans "
+                         f"for {keys} varied keys (the start, {MIN_GENERATIONS} generations "
+                         f"of {population_size(keys)} and {PROBE_ROUNDS * 2 * keys} probes), "
+                         f"at most {MAX_BUDGET}")
+
+
+def population_size(keys: int) -> int:
+    """Differential evolution's population for ``keys`` varied keys."""
+    return max(8, 4 * keys)
+
+
+def least_budget(keys: int) -> int:
+    """The smallest budget a search of ``keys`` keys can run with."""
+    return 1 + MIN_GENERATIONS * population_size(keys) + PROBE_ROUNDS * 2 * keys
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """A finished search.
+
+    Attributes:
+        evaluations: every candidate planned, in the order planned (the start first).
+        best: the fastest passing candidate (the start if none was faster).
+        neighbours: for each key, what a step up and a step down from ``best`` met
+            (``slower``, ``its bound`` or the constraint it broke), at the last step size.
+        generations: differential evolution's generations run.
+    """
+
+    evaluations: tuple[Evaluation, ...]
+    best: Evaluation
+    neighbours: dict[str, dict[str, str]]
+    generations: int
+
+
+class _Memo:
+    """Candidates planned so far, by their (snapped) values; plans new ones in batches."""
+
+    def __init__(self, space: TuneSpace, evaluate: Callable[[tuple[float, ...]], Evaluation],
+                 jobs: int | None, tick: Tick | None) -> None:
+        self.space, self.evaluate, self.jobs, self.tick = space, evaluate, jobs, tick
+        self.done: dict[tuple[float, ...], Evaluation] = {}
+        self.order: list[Evaluation] = []
+
+    def batch(self, xs: Sequence[Any]) -> list[Evaluation]:
+        points = [self.space.snap(x) for x in xs]
+        new = list(dict.fromkeys(p for p in points if p not in self.done))
+        for p, ev in zip(new, parallel_map(self.evaluate, new, self.jobs, tick=self.tick),
+                         strict=True):
+            self.done[p] = ev
+            self.order.append(ev)
+        return [self.done[p] for p in points]
+
+    def score(self, x: Sequence[float]) -> float:
+        ev = self.done[self.space.snap(x)]
+        return -ev.speed if ev.feasible and ev.speed is not None else 0.0
+
+
+def _faster(a: Evaluation, b: Evaluation) -> bool:
+    """``a`` passes and is faster than ``b`` (ties: the first found stays)."""
+    return a.feasible and a.speed is not None and (
+        not b.feasible or b.speed is None or a.speed > b.speed + 1e-9)
+
+
+def search(space: TuneSpace, start: Evaluation,
+           evaluate: Callable[[tuple[float, ...]], Evaluation], budget: int, seed: int,
+           jobs: int | None = None, tick: Tick | None = None,
+           extra_starts: Sequence[Sequence[float]] = ()) -> SearchResult:
+    """Search ``space`` from the passing ``start`` within ``budget`` candidate plans.
+
+    ``extra_starts``: more members for the first population (e.g. a neighbouring
+    heading's optimum); they replace its random members after the start.
+    """
+    dims = len(space.keys)
+    pop = population_size(dims)
+    generations = (budget - 1 - PROBE_ROUNDS * 2 * dims) // pop - 1
+    memo = _Memo(space, evaluate, jobs, tick)
+    memo.done[start.values] = start
+    memo.order.append(start)
+    lo = np.array([k.low for k in space.keys])
+    hi = np.array([k.high for k in space.keys])
+    init = qmc.scale(qmc.LatinHypercube(d=dims, rng=np.random.default_rng(seed)).random(pop),
+                     lo, hi)
+    init[0] = start.values
+    for i, x in enumerate(extra_starts[:pop - 1]):
+        init[i + 1] = np.clip(np.asarray(x, dtype=float), lo, hi)
+
+    def mapper(func: Callable[[Any], float], xs: Any) -> list[float]:
+        items = [np.asarray(x, dtype=float) for x in xs]
+        memo.batch(items)
+        return [func(x) for x in items]
+
+    differential_evolution(
+        memo.score, list(zip(lo, hi, strict=True)), maxiter=max(generations, 0), popsize=pop,
+        init=init, rng=np.random.default_rng(seed), polish=False, updating="deferred",
+        workers=mapper, tol=0.0, atol=0.0)
+    best = start
+    for ev in memo.order:
+        if _faster(ev, best):
+            best = ev
+    spent = len(memo.order)
+    best, neighbours = _pattern(space, memo, best, budget - spent)
+    return SearchResult(tuple(memo.order), best, neighbours, max(generations, 0))
+
+
+def _pattern(space: TuneSpace, memo: _Memo, best: Evaluation, left: int
+             ) -> tuple[Evaluation, dict[str, dict[str, str]]]:
+    """Refine ``best`` key by key within ``left`` new plans; what bounds each key there."""
+    steps = [max((k.high - k.low) / 16.0, k.step) for k in space.keys]
+    neighbours: dict[str, dict[str, str]] = {}
+    while left > 0:
+        probes: list[tuple[int, str, tuple[float, ...]]] = []
+        for i, k in enumerate(space.keys):
+            for side, sign in (("up", 1.0), ("down", -1.0)):
+                x = list(best.values)
+                x[i] = x[i] + sign * steps[i]
+                p = space.snap(x)
+                if p == best.values:
+                    neighbours.setdefault(k.key, {})[side] = "its bound"
+                    continue
+                probes.append((i, side, p))
+        fresh = [p for _, _, p in probes if p not in memo.done]
+        if len(fresh) > left:
+            break
+        evs = memo.batch([p for _, _, p in probes])
+        left -= len(fresh)
+        moved = best
+        for (i, side, _p), ev in zip(probes, evs, strict=True):
+            neighbours.setdefault(space.keys[i].key, {})[side] = (
+                "slower" if ev.feasible else ev.constraint)
+            if _faster(ev, moved):
+                moved = ev
+        if moved is not best:
+            best, neighbours = moved, {}
+            continue
+        if all(s <= k.step + 1e-12 for s, k in zip(steps, space.keys, strict=True)):
+            break
+        steps = [max(s / 2.0, k.step) for s, k in zip(steps, space.keys, strict=True)]
+    return best, {k: neighbours[k] for k in space.names if k in neighbours}
