@@ -136,7 +136,8 @@ class Evaluator:
             plan = plan_walk(Walk(spec, robot, feet))
             exported = export_walk(plan, (self.target,)).plan
         except HexaplanError as err:
-            return Evaluation(x, False, None, cycle, constraint_of(err), str(err), margin)
+            return Evaluation(x, False, None, cycle, constraint_of(err), Exception.__str__(err),
+                              margin)
         cycle = float(exported.timing.cycle_time_s)
         if margin < self.min_margin_mm:
             return Evaluation(x, False, None, cycle, "stability margin",

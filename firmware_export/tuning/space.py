@@ -138,8 +138,7 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
     yaw_deg = math.degrees(twist[2])
     if travel < 1e-9 and abs(yaw_deg) < 1e-9:
         raise SpecError(doc.locate(("body",)), "body.stride", 0, "a walk that moves (a stride "
-                        "or velocity other than zero): a standing spec has no speed to tune",
-                        problem="nothing to tune")
+                        "or velocity other than zero): a standing spec has no speed to tune")
     turn = travel < 1e-9
     direction = (0.0, 0.0, math.copysign(1.0, yaw_deg)) if turn else (
         twist[0] / travel, twist[1] / travel, yaw_deg / travel)
@@ -180,27 +179,25 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
             expected = ("stride_deg for a turn on the spot" if turn else
                         "stride_mm for a walk that travels (stride_deg is for a turn on "
                         "the spot)")
-            raise SpecError(loc, dotted, chosen[key], expected, problem="key does not apply")
+            raise SpecError(loc, dotted, chosen[key], expected)
         if key == "stance_radius_mm" and float(np.ptp(radii)) > 0.05:
             raise SpecError(loc, dotted, chosen[key],
                             f"neutral feet at one distance from their coxa axes to tune one "
-                            f"radius (the spec's are {min(radii):.1f} to {max(radii):.1f} mm)",
-                            problem="feet at different radii")
+                            f"radius (the spec's are {min(radii):.1f} to {max(radii):.1f} mm)")
         lo, hi = chosen[key] or defaults[key]
         lim_lo, lim_hi, step = KEY_LIMITS[key]
         if not lim_lo <= lo < hi <= lim_hi or hi - lo < step:
             raise SpecError(loc, dotted, [lo, hi],
-                            f"[low, high] with {lim_lo:g} <= low < high <= {lim_hi:g} and at "
-                            f"least {step:g} apart", problem="bad bounds")
+                            f"bounds [low, high] with {lim_lo:g} <= low < high <= {lim_hi:g} and at "
+                            f"least {step:g} apart")
         start = round(float(starts[key]), 6)
         if not lo - 1e-9 <= start <= hi + 1e-9:
             raise SpecError(loc, dotted, [lo, hi],
                             f"bounds around the spec's own {key} {start:g} (the start of the "
-                            "search)", problem="start outside the bounds")
+                            "search)")
         keys.append(TuneKeySpace(key, float(lo), float(hi), start, step))
     if not keys:
-        raise SpecError(doc.locate(("tune",)), "tune.vary", {}, "at least one key to vary",
-                        problem="nothing to vary")
+        raise SpecError(doc.locate(("tune",)), "tune.vary", {}, "at least one key to vary")
     data = copy.deepcopy(dict(doc.data))
     data.pop("tune", None)
     cycle = data.setdefault("cycle", {})

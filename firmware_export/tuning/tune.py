@@ -145,7 +145,7 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
         raise InfeasibleStartError(
             f"tune: the spec as given (with a fastest cycle) fails {start.constraint}: "
             f"{start.detail}; expected a spec that passes every check (the search starts "
-            "from it): loosen it, or change its values")
+            "from it)")
     tick = counter(progress, "tune: candidate plans", budget - 1)
     found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts)
     return TuneResult(spec, space, start, found.best, found.evaluations, found.neighbours,
@@ -161,8 +161,7 @@ def _budget(doc: YamlDocument, section: TuneModel, settings: TuneSettings, keys:
     if section.budget is not None:
         if section.budget < least:
             raise SpecError(doc.locate(("tune", "budget")), "tune.budget", section.budget,
-                            f"at least {least} candidate plans for {keys} varied keys",
-                            problem="budget too small")
+                            f"at least {least} candidate plans for {keys} varied keys")
         return section.budget
     return max(DEFAULT_BUDGET, least)
 
@@ -174,7 +173,8 @@ def _start_margin(space: TuneSpace, spec: GaitSpec, start_x: tuple[float, ...]) 
         feet = foot_trajectory(geometry(start_spec, space.robot), start_spec.samples_per_cycle,
                                start_spec.require_static_stability, spec.name)
     except HexaplanError as err:
-        raise InfeasibleStartError(f"tune: the spec as given fails static stability: {err}; "
+        raise InfeasibleStartError(f"tune: the spec as given fails static stability: "
+                                   f"{Exception.__str__(err)}; "
                                    "expected a spec that passes every check (the search "
                                    "starts from it)") from None
     return float(feet.min_margin_mm)
