@@ -20,7 +20,7 @@ from pydantic import Field, model_validator
 
 from gaits.infra.errors import HexaplanError, SourceLocation, SpecError
 from gaits.infra.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
-from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
+from gaits.infra.yaml_source import YamlDocument, read_yaml, referenced_file, validate
 from gaits.patterns import BUILT_IN, Pattern, built_in
 from gaits.swing import PROFILES, Profile
 from gaits.tune_section import TuneModel
@@ -225,16 +225,11 @@ class GaitSpec:
 def build_gait_spec(doc: YamlDocument) -> GaitSpec:
     """Validate a parsed gait document into a :class:`GaitSpec`."""
     m = validate(doc, GaitModel)
-    base = doc.path.parent if doc.path is not None else Path.cwd()
     robot_path: Path | None = None
     robot_doc: YamlDocument | None = None
     if isinstance(m.robot, str):
-        robot_path = (base / m.robot).resolve() if not Path(m.robot).is_absolute() \
-            else Path(m.robot)
-        if not robot_path.is_file():
-            raise SpecError(doc.locate(("robot",)), "robot", m.robot,
-                            f"a robot file (looked for {robot_path})",
-                            problem=f"robot file not found: {m.robot!r}")
+        robot_path = referenced_file(doc, ("robot",), m.robot, "a robot file",
+                                     problem=f"robot file not found: {m.robot!r}")
     else:
         robot_doc = doc.sub(("robot",))
     fixed_t = None if m.cycle.time_s == "fastest" else float(m.cycle.time_s)

@@ -131,7 +131,8 @@ def _tune_options(p: _Parser) -> None:
                    help="least static stability margin of a candidate (default: the smaller "
                         "of 20 mm and the spec's own; 20 mm for an envelope)")
     p.add_argument("--budget", type=_whole(1, 5000), metavar="N",
-                   help="most candidate plans (a tune's, or each heading's; default 200)")
+                   help="most candidate plans (a tune's, default 200; each heading's of an "
+                        "envelope, default 100)")
     p.add_argument("--seed", type=_whole(0, 2**32 - 1), metavar="N",
                    help="the optimiser's seed (default: the spec's tune.seed, else 0)")
     p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
@@ -235,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "stride_deg, step_height_mm, body_height_mm, stance_radius_mm, "
                         "duty_factor; default bounds without =LOW:HIGH")
     _tune_options(p)
-    p.set_defaults(handler="tune")
+    p.set_defaults(handler="tuning")
 
     p = sub.add_parser("envelope", help="a robot's highest sustained speed at each heading "
                                         "and turning on the spot")
@@ -246,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="headings every this many degrees from forward (a divisor of 360; "
                         "default 15)")
     _tune_options(p)
-    p.set_defaults(handler="envelope")
+    p.set_defaults(handler="tuning")
 
     p = _spec_command(sub, "view", "a 3-D viewer of a plan or library: one offline view.html",
                       "view", None)

@@ -3,7 +3,8 @@
 For each heading (every ``heading_step_deg`` from forward, counter-clockwise) the robot's
 template walk of the pattern (its standing height and feet, a 30 mm step, a fastest
 cycle, static stability required, 4 cycles) is tuned as ``tune`` tunes a spec, with the
-same keys, default bounds, budget and seed; likewise a turn on the spot. Each search starts
+same keys, default bounds and seed (and :data:`DEFAULT_HEADING_BUDGET` plans unless told);
+likewise a turn on the spot. Each search starts
 from a 60 mm stride (12 deg for the turn), or 30 or 15 mm when that does not pass, and
 its first population also holds the previous heading's optimum. A heading where no start
 passes gets no speed, and why.
@@ -11,6 +12,7 @@ passes gets no speed, and why.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -31,6 +33,9 @@ from planner.speed_envelope import Envelope, EnvelopeEntry, robot_digest
 
 __all__ = ["envelope", "EnvelopeSettings", "template", "MAX_ENVELOPE_PLANS", "Envelope"]
 
+#: Candidate plans per heading unless told otherwise (each search also starts from the
+#: previous heading's optimum, so it needs fewer than a tune from scratch).
+DEFAULT_HEADING_BUDGET = 100
 #: Most candidate plans one envelope may take (headings + the turn, times the budget).
 MAX_ENVELOPE_PLANS = 40_000
 #: Start strides per heading [mm], tried in turn until one passes; the turn's [deg].
@@ -52,8 +57,6 @@ class EnvelopeSettings:
 def template(robot_path: Path, robot: Robot, pattern: str, heading_deg: float | None,
              stride: float) -> dict[str, Any]:
     """The template walk's spec data at ``heading_deg`` (None: the turn), ``stride`` mm/deg."""
-    import math
-
     if heading_deg is None:
         motion = {"yaw_deg": stride}
         tag = "turn"
@@ -83,14 +86,13 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
     if not 5.0 <= step <= 180.0 or abs(count * step - 360.0) > 1e-9:
         raise HexaplanError(f"{option('heading_step')}: got {step:g} deg; expected a divisor "
                             "of 360 from 5 to 180 deg")
-    budget = settings.tune.budget or 0
-    from firmware_export.tuning.tune import DEFAULT_BUDGET
-
-    plans = (count + 1) * (budget or DEFAULT_BUDGET)
+    budget = settings.tune.budget or DEFAULT_HEADING_BUDGET
+    plans = (count + 1) * budget
     if plans > MAX_ENVELOPE_PLANS:
-        raise HexaplanError(f"{option('budget')}: {count} headings and the turn at "
-                            f"{budget or DEFAULT_BUDGET} candidate plans each are {plans}; "
-                            f"expected at most {MAX_ENVELOPE_PLANS} in all")
+        raise HexaplanError(f"{option('budget')}: {count} headings and the turn at {budget} "
+                            f"candidate plans each are {plans}; expected at most "
+                            f"{MAX_ENVELOPE_PLANS} in all")
+    settings = replace(settings, tune=replace(settings.tune, budget=budget))
     report = progress or (lambda _msg: None)
     rows: list[EnvelopeEntry] = []
     previous: tuple[float, ...] | None = None

@@ -188,8 +188,8 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
         lim_lo, lim_hi, step = KEY_LIMITS[key]
         if not lim_lo <= lo < hi <= lim_hi or hi - lo < step:
             raise SpecError(loc, dotted, [lo, hi],
-                            f"bounds [low, high] with {lim_lo:g} <= low < high <= {lim_hi:g} and at "
-                            f"least {step:g} apart")
+                            f"bounds [low, high] with {lim_lo:g} <= low < high <= "
+                            f"{lim_hi:g} and at least {step:g} apart")
         start = round(float(starts[key]), 6)
         if not lo - 1e-9 <= start <= hi + 1e-9:
             raise SpecError(loc, dotted, [lo, hi],

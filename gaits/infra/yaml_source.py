@@ -64,6 +64,22 @@ MAX_NODES = 50_000
 MAX_DEPTH = 32
 
 
+def referenced_file(doc: YamlDocument, key: KeyPath, value: str, expected: str,
+                    problem: str | None = None) -> Path:
+    """The file a document's ``key`` names (``value``), resolved against its folder.
+
+    Raises:
+        SpecError: at the key, when no such file is there (``expected``: what it should be;
+            the path looked for is added).
+    """
+    base = doc.path.parent if doc.path is not None else Path.cwd()
+    path = Path(value) if Path(value).is_absolute() else (base / value).resolve()
+    if not path.is_file():
+        raise SpecError(doc.locate(key), ".".join(map(str, key)), value,
+                        f"{expected} (looked for {path})", problem=problem)
+    return path
+
+
 def _walk(root: yaml.Node, marks: dict[KeyPath, tuple[int, int]], path: Path | None) -> None:
     """Record every key's position; refuse duplicate keys, alias cycles and alias bombs.
 

@@ -35,7 +35,7 @@ from pydantic import Field, model_validator
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
 from gaits.infra.fields import LegName, Name, StrictModel, number, read_only, whole
-from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, validate
+from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, referenced_file, validate
 from gaits.library.library_checks import (
     require_commands,
     require_distinct_c_names,
@@ -254,20 +254,8 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         commands=MappingProxyType(require_commands(doc, m.commands, moves, poses)),
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}),
-        envelope_path=_envelope_path(doc, m.envelope))
-
-
-def _envelope_path(doc: YamlDocument, envelope: str | None) -> Path | None:
-    """The cited envelope file, resolved against the library's folder (it must exist)."""
-    if envelope is None:
-        return None
-    base = doc.path.parent if doc.path is not None else Path.cwd()
-    path = Path(envelope) if Path(envelope).is_absolute() else (base / envelope).resolve()
-    if not path.is_file():
-        raise SpecError(doc.locate(("envelope",)), "envelope", envelope,
-                        f"an envelope.json of hexaplan envelope (looked for {path})",
-                        problem="envelope file not found")
-    return path
+        envelope_path=None if m.envelope is None else referenced_file(
+            doc, ("envelope",), m.envelope, "an envelope.json of hexaplan envelope"))
 
 
 def _stem_name(doc: YamlDocument, stem: str) -> str:
