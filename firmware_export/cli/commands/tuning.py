@@ -1,5 +1,7 @@
-"""``hexaplan tune`` (a gait spec's fastest variant -> tuned.yaml, tune.json, tune.png) and
-``hexaplan envelope`` (a robot's highest sustained speed at each heading and turning).
+"""``hexaplan tune`` and ``hexaplan envelope``: the fastest gait, and the speed envelope.
+
+``tune`` writes a gait spec's fastest variant (tuned.yaml, tune.json, tune.png);
+``envelope`` a robot's highest sustained speed at each heading and turning.
 """
 
 from __future__ import annotations
