@@ -6,6 +6,7 @@ The last stage of hexaplan (it imports ``gaits`` and ``planner``). Public API::
     write_files("out/tripod", export.files)            # all-or-nothing folder
     frames, loop = read_export_frames("out/tripod", robot)
     export = export_library(library_plan)              # every segment, with its table
+    result = tune("examples/gaits/tripod.yaml")         # the fastest variant (tuning)
 
 Names are imported on first use, so ``import firmware_export`` stays cheap. Functions
 named like their module (``quantise.quantise``, ``limit_rounding.limit_rounding``) are
@@ -26,6 +27,8 @@ _MODULES = {
     ".readback": ("Decoded", "read_export", "read_export_frames", "read_export_segments",
         "decode", "robot_order",),
     ".studies.compare": ("Comparison", "compare_walk",),
+    ".tuning": ("tune", "TuneSettings", "TuneResult", "envelope", "EnvelopeSettings",
+                "tune_files", "envelope_files",),
     ".library_export": ("LibraryExport", "SequenceExport", "export_library", "export_sequence",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]

@@ -1,6 +1,6 @@
 """A robot's speed envelope: the highest speed it sustains at each heading, and turning.
 
-``hexaplan envelope`` computes one (``firmware_export.tuning.envelope``) and writes it as
+``hexaplan envelope`` computes one (``firmware_export.tuning.envelope_search``) and writes it as
 ``envelope.json``; a motion library cites it with ``envelope: FILE`` and every walking
 move of the envelope's pattern with a fixed cycle is held to it
 (:func:`check_move_speeds`): its translation speed against the entry at its heading (the

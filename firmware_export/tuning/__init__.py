@@ -12,11 +12,11 @@ Public API::
 from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
-    ".tune": ("tune", "TuneSettings", "TuneResult", "InfeasibleStartError", "DEFAULT_BUDGET"),
+    ".tuner": ("tune", "TuneSettings", "TuneResult", "InfeasibleStartError", "DEFAULT_BUDGET"),
     ".candidate": ("Evaluation",),
     ".search": ("BudgetError",),
     ".tune_files": ("tune_files",),
-    ".envelope": ("envelope", "EnvelopeSettings"),
+    ".envelope_search": ("envelope", "EnvelopeSettings"),
     ".envelope_files": ("envelope_files",),
 }
 __all__ = [name for names in _MODULES.values() for name in names]

@@ -8,8 +8,8 @@ from typing import Any
 
 import yaml
 
-from firmware_export.tuning.tune import TuneResult, result_summary
 from firmware_export.tuning.tune_plots import tune_png
+from firmware_export.tuning.tuner import TuneResult, result_summary
 from gaits.infra.output_folder import json_file
 
 __all__ = ["tune_files", "tuned_data", "relative_robot"]

@@ -10,8 +10,8 @@ import numpy as np
 from planner.visual.plots import figure_png, plt
 
 if TYPE_CHECKING:
-    from firmware_export.tuning.envelope import Envelope
-    from firmware_export.tuning.tune import TuneResult
+    from firmware_export.tuning.envelope_search import Envelope
+    from firmware_export.tuning.tuner import TuneResult
 
 __all__ = ["tune_png", "envelope_png"]
 
