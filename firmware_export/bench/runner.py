@@ -6,6 +6,7 @@ from firmware_export.bench.bench import bench_ik, bench_plan, bench_rounding
 from firmware_export.bench.bench_play import bench_play
 from firmware_export.bench.bench_process import bench_startup, bench_watch
 from firmware_export.bench.bench_scale import bench_library, bench_scale
+from firmware_export.bench.bench_tune import bench_tune
 from firmware_export.bench.common import examples_dir
 
 __all__ = ["run", "BENCHMARKS"]
@@ -13,7 +14,7 @@ __all__ = ["run", "BENCHMARKS"]
 #: Each benchmark by name, in the order ``all`` runs them.
 BENCHMARKS = {"ik": bench_ik, "plan": bench_plan, "rounding": bench_rounding,
               "library": bench_library, "scale": bench_scale, "startup": bench_startup,
-              "watch": bench_watch, "play": bench_play}
+              "watch": bench_watch, "play": bench_play, "tune": bench_tune}
 
 
 def run(what: str = "all") -> str:

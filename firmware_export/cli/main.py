@@ -282,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
-                                                 "scale", "startup", "watch", "play"),
+                                                 "scale", "startup", "watch", "play", "tune"),
                    default="all")
     p.set_defaults(handler="bench")
 
