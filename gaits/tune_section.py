@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import BeforeValidator, Field
 
 from gaits.infra.fields import StrictModel, number, whole
 
@@ -38,6 +38,16 @@ MIN_GENERATIONS = 3
 Bound = Annotated[float, number(-1e6, 1e6)]
 
 
+def _default(value: object) -> object:
+    """``default`` (the key's default bounds) is read as None."""
+    return None if value == "default" else value
+
+
+#: ``[low, high]``, or ``default`` (None) for the key's default bounds.
+Bounds = Annotated[Annotated[list[Bound], Field(min_length=2, max_length=2)] | None,
+                   BeforeValidator(_default)]
+
+
 class TuneModel(StrictModel):
     """``tune:``: ``vary`` {key: [low, high] or default}, ``min_margin_mm``, ``budget``, ``seed``.
 
@@ -51,8 +61,7 @@ class TuneModel(StrictModel):
             worker processes, and for the same seed on every run).
     """
 
-    vary: dict[TuneKey, Annotated[list[Bound], Field(min_length=2, max_length=2)]
-               | Literal["default"]] | None = None
+    vary: dict[TuneKey, Bounds] | None = None
     min_margin_mm: Annotated[float, number(0, 500)] | None = None
     budget: Annotated[int, whole(1, MAX_BUDGET)] | None = None
     seed: Annotated[int, whole(0, 2**32 - 1)] = 0

@@ -135,3 +135,29 @@ def test_same_result_for_any_number_of_processes(tmp_path):
         outs.append(out)
     for name in ("tune.json", "tuned.yaml", "tune.png"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+
+
+@pytest.mark.parametrize("section, key", [
+    ("  vary: {stride_mm: [40, 100, 160]}\n", "tune.vary.stride_mm"),    # not a pair
+    ("  vary: {stride_mm: [40, .nan]}\n", "tune.vary.stride_mm.1"),      # not finite
+    ("  vary: {stride_mm: ['40', 160]}\n", "tune.vary.stride_mm.0"),     # a string
+    ("  vary: {speed: [1, 2]}\n", "tune.vary"),                          # no such key
+    ("  budget: true\n", "tune.budget"),                                 # a boolean
+    ("  budget: 5001\n", "tune.budget"),                                 # over the bound
+    ("  seed: -1\n", "tune.seed"),
+    ("  min_margin_mm: 501\n", "tune.min_margin_mm"),
+])
+def test_a_malformed_tune_section_is_refused_at_its_line(capsys, tmp_path, section, key):
+    path = spec(tmp_path, "tune:\n" + section)
+    err = refused(capsys, tmp_path, path)
+    assert f"{path}:19:" in err and key in err, err
+
+
+def test_a_library_move_cannot_carry_a_tune_section(capsys, tmp_path):
+    lib = tmp_path / "lib.yaml"
+    lib.write_text(f"robot: {ROBOT}\ndefaults: {{pattern: {{type: tripod}}, cycle: "
+                   "{time_s: fastest}, swing: {step_height_mm: 30.0}}\nmoves:\n"
+                   "  forward: {body: {stride: {x_mm: 60.0}}, tune: {budget: 100}}\n")
+    assert main(["validate", str(lib)]) == 2
+    err = capsys.readouterr().err
+    assert f"{lib}:4:" in err and "moves.forward.tune" in err and "hexaplan tune" in err, err

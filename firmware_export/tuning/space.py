@@ -163,7 +163,7 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
         chosen: dict[str, tuple[float, float] | None] = dict(vary)
         where: dict[str, Any] = {k: None for k in chosen}
     elif section.vary is not None:
-        chosen = {k: None if v == "default" else (float(v[0]), float(v[1]))
+        chosen = {k: None if v is None else (float(v[0]), float(v[1]))
                   for k, v in section.vary.items()}
         where = {k: doc.locate(("tune", "vary", k)) for k in chosen}
     else:
