@@ -45,8 +45,8 @@ class BudgetError(HexaplanError):
     def __init__(self, budget: int, least: int, keys: int, where: str) -> None:
         self.budget, self.least = budget, least
         super().__init__(f"{where}: got {budget}; expected at least {least} candidate plans "
-                         f"for {keys} varied key{'s' if keys != 1 else ''} (the start, {MIN_GENERATIONS} generations "
-                         f"of {population_size(keys)} and {PROBE_ROUNDS * 2 * keys} probes), "
+                         f"for {keys} varied key{'s' if keys != 1 else ''} (the start, "
+                         f"{MIN_GENERATIONS} generations of {population_size(keys)} and {PROBE_ROUNDS * 2 * keys} probes), "
                          f"at most {MAX_BUDGET}")
 
 
