@@ -46,8 +46,8 @@ class BudgetError(HexaplanError):
         self.budget, self.least = budget, least
         super().__init__(f"{where}: got {budget}; expected at least {least} candidate plans "
                          f"for {keys} varied key{'s' if keys != 1 else ''} (the start, "
-                         f"{MIN_GENERATIONS} generations of {population_size(keys)} and {PROBE_ROUNDS * 2 * keys} probes), "
-                         f"at most {MAX_BUDGET}")
+                         f"{MIN_GENERATIONS} generations of {population_size(keys)} and "
+                         f"{PROBE_ROUNDS * 2 * keys} probes), at most {MAX_BUDGET}")
 
 
 def population_size(keys: int) -> int:
