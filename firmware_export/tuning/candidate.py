@@ -31,6 +31,7 @@ from gaits.trajectory import StabilityError, foot_trajectory
 from planner.checks.safety import ClearanceError, TorqueError
 from planner.errors import ServoLimitError, TimingError, UnreachableTargetError
 from planner.plan import plan_walk
+from planner.speed_envelope import robot_digest
 from planner.walk import Walk, geometry
 
 __all__ = ["Evaluation", "Evaluator", "constraint_of"]
@@ -107,8 +108,7 @@ class Evaluator:
         self.space, self.source, self.target = space, source, target
         self.min_margin_mm = min_margin_mm
         self.cache = cache
-        controllers = space.robot.controllers
-        self._robot_key = content_digest(space.robot, controllers.data if controllers else None)
+        self._robot_key = robot_digest(space.robot)
 
     def __call__(self, x: tuple[float, ...]) -> Evaluation:
         """Plan the candidate ``x`` (already on the grids) and check it."""
