@@ -66,7 +66,8 @@ def test_tune_json_names_the_best_and_what_binds(tuned):
     passing = [e for e in report["evaluations"] if e["feasible"]]
     assert len(report["evaluations"]) <= report["budget"] == 200
     assert max(e["speed"] for e in passing) == report["best"]["speed"]
-    assert report["binding"].endswith(("acceleration", "speed"))
+    assert report["best"]["binding"].endswith(("acceleration", "speed"))
+    assert report["binding"].startswith(report["best"]["binding"])
     assert all(e["binding"] for e in report["evaluations"])
     failed = {e["binding"] for e in report["evaluations"] if not e["feasible"]}
     assert "swing-foot ground clearance" in failed           # the edges the issue names

@@ -135,4 +135,4 @@ def _row(result: TuneResult, heading: float | None) -> EnvelopeEntry:
     values = result.best_values()
     stride = values.get("stride_deg" if heading is None else "stride_mm")
     return EnvelopeEntry(heading, result.best.speed, stride, result.best.cycle_time_s,
-                         result.best.constraint, values)
+                         result.binding, values)

@@ -152,7 +152,7 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
               "stance_radius_mm": float(np.mean(radii)),
               "duty_factor": float(pattern.duty_factor)}
     defaults = {"stride_mm": (20.0, max(2.0 * robot.standing_reach_mm, travel)),
-                "stride_deg": (2.0, max(40.0, abs(yaw_deg))),
+                "stride_deg": (2.0, max(90.0, abs(yaw_deg))),
                 "step_height_mm": (10.0, max(60.0, spec.step_height_mm)),
                 "body_height_mm": (max(10.0, height - 30.0), height + 30.0),
                 "stance_radius_mm": (max(10.0, starts["stance_radius_mm"] - 30.0),

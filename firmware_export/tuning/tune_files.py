@@ -43,7 +43,7 @@ def _header(result: TuneResult) -> str:
              f"{result.unit} (the spec's own: {result.start.speed:.1f} {result.unit}, "
              f"x{result.speedup:.2f}),",
              f"with {values};",
-             f"bound by {result.best.constraint}; every candidate rounded for "
+             f"bound by {result.binding}; every candidate rounded for "
              f"{result.target}, stability margin at least {result.min_margin_mm:g} mm.",
              "See tune.json for every candidate and tune.png for the search."]
     return "".join(f"# {line}\n" for line in lines)

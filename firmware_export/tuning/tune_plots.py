@@ -29,7 +29,7 @@ def tune_png(result: TuneResult) -> bytes:
     fig, axes = plt.subplots(rows, cols, figsize=(4.5 * cols, 3.6 * rows), squeeze=False,
                              layout="constrained")
     fig.suptitle(f"{result.spec.name}: tuned {result.best.speed:.1f} {result.unit} "
-                 f"(start {result.start.speed:.1f}), bound by {result.best.constraint}")
+                 f"(start {result.start.speed:.1f}), bound by {result.binding}")
     ok = [e for e in result.evaluations if e.feasible and e.speed is not None]
     bad = [e for e in result.evaluations if not e.feasible]
     for i, k in enumerate(keys):

@@ -98,6 +98,14 @@ class TuneResult:
         """The tuned speed over the start's."""
         return float((self.best.speed or 0.0) / (self.start.speed or 1.0))
 
+    @property
+    def binding(self) -> str:
+        """What binds at the optimum: its servo limit, and any key held at its bound."""
+        held = [k for k, sides in self.neighbours.items() if "its bound" in sides.values()]
+        if not held:
+            return self.best.constraint
+        return f"{self.best.constraint}, with {', '.join(held)} at its bound"
+
     def best_values(self) -> dict[str, float]:
         """The tuned keys' values."""
         return dict(zip(self.space.names, self.best.values, strict=True))
@@ -198,7 +206,7 @@ def result_summary(result: TuneResult) -> dict[str, Any]:
         "start": result.start.record(names),
         "best": result.best.record(names),
         "speedup": round(result.speedup, 6),
-        "binding": result.best.constraint,
+        "binding": result.binding,
         "a_step_beyond": result.neighbours,
         "evaluations": [e.record(names) for e in result.evaluations],
     }

@@ -63,7 +63,7 @@ def run_tune(args: argparse.Namespace) -> int:
     print(f"{result.spec.name}: tuned {result.best.speed:.1f} {result.unit} (the spec's own "
           f"{result.start.speed:.1f} {result.unit}, x{result.speedup:.2f}) with {values}; "
           f"cycle {result.best.cycle_time_s:g} s")
-    print(f"  binds: {result.best.constraint}; a step beyond: " + "; ".join(
+    print(f"  binds: {result.binding}; a step beyond: " + "; ".join(
         f"{k} " + ", ".join(f"{side} {what}" for side, what in sides.items())
         for k, sides in result.neighbours.items()))
     passed = sum(e.feasible for e in result.evaluations)
