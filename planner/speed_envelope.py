@@ -59,7 +59,10 @@ class EnvelopeEntry:
 
 @dataclass(frozen=True)
 class Envelope:
-    """A robot's envelope for one pattern (see the module)."""
+    """A robot's envelope for one pattern (see the module).
+
+    ``search``: how it was searched (``budget`` per heading, ``seed``, ``heading_step_deg``).
+    """
 
     robot: str
     robot_digest: str
@@ -68,6 +71,7 @@ class Envelope:
     min_margin_mm: float
     headings: tuple[EnvelopeEntry, ...]
     turn: EnvelopeEntry | None
+    search: Mapping[str, float] = field(default_factory=dict)
 
     def allowed(self, heading_deg: float) -> EnvelopeEntry:
         """The entry that bounds a walk at ``heading_deg``: the slower of its neighbours."""
@@ -103,7 +107,8 @@ def envelope_json(env: Envelope) -> dict[str, Any]:
             "min_stability_margin_mm": env.min_margin_mm, "speed_units": {
                 "headings": "mm/s", "turn": "deg/s"},
             "headings": [_entry(e) for e in env.headings],
-            "turn": None if env.turn is None else _entry(env.turn)}
+            "turn": None if env.turn is None else _entry(env.turn),
+            "search": dict(env.search)}
 
 
 class _EntryModel(StrictModel):
@@ -125,6 +130,7 @@ class _EnvelopeModel(StrictModel):
     speed_units: dict[str, str]
     headings: Annotated[list[_EntryModel], Field(min_length=2, max_length=360)]
     turn: _EntryModel | None
+    search: dict[Annotated[str, Field(max_length=64)], Annotated[float, number(0, 2**32)]]
 
 
 def read_envelope(path: Path, robot: Robot) -> Envelope:
@@ -148,7 +154,7 @@ def read_envelope(path: Path, robot: Robot) -> Envelope:
                                                      m.turn.cycle_time_s, m.turn.binding,
                                                      dict(m.turn.values))
     return Envelope(m.robot, m.robot_digest, m.pattern, m.target, m.min_stability_margin_mm,
-                    headings, turn)
+                    headings, turn, dict(m.search))
 
 
 def check_move_speeds(env: Envelope, moves: Mapping[str, GaitSpec], label: str) -> None:

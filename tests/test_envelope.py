@@ -103,7 +103,8 @@ def _envelope(tmp_path, digest=None):
                          "binding": f"LF femur acceleration at {h}", "values": {}}
                         for h, v in rows],
            "turn": {"heading_deg": None, "speed": 10.0, "stride": 10.0, "cycle_time_s": 1.0,
-                    "binding": "RM coxa speed", "values": {}}}
+                    "binding": "RM coxa speed", "values": {}},
+           "search": {"budget": 100, "seed": 0, "heading_step_deg": 90}}
     path = tmp_path / "env.json"
     path.write_text(json.dumps(env, indent=1))
     return path

@@ -107,7 +107,8 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
     min_margin = settings.tune.min_margin_mm
     return Envelope(robot.name, robot_digest(robot), settings.pattern, settings.tune.target,
                     DEFAULT_MIN_MARGIN_MM if min_margin is None else min_margin,
-                    tuple(rows), turn)
+                    tuple(rows), turn, {"budget": budget, "heading_step_deg": step,
+                                        "seed": settings.tune.seed or 0})
 
 
 def _entry(path: Path, robot: Robot, settings: EnvelopeSettings, heading: float | None,
