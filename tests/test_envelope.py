@@ -86,7 +86,8 @@ def test_bounds_of_an_envelope_run(capsys):
     assert "a divisor of 360" in capsys.readouterr().err
     assert main(["envelope", str(PAPER_ROBOT), "--pattern", "tripod", "--budget", "5000"]) == 2
     err = capsys.readouterr().err
-    assert "24 headings and the turn at 5000 candidate plans each are 125000" in err, err
+    assert "24 headings and the turn at 5000 candidate plans each" in err, err
+    assert "are up to 134464; expected at most 40000 in all" in err, err
     assert main(["envelope", str(PAPER_ROBOT), "--pattern", "tripod", "--budget", "20"]) == 2
     assert "--budget: got 20; expected at least 91" in capsys.readouterr().err
 

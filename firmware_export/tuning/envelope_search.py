@@ -3,11 +3,15 @@
 For each heading (every ``heading_step_deg`` from forward, counter-clockwise) the robot's
 template walk of the pattern (its standing height and feet, a 30 mm step, a fastest
 cycle, static stability required, 4 cycles) is tuned as ``tune`` tunes a spec, with the
-same keys, default bounds and seed (and :data:`DEFAULT_HEADING_BUDGET` plans unless told);
-likewise a turn on the spot. Each search starts
-from a 60 mm stride (12 deg for the turn), or 30 or 15 mm when that does not pass, and
-its first population also holds the previous heading's optimum. A heading where no start
-passes gets no speed, and why.
+same keys, default bounds and seed; likewise a turn on the spot. Each search starts from a
+60 mm stride (12 deg for the turn), or 30 or 15 mm when that does not pass. A heading's
+first population also holds every earlier heading's optimum (the keys mean the same at
+every heading), and it has the budget (:data:`DEFAULT_HEADING_BUDGET` unless told); the
+first heading and the turn, with no optimum to start from, have twice that (forward then
+searches as ``tune`` does by default). Then a repair pass: each heading plans its two
+neighbours' and its mirror heading's optima, and a faster one is refined there by the
+pattern search (:data:`REPAIR_BUDGET` plans), at most :data:`REPAIR_ROUNDS` times over. A
+heading where no start passes gets no speed, and why.
 """
 
 from __future__ import annotations
@@ -18,6 +22,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from firmware_export.tuning.candidate import Evaluator
+from firmware_export.tuning.search import BudgetError, least_budget, refine
 from firmware_export.tuning.tuner import (
     DEFAULT_MIN_MARGIN_MM,
     InfeasibleStartError,
@@ -25,9 +31,11 @@ from firmware_export.tuning.tuner import (
     TuneSettings,
     tune_document,
 )
+from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.yaml_source import YamlDocument
 from gaits.patterns import BUILT_IN
+from gaits.tune_section import TUNE_KEYS
 from planner.model.robot import Robot, load_robot
 from planner.speed_envelope import Envelope, EnvelopeEntry, robot_digest
 
@@ -36,8 +44,11 @@ __all__ = ["envelope", "EnvelopeSettings", "template", "MAX_ENVELOPE_PLANS", "En
 #: Candidate plans per heading unless told otherwise (each search also starts from the
 #: previous heading's optimum, so it needs fewer than a tune from scratch).
 DEFAULT_HEADING_BUDGET = 100
-#: Most candidate plans one envelope may take (headings + the turn, times the budget).
+#: Most candidate plans one envelope may take (its searches and repairs together).
 MAX_ENVELOPE_PLANS = 40_000
+#: Plans of one repair's pattern search, and the most repair passes over the headings.
+REPAIR_BUDGET = 30
+REPAIR_ROUNDS = 2
 #: Start strides per heading [mm], tried in turn until one passes; the turn's [deg].
 START_STRIDES_MM = (60.0, 30.0, 15.0)
 START_TURN_DEG = (12.0, 6.0, 3.0)
@@ -87,49 +98,87 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
         raise HexaplanError(f"{option('heading_step')}: got {step:g} deg; expected a divisor "
                             "of 360 from 5 to 180 deg")
     budget = settings.tune.budget or DEFAULT_HEADING_BUDGET
-    plans = (count + 1) * budget
+    keys = len(TUNE_KEYS) - 1                       # every key but the other stride's
+    if budget < least_budget(keys):
+        raise BudgetError(budget, least_budget(keys), keys, option("budget"))
+    plans = (count + 2) * budget + REPAIR_ROUNDS * count * 3 * (REPAIR_BUDGET + 1)
     if plans > MAX_ENVELOPE_PLANS:
         raise HexaplanError(f"{option('budget')}: {count} headings and the turn at {budget} "
-                            f"candidate plans each are {plans}; expected at most "
+                            f"candidate plans each (twice that for the first and the turn) "
+                            f"and their repairs are up to {plans}; expected at most "
                             f"{MAX_ENVELOPE_PLANS} in all")
-    settings = replace(settings, tune=replace(settings.tune, budget=budget))
+    tune_settings = replace(settings.tune, budget=budget, min_margin_mm=(
+        DEFAULT_MIN_MARGIN_MM if settings.tune.min_margin_mm is None
+        else settings.tune.min_margin_mm))
     report = progress or (lambda _msg: None)
-    rows: list[EnvelopeEntry] = []
-    previous: tuple[float, ...] | None = None
+    found: dict[int, TuneResult] = {}
+    why: dict[int, str] = {}
     for k in range(count):
-        heading = k * step
-        report(f"envelope: heading {heading:g} deg ({k + 1} of {count})")
-        entry, previous = _entry(path, robot, settings, heading, START_STRIDES_MM,
-                                 previous, progress)
-        rows.append(entry)
+        report(f"envelope: heading {k * step:g} deg ({k + 1} of {count})")
+        seeds = tuple(r.best.values for r in found.values())
+        own = tune_settings if seeds else replace(tune_settings, budget=2 * budget)
+        result = _search(path, robot, settings.pattern, k * step, START_STRIDES_MM, own,
+                         seeds, progress)
+        if isinstance(result, str):
+            why[k] = result
+        else:
+            found[k] = result
+    _repair(found, count, tune_settings, report)
     report("envelope: turning on the spot")
-    turn, _ = _entry(path, robot, settings, None, START_TURN_DEG, None, progress)
-    min_margin = settings.tune.min_margin_mm
+    turn = _search(path, robot, settings.pattern, None, START_TURN_DEG,
+                   replace(tune_settings, budget=2 * budget), (), progress)
+    rows = tuple(_row(found[k], k * step) if k in found else
+                 EnvelopeEntry(k * step, None, None, None, f"no start passed: {why[k]}")
+                 for k in range(count))
+    turn_row = EnvelopeEntry(None, None, None, None, f"no start passed: {turn}") \
+        if isinstance(turn, str) else _row(turn, None)
     return Envelope(robot.name, robot_digest(robot), settings.pattern, settings.tune.target,
-                    DEFAULT_MIN_MARGIN_MM if min_margin is None else min_margin,
-                    tuple(rows), turn, {"budget": budget, "heading_step_deg": step,
-                                        "seed": settings.tune.seed or 0})
+                    float(tune_settings.min_margin_mm or 0.0), rows, turn_row,
+                    {"budget": budget, "heading_step_deg": step,
+                     "seed": settings.tune.seed or 0})
 
 
-def _entry(path: Path, robot: Robot, settings: EnvelopeSettings, heading: float | None,
-           strides: tuple[float, ...], previous: tuple[float, ...] | None,
-           progress: Callable[[str], None] | None
-           ) -> tuple[EnvelopeEntry, tuple[float, ...] | None]:
-    """One heading's entry and its optimum's values (None when no start passed)."""
+def _search(path: Path, robot: Robot, pattern: str, heading: float | None,
+            strides: tuple[float, ...], settings: TuneSettings,
+            seeds: tuple[tuple[float, ...], ...], progress: Callable[[str], None] | None
+            ) -> TuneResult | str:
+    """One heading's tune from the first start stride that passes (or why none did)."""
     why = ""
-    tune_settings = settings.tune
-    if tune_settings.min_margin_mm is None:
-        tune_settings = replace(tune_settings, min_margin_mm=DEFAULT_MIN_MARGIN_MM)
     for stride in strides:
-        doc = YamlDocument(template(path, robot, settings.pattern, heading, stride), None, {})
+        doc = YamlDocument(template(path, robot, pattern, heading, stride), None, {})
         try:
-            result = tune_document(doc, tune_settings, progress,
-                                   extra_starts=() if previous is None else (previous,))
+            return tune_document(doc, settings, progress, extra_starts=seeds)
         except InfeasibleStartError as err:
             why = str(err)
-            continue
-        return _row(result, heading), result.best.values
-    return EnvelopeEntry(heading, None, None, None, f"no start passed: {why}"), None
+    return why
+
+
+def _repair(found: dict[int, TuneResult], count: int, settings: TuneSettings,
+            report: Callable[[str], None]) -> None:
+    """Each heading from its neighbours' and mirror's optima, refined where faster."""
+    cache = DiskCache() if settings.cache else None
+    for _ in range(REPAIR_ROUNDS):
+        changed = False
+        for k in sorted(found):
+            result = found[k]
+            space = result.space
+            evaluate = Evaluator(space, None, settings.target, result.min_margin_mm, cache)
+            for j in dict.fromkeys(((k - 1) % count, (k + 1) % count, (count - k) % count)):
+                if j == k or j not in found:
+                    continue
+                ev = evaluate(space.snap(found[j].best.values))
+                if not (ev.feasible and ev.speed is not None and
+                        ev.speed > (result.best.speed or 0.0) + 1e-9):
+                    continue
+                better = refine(space, ev, evaluate, REPAIR_BUDGET, settings.jobs)
+                report(f"envelope: {result.spec.name}: {result.best.speed:.1f} -> "
+                       f"{better.best.speed:.1f} from heading {j}'s optimum")
+                result = replace(result, best=better.best, neighbours=better.neighbours,
+                                 evaluations=result.evaluations + better.evaluations)
+                changed = True
+            found[k] = result
+        if not changed:
+            return
 
 
 def _row(result: TuneResult, heading: float | None) -> EnvelopeEntry:

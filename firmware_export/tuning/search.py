@@ -33,7 +33,8 @@ from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import Tick
 from gaits.tune_section import MAX_BUDGET, MIN_GENERATIONS
 
-__all__ = ["SearchResult", "search", "population_size", "least_budget", "BudgetError"]
+__all__ = ["SearchResult", "search", "refine", "population_size", "least_budget",
+           "BudgetError"]
 
 #: Pattern-search rounds kept out of the budget's share for differential evolution.
 PROBE_ROUNDS = 3
@@ -146,6 +147,17 @@ def search(space: TuneSpace, start: Evaluation,
     spent = len(memo.order)
     best, neighbours = _pattern(space, memo, best, budget - spent)
     return SearchResult(tuple(memo.order), best, neighbours, max(generations, 0))
+
+
+def refine(space: TuneSpace, start: Evaluation,
+           evaluate: Callable[[tuple[float, ...]], Evaluation], budget: int,
+           jobs: int | None = None) -> SearchResult:
+    """The pattern search alone from the passing ``start``, within ``budget`` new plans."""
+    memo = _Memo(space, evaluate, jobs, None)
+    memo.done[start.values] = start
+    memo.order.append(start)
+    best, neighbours = _pattern(space, memo, start, budget)
+    return SearchResult(tuple(memo.order), best, neighbours, 0)
 
 
 def _pattern(space: TuneSpace, memo: _Memo, best: Evaluation, left: int
