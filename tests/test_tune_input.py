@@ -161,3 +161,8 @@ def test_a_library_move_cannot_carry_a_tune_section(capsys, tmp_path):
     assert main(["validate", str(lib)]) == 2
     err = capsys.readouterr().err
     assert f"{lib}:4:" in err and "moves.forward.tune" in err and "hexaplan tune" in err, err
+
+
+def test_a_library_is_not_a_gait_spec_to_tune(capsys, tmp_path):
+    err = refused(capsys, tmp_path, EXAMPLES / "library" / "moves.yaml")
+    assert "a motion library; expected a gait spec" in err, err

@@ -2,6 +2,7 @@
 # change gait, switching on command without stopping (see README, "Motion libraries").
 name: moves
 robot: ../robots/paper-hexapod.yaml
+envelope: ../envelopes/paper-hexapod-tripod.json   # fixed-cycle tripod moves held to it
 defaults:                       # merged into every walking move
   pattern: {type: tripod}
   body: {height_mm: 90.0}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 
+from firmware_export.cli import library_commands
 from firmware_export.cli.common import progress_report, wants_progress
 from gaits.infra.errors import HexaplanError
 from gaits.tune_section import TUNE_KEYS
@@ -53,6 +54,9 @@ def run_tune(args: argparse.Namespace) -> int:
     from firmware_export.tuning.tuner import TuneSettings, tune
     from gaits.infra.output_folder import check_writable, write_files
 
+    if library_commands.is_library_file(args.spec):
+        raise HexaplanError(f"{args.spec}: a motion library; expected a gait spec (tune a "
+                            "move as a gait spec of its own; a library cites an envelope)")
     settings = TuneSettings(target=args.target, vary=parse_vary(args.vary),
                             min_margin_mm=args.min_margin, budget=args.budget, seed=args.seed,
                             jobs=args.jobs, cache=not args.no_cache)
