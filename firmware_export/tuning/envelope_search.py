@@ -123,7 +123,7 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
             why[k] = result
         else:
             found[k] = result
-    _repair(found, count, tune_settings, report)
+    _repair(found, count, step, tune_settings, report)
     report("envelope: turning on the spot")
     turn = _search(path, robot, settings.pattern, None, START_TURN_DEG,
                    replace(tune_settings, budget=2 * budget), (), progress)
@@ -153,7 +153,7 @@ def _search(path: Path, robot: Robot, pattern: str, heading: float | None,
     return why
 
 
-def _repair(found: dict[int, TuneResult], count: int, settings: TuneSettings,
+def _repair(found: dict[int, TuneResult], count: int, step: float, settings: TuneSettings,
             report: Callable[[str], None]) -> None:
     """Each heading from its neighbours' and mirror's optima, refined where faster."""
     cache = DiskCache() if settings.cache else None
@@ -172,7 +172,7 @@ def _repair(found: dict[int, TuneResult], count: int, settings: TuneSettings,
                     continue
                 better = refine(space, ev, evaluate, REPAIR_BUDGET, settings.jobs)
                 report(f"envelope: {result.spec.name}: {result.best.speed:.1f} -> "
-                       f"{better.best.speed:.1f} from heading {j}'s optimum")
+                       f"{better.best.speed:.1f} mm/s from the {j * step:g} deg optimum")
                 result = replace(result, best=better.best, neighbours=better.neighbours,
                                  evaluations=result.evaluations + better.evaluations)
                 changed = True

@@ -38,6 +38,8 @@ __all__ = ["SearchResult", "search", "refine", "population_size", "least_budget"
 
 #: Pattern-search rounds kept out of the budget's share for differential evolution.
 PROBE_ROUNDS = 3
+#: The first population also holds the start with its stride times each of these.
+STRIDE_SEEDS = (2.0, 3.0)
 
 
 class BudgetError(HexaplanError):
@@ -114,8 +116,8 @@ def search(space: TuneSpace, start: Evaluation,
            extra_starts: Sequence[Sequence[float]] = ()) -> SearchResult:
     """Search ``space`` from the passing ``start`` within ``budget`` candidate plans.
 
-    ``extra_starts``: more members for the first population (e.g. a neighbouring
-    heading's optimum); they replace its random members after the start.
+    The first population holds the start, the start with two and three times its stride,
+    then ``extra_starts`` (e.g. other headings' optima), then random members.
     """
     dims = len(space.keys)
     pop = population_size(dims)
@@ -128,7 +130,8 @@ def search(space: TuneSpace, start: Evaluation,
     init = qmc.scale(qmc.LatinHypercube(d=dims, rng=np.random.default_rng(seed)).random(pop),
                      lo, hi)
     init[0] = start.values
-    for i, x in enumerate(extra_starts[:pop - 1]):
+    seeds = [*_longer_strides(space, start.values), *extra_starts]
+    for i, x in enumerate(seeds[:pop - 1]):
         init[i + 1] = np.clip(np.asarray(x, dtype=float), lo, hi)
 
     def mapper(func: Callable[[Any], float], xs: Any) -> list[float]:
@@ -147,6 +150,18 @@ def search(space: TuneSpace, start: Evaluation,
     spent = len(memo.order)
     best, neighbours = _pattern(space, memo, best, budget - spent)
     return SearchResult(tuple(memo.order), best, neighbours, max(generations, 0))
+
+
+def _longer_strides(space: TuneSpace, start: tuple[float, ...]) -> list[list[float]]:
+    """The start with :data:`STRIDE_SEEDS` times its stride (speed grows with the stride)."""
+    out = []
+    for i, k in enumerate(space.keys):
+        if k.key in ("stride_mm", "stride_deg"):
+            for factor in STRIDE_SEEDS:
+                x = list(start)
+                x[i] = min(start[i] * factor, k.high)
+                out.append(x)
+    return out
 
 
 def refine(space: TuneSpace, start: Evaluation,

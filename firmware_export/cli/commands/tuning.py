@@ -67,9 +67,11 @@ def run_tune(args: argparse.Namespace) -> int:
     print(f"{result.spec.name}: tuned {result.best.speed:.1f} {result.unit} (the spec's own "
           f"{result.start.speed:.1f} {result.unit}, x{result.speedup:.2f}) with {values}; "
           f"cycle {result.best.cycle_time_s:g} s")
-    print(f"  binds: {result.binding}; a step beyond: " + "; ".join(
-        f"{k} " + ", ".join(f"{side} {what}" for side, what in sides.items())
-        for k, sides in result.neighbours.items()))
+    beyond = "; ".join(f"{k} " + ", ".join(f"{side} {what}" for side, what in sides.items())
+                       for k, sides in result.neighbours.items()) or (
+        "not probed (the budget ran out while the search still moved; a larger budget "
+        "goes on)")
+    print(f"  binds: {result.binding}; a step beyond: {beyond}")
     passed = sum(e.feasible for e in result.evaluations)
     print(f"  {len(result.evaluations)} candidate plans ({passed} passed), rounded for "
           f"{result.target}, stability margin at least {result.min_margin_mm:g} mm")
