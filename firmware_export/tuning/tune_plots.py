@@ -68,10 +68,10 @@ def envelope_png(env: Envelope) -> bytes:
         ax.plot(theta, r, color="tab:blue", marker="o", ms=4)
         ax.fill(theta, r, color="tab:blue", alpha=0.15)
     ax.set_theta_zero_location("N")  # type: ignore[attr-defined]
-    ax.set_title(f"{env.robot} {env.pattern}: highest sustained speed [mm/s] by heading "
-                 f"(0 = forward, 90 = left)")
+    ax.set_title(f"{env.robot} {env.pattern}: highest sustained speed [mm/s] by heading\n"
+                 "(degrees counter-clockwise from forward: 90 = left)", fontsize=10)
     turn = env.turn
     if turn is not None and turn.speed is not None:
-        fig.text(0.02, 0.02, f"turn on the spot: {turn.speed:.1f} deg/s at "
-                 f"{turn.stride:g} deg per cycle, bound by {turn.binding}", fontsize=9)
+        fig.supxlabel(f"turn on the spot: {turn.speed:.1f} deg/s at {turn.stride:g} deg per "
+                      f"cycle,\nbound by {turn.binding}", fontsize=9)
     return figure_png(fig)
