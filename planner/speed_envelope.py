@@ -89,9 +89,11 @@ class Envelope:
 
 
 def robot_digest(robot: Robot) -> str:
-    """What an envelope is tied to: the robot's model and its controllers' sections."""
-    controllers = robot.controllers.data if robot.controllers is not None else None
-    return content_digest(robot, controllers)
+    """What an envelope is tied to: the robot's model (legs, servos, masses, safety).
+
+    Not its controllers' sections (pins, addresses): editing a pin map keeps the envelope.
+    """
+    return content_digest(robot)
 
 
 def _entry(e: EnvelopeEntry) -> dict[str, Any]:

@@ -222,7 +222,8 @@ def test_a_pin_map_drives_those_port_pins(harness, tmp_path):
     robot.write_text(text)
     lib = tmp_path / "lib.yaml"
     lib.write_text(LIBRARY.read_text().replace("robot: ../robots/paper-hexapod.yaml",
-                                               f"robot: {robot}"))
+                                               f"robot: {robot}").replace(
+        "../envelopes/", f"{EXAMPLES / 'envelopes'}/"))
     assert f"robot: {robot}" in lib.read_text()
     out = tmp_path / "out"
     assert main(["export", str(lib), "--sequence", "tour", "-o", str(out), "--target",
@@ -278,7 +279,8 @@ def test_bad_pin_maps_are_refused_at_their_line(tmp_path, capsys, pins, message)
         "controllers:\n", f"controllers:\n  avr_player:\n    pins: {{{body}}}\n", 1))
     lib = tmp_path / "lib.yaml"
     lib.write_text(LIBRARY.read_text().replace("robot: ../robots/paper-hexapod.yaml",
-                                               f"robot: {robot}"))
+                                               f"robot: {robot}").replace(
+        "../envelopes/", f"{EXAMPLES / 'envelopes'}/"))
     capsys.readouterr()
     code = main(["export", str(lib), "--sequence", "tour", "-o", str(tmp_path / "o"),
                  "--target", "avr-player"])

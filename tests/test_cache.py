@@ -29,7 +29,8 @@ EDITED = 2 + 2 * 2
 def _edited(tmp_path: Path) -> Path:
     (tmp_path / "library").mkdir(exist_ok=True)
     lib = tmp_path / "library" / "moves.yaml"
-    text = LIBRARY.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+    text = LIBRARY.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/").replace(
+        "../envelopes/", f"{EXAMPLES / 'envelopes'}/")
     assert "cycle: {time_s: 1.6}" in text
     lib.write_text(text.replace("cycle: {time_s: 1.6}", "cycle: {time_s: 1.7}"))
     return lib

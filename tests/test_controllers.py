@@ -19,7 +19,8 @@ def _export(tmp_path, capsys, target, change, source=EXAMPLES / "gaits" / "tripo
     robot = tmp_path / "robot.yaml"
     robot.write_text(yaml.safe_dump(data, sort_keys=False))
     spec = tmp_path / source.name
-    spec.write_text(source.read_text().replace("../robots/paper-hexapod.yaml", str(robot)))
+    spec.write_text(source.read_text().replace("../robots/paper-hexapod.yaml", str(robot))
+                    .replace("../envelopes/", f"{EXAMPLES / 'envelopes'}/"))
     capsys.readouterr()
     code = main(["export", str(spec), "-o", str(tmp_path / "out"), "--target", target])
     return code, capsys.readouterr().err, robot

@@ -101,6 +101,7 @@ def test_no_grid_point_beats_the_tune_by_3_percent(tuned, tmp_path):
             spec = json.loads(json.dumps(base))
             spec["body"]["stride"] = {"x_mm": float(stride)}
             spec["swing"]["step_height_mm"] = float(step)
+            spec["robot"] = str(PAPER_ROBOT)
             path = out.parent / f"grid-{stride}-{step}.yaml"
             path.write_text(yaml.safe_dump(spec))
             jobs.append((path, stride, step))

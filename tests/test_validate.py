@@ -10,8 +10,8 @@ from conftest import EXAMPLES, PAPER_ROBOT
 from firmware_export.cli.main import main
 
 ROBOTS = EXAMPLES / "robots"
-LIBRARY = (EXAMPLES / "library" / "moves.yaml").read_text().replace("../robots/",
-                                                                      str(ROBOTS) + "/")
+LIBRARY = (EXAMPLES / "library" / "moves.yaml").read_text().replace(
+    "../robots/", str(ROBOTS) + "/").replace("../envelopes/", f"{EXAMPLES / 'envelopes'}/")
 
 
 def _run(capsys, *args):

@@ -234,7 +234,8 @@ def test_a_watched_page_reloads_itself_and_keeps_its_clip_frame_and_camera(brows
     import sys
 
     lib = tmp_path / "moves.yaml"
-    source = LIBRARY.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+    source = LIBRARY.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/").replace(
+        "../envelopes/", f"{EXAMPLES / 'envelopes'}/")
     lib.write_text(source)
     page = tmp_path / "out" / "view.html"
     proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "view", str(lib),

@@ -108,7 +108,9 @@ class Evaluator:
         self.space, self.source, self.target = space, source, target
         self.min_margin_mm = min_margin_mm
         self.cache = cache
-        self._robot_key = robot_digest(space.robot)
+        controllers = space.robot.controllers      # the targets' grids depend on them
+        self._robot_key = content_digest(robot_digest(space.robot),
+                                         controllers.data if controllers else None)
 
     def __call__(self, x: tuple[float, ...]) -> Evaluation:
         """Plan the candidate ``x`` (already on the grids) and check it."""
