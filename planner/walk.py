@@ -48,15 +48,19 @@ def geometry(spec: GaitSpec, robot: Robot) -> GaitGeometry:
         start_from_standing=spec.start_from_standing, end_standing=spec.end_standing)
 
 
+def spec_robot(spec: GaitSpec) -> Robot:
+    """The robot a spec names: its robot file, or its inline robot section."""
+    if spec.robot_path is not None:
+        return load_robot(spec.robot_path)
+    if spec.robot_doc is not None:
+        return build_robot(spec.robot_doc)
+    raise ValueError("spec without robot")  # pragma: no cover - the spec always has one
+
+
 def load_walk(spec_path: str | Path, samples_per_cycle: int | None = None) -> Walk:
     """Read a gait spec and its robot, and sample the foot trajectories."""
     spec = load_gait_spec(spec_path)
-    if spec.robot_path is not None:
-        robot = load_robot(spec.robot_path)
-    elif spec.robot_doc is not None:
-        robot = build_robot(spec.robot_doc)
-    else:  # pragma: no cover - the spec always has one
-        raise ValueError("spec without robot")
+    robot = spec_robot(spec)
     feet = foot_trajectory(geometry(spec, robot), samples_per_cycle or spec.samples_per_cycle,
                            spec.require_static_stability, str(spec.source or spec.name))
     return Walk(spec, robot, feet)

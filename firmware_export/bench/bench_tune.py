@@ -22,16 +22,13 @@ def bench_tune(lines: list[str]) -> None:
     from gaits.infra.parallel import parallel_map
     from gaits.infra.yaml_source import read_yaml
     from gaits.spec import build_gait_spec
-    from planner.model.robot import load_robot
     from planner.plan import plan_walk
-    from planner.walk import load_walk
+    from planner.walk import load_walk, spec_robot
 
     path = examples_dir() / "gaits" / "tripod.yaml"
     doc = read_yaml(path)
     spec = build_gait_spec(doc)
-    if spec.robot_path is None:  # pragma: no cover - the bundled tripod names its file
-        raise ValueError("the bundled tripod has no robot file")
-    robot = load_robot(spec.robot_path)
+    robot = spec_robot(spec)
     space = tune_space(doc, spec, robot, {"stride_mm": None, "step_height_mm": None})
     base, _ = best_time(lambda: export_walk(plan_walk(load_walk(path)), ("pic18",)), 3)
     plain = Evaluator(space, spec.source, "pic18", 20.0, None)

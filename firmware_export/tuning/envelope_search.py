@@ -41,8 +41,8 @@ from planner.speed_envelope import Envelope, EnvelopeEntry, robot_digest
 
 __all__ = ["envelope", "EnvelopeSettings", "template", "MAX_ENVELOPE_PLANS", "Envelope"]
 
-#: Candidate plans per heading unless told otherwise (each search also starts from the
-#: previous heading's optimum, so it needs fewer than a tune from scratch).
+#: Candidate plans per heading unless told otherwise (each search's first population also
+#: holds every earlier heading's optimum, so it needs fewer than a tune from scratch).
 DEFAULT_HEADING_BUDGET = 100
 #: Most candidate plans one envelope may take (its searches and repairs together).
 MAX_ENVELOPE_PLANS = 40_000

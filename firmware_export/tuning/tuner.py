@@ -24,8 +24,8 @@ from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
 from gaits.spec import GaitSpec, build_gait_spec, errors_name
 from gaits.trajectory import foot_trajectory
 from gaits.tune_section import MAX_BUDGET, TuneModel
-from planner.model.robot import Robot, build_robot, load_robot
-from planner.walk import geometry
+from planner.model.robot import Robot
+from planner.walk import geometry, spec_robot
 
 __all__ = ["TuneSettings", "TuneResult", "tune", "tune_document", "DEFAULT_BUDGET",
            "DEFAULT_MIN_MARGIN_MM", "InfeasibleStartError"]
@@ -123,10 +123,7 @@ def tune_document(doc: YamlDocument, settings: TuneSettings = TuneSettings(),
                   extra_starts: Sequence[Sequence[float]] = ()) -> TuneResult:
     """Tune a parsed gait spec (see :func:`tune`); ``extra_starts`` seed the population."""
     spec = build_gait_spec(doc)
-    robot = load_robot(spec.robot_path) if spec.robot_path is not None else build_robot(
-        spec.robot_doc) if spec.robot_doc is not None else None
-    if robot is None:  # pragma: no cover - a spec always has one
-        raise HexaplanError("spec without robot")
+    robot = spec_robot(spec)
     with errors_name(spec):
         return _tune(doc, spec, robot, settings, progress, extra_starts)
 
