@@ -143,14 +143,16 @@ class Segment:
         """One frame of a held pose (``held``: a :class:`~gaits.library.pose_blend.Pose`)."""
         feet = np.concatenate([held.stance_xy_mm, np.full((6, 1), -held.height_mm)], axis=1)
         body = (feet - np.asarray(held.offset_mm)) @ np.asarray(held.rotation)
-        arrays = [np.array(angles_rad)[None], np.zeros((1, 18)), body[None],
-                  np.ones((1, 6), dtype=bool), np.zeros((1, 3)), np.zeros(3)]
-        for a in arrays:
+        contact = np.ones((1, 6), dtype=bool)
+        arrays: list[Array] = [np.array(angles_rad, dtype=float)[None], np.zeros((1, 18)),
+                               np.asarray(body, dtype=float)[None], np.zeros((1, 3)),
+                               np.zeros(3)]
+        for a in (*arrays, contact):
             a.setflags(write=False)
         com = np.asarray(held.rotation) @ np.asarray(held.com_body_mm) + held.offset_mm
         margin = support_margin(np.asarray(held.stance_xy_mm), com[:2])
-        return Segment(name, "hold", pose, pose, arrays[0], arrays[1], arrays[2], arrays[3],
-                       arrays[4], arrays[5], period_s, float(margin))
+        return Segment(name, "hold", pose, pose, arrays[0], arrays[1], arrays[2], contact,
+                       arrays[3], arrays[4], period_s, float(margin))
 
     def as_dict(self) -> dict[str, Any]:
         """Its figures as plain data."""
@@ -197,11 +199,12 @@ def sample_segment(name: str, kind: SegmentKind, source: str, target: str, path:
     rel = _relative(poses_all[-2], poses_all)
     poses, end = rel[:-2], rel[-1]
     window = getattr(path, "window", (0.0, 0.0))
-    arrays = [q, qd, feet, contact, poses, end]
-    for a in arrays:
+    contact_b: npt.NDArray[np.bool_] = np.asarray(contact, dtype=bool)
+    arrays: list[Array] = [np.asarray(a, dtype=float) for a in (q, qd, feet, poses, end)]
+    for a in (*arrays, contact_b):
         a.setflags(write=False)
-    return Segment(name, kind, source, target, arrays[0], arrays[1], arrays[2], arrays[3],
-                   arrays[4], arrays[5], period_s, margin, float(window[1] - window[0]))
+    return Segment(name, kind, source, target, arrays[0], arrays[1], arrays[2], contact_b,
+                   arrays[3], arrays[4], period_s, margin, float(window[1] - window[0]))
 
 
 def edge_frames(values: npt.ArrayLike, at_end: bool) -> Array:
