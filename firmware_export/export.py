@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,7 @@ from gaits.infra.version import hexaplan_version
 from gaits.spec import errors_name
 from planner.checks.servo_limits import CheckReport, check_frames, quantisation_allowance
 from planner.model.robot import Robot
-from planner.plan import Plan, loop_frames, retime
+from planner.plan import Plan, loop_frames, plan_safety, retime
 
 __all__ = ["FORMAT_VERSION", "Export", "export_walk", "build_export",
            "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE"]
@@ -176,6 +176,8 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         raise QuantisedLimitError(
             f"{spec.name}: quantised ({rounding}) frames break {len(check.violations)} servo "
             f"limits{beyond}, first: {check.first()}{hint}")
+    # the frames as played, not only as planned: clearance and torque of the steps
+    plan_safety(plan.walk, replace(frames, angles_rad=q.angles_rad), plan.lenient)
     segments = walk_segments(plan)
     table = frame_table(spec.name, q.steps, robot, frames.loop_start, frames.loop_end,
                         *segments)
@@ -185,6 +187,8 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
         qt = quantise(frames.angles_rad, on_grid, rounding, layout)
         tol = quantisation_allowance(on_grid) if allow_quantisation else {}
         ct = check_frames(qt.angles_rad, on_grid, loop=loop, pulses_us=qt.pulses_us, **tol)
+        if ct.ok:
+            plan_safety(plan.walk, replace(frames, angles_rad=qt.angles_rad), plan.lenient)
         return Rounded.of(qt, ct, frame_table(spec.name, qt.steps, on_grid, frames.loop_start,
                                               frames.loop_end, *segments))
 

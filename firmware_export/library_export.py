@@ -45,6 +45,7 @@ from gaits.infra.output_folder import json_file
 from gaits.library.library_file import LibrarySpec
 from planner.checks.servo_limits import check_frames, quantisation_allowance
 from planner.library.library_plan import LibraryPlan
+from planner.library.library_safety import played_safety, sequence_safety
 from planner.library.segments import junction_checks
 from planner.library.sequence import SequencePlan, sequence_plan
 from planner.model.robot import Robot
@@ -129,6 +130,8 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
                      for n, s in plan.segments.items()}
         tol = quantisation_allowance(on_grid) if allow else {}
         bad = junction_checks(as_played, {}, on_grid, **tol)
+        if not bad:      # the steps as played: every segment's clearance and torque
+            played_safety(plan, as_played)
         steps = np.concatenate([quantised[n].steps for n in names])
         table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves, commands)
         errors = merge_errors([(quantised[n].errors, plan.segments[n].frames) for n in names])
@@ -203,6 +206,7 @@ def _export_sequence(seq: SequencePlan, run: TargetRun, rounding: str,
         raise QuantisedLimitError(f"{lib.name}/{seq.name}: quantised ({rounding}) frames "
                                   f"break {len(check.violations)} servo limits, first: "
                                   f"{check.first()}")
+    sequence_safety(seq, q.angles_rad)
     kinds = {n: s.kind for n, s in seq.library.segments.items()}
     parts = seq.parts
     rows = tuple(SegmentRow(f"{n}@{i}", kinds[n], seq.library.segments[n].source,
@@ -218,6 +222,8 @@ def _export_sequence(seq: SequencePlan, run: TargetRun, rounding: str,
         qt = quantise(seq.angles_rad, on_grid, rounding)
         tol = quantisation_allowance(on_grid) if allow else {}
         ct = check_frames(qt.angles_rad, on_grid, loop=None, pulses_us=qt.pulses_us, **tol)
+        if ct.ok:
+            sequence_safety(seq, qt.angles_rad)
         return Rounded.of(qt, ct, frame_table(name, qt.steps, on_grid, 0, n, rows, moves))
 
     tables = run.tables(robot, round_on, seq.title, allow)

@@ -12,7 +12,8 @@ import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError
 from gaits.spec import SimulationModel, errors_name
-from planner.checks.safety import SafetyReport, check_safety
+from planner.checks.check import Motion
+from planner.checks.safety import SafetyReport, check_safety, safety_summary
 from planner.checks.servo_limits import CheckReport, check_frames
 from planner.errors import ServoLimitError
 from planner.ik.joint_path import JointPath
@@ -101,14 +102,7 @@ class Plan:
     def _safety_summary(self) -> dict[str, Any]:
         if self.safety is None:
             return {}
-        s = self.safety
-        return {
-            "min_clearance_mm": {k: round(v, 3) if math.isfinite(v) else None
-                                 for k, v in s.clearance_mm.items()},
-            "peak_torque": {lab: {"frame": k, "torque_nm": round(t, 6),
-                                  "fraction_of_allowed": round(f, 6)}
-                            for lab, (k, t, f) in s.peak.items()},
-            "safety_deviations": list(s.deviations)}
+        return safety_summary(self.safety)
 
     def contacts(self) -> npt.NDArray[np.bool_]:
         """(n, 6) planned foot contact at each frame (legs in robot-file order)."""
@@ -222,8 +216,10 @@ def plan_safety(walk: Walk, frames: Frames, lenient: bool = False) -> SafetyRepo
     walking = feet @ np.asarray(geom.pose_rotation).T + np.asarray(geom.pose_offset_mm)
     height = walking[..., 2] + geom.height_mm
     up_body = np.asarray(geom.pose_rotation).T @ np.array([0.0, 0.0, 1.0])
-    segments = [SEGMENTS[int(k)] for k in frames.segment]
-    return check_safety(walk.robot, angles, contact, height, up_body, segments, lenient)
+    n = angles.shape[0]
+    labels = tuple(SEGMENTS[int(k)] for k in frames.segment)
+    motion = Motion(walk.robot, angles, labels, contact, height, np.tile(up_body, (n, 1)))
+    return check_safety(motion, lenient)
 
 
 def loop_frames(frames: Frames) -> tuple[int, int] | None:

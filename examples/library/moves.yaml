@@ -25,7 +25,7 @@ moves:
   wave_forward:                 # one leg at a time: a pattern change
     pattern: {type: wave}
     body: {stride: {x_mm: 40.0}}
-    swing: {step_height_mm: 25.0}
+    swing: {step_height_mm: 30.0}
 transitions:
   # The pairs that fit the PIC18F46K22's flash beside the player: the tour's, forward to
   # and from backward, slow and fast, and wave to forward (52,214 of 57,344 bytes). All

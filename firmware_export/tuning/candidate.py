@@ -28,7 +28,7 @@ from gaits.infra.errors import HexaplanError
 from gaits.infra.yaml_source import YamlDocument
 from gaits.spec import build_gait_spec
 from gaits.trajectory import StabilityError, foot_trajectory
-from planner.checks.safety import ClearanceError, TorqueError
+from planner.checks.check import CheckError
 from planner.errors import ServoLimitError, TimingError, UnreachableTargetError
 from planner.plan import plan_walk
 from planner.speed_envelope import robot_digest
@@ -75,12 +75,8 @@ class Evaluation:
 
 def constraint_of(err: HexaplanError) -> str:
     """The constraint a failed candidate broke, in a few words."""
-    if isinstance(err, ClearanceError):
-        if err.what.endswith("ground"):
-            return "swing-foot ground clearance"
-        return f"clearance {err.what}"
-    if isinstance(err, TorqueError):
-        return f"{err.joint.replace('_', ' ')} torque"
+    if isinstance(err, CheckError):
+        return err.constraint
     if isinstance(err, UnreachableTargetError):
         return f"reach of {err.leg} ({err.reason})"
     if isinstance(err, StabilityError):

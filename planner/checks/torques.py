@@ -78,14 +78,14 @@ def foot_forces(feet_mm: Array, contact: npt.NDArray[np.bool_], com_mm: Array,
 
 def _least_norm_forces(feet_mm: Array, contact: npt.NDArray[np.bool_], com_mm: Array,
                        weight_n: Array) -> Array:
-    """(n, 6, 3) least-norm ground forces [N] balancing ``weight_n`` at every frame.
+    """(n, 6, 3) least-norm ground forces [N] balancing ``weight_n`` (n, 3) at each frame.
 
     Frames with the same feet down are solved together: ``f = A^T (A A^T)^+ b`` with
     ``A`` (6, 3m) the force and moment balance of the m ground feet.
     """
     n = feet_mm.shape[0]
     out = np.zeros((n, 6, 3))
-    b = np.concatenate([-weight_n, np.zeros(3)])
+    b = np.concatenate([-weight_n, np.zeros((n, 3))], axis=1)              # (n, 6)
     for mask in np.unique(contact, axis=0):
         idx = np.flatnonzero(mask)
         if idx.size == 0:
@@ -98,32 +98,35 @@ def _least_norm_forces(feet_mm: Array, contact: npt.NDArray[np.bool_], com_mm: A
             a[:, axis, axis::3] = 1.0
             e = np.eye(3)[axis]
             a[:, 3 + axis, :] = -np.cross(e, rel).reshape(k, 3 * m)
-        f = np.einsum("kji,kj->ki", a, np.linalg.pinv(a @ a.transpose(0, 2, 1)) @ b)
+        lam = np.einsum("kij,kj->ki", np.linalg.pinv(a @ a.transpose(0, 2, 1)), b[frames])
+        f = np.einsum("kji,kj->ki", a, lam)
         out[frames[:, None], idx[None, :]] = f.reshape(k, m, 3)
     return out
 
 
 def joint_torques(angles_rad: Array, contact: npt.NDArray[np.bool_], robot: Robot,
                   up_body: Array) -> Array:
-    """(n, 18) quasi-static joint torques [N m]; ``up_body`` (3,) is "up" in the body frame.
+    """(n, 18) quasi-static joint torques [N m].
 
+    ``up_body``: "up" in the body frame, (3,) for every frame or (n, 3) one per frame.
     Signs: the torque each servo must apply, positive in its joint's positive direction.
     """
     n = angles_rad.shape[0]
     mass = robot.body_mass_kg + 6 * robot.leg_mass_kg
-    weight = -mass * G * up_body
+    ups = np.broadcast_to(np.asarray(up_body, dtype=float), (n, 3))
+    weight = -mass * G * ups                                            # (n, 3) N
 
     feet = link_points(angles_rad, robot)[:, :, 3]
     com = np.asarray(robot.center_of_mass_mm, dtype=float)
     friction = robot.safety.friction
     forces = _least_norm_forces(feet, contact, com, weight)
-    up = -weight / max(float(np.linalg.norm(weight)), 1e-12)
-    normal = forces @ up                                                # (n, 6)
-    tangential = np.linalg.norm(forces - normal[..., None] * up, axis=-1)
+    up = ups / np.maximum(np.linalg.norm(ups, axis=1, keepdims=True), 1e-12)
+    normal = np.einsum("nlk,nk->nl", forces, up)                        # (n, 6)
+    tangential = np.linalg.norm(forces - normal[..., None] * up[:, None, :], axis=-1)
     ok = np.all(~contact | ((normal >= -1e-9) & (tangential <= friction * normal + 1e-9)),
                 axis=1)
     for k in np.flatnonzero(~ok):  # pulling or slipping feet: the constrained split
-        forces[k] = foot_forces(feet[k], contact[k], com, weight, friction)
+        forces[k] = foot_forces(feet[k], contact[k], com, weight[k], friction)
     out = np.zeros((n, 18))
     for i, leg in enumerate(robot.legs):
         q = angles_rad[:, 3 * i:3 * i + 3]
@@ -131,12 +134,12 @@ def joint_torques(angles_rad: Array, contact: npt.NDArray[np.bool_], robot: Robo
         f_leg = forces[:, i] @ to_leg.T                                 # (n, 3)
         tau = -np.einsum("nij,ni->nj", _jacobians(q, leg.links_mm),
                          f_leg) / 1000.0
-        g_leg = to_leg @ (-G * up_body)
+        g_leg = (-G * ups) @ to_leg.T                                   # (n, 3)
         l1, l2, l3 = leg.links_mm
         for share, (a, b, c) in zip(_MASS_SHARE, ((0.5 * l1, 0.0, 0.0), (l1, 0.5 * l2, 0.0),
                                                   (l1, l2, 0.5 * l3)), strict=True):
             jac = _jacobians(q, (a, b, c))
-            tau -= np.einsum("nij,i->nj", jac, share * robot.leg_mass_kg * g_leg) / 1000.0
+            tau -= np.einsum("nij,ni->nj", jac, share * robot.leg_mass_kg * g_leg) / 1000.0
         out[:, 3 * i:3 * i + 3] = tau
     return out
 

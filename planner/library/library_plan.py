@@ -31,8 +31,11 @@ from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
 from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import counter
+from planner.checks.check import CheckError
 from planner.errors import ServoLimitError
 from planner.library.library_paths import LibraryPaths
+from planner.library.library_safety import at_key, checked_safety
+from planner.library.library_safety import pose_key as key_of_pose
 from planner.library.segment_timing import blend_timing, checked, move_segments
 from planner.library.segments import Segment, junction_checks, sample_segment
 from planner.timing.parameterisation import ACCELERATION_SHARE, Timing, time_parameterise
@@ -162,9 +165,18 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     segments: dict[str, Segment] = {}
     unplanned: dict[tuple[str, str], str] = dict(paths.failed)
     same_poses = reuse is not None and reuse.accel_share == share0
+    lib = paths.library
+
+    def safe(seg: Segment, key: str) -> Segment:
+        """``seg`` with its safety checked; a finding is an error at the library's ``key``."""
+        try:
+            return checked_safety(seg, robot)
+        except CheckError as err:
+            raise at_key(err, lib, key) from None
+
     for pose, q in paths.poses.items():
-        segments[f"hold:{pose}"] = Segment.hold(f"hold:{pose}", pose, q, paths.hold_angles[pose],
-                                                period)
+        segments[f"hold:{pose}"] = safe(Segment.hold(
+            f"hold:{pose}", pose, q, paths.hold_angles[pose], period), key_of_pose(pose))
 
     def blend_segment(name: str, share: float) -> Segment:
         blend = paths.blends[name]
@@ -198,7 +210,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
             share *= 0.85
         if bad:
             raise ServoLimitError(f"{name}: {bad[0]}")
-        return share, t, move_segs
+        return share, t, {k: safe(seg, f"moves.{name}") for k, seg in move_segs.items()}
 
     def timed_move(name: str) -> tuple[float, Timing, dict[str, Segment]] | None:
         try:
@@ -254,6 +266,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
             seg = checked(name, segments, robot, share0, blend_segment)
             if isinstance(seg, str):
                 raise ServoLimitError(f"{name}: {seg}")
+            seg = safe(seg, key_of_pose(blend.target if blend.target != "stand" else blend.source))
             if cache is not None and pose_key:
                 cache.put("pose-timing", pose_key, seg)
         segments[name] = seg
@@ -265,7 +278,8 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
         blend = paths.blends[name]
         share = max(shares[blend.source], shares[blend.target])
         try:
-            return checked(name, segments, robot, share, blend_segment)
+            seg = checked(name, segments, robot, share, blend_segment)
+            return seg if isinstance(seg, str) else checked_safety(seg, robot)
         except HexaplanError as err:
             return str(err)
 

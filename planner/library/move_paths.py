@@ -17,6 +17,7 @@ from gaits.infra.progress import counter
 from gaits.library.library_file import LibrarySpec
 from gaits.trajectory import FootTrajectory, foot_trajectory
 from planner.ik.joint_path import JointPath
+from planner.library.library_safety import ik_safety
 from planner.model.robot import Robot
 from planner.reach_hint import walk_ik
 from planner.walk import Walk, geometry
@@ -90,7 +91,9 @@ def _move_paths(lib: LibrarySpec, robot: Robot, name: str
     try:
         feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                spec.require_static_stability, f"moves.{name}")
-        return feet, walk_ik(Walk(spec, robot, feet))
+        joints = walk_ik(Walk(spec, robot, feet))
+        ik_safety(robot, feet, joints)          # clearance and torque before any timing
+        return feet, joints
     except HexaplanError as err:
         raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                      lib.key_positions.get(f"moves.{name}")) from None

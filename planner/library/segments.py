@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.stability import support_margin
+from planner.checks.safety import SafetyReport
 from planner.checks.servo_limits import check_frames
 from planner.model.robot import Robot
 from planner.timing.path_profile import SegmentTiming
@@ -84,6 +85,8 @@ class Segment:
         min_margin_mm: smallest planned stability margin along its foot path [mm].
         blend_cycles: a transition's blend window [cycles] (0 otherwise).
         next: the segments that may follow it.
+        safety: its clearances and torques, once checked
+            (:mod:`planner.library.library_safety`).
     """
 
     name: str
@@ -100,6 +103,7 @@ class Segment:
     min_margin_mm: float
     blend_cycles: float = 0.0
     next: tuple[str, ...] = ()
+    safety: SafetyReport | None = None
 
     @property
     def frames(self) -> int:
@@ -136,7 +140,8 @@ class Segment:
         return replace(keep, source=self.source, target=other.target, angles_rad=arrays[0],
                        velocities_rad_s=arrays[1], feet_mm=arrays[2], contact=arrays[3],
                        body_pose=poses, end_pose=end,
-                       min_margin_mm=min(self.min_margin_mm, other.min_margin_mm))
+                       min_margin_mm=min(self.min_margin_mm, other.min_margin_mm),
+                       safety=None)
 
     @staticmethod
     def hold(name: str, pose: str, held: Any, angles_rad: Array, period_s: float) -> Segment:
@@ -166,6 +171,15 @@ class Segment:
                 (self.end_pose[0], self.end_pose[1], math.degrees(self.end_pose[2])),
                 strict=True)},
         }
+        safety = self.safety
+        if safety is not None:
+            out["min_clearance_mm"] = {k: round(v, 3) if math.isfinite(v) else None
+                                       for k, v in safety.clearance_mm.items()}
+            if safety.peak:
+                joint = max(safety.peak, key=lambda lab: safety.peak[lab][2])
+                k, tau, frac = safety.peak[joint]
+                out["peak_torque"] = {"joint": joint, "frame": k, "torque_nm": round(tau, 6),
+                                      "fraction_of_allowed": round(frac, 6)}
         if self.kind == "transition":
             out["blend_cycles"] = round(self.blend_cycles, 6)
             out["min_body_speed_mm_s"] = round(float(np.min(self.body_speed_mm_s())), 6)

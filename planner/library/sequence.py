@@ -22,6 +22,7 @@ from gaits.infra.errors import HexaplanError, option
 from gaits.library.library_file import LibrarySpec
 from gaits.spec import SimulationModel
 from planner.library.library_plan import LibraryPlan
+from planner.library.library_safety import sequence_safety
 from planner.library.segments import Segment, compose_se2
 from planner.model.robot import Robot
 from planner.timing.servo_frames import MAX_FRAMES
@@ -190,5 +191,7 @@ def sequence_plan(plan: LibraryPlan, name: str) -> SequencePlan:
     body = np.concatenate(poses)
     for a in (*arrays, body, pose):
         a.setflags(write=False)
-    return SequencePlan(plan, name, tuple(parts), arrays[0], arrays[1], arrays[2], arrays[3],
-                        body, pose)
+    seq = SequencePlan(plan, name, tuple(parts), arrays[0], arrays[1], arrays[2], arrays[3],
+                       body, pose)
+    sequence_safety(seq)      # the chain as played: each segment was checked, and so is this
+    return seq
