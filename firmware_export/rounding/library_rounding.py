@@ -95,7 +95,8 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
             if cache is not None and keys[name] in cache:
                 out[name] = cache[keys[name]]
                 continue
-            kept = disk.get("rounding", disk_key(keys[name])) if disk is not None else None
+            kept = disk.get("rounding", disk_key(keys[name]), Quantised) \
+                if disk is not None else None
             if kept is not None:
                 out[name] = kept
                 if cache is not None:

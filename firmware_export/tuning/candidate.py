@@ -114,7 +114,7 @@ class Evaluator:
         key = content_digest("tune-candidate", data, self._robot_key, self.target,
                              self.min_margin_mm, str(self.source))
         if self.cache is not None:
-            hit = self.cache.get("tune", key)
+            hit = self.cache.get("tune", key, Evaluation)
             if isinstance(hit, Evaluation) and hit.values == tuple(x):
                 return hit
         result = self._plan(tuple(x), data)

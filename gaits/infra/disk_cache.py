@@ -1,25 +1,29 @@
 """A persistent cache of planning results, keyed by the content that determines them.
 
-Entries live in the user's cache folder (``$XDG_CACHE_HOME/hexaplan``, else
-``~/.cache/hexaplan``), one file each, named by the SHA-256 of their key: the caller's
-digest (:func:`content_digest`) of everything the result depends on, plus
-:func:`code_version` (hexaplan's version and a digest of its own source files, so an entry
-from any other code is never found). A file holds a header (magic, the code version, the
-payload's length and SHA-256) and the pickled payload:
+Entries live in the user's private cache folder (:mod:`gaits.infra.private_folder`:
+``$HEXAPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexaplan``, else ``~/.cache/hexaplan``;
+mode 0700, owned by the user, checked before use; a folder that is not the user's alone
+is not used). One file an entry, named by the SHA-256 of its key: the caller's digest
+(:func:`content_digest`) of everything the result depends on, plus :func:`code_version`
+(hexaplan's version and a digest of its own source files, so an entry from any other code
+is never found). A file holds a header (magic, the code version, the entry's kind and key,
+the payload's length and SHA-256) and the payload in the data-only entry format of
+:mod:`gaits.infra.cache_codec` (JSON and numpy arrays: reading an entry runs no code):
 
-- an entry that is truncated, corrupt, from another version, unreadable, too large or not
-  a regular file (a FIFO is not waited on) is ignored and rebuilt by the caller: its
-  header or digest does not match, or it does not unpickle;
+- an entry that is truncated, corrupt, from another version, for another kind or key (a
+  swapped or copied file), of a type its caller does not expect, unreadable, too large,
+  a link or not a regular file (a FIFO is not waited on) is ignored and rebuilt by the
+  caller;
 - a write goes to a unique temporary file renamed over the entry, so two processes
   writing the same entry at once each leave a whole one, and a reader never sees half;
+  a value the entry format cannot hold is not cached;
 - a folder that cannot be written (read-only, or not a folder) is used for reading only,
   or not at all: results are computed as without a cache;
 - the folder is bounded: past :data:`MAX_BYTES` the least recently used entries are
   deleted down to three quarters of it (at most once every :data:`PRUNE_EVERY` writes),
   and a temporary file older than an hour (a write cut short by a kill) is deleted.
-
-Payloads are unpickled only from the user's own cache folder and only when their digest
-matches; the folder is as trusted as the user's home.
+  Pruning walks the folder without following a link and deletes only regular files it
+  wrote (an entry's name and magic, or its temporary files' names).
 """
 
 from __future__ import annotations
@@ -29,18 +33,18 @@ import enum
 import functools
 import hashlib
 import os
-import pickle
+import stat
 import struct
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gaits.infra.errors import HexaplanError
-from gaits.infra.input_files import read_bytes_bounded
+from gaits.infra.cache_codec import CodecError, decode, encode
+from gaits.infra.private_folder import cache_root, open_private_file, private_folder
 from gaits.infra.version import hexaplan_version
 
 __all__ = ["DiskCache", "content_digest", "code_version", "default_cache_dir", "MAX_BYTES"]
@@ -49,14 +53,13 @@ __all__ = ["DiskCache", "content_digest", "code_version", "default_cache_dir", "
 MAX_BYTES = 512 << 20
 #: Writes between two size checks of the folder.
 PRUNE_EVERY = 64
-_MAGIC = b"hexaplan-cache 1\n"
+_MAGIC = b"hexaplan-cache 2\n"
 _SKIP = frozenset({"source", "key_positions", "robot_doc", "robot_path", "controllers"})
 
 
 def default_cache_dir() -> Path:
-    """``$XDG_CACHE_HOME/hexaplan``, else ``~/.cache/hexaplan``."""
-    base = os.environ.get("XDG_CACHE_HOME")
-    return (Path(base) if base else Path.home() / ".cache") / "hexaplan"
+    """The user's cache folder (:func:`gaits.infra.private_folder.cache_root`)."""
+    return cache_root()
 
 
 @functools.cache
@@ -127,11 +130,49 @@ def content_digest(*parts: Any) -> str:
     return h.hexdigest()
 
 
-def _ours(path: Path) -> bool:
-    """An entry file (64 hex digits) or a temporary one this cache writes."""
-    name = path.name
-    return path.is_file() and (name.startswith(".tmp-") or (
-        len(name) == 64 and all(c in "0123456789abcdef" for c in name)))
+def _entry_name(name: str) -> bool:
+    return len(name) == 64 and all(c in "0123456789abcdef" for c in name)
+
+
+def _files(folder: Path) -> Iterator[tuple[Path, os.stat_result]]:
+    """Regular files two folders down (kind/xx/file), never through a link."""
+    try:
+        kinds = list(os.scandir(folder))
+    except OSError:
+        return
+    for kind in kinds:
+        if not kind.is_dir(follow_symlinks=False):
+            continue
+        try:
+            buckets = list(os.scandir(kind.path))
+        except OSError:
+            continue
+        for bucket in buckets:
+            if not bucket.is_dir(follow_symlinks=False):
+                continue
+            try:
+                entries = list(os.scandir(bucket.path))
+            except OSError:
+                continue
+            for entry in entries:
+                try:
+                    st = entry.stat(follow_symlinks=False)
+                except OSError:
+                    continue
+                if stat.S_ISREG(st.st_mode) and st.st_uid == os.geteuid():
+                    yield Path(entry.path), st
+
+
+def _written_here(path: Path) -> bool:
+    """An entry file this cache wrote: its name, and its magic at the start."""
+    try:
+        fd = open_private_file(path)
+    except OSError:
+        return False
+    try:
+        return os.read(fd, len(_MAGIC)) == _MAGIC
+    finally:
+        os.close(fd)
 
 
 class DiskCache:
@@ -155,27 +196,57 @@ class DiskCache:
         digest = hashlib.sha256(f"{self.version}\0{kind}\0{key}".encode()).hexdigest()
         return self.folder / kind / digest[:2] / digest
 
-    def get(self, kind: str, key: str) -> Any | None:
-        """The entry of ``kind`` and ``key``, or None (absent, or not to be trusted)."""
-        try:     # a regular file only, read without blocking and within the entry bound
-            data = read_bytes_bounded(self._path(kind, key), "a cache entry",
-                                      self.max_bytes // 8 + 4096)
-        except HexaplanError:
+    def _header(self, kind: str, key: str) -> bytes:
+        return _MAGIC + self.version.encode() + b"\n" + f"{kind}\0{key}".encode() + b"\n"
+
+    def get(self, kind: str, key: str, expect: type | tuple[type, ...] | None = None
+            ) -> Any | None:
+        """The entry of ``kind`` and ``key``, or None (absent, or not to be trusted).
+
+        ``expect``: the type (or types) the caller stores there; an entry of another is
+        not trusted.
+        """
+        if private_folder(self.folder, create=False) is None:
             self.misses += 1
             return None
-        value = self._decode(data)
-        if value is None:
+        path = self._path(kind, key)
+        data = self._read(path)
+        value = self._decode(data, kind, key) if data is not None else None
+        if value is None or (expect is not None and not isinstance(value[0], expect)):
             self.misses += 1
             return None
         self.hits += 1
         try:
-            os.utime(self._path(kind, key))       # recently used: pruned last
+            os.utime(path, follow_symlinks=False)       # recently used: pruned last
         except OSError:
             pass
         return value[0]
 
-    def _decode(self, data: bytes) -> tuple[Any] | None:
-        head = _MAGIC + self.version.encode() + b"\n"
+    def _read(self, path: Path) -> bytes | None:
+        """The file's bytes: a regular file of the user's, not a link, within the bound."""
+        limit = self.max_bytes // 8 + 4096
+        try:
+            fd = open_private_file(path)
+        except OSError:
+            return None
+        try:
+            if os.fstat(fd).st_size > limit:
+                return None
+            chunks, size = [], 0
+            while size <= limit:
+                chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                size += len(chunk)
+            return b"".join(chunks) if size <= limit else None
+        except OSError:
+            return None
+        finally:
+            os.close(fd)
+
+    def _decode(self, data: bytes, kind: str, key: str) -> tuple[Any] | None:
+        head = self._header(kind, key)
         if not data.startswith(head) or len(data) < len(head) + 40:
             return None
         size, = struct.unpack_from("<Q", data, len(head))
@@ -184,21 +255,27 @@ class DiskCache:
         if len(payload) != size or hashlib.sha256(payload).digest() != digest:
             return None
         try:
-            return (pickle.loads(payload),)
-        except Exception:  # noqa: BLE001 - a payload that does not unpickle is not trusted
+            return (decode(payload),)
+        except CodecError:                       # not a whole entry of the format
             return None
 
     def put(self, kind: str, key: str, value: Any) -> None:
         """Write the entry (whole or not at all); a folder that cannot be written is left."""
         if not self._writable:
             return
-        payload = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            payload = encode(value)
+        except CodecError:
+            return                                  # not data the format holds: not kept
         if len(payload) > self.max_bytes // 8:
             return                                  # too large to be worth keeping
-        data = (_MAGIC + self.version.encode() + b"\n" + struct.pack("<Q", len(payload))
+        data = (self._header(kind, key) + struct.pack("<Q", len(payload))
                 + hashlib.sha256(payload).digest() + payload)
         path = self._path(kind, key)
         try:
+            if private_folder(self.folder) is None:
+                self._writable = False
+                return
             path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=path.parent)
             try:
@@ -216,23 +293,29 @@ class DiskCache:
             self.prune()
 
     def prune(self) -> None:
-        """Delete the least recently used entries while the folder is over its bound."""
-        try:
-            entries = [(p.stat().st_mtime, p.stat().st_size, p)
-                       for p in self.folder.glob("*/??/*") if _ours(p)]
-        except OSError:
+        """Delete the least recently used entries while the folder is over its bound.
+
+        Only regular files this cache wrote are deleted (see the module); links are
+        never followed.
+        """
+        if private_folder(self.folder, create=False) is None:
             return
+        entries = []
         stale = time.time() - 3600           # a write a kill cut short leaves its temp file
-        for when, _, path in entries:
-            if path.name.startswith(".tmp-") and when < stale:
-                path.unlink(missing_ok=True)
-        entries = [e for e in entries if e[2].exists()]
+        for path, st in _files(self.folder):
+            if path.name.startswith(".tmp-"):
+                if st.st_mtime < stale:
+                    path.unlink(missing_ok=True)
+            elif _entry_name(path.name):
+                entries.append((st.st_mtime, st.st_size, path))
         total = sum(size for _, size, _ in entries)
         if total <= self.max_bytes:
             return
         for _, size, path in sorted(entries, key=lambda e: e[0]):
             if total <= self.max_bytes * 3 // 4:
                 break
+            if not _written_here(path):
+                continue
             try:
                 path.unlink()
                 total -= size

@@ -23,37 +23,49 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["NativeFunction", "compile_shared_object", "cache_dir"]
+from gaits.infra.private_folder import cache_root, open_private_file, private_folder
+
+__all__ = ["NativeFunction", "compile_shared_object", "cache_dir", "load_library"]
 
 Array = npt.NDArray[np.float64]
 logger = logging.getLogger(__name__)
+_PROC_FD = Path("/proc/self/fd")
+#: Descriptors of loaded libraries, open for the process's life: the loader knows each
+#: library by its ``/proc/self/fd/N`` name, which must never name another file.
+_LOADED_FDS: list[int] = []
 
 
 def cache_dir(tag: str) -> Path:
     """Where compiled libraries of ``tag`` (e.g. the code generator's version) are kept.
 
-    ``$HEXAPLAN_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexaplan`` or ``~/.cache/hexaplan``.
+    Under the user's private cache folder (:mod:`gaits.infra.private_folder`).
     """
-    root = os.environ.get("HEXAPLAN_CACHE_DIR")
-    base = Path(root) if root else Path(os.environ.get("XDG_CACHE_HOME",
-                                                       Path.home() / ".cache")) / "hexaplan"
-    return base / tag
+    return cache_root() / tag
+
+
+def _digest_file(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
 
 
 def compile_shared_object(name: str, source: str, tag: str) -> Path | None:
     """The shared library of C ``source``, compiled once with ``$CC`` (default ``cc``).
 
-    Libraries are cached in :func:`cache_dir` under a hash of the source and written
-    whole (built in a temporary folder, then renamed), so concurrent or killed builds
-    never leave a partial library; a cached file that does not load (damaged, or built
-    elsewhere) is built again. None when no compiler works (logged).
+    Libraries are kept in :func:`cache_dir` under a hash of the source, beside the
+    SHA-256 of what was built, and written whole (built in a temporary folder, then
+    renamed), so concurrent or killed builds never leave a partial library. A library is
+    loaded only through :func:`load_library` (the folder the user's alone, the file's
+    digest checked first); one that does not pass is built again. None when the cache
+    folder is not the user's alone or no compiler works (logged): the IK then runs
+    interpreted.
     """
     try:
+        if private_folder(cache_root()) is None:
+            raise OSError(f"the cache folder {cache_root()} is not the user's alone")
         key = hashlib.sha256(source.encode()).hexdigest()[:16]
         folder = cache_dir(tag)
+        folder.mkdir(mode=0o700, exist_ok=True)
         lib = folder / f"{name}_{key}.so"
-        if not _loads(lib, name):
-            folder.mkdir(parents=True, exist_ok=True)
+        if load_library(lib, name) is None:
             with tempfile.TemporaryDirectory(dir=folder) as tmp:
                 c_file = Path(tmp) / f"{name}.c"
                 c_file.write_text(source)
@@ -61,8 +73,11 @@ def compile_shared_object(name: str, source: str, tag: str) -> Path | None:
                 subprocess.run([os.environ.get("CC", "cc"), "-O2", "-shared", "-fPIC", "-o",
                                 str(built), str(c_file)], check=True, capture_output=True,
                                timeout=120)
+                digest = Path(tmp) / "digest"
+                digest.write_text(hashlib.sha256(built.read_bytes()).hexdigest())
+                os.replace(digest, _digest_file(lib))
                 os.replace(built, lib)
-        if not _loads(lib, name):
+        if load_library(lib, name) is None:
             raise OSError(f"{lib} does not load")
         return lib
     except (OSError, subprocess.SubprocessError) as err:
@@ -70,12 +85,43 @@ def compile_shared_object(name: str, source: str, tag: str) -> Path | None:
         return None
 
 
-def _loads(lib: Path, name: str) -> bool:
-    """Whether ``lib`` exists, loads and holds ``name``."""
+def load_library(lib: Path, name: str) -> ctypes.CDLL | None:
+    """``lib`` loaded, or None: it is loaded only when all of these hold, checked now.
+
+    Its folder is the user's alone (a real folder, owned by the user, writable by no one
+    else), the file is a regular file of the user's (not a link) that no one else can
+    write, its SHA-256 is the one recorded when it was built, and it holds ``name``. The
+    bytes checked are the bytes loaded: the descriptor that was hashed is the one opened
+    (``/proc/self/fd``, kept open while the process runs), so the file cannot be swapped
+    in between.
+    """
+    if private_folder(lib.parent, create=False) is None:
+        return None
     try:
-        return lib.is_file() and hasattr(ctypes.CDLL(str(lib)), name)
+        want = os.read(fd := open_private_file(_digest_file(lib)), 128).decode().strip()
+        os.close(fd)
+        fd = open_private_file(lib)
+    except (OSError, UnicodeDecodeError):
+        return None
+    try:
+        h = hashlib.sha256()
+        while chunk := os.read(fd, 1 << 20):
+            h.update(chunk)
+        if h.hexdigest() != want:
+            logger.info("%s does not match its recorded digest; it is built again", lib)
+            return None
+        where = _PROC_FD / str(fd) if _PROC_FD.is_dir() else lib
+        handle = ctypes.CDLL(str(where))
+        if not hasattr(handle, name):
+            return None
+        _LOADED_FDS.append(fd)
+        fd = -1
+        return handle
     except OSError:
-        return False
+        return None
+    finally:
+        if fd >= 0:
+            os.close(fd)
 
 
 class NativeFunction:
@@ -91,7 +137,10 @@ class NativeFunction:
 
     def __init__(self, library: Path, name: str, sizes: tuple[int, int, int, int],
                  shapes_in: tuple[tuple[int, int], ...], shape_out: tuple[int, int]) -> None:
-        self._lib = ctypes.CDLL(str(library))
+        handle = load_library(library, name)
+        if handle is None:
+            raise OSError(f"{library} is not a library hexaplan built (see load_library)")
+        self._lib = handle
         self._fn = getattr(self._lib, name)
         self._fn.restype = ctypes.c_int
         self._fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]

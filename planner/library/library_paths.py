@@ -174,7 +174,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     try:
         for name, pose in poses.items():
             hold[name] = _cached(cache, "hold", functools.partial(_hold_angles, pose, robot),
-                                 robot_key, pose)
+                                 np.ndarray, robot_key, pose)
         step = next(iter(lib.moves.values())).step_height_mm
         for name, pose in poses.items():
             if name == "stand":
@@ -241,7 +241,8 @@ def _transitions(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],
             for pair in pairs} if cache is not None else {}
     out: dict[tuple[str, str], BlendPaths | str] = {}
     for pair in pairs:
-        kept = cache.get("transition-paths", keys[pair]) if cache is not None else None
+        kept = cache.get("transition-paths", keys[pair], (BlendPaths, str)) \
+            if cache is not None else None
         if kept is not None:
             out[pair] = kept
             tick()
@@ -295,18 +296,22 @@ def _pose_blend(name: str, a: Pose, b: Pose, source: str, target: str, robot: Ro
         seg = solve_segment(robot, name, path.path.phase, path.path.feet_mm, previous)
         return BlendPaths(name, "pose", source, target, path, seg, key)
 
-    return _cached(cache, "pose-blend", compute, key)
+    return _cached(cache, "pose-blend", compute, BlendPaths, key)
 
 
 T = TypeVar("T")
 
 
-def _cached(cache: DiskCache | None, kind: str, compute: Callable[[], T], *key: Any) -> T:
-    """``compute()``, or the cache's entry of ``kind`` for ``key`` (written when missing)."""
+def _cached(cache: DiskCache | None, kind: str, compute: Callable[[], T], expect: type,
+            *key: Any) -> T:
+    """``compute()``, or the cache's entry of ``kind`` for ``key`` (written when missing).
+
+    ``expect``: the type of the value; an entry of another type is not trusted.
+    """
     if cache is None:
         return compute()
     k = key[0] if len(key) == 1 and isinstance(key[0], str) else content_digest(kind, *key)
-    kept = cache.get(kind, k)
+    kept = cache.get(kind, k, expect)
     if kept is not None:
         return cast(T, kept)
     value = compute()

@@ -228,7 +228,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     from_cache: dict[str, tuple[float, Timing, dict[str, Segment]]] = {}
     for name in paths.moves:
         if name not in kept and cache is not None and use_cache:
-            got = cache.get("move-timing", timing_keys[name])
+            got = cache.get("move-timing", timing_keys[name], tuple)
             if got is not None:
                 from_cache[name] = got
     todo_moves = [name for name in paths.moves if name not in kept and name not in from_cache]
@@ -261,7 +261,8 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                                paths.hold_angles[blend.source],
                                paths.hold_angles[blend.target]) \
             if cache is not None and blend.key else ""
-        seg = cache.get("pose-timing", pose_key) if cache is not None and pose_key else None
+        seg = cache.get("pose-timing", pose_key, Segment) \
+            if cache is not None and pose_key else None
         if seg is None:
             seg = checked(name, segments, robot, share0, blend_segment)
             if isinstance(seg, str):
@@ -298,7 +299,7 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                   for n in names if paths.blends[n].key} if use_cache else {}
     for name in names:
         if name not in lent and cache is not None and name in blend_keys:
-            got = cache.get("transition-timing", blend_keys[name])
+            got = cache.get("transition-timing", blend_keys[name], (Segment, str))
             if got is not None:
                 lent[name] = got
     todo = [n for n in names if n not in lent]

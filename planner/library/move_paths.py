@@ -61,7 +61,7 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
             for name, spec in lib.moves.items()}
     found: dict[str, tuple[FootTrajectory, JointPath] | None] = {}
     for name in lib.moves:
-        kept = cache.get("move-paths", keys[name]) if cache is not None else None
+        kept = cache.get("move-paths", keys[name], tuple) if cache is not None else None
         if kept is not None:
             found[name] = kept
             tick()
