@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,8 @@ from gaits.infra.yaml_source import YamlDocument
 from planner.errors import FrameDataError
 from planner.model.robot import Robot
 
-__all__ = ["verify_files", "verify_robot", "verify_segments", "MAX_LISTED_FILE_BYTES"]
+__all__ = ["listed_files", "verify_files", "verify_robot", "verify_segments",
+           "MAX_LISTED_FILE_BYTES"]
 
 #: Largest file of an export folder whose hash is checked [bytes].
 MAX_LISTED_FILE_BYTES = 256 << 20
@@ -47,19 +49,48 @@ def _fail(doc: YamlDocument, key: tuple[Any, ...], value: Any, expected: str,
     return FrameDataError(doc.locate(key), dotted, value, expected, problem=problem)
 
 
-def verify_files(folder: Path, manifest: dict[str, Any], doc: YamlDocument) -> None:
-    """Every file the manifest lists is there and hashes to its entry."""
+def listed_files(folder: Path, manifest: dict[str, Any], doc: YamlDocument
+                 ) -> dict[str, bytes]:
+    """The files the manifest lists, read from ``folder`` (each a plain name in it).
+
+    Names are checked before anything is read: plain names of the folder itself (no
+    path, no ``..``), so nothing outside the folder is ever opened.
+    """
     files = manifest.get("files")
     if not isinstance(files, dict) or "frames.bin" not in files:
         raise _fail(doc, ("files",), None, "a mapping of every file to its SHA-256, "
                     "frames.bin among them")
-    for name, digest in files.items():
+    for name in files:
+        if not isinstance(name, str) or not _PLAIN_NAME.match(name) or name == "manifest.json":
+            raise _fail(doc, ("files",), name, "plain file names of the folder")
+    total = 0
+    out: dict[str, bytes] = {}
+    for name in files:
+        out[name] = read_bytes_bounded(folder / name, f"the exported file {name}",
+                                       MAX_LISTED_FILE_BYTES, FrameDataError)
+        total += len(out[name])
+        if total > MAX_LISTED_FILE_BYTES:
+            raise _fail(doc, ("files",), f"{total} bytes",
+                        f"files of at most {MAX_LISTED_FILE_BYTES} bytes in all")
+    return out
+
+
+def verify_files(files: Mapping[str, bytes], manifest: dict[str, Any],
+                 doc: YamlDocument) -> None:
+    """Every file the manifest lists is in ``files`` and hashes to its entry."""
+    listed = manifest.get("files")
+    if not isinstance(listed, dict) or "frames.bin" not in listed:
+        raise _fail(doc, ("files",), None, "a mapping of every file to its SHA-256, "
+                    "frames.bin among them")
+    for name, digest in listed.items():
         if not isinstance(name, str) or not _PLAIN_NAME.match(name) or name == "manifest.json":
             raise _fail(doc, ("files",), name, "plain file names of the folder")
         if not isinstance(digest, str) or not re.fullmatch(r"[0-9a-f]{64}", digest):
             raise _fail(doc, ("files", name), digest, "a SHA-256 in hex")
-        data = read_bytes_bounded(folder / name, f"the exported file {name}",
-                                  MAX_LISTED_FILE_BYTES, FrameDataError)
+        data = files.get(name)
+        if data is None:
+            raise _fail(doc, ("files", name), name, "a file of the export",
+                        problem=f"{name} is missing")
         if hashlib.sha256(data).hexdigest() != digest:
             raise _fail(doc, ("files", name), digest[:12] + "...",
                         f"the SHA-256 of {name} as it is in the folder",
@@ -81,6 +112,11 @@ def verify_robot(manifest: dict[str, Any], doc: YamlDocument, robot: Robot) -> N
     if manifest.get("robot") != robot.name:
         raise _fail(doc, ("robot",), manifest.get("robot"),
                     f"{robot.name!r}, the robot file's name (an export for another robot?)")
+    period_us = robot.frame_period_s * 1e6
+    if not _same(float(manifest["frame_period_us"]), period_us):
+        raise _fail(doc, ("frame_period_us",), manifest["frame_period_us"],
+                    f"{period_us:g}, the robot file's servo.period_ms x 1000 (an export for "
+                    "another frame period?)")
     servo = robot.joints[0].servo
     model = manifest["pulse_model"]
     for key, want in (("pulse_min_us", servo.pulse_min_us), ("step_us", servo.step_us),
@@ -128,8 +164,10 @@ def verify_segments(manifest: dict[str, Any], doc: YamlDocument,
     """
     segments = manifest.get("segments") or []
     if not segments:
-        return
+        raise _fail(doc, ("segments",), [], "the segment table hexaplan writes (one segment "
+                    "at least)")
     tiled = "library" in manifest or "sequence" in manifest
+    _verify_loop(manifest, doc, segments, tiled, steps.shape[0])
     graph = "library" in manifest and "sequence" not in manifest   # a whole library
     moves = set(manifest.get("moves") or [])
     end = 0
@@ -169,6 +207,37 @@ def verify_segments(manifest: dict[str, Any], doc: YamlDocument,
         if orphans:
             raise _fail(doc, ("segments", orphans[0], "name"), segments[orphans[0]]["name"],
                         "a segment that some segment leads to (or the first hold)")
+
+
+def _verify_loop(manifest: dict[str, Any], doc: YamlDocument, segments: list[dict[str, Any]],
+                 tiled: bool, frames: int) -> None:
+    """The loop the manifest states is its segment table's.
+
+    A library or a sequence states none (0 to its frame count: each segment says what
+    follows it); a walk's is its one ``loop`` segment, first to last frame (a walk with
+    no whole cycle has no loop segment and its loop ends past its last frame).
+    """
+    start, end = manifest["loop_start_frame"], manifest["loop_end_frame"]
+    if tiled:
+        if (start, end) != (0, frames):
+            raise _fail(doc, ("loop_end_frame",), end,
+                        f"{frames} with loop_start_frame 0 (a library or sequence states no "
+                        f"loop; got {start} to {end})")
+        return
+    loops = [(i, s) for i, s in enumerate(segments) if s["kind"] == "loop"]
+    if not loops and end >= frames:
+        return                                  # a walk with no whole cycle: no loop
+    if len(loops) != 1:
+        raise _fail(doc, ("segments",), f"{len(loops)} loop segments", "one loop segment "
+                    "in a walk's table")
+    i, seg = loops[0]
+    want = (seg["first_frame"], seg["first_frame"] + seg["frames"] - 1)
+    if (start, end) != want:
+        key = "loop_start_frame" if start != want[0] else "loop_end_frame"
+        raise _fail(doc, (key,), manifest[key],
+                    f"{want[0] if key == 'loop_start_frame' else want[1]}, the "
+                    f"{'first' if key == 'loop_start_frame' else 'last'} frame of segment "
+                    f"{i} ({seg['name']})")
 
 
 def _entry(segments: list[dict[str, Any]]) -> set[int]:

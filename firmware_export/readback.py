@@ -9,15 +9,22 @@ file, the line and column of the key where known, the value and what was expecte
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from firmware_export.export_checks import verify_files, verify_robot, verify_segments
+from firmware_export.export_checks import (
+    listed_files,
+    verify_files,
+    verify_robot,
+    verify_segments,
+)
 from firmware_export.table import crc16_ccitt
 from gaits.infra.errors import SourceLocation
 from gaits.infra.fields import Direction, LegName, StrictModel, number, whole
@@ -29,7 +36,8 @@ from planner.model.robot import Robot
 from planner.timing.servo_frames import MAX_FRAMES
 
 __all__ = ["Decoded", "read_export", "decode", "load_manifest", "read_export_frames",
-           "robot_order", "read_export_segments"]
+           "robot_order", "read_export_segments", "VerifiedExport", "read_verified",
+           "verify_export"]
 
 Array = npt.NDArray[np.float64]
 #: Largest frames.bin read [bytes]: MAX_FRAMES frames of 256 two-byte channels.
@@ -68,6 +76,8 @@ class _Checksum(_Open):
 class _Segment(_Open):
     name: Annotated[str, Field(min_length=1, max_length=200)]
     kind: Literal["hold", "start", "loop", "transition", "stop", "pose"]
+    source: Annotated[str, Field(min_length=1, max_length=200, alias="from")]
+    target: Annotated[str, Field(min_length=1, max_length=200, alias="to")]
     first_frame: Annotated[int, whole(0, MAX_FRAMES)]
     frames: Annotated[int, whole(1, MAX_FRAMES)]
     next_index: Annotated[list[Annotated[int, whole(0, 100_000)]], Field(max_length=100_000)]
@@ -76,13 +86,16 @@ class _Segment(_Open):
 class _Manifest(_Open):
     format: Literal["hexaplan-frames"]
     frames: Annotated[int, whole(1, MAX_FRAMES)]
+    frame_period_us: Annotated[int, whole(2500, 100_000)]
+    targets: Annotated[list[Annotated[str, Field(pattern=r"^[a-z0-9-]{1,40}$")]],
+                       Field(min_length=1, max_length=32)]
     channels: Annotated[int, whole(1, 256)]
     loop_start_frame: Annotated[int, whole(0, MAX_FRAMES)]
     loop_end_frame: Annotated[int, whole(0, MAX_FRAMES)]
     pulse_model: _PulseModel
     servo_order: list[_Servo]
     checksum: _Checksum
-    segments: Annotated[list[_Segment], Field(max_length=100_000)] = []
+    segments: Annotated[list[_Segment], Field(min_length=1, max_length=100_000)]
 
     @model_validator(mode="after")
     def _consistent(self) -> _Manifest:
@@ -150,6 +163,21 @@ def load_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
 def _parse_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
     """Read ``manifest.json`` as a JSON object, with its keys' positions (not validated)."""
     text = read_text_bounded(path, "a readable manifest.json", error=FrameDataError)
+    return _parse_manifest_text(text, path)
+
+
+def _manifest_of(data: bytes, path: Path) -> tuple[dict[str, Any], YamlDocument]:
+    """A manifest's bytes parsed (:func:`_parse_manifest_text`)."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise FrameDataError(SourceLocation(path), "", None, "UTF-8 text",
+                             problem="not a manifest hexaplan writes") from None
+    return _parse_manifest_text(text, path)
+
+
+def _parse_manifest_text(text: str, path: Path) -> tuple[dict[str, Any], YamlDocument]:
+    """Manifest text as a JSON object, with its keys' positions (not validated)."""
     try:
         data = parse_json_bounded(text)
     except json.JSONDecodeError as err:
@@ -183,6 +211,73 @@ def _read(folder: Path) -> tuple[Decoded, dict[str, Any], YamlDocument]:
     data = read_bytes_bounded(bin_path, "a readable frames.bin", MAX_FRAMES_BIN_BYTES,
                               FrameDataError)
     return decode(manifest, data, doc, bin_path), manifest, doc
+
+
+@dataclass(frozen=True)
+class VerifiedExport:
+    """An export read once and verified as ``check`` verifies it, before it is trusted.
+
+    Attributes:
+        files: every file the manifest lists, and ``manifest.json``, as read and hashed.
+        manifest: the manifest as plain data (validated).
+        frames: the frames in robot-file order (angles [rad], pulses [µs]).
+        decoded: the decoded export (its segment table and loop).
+    """
+
+    files: Mapping[str, bytes]
+    manifest: dict[str, Any]
+    frames: FrameFile
+    decoded: Decoded
+
+
+def read_verified(folder: str | Path, robot: Robot) -> VerifiedExport:
+    """An export folder read and verified (:func:`verify_export`); nothing outside it read.
+
+    Raises:
+        FrameDataError: unreadable, inconsistent, tampered or for another robot.
+    """
+    folder = Path(folder)
+    data = read_bytes_bounded(folder / "manifest.json", "a readable manifest.json",
+                              error=FrameDataError)
+    manifest, doc = _manifest_of(data, folder / "manifest.json")
+    validate(doc, _Manifest, error=FrameDataError)
+    files = listed_files(folder, manifest, doc)
+    files["manifest.json"] = data                # the bytes parsed are the bytes verified
+    return verify_export(files, robot, folder)
+
+
+def verify_export(files: Mapping[str, bytes], robot: Robot, folder: Path | None = None
+                  ) -> VerifiedExport:
+    """An export's files verified: manifest, checksum, hashes, robot, segment table.
+
+    ``folder`` only names the files in messages. Everything ``check`` verifies of an
+    export folder before its limits (:mod:`firmware_export.export_checks`).
+
+    Raises:
+        FrameDataError: any inconsistency (one line naming the file and the key).
+    """
+    where = folder or Path(".")
+    if "manifest.json" not in files or "frames.bin" not in files:
+        raise FrameDataError(SourceLocation(where / "manifest.json"), "files", None,
+                             "an export's manifest.json and frames.bin")
+    manifest, doc = _manifest_of(files["manifest.json"], where / "manifest.json")
+    decoded = decode(manifest, files["frames.bin"], doc, where / "frames.bin")
+    if not decoded.checksum_ok:
+        raise FrameDataError(SourceLocation(where / "frames.bin"), "checksum", None,
+                             "the CRC in manifest.json",
+                             problem="frames.bin does not match the manifest's checksum")
+    verify_files(files, manifest, doc)
+    verify_robot(manifest, doc, robot)
+    verify_segments(manifest, doc, decoded.steps)
+    try:
+        order = robot_order(decoded, robot)
+    except FrameDataError as err:
+        raise FrameDataError(SourceLocation(where / "manifest.json"), err.key, err.value,
+                             err.expected, problem="the export's servos are not the "
+                             "robot's") from None
+    frames = FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
+                       "step")
+    return VerifiedExport(MappingProxyType(dict(files)), manifest, frames, decoded)
 
 
 def decode(manifest: dict[str, Any], data: bytes, doc: YamlDocument | None = None,
@@ -264,20 +359,5 @@ def read_export_segments(folder: str | Path, robot: Robot
 
 def _export_frames(folder: Path, robot: Robot) -> tuple[FrameFile, Decoded]:
     """The frames of a verified export (:mod:`firmware_export.export_checks`)."""
-    decoded, manifest, doc = _read(folder)
-    if not decoded.checksum_ok:
-        raise FrameDataError(SourceLocation(folder / "frames.bin"), "checksum", None,
-                             "the CRC in manifest.json",
-                             problem="frames.bin does not match the manifest's checksum")
-    verify_files(folder, manifest, doc)
-    verify_robot(manifest, doc, robot)
-    verify_segments(manifest, doc, decoded.steps)
-    try:
-        order = robot_order(decoded, robot)
-    except FrameDataError as err:
-        raise FrameDataError(SourceLocation(folder / "manifest.json"), err.key, err.value,
-                             err.expected, problem="the export's servos are not the "
-                             "robot's") from None
-    frames = FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
-                       "step")
-    return frames, decoded
+    verified = read_verified(folder, robot)
+    return verified.frames, verified.decoded

@@ -85,18 +85,21 @@ def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> R
 
 
 def routes_for(rows: tuple[SegmentRow, ...], name: str,
-               commands: Mapping[str, str] | None = None) -> Routes:
+               commands: Mapping[str, str] | None = None,
+               max_segments: int | None = MAX_SEGMENTS) -> Routes:
     """The goals, commands and route table of ``table``'s segments.
 
     A sequence's table (names ending ``@<index>``) has one goal, ``stand``: its last hold.
+    ``max_segments``: the most a player's route table can name (:data:`MAX_SEGMENTS` for
+    a firmware's one-byte entries; None for a host that streams, which has no such bound).
 
     Raises:
-        HexaplanError: more than :data:`MAX_SEGMENTS` segments, or a command that is not
-            one printable character of its own.
+        HexaplanError: more than ``max_segments`` segments, or a command that is not one
+            printable character of its own.
     """
-    if not rows or len(rows) > MAX_SEGMENTS:
+    if not rows or (max_segments is not None and len(rows) > max_segments):
         raise HexaplanError(f"{name}: {len(rows)} segments; expected 1 to "
-                            f"{MAX_SEGMENTS} for the PIC18 player's one-byte route table")
+                            f"{max_segments} for a library player's one-byte route table")
     sequence = all(re.search(r"@\d+$", r.name) for r in rows)
     goal_seg: dict[str, int] = {}
     for i, r in enumerate(rows):

@@ -339,6 +339,7 @@ def test_play_commands_the_player_in_simavr_through_a_terminal(harness, library_
         port = sim.stdout.readline().split()[1]
         r = subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "play",
                             str(library_player), "--port", port, "--protocol", "avr-player",
+                            "--robot", str(PAPER_ROBOT),
                             "--moves", "forward,turn_left"], capture_output=True, text=True,
                            timeout=120)
     finally:

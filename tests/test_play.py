@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +24,12 @@ LIBRARY = EXAMPLES / "library" / "moves.yaml"
 
 
 def hexaplan(*args):
-    return [sys.executable, "-m", "firmware_export.cli.main", *map(str, args)]
+    """The command line; ``play`` of an export folder names the robot it is verified
+    against (it is refused without), unless the test gives one."""
+    words = [*map(str, args)]
+    if words[0] == "play" and Path(words[1]).is_dir() and "--robot" not in words:
+        words += ["--robot", str(PAPER_ROBOT)]
+    return [sys.executable, "-m", "firmware_export.cli.main", *words]
 
 
 @pytest.fixture(scope="module")
@@ -254,11 +260,13 @@ def test_keys_pick_moves_through_a_terminal(library_export):
         proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
                                          "--protocol", "ssc32"), stdin=slave,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(1.5)
+        first = proc.stdout.readline()  # the key help: keys are read from here on
+        time.sleep(0.5)
         os.write(master, b"f")          # forward (the library's command key)
         time.sleep(4.0)
         os.write(master, b"q")          # stand, then quit
         out, err = proc.communicate(timeout=120)
+        out = first + out
         time.sleep(0.2)
     os.close(master)
     os.close(slave)

@@ -33,6 +33,7 @@ def bench_play(lines: list[str], cycles: int = 20) -> None:
         emu = Ssc32Emulator()
         with emu:
             subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "play", str(out),
+                            "--robot", str(EXAMPLES / "robots" / "paper-hexapod.yaml"),
                             "--port", emu.port, "--protocol", "ssc32", "--cycles",
                             str(cycles)], check=True, capture_output=True)
             time.sleep(0.2)

@@ -120,8 +120,17 @@ def _number(text: str) -> float | int:
     return float(text) if any(c in text for c in ".eE") else int(text)
 
 
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"each key once in an object (got {key!r} twice)")
+        out[key] = value
+    return out
+
+
 def parse_json_bounded(text: str) -> Any:
-    """``text`` parsed as JSON, refusing deep nesting and huge numbers.
+    """``text`` parsed as JSON, refusing deep nesting, huge numbers and repeated keys.
 
     ``NaN`` and ``Infinity`` are read as floats: the validation that follows names the key
     that holds one.
@@ -131,4 +140,5 @@ def parse_json_bounded(text: str) -> Any:
     """
     if json_depth(text) > MAX_JSON_DEPTH:
         raise ValueError(f"nesting at most {MAX_JSON_DEPTH} levels deep")
-    return json.loads(text, parse_int=_number, parse_float=_number)
+    return json.loads(text, parse_int=_number, parse_float=_number,
+                      object_pairs_hook=_unique_keys)

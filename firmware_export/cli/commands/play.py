@@ -28,6 +28,8 @@ if TYPE_CHECKING:
     from firmware_export.live.pacing import Pacer
     from firmware_export.live.session import Session
     from firmware_export.live.show import Show
+    from firmware_export.readback import VerifiedExport
+    from planner.model.robot import Robot
 
 __all__ = ["run"]
 
@@ -37,14 +39,51 @@ __all__ = ["run"]
 BAUDS = {"ssc32": 115200, "maestro": 115200, "pic18-player": 57600, "avr-player": 57600}
 
 
-def _files(args: argparse.Namespace) -> dict[str, bytes]:
-    """The export's files: read from a folder, or planned and exported here."""
-    from firmware_export.live.show import PROTOCOLS, load_export_files
+def _verified(args: argparse.Namespace, given: Robot | None) -> tuple[VerifiedExport, Robot]:
+    """The export to play, verified before it is trusted, and the robot it is for.
+
+    A folder is read once and verified against ``--robot`` (required: its limits and
+    calibration are what is checked); a spec or library is planned and exported here for
+    the protocol's target (against ``--robot`` too when given: its robot file must be the
+    same model). Every frame is then checked against the robot's limits.
+    """
+    from firmware_export.frame_limits import frame_findings
+    from firmware_export.live.show import PROTOCOLS
+    from firmware_export.readback import read_verified, verify_export
 
     source: Path = args.source
     if source.is_dir():
-        return load_export_files(source)
-    target = PROTOCOLS[args.protocol]
+        if given is None:
+            raise HexaplanError(f"{source}: an export folder; expected --robot ROBOT.yaml, "
+                                "the robot it is verified against before anything is sent")
+        verified, robot = read_verified(source, given), given
+    else:
+        files, robot = _exported(args, source, PROTOCOLS[args.protocol])
+        if given is not None and _model(given) != _model(robot):
+            raise HexaplanError(f"--robot: got {args.robot}; expected the robot file "
+                                f"{source} plans for (another robot model or calibration)")
+        verified = verify_export(files, robot)
+    d = verified.decoded
+    found = frame_findings(verified.frames.angles_rad, robot, verified.frames.pulses_us,
+                           d.segments if d.loop is None else (), d.loop)
+    if not found.ok:
+        raise HexaplanError(f"{source}: {found.lines[0]}; expected every frame within the "
+                            "robot's limits (nothing was sent)")
+    return verified, robot
+
+
+def _model(robot: Robot) -> str:
+    """A robot's model and calibration as one digest (names and file paths left out)."""
+    from dataclasses import replace
+
+    from gaits.infra.disk_cache import content_digest
+
+    return content_digest(replace(robot, name=""))
+
+
+def _exported(args: argparse.Namespace, source: Path, target: str
+              ) -> tuple[dict[str, bytes], Robot]:
+    """A spec or library planned and exported for ``target`` here (files, its robot)."""
     report = progress_report(False)
     if library_commands.is_library_file(source):
         from firmware_export.library_export import export_library, export_sequence
@@ -54,11 +93,13 @@ def _files(args: argparse.Namespace) -> dict[str, bytes]:
         plan = library_commands.library_plan(source, report, None, args.sequence, cache)
         if args.sequence:
             return export_sequence(sequence_plan(plan, args.sequence), (target,),
-                                   source_label=str(source)).files
-        return export_library(plan, (target,), source_label=str(source), disk=cache).files
+                                   source_label=str(source)).files, plan.robot
+        return export_library(plan, (target,), source_label=str(source),
+                              disk=cache).files, plan.robot
     from firmware_export.export import export_walk
 
-    return export_walk(plan_spec(source, False), (target,), spec_label=str(source)).files
+    walk_plan = plan_spec(source, False)
+    return export_walk(walk_plan, (target,), spec_label=str(source)).files, walk_plan.walk.robot
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,8 +111,9 @@ def run(args: argparse.Namespace) -> int:
     from firmware_export.live.show import PLAYERS, show_of
     from planner.model.robot import load_robot
 
-    robot = load_robot(args.robot).name if args.robot else None
-    show = show_of(_files(args), args.protocol, robot)
+    given = load_robot(args.robot) if args.robot else None
+    verified, robot = _verified(args, given)
+    show = show_of(verified, args.protocol, robot, str(args.source))
     moves = [m for m in (args.moves or "").split(",") if m]
     if moves and show.kind != "library":
         raise HexaplanError(f"--moves: got {args.moves!r} for a {show.kind}; expected a "
