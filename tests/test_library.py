@@ -120,7 +120,15 @@ def test_every_pair_of_the_example_library_is_planned_or_reported(all_pairs):
             planned = f"{a}->{b}" in all_pairs.segments
             reason = all_pairs.unplanned.get((a, b), "")
             assert planned != bool(reason), (a, b, reason)
-    assert not all_pairs.unplanned, all_pairs.unplanned  # all 72 plan on this robot
+    # every pair times within the servo limits; the safety checks refuse those whose
+    # swinging feet pass too near the ground or ask a femur for too much torque (the
+    # transitions into and out of the wave gait), each named with its figures
+    for (a, b), why in all_pairs.unplanned.items():
+        assert "wave_forward" in (a, b), (a, b, why)
+        assert re.match(r"(clearance: \w\w swinging foot - ground [0-9.]+ mm apart|"
+                        r"torque: \w\w_femur needs [0-9.]+ N m) at frame \d+ "
+                        rf"\({a}->{b} segment\); expected at (least 5 mm|most 0.752 N m)",
+                        why), why
 
 
 def test_walking_transitions_never_stop_and_stay_stable_by_fk(all_pairs):
@@ -163,7 +171,7 @@ def test_walking_transitions_never_stop_and_stay_stable_by_fk(all_pairs):
             m = support_margin(feet[k, down[k], :2], com)
             assert m >= 0.0, f"{name}: frame {k}: centre of mass {-m:.2f} mm outside"
         checked += 1
-    assert checked == 72
+    assert checked == 72 - len(all_pairs.unplanned)
 
 
 def test_transition_starts_on_the_loop_seam_and_lands_on_the_next(all_pairs):

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from firmware_export.bench.common import EXAMPLES, best_time, load
+from firmware_export.bench.common import EXAMPLES, FULL, Size, best_time, load
 from planner.ik import casadi_ik, geometric_ik
 from planner.model.kinematics import fk_leg
 from planner.model.robot import Leg, Robot, load_robot
@@ -124,7 +124,7 @@ def wide_limit_robot() -> Robot:
 
 
 def _ik_case(lines: list[str], label: str, leg: Leg, targets: np.ndarray, ref: np.ndarray,
-             chained: bool, with_casadi: bool) -> None:
+             chained: bool, with_casadi: bool, size: Size = FULL) -> None:
     """One IK figure block: the baseline, the geometric IK and (optionally) CasADi's."""
     n = targets.shape[0]
     fns: dict[str, Callable[[], Any]] = {
@@ -134,7 +134,7 @@ def _ik_case(lines: list[str], label: str, leg: Leg, targets: np.ndarray, ref: n
         fns["cas"] = (partial(casadi_ik.solve_sequence, targets, leg, ref) if chained
                       else partial(casadi_ik.solve_independent, targets, leg, ref))
     with np.errstate(invalid="ignore"):  # the baseline's NaN where knee up has no answer
-        t, out = best_of(fns, rounds=15 if n > 1000 else 30)
+        t, out = best_of(fns, rounds=size.n(15 if n > 1000 else 30, 1), inner=size.n(3, 1))
     geo = out["geo"]
     inside = np.all((geo.angles_rad >= leg.lower_rad - 1e-12)
                     & (geo.angles_rad <= leg.upper_rad + 1e-12), axis=1)
@@ -153,17 +153,17 @@ def _ik_case(lines: list[str], label: str, leg: Leg, targets: np.ndarray, ref: n
                      f"{t['cas'] / t['base']:6.1f}x  residual <= {np.max(cas.residual_mm):.1e}"
                      f" mm, |casadi - geometric| {diff:.1e} rad, "
                      f"{len(cas.fallback_samples)} IPOPT fallbacks")
-        _ikpy_line(lines, leg, targets, ref, chained, t["geo"] / n)
+        _ikpy_line(lines, leg, targets, ref, chained, t["geo"] / n, size.n(300, 10))
 
 
 def _ikpy_line(lines: list[str], leg: Leg, targets: np.ndarray, ref: np.ndarray,
-               chained: bool, t_geo: float) -> None:
+               chained: bool, t_geo: float, most: int = 300) -> None:
     try:
         chain = _ikpy_chain(leg)
     except ImportError:
         lines.append("  ikpy                not installed (pip install hexaplan[bench])")
         return
-    m = min(targets.shape[0], 300)
+    m = min(targets.shape[0], most)
     start = np.concatenate([[0.0], ref, [0.0]])
     t_ik, q_ik = best_time(partial(_ikpy_solve, chain, targets[:m], start, chained), 1)
     res_ik = np.max(np.linalg.norm(fk_leg(q_ik, leg.links_mm) - targets[:m], axis=1))
@@ -171,7 +171,7 @@ def _ikpy_line(lines: list[str], leg: Leg, targets: np.ndarray, ref: np.ndarray,
                  f"{t_ik / m / t_geo:6.0f}x the geometric  residual {res_ik:.1e} mm")
 
 
-def bench_ik(lines: list[str]) -> None:
+def bench_ik(lines: list[str], size: Size = FULL) -> None:
     """IK figures (µs per leg-frame) on one leg, against the analytic one-branch baseline.
 
     The bundled robot (one branch inside its limits) on 10,000 random targets and on a
@@ -182,21 +182,24 @@ def bench_ik(lines: list[str]) -> None:
     leg = robot.leg("LF")
     casadi_ik.warm_up()
     ref = geometric_ik.solve(robot.standing_foot_leg_mm()[None], leg).angles_rad[0]
-    _ik_case(lines, "bundled robot, random", leg, random_targets(leg), ref, False, True)
-    _ik_case(lines, "bundled robot, foot loop", leg, leg_sequence(leg), ref, True, True)
+    many = size.n(10_000, 100)
+    _ik_case(lines, "bundled robot, random", leg, random_targets(leg, many), ref, False, True,
+             size)
+    _ik_case(lines, "bundled robot, foot loop", leg, leg_sequence(leg, size.n(300, 30)), ref,
+             True, True, size)
     wide = wide_limit_robot().leg("LF")
     rng = np.random.default_rng(0)
-    p = rng.uniform([-150.0, -150.0, -150.0], [150.0, 150.0, 100.0], size=(40_000, 3))
-    p = p[geometric_ik.candidates(p, wide).within_limits.any(axis=1)][:10_000]
-    _ik_case(lines, "wide limits, random", wide, p, ref, False, False)
-    s = np.linspace(0.0, 1.0, 10_000, endpoint=False)
+    p = rng.uniform([-150.0, -150.0, -150.0], [150.0, 150.0, 100.0], size=(4 * many, 3))
+    p = p[geometric_ik.candidates(p, wide).within_limits.any(axis=1)][:many]
+    _ik_case(lines, "wide limits, random", wide, p, ref, False, False, size)
+    s = np.linspace(0.0, 1.0, many, endpoint=False)
     loop = np.stack([150 + 60 * np.cos(2 * np.pi * s), 80 * np.sin(2 * np.pi * s),
                      -60 + 40 * np.sin(4 * np.pi * s)], axis=1)
     _ik_case(lines, "wide limits, loop", wide, loop,
-             geometric_ik.candidates(loop[:1], wide).angles_rad[0, 1], True, False)
+             geometric_ik.candidates(loop[:1], wide).angles_rad[0, 1], True, False, size)
 
 
-def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None:
+def bench_plan(lines: list[str], size: Size = FULL) -> None:
     """End-to-end plan time of the tripod example (load -> IK -> toppra -> frames)."""
     from gaits.spec import load_gait_spec
     from gaits.trajectory import foot_trajectory
@@ -204,6 +207,7 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
     from planner.walk import Walk, geometry
 
     spec_path = EXAMPLES / "gaits" / "tripod.yaml"
+    cycles = (1, 10, 100) if not size.smoke else (1, 2)
     lines.append("plan, tripod example (load -> IK -> toppra -> frames -> checks):")
     plan_walk(load(spec_path))  # warm caches (CasADi functions are built once)
     base = None
@@ -216,7 +220,7 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle)
             return plan_walk(Walk(spec, robot, feet))
 
-        t, plan = best_time(run, 5)
+        t, plan = best_time(run, size.n(5, 1))
         walk_s = float(plan.frames.times_s[-1])
         base = base or t
         lines.append(f"  {n:4d} cycles: {t * 1000:8.1f} ms for a {walk_s:7.2f} s walk "
@@ -224,7 +228,7 @@ def bench_plan(lines: list[str], cycles: tuple[int, ...] = (1, 10, 100)) -> None
                      f"real time, {t / base:5.2f}x the 1-cycle plan")
 
 
-def bench_rounding(lines: list[str]) -> None:
+def bench_rounding(lines: list[str], size: Size = FULL) -> None:
     """Rounding the tripod's frames to steps, and the whole export with its re-plans.
 
     ``limits`` (the exact search) against ``nearest`` and ``foot`` on the same plan.
@@ -240,13 +244,16 @@ def bench_rounding(lines: list[str]) -> None:
     n = plan.frames.times_s.shape[0]
     lines.append(f"rounding, tripod example ({n} frames, planned at "
                  f"{plan.accel_share * 100:.1f} % of the acceleration limits):")
-    t_near, _ = best_time(lambda: quantise(plan.frames.angles_rad, robot, "nearest"), 5)
+    t_near, _ = best_time(lambda: quantise(plan.frames.angles_rad, robot, "nearest"),
+                          size.n(5, 1))
     for mode in ("nearest", "foot", "limits"):
-        t, _ = best_time(partial(quantise, plan.frames.angles_rad, robot, mode, layout), 3)
+        t, _ = best_time(partial(quantise, plan.frames.angles_rad, robot, mode, layout),
+                         size.n(3, 1))
         lines.append(f"  {mode:8s} {t * 1000:8.2f} ms  {t / t_near:8.1f}x nearest")
     first = plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))
-    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
-    t_exp, exported = best_time(lambda: export_walk(first), 3)
+    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")),
+                          size.n(3, 1))
+    t_exp, exported = best_time(lambda: export_walk(first), size.n(3, 1))
     lines.append(f"  export with re-plans to {exported.plan.accel_share * 100:.1f} %: "
                  f"{t_exp * 1000:.1f} ms, {t_exp / t_plan:.2f}x the plan itself "
                  f"({t_plan * 1000:.1f} ms)")

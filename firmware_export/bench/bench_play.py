@@ -17,14 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_export.bench.common import EXAMPLES
+from firmware_export.bench.common import EXAMPLES, FULL, Size
 from firmware_export.bench.emulators import Ssc32Emulator
 
 __all__ = ["bench_play"]
 
 
-def bench_play(lines: list[str], cycles: int = 20) -> None:
+def bench_play(lines: list[str], size: Size = FULL) -> None:
     """Play the tripod (``cycles`` loops) into the emulator; append the pacing figures."""
+    cycles = size.n(20, 1)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "tripod"
         subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "export",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from firmware_export.bench.common import EXAMPLES, best_time, load
+from firmware_export.bench.common import EXAMPLES, FULL, Size, best_time, example_text, load
 
 __all__ = ["bench_startup", "bench_watch"]
 
@@ -40,7 +40,7 @@ def _wall(cmd: list[str], repeat: int) -> float:
     return best
 
 
-def bench_startup(lines: list[str], repeat: int = 5) -> None:
+def bench_startup(lines: list[str], size: Size = FULL) -> None:
     """Whole-process wall time of CLI commands against ``python -c "import numpy, casadi"``.
 
     Each command runs ``repeat`` times in a fresh interpreter; the best run counts. The
@@ -51,6 +51,7 @@ def bench_startup(lines: list[str], repeat: int = 5) -> None:
     import tempfile
 
     tripod = str(EXAMPLES / "gaits" / "tripod.yaml")
+    repeat = size.n(5, 1)
     py = sys.executable
     cli = [py, "-m", "firmware_export.cli.main"]
     with tempfile.TemporaryDirectory() as tmp:
@@ -61,7 +62,7 @@ def bench_startup(lines: list[str], repeat: int = 5) -> None:
                 ("floor of plan, export (imports)", [py, "-c", FLOORS["plan"]]),
                 ("hexaplan plan tripod", [*cli, "plan", tripod, "-o", f"{tmp}/plan"]),
                 ("hexaplan export tripod", [*cli, "export", tripod, "-o", f"{tmp}/export"])]
-        for _label, cmd in runs:  # warm the file cache and any bytecode cache
+        for _label, cmd in runs[:size.n(len(runs), 0)]:  # warm the file and bytecode caches
             _wall(cmd, 1)
         lines.append(f"start-up, whole process, best of {repeat} (baseline: the first):")
         base = None
@@ -110,7 +111,7 @@ def _watch_latency(source: str, name: str, edits: list[tuple[str, str]], env: di
     return latency
 
 
-def bench_watch(lines: list[str], rounds: int = 6) -> None:
+def bench_watch(lines: list[str], size: Size = FULL) -> None:
     """``hexaplan view --watch``: from a saved change to the new page.
 
     The tripod, over ``rounds`` edits of the step height, against its warm in-process plan
@@ -133,16 +134,17 @@ def bench_watch(lines: list[str], rounds: int = 6) -> None:
                 f" ms, max {max(latency) * 1000:.0f} ms "
                 f"({statistics.median(latency) / base:.2f}x {what})")
 
-    robots = str(EXAMPLES / "robots") + "/"
-    tripod = (EXAMPLES / "gaits" / "tripod.yaml").read_text().replace("../robots/", robots)
+    rounds = size.n(6, 1)
+    tripod = example_text(EXAMPLES / "gaits" / "tripod.yaml")
     plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml"))
-    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    t_plan, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")),
+                          size.n(3, 1))
     edits = [("step_height_mm: 30.0", f"step_height_mm: {30.0 + (k % 2) + 1:.1f}")
              for k in range(rounds)]
     latency = _watch_latency(tripod, "tripod.yaml", edits, dict(os.environ))
     lines.append(f"view --watch, tripod (baseline: its warm plan, {t_plan * 1000:.0f} ms):")
     lines.append(figures(latency, t_plan, "the plan"))
-    library = (EXAMPLES / "library" / "moves.yaml").read_text().replace("../robots/", robots)
+    library = example_text(EXAMPLES / "library" / "moves.yaml")
     t0 = time.perf_counter()
     time_library(library_paths(load_library(EXAMPLES / "library" / "moves.yaml")))
     t_lib = time.perf_counter() - t0

@@ -17,7 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from firmware_export.bench.common import EXAMPLES, best_time, load
+from firmware_export.bench.common import EXAMPLES, FULL, Size, best_time, example_text, load
 
 __all__ = ["bench_library", "bench_scale", "generated_library"]
 
@@ -44,7 +44,7 @@ def _cost(plan_of: Callable[[int | None], Any], jobs: int | None
             (in1 - in0, par1 - par0))
 
 
-def bench_library(lines: list[str]) -> None:
+def bench_library(lines: list[str], size: Size = FULL) -> None:
     """Plan and export of the example library: the cost of its transitions adds up.
 
     The library is planned and exported in one process with no pairs (the moves alone),
@@ -62,9 +62,15 @@ def bench_library(lines: list[str]) -> None:
 
     path = EXAMPLES / "library" / "moves.yaml"
     lib = load_library(path)
+    if size.smoke:                  # the same runs on three moves and their pairs
+        keep = tuple(lib.moves)[:3]
+        lib = replace(lib, moves={m: lib.moves[m] for m in keep}, sequences={},
+                      pairs=tuple(p for p in lib.pairs if set(p) <= set(keep)),
+                      commands={m: c for m, c in lib.commands.items() if m in keep})
     moves = tuple(lib.moves)
     every = tuple((a, b) for a in moves for b in moves if a != b)
-    t_walk, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")), 3)
+    t_walk, _ = best_time(lambda: plan_walk(load(EXAMPLES / "gaits" / "tripod.yaml")),
+                          size.n(3, 1))
     lines.append(f"library, {path.name} ({len(moves)} walking moves; baseline: the tripod's "
                  f"plan {t_walk * 1000:.0f} ms):")
 
@@ -88,8 +94,9 @@ def bench_library(lines: list[str]) -> None:
     for i, what in ((0, "plan"), (1, "export")):
         parts = sum(got[f"third {k + 1}"][i] - base[i] for k in range(3))
         whole = got["all pairs"][i] - base[i]
-        lines.append(f"  {what} of the 72 transitions: {whole:6.2f} s for all at once, "
-                     f"{parts:6.2f} s as three thirds: {whole / parts:4.2f}x (1.00: linear)")
+        lines.append(f"  {what} of the {len(every)} transitions: {whole:6.2f} s for all at once, "
+                     f"{parts:6.2f} s as three thirds: {whole / max(parts, 1e-9):4.2f}x (1.00: "
+                 "linear)")
     for label in ("example", "all pairs"):
         plan_s, _, segs = got[label]
         toppra_s, solves_s = toppra[label]
@@ -99,14 +106,14 @@ def bench_library(lines: list[str]) -> None:
                      f"target 3x), {solves_s:5.2f} s of it the parameterisations "
                      f"({plan_s / solves_s:4.2f}x them); on {default_jobs()} processes "
                      f"{cores_s:5.2f} s ({cores_s / toppra_s:4.2f}x, {cores_s / solves_s:4.2f}x)")
-    bench_replan(lines)
+    bench_replan(lines, size)
     one, cores = got["all pairs"], got["all, cores"]
     lines.append(f"  all pairs on every core ({default_jobs()} processes): plan "
                  f"{one[0] / cores[0]:4.2f}x, export {one[1] / cores[1]:4.2f}x as fast as in "
                  "one process (the same bytes: tests/test_library.py)")
 
 
-def bench_replan(lines: list[str]) -> None:
+def bench_replan(lines: list[str], size: Size = FULL) -> None:
     """Re-planning the example library after one edit, with the cache, against a cold plan.
 
     In one process: a cold plan into an empty cache folder, then slow_forward's cycle
@@ -131,10 +138,15 @@ def bench_replan(lines: list[str]) -> None:
     source = EXAMPLES / "library" / "moves.yaml"
     with tempfile.TemporaryDirectory() as tmp:
         edited = Path(tmp) / "moves.yaml"
-        text = source.read_text().replace("../robots/", str(EXAMPLES / "robots") + "/")
+        text = example_text(source)
+        if size.smoke:                 # slow_forward and its two transitions alone
+            text = _smoke_library(text)
+        assert "cycle: {time_s: 1.6}" in text
         edited.write_text(text.replace("cycle: {time_s: 1.6}", "cycle: {time_s: 1.7}"))
         cache = DiskCache(Path(tmp) / "cache")
-        cold_s, _ = plan(source, cache)
+        original = Path(tmp) / "original.yaml"
+        original.write_text(text)
+        cold_s, _ = plan(original, cache)
         again = DiskCache(Path(tmp) / "cache")
         warm_s, warm = plan(edited, again)
         fresh_s, fresh = plan(edited, None)
@@ -144,6 +156,19 @@ def bench_replan(lines: list[str]) -> None:
                  f"{again.hits + again.misses} results from the cache; the edited file cold "
                  f"{fresh_s:5.2f} s; {'the same' if warm == fresh else 'NOT the same'} "
                  "segments, to the bit")
+
+
+def _smoke_library(text: str) -> str:
+    """The example library's text with forward and slow_forward alone (and their pairs)."""
+    import yaml
+
+    data = yaml.safe_load(text)
+    data["moves"] = {m: data["moves"][m] for m in ("forward", "slow_forward")}
+    data["transitions"]["pairs"] = [["forward", "slow_forward"], ["slow_forward", "forward"]]
+    data.pop("sequences", None)
+    data["moves"]["slow_forward"]["cycle"] = "CYCLE"
+    return yaml.safe_dump(data, sort_keys=False).replace("cycle: CYCLE",
+                                                         "cycle: {time_s: 1.6}")
 
 
 def generated_library(moves: int, robot_path: Path, ring: int | None = None) -> str:
@@ -181,7 +206,7 @@ def generated_library(moves: int, robot_path: Path, ring: int | None = None) -> 
             "  max_blend_cycles: 3.0\n")
 
 
-def bench_scale(lines: list[str], factor: int = 10) -> None:
+def bench_scale(lines: list[str], size: Size = FULL) -> None:
     """Generated libraries of ``k`` times the example's walking moves, in one process.
 
     For ``k = 1`` and ``k = factor``: plan and export time, segments, the time per segment
@@ -198,7 +223,8 @@ def bench_scale(lines: list[str], factor: int = 10) -> None:
     from planner.library.library_plan import time_library
 
     robot = (EXAMPLES / "robots" / "paper-hexapod.yaml").resolve()
-    n = EXAMPLE_WALKING_MOVES
+    factor = size.n(10, 2)
+    n = size.n(EXAMPLE_WALKING_MOVES, 3)
     lines.append(f"library scale, generated: k x {n} tripod walks, each with a transition to "
                  "the next (baseline: k = 1):")
     base = None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from firmware_export.bench.common import best_time, examples_dir
+from firmware_export.bench.common import FULL, Size, best_time, examples_dir
 
 __all__ = ["bench_tune"]
 
@@ -13,7 +13,7 @@ __all__ = ["bench_tune"]
 CANDIDATES = tuple((60.0 + 10.0 * i, 30.0 - (i % 3) * 2.0) for i in range(8))
 
 
-def bench_tune(lines: list[str]) -> None:
+def bench_tune(lines: list[str], size: Size = FULL) -> None:
     """Candidates one at a time, in two processes and from the cache, against ``export``."""
     from firmware_export.export import export_walk
     from firmware_export.tuning.candidate import Evaluator
@@ -30,16 +30,17 @@ def bench_tune(lines: list[str]) -> None:
     spec = build_gait_spec(doc)
     robot = spec_robot(spec)
     space = tune_space(doc, spec, robot, {"stride_mm": None, "step_height_mm": None})
-    base, _ = best_time(lambda: export_walk(plan_walk(load_walk(path)), ("pic18",)), 3)
+    base, _ = best_time(lambda: export_walk(plan_walk(load_walk(path)), ("pic18",)),
+                        size.n(3, 1))
     plain = Evaluator(space, spec.source, "pic18", 20.0, None)
-    points = [space.snap(p) for p in CANDIDATES]
+    points = [space.snap(p) for p in CANDIDATES[:size.n(len(CANDIDATES), 2)]]
     one, evs = best_time(lambda: [plain(p) for p in points], 1)
     two, _ = best_time(lambda: parallel_map(plain, points, 2), 1)
     with tempfile.TemporaryDirectory() as tmp:
         cached = Evaluator(space, spec.source, "pic18", 20.0, DiskCache(Path(tmp)))
         for p in points:
             cached(p)
-        hit, _ = best_time(lambda: [cached(p) for p in points], 3)
+        hit, _ = best_time(lambda: [cached(p) for p in points], size.n(3, 1))
     n = len(points)
     passed = sum(e.feasible for e in evs)
     lines.append(f"tune: plan + export of the tripod (baseline): {base * 1e3:.0f} ms")

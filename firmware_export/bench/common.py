@@ -6,14 +6,17 @@ beside the packages); from an installed package :func:`examples_dir` says so.
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from gaits.infra.errors import HexaplanError
 
-__all__ = ["EXAMPLES", "examples_dir", "best_time", "load"]
+__all__ = ["EXAMPLES", "examples_dir", "best_time", "load", "Size", "FULL", "SMOKE",
+           "example_text"]
 
 #: Where the bundled examples are in a source checkout.
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -47,3 +50,38 @@ def load(path: Path) -> Any:
     from planner.walk import load_walk
 
     return load_walk(path)
+
+
+@dataclass(frozen=True)
+class Size:
+    """How much a benchmark does: its full figures, or a smoke run.
+
+    A smoke run (``hexaplan bench --smoke``, what CI runs) takes every path of every
+    benchmark on the smallest inputs and repeats nothing: it shows that the benchmark
+    completes, and its figures mean nothing.
+    """
+
+    smoke: bool = False
+
+    def n(self, full: int, small: int) -> int:
+        """``full`` for the figures, ``small`` for a smoke run."""
+        return small if self.smoke else full
+
+
+FULL, SMOKE = Size(False), Size(True)
+_REFERENCE = re.compile(r"^(\s*(?:robot|envelope):\s*)(\S+)", re.MULTILINE)
+
+
+def example_text(path: Path) -> str:
+    """A bundled example's YAML with the files it refers to made absolute.
+
+    ``robot:`` and ``envelope:``: a copy of it elsewhere (a temporary folder) reads the
+    same files.
+    """
+    folder = path.resolve().parent
+
+    def absolute(m: re.Match[str]) -> str:
+        ref = m.group(2)
+        return m.group(1) + (ref if Path(ref).is_absolute() else str((folder / ref).resolve()))
+
+    return _REFERENCE.sub(absolute, path.read_text())

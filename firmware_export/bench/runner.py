@@ -7,7 +7,7 @@ from firmware_export.bench.bench_play import bench_play
 from firmware_export.bench.bench_process import bench_startup, bench_watch
 from firmware_export.bench.bench_scale import bench_library, bench_scale
 from firmware_export.bench.bench_tune import bench_tune
-from firmware_export.bench.common import examples_dir
+from firmware_export.bench.common import FULL, SMOKE, examples_dir
 
 __all__ = ["run", "BENCHMARKS"]
 
@@ -17,8 +17,11 @@ BENCHMARKS = {"ik": bench_ik, "plan": bench_plan, "rounding": bench_rounding,
               "watch": bench_watch, "play": bench_play, "tune": bench_tune}
 
 
-def run(what: str = "all") -> str:
+def run(what: str = "all", smoke: bool = False) -> str:
     """Run benchmark ``what`` (or ``all``) and return its report.
+
+    ``smoke``: every path on the smallest inputs, nothing repeated (it completes; its
+    figures mean nothing: :class:`~firmware_export.bench.common.Size`).
 
     Raises:
         HexaplanError: not in a source checkout (the benchmarks plan the bundled examples).
@@ -27,5 +30,5 @@ def run(what: str = "all") -> str:
     lines: list[str] = []
     for name, bench in BENCHMARKS.items():
         if what in ("all", name):
-            bench(lines)
+            bench(lines, SMOKE if smoke else FULL)
     return "\n".join(lines)

@@ -284,6 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
                                                  "scale", "startup", "watch", "play", "tune"),
                    default="all")
+    p.add_argument("--smoke", action="store_true",
+                   help="every path on the smallest inputs, nothing repeated: shows that it "
+                        "completes (its figures mean nothing)")
     p.set_defaults(handler="bench")
 
     p = sub.add_parser("schema", help="print the JSON Schema of the gait spec (or robot file, "

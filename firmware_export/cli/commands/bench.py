@@ -11,5 +11,5 @@ def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan bench``; returns the exit code."""
     from firmware_export.bench.runner import run
 
-    print(run(args.what))
+    print(run(args.what, smoke=args.smoke))
     return 0
