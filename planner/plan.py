@@ -218,7 +218,8 @@ def plan_safety(walk: Walk, frames: Frames, lenient: bool = False) -> SafetyRepo
     up_body = np.asarray(geom.pose_rotation).T @ np.array([0.0, 0.0, 1.0])
     n = angles.shape[0]
     labels = tuple(SEGMENTS[int(k)] for k in frames.segment)
-    motion = Motion(walk.robot, angles, labels, contact, height, np.tile(up_body, (n, 1)))
+    motion = Motion(walk.robot, angles, labels, contact, height, np.tile(up_body, (n, 1)),
+                    period_s=walk.robot.frame_period_s)
     return check_safety(motion, lenient)
 
 

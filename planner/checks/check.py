@@ -64,6 +64,8 @@ class Motion:
         loop: (first, last) frame of a loop that plays again from ``first``, or None.
         index_name: what one step of the motion is, for messages: ``frame`` (a servo
             frame) or ``IK sample`` (the planned path before timing).
+        period_s: the time from one step to the next [s], or None where the steps are
+            not yet timed (IK samples): a check of a duration needs it.
     """
 
     robot: Robot
@@ -74,6 +76,7 @@ class Motion:
     up_body: Array = field(default_factory=lambda: np.zeros((0, 3)))
     loop: tuple[int, int] | None = None
     index_name: str = "frame"
+    period_s: float | None = None
 
     def __post_init__(self) -> None:
         n = self.angles_rad.shape[0]
@@ -102,13 +105,16 @@ class Motion:
                     loop: tuple[int, int] | None = None) -> Motion:
         """Frames known only by their angles (an export folder): no contacts, body upright."""
         q = np.asarray(angles_rad, dtype=float)
-        return Motion(robot, q, (label,) * q.shape[0], loop=loop)
+        return Motion(robot, q, (label,) * q.shape[0], loop=loop,
+                      period_s=robot.frame_period_s)
 
     @staticmethod
     def from_planned(robot: Robot, angles_rad: Array, feet_mm: Array, contact: Bools,
                      labels: Sequence[str], loop: tuple[int, int] | None = None,
-                     index_name: str = "frame") -> Motion:
+                     index_name: str = "frame", timed: bool = True) -> Motion:
         """Frames with their planned feet (n, 6, 3) [mm, body frame] and contacts (n, 6).
+
+        ``timed``: the steps are servo frames, one frame period apart (False: IK samples).
 
         The ground at each frame is the plane through its planned ground feet
         (:func:`ground_planes`); each foot's height is its FK position's distance above
@@ -121,7 +127,7 @@ class Motion:
         for a in (up, height):
             a.setflags(write=False)
         return Motion(robot, q, tuple(labels), np.asarray(contact, dtype=bool), height, up,
-                      loop, index_name)
+                      loop, index_name, robot.frame_period_s if timed else None)
 
 
 def ground_planes(feet_mm: Array, contact: Bools) -> tuple[Array, Array]:

@@ -9,8 +9,9 @@ cannot pass through):
   RF-RM, RM-RR, LF-RF, LR-RR; all 9 link pairs) and each tibia against the body box. It
   needs the angles only, so an export folder is checked too.
 - :class:`GroundClearance` (``ground clearance``): each swinging foot against the ground
-  (except the first and last fifth of a swing, where it leaves and meets the ground); it
-  needs the contacts and the feet's heights.
+  (except the first and last fifth of a swing's frames, where it leaves and meets the
+  ground); it needs the contacts, the feet's heights and timed frames (the fifths are of
+  a swing's duration, so IK samples, spaced by phase, are not checked by it).
 
 The least is ``safety.min_clearance_mm``.
 """
@@ -178,7 +179,7 @@ class GroundClearance(Check):
     """Each swinging foot above the ground, in the middle three fifths of its swing."""
 
     name: ClassVar[str] = "ground clearance"
-    needs: ClassVar[frozenset[str]] = frozenset({"contact", "foot_height_mm"})
+    needs: ClassVar[frozenset[str]] = frozenset({"contact", "foot_height_mm", "period_s"})
 
     def run(self, motion: Motion) -> CheckResult:
         """Least height [mm] of each leg's swinging foot (``LF-ground``; inf: never swings)."""

@@ -54,14 +54,16 @@ def checked_safety(seg: Segment, robot: Robot) -> Segment:
 def ik_safety(robot: Robot, feet: FootTrajectory, joints: JointPath) -> None:
     """The checks on a move's IK samples (start, cycle, stop), before any timing.
 
-    What ``validate`` can see of a move's safety: its planned path, sample by sample.
-    Raises the first finding (a CheckError).
+    What ``validate`` can see of a move's safety: its planned path, sample by sample
+    (the checks that need timed frames, the swing-foot ground clearance, wait for the
+    frames). Raises the first finding (a CheckError).
     """
     for seg in joints.segments:
         planned, contact = feet.evaluate(seg.segment, seg.phase)
         n = seg.angles_rad.shape[0]
         check_safety(Motion.from_planned(robot, np.asarray(seg.angles_rad), planned, contact,
-                                         (seg.segment,) * n, index_name="IK sample"))
+                                         (seg.segment,) * n, index_name="IK sample",
+                                         timed=False))
 
 
 def pose_key(pose: str) -> str:
