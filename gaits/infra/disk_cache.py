@@ -295,8 +295,8 @@ class DiskCache:
     def prune(self) -> None:
         """Delete the least recently used entries while the folder is over its bound.
 
-        Only regular files this cache wrote are deleted (see the module); links are
-        never followed.
+        Only regular files this cache wrote count and are deleted (see the module);
+        links are never followed.
         """
         if private_folder(self.folder, create=False) is None:
             return
@@ -306,7 +306,7 @@ class DiskCache:
             if path.name.startswith(".tmp-"):
                 if st.st_mtime < stale:
                     path.unlink(missing_ok=True)
-            elif _entry_name(path.name):
+            elif _entry_name(path.name) and _written_here(path):
                 entries.append((st.st_mtime, st.st_size, path))
         total = sum(size for _, size, _ in entries)
         if total <= self.max_bytes:
@@ -314,8 +314,6 @@ class DiskCache:
         for _, size, path in sorted(entries, key=lambda e: e[0]):
             if total <= self.max_bytes * 3 // 4:
                 break
-            if not _written_here(path):
-                continue
             try:
                 path.unlink()
                 total -= size
