@@ -44,7 +44,7 @@ from gaits.infra.errors import HexaplanError, option
 from gaits.infra.output_folder import json_file
 from gaits.library.library_file import LibrarySpec
 from planner.checks.servo_limits import check_frames, quantisation_allowance
-from planner.library.library_plan import LibraryPlan
+from planner.library.library_plan import LibraryPlan, without_transitions
 from planner.library.library_safety import played_safety, sequence_safety
 from planner.library.segments import junction_checks
 from planner.library.sequence import SequencePlan, sequence_plan
@@ -53,6 +53,14 @@ from planner.model.robot import Robot
 __all__ = ["LibraryExport", "SequenceExport", "export_library", "export_sequence",
            "round_library", "MIN_ACCEL_SHARE", "REPLAN_FACTOR"]
 
+
+
+class _UnsafeTransitions(HexaplanError):
+    """Transitions whose rounded steps break a safety check (name -> reason)."""
+
+    def __init__(self, reasons: dict[str, str]) -> None:
+        self.reasons = reasons
+        super().__init__(f"{len(reasons)} transitions break a safety check as rounded")
 
 
 @dataclass(frozen=True)
@@ -100,6 +108,11 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                            allow_quantisation, plan.accel_share, jobs, cache, progress, disk)
         except RoundingInfeasibleError as err:
             current = retime_failed(current, err, report, progress, jobs, disk)
+        except _UnsafeTransitions as unsafe:
+            report(f"safety: {len(unsafe.reasons)} transitions as rounded break a check "
+                   f"(first {next(iter(unsafe.reasons))}); exported without them, listed "
+                   "in unplanned_pairs")
+            current = without_transitions(current, unsafe.reasons)
         except HexaplanError as err:
             raise err.at(lib.source, lib.key_positions) from None
 
@@ -131,7 +144,10 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
         tol = quantisation_allowance(on_grid) if allow else {}
         bad = junction_checks(as_played, {}, on_grid, **tol)
         if not bad:      # the steps as played: every segment's clearance and torque
-            played_safety(plan, as_played)
+            unsafe = played_safety(plan, as_played, "" if on_grid is robot else
+                                   f" to the {on_grid.joints[0].servo.step_us:g} us grid")
+            if unsafe:
+                raise _UnsafeTransitions(unsafe)
         steps = np.concatenate([quantised[n].steps for n in names])
         table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves, commands)
         errors = merge_errors([(quantised[n].errors, plan.segments[n].frames) for n in names])

@@ -300,11 +300,13 @@ def test_a_heavier_body_is_refused_on_a_library_naming_the_joint(tmp_path, capsy
 
 
 @pytest.mark.slow
-def test_steps_rounded_below_the_clearance_are_refused_though_the_plan_passes(tmp_path,
-                                                                               capsys):
+def test_steps_rounded_below_the_clearance_are_not_exported_though_the_plan_passes(
+        tmp_path, capsys):
     """The example library with a 25 mm wave step: its wave-to-forward transition plans
     with its swinging feet 5.7 mm above the ground, and its steps, rounded to the PIC18's
-    4.6875 us, put one under the 5 mm minimum: export is refused, naming the segment."""
+    4.6875 us, put one under the 5 mm minimum: the export leaves that pair unplanned, as a
+    transition that cannot be timed is, with the figures; every other segment is exported
+    and passes ``check``."""
     text = LIBRARY.read_text().replace("../robots/", f"{EXAMPLES / 'robots'}/").replace(
         "../envelopes/", f"{EXAMPLES / 'envelopes'}/")
     assert "swing: {step_height_mm: 30.0}" in text
@@ -315,11 +317,17 @@ def test_steps_rounded_below_the_clearance_are_refused_though_the_plan_passes(tm
     seg = next(s for s in planned["segments"] if s["name"] == "wave_forward->forward")
     assert min(v for v in seg["min_clearance_mm"].values() if v is not None) >= 5.0
     capsys.readouterr()
-    assert main(["export", str(lib), "-o", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert re.search(r"transitions\.pairs: clearance: \w\w swinging foot - ground [0-4]\.\d\d "
-                     r"mm apart at frame \d+ \(wave_forward->forward segment\)", err), err
-    assert not (tmp_path / "out").exists()
+    out = tmp_path / "out"
+    assert main(["export", str(lib), "-o", str(out)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    names = [s["name"] for s in manifest["segments"]]
+    assert "wave_forward->forward" not in names and "crab_right->wave_forward" in names
+    why = next(u["reason"] for u in manifest["unplanned_pairs"]
+               if (u["from"], u["to"]) == ("wave_forward", "forward"))
+    assert re.match(r"clearance: \w\w swinging foot - ground [0-4]\.\d\d mm apart at frame "
+                    r"\d+ \(wave_forward->forward segment\); expected at least 5 mm "
+                    r"\(safety\.min_clearance_mm\) \(its steps rounded\)", why), why
+    assert main(["check", str(out), "--robot", str(PAPER_ROBOT)]) == 0
 
 
 def test_a_sequence_is_checked_as_the_chain_it_plays(tmp_path, capsys, monkeypatch):

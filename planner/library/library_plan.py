@@ -20,7 +20,7 @@ segment that fails is timed again with 85 % of its acceleration share, at most t
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Any
 
@@ -41,7 +41,7 @@ from planner.library.segments import Segment, junction_checks, sample_segment
 from planner.timing.parameterisation import ACCELERATION_SHARE, Timing, time_parameterise
 from planner.timing.whole_frames import to_whole_frames
 
-__all__ = ["LibraryPlan", "time_library"]
+__all__ = ["LibraryPlan", "time_library", "without_transitions"]
 
 Array = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
@@ -324,3 +324,22 @@ def _time_library(paths: LibraryPaths, share0: float, report: Progress,
     return LibraryPlan(paths, MappingProxyType(linked), MappingProxyType(timings),
                        MappingProxyType(unplanned), through, share0,
                        MappingProxyType(starts), MappingProxyType(shares))
+
+
+def without_transitions(plan: LibraryPlan, reasons: Mapping[str, str]) -> LibraryPlan:
+    """``plan`` with the transitions ``reasons`` names left unplanned, for those reasons.
+
+    Every other segment is kept as it was, and the segment graph is linked again without
+    them (each pair then plays through standing only where the library allows).
+    """
+    segments = {n: s for n, s in plan.segments.items() if n not in reasons}
+    unplanned = dict(plan.unplanned)
+    for name, why in reasons.items():
+        blend = plan.paths.blends[name]
+        unplanned[(blend.source, blend.target)] = why
+    lib = plan.paths.library
+    through = tuple(p for p in lib.pairs if p in unplanned) if lib.through_standing else ()
+    links = _links(plan.paths, list(segments), through)
+    linked = {n: s.with_next(links.get(n, ())) for n, s in segments.items()}
+    return replace(plan, segments=MappingProxyType(linked),
+                   unplanned=MappingProxyType(unplanned), through_standing=through)

@@ -89,17 +89,25 @@ def at_key(err: CheckError, lib: LibrarySpec, key: str) -> CheckError:
     return placed
 
 
-def played_safety(plan: LibraryPlan, played: Mapping[str, Segment]) -> None:
+def played_safety(plan: LibraryPlan, played: Mapping[str, Segment], grid: str = ""
+                  ) -> dict[str, str]:
     """The checks on every segment as played (its frames rounded to a target's steps).
 
-    Raises the first finding at its segment's library key.
+    A finding in a move's segments, a pose blend or a hold is raised at its library key;
+    a transition's is returned (name -> reason, ``grid`` naming the rounding), for the
+    caller to leave that pair unplanned as a transition that cannot be timed is.
     """
     lib = plan.paths.library
-    for seg in played.values():
+    unsafe: dict[str, str] = {}
+    for name, seg in played.items():
         try:
             check_safety(segment_motion(seg, plan.robot))
         except CheckError as err:
+            if seg.kind == "transition":
+                unsafe[name] = f"{Exception.__str__(err)} (its steps rounded{grid})"
+                continue
             raise at_key(err, lib, segment_key(seg)) from None
+    return unsafe
 
 
 def sequence_safety(seq: SequencePlan, angles_rad: npt.NDArray[np.float64] | None = None
