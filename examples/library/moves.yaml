@@ -28,9 +28,10 @@ moves:
     swing: {step_height_mm: 30.0}
 transitions:
   # The pairs that fit the PIC18F46K22's flash beside the player: the tour's, forward to
-  # and from backward, slow and fast, and wave to forward (52,214 of 57,344 bytes). All
-  # 72 ordered pairs plan, but take 8,924 frames, 162,464 bytes: `pairs: all` exports
-  # them for the streamed targets (ssc32, maestro) and shows the figures for pic18.
+  # and from backward, slow and fast, and wave to forward (53,240 of 57,344 bytes). Of
+  # all 72 ordered pairs, 64 pass every check (8 into or out of wave_forward do not, and
+  # are listed with their figures) and take 7,800 frames, 142,088 bytes: `pairs: all`
+  # exports them for the streamed targets (ssc32, maestro) and shows the figures for pic18.
   pairs:
     - [forward, turn_left]
     - [turn_left, crab_right]

@@ -66,14 +66,17 @@ class SafetyReport:
 
 
 def check_safety(motion: Motion, lenient: bool = False,
-                 checks: tuple[Check, ...] = SAFETY_CHECKS) -> SafetyReport:
+                 checks: tuple[Check, ...] | None = None) -> SafetyReport:
     """Every check of ``checks`` on ``motion``; a finding is raised, or listed if lenient.
+
+    ``checks``: by default :data:`SAFETY_CHECKS` as it is when called.
 
     Raises:
         CheckError: the first finding (a :class:`ClearanceError`, a :class:`TorqueError`
             or another check's), unless ``lenient``.
     """
-    results, skipped = run_checks(motion, checks, lenient)
+    results, skipped = run_checks(motion, SAFETY_CHECKS if checks is None else checks,
+                                  lenient)
     clearance: dict[str, float] = {}
     for name in ("clearance", "ground clearance"):
         if name in results:
