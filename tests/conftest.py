@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import copy
+import math
 import os
 import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -132,3 +134,28 @@ def route_path(manifest: dict[str, Any], start: str, goal: str) -> list[str]:
         seg = routes[seg][goal]
         path.append(seg)
     return path
+
+
+def readme_points(q, leg) -> list[np.ndarray]:
+    """Mount, femur joint, knee, foot (body frame, mm) of one leg at joint angles ``q``
+    (3,) [rad], by the README's FK written out here (an oracle apart from the planner's)."""
+    l1, l2, l3 = leg.links_mm
+    r_k = l1 + l2 * math.cos(q[1])
+    r_f = r_k + l3 * math.sin(q[1] + q[2])
+    z_k = l2 * math.sin(q[1])
+    z_f = z_k - l3 * math.cos(q[1] + q[2])
+    c, s = math.cos(leg.mount_yaw_rad), math.sin(leg.mount_yaw_rad)
+    out = []
+    for r, z in ((0.0, 0.0), (l1, 0.0), (r_k, z_k), (r_f, z_f)):
+        x, y = r * math.cos(q[0]), r * math.sin(q[0])
+        out.append(np.array([leg.mount_mm[0] + c * x - s * y, leg.mount_mm[1] + s * x + c * y,
+                             leg.mount_mm[2] + z]))
+    return out
+
+
+def brute_segment_distance(a0, a1, b0, b1, n: int = 400) -> float:
+    """Least distance [mm] between two segments, by sampling ``n`` points on each."""
+    u = np.linspace(0, 1, n)
+    pa = a0 + (a1 - a0) * u[:, None]
+    pb = b0 + (b1 - b0) * u[:, None]
+    return float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1)))

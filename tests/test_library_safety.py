@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 import yaml
-from conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data
+from conftest import EXAMPLES, PAPER_ROBOT, brute_segment_distance, paper_robot_data, readme_points
 
 from firmware_export.bench.emulators import Ssc32Emulator
 from firmware_export.cli.main import main
@@ -113,9 +113,9 @@ def test_the_crossing_legs_are_as_close_as_the_capsules_say(crossing):
     pts = {}
     for name in (m.group(1), m.group(3)):
         i, leg = legs[name]
-        pts[name] = _points(q[3 * i:3 * i + 3], leg)
+        pts[name] = readme_points(q[3 * i:3 * i + 3], leg)
     a, b = links.index(m.group(2)), links.index(m.group(4))
-    best = _brute(pts[m.group(1)][a], pts[m.group(1)][a + 1], pts[m.group(3)][b],
+    best = brute_segment_distance(pts[m.group(1)][a], pts[m.group(1)][a + 1], pts[m.group(3)][b],
                   pts[m.group(3)][b + 1])
     assert float(m.group(5)) == pytest.approx(best - 2 * robot.safety.link_radius_mm, abs=0.05)
 
@@ -133,27 +133,8 @@ def test_play_of_the_crossing_library_sends_nothing(crossing):
     assert received == []
 
 
-def _points(q, leg):
-    """Mount, femur joint, knee, foot (body frame) by the README's FK, written out."""
-    l1, l2, l3 = leg.links_mm
-    r_k = l1 + l2 * math.cos(q[1])
-    r_f = r_k + l3 * math.sin(q[1] + q[2])
-    z_k = l2 * math.sin(q[1])
-    z_f = z_k - l3 * math.cos(q[1] + q[2])
-    c, s = math.cos(leg.mount_yaw_rad), math.sin(leg.mount_yaw_rad)
-    out = []
-    for r, z in ((0.0, 0.0), (l1, 0.0), (r_k, z_k), (r_f, z_f)):
-        x, y = r * math.cos(q[0]), r * math.sin(q[0])
-        out.append(np.array([leg.mount_mm[0] + c * x - s * y, leg.mount_mm[1] + s * x + c * y,
-                             leg.mount_mm[2] + z]))
-    return out
 
 
-def _brute(a0, a1, b0, b1, n=2000):
-    u = np.linspace(0, 1, n)
-    pa = a0 + (a1 - a0) * u[:, None]
-    pb = b0 + (b1 - b0) * u[:, None]
-    return float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1)))
 
 
 def test_the_ground_is_the_plane_through_the_ground_feet():
@@ -230,7 +211,7 @@ def test_a_loops_ground_clearance_is_its_swinging_feet_above_the_ground(forward_
                 down = feet[f, contact[f]]
                 a = np.column_stack([down[:, 0], down[:, 1], np.ones(len(down))])
                 (ga, gb, gc), *_ = np.linalg.lstsq(a, down[:, 2], rcond=None)
-                foot = _points(q[f, 3 * i:3 * i + 3], leg)[3]
+                foot = readme_points(q[f, 3 * i:3 * i + 3], leg)[3]
                 height = (foot[2] - ga * foot[0] - gb * foot[1] - gc) / math.sqrt(
                     1 + ga * ga + gb * gb)
                 least[leg.name] = min(least[leg.name], height)

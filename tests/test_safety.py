@@ -8,7 +8,14 @@ import re
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data, robot_from_data
+from conftest import (
+    EXAMPLES,
+    PAPER_ROBOT,
+    brute_segment_distance,
+    paper_robot_data,
+    readme_points,
+    robot_from_data,
+)
 
 from firmware_export.cli.main import main
 from planner.checks.safety import segment_distance
@@ -36,12 +43,6 @@ def test_segment_distance_hand_cases():
                             p([3, 40, 0.])) == pytest.approx(5)
 
 
-def _brute(a0, a1, b0, b1, n=400):
-    """Least distance between two segments by sampling n points on each."""
-    u = np.linspace(0, 1, n)
-    pa = a0 + (a1 - a0) * u[:, None]
-    pb = b0 + (b1 - b0) * u[:, None]
-    return float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1)))
 
 
 def test_crossing_stance_is_rejected_and_its_distance_is_the_capsules(tmp_path):
@@ -70,26 +71,12 @@ def test_crossing_stance_is_rejected_and_its_distance_is_the_capsules(tmp_path):
     k, u = int(frame), frame - int(frame)
     row = q[k] if u == 0 else q[k] + (q[k + 1] - q[k]) * u
     lf, lm = ROBOT.leg("LF"), ROBOT.leg("LM")
-    pts = [_points(row[0:3], lf), _points(row[3:6], lm)]
-    best = min(_brute(pts[0][a], pts[0][a + 1], pts[1][b], pts[1][b + 1], 2000)
+    pts = [readme_points(row[0:3], lf), readme_points(row[3:6], lm)]
+    best = min(brute_segment_distance(pts[0][a], pts[0][a + 1], pts[1][b], pts[1][b + 1], 2000)
                for a in range(3) for b in range(3))
     assert reported == pytest.approx(best - 2 * 6.0, abs=0.05)  # capsules of radius 6 mm
 
 
-def _points(q, leg):
-    """Mount, femur joint, knee, foot (body frame) by the README's FK, written out."""
-    l1, l2, l3 = leg.links_mm
-    r_k = l1 + l2 * math.cos(q[1])
-    r_f = r_k + l3 * math.sin(q[1] + q[2])
-    z_k = l2 * math.sin(q[1])
-    z_f = z_k - l3 * math.cos(q[1] + q[2])
-    c, s = math.cos(leg.mount_yaw_rad), math.sin(leg.mount_yaw_rad)
-    out = []
-    for r, z in ((0.0, 0.0), (l1, 0.0), (r_k, z_k), (r_f, z_f)):
-        x, y = r * math.cos(q[0]), r * math.sin(q[0])
-        out.append(np.array([leg.mount_mm[0] + c * x - s * y, leg.mount_mm[1] + s * x + c * y,
-                             leg.mount_mm[2] + z]))
-    return out
 
 
 def test_standing_torques_match_the_hand_derivation():

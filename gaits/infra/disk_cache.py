@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from gaits.infra.cache_codec import CodecError, decode, encode
+from gaits.infra.input_files import read_fd_bounded
 from gaits.infra.private_folder import cache_root, open_private_file, private_folder
 from gaits.infra.version import hexaplan_version
 
@@ -232,14 +233,7 @@ class DiskCache:
         try:
             if os.fstat(fd).st_size > limit:
                 return None
-            chunks, size = [], 0
-            while size <= limit:
-                chunk = os.read(fd, min(1 << 20, limit + 1 - size))
-                if not chunk:
-                    break
-                chunks.append(chunk)
-                size += len(chunk)
-            return b"".join(chunks) if size <= limit else None
+            return read_fd_bounded(fd, limit)
         except OSError:
             return None
         finally:

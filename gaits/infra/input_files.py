@@ -16,7 +16,8 @@ from typing import Any
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
 
-__all__ = ["read_bytes_bounded", "file_stamp", "parse_json_bounded", "MAX_INPUT_BYTES"]
+__all__ = ["read_bytes_bounded", "read_fd_bounded", "file_stamp", "parse_json_bounded",
+           "MAX_INPUT_BYTES"]
 
 #: Largest input file read [bytes]; a gait spec or robot file is a few kB.
 MAX_INPUT_BYTES = 1 << 20
@@ -55,22 +56,32 @@ def read_bytes_bounded(path: Path, what: str = "a readable file", limit: int = M
         if not stat.S_ISREG(mode):
             raise error(loc, "", str(path), f"{what} (a regular file)",
                         problem=f"is {_kind(mode)}")
-        chunks: list[bytes] = []
-        size = 0
-        while size <= limit:
-            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
+        data = read_fd_bounded(fd, limit)
     except OSError as err:
         raise error(loc, "", str(path), what,
                     problem=f"cannot read file ({err.strerror or err})") from err
     finally:
         os.close(fd)
-    if size > limit:
+    if data is None:
         raise error(loc, "", None, f"a file of at most {limit} bytes", problem="file too large")
-    return b"".join(chunks)
+    return data
+
+
+def read_fd_bounded(fd: int, limit: int) -> bytes | None:
+    """Everything ``fd`` reads, or None past ``limit`` bytes (never more read than that).
+
+    Raises:
+        OSError: a read that fails.
+    """
+    chunks: list[bytes] = []
+    size = 0
+    while size <= limit:
+        chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        size += len(chunk)
+    return b"".join(chunks) if size <= limit else None
 
 
 def file_stamp(path: Path) -> tuple[int, int, int, int, int] | None:
