@@ -281,3 +281,48 @@ def test_the_players_route_limit_is_the_players_alone():
     with pytest.raises(Exception, match=f"301 segments; expected 1 to {MAX_SEGMENTS}"):
         routes_for(rows_t, "big", None, MAX_SEGMENTS)
     assert len(rows_t) > MAX_SEGMENTS
+
+
+@pytest.fixture(scope="module")
+def small_library(tmp_path_factory):
+    """A one-move library exported for the SSC-32 (holds, the move, the pose blends)."""
+    tmp = tmp_path_factory.mktemp("lib")
+    lib = tmp / "one.yaml"
+    lib.write_text(yaml.safe_dump({
+        "name": "one", "robot": str(PAPER_ROBOT), "stand": {}, "rest": {"height_mm": 55.0},
+        "defaults": {"pattern": {"type": "tripod"}, "cycle": {"time_s": "fastest"},
+                     "swing": {"step_height_mm": 30.0}},
+        "moves": {"forward": {"body": {"stride": {"x_mm": 60.0}}}},
+        "transitions": {"pairs": []}}, sort_keys=False))
+    out = tmp / "out"
+    assert main(["export", str(lib), "-o", str(out), "--target", "ssc32"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("case", ["a loop inside a segment", "a loop from frame 3",
+                                  "a gap between segments", "a hold that moves"])
+def test_a_librarys_inconsistent_table_is_unreadable(small_library, tmp_path, case):
+    folder = _copy(small_library, tmp_path / "x")
+    m = _manifest(folder)
+    segs = m["segments"]
+    if case == "a loop inside a segment":
+        loop = next(s for s in segs if s["kind"] == "loop")
+        m["loop_start_frame"], m["loop_end_frame"] = loop["first_frame"], \
+            loop["first_frame"] + loop["frames"] // 2
+    elif case == "a loop from frame 3":
+        m["loop_start_frame"] = 3
+    elif case == "a gap between segments":
+        segs[2]["first_frame"] += 1
+        segs[2]["frames"] -= 1
+    else:
+        hold = next(s for s in segs if s["kind"] == "hold")
+        start = next(s for s in segs if s["kind"] == "start")
+        hold["first_frame"], hold["frames"] = start["first_frame"], start["frames"]
+    _write_manifest(folder, m)
+    c = subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "check",
+                        str(folder), "--robot", str(PAPER_ROBOT)], capture_output=True,
+                       text=True, timeout=120)
+    assert c.returncode == 2, (c.stdout, c.stderr)
+    assert len(c.stderr.strip().splitlines()) == 1 and "manifest.json" in c.stderr
+    r, received = _play(folder)
+    _refused(r, received, "manifest.json")
