@@ -327,6 +327,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except BrokenPipeError:  # pragma: no cover - e.g. piped into head
         return 0
+    except KeyboardInterrupt:  # Ctrl-C: output folders are whole or absent, workers ended
+        print("hexaplan: interrupted (nothing half-written)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

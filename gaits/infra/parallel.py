@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -31,6 +32,11 @@ def default_jobs() -> int:
 
 def _run(item: Any) -> Any:
     return _TASK["fn"](item)
+
+
+def _worker_start() -> None:
+    """A worker leaves Ctrl-C to its parent, which ends the pool (no worker tracebacks)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = None,
@@ -66,7 +72,7 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = No
         # a worker, and OpenBLAS's threads on top of them contend for the cores (toppra's
         # small matrix products ran 2-3x slower in two workers than in one process).
         with threadpool_limits(limits=1), \
-                multiprocessing.get_context("fork").Pool(n) as pool:
+                multiprocessing.get_context("fork").Pool(n, _worker_start) as pool:
             results = []
             for result in pool.imap(_run, items, chunksize=1):
                 results.append(result)
