@@ -83,19 +83,22 @@ def test_the_maestro_decodes_the_exported_quarter_us_targets(walk_export):
     np.testing.assert_array_equal(decoded, csv)
 
 
-def test_sigint_mid_walk_plays_the_stop_segment_then_exits_0(walk_export):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_stop_signal_mid_walk_plays_the_stop_segment_then_exits_0(walk_export, sig):
     manifest = json.loads((walk_export / "manifest.json").read_text())
     stop = next(s for s in manifest["segments"] if s["kind"] == "stop")
     with Ssc32Emulator() as emu:
         proc = subprocess.Popen(hexaplan("play", walk_export, "--port", emu.port,
                                          "--protocol", "ssc32", "--cycles", "50"),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(3.0)                                   # well inside the 50 loops
-        proc.send_signal(signal.SIGINT)
+        while "playing loop" not in (proc.stdout.readline() or "playing loop"):
+            pass                                          # frames are being sent
+        time.sleep(1.5)                                   # well inside the 50 loops
+        proc.send_signal(sig)
         out, err = proc.communicate(timeout=60)
         time.sleep(0.2)
     assert proc.returncode == 0, err
-    assert "stopping" in out and out.count("playing stop:tripod") == 1
+    assert f"stopping ({sig.name})" in out and out.count("playing stop:tripod") == 1
     frames = (walk_export / "tripod.ssc32.txt").read_bytes().split(b"\r")[:-1]
     want = frames[stop["first_frame"]:stop["first_frame"] + stop["frames"]]
     got = bytes(emu.raw).split(b"\r")[:-1]
@@ -325,3 +328,53 @@ def test_a_termios_error_of_a_vanished_port_is_a_lost_port(where):
             link.read_available()
         else:
             link.write(b"#0P1500\r")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_stop_signal_while_keys_are_read_restores_the_terminal(library_export, sig):
+    """Playing from the keys of a terminal: the signal plays on to standing and leaves the
+    terminal as it found it (echo and line mode back)."""
+    import os
+    import termios
+
+    master, slave = os.openpty()
+    before = termios.tcgetattr(slave)
+    with Ssc32Emulator() as emu:
+        proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
+                                         "--protocol", "ssc32"), stdin=slave,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc.stdout.readline()                            # the key help: cbreak from here
+        time.sleep(0.5)
+        os.write(master, b"f")
+        time.sleep(2.0)
+        assert not termios.tcgetattr(slave)[3] & termios.ECHO     # keys read one by one
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+    after = termios.tcgetattr(slave)
+    os.close(master)
+    os.close(slave)
+    assert proc.returncode == 0, err
+    assert after == before
+    played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
+    assert played[-2:] == ["stop:forward", "hold:stand"]
+
+
+def test_a_terminal_that_goes_away_stands_the_robot_and_is_one_line(library_export):
+    import os
+
+    master, slave = os.openpty()
+    with Ssc32Emulator() as emu:
+        proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
+                                         "--protocol", "ssc32"), stdin=slave,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc.stdout.readline()
+        time.sleep(0.5)
+        os.write(master, b"f")
+        time.sleep(2.0)
+        os.close(slave)
+        os.close(master)                                  # the terminal hangs up
+        out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, (out[-500:], err)
+    assert len(err.strip().splitlines()) == 1 and "the terminal went away" in err, err
+    played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
+    assert played[-1] == "hold:stand"

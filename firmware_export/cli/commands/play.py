@@ -37,6 +37,9 @@ __all__ = ["run"]
 #: servos takes 12 ms and 3.4 ms there; at their factory 9600 it would not fit 20 ms), the
 #: library players' UARTs (the PIC18's EUSART, the ATmega2560's USART0).
 BAUDS = {"ssc32": 115200, "maestro": 115200, "pic18-player": 57600, "avr-player": 57600}
+#: The signals that bring a playing robot to standing (the first) and, for Ctrl-C again,
+#: stop it at once: Ctrl-C, a terminal's hang-up, and ``kill``'s default.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _verified(args: argparse.Namespace, given: Robot | None) -> tuple[VerifiedExport, Robot]:
@@ -125,37 +128,51 @@ def run(args: argparse.Namespace) -> int:
     baud = args.baud or BAUDS[args.protocol]
     _require_baud(show, baud)
     link = open_link(args.port, baud)
+    lost = {"terminal": False}
 
     def say(line: str) -> None:
-        print(line, flush=True)
+        try:
+            print(line, flush=True)
+        except OSError:            # the terminal went away: play on to standing, silently
+            lost["terminal"] = True
 
+    saved = {s: signal.getsignal(s) for s in STOP_SIGNALS}
     try:
         if args.protocol in PLAYERS:
             interrupted = {"n": 0}
-            signal.signal(signal.SIGINT, lambda *_: interrupted.update(n=interrupted["n"] + 1))
+            for s in STOP_SIGNALS:
+                signal.signal(s, lambda *_: interrupted.update(n=interrupted["n"] + 1))
             command_player(show, link, moves, say, lambda: interrupted["n"] > 0)
             return 0
         session = Session(show, link, say, cycles=args.cycles or _spec_cycles(show))
 
-        def on_sigint(_sig: int, _frame: FrameType | None) -> None:
-            if session.stopping:
+        def on_signal(sig: int, _frame: FrameType | None) -> None:
+            if session.stopping and sig == signal.SIGINT:
                 session.abort()
-            else:
-                say("stopping: to standing at the segment's end (Ctrl-C again: at once)")
+            elif not session.stopping:
+                say(f"stopping ({signal.Signals(sig).name}): to standing at the segment's "
+                    "end (Ctrl-C again: at once)")
                 session.stop()
 
-        signal.signal(signal.SIGINT, on_sigint)
+        for s in STOP_SIGNALS:
+            signal.signal(s, on_signal)
         if moves or show.kind != "library" or not sys.stdin.isatty():
             pacer = session.run(Script(moves) if moves else None)
         else:
-            pacer = _interactive(session, KeyReader(), say)
+            pacer = _interactive(session, KeyReader(), say, lost)
         say(pacer.summary())
+        if lost["terminal"]:
+            print("hexaplan: error: the terminal went away; the robot was brought to "
+                  "standing", file=sys.stderr, flush=True)
+            return 1
         return 0
     except PortLostError as err:
         print(f"hexaplan: error: {err}", file=sys.stderr, flush=True)
         return 1
     finally:
         link.close()
+        for s, handler in saved.items():
+            signal.signal(s, handler)
 
 
 def _require_baud(show: Show, baud: int) -> None:
@@ -183,18 +200,40 @@ def _spec_cycles(show: Show) -> int:
     return max(1, (end - loop["first_frame"]) // loop["frames"])
 
 
-def _interactive(session: Session, keys: KeyReader, say: Callable[[str], None]) -> Pacer:
-    """Keys pick moves (space stands, ``q`` stands and quits); each segment is shown."""
+def _interactive(session: Session, keys: KeyReader, say: Callable[[str], None],
+                 lost: dict[str, bool]) -> Pacer:
+    """Keys pick moves (space stands, ``q`` stands and quits); each segment is shown.
+
+    A terminal that goes away (its keys unreadable) stops to standing; ``lost`` says so.
+    """
+    import termios
+
     routes = session.show.routes
     commands = dict(routes.commands) if routes else {}
     by_key = {c: g for g, c in commands.items()}
     say("keys: " + ", ".join(f"{c!r} {g}" for g, c in commands.items())
         + ", 'q' stand and quit")
-    with keys:
-        def between() -> None:
-            for ch in keys.poll():
-                if ch == "q":
-                    session.stop()
-                elif ch in by_key:
-                    session.command(by_key[ch])
-        return session.run(None, between)
+    def between() -> None:
+        if lost["terminal"]:
+            return
+        try:
+            typed = keys.poll()
+        except (OSError, EOFError, termios.error):
+            lost["terminal"] = True
+            session.stop()
+            return
+        for ch in typed:
+            if ch == "q":
+                session.stop()
+            elif ch in by_key:
+                session.command(by_key[ch])
+
+    pacer = None
+    try:
+        with keys:
+            pacer = session.run(None, between)
+    except termios.error:          # a terminal that is gone cannot be set or restored
+        lost["terminal"] = True
+    if pacer is None:
+        raise HexaplanError("the terminal went away before anything was played")
+    return pacer
