@@ -378,3 +378,91 @@ def test_a_terminal_that_goes_away_stands_the_robot_and_is_one_line(library_expo
     assert len(err.strip().splitlines()) == 1 and "the terminal went away" in err, err
     played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
     assert played[-1] == "hold:stand"
+
+
+@pytest.fixture(scope="module")
+def player_export(tmp_path_factory):
+    out = tmp_path_factory.mktemp("player") / "player"
+    assert main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player"]) == 0
+    return out
+
+
+def test_keys_command_a_player_through_a_terminal(player_export):
+    """Key mode on a player protocol: each key its command byte, 'q' the stand command."""
+    import os
+
+    manifest = json.loads((player_export / "manifest.json").read_text())
+    commands = manifest["player"]["commands"]
+    master, slave = os.openpty()
+    with FakePlayer(manifest) as fake:
+        proc = subprocess.Popen(hexaplan("play", player_export, "--port", fake.port,
+                                         "--protocol", "pic18-player"), stdin=slave,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        first = proc.stdout.readline()
+        time.sleep(0.5)
+        os.write(master, commands["forward"].encode())
+        time.sleep(1.0)
+        os.write(master, b"q")
+        out, err = proc.communicate(timeout=60)
+    os.close(master)
+    os.close(slave)
+    assert proc.returncode == 0, err
+    assert first.startswith("keys: ") and f"{commands['forward']!r} forward" in first
+    assert bytes(fake.received) == (commands["forward"] + commands["stand"]).encode()
+    assert "player: loop:forward" in out and out.rstrip().endswith("player: hold:stand")
+
+
+def test_a_silent_player_is_one_line_naming_baud_and_wiring_within_seconds(player_export):
+    with PtyEmulator() as silent:                   # receives, never reports
+        t0 = time.monotonic()
+        r = subprocess.run(hexaplan("play", player_export, "--port", silent.port,
+                                    "--protocol", "pic18-player", "--moves", "forward"),
+                           capture_output=True, text=True, timeout=60)
+        took = time.monotonic() - t0
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "reported nothing within 2 s" in r.stderr and "57600 baud" in r.stderr
+    assert "TX and RX" in r.stderr
+    assert took < 15
+
+
+def test_a_player_at_rest_is_not_waited_on(player_export):
+    """Commanded to stand while it stands, a player reports nothing: not an error."""
+    manifest = json.loads((player_export / "manifest.json").read_text())
+    with FakePlayer(manifest) as fake:
+        t0 = time.monotonic()
+        r = subprocess.run(hexaplan("play", player_export, "--port", fake.port,
+                                    "--protocol", "pic18-player", "--moves", "stand"),
+                           capture_output=True, text=True, timeout=60)
+        took = time.monotonic() - t0
+    assert r.returncode == 0, r.stderr
+    assert "at rest in hold:stand already" in r.stdout and took < 15
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--moves", ""], "--moves: got ''; expected one move at least"),
+    (["--moves", ","], "--moves: got ','; expected one move at least"),
+    (["--cycles", "3"], "--cycles: got 3 for a library"),
+    (["--sequence", "tour"], "--sequence: got 'tour' for the export folder"),
+    ([], "no moves to play; expected --moves"),
+])
+def test_flags_that_do_not_apply_and_nothing_to_play_are_refused(library_export, args,
+                                                                  words):
+    r = subprocess.run(hexaplan("play", library_export, "--port", "/dev/null", "--protocol",
+                                "ssc32", *args), capture_output=True, text=True, timeout=60,
+                       stdin=subprocess.DEVNULL)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert words in r.stderr, r.stderr
+
+
+def test_flags_that_do_not_apply_to_a_spec_or_a_player_are_refused(player_export):
+    r = subprocess.run(hexaplan("play", TRIPOD, "--port", "/dev/null", "--protocol", "ssc32",
+                                "--sequence", "tour"), capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and "--sequence: got 'tour' for the gait spec" in r.stderr
+    r = subprocess.run(hexaplan("play", LIBRARY, "--port", "/dev/null", "--protocol", "ssc32",
+                                "--cycles", "2"), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--cycles: got 2 for the motion library" in r.stderr
+    r = subprocess.run(hexaplan("play", player_export, "--port", "/dev/null", "--protocol",
+                                "pic18-player", "--moves", "forward", "--baud", "115200"),
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--baud: got 115200; expected 57600" in r.stderr

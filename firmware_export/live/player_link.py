@@ -1,10 +1,16 @@
-"""Commanding a PIC18 library player: command bytes out, reported segments in.
+"""Commanding a library player (PIC18 or AVR): command bytes out, reported segments in.
 
 The player's manifest lists its commands (``player.commands``) and its segments; the
 player sends each segment's index as one byte when it starts. A script sends each goal's
 command and waits until the player reports that goal's segment and then the segment after
 it (the goal played once), then the next goal; the end (or a stop) sends the stand command
-and waits for ``hold:stand``.
+and waits for ``hold:stand``. Keys (:func:`key_player`) send each key's command as it is
+typed, and show the segments reported.
+
+A player that reports nothing at all within :data:`SILENT_S` of a first command to move
+is refused in one line naming the baud and the wiring; a player at rest (already in the
+goal's segment) reports nothing more, so a goal it is already at is not waited on (and
+silence after a first command to stand is a player standing already).
 """
 
 from __future__ import annotations
@@ -14,12 +20,77 @@ from collections.abc import Callable, Sequence
 
 from firmware_export.live.serial_link import Link
 from firmware_export.live.show import Show
+from firmware_export.routes import Routes
 from gaits.infra.errors import HexaplanError
 
-__all__ = ["command_player"]
+__all__ = ["command_player", "key_player", "SILENT_S", "REPORT_TIMEOUT_S"]
 
-#: Longest wait for the player to report a segment [s].
+#: Longest wait for the player to report a segment [s], once it has reported one.
 REPORT_TIMEOUT_S = 30.0
+#: Longest wait for a first report after the first command [s].
+SILENT_S = 2.0
+
+
+class _Player:
+    """What the player has reported, and the waits on it."""
+
+    def __init__(self, show: Show, link: Link, say: Callable[[str], None],
+                 stopped: Callable[[], bool]) -> None:
+        self.show, self.link, self.say, self.stopped = show, link, say, stopped
+        self.reported: list[str] = []
+        self.sent_at: float | None = None
+        self.first_moves = False
+
+    def send(self, goal: str) -> None:
+        routes = self.show.routes
+        assert routes is not None
+        self.link.write(routes.commands[goal].encode("ascii"))
+        if self.sent_at is None:     # silence after a move is a silent player; after
+            self.sent_at = time.monotonic()    # stand, a player at rest
+            self.first_moves = routes.stand_goal is None or \
+                goal != routes.goals[routes.stand_goal]
+
+    def read(self) -> list[str]:
+        names = []
+        for b in self.link.read_available():
+            name = self.show.rows[b].name if b < len(self.show.rows) else f"#{b}"
+            self.reported.append(name)
+            self.say(f"player: {name}")
+            names.append(name)
+        if not self.reported and self.sent_at is not None and self.first_moves and \
+                time.monotonic() - self.sent_at > SILENT_S:
+            baud = (self.show.manifest.get("player") or {}).get("baud", "its")
+            raise HexaplanError(
+                f"{self.link.name}: the player reported nothing within {SILENT_S:g} s of its "
+                f"first command; expected a running library player at {baud} baud, 8N1 "
+                "(check the baud, the TX and RX wires crossed, a common ground, and that "
+                "the firmware is flashed)")
+        return names
+
+    def wait_for(self, segment: str, then_one_more: bool) -> None:
+        """Until ``segment`` is reported (and, with ``then_one_more``, the one after)."""
+        if not then_one_more and self.reported and self.reported[-1] == segment:
+            return                               # already there: a player at rest is silent
+        deadline = time.monotonic() + REPORT_TIMEOUT_S
+        seen = False
+        while time.monotonic() < deadline:
+            for name in self.read():
+                if seen and then_one_more:
+                    return
+                if name == segment:
+                    seen = True
+                    if not then_one_more:
+                        return
+            if self.stopped():
+                return
+            if not self.reported and segment.startswith("hold:") and not then_one_more \
+                    and self.sent_at is not None \
+                    and time.monotonic() - self.sent_at > SILENT_S:
+                self.say(f"player: no report: at rest in {segment} already")
+                return
+            time.sleep(0.002)
+        raise HexaplanError(f"{self.link.name}: the player reported no {segment} within "
+                            f"{REPORT_TIMEOUT_S:g} s; expected a running library player")
 
 
 def command_player(show: Show, link: Link, goals: Sequence[str], say: Callable[[str], None],
@@ -29,41 +100,55 @@ def command_player(show: Show, link: Link, goals: Sequence[str], say: Callable[[
     Raises:
         HexaplanError: a goal the player has not, or a player that reports nothing.
     """
-    routes = show.routes
-    if routes is None or routes.stand_goal is None:
-        raise HexaplanError(f"{show.name}: the player has no commands; expected a library's "
-                            "player")
-    reported: list[str] = []
-
-    def wait_for(segment: str, then_one_more: bool) -> None:
-        deadline = time.monotonic() + REPORT_TIMEOUT_S
-        seen = False
-        while time.monotonic() < deadline:
-            for b in link.read_available():
-                name = show.rows[b].name if b < len(show.rows) else f"#{b}"
-                reported.append(name)
-                say(f"player: {name}")
-                if seen and then_one_more:
-                    return
-                if name == segment:
-                    seen = True
-                    if not then_one_more:
-                        return
-            if stopped():
-                return
-            time.sleep(0.002)
-        raise HexaplanError(f"{link.name}: the player reported no {segment} within "
-                            f"{REPORT_TIMEOUT_S:g} s; expected a running library player")
-
-    stand = routes.goals[routes.stand_goal]
+    routes = _routes(show)
+    player = _Player(show, link, say, stopped)
+    stand = routes.goals[routes.stand_goal or 0]
     for goal in goals:
         if goal not in routes.commands:
             raise HexaplanError(f"moves: got {goal!r}; expected one of {', '.join(routes.goals)}")
         if stopped():
             break
-        link.write(routes.commands[goal].encode("ascii"))
+        player.send(goal)
         target = show.rows[routes.goal_segments[routes.goals.index(goal)]].name
-        wait_for(target, then_one_more=goal != stand)
-    link.write(routes.commands[stand].encode("ascii"))
-    wait_for(show.rows[routes.goal_segments[routes.stand_goal]].name, then_one_more=False)
-    return reported
+        player.wait_for(target, then_one_more=goal != stand)
+    player.send(stand)
+    player.wait_for(show.rows[routes.goal_segments[routes.goals.index(stand)]].name,
+                    then_one_more=False)
+    return player.reported
+
+
+def key_player(show: Show, link: Link, keys: Callable[[], str], say: Callable[[str], None],
+               stopped: Callable[[], bool] = lambda: False) -> list[str]:
+    """Each key typed sends its goal's command (``q``: stand, then end); reports shown.
+
+    ``keys`` returns the keys typed since it was last called ("" when none).
+    """
+    routes = _routes(show)
+    player = _Player(show, link, say, stopped)
+    by_key = {c: g for g, c in routes.commands.items()}
+    stand = routes.goals[routes.stand_goal or 0]
+    say("keys: " + ", ".join(f"{c!r} {g}" for g, c in routes.commands.items())
+        + ", 'q' stand and quit")
+    while not stopped():
+        for ch in keys():
+            if ch == "q":
+                player.send(stand)
+                player.wait_for(show.rows[routes.goal_segments[routes.goals.index(stand)]]
+                                .name, then_one_more=False)
+                return player.reported
+            if ch in by_key:
+                player.send(by_key[ch])
+        player.read()
+        time.sleep(0.005)
+    player.send(stand)
+    player.wait_for(show.rows[routes.goal_segments[routes.goals.index(stand)]].name,
+                    then_one_more=False)
+    return player.reported
+
+
+def _routes(show: Show) -> Routes:
+    routes = show.routes
+    if routes is None or routes.stand_goal is None:
+        raise HexaplanError(f"{show.name}: the player has no commands; expected a library's "
+                            "player")
+    return routes

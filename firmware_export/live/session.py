@@ -51,6 +51,9 @@ class Session:
         link: where.
         say: gets a line for each segment started (and the summary).
         cycles: a walk's loops.
+        repeat: gets the segment's name and how often it has played in a row, each time
+            one plays again (a loop, a held pose; a terminal redraws it in place), instead
+            of another line.
     """
 
     show: Show
@@ -61,6 +64,7 @@ class Session:
     stopping: bool = False
     aborted: bool = False
     played: list[str] = field(default_factory=list)
+    repeat: Callable[[str, int], None] = lambda _name, _count: None
 
     def stop(self) -> None:
         """Go to standing at the next segment boundary, then end."""
@@ -129,10 +133,16 @@ class Session:
             PortLostError: the port failed.
         """
         pacer = Pacer(self.show.period_s)
+        in_a_row = 0
         for seg in self._segments(script):
             row = self.show.rows[seg]
+            again = bool(self.played) and self.played[-1] == row.name
             self.played.append(row.name)
-            self.say(f"playing {row.name}")
+            in_a_row = in_a_row + 1 if again else 1
+            if again:
+                self.repeat(row.name, in_a_row)
+            else:
+                self.say(f"playing {row.name}")
             for k in range(row.first, row.first + row.frames):
                 if between is not None:
                     between()

@@ -108,32 +108,47 @@ def _exported(args: argparse.Namespace, source: Path, target: str
 def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan play``; returns the exit code."""
     from firmware_export.live.keys import KeyReader
-    from firmware_export.live.player_link import command_player
+    from firmware_export.live.player_link import command_player, key_player
     from firmware_export.live.serial_link import PortLostError, open_link
     from firmware_export.live.session import Script, Session
     from firmware_export.live.show import PLAYERS, show_of
     from planner.model.robot import load_robot
 
+    _refuse_flags_before_planning(args)
     given = load_robot(args.robot) if args.robot else None
     verified, robot = _verified(args, given)
     show = show_of(verified, args.protocol, robot, str(args.source))
-    moves = [m for m in (args.moves or "").split(",") if m]
-    if moves and show.kind != "library":
-        raise HexaplanError(f"--moves: got {args.moves!r} for a {show.kind}; expected a "
-                            "motion library (or its export)")
-    goals = show.routes.goals if show.routes else ()
-    unknown = [m for m in moves if m not in goals]
-    if unknown:       # refused before the port is opened
-        raise HexaplanError(f"--moves: got {unknown[0]!r}; expected one of {', '.join(goals)}")
+    moves = _moves_of(args, show)
     baud = args.baud or BAUDS[args.protocol]
+    if args.protocol in PLAYERS:
+        want = (show.manifest.get("player") or {}).get("baud", BAUDS[args.protocol])
+        if baud != want:
+            raise HexaplanError(f"--baud: got {baud}; expected {want}, the baud the "
+                                f"{args.protocol} firmware runs at (its manifest's "
+                                "player.baud)")
     _require_baud(show, baud)
     link = open_link(args.port, baud)
     lost = {"terminal": False}
+    last = {"line": ""}
 
     def say(line: str) -> None:
         try:
             print(line, flush=True)
+            last["line"] = line
         except OSError:            # the terminal went away: play on to standing, silently
+            lost["terminal"] = True
+
+    def repeat(name: str, count: int) -> None:
+        """A segment played again: redrawn in place on a terminal, unsaid into a pipe."""
+        if not sys.stdout.isatty() or lost["terminal"]:
+            return
+        line = f"playing {name} (x{count})"
+        up = "\x1b[1A\r\x1b[K" if last["line"].startswith(f"playing {name}") else ""
+        try:
+            sys.stdout.write(f"{up}{line}\n")
+            sys.stdout.flush()
+            last["line"] = line
+        except OSError:
             lost["terminal"] = True
 
     saved = {s: signal.getsignal(s) for s in STOP_SIGNALS}
@@ -142,9 +157,14 @@ def run(args: argparse.Namespace) -> int:
             interrupted = {"n": 0}
             for s in STOP_SIGNALS:
                 signal.signal(s, lambda *_: interrupted.update(n=interrupted["n"] + 1))
-            command_player(show, link, moves, say, lambda: interrupted["n"] > 0)
+            if moves or show.kind != "library":
+                command_player(show, link, moves, say, lambda: interrupted["n"] > 0)
+            else:
+                with KeyReader() as reader:
+                    key_player(show, link, reader.poll, say, lambda: interrupted["n"] > 0)
             return 0
-        session = Session(show, link, say, cycles=args.cycles or _spec_cycles(show))
+        session = Session(show, link, say, cycles=args.cycles or _spec_cycles(show),
+                          repeat=repeat)
 
         def on_signal(sig: int, _frame: FrameType | None) -> None:
             if session.stopping and sig == signal.SIGINT:
@@ -173,6 +193,46 @@ def run(args: argparse.Namespace) -> int:
         link.close()
         for s, handler in saved.items():
             signal.signal(s, handler)
+
+
+def _refuse_flags_before_planning(args: argparse.Namespace) -> None:
+    """Flags that do not apply to the source, refused before anything is planned."""
+    source: Path = args.source
+    if args.moves is not None and not [m for m in args.moves.split(",") if m.strip()]:
+        raise HexaplanError(f"--moves: got {args.moves!r}; expected one move at least "
+                            "(M1,M2,...)")
+    if source.is_dir():
+        if args.sequence:
+            raise HexaplanError(f"--sequence: got {args.sequence!r} for the export folder "
+                                f"{source}; expected a library file (an export plays as it "
+                                "was exported: export the sequence with --sequence)")
+        return
+    library = library_commands.is_library_file(source)
+    if args.sequence and not library:
+        raise HexaplanError(f"--sequence: got {args.sequence!r} for the gait spec {source}; "
+                            "expected a motion library file")
+    if args.cycles is not None and library:
+        raise HexaplanError(f"--cycles: got {args.cycles} for the motion library {source}; "
+                            "expected a walk (a library plays --moves, a sequence its "
+                            "chain)")
+
+
+def _moves_of(args: argparse.Namespace, show: Show) -> list[str]:
+    """The moves to play, checked against the show (refused before the port is opened)."""
+    moves = [m.strip() for m in (args.moves or "").split(",") if m.strip()]
+    if args.cycles is not None and show.kind != "walk":
+        raise HexaplanError(f"--cycles: got {args.cycles} for a {show.kind}; expected a walk")
+    if moves and show.kind != "library":
+        raise HexaplanError(f"--moves: got {args.moves!r} for a {show.kind}; expected a "
+                            "motion library (or its export)")
+    goals = show.routes.goals if show.routes else ()
+    unknown = [m for m in moves if m not in goals]
+    if unknown:
+        raise HexaplanError(f"--moves: got {unknown[0]!r}; expected one of {', '.join(goals)}")
+    if show.kind == "library" and not moves and not sys.stdin.isatty():
+        raise HexaplanError(f"{args.source}: a motion library and no moves to play; expected "
+                            "--moves M1,M2,... or a terminal to type its keys on")
+    return moves
 
 
 def _require_baud(show: Show, baud: int) -> None:
