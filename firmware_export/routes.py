@@ -8,9 +8,9 @@ pose's hold (``hold:<pose>``; ``stand`` is the stop command). At every segment's
 player takes ``route[segment][goal]``, the first segment of the cheapest way from there to
 the goal's segment through the segment graph, computed here on the PC:
 
-- the cost of a way is the frames it plays, plus :data:`STOP_PENALTY` for every hold it
-  passes through on the way (so a walking-to-walking change takes the transition when the
-  table has one, and goes through stop and start only when it has none);
+- the cost of a way is the frames it plays, standing included: a change from one walk to
+  another takes the transition or goes through stop, ``hold:stand`` and start, whichever
+  reaches the goal sooner (:func:`route_time`);
 - a loop or hold that is its own goal repeats (``route[loop:m][m] = loop:m``);
 - a segment from which a goal cannot be reached keeps to its first successor (a sequence's
   chain), and one without successors holds itself.
@@ -30,10 +30,8 @@ from dataclasses import dataclass
 from firmware_export.table import FrameTable, SegmentRow
 from gaits.infra.errors import HexaplanError
 
-__all__ = ["Routes", "routes_of", "routes_for", "default_commands", "STOP_PENALTY", "MAX_SEGMENTS"]
-
-#: Extra cost of passing through a hold on the way to another goal [frames].
-STOP_PENALTY = 100_000
+__all__ = ["Routes", "routes_of", "routes_for", "default_commands", "MAX_SEGMENTS",
+           "route_time"]
 #: Segments and goals a one-byte route entry can name.
 MAX_SEGMENTS = 255
 
@@ -141,8 +139,7 @@ def _routes_to(rows: tuple[SegmentRow, ...], target: int) -> list[int]:
             into[v].append(u)
 
     def cost(v: int) -> int:
-        hold = rows[v].kind == "hold" and v != target
-        return rows[v].frames + (STOP_PENALTY if hold else 0)
+        return rows[v].frames
 
     # dist[v]: cost from entering v to entering the target (Dijkstra over reversed edges)
     inf = float("inf")
@@ -167,3 +164,22 @@ def _routes_to(rows: tuple[SegmentRow, ...], target: int) -> list[int]:
         best = min(nxt, key=lambda v: (dist[v], nxt.index(v)))
         out.append(best if dist[best] < inf else nxt[0])
     return out
+
+
+def route_time(routes: Routes, rows: tuple[SegmentRow, ...], at: int, goal: str
+               ) -> tuple[int, list[str]]:
+    """Frames from the end of segment ``at`` to the start of ``goal``'s segment.
+
+    And the segments played on the way (the route table's choices).
+    """
+    target = routes.goal_segments[routes.goals.index(goal)]
+    column = routes.goals.index(goal)
+    frames, seg = 0, at
+    names: list[str] = []
+    for _ in range(len(rows) + 1):
+        seg = routes.table[seg][column]
+        if seg == target:
+            return frames, names
+        frames += rows[seg].frames
+        names.append(rows[seg].name)
+    return frames, names                     # not reachable: the chain as it goes

@@ -4,6 +4,7 @@ what the emulator decodes is checked against the export's own files."""
 from __future__ import annotations
 
 import json
+import re
 import signal
 import statistics
 import subprocess
@@ -182,6 +183,13 @@ def test_a_library_in_moves_mode_switches_at_segment_boundaries(library_export):
     assert "forward->turn_left" in names and "turn_left->crab_right" in names
     assert names[0] == "hold:stand" and names[-1] == "hold:stand"
     assert "stop:crab_right" in names
+    # each change of goal is shown with its route and how long it takes, in frames as sent
+    m = re.search(r"to turn_left: ([0-9.]+) s from now \(loop:forward -> forward->turn_left\)",
+                  r.stdout)
+    assert m, r.stdout
+    seg = {s["name"]: s for s in manifest["segments"]}
+    want = (seg["loop:forward"]["frames"] + seg["forward->turn_left"]["frames"]) * 0.02
+    assert float(m.group(1)) == pytest.approx(want, abs=0.005)
 
 
 class FakePlayer(PtyEmulator):
@@ -466,3 +474,39 @@ def test_flags_that_do_not_apply_to_a_spec_or_a_player_are_refused(player_export
                                 "pic18-player", "--moves", "forward", "--baud", "115200"),
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--baud: got 115200; expected 57600" in r.stderr
+
+
+def test_routes_take_the_quickest_way_standing_included(library_export):
+    """Every route from a loop to a goal costs the least frames of any way through the
+    segment graph (found here by trying every simple path), standing included: backward
+    from turn_left goes through stop, stand and start, not round the other moves."""
+    from firmware_export.routes import route_time, routes_for
+    from firmware_export.table import SegmentRow
+
+    manifest = json.loads((library_export / "manifest.json").read_text())
+    rows = tuple(SegmentRow(s["name"], s["kind"], s["from"], s["to"], s["first_frame"],
+                            s["frames"], tuple(s["next_index"])) for s in manifest["segments"])
+    routes = routes_for(rows, "moves", None, None)
+    index = {r.name: i for i, r in enumerate(rows)}
+
+    def cheapest(at: int, target: int) -> int:
+        best = [10 ** 9]
+
+        def walk(seg: int, cost: int, seen: frozenset[int]) -> None:
+            for nxt in rows[seg].next:
+                if nxt == target:
+                    best[0] = min(best[0], cost)
+                elif nxt not in seen and cost + rows[nxt].frames < best[0]:
+                    walk(nxt, cost + rows[nxt].frames, seen | {nxt})
+        walk(at, 0, frozenset({at}))
+        return best[0]
+
+    for loop in (n for n in index if n.startswith("loop:")):
+        for goal in routes.goals:
+            target = routes.goal_segments[routes.goals.index(goal)]
+            if target == index[loop]:
+                continue
+            frames, _ = route_time(routes, rows, index[loop], goal)
+            assert frames == cheapest(index[loop], target), (loop, goal)
+    _, way = route_time(routes, rows, index["loop:turn_left"], "backward")
+    assert way == ["stop:turn_left", "hold:stand", "start:backward"]

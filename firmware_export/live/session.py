@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from firmware_export.live.pacing import Pacer
 from firmware_export.live.serial_link import Link
 from firmware_export.live.show import Show
+from firmware_export.routes import route_time
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["Session", "Script"]
@@ -65,6 +66,7 @@ class Session:
     aborted: bool = False
     played: list[str] = field(default_factory=list)
     repeat: Callable[[str, int], None] = lambda _name, _count: None
+    _announced: str | None = None
 
     def stop(self) -> None:
         """Go to standing at the next segment boundary, then end."""
@@ -123,6 +125,12 @@ class Session:
             if self.stopping and self.goal == stand and name == f"hold:{stand}":
                 return
             goal = self.goal or stand
+            if goal is not None and goal != self._announced and seg != routes.goal_segments[
+                    routes.goals.index(goal)]:
+                self._announced = goal
+                frames, way = route_time(routes, show.rows, seg, goal)
+                self.say(f"to {goal}: {(frames + show.rows[seg].frames) * show.period_s:.2f}"
+                         f" s from now ({' -> '.join([name, *way]) or name})")
             seg = routes.table[seg][routes.goals.index(goal)] if goal else seg
 
     def run(self, script: Script | None = None, between: Callable[[], None] | None = None
