@@ -36,6 +36,7 @@ from firmware_export.rounding.library_rounding import (
     round_library,
 )
 from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
+from firmware_export.routes import routes_for
 from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_run import TargetRun, resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors
@@ -269,6 +270,9 @@ def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
     manifest = table_manifest(robot, table, run.names, rounding, memory, version, files,
                               tables)
     manifest.update(extra)
+    # the keys and command bytes of every protocol: the library's commands, with defaults
+    manifest["commands"] = dict(routes_for(table.segments, table.name, dict(table.commands),
+                                           None, False).commands)
     lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
     manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
     manifest["acceleration_share"] = round(share, 6)

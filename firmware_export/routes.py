@@ -17,7 +17,9 @@ the goal's segment through the segment graph, computed here on the PC:
 
 Command bytes: each goal has one printable ASCII character, chosen in the library file
 (``commands``) or by default: space for ``stand`` (stop), else the first letter of the
-goal's name not yet taken, then any later letter, then a digit.
+goal's name not yet taken, then any later letter, then a digit, then any other printable
+character (:data:`DEFAULT_KEYS`). ``q`` is never one: it is ``play``'s quit key. The
+same characters are every protocol's: a player's command bytes and ``play``'s keys.
 """
 
 from __future__ import annotations
@@ -31,7 +33,14 @@ from firmware_export.table import FrameTable, SegmentRow
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["Routes", "routes_of", "routes_for", "default_commands", "MAX_SEGMENTS",
-           "route_time"]
+           "route_time", "DEFAULT_KEYS", "RESERVED_KEYS"]
+
+#: Keys no goal takes: ``play``'s quit key (space is ``stand``'s).
+RESERVED_KEYS = frozenset("q")
+#: The characters default commands are taken from, after a goal's own letters.
+DEFAULT_KEYS = "".join(c for c in "123456789abcdefghijklmnopqrstuvwxyz0"
+                       "ABCDEFGHIJKLMNOPQRSTUVWXYZ!\"#$%&'()*+,-./:;<=>?@[\\]^_`{|}~"
+                       if c not in RESERVED_KEYS)
 #: Segments and goals a one-byte route entry can name.
 MAX_SEGMENTS = 255
 
@@ -56,8 +65,11 @@ class Routes:
 
 
 def default_commands(goals: tuple[str, ...]) -> dict[str, str]:
-    """A command character for every goal (space for ``stand``)."""
-    taken: set[str] = {" "}
+    """A command character for each goal in order (space for ``stand``; never ``q``).
+
+    While characters last: goals past the printable characters get none.
+    """
+    taken: set[str] = {" ", *RESERVED_KEYS}
     out: dict[str, str] = {}
     for goal in goals:
         if goal == "stand":
@@ -65,7 +77,9 @@ def default_commands(goals: tuple[str, ...]) -> dict[str, str]:
             continue
         letters = [c for c in goal.lower() if c.isalpha()]
         pick = next((c for c in letters if c not in taken), None)
-        pick = pick or next(c for c in "123456789abcdefghijklmnopqrstuvwxyz" if c not in taken)
+        pick = pick or next((c for c in DEFAULT_KEYS if c not in taken), None)
+        if pick is None:
+            continue
         taken.add(pick)
         out[goal] = pick
     return out
@@ -84,12 +98,15 @@ def routes_of(table: FrameTable, commands: Mapping[str, str] | None = None) -> R
 
 def routes_for(rows: tuple[SegmentRow, ...], name: str,
                commands: Mapping[str, str] | None = None,
-               max_segments: int | None = MAX_SEGMENTS) -> Routes:
+               max_segments: int | None = MAX_SEGMENTS,
+               every_goal_a_command: bool = True) -> Routes:
     """The goals, commands and route table of ``table``'s segments.
 
     A sequence's table (names ending ``@<index>``) has one goal, ``stand``: its last hold.
     ``max_segments``: the most a player's route table can name (:data:`MAX_SEGMENTS` for
     a firmware's one-byte entries; None for a host that streams, which has no such bound).
+    ``every_goal_a_command``: a player needs one for every goal; a host that streams
+    plays goals without a key by name (``--moves``).
 
     Raises:
         HexaplanError: more than ``max_segments`` segments, or a command that is not one
@@ -107,14 +124,24 @@ def routes_for(rows: tuple[SegmentRow, ...], name: str,
     goals = tuple(goal_seg)
     chosen = dict(default_commands(goals))
     wanted = dict(commands or {})
-    taken = {c for g, c in wanted.items() if g in chosen}
-    for goal in chosen:                      # defaults step aside for chosen characters
+    taken = {c for g, c in wanted.items() if g in goal_seg}
+    for goal in list(chosen):                # defaults step aside for chosen characters
         if goal not in wanted and chosen[goal] in taken:
-            chosen[goal] = next(c for c in "123456789abcdefghijklmnopqrstuvwxyz"
-                                if c not in taken and c not in chosen.values())
+            spare = [c for c in DEFAULT_KEYS if c not in taken and c not in chosen.values()]
+            if spare:
+                chosen[goal] = spare[0]
+            else:
+                del chosen[goal]
     for goal, char in wanted.items():
-        if goal in chosen:
+        if goal in goal_seg:
             chosen[goal] = char
+    chosen = {g: chosen[g] for g in goals if g in chosen}
+    missing = [g for g in goals if g not in chosen]
+    if missing and every_goal_a_command:
+        raise HexaplanError(f"{name}: {len(goals)} moves and poses, {len(missing)} without a "
+                            f"command (first {missing[0]!r}); expected at most "
+                            f"{len(DEFAULT_KEYS) + 1}, the printable characters a player's "
+                            "one-byte command can be")
     seen: dict[str, str] = {}
     for goal, char in chosen.items():
         if len(char) != 1 or not " " <= char <= "~" or char in seen:

@@ -138,13 +138,14 @@ def show_of(verified: VerifiedExport, protocol: str, robot: Robot,
     kind = ("walk" if "spec" in manifest else
             "sequence" if "sequence" in manifest else "library")
     player = manifest.get("player") or {}
-    commands = player.get("commands")
+    commands = player.get("commands", manifest.get("commands"))
     if commands is not None and not (isinstance(commands, dict) and all(
             isinstance(k, str) and isinstance(v, str) for k, v in commands.items())):
-        raise HexaplanError(f"{name}: manifest.json: player.commands: expected a mapping of "
-                            "goals to command characters")
+        raise HexaplanError(f"{name}: manifest.json: commands: expected a mapping of goals "
+                            "to command characters")
+    is_player = protocol in PLAYERS
     routes = None if kind == "walk" else routes_for(
-        rows, table, commands, MAX_SEGMENTS if protocol in PLAYERS else None)
+        rows, table, commands, MAX_SEGMENTS if is_player else None, is_player)
     frames = _frames(manifest, files, protocol, table)
     if frames:
         stream_pulses(verified, frames, protocol, robot, f"{table}{STREAMS[protocol]}")

@@ -80,7 +80,10 @@ def require_transitions(doc: YamlDocument, name: str, entries: tuple[SequenceEnt
 
 def require_commands(doc: YamlDocument, commands: Mapping[str, str], moves: Mapping[str, GaitSpec],
               poses: Mapping[str, PoseSpec]) -> dict[str, str]:
-    """The ``commands`` a library chooses: a move or pose each, printable, each once."""
+    """The ``commands`` a library chooses: a move or pose each, printable, each once.
+
+    ``q`` is ``play``'s quit key and space is ``stand``'s: neither is any other goal's.
+    """
     seen: dict[str, str] = {}
     for name, char in commands.items():
         key = ("commands", name)
@@ -88,8 +91,10 @@ def require_commands(doc: YamlDocument, commands: Mapping[str, str], moves: Mapp
             raise SpecError(doc.locate(key), f"commands.{name}", name,
                             f"a move or pose of the library ({', '.join([*poses, *moves])})",
                             problem=f"unknown move {name!r}")
-        if not " " <= char <= "~" or char in seen:
-            also = f", not {seen[char]}'s too" if char in seen else ""
+        reserved = (char == "q" or (char == " " and name != "stand"))
+        if not " " <= char <= "~" or char in seen or reserved:
+            also = f", not {seen[char]}'s too" if char in seen else \
+                (" (q quits play, space is stand's)" if reserved else "")
             raise SpecError(doc.locate(key), f"commands.{name}", char,
                             f"one printable ASCII character of its own{also}")
         seen[char] = name
