@@ -94,6 +94,14 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
             if all(n in names for n in column_names(robot, u)):
                 found_unit = u
                 break
+        other = next((u for u in UNITS if u != unit and all(
+            n in names for n in column_names(robot, u))), None) if unit else None
+        if found_unit is None and other is not None:
+            raise FrameDataError(SourceLocation(p, header_line), "--units", unit,
+                                 f"the unit the header names: {other} "
+                                 f"({robot.joints[0].label}_{other}, ...; --units {other}, "
+                                 "or leave --units out)",
+                                 problem=f"the header's joints are in {other}")
         if found_unit is None:
             want = ", ".join(f"{robot.joints[0].label}_{u}" for u in UNITS)
             raise FrameDataError(SourceLocation(p, header_line), "header", header[:3],

@@ -18,7 +18,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field
 
@@ -126,7 +126,7 @@ class _EnvelopeModel(StrictModel):
     format_version: int
     robot: Annotated[str, Field(max_length=200)]
     robot_digest: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]
-    pattern: Annotated[str, Field(max_length=32)]
+    pattern: Literal["tripod", "tetrapod", "ripple", "wave"]
     target: Annotated[str, Field(max_length=64)]
     min_stability_margin_mm: Annotated[float, number(0, 500)]
     speed_units: dict[str, str]

@@ -98,7 +98,7 @@ def library_lines(plan: LibraryPlan) -> list[str]:
 
 
 def cmd_validate(args: argparse.Namespace) -> Said:
-    from firmware_export.targets import controller_configs
+    from firmware_export.targets import check_configured_controllers
     from gaits.infra.parallel import default_jobs
     from gaits.library.library_file import load_library
     from planner.library.library_paths import library_robot, planning_estimate_s
@@ -106,7 +106,7 @@ def cmd_validate(args: argparse.Namespace) -> Said:
 
     lib = load_library(args.spec)
     robot = library_robot(lib)        # the robot file, and its controllers' sections
-    controller_configs(robot)
+    check_configured_controllers(robot)
     move_paths(lib, robot, lambda _m: None)   # every move stable and reachable
     workers = args.jobs or default_jobs()
     out = [f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "

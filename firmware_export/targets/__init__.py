@@ -23,7 +23,8 @@ if TYPE_CHECKING:
     from planner.model.robot import Robot
 
 __all__ = ["target_names", "all_targets", "get_target", "register", "UnknownTargetError",
-           "controller_configs", "controllers_model", "robot_json_schema"]
+           "controller_configs", "controllers_model", "robot_json_schema",
+           "check_configured_controllers"]
 
 _NOT_TARGETS = frozenset({"base"})
 _REGISTERED: dict[str, Target] = {}
@@ -113,6 +114,25 @@ def controller_configs(robot: Robot) -> dict[str, BaseModel]:
     doc = robot.controllers or YamlDocument({}, robot.source)
     spec: Any = validate(doc, wrapper)
     return {key: getattr(spec.controllers, key) for key in type(spec.controllers).model_fields}
+
+
+def check_configured_controllers(robot: Robot) -> dict[str, BaseModel]:
+    """:func:`controller_configs`, each configured controller checked as export checks it.
+
+    Channels, pulse range, pins: what ``validate`` can refuse before an export would.
+
+    Raises:
+        SpecError, ControllerError: naming the file, line, column and key.
+    """
+    configs = controller_configs(robot)
+    doc = robot.controllers.data if robot.controllers is not None else {}
+    given = doc.get("controllers") if isinstance(doc, dict) else None
+    for name in target_names():
+        target = get_target(name)
+        key = target.config_key
+        if key is not None and isinstance(given, dict) and key in given:
+            target.check_controller(robot, configs[key])
+    return configs
 
 
 def robot_json_schema() -> dict[str, Any]:

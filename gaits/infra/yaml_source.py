@@ -64,6 +64,15 @@ MAX_NODES = 50_000
 MAX_DEPTH = 32
 
 
+def _position_of(text: str, err: Exception) -> tuple[int, int] | None:
+    """Line and column (from 1) of a reader error's character position, if it has one."""
+    position = getattr(err, "position", None)
+    if not isinstance(position, int) or not 0 <= position <= len(text):
+        return None
+    before = text[:position]
+    return before.count("\n") + 1, position - (before.rfind("\n") + 1) + 1
+
+
 def referenced_file(doc: YamlDocument, key: KeyPath, value: str, expected: str,
                     problem: str | None = None) -> Path:
     """The file a document's ``key`` names (``value``), resolved against its folder.
@@ -73,11 +82,22 @@ def referenced_file(doc: YamlDocument, key: KeyPath, value: str, expected: str,
             the path looked for is added).
     """
     base = doc.path.parent if doc.path is not None else Path.cwd()
-    path = Path(value) if Path(value).is_absolute() else (base / value).resolve()
-    if not path.is_file():
+    try:
+        path = Path(value) if Path(value).is_absolute() else (base / value).resolve()
+        found = path.is_file()
+    except (OSError, RuntimeError) as err:   # a link loop, a name too long
+        raise SpecError(doc.locate(key), ".".join(map(str, key)), value,
+                        f"{expected} (a file, not a link loop)",
+                        problem=f"cannot follow it ({err})") from None
+    if not found:
         raise SpecError(doc.locate(key), ".".join(map(str, key)), value,
                         f"{expected} (looked for {path})", problem=problem)
     return path
+
+
+#: Longest number read from YAML or JSON [characters] (a longer one is refused, not parsed).
+MAX_NUMBER_CHARS = 40
+_NUMBER_TAGS = frozenset({"tag:yaml.org,2002:int", "tag:yaml.org,2002:float"})
 
 
 def _walk(root: yaml.Node, marks: dict[KeyPath, tuple[int, int]], path: Path | None) -> None:
@@ -101,6 +121,11 @@ def _walk(root: yaml.Node, marks: dict[KeyPath, tuple[int, int]], path: Path | N
                             f"nesting at most {MAX_DEPTH} levels deep",
                             problem="the document is nested too deeply")
         marks.setdefault(key, (node.start_mark.line + 1, node.start_mark.column + 1))
+        if isinstance(node, yaml.ScalarNode) and node.tag in _NUMBER_TAGS and \
+                len(str(node.value)) > MAX_NUMBER_CHARS:
+            raise SpecError(loc, ".".join(map(str, key)), f"{str(node.value)[:12]}...",
+                            f"a number of at most {MAX_NUMBER_CHARS} characters",
+                            problem=f"a number of {len(str(node.value))} characters")
         if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
             continue
         if id(node) in ancestors:
@@ -162,8 +187,11 @@ def parse_yaml(text: str, path: Path | None = None) -> YamlDocument:
         raise SpecError(loc, "", None, "valid YAML",
                         problem=f"YAML syntax error: {err.problem}") from err
     except yaml.YAMLError as err:
-        raise SpecError(SourceLocation(path), "", None, "valid YAML",
-                        problem=f"YAML error: {err}") from err
+        at = _position_of(text, err)
+        raise SpecError(SourceLocation(path, *at) if at else SourceLocation(path), "", None,
+                        "valid YAML", problem="YAML error: " + " ".join(
+                            line.strip() for line in str(err).splitlines()
+                            if "<unicode string>" not in line)) from err
     except RecursionError as err:  # pragma: no cover - _walk bounds the depth first
         raise SpecError(SourceLocation(path), "", None, "a shallower document",
                         problem="the document is nested too deeply") from err
@@ -285,6 +313,31 @@ def _data_path(data: Any, loc: tuple[Any, ...], keep_last: bool) -> KeyPath:
     return tuple(out)
 
 
+def _mapping_at(data: Any, path: KeyPath) -> dict[str, Any]:
+    """The mapping at ``path`` in ``data`` ({} when there is none)."""
+    for part in path:
+        if isinstance(data, dict) and part in data:
+            data = data[part]
+        elif isinstance(data, list) and isinstance(part, int) and 0 <= part < len(data):
+            data = data[part]
+        else:
+            return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _numeric_text_hint(text: str, integer: bool) -> str:
+    """How to write a number YAML 1.1 reads as text (``1e3``) so that it reads as one."""
+    value = float(text)
+    if integer and value.is_integer():
+        return f" (YAML reads {text!r} as text: write it in digits, {int(value)})"
+    mantissa, exponent = f"{value:.6e}".split("e")
+    mantissa = mantissa.rstrip("0")
+    mantissa = mantissa + "0" if mantissa.endswith(".") else mantissa
+    written = f"{mantissa}e{int(exponent):+d}"
+    return (f" (YAML reads {text!r} as text: write a number with a dot and a signed "
+            f"exponent, {written})")
+
+
 def _looks_numeric(text: str) -> bool:
     """Text that Python reads as a number but YAML 1.1 does not (``1e3``, ``1e-3``)."""
     try:
@@ -319,7 +372,9 @@ def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None =
         valid = sorted(
             (info.alias or name) for name, info in parent.model_fields.items()
         ) if parent else []
-        near = difflib.get_close_matches(str(loc[-1]), valid, n=1)
+        given = _mapping_at(doc.data, loc[:-1])        # a key already given is no hint
+        near = difflib.get_close_matches(str(loc[-1]), [k for k in valid if k not in given],
+                                         n=1)
         hint = f" (did you mean '{near[0]}'?)" if near else ""
         raise error(where, key, loc[-1], f"one of {', '.join(valid)}{hint}",
                         problem="unknown key")
@@ -329,8 +384,7 @@ def validate(doc: YamlDocument, model: type[M], context: dict[str, Any] | None =
     alternatives = list(dict.fromkeys(_expected(e) for e in errs if e["path"] == loc))
     value = err.get("input")
     if isinstance(value, str) and _looks_numeric(value):
-        alternatives[-1] += (f" (YAML reads {value!r} as text: write a number with a dot "
-                             f"and a signed exponent, like 1.0e+3)")
+        alternatives[-1] += _numeric_text_hint(value, "integer" in alternatives[-1])
     if isinstance(value, (dict, list)) and err["type"] == "value_error":
         raise error(where, key, None, " or ".join(alternatives),
                     problem="inconsistent values")  # a whole mapping is no help to print

@@ -14,17 +14,45 @@ from firmware_export.cli.common import is_library, said
 __all__ = ["run"]
 
 
+def _is_robot_file(path: object) -> bool:
+    """A robot file (its YAML has ``legs`` and ``servo``, not a spec's ``pattern``)."""
+    from pathlib import Path
+
+    from gaits.infra.yaml_source import read_yaml
+
+    data = read_yaml(Path(str(path))).data
+    return isinstance(data, dict) and "legs" in data and "servo" in data \
+        and "pattern" not in data
+
+
+def _validate_robot(args: argparse.Namespace) -> tuple[int, list[str]]:
+    """``validate ROBOT.yaml``: the robot file, its controllers' sections, standing IK."""
+    from firmware_export.targets import check_configured_controllers
+    from planner.ik.joint_path import standing_angles
+    from planner.model.robot import load_robot
+
+    robot = load_robot(args.spec)
+    check_configured_controllers(robot)
+    standing_angles(robot)                   # the standing pose is reachable
+    servo = robot.joints[0].servo
+    return 0, [f"{args.spec}: valid robot file '{robot.name}': {len(robot.legs)} legs, "
+               f"{len(robot.joints)} servos ({servo.model}, {servo.pulse_min_us:g}-"
+               f"{servo.pulse_max_us:g} us, {robot.frame_period_s * 1000:g} ms frames)"]
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan validate``; returns the exit code."""
-    from firmware_export.targets import controller_configs
+    from firmware_export.targets import check_configured_controllers
     from gaits.spec import errors_name
     from planner.reach_hint import walk_ik
     from planner.walk import load_walk
 
     if is_library(args):          # (refuses --jobs for a gait spec)
         return said(library_commands.cmd_validate(args))
+    if _is_robot_file(args.spec):
+        return said(_validate_robot(args))
     walk = load_walk(args.spec)
-    controller_configs(walk.robot)            # the robot file's controllers' sections
+    check_configured_controllers(walk.robot)            # the robot file's controllers' sections
     with errors_name(walk.spec):              # every foot target reachable, as plan finds it
         walk_ik(walk)
     feet = walk.feet
