@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from gaits.infra.errors import SpecError
+from gaits.infra.errors import HexaplanError, SpecError, option
 from gaits.infra.yaml_source import YamlDocument, validate
 from gaits.patterns import built_in
 from gaits.spec import GaitSpec
@@ -121,6 +121,20 @@ def _apply(data: dict[str, Any], values: dict[str, float], space: TuneSpace) -> 
         data["stance"] = feet
 
 
+def tune_section(doc: YamlDocument) -> TuneModel:
+    """A spec's ``tune`` section, validated (none: every setting its default).
+
+    Raises:
+        SpecError: at ``tune`` (a value that is not a mapping, ``null`` too) or its keys.
+    """
+    if "tune" not in doc.data:
+        return TuneModel()
+    if not isinstance(doc.data["tune"], dict):
+        raise SpecError(doc.locate(("tune",)), "tune", doc.data["tune"],
+                        "a mapping of vary, min_margin_mm, budget and seed (or no tune key)")
+    return validate(doc.sub(("tune",)), TuneModel)
+
+
 def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
                vary: Mapping[str, tuple[float, float] | None] | None = None) -> TuneSpace:
     """The tune space of a spec: its ``tune.vary`` section, or ``vary`` (flags) over it.
@@ -132,7 +146,7 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
         SpecError: an unknown key, a key that does not apply to the spec, bounds out of
             order or out of the key's plausible range, or a start value outside its bounds.
     """
-    section = validate(doc.sub(("tune",)), TuneModel) if "tune" in doc.data else TuneModel()
+    section = tune_section(doc)
     twist = [float(v) for v in spec.twist_per_cycle]
     travel = math.hypot(twist[0], twist[1])
     yaw_deg = math.degrees(twist[2])
@@ -173,28 +187,32 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
     for key in TUNE_KEYS:
         if key not in chosen:
             continue
-        loc = where[key] or doc.locate(())
-        dotted = f"tune.vary.{key}"
+
+        def fail(value: Any, expected: str, key: str = key) -> HexaplanError:
+            """At the spec's ``tune.vary`` key, or naming ``--vary`` for a flag's value."""
+            if vary is None:
+                return SpecError(where[key] or doc.locate(()), f"tune.vary.{key}", value,
+                                 expected)
+            shown = key if value is None else f"{key}={value[0]:g}:{value[1]:g}"
+            return HexaplanError(f"{option('vary')}: got {shown!r}; expected {expected}")
+
         if not applies.get(key, True):
-            expected = ("stride_deg for a turn on the spot" if turn else
-                        "stride_mm for a walk that travels (stride_deg is for a turn on "
-                        "the spot)")
-            raise SpecError(loc, dotted, chosen[key], expected)
+            raise fail(chosen[key], "stride_deg for a turn on the spot" if turn else
+                       "stride_mm for a walk that travels (stride_deg is for a turn on "
+                       "the spot)")
         if key == "stance_radius_mm" and float(np.ptp(radii)) > 0.05:
-            raise SpecError(loc, dotted, chosen[key],
-                            f"neutral feet at one distance from their coxa axes to tune one "
-                            f"radius (the spec's are {min(radii):.1f} to {max(radii):.1f} mm)")
+            raise fail(chosen[key], f"neutral feet at one distance from their coxa axes to "
+                       f"tune one radius (the spec's are {min(radii):.1f} to "
+                       f"{max(radii):.1f} mm)")
         lo, hi = chosen[key] or defaults[key]
         lim_lo, lim_hi, step = KEY_LIMITS[key]
         if not lim_lo <= lo < hi <= lim_hi or hi - lo < step:
-            raise SpecError(loc, dotted, [lo, hi],
-                            f"bounds [low, high] with {lim_lo:g} <= low < high <= "
-                            f"{lim_hi:g} and at least {step:g} apart")
+            raise fail((lo, hi), f"bounds [low, high] with {lim_lo:g} <= low < high <= "
+                       f"{lim_hi:g} and at least {step:g} apart")
         start = round(float(starts[key]), 6)
         if not lo - 1e-9 <= start <= hi + 1e-9:
-            raise SpecError(loc, dotted, [lo, hi],
-                            f"bounds around the spec's own {key} {start:g} (the start of the "
-                            "search)")
+            raise fail((lo, hi), f"bounds around the spec's own {key} {start:g} (the start "
+                       "of the search)")
         keys.append(TuneKeySpace(key, float(lo), float(hi), start, step))
     if not keys:
         raise SpecError(doc.locate(("tune",)), "tune.vary", {}, "at least one key to vary")

@@ -16,11 +16,11 @@ from typing import Any
 
 from firmware_export.tuning.candidate import Evaluation, Evaluator
 from firmware_export.tuning.search import BudgetError, least_budget, search
-from firmware_export.tuning.space import TuneSpace, tune_space
+from firmware_export.tuning.space import TuneSpace, tune_section, tune_space
 from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, SpecError, option
 from gaits.infra.progress import counter
-from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
+from gaits.infra.yaml_source import YamlDocument, read_yaml
 from gaits.spec import GaitSpec, build_gait_spec, errors_name
 from gaits.trajectory import foot_trajectory
 from gaits.tune_section import MAX_BUDGET, TuneModel
@@ -132,7 +132,7 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
           progress: Callable[[str], None] | None,
           extra_starts: Sequence[Sequence[float]]) -> TuneResult:
     report = progress or (lambda _msg: None)
-    section = validate(doc.sub(("tune",)), TuneModel) if "tune" in doc.data else TuneModel()
+    section = tune_section(doc)
     space = tune_space(doc, spec, robot, settings.vary)
     budget = _budget(doc, section, settings, len(space.keys))
     seed = settings.seed if settings.seed is not None else section.seed
@@ -151,7 +151,8 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
             f"tune: the spec as given (with a fastest cycle) fails {start.constraint}: "
             f"{start.detail}; expected a spec that passes every check (the search starts "
             "from it)")
-    tick = counter(progress, "tune: candidate plans", budget - 1)
+    tick = counter(progress, "tune: candidate plans (the start too)", budget)
+    tick()                                       # the start, planned above
     found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts)
     return TuneResult(spec, space, start, found.best, found.evaluations, found.neighbours,
                       found.generations, budget, seed, min_margin, settings.target)

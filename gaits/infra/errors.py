@@ -60,7 +60,7 @@ class HexaplanError(Exception):
 
     def __str__(self) -> str:
         text = super().__str__()
-        return f"{self.source}: {text}" if self.source else text
+        return _one_line(f"{self.source}: {text}" if self.source else text)
 
 
 def _show(value: Any) -> str:
@@ -122,3 +122,12 @@ class InputError(HexaplanError):
 
 class SpecError(InputError):
     """A robot file or gait spec is malformed (see :class:`InputError` for the fields)."""
+
+
+_CONTROL = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7F)} | {
+    ord("\n"): "\\n", ord("\r"): "\\r", ord("\t"): "\\t"}
+
+
+def _one_line(text: str) -> str:
+    """A message on one line: control characters (a newline in a key) shown escaped."""
+    return text.translate(_CONTROL)

@@ -120,9 +120,14 @@ def segment_names(plan: LibraryPlan, name: str) -> list[str]:
     require_sequence(lib, name)
     out: list[str] = []
     at = "stand"  # a pose, or a walking move (at its loop seam)
-    for step in lib.sequences[name]:
+    for i, step in enumerate(lib.sequences[name]):
         if step.move in lib.moves:
-            out += _walk_to(plan, at, step.move)
+            try:
+                out += _walk_to(plan, at, step.move)
+            except HexaplanError as err:
+                key = f"sequences.{name}.{i}.move"
+                raise err.at(lib.source, lib.key_positions, key,
+                             lib.key_positions.get(key)) from None
             out += [f"loop:{step.move}"] * step.cycles
         else:
             out += _to_pose(plan, at, step.move)
@@ -154,8 +159,8 @@ def _walk_to(plan: LibraryPlan, at: str, move: str) -> list[str]:
     why = plan.unplanned.get((at, move), "the library lists no such transition pair")
     if (at, move) in plan.through_standing:
         return [f"stop:{at}", f"start:{move}"]
-    raise HexaplanError(f"sequences: {at} -> {move} has no transition ({why}); expected a "
-                        f"planned pair, or transitions.through_standing: true")
+    raise HexaplanError(f"no transition {at} -> {move} ({why}); expected a planned pair, "
+                        "or transitions.through_standing: true")
 
 
 def _to_pose(plan: LibraryPlan, at: str, pose: str) -> list[str]:

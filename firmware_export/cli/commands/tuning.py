@@ -73,8 +73,9 @@ def run_tune(args: argparse.Namespace) -> int:
         "goes on)")
     print(f"  binds: {result.binding}; a step beyond: {beyond}")
     passed = sum(e.feasible for e in result.evaluations)
-    print(f"  {len(result.evaluations)} candidate plans ({passed} passed), rounded for "
-          f"{result.target}, stability margin at least {result.min_margin_mm:g} mm")
+    print(f"  {len(result.evaluations)} candidate plans, the start among them, of a budget "
+          f"of {result.budget} ({passed} passed), rounded for {result.target}, stability "
+          f"margin at least {result.min_margin_mm:g} mm")
     print("  wrote " + ", ".join(str(p) for p in written))
     return 0
 
