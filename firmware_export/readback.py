@@ -9,35 +9,26 @@ file, the line and column of the key where known, the value and what was expecte
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from firmware_export.export_checks import (
-    listed_files,
-    verify_files,
-    verify_robot,
-    verify_segments,
-)
 from firmware_export.table import crc16_ccitt
 from gaits.infra.errors import SourceLocation
 from gaits.infra.fields import Direction, LegName, StrictModel, number, whole
 from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
-from gaits.infra.yaml_source import YamlDocument, parse_yaml, read_text_bounded, validate
+from gaits.infra.validation import validate
+from gaits.infra.yaml_source import YamlDocument, parse_yaml, read_text_bounded
 from planner.errors import FrameDataError
-from planner.frames_io import FrameFile
 from planner.model.robot import Robot
 from planner.timing.servo_frames import MAX_FRAMES
 
-__all__ = ["Decoded", "read_export", "decode", "load_manifest", "read_export_frames",
-           "robot_order", "read_export_segments", "VerifiedExport", "read_verified",
-           "verify_export"]
+__all__ = ["Decoded", "read_export", "decode", "load_manifest", "robot_order",
+           "manifest_of", "MANIFEST_MODEL"]
 
 Array = npt.NDArray[np.float64]
 #: Largest frames.bin read [bytes]: MAX_FRAMES frames of 256 two-byte channels.
@@ -128,6 +119,10 @@ class _Manifest(_Open):
         return self
 
 
+#: The model a manifest is validated against (the keys decoding needs).
+MANIFEST_MODEL = _Manifest
+
+
 @dataclass(frozen=True)
 class Decoded:
     """Frames decoded from an export.
@@ -166,7 +161,7 @@ def _parse_manifest(path: Path) -> tuple[dict[str, Any], YamlDocument]:
     return _parse_manifest_text(text, path)
 
 
-def _manifest_of(data: bytes, path: Path) -> tuple[dict[str, Any], YamlDocument]:
+def manifest_of(data: bytes, path: Path) -> tuple[dict[str, Any], YamlDocument]:
     """A manifest's bytes parsed (:func:`_parse_manifest_text`)."""
     try:
         text = data.decode("utf-8")
@@ -211,73 +206,6 @@ def _read(folder: Path) -> tuple[Decoded, dict[str, Any], YamlDocument]:
     data = read_bytes_bounded(bin_path, "a readable frames.bin", MAX_FRAMES_BIN_BYTES,
                               FrameDataError)
     return decode(manifest, data, doc, bin_path), manifest, doc
-
-
-@dataclass(frozen=True)
-class VerifiedExport:
-    """An export read once and verified as ``check`` verifies it, before it is trusted.
-
-    Attributes:
-        files: every file the manifest lists, and ``manifest.json``, as read and hashed.
-        manifest: the manifest as plain data (validated).
-        frames: the frames in robot-file order (angles [rad], pulses [µs]).
-        decoded: the decoded export (its segment table and loop).
-    """
-
-    files: Mapping[str, bytes]
-    manifest: dict[str, Any]
-    frames: FrameFile
-    decoded: Decoded
-
-
-def read_verified(folder: str | Path, robot: Robot) -> VerifiedExport:
-    """An export folder read and verified (:func:`verify_export`); nothing outside it read.
-
-    Raises:
-        FrameDataError: unreadable, inconsistent, tampered or for another robot.
-    """
-    folder = Path(folder)
-    data = read_bytes_bounded(folder / "manifest.json", "a readable manifest.json",
-                              error=FrameDataError)
-    manifest, doc = _manifest_of(data, folder / "manifest.json")
-    validate(doc, _Manifest, error=FrameDataError)
-    files = listed_files(folder, manifest, doc)
-    files["manifest.json"] = data                # the bytes parsed are the bytes verified
-    return verify_export(files, robot, folder)
-
-
-def verify_export(files: Mapping[str, bytes], robot: Robot, folder: Path | None = None
-                  ) -> VerifiedExport:
-    """An export's files verified: manifest, checksum, hashes, robot, segment table.
-
-    ``folder`` only names the files in messages. Everything ``check`` verifies of an
-    export folder before its limits (:mod:`firmware_export.export_checks`).
-
-    Raises:
-        FrameDataError: any inconsistency (one line naming the file and the key).
-    """
-    where = folder or Path(".")
-    if "manifest.json" not in files or "frames.bin" not in files:
-        raise FrameDataError(SourceLocation(where / "manifest.json"), "files", None,
-                             "an export's manifest.json and frames.bin")
-    manifest, doc = _manifest_of(files["manifest.json"], where / "manifest.json")
-    decoded = decode(manifest, files["frames.bin"], doc, where / "frames.bin")
-    if not decoded.checksum_ok:
-        raise FrameDataError(SourceLocation(where / "frames.bin"), "checksum", None,
-                             "the CRC in manifest.json",
-                             problem="frames.bin does not match the manifest's checksum")
-    verify_files(files, manifest, doc)
-    verify_robot(manifest, doc, robot)
-    verify_segments(manifest, doc, decoded.steps)
-    try:
-        order = robot_order(decoded, robot)
-    except FrameDataError as err:
-        raise FrameDataError(SourceLocation(where / "manifest.json"), err.key, err.value,
-                             err.expected, problem="the export's servos are not the "
-                             "robot's") from None
-    frames = FrameFile(np.radians(decoded.angles_deg[:, order]), decoded.pulses_us[:, order],
-                       "step")
-    return VerifiedExport(MappingProxyType(dict(files)), manifest, frames, decoded)
 
 
 def decode(manifest: dict[str, Any], data: bytes, doc: YamlDocument | None = None,
@@ -334,30 +262,3 @@ def robot_order(decoded: Decoded, robot: Robot) -> list[int]:
                              f"the robot {robot.name}'s 18 servos",
                              problem="the export's servos are not the robot's")
     return [decoded.labels.index(lab) for lab in labels]
-
-
-def read_export_frames(folder: str | Path, robot: Robot) -> tuple[FrameFile, tuple[int, int]
-                                                                   | None]:
-    """Frames of an export folder in robot-file joint order, and its loop.
-
-    (:func:`read_export_segments` also gives the segment table.)
-
-    The checksum must match and the servos must be the robot's.
-
-    Raises:
-        FrameDataError: unreadable, inconsistent or corrupt export.
-    """
-    frames, decoded = _export_frames(Path(folder), robot)
-    return frames, decoded.loop
-
-
-def read_export_segments(folder: str | Path, robot: Robot
-                         ) -> tuple[FrameFile, Decoded]:
-    """Frames of an export folder in robot-file order, and the decoded export."""
-    return _export_frames(Path(folder), robot)
-
-
-def _export_frames(folder: Path, robot: Robot) -> tuple[FrameFile, Decoded]:
-    """The frames of a verified export (:mod:`firmware_export.export_checks`)."""
-    verified = read_verified(folder, robot)
-    return verified.frames, verified.decoded

@@ -20,7 +20,8 @@ from pydantic import Field, model_validator
 
 from gaits.infra.errors import HexaplanError, SourceLocation, SpecError
 from gaits.infra.fields import LEG_NAMES, LegName, Name, StrictModel, number, read_only, whole
-from gaits.infra.yaml_source import YamlDocument, read_yaml, referenced_file, validate
+from gaits.infra.validation import validate
+from gaits.infra.yaml_source import YamlDocument, read_yaml, referenced_file
 from gaits.patterns import BUILT_IN, Pattern, built_in
 from gaits.swing import PROFILES, Profile
 from gaits.tune_section import TuneModel

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from gaits.infra.errors import SourceLocation
+from gaits.infra.errors import SourceLocation, option
 from gaits.infra.yaml_source import read_text_bounded
 from planner.errors import FrameDataError
 from planner.model.robot import Robot
@@ -97,10 +97,10 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
         other = next((u for u in UNITS if u != unit and all(
             n in names for n in column_names(robot, u))), None) if unit else None
         if found_unit is None and other is not None:
-            raise FrameDataError(SourceLocation(p, header_line), "--units", unit,
+            raise FrameDataError(SourceLocation(p, header_line), option("units"), unit,
                                  f"the unit the header names: {other} "
-                                 f"({robot.joints[0].label}_{other}, ...; --units {other}, "
-                                 "or leave --units out)",
+                                 f"({robot.joints[0].label}_{other}, ...; "
+                                 f"{option('units')} {other}, or leave it out)",
                                  problem=f"the header's joints are in {other}")
         if found_unit is None:
             want = ", ".join(f"{robot.joints[0].label}_{u}" for u in UNITS)

@@ -25,7 +25,8 @@ from pydantic import Field
 from gaits.infra.disk_cache import content_digest
 from gaits.infra.errors import HexaplanError, SpecError
 from gaits.infra.fields import StrictModel, number
-from gaits.infra.yaml_source import read_yaml, validate
+from gaits.infra.validation import validate
+from gaits.infra.yaml_source import read_yaml
 from gaits.spec import GaitSpec
 from planner.model.robot import Robot
 

@@ -22,7 +22,7 @@ HEADS = {"ik": r"IK, bundled robot, random .*\n  analytic one branch .* 1\.00x",
          "scale": r"library scale, generated(.|\n)*k =  2, 2 copies of the ring",
          "startup": r"start-up, whole process(.|\n)*hexaplan export tripod +\d+ ms +\d",
          "watch": r"view --watch, the example library(.|\n)*saved change -> new view.html",
-         "play": r"play, tripod",
+         "play": r"play \(SSC-32 emulator on a pty, tripod x 1 cycles",
          "tune": r"tune: a candidate from the planning cache: .*x planning it"}
 
 

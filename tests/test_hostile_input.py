@@ -87,7 +87,10 @@ SPEC_CASES = {
     "long name": ("name: " + "a" * 300 + "\n" + BASE, ["name: got", "at most 64"]),
     "name with a slash": ("name: ../../etc/x\n" + BASE, ["name: got '../../etc/x'"]),
     "YAML number as text": (BASE.replace("count: 2", "count: 1e3"),
-                            ["cycle.count", "YAML reads '1e3' as text", "1.0e+3"]),
+                            ["cycle.count", "YAML reads '1e3' as text", "in digits, 1000"]),
+    "YAML float as text": (BASE.replace("step_height_mm: 30.0", "step_height_mm: 3e1"),
+                           ["swing.step_height_mm", "YAML reads '3e1' as text",
+                            "a dot and a signed exponent, 3.0e+1"]),
     "duplicate key": (BASE + "swing: {step_height_mm: 10.0}\n", ["duplicate key"]),
     "empty robot path": (BASE.replace(f"robot: {PAPER_ROBOT}", "robot: ''"), ["robot"]),
 }

@@ -20,7 +20,7 @@ __all__ = ["print_lines", "said", "library_report", "is_library", "progress_repo
 
 def print_lines(lines: list[str]) -> None:
     """Print a command's lines, every option named in them shown as its flag."""
-    from firmware_export.cli.main import as_flags
+    from firmware_export.cli.flags import as_flags
 
     for line in lines:
         print(as_flags(line))

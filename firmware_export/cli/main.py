@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import NoReturn
 
 import numpy as np
 
+from firmware_export.cli.flags import as_flags
 from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
 from gaits.infra.version import hexaplan_version
@@ -294,19 +294,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("kind", nargs="?", choices=("gait", "robot", "library"), default="gait")
     p.set_defaults(handler="schema")
     return parser
-
-
-#: The API options error messages name (:func:`gaits.infra.errors.option`), as flags.
-FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
-         "allow_quantisation": "--allow-quantisation", "sequence": "--sequence",
-         "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames",
-         "budget": "--budget", "pattern": "--pattern", "heading_step": "--heading-step-deg",
-         "vary": "--vary", "min_margin": "--min-margin"}
-
-
-def as_flags(message: str) -> str:
-    """An error message with every option it names shown as its command-line flag."""
-    return re.sub(r"`([a-z_]+)`", lambda m: FLAGS.get(m.group(1), m.group(0)), message)
 
 
 def run_command(name: str, args: argparse.Namespace) -> int:

@@ -7,7 +7,7 @@ commands a frame. The stream is cut into frames exactly as written, never rebuil
 port receives the export byte for byte. The manifest's segment table says what may follow
 what.
 
-A show is made only of a verified export (:func:`~firmware_export.readback.verify_export`:
+A show is made only of a verified export (:func:`~firmware_export.verified_export.verify_export`:
 manifest, checksum, hashes, robot, segment table), and the stream itself is read back
 before anything is sent (:func:`stream_pulses`): every frame one command per servo, on
 the robot's channels in order, with the frame period; its pulses within one step of
@@ -25,10 +25,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from firmware_export.readback import VerifiedExport
 from firmware_export.routes import MAX_SEGMENTS, Routes, routes_for
 from firmware_export.table import SegmentRow
 from firmware_export.targets.maestro import channel_runs
+from firmware_export.verified_export import VerifiedExport
 from gaits.infra.errors import HexaplanError, option
 from planner.model.robot import Robot
 

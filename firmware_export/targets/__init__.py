@@ -107,7 +107,8 @@ def controller_configs(robot: Robot) -> dict[str, BaseModel]:
     """
     from pydantic import create_model
 
-    from gaits.infra.yaml_source import YamlDocument, validate
+    from gaits.infra.validation import validate
+    from gaits.infra.yaml_source import YamlDocument
 
     sections = controllers_model()
     wrapper = create_model("RobotControllers", controllers=(sections, sections()))

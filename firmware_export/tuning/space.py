@@ -18,7 +18,8 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.infra.errors import HexaplanError, SpecError, option
-from gaits.infra.yaml_source import YamlDocument, validate
+from gaits.infra.validation import validate
+from gaits.infra.yaml_source import YamlDocument
 from gaits.patterns import built_in
 from gaits.spec import GaitSpec
 from gaits.tune_section import TUNE_KEYS, TuneModel

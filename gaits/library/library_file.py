@@ -35,7 +35,8 @@ from pydantic import Field, model_validator
 
 from gaits.infra.errors import InputError, SourceLocation, SpecError
 from gaits.infra.fields import LegName, Name, StrictModel, number, read_only, whole
-from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, referenced_file, validate
+from gaits.infra.validation import validate
+from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, referenced_file
 from gaits.library.library_checks import (
     require_commands,
     require_distinct_c_names,

@@ -19,7 +19,8 @@ from pydantic import ValidationError
 
 from gaits.infra.errors import SourceLocation, SpecError
 from gaits.infra.fields import read_only
-from gaits.infra.yaml_source import YamlDocument, read_yaml, validate
+from gaits.infra.validation import validate
+from gaits.infra.yaml_source import YamlDocument, read_yaml
 from planner.model.robot_file import (
     JointSpec,
     RobotSpec,

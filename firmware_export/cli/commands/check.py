@@ -18,7 +18,7 @@ __all__ = ["run", "check"]
 def check(args: argparse.Namespace) -> tuple[int, list[str]]:
     """``hexaplan check``: the exit code (0 ok, 1 violations) and the lines to print."""
     from firmware_export.frame_limits import frame_findings
-    from firmware_export.readback import read_export_segments
+    from firmware_export.verified_export import read_export_segments
     from planner.checks.servo_limits import quantisation_allowance
     from planner.frames_io import read_frames_csv
     from planner.model.robot import load_robot

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from firmware_export.live.pacing import Pacer
     from firmware_export.live.session import Session
     from firmware_export.live.show import Show
-    from firmware_export.readback import VerifiedExport
+    from firmware_export.verified_export import VerifiedExport
     from planner.model.robot import Robot
 
 __all__ = ["run"]
@@ -52,7 +52,7 @@ def _verified(args: argparse.Namespace, given: Robot | None) -> tuple[VerifiedEx
     """
     from firmware_export.frame_limits import frame_findings
     from firmware_export.live.show import PROTOCOLS
-    from firmware_export.readback import read_verified, verify_export
+    from firmware_export.verified_export import read_verified, verify_export
 
     source: Path = args.source
     if source.is_dir():
