@@ -72,3 +72,37 @@ def test_the_direction_test_moves_the_joint_positive_and_back(tmp_path):
     tibia = [c[1][2] for c in commands]        # LF tibia: channel 2, direction 1
     assert max(tibia) - tibia[0] in (49, 50, 51)   # +5 deg at 0.1 deg/us: +50 us
     assert tibia[-1] == tibia[0]
+
+
+def test_a_port_lost_mid_session_keeps_the_trims_and_offers_to_write_them(tmp_path):
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(PAPER_ROBOT.read_text())
+    master, slave = os.openpty()
+    emu = Ssc32Emulator().__enter__()
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "calibrate",
+                             str(robot), "--port", emu.port, "--protocol", "ssc32"],
+                            stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(1.5)
+    for k in ("n", "+", "+"):
+        os.write(master, k.encode())
+        time.sleep(0.3)
+    emu.close()                                   # the controller goes away
+    time.sleep(0.3)
+    for _ in range(40):                           # nudges until sending them fails
+        os.write(master, b"+")
+        time.sleep(0.05)
+    time.sleep(2.5)
+    os.write(master, b"w")
+    out, err = proc.communicate(timeout=60)
+    os.close(master)
+    os.close(slave)
+    assert proc.returncode == 1, (out, err)
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    import re
+
+    from planner.model.robot import load_robot
+
+    m = re.search(r"the session's values: LF femur trim_us (\d+)", out)
+    assert m and "w writes them" in out, out
+    assert load_robot(robot).leg("LF").joints[1].trim_us == float(m.group(1)) > 2.0

@@ -19,7 +19,6 @@ Maestro.
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,20 +26,22 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_export.live.robot_edit import edit_joints, format_trim
+from firmware_export.live.robot_edit import edit_joints, format_trim, write_robot_file
 from firmware_export.live.serial_link import Link
 from firmware_export.targets.maestro import MAESTRO_MAX_QUARTERS, maestro_frame
 from firmware_export.targets.ssc32 import SSC32_US, ssc32_frame
-from gaits.infra.errors import HexaplanError
 from planner.model.robot import Robot
 
-__all__ = ["Calibration", "TEST_DEG", "NUDGES"]
+__all__ = ["Calibration", "TEST_DEG", "NUDGES", "PLAUSIBLE_TRIM_US"]
 
 #: The direction test's move [deg] and how long it is held [s].
 TEST_DEG = 5.0
 TEST_S = 1.0
 #: Keys that nudge the trim, and by how much [µs].
 NUDGES = {"+": 1.0, "-": -1.0, "]": 10.0, "[": -10.0}
+#: The largest trim that is still a trim [µs]; past it ``calibrate`` warns (a horn one
+#: spline tooth off is 100-150 µs on a 25-tooth spline).
+PLAUSIBLE_TRIM_US = 100.0
 
 
 @dataclass
@@ -63,11 +64,15 @@ class Calibration:
     angles_rad: np.ndarray
     trims: np.ndarray = field(init=False)
     directions: np.ndarray = field(init=False)
+    loaded: bytes = field(init=False, repr=False)
     selected: int = 0
 
     def __post_init__(self) -> None:
         self.trims = np.array([j.trim_us for j in self.robot.joints], dtype=float)
         self.directions = np.array([j.direction for j in self.robot.joints], dtype=int)
+        from gaits.infra.input_files import read_bytes_bounded
+
+        self.loaded = read_bytes_bounded(self.path, "the robot file")   # as written back
 
     def pulses_us(self, extra_deg: float = 0.0) -> np.ndarray:
         """(18,) each joint's pulse [µs], robot-file order.
@@ -125,6 +130,10 @@ class Calibration:
                 self.trims[self.selected] = before
                 say(f"refused: {why}")
                 return ""
+            if abs(self.trims[self.selected]) > PLAUSIBLE_TRIM_US >= abs(before):
+                say(f"warning: a trim past ±{PLAUSIBLE_TRIM_US:g} µs "
+                    f"({PLAUSIBLE_TRIM_US * self.robot.joints[self.selected].servo.deg_per_us:g}"
+                    " deg): move the horn a spline tooth instead, and trim what is left")
         elif ch == "r":
             self.directions[self.selected] *= -1
             why = self.refusal(self.pulses_us())
@@ -165,21 +174,18 @@ class Calibration:
         return out
 
     def write(self) -> list[str]:
-        """Write the changes into the robot file (the previous kept as ``.bak``)."""
+        """Write the changes into the robot file (the previous kept as ``.bak``).
+
+        The file must be as it was loaded (:func:`write_robot_file`); its text is edited
+        as :func:`edit_joints` edits it, line ends and all.
+        """
         changes = self.changes()
         if not changes:
             return ["no change: the robot file is as it was"]
-        text = self.path.read_text(encoding="utf-8")
-        new = edit_joints(text, self.path, changes)
-        backup = self.path.with_name(self.path.name + ".bak")
-        tmp = self.path.with_name(f".{self.path.name}.hexaplan-{os.getpid()}")
-        try:
-            backup.write_text(text, encoding="utf-8")
-            tmp.write_text(new, encoding="utf-8")
-            os.replace(tmp, self.path)
-        except OSError as err:
-            raise HexaplanError(f"{self.path}: cannot write ({err.strerror or err})") from None
-        return [f"wrote {self.path} (previous: {backup})"] + [
+        text = self.loaded.decode("utf-8")
+        new, notes = edit_joints(text, self.path, changes)
+        backup = write_robot_file(self.path, self.loaded, new)
+        return [f"wrote {self.path} (previous: {backup})", *(f"  {n}" for n in notes)] + [
             f"  legs.{leg}.joints.{joint}: " + ", ".join(
                 f"{k} {format_trim(v) if k == 'trim_us' else int(v)}" for k, v in vals.items())
             for (leg, joint), vals in sorted(changes.items())]

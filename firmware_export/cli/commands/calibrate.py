@@ -3,8 +3,37 @@
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 __all__ = ["run"]
+
+
+def _port_lost(err: Exception, cal: Any, keys: Any, say: Any) -> int:
+    """The port went away mid-session: the trims so far are kept, and may be written."""
+    import sys
+
+    print(f"hexaplan: error: {err}", file=sys.stderr, flush=True)
+    changes = cal.changes()
+    if not changes:
+        say("no change to keep: quit")
+        return 1
+    say("the session's values: " + "; ".join(
+        f"{leg} {joint} " + ", ".join(f"{k} {v:g}" for k, v in vals.items())
+        for (leg, joint), vals in sorted(changes.items())))
+    say("w writes them into the robot file, q quits without writing")
+    while True:
+        try:
+            typed = keys.poll(0.5)
+        except EOFError:
+            typed = "q"
+        for ch in typed:                   # keys typed before the question are not answers
+            if ch == "w":
+                for line in cal.write():
+                    say(line)
+                return 1
+            if ch == "q":
+                say("quit without writing")
+                return 1
 
 
 def run(args: argparse.Namespace) -> int:
@@ -12,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from firmware_export.cli.commands.play import BAUDS
     from firmware_export.live.calibrate import Calibration, hold
     from firmware_export.live.keys import KeyReader
-    from firmware_export.live.serial_link import open_link
+    from firmware_export.live.serial_link import PortLostError, open_link
     from planner.ik.joint_path import standing_angles
     from planner.model.robot import load_robot
 
@@ -36,7 +65,10 @@ def run(args: argparse.Namespace) -> int:
                     say("input closed: quit without writing")
                     return 0
                 for ch in typed:
-                    action = cal.key(ch, link.write, say)
+                    try:
+                        action = cal.key(ch, link.write, say)
+                    except PortLostError as err:
+                        return _port_lost(err, cal, keys, say)
                     if action == "write":
                         for line in cal.write():
                             say(line)
