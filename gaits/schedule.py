@@ -142,6 +142,10 @@ class Schedule:
                     tau = (s[m] - piece.lo) / dur
                     xy = swing_xy(g.profile, tau, dur, piece.ends)
                     z = -g.height_mm + swing_lift(g.profile, tau, g.step_height_mm)
+                    # a walk from standing starts on six feet (and one to standing ends
+                    # on them): a swing that begins with the walk is on the ground then
+                    contact[m, i] = ((tau <= _EPS) & (piece.lo <= self.lo + _EPS)) | (
+                        (tau >= 1.0 - _EPS) & (piece.hi >= self.hi - _EPS))
                 feet[m, i, :2] = xy
                 feet[m, i, 2] = z
             if not done.all():

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from gaits.infra.errors import HexaplanError
+
 __all__ = ["run"]
 
 
@@ -70,7 +72,13 @@ def run(args: argparse.Namespace) -> int:
                     except PortLostError as err:
                         return _port_lost(err, cal, keys, say)
                     if action == "write":
-                        for line in cal.write():
+                        try:
+                            lines = cal.write()
+                        except HexaplanError as err:  # the session goes on: nothing lost
+                            say(f"not written: {err}; the session's values are kept "
+                                "(w tries again, q quits without writing)")
+                            continue
+                        for line in lines:
                             say(line)
                         return 0
                     if action == "quit":

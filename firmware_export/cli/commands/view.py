@@ -20,6 +20,7 @@ import numpy as np
 
 from firmware_export.cli import library_commands
 from firmware_export.cli.common import is_library, library_report, plan_spec, wants_progress
+from firmware_export.cli.flags import as_flags
 from gaits.infra.errors import HexaplanError
 from gaits.infra.input_files import file_stamp
 
@@ -121,7 +122,7 @@ def view(args: argparse.Namespace, report: Callable[[str], None], say: Callable[
             try:
                 say(write_page(args, report))
             except HexaplanError as err:  # keep watching: the next save may fix it
-                warn(f"hexaplan: error: {err}")
+                warn(f"hexaplan: error: {as_flags(str(err))}")
     except KeyboardInterrupt:
         return 0
 
