@@ -101,7 +101,7 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
                                  f"the unit the header names: {other} "
                                  f"({robot.joints[0].label}_{other}, ...; "
                                  f"{option('units')} {other}, or leave it out)",
-                                 problem=f"the header's joints are in {other}")
+                                 problem=f"the header's joints are in {other}, not {unit}")
         if found_unit is None:
             want = ", ".join(f"{robot.joints[0].label}_{u}" for u in UNITS)
             raise FrameDataError(SourceLocation(p, header_line), "header", header[:3],

@@ -154,6 +154,7 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
     tick = counter(progress, "tune: candidate plans (the start too)", budget)
     tick()                                       # the start, planned above
     found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts)
+    report(f"tune: {len(found.evaluations)} candidate plans of a budget of {budget}")
     return TuneResult(spec, space, start, found.best, found.evaluations, found.neighbours,
                       found.generations, budget, seed, min_margin, settings.target)
 
