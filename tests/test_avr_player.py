@@ -161,8 +161,10 @@ def test_the_avr_player_walks_the_tour_on_commands(harness, library_player):
              (f_at, ord(cmd["forward"])),
              (t_at, ord(cmd["turn_left"])),
              (in_transition, ord(cmd["crab_right"])),
-             (bw_at, ord(cmd["backward"])),          # replaced in the same frame
-             (bw_at + 0.2, ord(cmd["wave_forward"])),
+             # replaced in the same frame: both bytes inside frame bw_at, so no segment
+             # boundary (at a frame's start) can fall between them
+             (bw_at + 0.3, ord(cmd["backward"])),
+             (bw_at + 0.5, ord(cmd["wave_forward"])),
              (stop_at, ord(cmd["stand"]))]
     r = run(harness, library_player, total, sends)
     check_play(library_player, r)
@@ -173,7 +175,7 @@ def test_the_avr_player_walks_the_tour_on_commands(harness, library_player):
     start_at = next(c for c, s in r.tx if manifest["segments"][s]["name"] == "start:forward")
     assert start_at > r.first_rise + f_at * FRAME        # not started by the '#'
     for frame, goal in ((f_at, "forward"), (t_at, "turn_left"), (in_transition, "crab_right"),
-                        (bw_at, "wave_forward"), (stop_at, "stand")):
+                        (bw_at + 0.5, "wave_forward"), (stop_at, "stand")):
         at = 350_000 + frame * FRAME
         before = [(c, s) for c, s in r.tx if c < at]
         start = manifest["segments"][before[-1][1]]["name"]

@@ -154,8 +154,10 @@ def test_the_library_player_walks_the_tour_on_commands(library_player):
              (f_at + 20, ord("#")),                            # no such command
              (t_at, ord(cmd["turn_left"])),
              (in_transition, ord(cmd["crab_right"])),
-             (bw_at, ord(cmd["backward"])),                    # replaced in the same frame
-             (bw_at + 11 * BIT / FRAME, ord(cmd["wave_forward"])),
+             # replaced in the same frame: both bytes 6 ms into frame bw_at, so no segment
+             # boundary (at a frame's start) falls between them
+             (bw_at + 0.3, ord(cmd["backward"])),
+             (bw_at + 0.3 + 11 * BIT / FRAME, ord(cmd["wave_forward"])),
              (stop_at, ord(cmd["stand"]))]
     log = run(library_player, total, sends)
     manifest, rise, tx = check_play(library_player, log, _table(library_player))
@@ -166,7 +168,7 @@ def test_the_library_player_walks_the_tour_on_commands(library_player):
     # each command, from the segment playing when it arrived, follows the manifest's route
     # to its goal, and the goal's loop starts within that route's frames
     for frame, goal in ((f_at, "forward"), (t_at, "turn_left"), (in_transition, "crab_right"),
-                        (bw_at, "wave_forward"), (stop_at, "stand")):
+                        (bw_at + 0.4, "wave_forward"), (stop_at, "stand")):
         at = FIRST + frame * FRAME
         before = [(c, s) for c, s in tx if c < at]
         start = manifest["segments"][before[-1][1]]["name"]
