@@ -178,6 +178,7 @@ def _constructor_library(marker: Path, folder: Path, name: str) -> Path:
 def _compiled_names(cache_home: Path) -> list[Path]:
     """The compiled IK libraries a first run builds under ``cache_home`` (their names are
     the same on every machine: a hash of the generated source)."""
+    need("cc")                          # the compiler the IK libraries are built with
     env = dict(os.environ, XDG_CACHE_HOME=str(cache_home))
     env.pop("HEXAPLAN_CACHE_DIR", None)
     subprocess.run([sys.executable, "-c", "from planner.ik import casadi_ik; "
