@@ -108,7 +108,7 @@ def _other_uid() -> int:
     return 65534
 
 
-def test_a_folder_of_another_user_is_not_used(tmp_path, capsys):
+def test_a_folder_of_another_user_is_not_used(tmp_path, caplog):
     uid = _other_uid()
     folder = tmp_path / "c"
     _plan(DiskCache(folder))
@@ -121,18 +121,18 @@ def test_a_folder_of_another_user_is_not_used(tmp_path, capsys):
     want = _digest(_plan(None))
     assert _digest(_plan(cache)) == want
     assert (cache.hits, cache.writes) == (0, 0) and not marker.exists()
-    assert "belongs to uid 65534" in capsys.readouterr().err
+    assert "belongs to uid 65534" in caplog.text
 
 
 @pytest.mark.parametrize("mode", [0o777, 0o775, 0o1777])
-def test_a_folder_others_can_write_is_not_used(tmp_path, mode, capsys):
+def test_a_folder_others_can_write_is_not_used(tmp_path, mode, caplog):
     folder = tmp_path / "c"
     _plan(DiskCache(folder))
     os.chmod(folder, mode)
     cache = DiskCache(folder)
     _plan(cache)
     assert (cache.hits, cache.writes) == (0, 0)
-    assert "writable by others" in capsys.readouterr().err
+    assert "writable by others" in caplog.text
     os.chmod(folder, 0o755)              # the user's own, readable by others: narrowed
     again = DiskCache(folder)
     _plan(again)
@@ -284,3 +284,16 @@ def test_pruning_never_follows_a_link_nor_deletes_what_it_did_not_write(tmp_path
 def test_a_private_folder_is_made_0700(tmp_path):
     made = private_folder(tmp_path / "new" / "hexaplan")
     assert made is not None and (made.stat().st_mode & 0o777) == 0o700
+
+
+def test_the_refusal_is_said_on_stderr_by_the_command_line(tmp_path):
+    """Outside the tests (no logging configured) the refusal is one line on stderr."""
+    shared = tmp_path / "shared"
+    (shared / "hexaplan").mkdir(parents=True)
+    os.chmod(shared / "hexaplan", 0o777)
+    r = subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "plan", str(LIBRARY),
+                        "-o", str(tmp_path / "out")], capture_output=True, text=True,
+                       env=dict(os.environ, XDG_CACHE_HOME=str(shared)), timeout=300)
+    assert r.returncode == 0, r.stderr
+    said = [ln for ln in r.stderr.splitlines() if "cache folder not used" in ln]
+    assert len(said) == 1 and "writable by others (mode 0777)" in said[0]

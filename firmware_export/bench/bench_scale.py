@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from firmware_export.bench.common import EXAMPLES, FULL, Size, best_time, example_text, load
+from gaits.infra.errors import HexaplanError
 
 __all__ = ["bench_library", "bench_scale", "generated_library"]
 
@@ -141,7 +142,8 @@ def bench_replan(lines: list[str], size: Size = FULL) -> None:
         text = example_text(source)
         if size.smoke:                 # slow_forward and its two transitions alone
             text = _smoke_library(text)
-        assert "cycle: {time_s: 1.6}" in text
+        if "cycle: {time_s: 1.6}" not in text:
+            raise HexaplanError(f"{source}: no slow_forward cycle of 1.6 s to edit")
         edited.write_text(text.replace("cycle: {time_s: 1.6}", "cycle: {time_s: 1.7}"))
         cache = DiskCache(Path(tmp) / "cache")
         original = Path(tmp) / "original.yaml"

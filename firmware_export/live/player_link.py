@@ -42,8 +42,7 @@ class _Player:
         self.first_moves = False
 
     def send(self, goal: str) -> None:
-        routes = self.show.routes
-        assert routes is not None
+        routes = _routes(self.show)
         self.link.write(routes.commands[goal].encode("ascii"))
         if self.sent_at is None:     # silence after a move is a silent player; after
             self.sent_at = time.monotonic()    # stand, a player at rest

@@ -17,14 +17,17 @@ one folder that only the user can write:
 
 from __future__ import annotations
 
+import logging
 import os
 import stat
-import sys
 from pathlib import Path
 
 __all__ = ["cache_root", "private_folder", "open_private_file", "PrivateFolderError"]
 
 _WARNED: set[str] = set()
+#: Says a folder that is not used (on stderr, by logging's last-resort handler, unless the
+#: application configures logging).
+_log = logging.getLogger("hexaplan.cache")
 
 
 class PrivateFolderError(OSError):
@@ -83,8 +86,8 @@ def private_folder(path: Path, create: bool = True) -> Path | None:
     except OSError as err:
         if str(path) not in _WARNED:
             _WARNED.add(str(path))
-            print(f"hexaplan: cache folder not used: {err}; planning goes on without it",
-                  file=sys.stderr)
+            _log.warning("hexaplan: cache folder not used: %s; planning goes on without it",
+                         err)
         return None
 
 

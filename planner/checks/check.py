@@ -96,6 +96,17 @@ class Motion:
         """Whether the attribute ``name`` is known (not None)."""
         return getattr(self, name) is not None
 
+    def known(self, name: str) -> Any:
+        """The attribute ``name``; a check that needs it and runs without it is a bug.
+
+        Raises:
+            CheckError: ``name`` is not known (a check called outside :func:`run_checks`).
+        """
+        value = getattr(self, name)
+        if value is None:
+            raise CheckError(f"a check needs the motion's {name}, which is not known")
+        return value
+
     def segment_at(self, frame: float) -> str:
         """The segment of frame ``frame`` (a fraction between frames: the earlier one)."""
         return self.labels[min(max(int(frame), 0), self.frames - 1)]

@@ -183,11 +183,11 @@ class GroundClearance(Check):
 
     def run(self, motion: Motion) -> CheckResult:
         """Least height [mm] of each leg's swinging foot (``LF-ground``; inf: never swings)."""
-        assert motion.contact is not None and motion.foot_height_mm is not None
-        swing = _mid_swing(np.asarray(motion.contact))
+        swing = _mid_swing(np.asarray(motion.known("contact")))
+        heights = np.asarray(motion.known("foot_height_mm"))
         found: list[tuple[str, float, float, str]] = []
         for i, name in enumerate(motion.robot.leg_names):
-            h = np.where(swing[:, i], motion.foot_height_mm[:, i], np.inf)
+            h = np.where(swing[:, i], heights[:, i], np.inf)
             k = int(np.argmin(h))
             found.append((f"{name}-ground", float(h[k]) if np.isfinite(h[k]) else math.inf,
                           float(k), f"{name} swinging foot - ground"))

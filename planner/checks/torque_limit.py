@@ -48,9 +48,8 @@ class TorqueLimit(Check):
         The worst joint past its limit is the finding; ``data["torque_nm"]`` holds the
         (n, 18) torques [N m].
         """
-        assert motion.contact is not None
         robot = motion.robot
-        torque = joint_torques(np.asarray(motion.angles_rad), np.asarray(motion.contact),
+        torque = joint_torques(np.asarray(motion.angles_rad), np.asarray(motion.known("contact")),
                                robot, np.asarray(motion.up_body))
         limit = np.array([j.servo.stall_torque_nm for j in robot.joints]) * \
             robot.safety.torque_safety_factor

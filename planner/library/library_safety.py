@@ -83,10 +83,9 @@ def segment_key(seg: Segment) -> str:
 
 
 def at_key(err: CheckError, lib: LibrarySpec, key: str) -> CheckError:
-    """``err`` placed at ``key``'s line and column in the library file."""
-    placed = err.at(lib.source, lib.key_positions, key, lib.key_positions.get(key))
-    assert isinstance(placed, CheckError)
-    return placed
+    """``err`` placed at ``key``'s line and column in the library file (the same error)."""
+    err.at(lib.source, lib.key_positions, key, lib.key_positions.get(key))
+    return err
 
 
 def played_safety(plan: LibraryPlan, played: Mapping[str, Segment], grid: str = ""

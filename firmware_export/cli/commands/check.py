@@ -56,9 +56,9 @@ def check(args: argparse.Namespace) -> tuple[int, list[str]]:
         return 1, [f"{args.frames}: {len(found.lines)} segments, junctions or clearances "
                    "break a limit", *(f"  {line}" for line in found.lines[:50])]
     checked = found.report
-    assert checked is not None
-    head = [f"{args.frames}: {len(checked.violations)} violations in {checked.frames} frames"]
-    table = [checked.table()] if not checked.ok else []
+    head = [f"{args.frames}: {len(checked.violations) if checked else 0} violations in {n} "
+            "frames"]
+    table = [checked.table()] if checked is not None and not checked.ok else []
     clearance = [f"  {line}" for line in found.lines if line.startswith("clearance")]
     return 1, head + table + clearance
 
