@@ -159,3 +159,41 @@ def brute_segment_distance(a0, a1, b0, b1, n: int = 400) -> float:
     pa = a0 + (a1 - a0) * u[:, None]
     pb = b0 + (b1 - b0) * u[:, None]
     return float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=-1)))
+
+
+class OnATerminal:
+    """A command run with its stdin on a pseudo-terminal, for keys typed as a user types.
+
+    The first line it prints (``play``'s key help: keys are read from then on) is waited
+    for; :meth:`type` types bytes and waits; :meth:`finish` waits for the end and gives
+    (exit code, everything printed, stderr).
+    """
+
+    def __init__(self, command: list[str], wait_first_line: bool = True) -> None:
+        import subprocess
+        import termios
+
+        self.master, self.slave = os.openpty()
+        self.initial = termios.tcgetattr(self.slave)      # the terminal as the user left it
+        self.proc = subprocess.Popen(command, stdin=self.slave, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+        self.first = self.proc.stdout.readline() if wait_first_line else ""
+
+    def type(self, keys: bytes, then_s: float = 0.0) -> None:
+        import time
+
+        os.write(self.master, keys)
+        time.sleep(then_s)
+
+    def hang_up(self) -> None:
+        """The terminal goes away."""
+        for fd in (self.slave, self.master):
+            os.close(fd)
+        self.master = self.slave = -1
+
+    def finish(self, timeout: float = 120) -> tuple[int, str, str]:
+        out, err = self.proc.communicate(timeout=timeout)
+        for fd in (self.master, self.slave):
+            if fd >= 0:
+                os.close(fd)
+        return self.proc.returncode, self.first + out, err

@@ -5,14 +5,11 @@ run out with a traceback."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
-import time
 
 import pytest
 import yaml
-from conftest import EXAMPLES, PAPER_ROBOT
+from conftest import EXAMPLES, PAPER_ROBOT, OnATerminal
 
 from firmware_export.bench.emulators import Ssc32Emulator
 from firmware_export.cli.main import main
@@ -59,21 +56,16 @@ def test_the_librarys_commands_are_every_protocols(chosen):
 
 def test_a_key_plays_the_librarys_move_over_the_ssc32(chosen):
     _, out = chosen["ssc32"]
-    master, slave = os.openpty()
     with Ssc32Emulator() as emu:
-        proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", "play",
-                                 str(out), "--robot", str(PAPER_ROBOT), "--port", emu.port,
-                                 "--protocol", "ssc32"], stdin=slave, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-        first = proc.stdout.readline()
-        time.sleep(0.5)
-        os.write(master, b"w")
-        time.sleep(3.0)
-        os.write(master, b"q")
-        rest, err = proc.communicate(timeout=120)
-    os.close(master)
-    os.close(slave)
-    assert proc.returncode == 0, err
+        term = OnATerminal([sys.executable, "-m", "firmware_export.cli.main", "play", str(out),
+                            "--robot", str(PAPER_ROBOT), "--port", emu.port, "--protocol",
+                            "ssc32"])
+        first = term.first
+        term.type(b"", 0.5)
+        term.type(b"w", 3.0)
+        term.type(b"q")
+        code, rest, err = term.finish()
+    assert code == 0, err
     assert "'w' forward" in first and "'x' stand" in first
     played = [ln.split()[1] for ln in rest.splitlines() if ln.startswith("playing ")]
     assert "loop:forward" in played and "loop:wave_forward" not in played

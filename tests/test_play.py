@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, PAPER_ROBOT
+from conftest import EXAMPLES, PAPER_ROBOT, OnATerminal
 
 from firmware_export.bench.emulators import MaestroEmulator, PtyEmulator, Ssc32Emulator
 from firmware_export.cli.main import main
@@ -264,24 +264,15 @@ def test_a_second_sigint_stops_at_once_and_releases_the_servos(walk_export):
 
 
 def test_keys_pick_moves_through_a_terminal(library_export):
-    import os
-
-    master, slave = os.openpty()
     with Ssc32Emulator() as emu:
-        proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
-                                         "--protocol", "ssc32"), stdin=slave,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        first = proc.stdout.readline()  # the key help: keys are read from here on
-        time.sleep(0.5)
-        os.write(master, b"f")          # forward (the library's command key)
-        time.sleep(4.0)
-        os.write(master, b"q")          # stand, then quit
-        out, err = proc.communicate(timeout=120)
-        out = first + out
+        term = OnATerminal(hexaplan("play", library_export, "--port", emu.port, "--protocol",
+                                    "ssc32"))
+        term.type(b"", 0.5)
+        term.type(b"f", 4.0)            # forward (the library's command key)
+        term.type(b"q")                 # stand, then quit
+        code, out, err = term.finish()
         time.sleep(0.2)
-    os.close(master)
-    os.close(slave)
-    assert proc.returncode == 0, err
+    assert code == 0, err
     assert "'f' forward" in out
     played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
     assert "start:forward" in played and "loop:forward" in played
@@ -342,47 +333,34 @@ def test_a_termios_error_of_a_vanished_port_is_a_lost_port(where):
 def test_a_stop_signal_while_keys_are_read_restores_the_terminal(library_export, sig):
     """Playing from the keys of a terminal: the signal plays on to standing and leaves the
     terminal as it found it (echo and line mode back)."""
-    import os
     import termios
 
-    master, slave = os.openpty()
-    before = termios.tcgetattr(slave)
     with Ssc32Emulator() as emu:
-        proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
-                                         "--protocol", "ssc32"), stdin=slave,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        proc.stdout.readline()                            # the key help: cbreak from here
-        time.sleep(0.5)
-        os.write(master, b"f")
-        time.sleep(2.0)
-        assert not termios.tcgetattr(slave)[3] & termios.ECHO     # keys read one by one
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=120)
-    after = termios.tcgetattr(slave)
-    os.close(master)
-    os.close(slave)
-    assert proc.returncode == 0, err
+        term = OnATerminal(hexaplan("play", library_export, "--port", emu.port, "--protocol",
+                                    "ssc32"))
+        before = term.initial
+        term.type(b"", 0.5)
+        term.type(b"f", 2.0)
+        assert not termios.tcgetattr(term.slave)[3] & termios.ECHO   # keys read one by one
+        term.proc.send_signal(sig)
+        after_proc = term.proc.wait(timeout=120)
+        after = termios.tcgetattr(term.slave)
+        code, out, err = term.finish()
+    assert code == after_proc == 0, err
     assert after == before
     played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
     assert played[-2:] == ["stop:forward", "hold:stand"]
 
 
 def test_a_terminal_that_goes_away_stands_the_robot_and_is_one_line(library_export):
-    import os
-
-    master, slave = os.openpty()
     with Ssc32Emulator() as emu:
-        proc = subprocess.Popen(hexaplan("play", library_export, "--port", emu.port,
-                                         "--protocol", "ssc32"), stdin=slave,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        proc.stdout.readline()
-        time.sleep(0.5)
-        os.write(master, b"f")
-        time.sleep(2.0)
-        os.close(slave)
-        os.close(master)                                  # the terminal hangs up
-        out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 1, (out[-500:], err)
+        term = OnATerminal(hexaplan("play", library_export, "--port", emu.port, "--protocol",
+                                    "ssc32"))
+        term.type(b"", 0.5)
+        term.type(b"f", 2.0)
+        term.hang_up()
+        code, out, err = term.finish()
+    assert code == 1, (out[-500:], err)
     assert len(err.strip().splitlines()) == 1 and "the terminal went away" in err, err
     played = [ln.split()[1] for ln in out.splitlines() if ln.startswith("playing ")]
     assert played[-1] == "hold:stand"
@@ -397,24 +375,18 @@ def player_export(tmp_path_factory):
 
 def test_keys_command_a_player_through_a_terminal(player_export):
     """Key mode on a player protocol: each key its command byte, 'q' the stand command."""
-    import os
 
     manifest = json.loads((player_export / "manifest.json").read_text())
     commands = manifest["player"]["commands"]
-    master, slave = os.openpty()
     with FakePlayer(manifest) as fake:
-        proc = subprocess.Popen(hexaplan("play", player_export, "--port", fake.port,
-                                         "--protocol", "pic18-player"), stdin=slave,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        first = proc.stdout.readline()
-        time.sleep(0.5)
-        os.write(master, commands["forward"].encode())
-        time.sleep(1.0)
-        os.write(master, b"q")
-        out, err = proc.communicate(timeout=60)
-    os.close(master)
-    os.close(slave)
-    assert proc.returncode == 0, err
+        term = OnATerminal(hexaplan("play", player_export, "--port", fake.port,
+                                    "--protocol", "pic18-player"))
+        first = term.first
+        term.type(b"", 0.5)
+        term.type(commands["forward"].encode(), 1.0)
+        term.type(b"q")
+        code, out, err = term.finish(60)
+    assert code == 0, err
     assert first.startswith("keys: ") and f"{commands['forward']!r} forward" in first
     assert bytes(fake.received) == (commands["forward"] + commands["stand"]).encode()
     assert "player: loop:forward" in out and out.rstrip().endswith("player: hold:stand")
