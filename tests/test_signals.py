@@ -16,8 +16,6 @@ from pathlib import Path
 import pytest
 from conftest import EXAMPLES
 
-LIBRARY = EXAMPLES / "library" / "moves.yaml"
-
 
 def _processes_naming(marker: str) -> list[int]:
     out = []
@@ -33,13 +31,25 @@ def _processes_naming(marker: str) -> list[int]:
     return out
 
 
+@pytest.fixture(scope="module")
+def big_library(tmp_path_factory):
+    """30 tripod walks in a ring of transitions: seconds of work for every stage."""
+    from firmware_export.bench.bench_scale import generated_library
+
+    path = tmp_path_factory.mktemp("big") / "big.yaml"
+    path.write_text(generated_library(30, (EXAMPLES / "robots" / "paper-hexapod.yaml")
+                                      .resolve()))
+    return path
+
+
 @pytest.mark.parametrize(("command", "after_s"), [
-    (["plan", str(LIBRARY), "--no-cache"], 0.4),           # importing numpy, casadi
-    (["plan", str(LIBRARY), "--no-cache"], 2.5),           # planning, in two workers
-    (["export", str(LIBRARY), "--no-cache", "--target", "ssc32"], 6.0),
-    (["validate", str(LIBRARY)], 1.5),
+    (["plan", "LIB", "--no-cache"], 0.8),                  # importing numpy, casadi
+    (["plan", "LIB", "--no-cache"], 3.0),                  # planning, in two workers
+    (["export", "LIB", "--no-cache", "--target", "ssc32"], 6.0),
+    (["validate", "LIB"], 1.0),
 ])
-def test_ctrl_c_is_one_line_and_exit_130(tmp_path, command, after_s):
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, big_library, command, after_s):
+    command = [str(big_library) if c == "LIB" else c for c in command]
     out = tmp_path / "interrupted-output"
     args = [*command, "-o", str(out)] if command[0] != "validate" else [*command, "--jobs",
                                                                          "2"]
@@ -47,8 +57,7 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, command, after_s):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     time.sleep(after_s)
-    if proc.poll() is not None:
-        pytest.skip(f"{command[0]} finished before {after_s} s")
+    assert proc.poll() is None, f"{command[0]} finished before {after_s} s: nothing to interrupt"
     os.killpg(proc.pid, signal.SIGINT)       # as a terminal sends it: the whole group
     _, err = proc.communicate(timeout=60)
     lines = err.strip().splitlines()
@@ -57,4 +66,4 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, command, after_s):
     assert not out.exists() and not list(tmp_path.glob(".*"))
     time.sleep(0.5)
     assert _processes_naming(str(out)) == [] or command[0] == "validate"
-    assert not [p for p in _processes_naming(str(LIBRARY)) if p != os.getpid()]
+    assert not [p for p in _processes_naming(str(big_library)) if p != os.getpid()]

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
-
-import numpy as np
 
 from firmware_export.cli.flags import as_flags
 from firmware_export.targets import target_names
@@ -34,7 +34,7 @@ def _number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"got {text!r}; expected a number") from None
-        if not np.isfinite(value) or not lo <= value <= hi:
+        if not math.isfinite(value) or not lo <= value <= hi:
             raise argparse.ArgumentTypeError(
                 f"got {text!r}; expected a finite number from {lo:g} to {hi:g} {unit}".rstrip())
         return value
@@ -308,13 +308,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return run_command(args.handler, args)
+        code = run_command(args.handler, args)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)   # done: a Ctrl-C now ends nothing
+        return code
     except HexaplanError as err:
         print(f"hexaplan: error: {as_flags(str(err))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # pragma: no cover - e.g. piped into head
         return 0
     except KeyboardInterrupt:  # Ctrl-C: output folders are whole or absent, workers ended
+        signal.signal(signal.SIGINT, signal.SIG_IGN)      # said once; the exit stays 130
         print("hexaplan: interrupted (nothing half-written)", file=sys.stderr)
         return 130
 

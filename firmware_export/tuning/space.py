@@ -192,8 +192,8 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
         def fail(value: Any, expected: str, key: str = key) -> HexaplanError:
             """At the spec's ``tune.vary`` key, or naming ``--vary`` for a flag's value."""
             if vary is None:
-                return SpecError(where[key] or doc.locate(()), f"tune.vary.{key}", value,
-                                 expected)
+                return SpecError(where[key] or doc.locate(()), f"tune.vary.{key}",
+                                 list(value) if isinstance(value, tuple) else value, expected)
             shown = key if value is None else f"{key}={value[0]:g}:{value[1]:g}"
             return HexaplanError(f"{option('vary')}: got {shown!r}; expected {expected}")
 
