@@ -35,8 +35,21 @@ def _run(item: Any) -> Any:
 
 
 def _worker_start() -> None:
-    """A worker leaves Ctrl-C to its parent, which ends the pool (no worker tracebacks)."""
+    """A worker leaves Ctrl-C to its parent, which kills the pool (:func:`_kill`).
+
+    On Linux it also dies with its parent (``PR_SET_PDEATHSIG``), so no worker outlives a
+    parent that was interrupted or killed anywhere.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)     # PR_SET_PDEATHSIG
+        if os.getppid() == 1:                           # the parent went before this ran
+            os._exit(1)
+    except (OSError, AttributeError):                   # pragma: no cover - not Linux
+        pass
 
 
 def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = None,
@@ -71,13 +84,36 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = No
         # One BLAS thread while the workers run (they inherit it): every core already has
         # a worker, and OpenBLAS's threads on top of them contend for the cores (toppra's
         # small matrix products ran 2-3x slower in two workers than in one process).
-        with threadpool_limits(limits=1), \
-                multiprocessing.get_context("fork").Pool(n, _worker_start) as pool:
-            results = []
-            for result in pool.imap(_run, items, chunksize=1):
-                results.append(result)
-                if tick is not None:
-                    tick()
+        with threadpool_limits(limits=1):
+            pool = multiprocessing.get_context("fork").Pool(n, _worker_start)
+            try:
+                results = []
+                for result in pool.imap(_run, items, chunksize=1):
+                    results.append(result)
+                    if tick is not None:
+                        tick()
+            except BaseException:
+                _kill(pool)
+                raise
+            pool.close()
+            pool.join()
             return results
     finally:
         _TASK.clear()
+
+
+def _kill(pool: Any) -> None:
+    """End a pool at once (Ctrl-C, or an error here): its workers are killed.
+
+    Not ``terminate``: an idle worker holds the pool's task-queue lock while it waits, and
+    ``terminate`` takes that lock, so it would wait forever on a worker that ignores
+    Ctrl-C; nor at exit (its finaliser would do the same).
+    """
+    for worker in list(getattr(pool, "_pool", [])):
+        if worker.is_alive():
+            worker.kill()
+    for worker in list(getattr(pool, "_pool", [])):
+        worker.join(5)
+    finaliser = getattr(pool, "_terminate", None)
+    if finaliser is not None:
+        finaliser.cancel()
