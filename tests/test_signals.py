@@ -1,7 +1,10 @@
 """Ctrl-C anywhere: one line, exit 130, no output folder half-written, no worker left.
 
 The signal goes to the command's whole process group, as a terminal sends Ctrl-C, so its
-worker processes get it too.
+worker processes get it too. The command starts with Ctrl-C at its default action, as a
+terminal's foreground job does: a job started in the background by a shell without job control
+(as CI may run the suite) inherits SIGINT ignored, and a command that inherits it ignored keeps
+ignoring it, as POSIX programs do.
 """
 
 from __future__ import annotations
@@ -15,6 +18,11 @@ from pathlib import Path
 
 import pytest
 from conftest import EXAMPLES
+
+
+def _sigint_default() -> None:
+    """In the child before exec: Ctrl-C acts, whatever the test runner inherited."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _processes_naming(marker: str) -> list[int]:
@@ -55,7 +63,7 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, big_library, command, after_s
                                                                          "2"]
     proc = subprocess.Popen([sys.executable, "-m", "firmware_export.cli.main", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_sigint_default)
     time.sleep(after_s)
     assert proc.poll() is None, f"{command[0]} finished before {after_s} s: nothing to interrupt"
     os.killpg(proc.pid, signal.SIGINT)       # as a terminal sends it: the whole group
