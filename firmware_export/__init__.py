@@ -13,6 +13,8 @@ named like their module (``quantise.quantise``, ``limit_rounding.limit_rounding`
 reached through the module.
 """
 
+from typing import TYPE_CHECKING
+
 from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
@@ -32,5 +34,38 @@ _MODULES = {
                 "tune_files", "envelope_files",),
     ".library_export": ("LibraryExport", "SequenceExport", "export_library", "export_sequence",),
 }
+if TYPE_CHECKING:  # what mypy and editors see; _MODULES serves the same names lazily
+    from .errors import (
+        FlashBudgetError,
+        PulseRangeError,
+        QuantisedLimitError,
+        RoundingInfeasibleError,
+    )
+    from .export import Export, build_export, export_walk, rounding_comparison
+    from .library_export import LibraryExport, SequenceExport, export_library, export_sequence
+    from .memory import TargetMemory
+    from .readback import Decoded, decode, read_export, robot_order
+    from .rounding.quantise import SEQUENCE_ROUNDING, Quantised
+    from .studies.compare import Comparison, compare_walk
+    from .table import FrameLayout, FrameTable, SegmentRow, frame_layout, frame_table
+    from .targets import get_target, register, robot_json_schema, target_names
+    from .targets.base import ControllerError, Grid, Target, TargetJob
+    from .tuning import (
+        EnvelopeSettings,
+        TuneResult,
+        TuneSettings,
+        envelope,
+        envelope_files,
+        tune,
+        tune_files,
+    )
+    from .verified_export import (
+        VerifiedExport,
+        read_export_frames,
+        read_export_segments,
+        read_verified,
+        verify_export,
+    )
+
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -10,6 +10,8 @@ Errors: every error hexaplan raises on purpose is a :class:`HexaplanError`; malf
 input is a :class:`SpecError` naming file, line, column, key, value and what was expected.
 """
 
+from typing import TYPE_CHECKING
+
 from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
@@ -28,5 +30,25 @@ _MODULES = {
     ".library.blend_search": ("transition_path",),
     ".library.pose_blend": ("Pose", "PoseBlendPath",),
 }
+if TYPE_CHECKING:  # what mypy and editors see; _MODULES serves the same names lazily
+    from .infra.errors import HexaplanError, InputError, SourceLocation, SpecError
+    from .infra.fields import LEG_NAMES
+    from .infra.yaml_source import YamlDocument, parse_yaml, read_yaml
+    from .library.blend_search import transition_path
+    from .library.library_file import (
+        LibrarySpec,
+        PoseSpec,
+        SequenceEntry,
+        build_library,
+        library_json_schema,
+        load_library,
+    )
+    from .library.pose_blend import Pose, PoseBlendPath
+    from .library.transition import TransitionError, TransitionPath
+    from .patterns import Pattern, built_in
+    from .spec import GaitSpec, build_gait_spec, gait_json_schema, load_gait_spec
+    from .stability import support_margin
+    from .trajectory import FootPath, FootTrajectory, GaitGeometry, StabilityError, foot_trajectory
+
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -14,6 +14,8 @@ The second stage of hexaplan (it imports ``gaits`` only). Public API::
 Names are imported on first use, so ``import planner`` stays cheap.
 """
 
+from typing import TYPE_CHECKING
+
 from gaits.infra.lazy_exports import lazy_exports
 
 _MODULES = {
@@ -34,5 +36,34 @@ _MODULES = {
     ".errors": ("UnreachableTargetError", "TimingError", "ServoLimitError", "SolverError",
         "FrameDataError",),
 }
+if TYPE_CHECKING:  # what mypy and editors see; _MODULES serves the same names lazily
+    from gaits.infra.output_folder import write_files
+
+    from .checks.servo_limits import (
+        CheckReport,
+        Violation,
+        check_frames,
+        check_segments,
+        quantisation_allowance,
+    )
+    from .errors import (
+        FrameDataError,
+        ServoLimitError,
+        SolverError,
+        TimingError,
+        UnreachableTargetError,
+    )
+    from .frames_io import FrameFile, read_frames_csv, trajectory_csv
+    from .library.library_paths import LibraryPaths, library_robot
+    from .library.library_plan import LibraryPlan, time_library
+    from .library.segments import Segment, junction_checks
+    from .library.sequence import SequencePlan, sequence_plan
+    from .model.kinematics import body_to_leg, fk_body, fk_leg, leg_to_body
+    from .model.robot import Joint, Leg, Robot, ServoModel, build_robot, load_robot
+    from .plan import LimitClamp, Plan, plan_walk, retime
+    from .timing.parameterisation import Binding, Timing
+    from .timing.servo_frames import Frames
+    from .walk import Walk, load_walk
+
 __all__ = [name for names in _MODULES.values() for name in names]
 __getattr__, __dir__ = lazy_exports(__name__, _MODULES)

@@ -41,11 +41,6 @@ class PortPin:
         """The port pin's name (``PA0``)."""
         return f"P{self.port}{self.bit}"
 
-    @property
-    def write_cycles(self) -> int:
-        """Cycles to write its port from a register (``out`` 1, ``sts`` 2)."""
-        return 1 if self.port in OUT_PORTS else 2
-
 
 def port_pin(arduino: int) -> PortPin:
     """The port pin of Arduino pin ``arduino``.

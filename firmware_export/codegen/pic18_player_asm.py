@@ -49,7 +49,6 @@ USABLE = tuple(f"R{port}{bit}" for port in "ABC" for bit in range(8)
 #: Channel -> pin when the robot file gives none.
 DEFAULT_PINS = tuple([f"RB{b}" for b in range(8)] + [f"RA{b}" for b in range(6)]
                      + [f"RC{b}" for b in range(4)])
-STOP_PIN = ("PORTC", 5)
 
 
 def parse_pin(pin: str) -> tuple[str, int]:

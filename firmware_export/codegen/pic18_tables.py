@@ -18,10 +18,8 @@ from firmware_export.table import CHECKSUM_ALGORITHM, FrameTable
 
 #: Largest single array in bytes.
 MAX_ARRAY_BYTES = 32767
-#: The PIC18F46K22's memories [bytes].
+#: The PIC18F46K22's program memory [bytes].
 FLASH_BYTES = 65536
-RAM_BYTES = 3896
-EEPROM_BYTES = 1024
 
 
 def _split(frames: int, row: int) -> list[tuple[int, int]]:

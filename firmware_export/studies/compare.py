@@ -159,9 +159,9 @@ class CompareStudy:
 def compare_study(walk: Walk) -> CompareStudy:
     """Plan ``walk``, compare its IK with the geometric IK, and round its frames every way."""
     from firmware_export.export import export_walk, rounding_comparison
+    from firmware_export.studies.study_plots import compare_png
     from gaits.infra.output_folder import json_file
     from planner.plan import plan_walk
-    from planner.visual.plots import compare_png
 
     plan = plan_walk(walk)
     cmp = compare_walk(walk, plan.joints)  # the plan's IK, solved once

@@ -203,7 +203,7 @@ def study_report(robot: Robot, leg_name: str = "LF", threshold_mm: float = 0.1) 
 
 def study_files(robot: Robot, leg_name: str = "LF", threshold_mm: float = 0.1) -> dict[str, bytes]:
     """``paper_study.json`` and ``workspace.png``."""
-    from planner.visual.plots import workspace_png
+    from firmware_export.studies.study_plots import workspace_png
 
     data = study_data(robot, leg_name, threshold_mm)
     x, y, errors = workspace_errors(robot, leg_name)

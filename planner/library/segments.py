@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -28,10 +28,6 @@ __all__ = ["Segment", "SegmentKind", "sample_segment", "junction_checks", "compo
 
 Array = npt.NDArray[np.float64]
 SegmentKind = Literal["hold", "start", "loop", "transition", "stop", "pose"]
-
-
-class _Path(Protocol):
-    def evaluate(self, *args: Any) -> tuple[Array, npt.NDArray[np.bool_]]: ...
 
 
 def compose_se2(a: Array, b: Array) -> Array:

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import ValidationError
 
-from gaits.infra.errors import SourceLocation, SpecError
+from gaits.infra.errors import SpecError
 from gaits.infra.fields import read_only
 from gaits.infra.validation import validate
 from gaits.infra.yaml_source import YamlDocument, read_yaml
@@ -272,8 +272,3 @@ def _controllers(doc: YamlDocument) -> YamlDocument | None:
 def load_robot(path: str | Path) -> Robot:
     """Read, validate and resolve a robot YAML file (errors: one-line :class:`SpecError`)."""
     return build_robot(read_yaml(Path(path)))
-
-
-def robot_location(robot: Robot) -> SourceLocation:
-    """The file a robot was read from, for error messages."""
-    return SourceLocation(robot.source)

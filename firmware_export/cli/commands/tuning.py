@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_tune(args: argparse.Namespace) -> int:
     """Run ``hexaplan tune``; returns the exit code."""
-    from firmware_export.tuning.tune_files import tune_files
+    from firmware_export.tuning.tune_output import tune_files
     from firmware_export.tuning.tuner import TuneSettings, tune
     from gaits.infra.output_folder import check_writable, write_files
 
@@ -82,7 +82,7 @@ def run_tune(args: argparse.Namespace) -> int:
 
 def run_envelope(args: argparse.Namespace) -> int:
     """Run ``hexaplan envelope``; returns the exit code."""
-    from firmware_export.tuning.envelope_files import envelope_files
+    from firmware_export.tuning.envelope_output import envelope_files
     from firmware_export.tuning.envelope_search import EnvelopeSettings, envelope
     from firmware_export.tuning.tuner import DEFAULT_MIN_MARGIN_MM, TuneSettings
     from gaits.infra.output_folder import check_writable, write_files
