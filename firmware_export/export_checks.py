@@ -173,31 +173,16 @@ def verify_segments(manifest: dict[str, Any], doc: YamlDocument,
     end = 0
     for i, seg in enumerate(segments):
         key = ("segments", i)
-        name, kind = seg["name"], seg["kind"]
-        first, count = seg["first_frame"], seg["frames"]
+        first = seg["first_frame"]
         if seg.get("index", i) != i:
             raise _fail(doc, key + ("index",), seg.get("index"), f"{i}, its place in the table")
         if first < end or (tiled and first != end):
             raise _fail(doc, key + ("first_frame",), first,
                         f"frame {end}, right after segment {i - 1}" if tiled else
                         f"a frame at or after {end}, where segment {i - 1} ends (no overlap)")
-        end = first + count
-        base = re.sub(r"@\d+$", "", name) if "sequence" in manifest else name
-        prefix = _PREFIX.get(kind)
-        if (prefix is not None) != base.startswith(tuple(_PREFIX.values())) or \
-                (prefix is not None and not base.startswith(prefix)) or \
-                (kind == "transition" and "->" not in base):
-            raise _fail(doc, key + ("kind",), kind, f"the kind its name {name!r} says")
-        for k in ("from", "to"):
-            if moves and seg.get(k) not in moves:
-                raise _fail(doc, key + (k,), seg.get(k), "one of the manifest's moves")
-        last_of_a_run = not graph and i == len(segments) - 1
-        if not seg["next_index"] and not last_of_a_run:
-            raise _fail(doc, key + ("next_index",), [], "the segments that may follow it "
-                        "(only a walk's or a sequence's last segment has none)")
-        if kind == "hold" and np.any(steps[first:first + count] != steps[first]):
-            raise _fail(doc, key + ("kind",), kind, "a hold to hold one pose: its frames "
-                        "differ (a moving segment labelled a hold?)")
+        end = first + seg["frames"]
+        _verify_segment_kind(doc, key, seg, "sequence" in manifest, steps)
+        _verify_segment_links(doc, key, seg, moves, not graph and i == len(segments) - 1)
     if tiled and end != steps.shape[0]:
         raise _fail(doc, ("segments",), f"{end} frames",
                     f"the {steps.shape[0]} frames of frames.bin, segment after segment")
@@ -207,6 +192,33 @@ def verify_segments(manifest: dict[str, Any], doc: YamlDocument,
         if orphans:
             raise _fail(doc, ("segments", orphans[0], "name"), segments[orphans[0]]["name"],
                         "a segment that some segment leads to (or the first hold)")
+
+
+def _verify_segment_links(doc: YamlDocument, key: tuple[str | int, ...], seg: dict[str, Any],
+                          moves: set[str], last_of_a_run: bool) -> None:
+    """A segment's moves are the manifest's, and only a run's last segment has no next."""
+    for k in ("from", "to"):
+        if moves and seg.get(k) not in moves:
+            raise _fail(doc, key + (k,), seg.get(k), "one of the manifest's moves")
+    if not seg["next_index"] and not last_of_a_run:
+        raise _fail(doc, key + ("next_index",), [], "the segments that may follow it "
+                    "(only a walk's or a sequence's last segment has none)")
+
+
+def _verify_segment_kind(doc: YamlDocument, key: tuple[str | int, ...], seg: dict[str, Any],
+                         sequence: bool, steps: npt.NDArray[np.int64]) -> None:
+    """A segment's kind is the one its name says, and a hold's frames hold one pose."""
+    name, kind = seg["name"], seg["kind"]
+    first, count = seg["first_frame"], seg["frames"]
+    base = re.sub(r"@\d+$", "", name) if sequence else name
+    prefix = _PREFIX.get(kind)
+    if (prefix is not None) != base.startswith(tuple(_PREFIX.values())) or \
+            (prefix is not None and not base.startswith(prefix)) or \
+            (kind == "transition" and "->" not in base):
+        raise _fail(doc, key + ("kind",), kind, f"the kind its name {name!r} says")
+    if kind == "hold" and np.any(steps[first:first + count] != steps[first]):
+        raise _fail(doc, key + ("kind",), kind, "a hold to hold one pose: its frames "
+                    "differ (a moving segment labelled a hold?)")
 
 
 def _verify_loop(manifest: dict[str, Any], doc: YamlDocument, segments: list[dict[str, Any]],

@@ -103,6 +103,7 @@ def routes_for(rows: tuple[SegmentRow, ...], name: str,
     """The goals, commands and route table of ``table``'s segments.
 
     A sequence's table (names ending ``@<index>``) has one goal, ``stand``: its last hold.
+
     ``max_segments``: the most a player's route table can name (:data:`MAX_SEGMENTS` for
     a firmware's one-byte entries; None for a host that streams, which has no such bound).
     ``every_goal_a_command``: a player needs one for every goal; a host that streams
@@ -115,16 +116,40 @@ def routes_for(rows: tuple[SegmentRow, ...], name: str,
     if not rows or (max_segments is not None and len(rows) > max_segments):
         raise HexaplanError(f"{name}: {len(rows)} segments; expected 1 to "
                             f"{max_segments} for a library player's one-byte route table")
+    goal_seg = _goal_segments(rows)
+    goals = tuple(goal_seg)
+    chosen = _commands_of(goals, dict(commands or {}))
+    missing = [g for g in goals if g not in chosen]
+    if missing and every_goal_a_command:
+        raise HexaplanError(f"{name}: {len(goals)} moves and poses, {len(missing)} without a "
+                            f"command (first {missing[0]!r}); expected at most "
+                            f"{len(DEFAULT_KEYS) + 1}, the printable characters a player's "
+                            "one-byte command can be")
+    _refuse_bad_commands(chosen)
+    table_rows = [_routes_to(rows, goal_seg[goal]) for goal in goals]
+    by_segment = tuple(tuple(col[s] for col in table_rows) for s in range(len(rows)))
+    stand = goals.index("stand") if "stand" in goals else None
+    return Routes(goals, tuple(goal_seg[g] for g in goals), chosen, by_segment, stand)
+
+
+def _goal_segments(rows: tuple[SegmentRow, ...]) -> dict[str, int]:
+    """Goal -> its first segment, in table order.
+
+    A sequence's table (names ending ``@<index>``) has one goal, ``stand``: its last hold.
+    """
     sequence = all(re.search(r"@\d+$", r.name) for r in rows)
     goal_seg: dict[str, int] = {}
     for i, r in enumerate(rows):
         goal = _goal_of(r.name)
         if goal is not None and (not sequence or (goal == "stand" and i == len(rows) - 1)):
             goal_seg.setdefault(goal, i)
-    goals = tuple(goal_seg)
+    return goal_seg
+
+
+def _commands_of(goals: tuple[str, ...], wanted: dict[str, str]) -> dict[str, str]:
+    """Each goal's command: the one ``wanted`` gives, else a default that steps aside."""
     chosen = dict(default_commands(goals))
-    wanted = dict(commands or {})
-    taken = {c for g, c in wanted.items() if g in goal_seg}
+    taken = {c for g, c in wanted.items() if g in goals}
     for goal in list(chosen):                # defaults step aside for chosen characters
         if goal not in wanted and chosen[goal] in taken:
             spare = [c for c in DEFAULT_KEYS if c not in taken and c not in chosen.values()]
@@ -133,15 +158,13 @@ def routes_for(rows: tuple[SegmentRow, ...], name: str,
             else:
                 del chosen[goal]
     for goal, char in wanted.items():
-        if goal in goal_seg:
+        if goal in goals:
             chosen[goal] = char
-    chosen = {g: chosen[g] for g in goals if g in chosen}
-    missing = [g for g in goals if g not in chosen]
-    if missing and every_goal_a_command:
-        raise HexaplanError(f"{name}: {len(goals)} moves and poses, {len(missing)} without a "
-                            f"command (first {missing[0]!r}); expected at most "
-                            f"{len(DEFAULT_KEYS) + 1}, the printable characters a player's "
-                            "one-byte command can be")
+    return {g: chosen[g] for g in goals if g in chosen}
+
+
+def _refuse_bad_commands(chosen: dict[str, str]) -> None:
+    """Every command is one printable character, and no two goals share one."""
     seen: dict[str, str] = {}
     for goal, char in chosen.items():
         if len(char) != 1 or not " " <= char <= "~" or char in seen:
@@ -149,12 +172,6 @@ def routes_for(rows: tuple[SegmentRow, ...], name: str,
                                 "character of its own" + (f" (also {seen[char]}'s)"
                                                           if char in seen else ""))
         seen[char] = goal
-    table_rows = []
-    for goal in goals:
-        table_rows.append(_routes_to(rows, goal_seg[goal]))
-    by_segment = tuple(tuple(col[s] for col in table_rows) for s in range(len(rows)))
-    stand = goals.index("stand") if "stand" in goals else None
-    return Routes(goals, tuple(goal_seg[g] for g in goals), chosen, by_segment, stand)
 
 
 def _routes_to(rows: tuple[SegmentRow, ...], target: int) -> list[int]:

@@ -70,8 +70,31 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
         FrameDataError: unreadable, empty, malformed, non-finite or mistimed data.
     """
     p = Path(path)
-    loc = SourceLocation(p)
     text = read_text_bounded(p, "a readable text file", MAX_FRAMES_FILE_BYTES, FrameDataError)
+    rows = _csv_rows(p, text)
+    header_line, header = rows[0]
+    has_header = any(cell.strip() and not _is_number(cell) for cell in header)
+    if has_header:
+        found_unit, idx, t_col = _header_columns(p, header_line, header, robot, unit)
+        body = rows[1:]
+    else:
+        found_unit, idx, t_col = unit or "deg", list(range(18)), None
+        body = rows
+    if not body:
+        raise FrameDataError(SourceLocation(p, header_line), "", None,
+                             "at least one frame row after the header", problem="no frames")
+    cols = idx + ([t_col] if t_col is not None else [])
+    values, times = _body_values(p, body, cols, has_header, found_unit, robot)
+    if t_col is not None:
+        _check_times(p, [line for line, _ in body], times, robot.frame_period_s)
+    if found_unit == "deg":
+        return FrameFile(np.radians(values), None, "deg")
+    pulses = values if found_unit == "us" else steps_to_pulses(values, robot.joints)
+    return FrameFile(pulses_to_angles(pulses, robot.joints), pulses, found_unit)
+
+
+def _csv_rows(path: Path, text: str) -> list[tuple[int, list[str]]]:
+    """(line, cells) of every row that is neither blank nor a ``#`` comment; at least one."""
     reader = csv.reader(io.StringIO(text))
     rows: list[tuple[int, list[str]]] = []
     try:
@@ -79,72 +102,69 @@ def read_frames_csv(path: str | Path, robot: Robot, unit: str | None = None) -> 
             if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
                 rows.append((reader.line_num, row))
     except csv.Error as err:
-        raise FrameDataError(SourceLocation(p, reader.line_num), "", None, "CSV rows",
+        raise FrameDataError(SourceLocation(path, reader.line_num), "", None, "CSV rows",
                              problem=f"CSV error: {err}") from None
     if not rows:
-        raise FrameDataError(loc, "", None, "at least one frame", problem="no rows")
-    header_line, header = rows[0]
-    has_header = any(cell.strip() and not _is_number(cell) for cell in header)
-    t_col: int | None = None
-    if has_header:
-        names = [c.strip() for c in header]
-        _refuse_repeated(p, header_line, names)
-        found_unit = None
-        for u in ([unit] if unit else list(UNITS)):
-            if all(n in names for n in column_names(robot, u)):
-                found_unit = u
-                break
-        other = next((u for u in UNITS if u != unit and all(
-            n in names for n in column_names(robot, u))), None) if unit else None
-        if found_unit is None and other is not None:
-            raise FrameDataError(SourceLocation(p, header_line), option("units"), unit,
-                                 f"the unit the header names: {other} "
-                                 f"({robot.joints[0].label}_{other}, ...; "
-                                 f"{option('units')} {other}, or leave it out)",
-                                 problem=f"the header's joints are in {other}, not {unit}")
-        if found_unit is None:
-            want = ", ".join(f"{robot.joints[0].label}_{u}" for u in UNITS)
-            raise FrameDataError(SourceLocation(p, header_line), "header", header[:3],
-                                 f"columns <leg>_<joint>_<unit> for all 18 joints (like {want})",
-                                 problem="the header does not name the 18 joints")
-        idx = [names.index(n) for n in column_names(robot, found_unit)]
-        t_col = names.index("t_s") if "t_s" in names else None
-        body = rows[1:]
-    else:
-        found_unit = unit or "deg"
-        idx = list(range(18))
-        body = rows
-    if not body:
-        raise FrameDataError(SourceLocation(p, header_line), "", None,
-                             "at least one frame row after the header", problem="no frames")
+        raise FrameDataError(SourceLocation(path), "", None, "at least one frame",
+                             problem="no rows")
+    return rows
+
+
+def _header_columns(path: Path, line: int, header: list[str], robot: Robot,
+                    unit: str | None) -> tuple[str, list[int], int | None]:
+    """(the unit, the 18 joints' column indices, the ``t_s`` column) a header names."""
+    names = [c.strip() for c in header]
+    _refuse_repeated(path, line, names)
+
+    def names_all(u: str) -> bool:
+        return all(n in names for n in column_names(robot, u))
+
+    found_unit = next((u for u in ([unit] if unit else list(UNITS)) if names_all(u)), None)
+    other = next((u for u in UNITS if u != unit and names_all(u)), None) if unit else None
+    if found_unit is None and other is not None:
+        raise FrameDataError(SourceLocation(path, line), option("units"), unit,
+                             f"the unit the header names: {other} "
+                             f"({robot.joints[0].label}_{other}, ...; "
+                             f"{option('units')} {other}, or leave it out)",
+                             problem=f"the header's joints are in {other}, not {unit}")
+    if found_unit is None:
+        want = ", ".join(f"{robot.joints[0].label}_{u}" for u in UNITS)
+        raise FrameDataError(SourceLocation(path, line), "header", header[:3],
+                             f"columns <leg>_<joint>_<unit> for all 18 joints (like {want})",
+                             problem="the header does not name the 18 joints")
+    idx = [names.index(n) for n in column_names(robot, found_unit)]
+    return found_unit, idx, names.index("t_s") if "t_s" in names else None
+
+
+def _body_values(path: Path, body: list[tuple[int, list[str]]], cols: list[int],
+                 has_header: bool, unit: str, robot: Robot) -> tuple[Array, Array]:
+    """(n, 18) values in ``unit`` and (n,) ``t_s`` (unset without a ``t_s`` column)."""
     values = np.empty((len(body), 18))
     times = np.empty(len(body))
-    cols = idx + ([t_col] if t_col is not None else [])
     for r, (line, row) in enumerate(body):
         if len(row) <= max(cols) or (not has_header and len(row) != 18):
             want = "18 columns (one per joint)" if not has_header else \
                 f"at least {max(cols) + 1} columns"
-            raise FrameDataError(SourceLocation(p, line), f"row {r}", len(row), want,
+            raise FrameDataError(SourceLocation(path, line), f"row {r}", len(row), want,
                                  problem=f"{len(row)} columns")
         for c, i in enumerate(cols):
-            cell = row[i].strip()
-            name = "t_s" if c == 18 else f"{robot.joints[c].label}_{found_unit}"
-            if not _is_number(cell) or not math.isfinite(float(cell)):
-                raise FrameDataError(SourceLocation(p, line, i + 1), name, cell,
-                                     "a finite number")
+            name = "t_s" if c == 18 else f"{robot.joints[c].label}_{unit}"
+            value = _cell_value(SourceLocation(path, line, i + 1), name, row[i].strip(),
+                                whole=c < 18 and unit == "step")
             if c == 18:
-                times[r] = float(cell)
-            elif found_unit == "step" and not float(cell).is_integer():
-                raise FrameDataError(SourceLocation(p, line, i + 1), name, cell,
-                                     "a whole number of steps")
+                times[r] = value
             else:
-                values[r, c] = float(cell)
-    if t_col is not None:
-        _check_times(p, [line for line, _ in body], times, robot.frame_period_s)
-    if found_unit == "deg":
-        return FrameFile(np.radians(values), None, "deg")
-    pulses = values if found_unit == "us" else steps_to_pulses(values, robot.joints)
-    return FrameFile(pulses_to_angles(pulses, robot.joints), pulses, found_unit)
+                values[r, c] = value
+    return values, times
+
+
+def _cell_value(at: SourceLocation, name: str, cell: str, whole: bool) -> float:
+    """A cell's finite number (a whole one for steps)."""
+    if not _is_number(cell) or not math.isfinite(float(cell)):
+        raise FrameDataError(at, name, cell, "a finite number")
+    if whole and not float(cell).is_integer():
+        raise FrameDataError(at, name, cell, "a whole number of steps")
+    return float(cell)
 
 
 def _refuse_repeated(path: Path, line: int, names: list[str]) -> None:

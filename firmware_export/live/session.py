@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from firmware_export.live.pacing import Pacer
 from firmware_export.live.serial_link import Link
 from firmware_export.live.show import Show
-from firmware_export.routes import route_time
+from firmware_export.routes import Routes, route_time
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["Session", "Script"]
@@ -92,18 +92,26 @@ class Session:
         show = self.show
         if show.kind == "sequence":
             yield from range(len(show.rows))
-            return
-        if show.kind == "walk":
-            names = {r.kind: i for i, r in enumerate(show.rows)}
-            if "start" in names:
-                yield names["start"]
-            for _ in range(self.cycles):
-                if self.stopping:
-                    break
-                yield names["loop"]
-            if "stop" in names:
-                yield names["stop"]
-            return
+        elif show.kind == "walk":
+            yield from self._walk_segments()
+        else:
+            yield from self._library_segments(script)
+
+    def _walk_segments(self) -> Iterator[int]:
+        """A walk's start, its loop ``cycles`` times (until stopped), then its stop."""
+        names = {r.kind: i for i, r in enumerate(self.show.rows)}
+        if "start" in names:
+            yield names["start"]
+        for _ in range(self.cycles):
+            if self.stopping:
+                break
+            yield names["loop"]
+        if "stop" in names:
+            yield names["stop"]
+
+    def _library_segments(self, script: Script | None) -> Iterator[int]:
+        """From the stand, each next segment on the route to the goal, until stopped at it."""
+        show = self.show
         routes = show.routes
         if routes is None:  # pragma: no cover - show_of gives every library its routes
             raise HexaplanError(f"{show.name}: a library without routes")
@@ -115,23 +123,33 @@ class Session:
             yield seg
             name = show.rows[seg].name
             if script is not None:
-                for g, s in zip(routes.goals, routes.goal_segments, strict=True):
-                    if s == seg:
-                        script.played(g)
-                if script.goal() is None and not self.stopping:
-                    self.stop()
-                elif not self.stopping:
-                    self.goal = script.goal()
+                self._follow(script, routes, seg)
             if self.stopping and self.goal == stand and name == f"hold:{stand}":
                 return
             goal = self.goal or stand
             if goal is not None and goal != self._announced and seg != routes.goal_segments[
                     routes.goals.index(goal)]:
-                self._announced = goal
-                frames, way = route_time(routes, show.rows, seg, goal)
-                self.say(f"to {goal}: {(frames + show.rows[seg].frames) * show.period_s:.2f}"
-                         f" s from now ({' -> '.join([name, *way]) or name})")
+                self._announce(routes, seg, goal)
             seg = routes.table[seg][routes.goals.index(goal)] if goal else seg
+
+    def _follow(self, script: Script, routes: Routes, seg: int) -> None:
+        """Tell ``script`` which goal was reached and take its next goal (none: stop)."""
+        for g, s in zip(routes.goals, routes.goal_segments, strict=True):
+            if s == seg:
+                script.played(g)
+        if script.goal() is None and not self.stopping:
+            self.stop()
+        elif not self.stopping:
+            self.goal = script.goal()
+
+    def _announce(self, routes: Routes, seg: int, goal: str) -> None:
+        """Say when ``goal`` will be reached from the end of ``seg``, and by which way."""
+        show = self.show
+        self._announced = goal
+        name = show.rows[seg].name
+        frames, way = route_time(routes, show.rows, seg, goal)
+        self.say(f"to {goal}: {(frames + show.rows[seg].frames) * show.period_s:.2f}"
+                 f" s from now ({' -> '.join([name, *way]) or name})")
 
     def run(self, script: Script | None = None, between: Callable[[], None] | None = None
             ) -> Pacer:

@@ -51,76 +51,106 @@ def round_library(plan: LibraryPlan, rounding: str, robot: Robot | None = None,
         RoundingInfeasibleError: with every segment of the pass that has no rounding
             (``segments``); a segment next to one of them is not tried.
     """
-    on_grid = robot or plan.robot
-    out: dict[str, Quantised] = {}
-    keys: dict[str, tuple[str, bytes]] = {}
+    rounder = _Rounder(plan, rounding, robot or plan.robot, cache, disk)
+    first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
+    rest = [n for n in plan.segments if n not in first]
+    failed: list[tuple[str, str, str]] = []
+    for names in (first, rest):
+        failed += rounder.round_pass(names, names is rest, jobs, report)
+    if failed:
+        raise RoundingInfeasibleError(failed[0][1], failed[0][2], tuple(f[0] for f in failed))
+    return {name: rounder.out[name] for name in plan.segments}
 
-    def rounded(name: str) -> Quantised | tuple[str, ...]:
-        seg = plan.segments[name]
+
+class _Rounder:
+    """One library's rounding on one grid: its results so far, and the caches it keeps."""
+
+    def __init__(self, plan: LibraryPlan, rounding: str, on_grid: Robot,
+                 cache: RoundCache | None, disk: DiskCache | None) -> None:
+        self.plan, self.rounding, self.on_grid = plan, rounding, on_grid
+        self.cache, self.disk = cache, disk
+        self.out: dict[str, Quantised] = {}
+        self.keys: dict[str, tuple[str, bytes]] = {}
+        self.space = content_digest("rounding", on_grid, rounding) if disk is not None else ""
+
+    def rounded(self, name: str) -> Quantised | tuple[str, ...]:
+        """A segment's rounding, or why it has none (errors are raised in the parent)."""
+        seg = self.plan.segments[name]
         layout = context = None
         if seg.kind in ("loop", "hold"):
             layout = FrameLayout(0, seg.frames, 1, 0) if seg.frames >= 2 else None
-        elif rounding == "limits":
+        elif self.rounding == "limits":
             before, after = neighbours(seg)
-            context = (_edge(out.get(before or ""), True), _edge(out.get(after or ""), False))
+            context = (_edge(self.out.get(before or ""), True),
+                       _edge(self.out.get(after or ""), False))
         try:
-            return quantise(seg.angles_rad, on_grid, rounding, layout, context)
+            return quantise(seg.angles_rad, self.on_grid, self.rounding, layout, context)
         except RoundingInfeasibleError as err:  # errors are raised here, not in a worker
             return ("infeasible", err.leg, f"{name}: {err.detail}")
         except HexaplanError as err:
             return ("error", f"{name}: {err}")
 
-    def key(name: str) -> tuple[str, bytes]:
-        seg = plan.segments[name]
+    def key(self, name: str) -> tuple[str, bytes]:
+        """A segment's frames and, with ``limits``, its neighbours' rounded edges."""
+        seg = self.plan.segments[name]
         parts = [np.ascontiguousarray(seg.angles_rad).tobytes()]
-        if seg.kind not in ("loop", "hold") and rounding == "limits":
+        if seg.kind not in ("loop", "hold") and self.rounding == "limits":
             for n in neighbours(seg):
-                parts.append(out[n].steps.tobytes() if n in out else b"-")
+                parts.append(self.out[n].steps.tobytes() if n in self.out else b"-")
         return name, b"|".join(parts)
 
-    space = content_digest("rounding", on_grid, rounding) if disk is not None else ""
+    def _disk_key(self, k: tuple[str, bytes]) -> str:
+        return content_digest(self.space, k[0], k[1])
 
-    def disk_key(k: tuple[str, bytes]) -> str:
-        return content_digest(space, k[0], k[1])
+    def _kept(self, name: str) -> Quantised | None:
+        """The segment's rounding from the run's cache or the disk cache."""
+        k = self.keys[name]
+        if self.cache is not None and k in self.cache:
+            return self.cache[k]
+        kept = self.disk.get("rounding", self._disk_key(k), Quantised) \
+            if self.disk is not None else None
+        if kept is not None and self.cache is not None:
+            self.cache[k] = kept
+        return kept
 
-    first = [n for n, s in plan.segments.items() if s.kind in ("loop", "hold")]
-    rest = [n for n in plan.segments if n not in first]
-    failed: list[tuple[str, str, str]] = []
-    for names in (first, rest):
+    def _keep(self, name: str, result: Quantised) -> None:
+        self.out[name] = result
+        if self.cache is not None:
+            self.cache[self.keys[name]] = result
+        if self.disk is not None:
+            self.disk.put("rounding", self._disk_key(self.keys[name]), result)
+
+    def round_pass(self, names: list[str], between: bool, jobs: int | None,
+                   report: Callable[[str], None] | None) -> list[tuple[str, str, str]]:
+        """Round ``names`` in parallel; (segment, leg, why) of each that has no rounding.
+
+        ``between``: the segments between loops and holds, tried only when both of their
+        neighbours have a rounding.
+        """
         todo = []
         for name in names:
-            if names is rest and any(n and n not in out for n in neighbours(plan.segments[name])):
+            if between and any(n and n not in self.out
+                               for n in neighbours(self.plan.segments[name])):
                 continue  # beside a loop with no rounding: tried after the re-timing
-            keys[name] = key(name)
-            if cache is not None and keys[name] in cache:
-                out[name] = cache[keys[name]]
-                continue
-            kept = disk.get("rounding", disk_key(keys[name]), Quantised) \
-                if disk is not None else None
+            self.keys[name] = self.key(name)
+            kept = self._kept(name)
             if kept is not None:
-                out[name] = kept
-                if cache is not None:
-                    cache[keys[name]] = kept
+                self.out[name] = kept
             else:
                 todo.append(name)
-        frames = [plan.segments[n].frames for n in todo]
-        tick = counter(report, f"rounding ({rounding}, {on_grid.joints[0].servo.step_us:g} "
-                               "us grid)", len(todo))
-        for name, result in zip(todo, parallel_map(rounded, todo, jobs, frames, tick),
+        frames = [self.plan.segments[n].frames for n in todo]
+        tick = counter(report, f"rounding ({self.rounding}, "
+                               f"{self.on_grid.joints[0].servo.step_us:g} us grid)", len(todo))
+        failed = []
+        for name, result in zip(todo, parallel_map(self.rounded, todo, jobs, frames, tick),
                                 strict=True):
             if isinstance(result, tuple):
                 if result[0] != "infeasible":
                     raise HexaplanError(result[1])
                 failed.append((name, result[1], result[2]))
                 continue
-            out[name] = result
-            if cache is not None:
-                cache[keys[name]] = result
-            if disk is not None:
-                disk.put("rounding", disk_key(keys[name]), result)
-    if failed:
-        raise RoundingInfeasibleError(failed[0][1], failed[0][2], tuple(f[0] for f in failed))
-    return {name: out[name] for name in plan.segments}
+            self._keep(name, result)
+        return failed
 
 
 def _edge(q: Quantised | None, at_end: bool) -> np.ndarray:

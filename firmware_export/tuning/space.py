@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -158,32 +158,9 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
     direction = (0.0, 0.0, math.copysign(1.0, yaw_deg)) if turn else (
         twist[0] / travel, twist[1] / travel, yaw_deg / travel)
     feet_leg, radii = _stance(spec, robot)
-    pattern = spec.pattern
-    standard = built_in(pattern.name).duty_factor if pattern.name != "custom" else \
-        pattern.duty_factor
-    height = spec.height_mm if spec.height_mm is not None else robot.standing_height_mm
-    starts = {"stride_mm": travel, "stride_deg": abs(yaw_deg),
-              "step_height_mm": spec.step_height_mm, "body_height_mm": height,
-              "stance_radius_mm": float(np.mean(radii)),
-              "duty_factor": float(pattern.duty_factor)}
-    defaults = {"stride_mm": (20.0, max(2.0 * robot.standing_reach_mm, travel)),
-                "stride_deg": (2.0, max(90.0, abs(yaw_deg))),
-                "step_height_mm": (10.0, max(60.0, spec.step_height_mm)),
-                "body_height_mm": (max(10.0, height - 30.0), height + 30.0),
-                "stance_radius_mm": (max(10.0, starts["stance_radius_mm"] - 30.0),
-                                     starts["stance_radius_mm"] + 30.0),
-                "duty_factor": (standard, min(0.95, standard + 0.2))}
+    starts, defaults = _starts_and_defaults(spec, robot, travel, yaw_deg, radii)
     applies = {"stride_mm": not turn, "stride_deg": turn}
-    if vary is not None:
-        chosen: dict[str, tuple[float, float] | None] = dict(vary)
-        where: dict[str, Any] = {k: None for k in chosen}
-    elif section.vary is not None:
-        chosen = {k: None if v is None else (float(v[0]), float(v[1]))
-                  for k, v in section.vary.items()}
-        where = {k: doc.locate(("tune", "vary", k)) for k in chosen}
-    else:
-        chosen = {k: None for k in TUNE_KEYS if applies.get(k, True)}
-        where = {k: None for k in chosen}
+    chosen, where = _chosen_keys(doc, section, vary, applies)
     keys = []
     for key in TUNE_KEYS:
         if key not in chosen:
@@ -205,18 +182,70 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
             raise fail(chosen[key], f"neutral feet at one distance from their coxa axes to "
                        f"tune one radius (the spec's are {min(radii):.1f} to "
                        f"{max(radii):.1f} mm)")
-        lo, hi = chosen[key] or defaults[key]
-        lim_lo, lim_hi, step = KEY_LIMITS[key]
-        if not lim_lo <= lo < hi <= lim_hi or hi - lo < step:
-            raise fail((lo, hi), f"bounds [low, high] with {lim_lo:g} <= low < high <= "
-                       f"{lim_hi:g} and at least {step:g} apart")
-        start = round(float(starts[key]), 6)
-        if not lo - 1e-9 <= start <= hi + 1e-9:
-            raise fail((lo, hi), f"bounds around the spec's own {key} {start:g} (the start "
-                       "of the search)")
-        keys.append(TuneKeySpace(key, float(lo), float(hi), start, step))
+        keys.append(_key_space(key, chosen[key] or defaults[key], starts[key], fail))
     if not keys:
         raise SpecError(doc.locate(("tune",)), "tune.vary", {}, "at least one key to vary")
+    feet_dir = feet_leg / np.maximum(radii, 1e-12)[:, None]
+    feet_dir.setflags(write=False)
+    return TuneSpace(tuple(keys), _fastest_data(doc, twist, yaw_deg), robot, turn, direction,
+                     feet_dir)
+
+
+def _starts_and_defaults(spec: GaitSpec, robot: Robot, travel: float, yaw_deg: float,
+                         radii: npt.NDArray[np.float64]
+                         ) -> tuple[dict[str, float], dict[str, tuple[float, float]]]:
+    """Each key's value in the spec (the search's start) and its default bounds."""
+    pattern = spec.pattern
+    standard = built_in(pattern.name).duty_factor if pattern.name != "custom" else \
+        pattern.duty_factor
+    height = spec.height_mm if spec.height_mm is not None else robot.standing_height_mm
+    starts = {"stride_mm": travel, "stride_deg": abs(yaw_deg),
+              "step_height_mm": spec.step_height_mm, "body_height_mm": height,
+              "stance_radius_mm": float(np.mean(radii)),
+              "duty_factor": float(pattern.duty_factor)}
+    defaults = {"stride_mm": (20.0, max(2.0 * robot.standing_reach_mm, travel)),
+                "stride_deg": (2.0, max(90.0, abs(yaw_deg))),
+                "step_height_mm": (10.0, max(60.0, spec.step_height_mm)),
+                "body_height_mm": (max(10.0, height - 30.0), height + 30.0),
+                "stance_radius_mm": (max(10.0, starts["stance_radius_mm"] - 30.0),
+                                     starts["stance_radius_mm"] + 30.0),
+                "duty_factor": (standard, min(0.95, standard + 0.2))}
+    return starts, defaults
+
+
+def _chosen_keys(doc: YamlDocument, section: TuneModel,
+                 vary: Mapping[str, tuple[float, float] | None] | None,
+                 applies: dict[str, bool]
+                 ) -> tuple[dict[str, tuple[float, float] | None], dict[str, Any]]:
+    """The keys to vary with their bounds (None: the defaults), and where each was given."""
+    if vary is not None:
+        return dict(vary), {k: None for k in vary}
+    chosen: dict[str, tuple[float, float] | None]
+    if section.vary is not None:
+        chosen = {k: None if v is None else (float(v[0]), float(v[1]))
+                  for k, v in section.vary.items()}
+        return chosen, {k: doc.locate(("tune", "vary", k)) for k in chosen}
+    chosen = {k: None for k in TUNE_KEYS if applies.get(k, True)}
+    return chosen, {k: None for k in chosen}
+
+
+def _key_space(key: str, bounds: tuple[float, float], start_value: float,
+               fail: Callable[[Any, str], HexaplanError]) -> TuneKeySpace:
+    """One key's search range, its bounds in the key's plausible range around its start."""
+    lo, hi = bounds
+    lim_lo, lim_hi, step = KEY_LIMITS[key]
+    if not lim_lo <= lo < hi <= lim_hi or hi - lo < step:
+        raise fail((lo, hi), f"bounds [low, high] with {lim_lo:g} <= low < high <= "
+                   f"{lim_hi:g} and at least {step:g} apart")
+    start = round(float(start_value), 6)
+    if not lo - 1e-9 <= start <= hi + 1e-9:
+        raise fail((lo, hi), f"bounds around the spec's own {key} {start:g} (the start "
+                   "of the search)")
+    return TuneKeySpace(key, float(lo), float(hi), start, step)
+
+
+def _fastest_data(doc: YamlDocument, twist: list[float], yaw_deg: float) -> dict[str, Any]:
+    """The spec's data without ``tune``, at the fastest cycle, with its stride per cycle."""
     data = copy.deepcopy(dict(doc.data))
     data.pop("tune", None)
     cycle = data.setdefault("cycle", {})
@@ -225,9 +254,7 @@ def tune_space(doc: YamlDocument, spec: GaitSpec, robot: Robot,
     body.pop("velocity", None)
     body["stride"] = {k: v for k, v in (("x_mm", twist[0]), ("y_mm", twist[1]),
                                         ("yaw_deg", yaw_deg)) if v != 0.0}
-    feet_dir = feet_leg / np.maximum(radii, 1e-12)[:, None]
-    feet_dir.setflags(write=False)
-    return TuneSpace(tuple(keys), data, robot, turn, direction, feet_dir)
+    return data
 
 
 def _stance(spec: GaitSpec, robot: Robot) -> tuple[npt.NDArray[np.float64],

@@ -209,14 +209,7 @@ class _Decoder:
 
     def _compound(self, tag: str, n: dict[str, Any], depth: int) -> Any:
         if tag in ("array", "bytes"):
-            i = n.get("i")
-            if type(i) is not int or not 0 <= i < len(self.arrays):
-                raise CodecError("an array index out of range")
-            a = self.arrays[i]
-            if tag == "bytes":
-                return a.tobytes()
-            a.setflags(write=bool(n.get("w")))
-            return a
+            return self._array(tag, n)
         if tag in ("list", "tuple", "frozenset"):
             values = [self.node(v, depth) for v in self._items(n)]
             return {"list": list, "tuple": tuple, "frozenset": frozenset}[tag](values)
@@ -228,17 +221,34 @@ class _Decoder:
             return d if tag == "dict" else MappingProxyType(d)
         cls = _allowed_class(str(n.get("c")))
         if tag == "ppoly" and _class_path(cls) in _PPOLY:
-            c, x, extrapolate, axis = self._items(n)
-            cv, xv = self.node(c, depth), self.node(x, depth)
-            if not isinstance(cv, np.ndarray) or not isinstance(xv, np.ndarray) or \
-                    type(axis) is not int:
-                raise CodecError("a piecewise polynomial without its arrays")
-            return cls.construct_fast(cv, xv, extrapolate, axis)  # type: ignore[attr-defined]
+            return self._ppoly(cls, n, depth)
         if tag == "named" and issubclass(cls, tuple) and hasattr(cls, "_fields"):
             values = [self.node(v, depth) for v in self._items(n)]
             if len(values) != len(cls._fields):
                 raise CodecError(f"{cls.__qualname__}: {len(values)} fields")
             return cls(*values)
+        return self._object(tag, cls, n, depth)
+
+    def _array(self, tag: str, n: dict[str, Any]) -> Any:
+        i = n.get("i")
+        if type(i) is not int or not 0 <= i < len(self.arrays):
+            raise CodecError("an array index out of range")
+        a = self.arrays[i]
+        if tag == "bytes":
+            return a.tobytes()
+        a.setflags(write=bool(n.get("w")))
+        return a
+
+    def _ppoly(self, cls: type, n: dict[str, Any], depth: int) -> Any:
+        c, x, extrapolate, axis = self._items(n)
+        cv, xv = self.node(c, depth), self.node(x, depth)
+        if not isinstance(cv, np.ndarray) or not isinstance(xv, np.ndarray) or \
+                type(axis) is not int:
+            raise CodecError("a piecewise polynomial without its arrays")
+        return cls.construct_fast(cv, xv, extrapolate, axis)  # type: ignore[attr-defined]
+
+    def _object(self, tag: str, cls: type, n: dict[str, Any], depth: int) -> Any:
+        """A dataclass (``data``) or a plain object (``obj``), field by field."""
         state = n.get("v")
         if not isinstance(state, dict) or not all(isinstance(k, str) for k in state):
             raise CodecError("an object without its fields")

@@ -77,23 +77,9 @@ def code_version() -> str:
 
 def _feed(h: Any, x: Any) -> None:
     """Canonical bytes of ``x`` into ``h`` (source positions and file paths left out)."""
-    if x is None or isinstance(x, bool):
-        h.update(b"N" if x is None else b"T" if x else b"F")
-    elif isinstance(x, int | np.integer):
-        h.update(b"i%d;" % int(x))
-    elif isinstance(x, float | np.floating):
-        h.update(b"f" + float(x).hex().encode() + b";")
-    elif isinstance(x, str):
-        h.update(b"s%d:" % len(x) + x.encode())
-    elif isinstance(x, bytes):
-        h.update(b"b%d:" % len(x) + x)
-    elif isinstance(x, Path):
-        h.update(b"p" + str(x).encode() + b";")
-    elif isinstance(x, np.ndarray):
-        a = np.ascontiguousarray(x)
-        h.update(b"a" + a.dtype.str.encode() + repr(a.shape).encode() + a.tobytes())
-    elif isinstance(x, enum.Enum):
-        h.update(b"e" + type(x).__qualname__.encode() + b"." + x.name.encode())
+    leaf = _leaf_bytes(x)
+    if leaf is not None:
+        h.update(leaf)
     elif isinstance(x, Mapping):
         h.update(b"m%d:" % len(x))
         for k, v in x.items():
@@ -117,6 +103,28 @@ def _feed(h: Any, x: Any) -> None:
         _feed(h, {k: getattr(x, k) for k in type(x).model_fields if k not in _SKIP})
     else:
         raise TypeError(f"no content digest for {type(x).__qualname__}")
+
+
+def _leaf_bytes(x: Any) -> bytes | None:
+    """The canonical bytes of a value that holds no others (None for a container)."""
+    if x is None or isinstance(x, bool):
+        return b"N" if x is None else b"T" if x else b"F"
+    if isinstance(x, int | np.integer):
+        return b"i%d;" % int(x)
+    if isinstance(x, float | np.floating):
+        return b"f" + float(x).hex().encode() + b";"
+    if isinstance(x, str):
+        return b"s%d:" % len(x) + x.encode()
+    if isinstance(x, bytes):
+        return b"b%d:" % len(x) + x
+    if isinstance(x, Path):
+        return b"p" + str(x).encode() + b";"
+    if isinstance(x, np.ndarray):
+        a = np.ascontiguousarray(x)
+        return b"a" + a.dtype.str.encode() + repr(a.shape).encode() + a.tobytes()
+    if isinstance(x, enum.Enum):
+        return b"e" + type(x).__qualname__.encode() + b"." + x.name.encode()
+    return None
 
 
 def content_digest(*parts: Any) -> str:

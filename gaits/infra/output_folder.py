@@ -154,7 +154,7 @@ def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     real = out.resolve() if out.is_symlink() else out.absolute()
     _replaceable(real)
     parent = real.parent
-    created: list[Path] = []
+    created: list[Path] = []             # the parents this call makes, innermost first
     probe = parent
     while not probe.exists():
         created.append(probe)
@@ -165,32 +165,8 @@ def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
         _remove_stale(parent, real.name)
         tmp = Path(tempfile.mkdtemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
                                     dir=parent))
-        mode = 0o666 & ~_umask()
-        listing = json.dumps({"written_by": "hexaplan", "files": sorted(files)}, indent=1)
-        for name, data in [*files.items(), (MARKER, (listing + "\n").encode())]:
-            fd = os.open(tmp / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.chmod(tmp / name, mode)
-        os.chmod(tmp, 0o777 & ~_umask())
-        _fsync_dir(tmp)
-        if real.exists():
-            if not _exchange(tmp, real):
-                aside = Path(tempfile.mkdtemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
-                                              dir=parent))
-                os.rename(real, aside / "old")
-                try:
-                    os.rename(tmp, real)
-                except OSError:
-                    os.rename(aside / "old", real)
-                    aside.rmdir()
-                    raise
-                tmp = aside
-        else:
-            os.rename(tmp, real)
-            tmp = None
+        _fill(tmp, files)
+        tmp = _swap_in(tmp, real)
         _fsync_dir(parent)
     except OSError as err:
         if tmp is not None and tmp.exists() and tmp != real:
@@ -207,3 +183,41 @@ def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
     return [out / name for name in files]
+
+
+def _fill(folder: Path, files: Mapping[str, bytes]) -> None:
+    """Write ``files`` and the marker listing them into the new ``folder``, each synced."""
+    mode = 0o666 & ~_umask()
+    listing = json.dumps({"written_by": "hexaplan", "files": sorted(files)}, indent=1)
+    for name, data in [*files.items(), (MARKER, (listing + "\n").encode())]:
+        fd = os.open(folder / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(folder / name, mode)
+    os.chmod(folder, 0o777 & ~_umask())
+    _fsync_dir(folder)
+
+
+def _swap_in(tmp: Path, real: Path) -> Path | None:
+    """Put the filled ``tmp`` at ``real`` in one step; the folder left to remove, if any.
+
+    An existing folder is exchanged with it atomically where the system can
+    (``renameat2``); else it is moved aside first and put back if the rename fails.
+    """
+    if not real.exists():
+        os.rename(tmp, real)
+        return None
+    if _exchange(tmp, real):
+        return tmp                       # now holds the old folder
+    aside = Path(tempfile.mkdtemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
+                                  dir=real.parent))
+    os.rename(real, aside / "old")
+    try:
+        os.rename(tmp, real)
+    except OSError:
+        os.rename(aside / "old", real)
+        aside.rmdir()
+        raise
+    return aside

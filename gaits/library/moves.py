@@ -49,16 +49,7 @@ _FIXED_BY_LIBRARY = {("cycle", "count"): "a sequence sets the cycles of a move",
 def move_spec(doc: YamlDocument, name: str, raw: dict[str, Any]) -> GaitSpec:
     """Validate a walking move merged over the defaults into a :class:`GaitSpec`."""
     own: KeyPath = ("moves", name)
-    for sub, origin in ((raw, own), (doc.data.get("defaults") or {}, ("defaults",))):
-        for key, why in _FIXED_BY_LIBRARY.items():
-            probe = sub
-            for part in key:
-                probe = probe.get(part) if isinstance(probe, dict) else None
-            if probe is not None:
-                dotted = ".".join(map(str, (*origin, *key)))
-                raise SpecError(doc.locate((*origin, *key)), dotted, probe,
-                                f"no such key in a library ({why})",
-                                problem="not allowed in a library")
+    _refuse_fixed_keys(doc, own, raw)
     defaults = doc.data.get("defaults") or {}
     merged = _merge(defaults, raw)
     cycle = merged.setdefault("cycle", {})
@@ -66,17 +57,7 @@ def move_spec(doc: YamlDocument, name: str, raw: dict[str, Any]) -> GaitSpec:
         cycle.update(count=1, start_from_standing=True, end_standing=True)
     merged["robot"] = doc.data["robot"]
     merged["name"] = name
-    marks: dict[KeyPath, tuple[int, int]] = {}
-    origins: tuple[KeyPath, ...] = (own, ("defaults",))
-    for path in _keys(merged):
-        for origin in origins:
-            if (*origin, *path) in doc.marks and path:
-                marks[path] = doc.marks[(*origin, *path)]
-                break
-    for path, pos in doc.marks.items():
-        if path[:1] == ("robot",):
-            marks[path] = pos
-    marks[()] = doc.marks.get(own, doc.marks.get((), (1, 1)))
+    marks = _merged_marks(doc, own, merged)
     sub = YamlDocument(merged, doc.path, marks)
     try:
         return build_gait_spec(sub)
@@ -88,3 +69,34 @@ def move_spec(doc: YamlDocument, name: str, raw: dict[str, Any]) -> GaitSpec:
         if first[:1] == ("robot",):
             prefix = ""
         raise err.rekeyed(prefix) from None
+
+
+def _refuse_fixed_keys(doc: YamlDocument, own: KeyPath, raw: dict[str, Any]) -> None:
+    """A move and the defaults may not set what the library fixes (cycles, name, robot)."""
+    for sub, origin in ((raw, own), (doc.data.get("defaults") or {}, ("defaults",))):
+        for key, why in _FIXED_BY_LIBRARY.items():
+            probe = sub
+            for part in key:
+                probe = probe.get(part) if isinstance(probe, dict) else None
+            if probe is not None:
+                dotted = ".".join(map(str, (*origin, *key)))
+                raise SpecError(doc.locate((*origin, *key)), dotted, probe,
+                                f"no such key in a library ({why})",
+                                problem="not allowed in a library")
+
+
+def _merged_marks(doc: YamlDocument, own: KeyPath, merged: dict[str, Any]
+                  ) -> dict[KeyPath, tuple[int, int]]:
+    """Where each key of the merged move was written: the move's own, else the defaults'."""
+    marks: dict[KeyPath, tuple[int, int]] = {}
+    origins: tuple[KeyPath, ...] = (own, ("defaults",))
+    for path in _keys(merged):
+        for origin in origins:
+            if (*origin, *path) in doc.marks and path:
+                marks[path] = doc.marks[(*origin, *path)]
+                break
+    for path, pos in doc.marks.items():
+        if path[:1] == ("robot",):
+            marks[path] = pos
+    marks[()] = doc.marks.get(own, doc.marks.get((), (1, 1)))
+    return marks

@@ -114,14 +114,12 @@ def _branches(p: Array, leg: Leg, prune: bool) -> tuple[Array, list[_Branch]]:
 
 
 def _branches_of(xyz: Array, leg: Leg, prune: bool) -> list[_Branch]:
-    l1, l2, l3 = leg.links_mm
     lo, hi = leg.lower_rad.tolist(), leg.upper_rad.tolist()
     widest = [max(abs(a), abs(b)) + 1e-12 for a, b in zip(lo, hi, strict=True)]  # max |q|
     x, y, z = xyz
     a = x * x
     a += y * y
     np.sqrt(a, out=a)                                          # (1)
-    z2 = z * z
     on_axis = a <= 1e-9 if not a.min(initial=np.inf) > 1e-9 else None
     q0_front = np.arctan2(y, x)                                # (5)
     abs_q0 = np.abs(q0_front)
@@ -137,35 +135,51 @@ def _branches_of(xyz: Array, leg: Leg, prune: bool) -> list[_Branch]:
         coxa_ok = _within(q0, lo[0], hi[0])
         if prune and not coxa_ok.any():
             continue
-        r = a - l1 if side == 0 else -a - l1
-        b2 = r * r
-        b2 += z2                                               # B^2 (2)
-        # NaN exactly where eq. (8) fails: |cos gamma| > 1 iff B is outside [|L2-L3|, L2+L3].
-        gamma = np.arccos((l2 * l2 + l3 * l3 - b2) * (0.5 / (l2 * l3)))  # (7)
-        reach = None
-        if not prune:
-            reach = ~np.isnan(gamma) & (b2 > 0)
-            if on_axis is not None:
-                reach &= ~on_axis
-        coxa_ok = coxa_ok if on_axis is None else coxa_ok & ~on_axis
-        phi: tuple[Array, Array] | None = None
-        for knee in (0, 1):
-            # Knee down has |q2| >= 90 deg (gamma <= 180 deg): often beyond the limits.
-            if knee == 1 and prune and widest[2] < np.pi / 2:
-                continue
-            q2 = gamma - np.pi / 2 if knee == 0 else _wrapped(1.5 * np.pi - gamma)
-            # (gamma in [0, pi]: q2 = gamma - 90 deg needs no wrapping)
-            ok = coxa_ok & _within(q2, lo[2], hi[2])         # False where gamma is NaN
-            if prune and not ok.any():
-                continue
-            if phi is None:
-                phi = (np.arctan2(r, -z),                      # (3)
-                       np.arccos(np.minimum(np.maximum(
-                           (l2 * l2 - l3 * l3 + b2) / (2 * l2 * np.sqrt(b2)), -1.0), 1.0)))  # (4)
-            q1 = _wrapped(phi[0] + phi[1] - np.pi / 2 if knee == 0
-                          else phi[0] - phi[1] - np.pi / 2)    # (6)
-            out.append(_Branch(2 * side + knee, (q0, q1, q2), reach,
-                               ok & _within(q1, lo[1], hi[1])))    # NaN q1: False too
+        r = a - leg.links_mm[0] if side == 0 else -a - leg.links_mm[0]
+        out += _knee_branches(side, q0, coxa_ok, r, z, on_axis, leg, prune,
+                              widest[2] < np.pi / 2)
+    return out
+
+
+def _knee_branches(side: int, q0: Array, coxa_ok: npt.NDArray[np.bool_], r: Array, z: Array,
+                   on_axis: npt.NDArray[np.bool_] | None, leg: Leg, prune: bool,
+                   knee_down_out: bool) -> list[_Branch]:
+    """One coxa side's knee-up and knee-down branches (eqs. 2-4, 6-8).
+
+    ``r`` (n,): the foot's distance from the femur axis along the leg [mm]; ``z`` (n,) its
+    height. ``knee_down_out``: the knee's limits leave out every knee-down angle.
+    """
+    _, l2, l3 = leg.links_mm
+    lo, hi = leg.lower_rad.tolist(), leg.upper_rad.tolist()
+    b2 = r * r
+    b2 += z * z                                                # B^2 (2)
+    # NaN exactly where eq. (8) fails: |cos gamma| > 1 iff B is outside [|L2-L3|, L2+L3].
+    gamma = np.arccos((l2 * l2 + l3 * l3 - b2) * (0.5 / (l2 * l3)))  # (7)
+    reach = None
+    if not prune:
+        reach = ~np.isnan(gamma) & (b2 > 0)
+        if on_axis is not None:
+            reach &= ~on_axis
+    coxa_ok = coxa_ok if on_axis is None else coxa_ok & ~on_axis
+    phi: tuple[Array, Array] | None = None
+    out: list[_Branch] = []
+    for knee in (0, 1):
+        # Knee down has |q2| >= 90 deg (gamma <= 180 deg): often beyond the limits.
+        if knee == 1 and prune and knee_down_out:
+            continue
+        q2 = gamma - np.pi / 2 if knee == 0 else _wrapped(1.5 * np.pi - gamma)
+        # (gamma in [0, pi]: q2 = gamma - 90 deg needs no wrapping)
+        ok = coxa_ok & _within(q2, lo[2], hi[2])             # False where gamma is NaN
+        if prune and not ok.any():
+            continue
+        if phi is None:
+            phi = (np.arctan2(r, -z),                          # (3)
+                   np.arccos(np.minimum(np.maximum(
+                       (l2 * l2 - l3 * l3 + b2) / (2 * l2 * np.sqrt(b2)), -1.0), 1.0)))  # (4)
+        q1 = _wrapped(phi[0] + phi[1] - np.pi / 2 if knee == 0
+                      else phi[0] - phi[1] - np.pi / 2)        # (6)
+        out.append(_Branch(2 * side + knee, (q0, q1, q2), reach,
+                           ok & _within(q1, lo[1], hi[1])))        # NaN q1: False too
     return out
 
 

@@ -27,19 +27,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from gaits.infra.disk_cache import DiskCache, content_digest
+from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError
-from gaits.infra.parallel import parallel_map
-from gaits.infra.progress import counter
-from planner.checks.check import CheckError
-from planner.errors import ServoLimitError
 from planner.library.library_paths import LibraryPaths
-from planner.library.library_safety import at_key, checked_safety
-from planner.library.library_safety import pose_key as key_of_pose
-from planner.library.segment_timing import blend_timing, checked, move_segments
-from planner.library.segments import Segment, junction_checks, sample_segment
-from planner.timing.parameterisation import ACCELERATION_SHARE, Timing, time_parameterise
-from planner.timing.whole_frames import to_whole_frames
+from planner.library.library_timing import LibraryTimer
+from planner.library.segments import Segment
+from planner.timing.parameterisation import ACCELERATION_SHARE, Timing
 
 __all__ = ["LibraryPlan", "time_library", "without_transitions"]
 
@@ -157,173 +150,14 @@ def time_library(paths: LibraryPaths, accel_share: float = ACCELERATION_SHARE,
 def _time_library(paths: LibraryPaths, share0: float, report: Progress,
                   jobs: int | None, start_from: dict[str, float],
                   reuse: LibraryPlan | None, cache: DiskCache | None) -> LibraryPlan:
-    robot = paths.robot
-    period = robot.frame_period_s
-    starts = {name: start_from.get(name, share0) for name in paths.moves}
-    shares: dict[str, float] = {}
-    timings: dict[str, Timing] = {}
-    segments: dict[str, Segment] = {}
-    unplanned: dict[tuple[str, str], str] = dict(paths.failed)
-    same_poses = reuse is not None and reuse.accel_share == share0
-    lib = paths.library
-
-    def safe(seg: Segment, key: str) -> Segment:
-        """``seg`` with its safety checked; a finding is an error at the library's ``key``."""
-        try:
-            return checked_safety(seg, robot)
-        except CheckError as err:
-            raise at_key(err, lib, key) from None
-
-    for pose, q in paths.poses.items():
-        segments[f"hold:{pose}"] = safe(Segment.hold(
-            f"hold:{pose}", pose, q, paths.hold_angles[pose], period), key_of_pose(pose))
-
-    def blend_segment(name: str, share: float) -> Segment:
-        blend = paths.blends[name]
-        if blend.kind == "pose":
-            prof = blend_timing(blend, robot, share, 0.0, 0.0)
-        else:
-            ta, tb = timings[blend.source].cycle, timings[blend.target].cycle
-            prof = blend_timing(blend, robot, share, float(ta.sd[-1]), float(tb.sd[0]))
-        whole, n = to_whole_frames(prof, period)
-        return sample_segment(name, blend.kind, blend.source, blend.target, blend.path,
-                              whole, n, period)
-
-    holds = dict(segments)
-
-    def move(name: str) -> tuple[float, Timing, dict[str, Segment]]:
-        """A walking move timed, slowed while its junctions with the stand need it."""
-        mp, share = paths.moves[name], starts[name]
-        for attempt in range(4):
-            spec = mp.walk.spec
-            try:
-                t = time_parameterise(mp.joints, robot, spec.cycle_time_s, None, share,
-                                      spec.transition_pace)
-            except HexaplanError as err:
-                lib = paths.library
-                raise err.at(lib.source, spec.key_positions, f"moves.{name}",
-                             lib.key_positions.get(f"moves.{name}")) from None
-            move_segs = move_segments(paths, name, t, period, blend_segment, share)
-            bad = junction_checks(move_segs, holds, robot)
-            if not bad or attempt == 3:
-                break
-            share *= 0.85
-        if bad:
-            raise ServoLimitError(f"{name}: {bad[0]}")
-        return share, t, {k: safe(seg, f"moves.{name}") for k, seg in move_segs.items()}
-
-    def timed_move(name: str) -> tuple[float, Timing, dict[str, Segment]] | None:
-        try:
-            return move(name)
-        except HexaplanError:  # timed again here, where the error is raised
-            return None
-
-    kept = {name for name in paths.moves
-            if reuse is not None and reuse.start_shares.get(name) == starts[name]}
-    use_cache = cache is not None and all(m.key for m in paths.moves.values())
-    stand_key = content_digest(paths.library.poses["stand"], paths.hold_angles["stand"]) \
-        if use_cache else ""
-    timing_keys = {name: content_digest("move-timing", mp.key, starts[name], period, stand_key)
-                   for name, mp in paths.moves.items()} if use_cache else {}
-    from_cache: dict[str, tuple[float, Timing, dict[str, Segment]]] = {}
-    for name in paths.moves:
-        if name not in kept and cache is not None and use_cache:
-            got = cache.get("move-timing", timing_keys[name], tuple)
-            if got is not None:
-                from_cache[name] = got
-    todo_moves = [name for name in paths.moves if name not in kept and name not in from_cache]
-    weights = [float(paths.moves[n].joints.cycle.angles_rad.shape[0]) for n in todo_moves]
-    tick = counter(report, "moves: timing (toppra)", len(paths.moves))
-    for _ in range(len(paths.moves) - len(todo_moves)):
-        tick()                                   # lent or cached
-    moved: dict[str, tuple[float, Timing, dict[str, Segment]] | None] = dict(zip(
-        todo_moves, parallel_map(timed_move, todo_moves, jobs, weights, tick), strict=True))
-    moved.update(from_cache)
-    for name in paths.moves:  # in the library's order, as the segments are listed
-        if reuse is not None and name in kept:
-            shares[name], timings[name] = reuse.move_shares[name], reuse.timings[name]
-            segments.update({k: reuse.segments[k]
-                             for k in (f"loop:{name}", f"start:{name}", f"stop:{name}")})
-            continue
-        timed_move_result = moved[name] or move(name)
-        if cache is not None and use_cache and name not in from_cache:
-            cache.put("move-timing", timing_keys[name], timed_move_result)
-        share, timing, move_segs = timed_move_result
-        shares[name], timings[name] = share, timing
-        segments.update(move_segs)
-    for name, blend in paths.blends.items():
-        if blend.kind != "pose" or "." in name:
-            continue
-        if same_poses and reuse is not None and name in reuse.segments:
-            segments[name] = reuse.segments[name]
-            continue
-        pose_key = content_digest("pose-timing", blend.key, share0, period,
-                               paths.hold_angles[blend.source],
-                               paths.hold_angles[blend.target]) \
-            if cache is not None and blend.key else ""
-        seg = cache.get("pose-timing", pose_key, Segment) \
-            if cache is not None and pose_key else None
-        if seg is None:
-            seg = checked(name, segments, robot, share0, blend_segment)
-            if isinstance(seg, str):
-                raise ServoLimitError(f"{name}: {seg}")
-            seg = safe(seg, key_of_pose(blend.target if blend.target != "stand" else blend.source))
-            if cache is not None and pose_key:
-                cache.put("pose-timing", pose_key, seg)
-        segments[name] = seg
-
-    def timed(name: str) -> Segment | str:
-        # Each end must reach its loop's seam velocity, feasible at that loop's share: the
-        # transition starts from the higher of the two (and goes lower if its junctions
-        # need it).
-        blend = paths.blends[name]
-        share = max(shares[blend.source], shares[blend.target])
-        try:
-            seg = checked(name, segments, robot, share, blend_segment)
-            return seg if isinstance(seg, str) else checked_safety(seg, robot)
-        except HexaplanError as err:
-            return str(err)
-
-    names = [n for n, b in paths.blends.items() if b.kind == "transition"]
-    lent: dict[str, Segment | str] = {}
-    for name in names:
-        blend = paths.blends[name]
-        pair = (blend.source, blend.target)
-        if reuse is not None and {blend.source, blend.target} <= kept and (
-                name in reuse.segments or pair in reuse.unplanned):
-            lent[name] = reuse.segments[name] if name in reuse.segments \
-                else reuse.unplanned[pair]
-    blend_keys = {n: content_digest("transition-timing", paths.blends[n].key,
-                                 timing_keys[paths.blends[n].source],
-                                 timing_keys[paths.blends[n].target])
-                  for n in names if paths.blends[n].key} if use_cache else {}
-    for name in names:
-        if name not in lent and cache is not None and name in blend_keys:
-            got = cache.get("transition-timing", blend_keys[name], (Segment, str))
-            if got is not None:
-                lent[name] = got
-    todo = [n for n in names if n not in lent]
-    tick = counter(report, "transitions: timing (toppra)", len(names))
-    for _ in range(len(names) - len(todo)):
-        tick()                                   # lent or cached
-    results = dict(zip(todo, parallel_map(timed, todo, jobs, tick=tick), strict=True))
-    for name, timed_result in results.items():
-        if cache is not None and name in blend_keys:
-            cache.put("transition-timing", blend_keys[name], timed_result)
-    for name in names:
-        result = lent[name] if name in lent else results[name]
-        if isinstance(result, str):
-            blend = paths.blends[name]
-            unplanned[(blend.source, blend.target)] = result
-        else:
-            segments[name] = result
-    through = tuple(p for p in paths.library.pairs if p in unplanned) \
+    timer = LibraryTimer(paths, share0, report, jobs, start_from, reuse, cache).run()
+    through = tuple(p for p in paths.library.pairs if p in timer.unplanned) \
         if paths.library.through_standing else ()
-    links = _links(paths, list(segments), through)
-    linked = {n: s.with_next(links.get(n, ())) for n, s in segments.items()}
-    return LibraryPlan(paths, MappingProxyType(linked), MappingProxyType(timings),
-                       MappingProxyType(unplanned), through, share0,
-                       MappingProxyType(starts), MappingProxyType(shares))
+    links = _links(paths, list(timer.segments), through)
+    linked = {n: s.with_next(links.get(n, ())) for n, s in timer.segments.items()}
+    return LibraryPlan(paths, MappingProxyType(linked), MappingProxyType(timer.timings),
+                       MappingProxyType(timer.unplanned), through, share0,
+                       MappingProxyType(timer.starts), MappingProxyType(timer.shares))
 
 
 def without_transitions(plan: LibraryPlan, reasons: Mapping[str, str]) -> LibraryPlan:

@@ -8,6 +8,7 @@ print are returned (:mod:`firmware_export.cli.commands` prints them).
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 from firmware_export.cli.common import said
 from gaits.infra.errors import HexaplanError
@@ -40,14 +41,20 @@ def check(args: argparse.Namespace) -> tuple[int, list[str]]:
                             f"{n}, the frames of {args.frames}")
     found = frame_findings(frames.angles_rad, robot, frames.pulses_us, segments, loop,
                            **allowance)
+    return _verdict(args, found, frames.unit, n, len(segments))
+
+
+def _verdict(args: argparse.Namespace, found: Any, unit: str, n: int, segments: int
+             ) -> tuple[int, list[str]]:
+    """The exit code and the lines that say what the check found."""
     extra = " (with the quantisation allowance)" if args.allow_quantisation else ""
     if found.ok and segments:
-        return 0, [f"{args.frames}: {len(segments)} segments and {found.junctions} junctions "
+        return 0, [f"{args.frames}: {segments} segments and {found.junctions} junctions "
                    f"({n} frames) within every servo's speed, acceleration, joint and pulse "
                    f"limits and the robot's clearances{extra}"]
     if found.ok and found.report is not None:
         report = found.report
-        return 0, [f"{args.frames}: {report.frames} frames ({frames.unit}) within every "
+        return 0, [f"{args.frames}: {report.frames} frames ({unit}) within every "
                    f"servo's speed, acceleration, joint and pulse limits and the robot's "
                    f"clearances{extra}; peak speed {report.peak_speed_ratio.max() * 100:.1f} "
                    f"%, peak acceleration {report.peak_accel_ratio.max() * 100:.1f} % of the "
