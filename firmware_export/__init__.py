@@ -21,7 +21,8 @@ _MODULES = {
     ".export": ("Export", "export_walk", "build_export", "rounding_comparison",),
     ".targets": ("target_names", "get_target", "register", "robot_json_schema",),
     ".targets.base": ("Target", "TargetJob", "Grid", "ControllerError",),
-    ".rounding.quantise": ("Quantised", "SEQUENCE_ROUNDING",),
+    ".rounding.quantise": ("Quantised",),
+    ".rounding.modes": ("SEQUENCE_ROUNDING",),
     ".table": ("FrameLayout", "FrameTable", "SegmentRow", "frame_table", "frame_layout",),
     ".errors": ("RoundingInfeasibleError", "PulseRangeError", "FlashBudgetError",
         "QuantisedLimitError",),
@@ -45,7 +46,8 @@ if TYPE_CHECKING:  # what mypy and editors see; _MODULES serves the same names l
     from .library_export import LibraryExport, SequenceExport, export_library, export_sequence
     from .memory import TargetMemory
     from .readback import Decoded, decode, read_export, robot_order
-    from .rounding.quantise import SEQUENCE_ROUNDING, Quantised
+    from .rounding.modes import SEQUENCE_ROUNDING
+    from .rounding.quantise import Quantised
     from .studies.compare import Comparison, compare_walk
     from .table import FrameLayout, FrameTable, SegmentRow, frame_layout, frame_table
     from .targets import get_target, register, robot_json_schema, target_names

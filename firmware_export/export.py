@@ -11,7 +11,8 @@ import numpy as np
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
 from firmware_export.manifest import FORMAT_VERSION, quantisation_rows, sha256_hex, table_manifest
 from firmware_export.memory import TargetMemory
-from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
+from firmware_export.rounding.modes import SEQUENCE_ROUNDING
+from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
 from firmware_export.target_run import resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable

@@ -35,7 +35,8 @@ from firmware_export.rounding.library_rounding import (
     retimed,
     round_library,
 )
-from firmware_export.rounding.quantise import SEQUENCE_ROUNDING, Quantised, quantise
+from firmware_export.rounding.modes import SEQUENCE_ROUNDING
+from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.routes import routes_for
 from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_run import TargetRun, resolve_targets

@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.infra.fields import LEG_NAMES
+from gaits.infra.vocabulary import BUILT_IN_PATTERNS
 
 
 @dataclass(frozen=True)
@@ -90,4 +91,4 @@ def built_in(name: str, duty_factor: float | None = None) -> Pattern:
     return Pattern(name, duty, phases)
 
 
-BUILT_IN = ("tripod", "tetrapod", "ripple", "wave")
+BUILT_IN = BUILT_IN_PATTERNS

@@ -12,13 +12,14 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.infra.errors import SourceLocation, option
+from gaits.infra.vocabulary import FRAME_UNITS
 from gaits.infra.yaml_source import read_text_bounded
 from planner.errors import FrameDataError
 from planner.model.robot import Robot
 from planner.model.servo import pulses_to_angles, steps_to_pulses
 
 Array = npt.NDArray[np.float64]
-UNITS = ("deg", "us", "step")
+UNITS = FRAME_UNITS
 
 
 def column_names(robot: Robot, unit: str = "deg") -> list[str]:

@@ -17,9 +17,12 @@ from pathlib import Path
 from typing import NoReturn
 
 from firmware_export.cli.flags import as_flags
+from firmware_export.live.protocols import BAUDS, CALIBRATE_PROTOCOLS, PROTOCOLS
+from firmware_export.rounding.modes import SEQUENCE_ROUNDING
 from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
 from gaits.infra.version import hexaplan_version
+from gaits.infra.vocabulary import BUILT_IN_PATTERNS, FRAME_UNITS, LEG_NAMES
 
 __all__ = ["main", "build_parser"]
 
@@ -123,11 +126,36 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
     return p
 
 
+def _robot_after(p: _Parser, what: str, required: bool) -> None:
+    """The robot file as the positional after the command's subject, as in every command.
+
+    ``--robot`` (the old spelling of these two commands) is kept for this release.
+    """
+    p.add_argument("robot", type=_file, nargs="?", help=what)
+    p.add_argument("--robot", dest="robot_flag", type=_file, metavar="ROBOT",
+                   help="the same, as a flag (the old spelling, kept for this release)")
+    p.set_defaults(robot_required=required)
+
+
+def _one_robot(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """A robot given once, positional or as ``--robot``; required where the command needs it."""
+    if not hasattr(args, "robot_flag"):
+        return
+    if args.robot is not None and args.robot_flag is not None:
+        parser.error(f"the robot given twice ({args.robot} and --robot {args.robot_flag}); "
+                     "expected one")
+    args.robot = args.robot or args.robot_flag
+    if args.robot is None and args.robot_required:
+        parser.error(f"{args.command}: the robot YAML file is required (after "
+                     f"{'the frames' if args.command == 'check' else 'the source'})")
+
+
 def _tune_options(p: _Parser) -> None:
     """The options ``tune`` and ``envelope`` share."""
     p.add_argument("--target", choices=target_names(), default="pic18",
                    help="the controller every candidate is rounded for (default pic18)")
-    p.add_argument("--min-margin", type=_number(0, 500, "mm"), metavar="MM",
+    p.add_argument("--min-margin-mm", "--min-margin", dest="min_margin", metavar="MM",
+                   type=_number(0, 500, "mm"),
                    help="least static stability margin of a candidate (default: the smaller "
                         "of 20 mm and the spec's own; 20 mm for an envelope)")
     p.add_argument("--budget", type=_whole(1, 5000), metavar="N",
@@ -153,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("ik", help="IK of one foot target with both methods")
     p.add_argument("robot", type=_file, help="robot YAML file")
-    p.add_argument("--leg", required=True, help="LF, LM, LR, RF, RM or RR")
+    p.add_argument("--leg", required=True, choices=LEG_NAMES, help="the leg")
     for axis in ("x", "y", "z"):
         p.add_argument(axis, type=_number(-5000, 5000, "mm"), metavar=axis.upper(),
                        help=f"foot target {axis} [mm]")
@@ -176,8 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="check a frames file against the servo limits")
     p.add_argument("frames", type=_file,
                    help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
-    p.add_argument("--robot", type=_file, required=True, help="robot YAML file")
-    p.add_argument("--units", choices=("deg", "us", "step"),
+    _robot_after(p, "robot YAML file", required=True)
+    p.add_argument("--units", choices=FRAME_UNITS,
                    help="unit of a header-less CSV (default deg), or pick header columns")
     p.add_argument("--loop", nargs=2, type=_whole(0, 10**7), metavar="FRAME",
                    help="frames the firmware loops (checks the seam too)")
@@ -191,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", action="append",
                    choices=target_names(),
                    help="output format (repeatable; default pic18)")
-    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
+    p.add_argument("--rounding", choices=SEQUENCE_ROUNDING,
                    default="limits",
                    help="limits (default): floor or ceiling per frame so that every speed "
                         "and acceleration stays within the servo limits, nearest in foot "
@@ -208,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
     p.add_argument("robot", type=_file, help="robot YAML file")
     p.add_argument("-o", "--output", type=_folder, help="write paper_study.json, workspace.png")
-    p.add_argument("--leg", default="LF", choices=("LF", "LM", "LR", "RF", "RM", "RR"))
+    p.add_argument("--leg", default="LF", choices=LEG_NAMES, help="the leg (default LF)")
     p.add_argument("--threshold-mm", type=_number(1e-6, 100, "mm"), default=0.1,
                    help="a coordinate mismatches above this difference (default 0.1 mm)")
     p.set_defaults(handler="paper_study")
@@ -220,7 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
                       "simulate", "write simulation.json (and the GIF)", whole_library=False)
-    p.add_argument("--rounding", choices=("limits", "nearest", "truncate", "foot"),
+    p.add_argument("--rounding", choices=SEQUENCE_ROUNDING,
                    default="limits",
                    help="rounding of the exported frames (default limits; the others are "
                         "checked with the quantisation allowance)")
@@ -241,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("envelope", help="a robot's highest sustained speed at each heading "
                                         "and turning on the spot")
     p.add_argument("robot", type=_file, help="robot YAML file")
-    p.add_argument("--pattern", required=True, choices=("tripod", "tetrapod", "ripple", "wave"))
+    p.add_argument("--pattern", required=True, choices=BUILT_IN_PATTERNS)
     p.add_argument("-o", "--output", type=_folder, help="write envelope.json, envelope.png")
     p.add_argument("--heading-step-deg", type=_number(5, 180, "deg"), default=15.0,
                    help="headings every this many degrees from forward (a divisor of 360; "
@@ -258,12 +286,15 @@ def build_parser() -> argparse.ArgumentParser:
                                     "servo controller")
     p.add_argument("source", type=Path, help="export folder, gait spec or motion library")
     p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
-    p.add_argument("--protocol", required=True,
-                   choices=("ssc32", "maestro", "pic18-player", "avr-player"))
+    p.add_argument("--target", "--protocol", dest="target", required=True,
+                   choices=tuple(PROTOCOLS),
+                   help="the controller on the port (--protocol: the old name, kept for "
+                        "this release)")
     p.add_argument("--baud", type=_whole(300, 4_000_000),
-                   help="baud rate (default: 115200 for ssc32 and maestro, 57600 for "
-                        "pic18-player and avr-player)")
-    p.add_argument("--robot", type=_file, help="robot file the export must be for")
+                   help="baud rate (default: " + ", ".join(
+                       f"{b} for {t}" for t, b in BAUDS.items()) + ")")
+    _robot_after(p, "robot file the export must be for (needed for an export folder)",
+                 required=False)
     p.add_argument("--cycles", type=_whole(1, 1000), help="a walk's loops (default: the "
                                                             "export's)")
     p.add_argument("--moves", metavar="M1,M2,...",
@@ -276,8 +307,13 @@ def build_parser() -> argparse.ArgumentParser:
                                          "connected")
     p.add_argument("robot", type=_file, help="robot YAML file (written back on w)")
     p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
-    p.add_argument("--protocol", required=True, choices=("ssc32", "maestro"))
-    p.add_argument("--baud", type=_whole(300, 4_000_000), help="baud rate (default 115200)")
+    p.add_argument("--target", "--protocol", dest="target", required=True,
+                   choices=CALIBRATE_PROTOCOLS,
+                   help="the servo controller on the port (--protocol: the old name, kept "
+                        "for this release)")
+    p.add_argument("--baud", type=_whole(300, 4_000_000),
+                   help="baud rate (default: " + ", ".join(
+                       f"{BAUDS[t]} for {t}" for t in CALIBRATE_PROTOCOLS) + ")")
     p.set_defaults(handler="calibrate")
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
@@ -307,6 +343,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``hexaplan``; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    _one_robot(parser, args)
     try:
         code = run_command(args.handler, args)
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # done: a Ctrl-C now ends nothing

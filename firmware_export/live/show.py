@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from firmware_export.live.protocols import PLAYERS, PROTOCOLS, STREAMS
 from firmware_export.routes import MAX_SEGMENTS, Routes, routes_for
 from firmware_export.table import SegmentRow
 from firmware_export.targets.maestro import channel_runs
@@ -36,13 +37,6 @@ __all__ = ["Show", "PROTOCOLS", "PLAYERS", "show_of", "stream_pulses"]
 
 Array = npt.NDArray[np.float64]
 
-#: The live protocols and the export target each streams (or commands).
-PROTOCOLS = {"ssc32": "ssc32", "maestro": "maestro", "pic18-player": "pic18-player",
-             "avr-player": "avr-player"}
-#: The protocols of library players: command bytes out, reported segments in.
-PLAYERS = ("pic18-player", "avr-player")
-#: The stream file of each streamed protocol.
-STREAMS = {"ssc32": ".ssc32.txt", "maestro": ".maestro.bin"}
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ never clamped.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +23,7 @@ import numpy.typing as npt
 from firmware_export.errors import PulseRangeError
 from firmware_export.rounding.combination_search import COMBOS
 from firmware_export.rounding.limit_rounding import limit_rounding
+from firmware_export.rounding.modes import SEQUENCE_ROUNDING, Rounding
 from firmware_export.table import FrameLayout
 from planner.model.kinematics import fk_leg
 from planner.model.robot import Robot
@@ -35,12 +36,6 @@ from planner.model.servo import (
 )
 
 Array = npt.NDArray[np.float64]
-#: Modes that round each frame on its own (usable on any set of poses).
-ROUNDING = ("nearest", "truncate", "foot")
-#: Every mode, for frame sequences; ``limits`` first, the default.
-SEQUENCE_ROUNDING = ("limits", *ROUNDING)
-#: A rounding mode (see the module docstring).
-Rounding = Literal["limits", "nearest", "truncate", "foot"]
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from firmware_export.rounding.quantise import ROUNDING, LegQuantisation, quantise
+from firmware_export.rounding.modes import ROUNDING
+from firmware_export.rounding.quantise import LegQuantisation, quantise
 from planner.ik import geometric_ik
 from planner.ik.joint_path import JointPath, joint_path, standing_angles
 from planner.model.kinematics import body_to_leg

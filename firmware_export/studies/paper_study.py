@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from firmware_export.rounding.quantise import ROUNDING, quantise, round_steps
+from firmware_export.rounding.modes import ROUNDING
+from firmware_export.rounding.quantise import quantise, round_steps
 from gaits.infra.output_folder import json_file
 from planner.ik import geometric_ik
 from planner.model.kinematics import fk_leg

@@ -14,14 +14,14 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
+from gaits.infra.vocabulary import JOINT_NAMES, LEG_NAMES
+
 __all__ = ["c_name", "StrictModel", "number", "whole", "LegName", "LEG_NAMES", "JOINT_LABELS",
            "JointLabel", "Direction", "Name", "read_only"]
 
 LegName = Literal["LF", "LM", "LR", "RF", "RM", "RR"]
-#: The six legs in their usual order: left front, middle, rear, then right.
-LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LR", "RF", "RM", "RR")
 #: ``<leg>_<joint>`` of every joint, and the field type of one (a controller's pin map key).
-JOINT_LABELS = tuple(f"{leg}_{joint}" for leg in LEG_NAMES for joint in ("coxa", "femur", "tibia"))
+JOINT_LABELS = tuple(f"{leg}_{joint}" for leg in LEG_NAMES for joint in JOINT_NAMES)
 JointLabel = Annotated[str, Field(pattern=r"^(LF|LM|LR|RF|RM|RR)_(coxa|femur|tibia)$")]
 
 

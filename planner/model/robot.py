@@ -20,6 +20,7 @@ from pydantic import ValidationError
 from gaits.infra.errors import SpecError
 from gaits.infra.fields import read_only
 from gaits.infra.validation import validate
+from gaits.infra.vocabulary import JOINT_NAMES
 from gaits.infra.yaml_source import YamlDocument, read_yaml
 from planner.model.robot_file import (
     JointSpec,
@@ -29,7 +30,7 @@ from planner.model.robot_file import (
     ServoOverride,
 )
 
-JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
+
 @dataclass(frozen=True)
 class ServoModel:
     """A servo's pulse model and rated limits.

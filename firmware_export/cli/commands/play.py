@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 from firmware_export.cli import library_commands
 from firmware_export.cli.common import plan_spec, progress_report
+from firmware_export.live.protocols import BAUDS
 from gaits.infra.errors import HexaplanError
 
 if TYPE_CHECKING:
@@ -33,10 +34,6 @@ if TYPE_CHECKING:
 
 __all__ = ["run"]
 
-#: Each protocol's default baud rate: 115200 for the SSC-32 and Maestro (a frame of 18
-#: servos takes 12 ms and 3.4 ms there; at their factory 9600 it would not fit 20 ms), the
-#: library players' UARTs (the PIC18's EUSART, the ATmega2560's USART0).
-BAUDS = {"ssc32": 115200, "maestro": 115200, "pic18-player": 57600, "avr-player": 57600}
 #: The signals that bring a playing robot to standing (the first) and, for Ctrl-C again,
 #: stop it at once: Ctrl-C, a terminal's hang-up, and ``kill``'s default.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -51,7 +48,7 @@ def _verified(args: argparse.Namespace, given: Robot | None) -> tuple[VerifiedEx
     same model). Every frame is then checked against the robot's limits.
     """
     from firmware_export.frame_limits import frame_findings
-    from firmware_export.live.show import PROTOCOLS
+    from firmware_export.live.protocols import PROTOCOLS
     from firmware_export.verified_export import read_verified, verify_export
 
     source: Path = args.source
@@ -61,7 +58,7 @@ def _verified(args: argparse.Namespace, given: Robot | None) -> tuple[VerifiedEx
                                 "the robot it is verified against before anything is sent")
         verified, robot = read_verified(source, given), given
     else:
-        files, robot = _exported(args, source, PROTOCOLS[args.protocol])
+        files, robot = _exported(args, source, PROTOCOLS[args.target])
         if given is not None and _model(given) != _model(robot):
             raise HexaplanError(f"--robot: got {args.robot}; expected the robot file "
                                 f"{source} plans for (another robot model or calibration)")
@@ -109,22 +106,23 @@ def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan play``; returns the exit code."""
     from firmware_export.live.keys import KeyReader
     from firmware_export.live.player_link import command_player, key_player
+    from firmware_export.live.protocols import PLAYERS
     from firmware_export.live.serial_link import PortLostError, open_link
     from firmware_export.live.session import Script, Session
-    from firmware_export.live.show import PLAYERS, show_of
+    from firmware_export.live.show import show_of
     from planner.model.robot import load_robot
 
     _refuse_flags_before_planning(args)
     given = load_robot(args.robot) if args.robot else None
     verified, robot = _verified(args, given)
-    show = show_of(verified, args.protocol, robot, str(args.source))
+    show = show_of(verified, args.target, robot, str(args.source))
     moves = _moves_of(args, show)
-    baud = args.baud or BAUDS[args.protocol]
-    if args.protocol in PLAYERS:
-        want = (show.manifest.get("player") or {}).get("baud", BAUDS[args.protocol])
+    baud = args.baud or BAUDS[args.target]
+    if args.target in PLAYERS:
+        want = (show.manifest.get("player") or {}).get("baud", BAUDS[args.target])
         if baud != want:
             raise HexaplanError(f"--baud: got {baud}; expected {want}, the baud the "
-                                f"{args.protocol} firmware runs at (its manifest's "
+                                f"{args.target} firmware runs at (its manifest's "
                                 "player.baud)")
     _require_baud(show, baud)
     link = open_link(args.port, baud)
@@ -153,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
 
     saved = {s: signal.getsignal(s) for s in STOP_SIGNALS}
     try:
-        if args.protocol in PLAYERS:
+        if args.target in PLAYERS:
             interrupted = {"n": 0}
             for s in STOP_SIGNALS:
                 signal.signal(s, lambda *_: interrupted.update(n=interrupted["n"] + 1))
