@@ -23,6 +23,7 @@ from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
 from gaits.infra.version import hexaplan_version
 from gaits.infra.vocabulary import BUILT_IN_PATTERNS, FRAME_UNITS, LEG_NAMES
+from planner.model.presets import PRESETS
 
 __all__ = ["main", "build_parser"]
 
@@ -178,6 +179,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hexaplan", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"hexaplan {hexaplan_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("init", help="a new robot folder to edit: a commented robot file and "
+                                    "a tripod spec that plan as written")
+    p.add_argument("folder", type=_folder, help="the folder to create (it names the robot)")
+    p.add_argument("--preset", choices=tuple(PRESETS), default="paper",
+                   help="the build to start from: " + "; ".join(
+                       f"{k}: {v.summary}" for k, v in PRESETS.items()) + " (default paper)")
+    p.set_defaults(handler="init")
 
     p = sub.add_parser("ik", help="IK of one foot target with both methods")
     p.add_argument("robot", type=_file, help="robot YAML file")

@@ -24,10 +24,11 @@ from pathlib import Path
 from gaits.infra.errors import HexaplanError
 from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 
-__all__ = ["write_files", "check_writable", "json_file", "MARKER"]
+__all__ = ["write_files", "new_folder", "check_writable", "json_file", "MARKER"]
 
 #: The file in every output folder that lists what hexaplan wrote there.
 MARKER = ".hexaplan-output"
+_RENAME_NOREPLACE = 1
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
@@ -38,8 +39,11 @@ def _umask() -> int:
     return mask
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap ``a`` and ``b`` atomically; False where the kernel or libc cannot."""
+def _exchange(a: Path, b: Path, flags: int = _RENAME_EXCHANGE) -> bool:
+    """Swap ``a`` and ``b`` atomically; False where the kernel or libc cannot.
+
+    With ``RENAME_NOREPLACE`` for ``flags``: move ``a`` to ``b``, which must not exist.
+    """
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         renameat2 = libc.renameat2
@@ -47,7 +51,7 @@ def _exchange(a: Path, b: Path) -> bool:
         return False
     renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
                           ctypes.c_uint]
-    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), flags) == 0:
         return True
     code = ctypes.get_errno()
     if code in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
@@ -185,11 +189,12 @@ def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     return [out / name for name in files]
 
 
-def _fill(folder: Path, files: Mapping[str, bytes]) -> None:
-    """Write ``files`` and the marker listing them into the new ``folder``, each synced."""
+def _fill(folder: Path, files: Mapping[str, bytes], marker: bool = True) -> None:
+    """Write ``files`` (and the marker listing them) into the new ``folder``, each synced."""
     mode = 0o666 & ~_umask()
     listing = json.dumps({"written_by": "hexaplan", "files": sorted(files)}, indent=1)
-    for name, data in [*files.items(), (MARKER, (listing + "\n").encode())]:
+    extra = [(MARKER, (listing + "\n").encode())] if marker else []
+    for name, data in [*files.items(), *extra]:
         fd = os.open(folder / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -221,3 +226,41 @@ def _swap_in(tmp: Path, real: Path) -> Path | None:
         aside.rmdir()
         raise
     return aside
+
+
+def new_folder(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
+    """Create ``out_dir`` holding exactly ``files``, all-or-nothing; it must not exist.
+
+    For what a user edits afterwards (``hexaplan init``): no marker is written, so no
+    later output replaces the folder, and an existing path (a file, a folder, even an
+    empty one) is refused, never touched. The folder appears whole with one rename
+    (``renameat2(RENAME_NOREPLACE)`` where the kernel has it); a kill leaves at most a
+    hidden sibling.
+    """
+    out = Path(out_dir)
+    bad = [n for n in files if not n or n in (".", "..") or "/" in n or "\0" in n]
+    if bad:
+        raise HexaplanError(f"{out}: file name {bad[0]!r}; expected a plain file name")
+    if out.exists() or out.is_symlink():
+        raise HexaplanError(f"{out}: already exists; expected a new folder's path (nothing "
+                            "there is changed)")
+    real = out.absolute()
+    tmp: Path | None = None
+    try:
+        real.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
+                                    dir=real.parent))
+        _fill(tmp, files, marker=False)
+        if not _exchange(tmp, real, _RENAME_NOREPLACE):
+            if real.exists():
+                raise FileExistsError(errno.EEXIST, "File exists", str(real))
+            os.rename(tmp, real)
+        tmp = None
+        _fsync_dir(real.parent)
+    except OSError as err:
+        raise HexaplanError(f"{out}: cannot create the folder "
+                            f"({err.strerror or err.__class__.__name__})") from None
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return [out / name for name in files]

@@ -178,13 +178,20 @@ class Robot(_JointLimits):
 def _servo(base: ServoModelSpec, override: ServoOverride | None) -> ServoModel:
     merged = base.model_dump()
     if override is not None:
-        merged.update({k: v for k, v in override.model_dump().items() if v is not None})
+        given = {k: v for k, v in override.model_dump().items() if v is not None}
+        # a joint's grid, given either way, replaces the robot's (given the other way)
+        if "pulse_max_us" in given:
+            merged.update(step_us=None, steps=None)
+        elif "step_us" in given or "steps" in given:
+            merged.update(pulse_max_us=None)
+        merged.update(given)
     spec = ServoModelSpec.model_validate(merged)
+    step_us, steps = spec.grid()
     return ServoModel(
         model=spec.model,
         pulse_min_us=spec.pulse_min_us,
-        step_us=spec.step_us,
-        steps=spec.steps,
+        step_us=step_us,
+        steps=steps,
         period_s=spec.period_ms / 1000.0,
         center_us=spec.center_us,
         deg_per_us=spec.deg_per_us,

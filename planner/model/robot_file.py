@@ -9,6 +9,7 @@ written, with its source positions, and the targets validate it.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
@@ -20,6 +21,10 @@ __all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSp
 
 #: Longest pulse any servo model may describe [µs].
 MAX_PULSE_US = 5000.0
+#: The PIC18 software PWM's grid, derived from ``pulse_min_us``/``pulse_max_us``: 256 steps
+#: (one byte), each a whole number of instruction cycles (64 MHz: 16 MIPS, 0.0625 µs a cycle).
+PIC18_STEPS = 256
+PIC18_CYCLE_US = 0.0625
 
 PulseUs = Annotated[float, number(100, 3000)]
 StepUs = Annotated[float, number(0.01, 100)]
@@ -39,12 +44,15 @@ class ServoModelSpec(StrictModel):
 
     A servo's limits decide every plan, so none is assumed: a robot file names its servo
     (``model``, a label) and gives each figure of its datasheet (or of a measurement).
+    The pulse grid is ``step_us`` and ``steps`` from ``pulse_min_us``, or ``pulse_max_us``
+    instead: then the PIC18 grid within [pulse_min_us, pulse_max_us] (:meth:`grid`).
     """
 
     model: Annotated[str, Field(min_length=1, max_length=64)]
     pulse_min_us: PulseUs
-    step_us: StepUs
-    steps: Steps
+    pulse_max_us: PulseUs | None = None
+    step_us: StepUs | None = None
+    steps: Steps | None = None
     period_ms: PeriodMs
     center_us: CenterUs
     deg_per_us: DegPerUs
@@ -52,9 +60,39 @@ class ServoModelSpec(StrictModel):
     max_accel_deg_s2: AccelDegS2
     stall_torque_nm: TorqueNm
 
+    def grid(self) -> tuple[float, int]:
+        """(step_us, steps): as written, or the PIC18 grid derived from ``pulse_max_us``.
+
+        Derived: 256 steps, each the most whole instruction cycles (0.0625 µs) that keep the
+        last step at or below ``pulse_max_us`` (900 to 2100 µs: 75 cycles, 4.6875 µs, the
+        paper's grid, ending at 2095.3125 µs).
+        """
+        if self.pulse_max_us is None:
+            if self.step_us is None or self.steps is None:
+                raise ValueError("step_us and steps, or pulse_max_us")
+            return self.step_us, self.steps
+        span = self.pulse_max_us - self.pulse_min_us
+        cycles = math.floor(span / ((PIC18_STEPS - 1) * PIC18_CYCLE_US) + 1e-9)
+        return cycles * PIC18_CYCLE_US, PIC18_STEPS
+
     @model_validator(mode="after")
     def _center_inside(self) -> ServoModelSpec:
-        top = self.pulse_min_us + (self.steps - 1) * self.step_us
+        if self.pulse_max_us is not None and (self.step_us is not None or
+                                              self.steps is not None):
+            raise ValueError("either pulse_max_us (the PIC18 grid derived from it) or "
+                             "step_us and steps, not both")
+        if self.pulse_max_us is None and (self.step_us is None or self.steps is None):
+            missing = "step_us" if self.step_us is None else "steps"
+            raise ValueError(f"{missing} (with step_us and steps, the pulse grid from "
+                             "pulse_min_us), or pulse_max_us instead of both")
+        if self.pulse_max_us is not None and self.pulse_max_us - self.pulse_min_us < \
+                (PIC18_STEPS - 1) * PIC18_CYCLE_US:
+            raise ValueError(
+                f"pulse_max_us at least {(PIC18_STEPS - 1) * PIC18_CYCLE_US:g} µs above "
+                f"pulse_min_us (256 steps of one 0.0625 µs cycle at least; got "
+                f"{self.pulse_min_us:g} to {self.pulse_max_us:g} µs)")
+        step_us, steps = self.grid()
+        top = self.pulse_min_us + (steps - 1) * step_us
         if top > MAX_PULSE_US:
             raise ValueError(
                 f"a pulse range ending at most at {MAX_PULSE_US:g} µs (pulse_min_us + "
@@ -75,6 +113,7 @@ class ServoOverride(StrictModel):
 
     model: Annotated[str, Field(min_length=1, max_length=64)] | None = None
     pulse_min_us: PulseUs | None = None
+    pulse_max_us: PulseUs | None = None
     step_us: StepUs | None = None
     steps: Steps | None = None
     period_ms: PeriodMs | None = None

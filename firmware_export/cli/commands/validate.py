@@ -35,9 +35,24 @@ def _validate_robot(args: argparse.Namespace) -> tuple[int, list[str]]:
     check_configured_controllers(robot)
     standing_angles(robot)                   # the standing pose is reachable
     servo = robot.joints[0].servo
-    return 0, [f"{args.spec}: valid robot file '{robot.name}': {len(robot.legs)} legs, "
-               f"{len(robot.joints)} servos ({servo.model}, {servo.pulse_min_us:g}-"
-               f"{servo.pulse_max_us:g} us, {robot.frame_period_s * 1000:g} ms frames)"]
+    lines = [f"{args.spec}: valid robot file '{robot.name}': {len(robot.legs)} legs, "
+             f"{len(robot.joints)} servos ({servo.model}, {servo.pulse_min_us:g}-"
+             f"{servo.pulse_max_us:g} us, {robot.frame_period_s * 1000:g} ms frames)"]
+    given = _servo_section(args.spec).get("pulse_max_us")
+    if given is not None:
+        lines.append(f"  pulse grid derived from pulse_max_us {given:g}: {servo.steps} steps "
+                     f"of {servo.step_us:g} us ({round(servo.step_us / 0.0625)} cycles at "
+                     f"64 MHz), the last at {servo.pulse_max_us:g} us")
+    return 0, lines
+
+
+def _servo_section(path: object) -> dict[str, object]:
+    from pathlib import Path
+
+    from gaits.infra.yaml_source import read_yaml
+
+    servo = read_yaml(Path(str(path))).data.get("servo")
+    return servo if isinstance(servo, dict) else {}
 
 
 def run(args: argparse.Namespace) -> int:
