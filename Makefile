@@ -29,7 +29,7 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 demo: $(VENV)/.installed
 	$(PY) examples/paper_points.py
 	$(VENV)/bin/hexaplan plan examples/gaits/tripod.yaml -o $(OUT)/tripod/plan
-	$(VENV)/bin/hexaplan check $(OUT)/tripod/plan/trajectory.csv --robot examples/robots/paper-hexapod.yaml
+	$(VENV)/bin/hexaplan check $(OUT)/tripod/plan/trajectory.csv examples/robots/paper-hexapod.yaml
 	$(VENV)/bin/hexaplan export examples/gaits/tripod.yaml -o $(OUT)/tripod/firmware \
 		--target pic18 --target pic18-player --target pca9685 --target arduino --target ssc32 \
 		--target maestro

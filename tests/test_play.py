@@ -9,7 +9,6 @@ import signal
 import statistics
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -17,7 +16,12 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES, PAPER_ROBOT, OnATerminal
 
-from firmware_export.bench.emulators import MaestroEmulator, PtyEmulator, Ssc32Emulator
+from firmware_export.bench.emulators import (
+    LibraryPlayerEmulator,
+    MaestroEmulator,
+    PtyEmulator,
+    Ssc32Emulator,
+)
 from firmware_export.cli.main import main
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
@@ -192,41 +196,12 @@ def test_a_library_in_moves_mode_switches_at_segment_boundaries(library_export):
     assert float(m.group(1)) == pytest.approx(want, abs=0.005)
 
 
-class FakePlayer(PtyEmulator):
-    """A PIC18 library player on a pty: on each command byte it reports (one byte each) the
-    segments its manifest's routes take to the goal, and then the goal again."""
-
-    def __init__(self, manifest):
-        super().__init__()
-        self.manifest = manifest
-        self.received = bytearray()
-        self.seg = "hold:stand"
-
-    def feed(self, data, now):
-        player = self.manifest["player"]
-        index = {s["name"]: i for i, s in enumerate(self.manifest["segments"])}
-        by_char = {c: g for g, c in player["commands"].items()}
-        for b in data:
-            self.received.append(b)
-            goal = by_char.get(chr(b))
-            if goal is None:
-                continue
-            target = player["goals"][goal]
-            path = []
-            while self.seg != target:
-                self.seg = player["routes"][self.seg][goal]
-                path.append(self.seg)
-            if goal != "stand":
-                path.append(target)              # the loop once more: played once
-            threading.Timer(0.01, self.send, [bytes(index[s] for s in path)]).start()
-
-
 def test_play_sends_the_player_its_documented_command_bytes(tmp_path):
     out = tmp_path / "player"
     assert main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player"]) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     commands = manifest["player"]["commands"]
-    with FakePlayer(manifest) as fake:
+    with LibraryPlayerEmulator(manifest) as fake:
         r = subprocess.run(hexaplan("play", out, "--port", fake.port, "--protocol",
                                     "pic18-player", "--moves", "forward,turn_left"),
                            capture_output=True, text=True, timeout=120)
@@ -378,7 +353,7 @@ def test_keys_command_a_player_through_a_terminal(player_export):
 
     manifest = json.loads((player_export / "manifest.json").read_text())
     commands = manifest["player"]["commands"]
-    with FakePlayer(manifest) as fake:
+    with LibraryPlayerEmulator(manifest) as fake:
         term = OnATerminal(hexaplan("play", player_export, "--port", fake.port,
                                     "--protocol", "pic18-player"))
         first = term.first
@@ -408,7 +383,7 @@ def test_a_silent_player_is_one_line_naming_baud_and_wiring_within_seconds(playe
 def test_a_player_at_rest_is_not_waited_on(player_export):
     """Commanded to stand while it stands, a player reports nothing: not an error."""
     manifest = json.loads((player_export / "manifest.json").read_text())
-    with FakePlayer(manifest) as fake:
+    with LibraryPlayerEmulator(manifest) as fake:
         t0 = time.monotonic()
         r = subprocess.run(hexaplan("play", player_export, "--port", fake.port,
                                     "--protocol", "pic18-player", "--moves", "stand"),

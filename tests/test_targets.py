@@ -152,7 +152,7 @@ def test_the_readme_target_example_exports_what_it_says(tmp_path, monkeypatch):
     from conftest import ROOT
 
     monkeypatch.setattr(registry, "_REGISTERED", {})
-    section = (ROOT / "README.md").read_text().split("## Code layout", 1)[1]
+    section = (ROOT / "docs" / "export-targets.md").read_text().split("## Adding a target", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 - the README's own code

@@ -18,8 +18,9 @@ import threading
 import time
 import tty
 from dataclasses import dataclass, field
+from typing import Any
 
-__all__ = ["PtyEmulator", "Ssc32Emulator", "MaestroEmulator"]
+__all__ = ["PtyEmulator", "Ssc32Emulator", "MaestroEmulator", "LibraryPlayerEmulator"]
 
 _GROUP = re.compile(rb"#(\d+)P(\d+)")
 
@@ -127,3 +128,38 @@ class MaestroEmulator(PtyEmulator):
                 del self._buf[:1]
                 continue
             self.commands.append((now, vals))
+
+
+class LibraryPlayerEmulator(PtyEmulator):
+    """A library player (PIC18 or AVR) on a pty, from its export's manifest.
+
+    On each command byte it reports, one byte a segment, the segments its manifest's routes
+    take to the commanded goal, then the goal's loop once more; other bytes it ignores.
+
+    Attributes:
+        received: every byte received.
+    """
+
+    def __init__(self, manifest: dict[str, Any]) -> None:
+        super().__init__()
+        self.manifest = manifest
+        self.received = bytearray()
+        self.seg = "hold:stand"
+
+    def feed(self, data: bytes, now: float) -> None:
+        player = self.manifest["player"]
+        index = {s["name"]: i for i, s in enumerate(self.manifest["segments"])}
+        by_char = {c: g for g, c in player["commands"].items()}
+        for b in data:
+            self.received.append(b)
+            goal = by_char.get(chr(b))
+            if goal is None:
+                continue
+            target = player["goals"][goal]
+            path = []
+            while self.seg != target:
+                self.seg = player["routes"][self.seg][goal]
+                path.append(self.seg)
+            if goal != "stand":
+                path.append(target)              # the loop once more: played once
+            threading.Timer(0.01, self.send, [bytes(index[s] for s in path)]).start()

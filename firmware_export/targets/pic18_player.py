@@ -132,7 +132,7 @@ class Pic18PlayerTarget(Target):
     """The PIC18 player firmware for one walk."""
 
     name = "pic18-player"
-    summary = "complete PIC18F46K22/26K22 firmware that plays one walk (gpasm)"
+    summary = "complete PIC18F46K22/26K22 firmware: a walk, or a library on serial commands (gpasm)"
     order = 90
     config_key = "pic18_player"
     config_model = PlayerSpec
