@@ -25,6 +25,9 @@ LAYERS = (("gaits.infra",), ("gaits",), ("planner",), ("firmware_export",),
           ("firmware_export.cli", "firmware_export.bench"))
 MAX_LINES = 350
 MAX_MODULES = 15
+#: Folders whose modules are one concept each of the same kind, which may grow past the
+#: guide: the command line's commands, one module a command.
+ONE_CONCEPT_FOLDERS = {"firmware_export/cli/commands"}
 FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]+")
 
 
@@ -192,7 +195,7 @@ def crowded_folders(root: Path = ROOT) -> list[str]:
     for package in PACKAGES:
         for folder in [root / package, *(p.parent for p in (root / package).rglob("__init__.py"))]:
             n = len([p for p in folder.glob("*.py") if p.name != "__init__.py"])
-            if n > MAX_MODULES:
+            if n > MAX_MODULES and str(folder.relative_to(root)) not in ONE_CONCEPT_FOLDERS:
                 out.append(f"{folder.relative_to(root)}/: {n} modules")
     return sorted(set(out))
 

@@ -25,7 +25,7 @@ Progress = Callable[[str], None]
 Said = tuple[int, list[str]]
 
 __all__ = ["is_library_file", "library_plan", "cmd_validate", "cmd_plan", "cmd_export",
-           "cmd_plot", "cmd_simulate", "library_lines"]
+           "cmd_plot", "library_lines", "sequence_of"]
 
 
 def is_library_file(path: Path) -> bool:
@@ -70,7 +70,7 @@ def library_plan(path: Path, report: Progress, jobs: int | None = None,
                         jobs=jobs, cache=cache)
 
 
-def _sequence(args: argparse.Namespace, report: Progress) -> SequencePlan:
+def sequence_of(args: argparse.Namespace, report: Progress) -> SequencePlan:
     from planner.library.sequence import sequence_plan
 
     return sequence_plan(library_plan(args.spec, report, args.jobs, args.sequence,
@@ -126,7 +126,7 @@ def cmd_plan(args: argparse.Namespace, report: Progress) -> Said:
     from planner.plan_files import library_plan_files, sequence_plan_files
 
     if args.sequence:
-        seq = _sequence(args, report)
+        seq = sequence_of(args, report)
         n = seq.angles_rad.shape[0]
         written = write_files(args.output, sequence_plan_files(seq))
         x, y, h = seq.planned_travel()
@@ -150,7 +150,7 @@ def cmd_export(args: argparse.Namespace, report: Progress) -> Said:
               "progress": report}
     out: list[str] = []
     if args.sequence:
-        export = export_sequence(_sequence(args, report), targets, **kwargs)
+        export = export_sequence(sequence_of(args, report), targets, **kwargs)
         title = export.sequence.title
     else:
         cache = cache_of(args)
@@ -184,19 +184,6 @@ def cmd_plot(args: argparse.Namespace, report: Progress) -> Said:
     if not args.sequence:
         raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to plot "
                             "one of its sequences")
-    seq = _sequence(args, report)
+    seq = sequence_of(args, report)
     written = write_files(args.output, plots.sequence_plot_files(seq))
     return 0, [f"{seq.title}: wrote " + ", ".join(str(p) for p in written)]
-
-
-def cmd_simulate(args: argparse.Namespace, report: Progress) -> Said:
-    from firmware_export.cli.simulate_command import run_simulation
-    from firmware_export.library_export import export_sequence
-
-    if not args.sequence:
-        raise HexaplanError(f"{args.spec}: a motion library; expected --sequence NAME to "
-                            "simulate one of its sequences")
-    export = export_sequence(_sequence(args, report), ("pic18",), args.rounding,
-                             allow_quantisation=args.rounding != "limits", progress=report)
-    return run_simulation(args, export.sequence, export.manifest, export.files["frames.bin"],
-                          export.sequence.title, report)

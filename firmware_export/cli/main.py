@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
+from firmware_export.cli.arg_types import Parser, file_path, folder_path, name_text, number, whole
 from firmware_export.cli.flags import as_flags
 from firmware_export.live.protocols import BAUDS, CALIBRATE_PROTOCOLS, PROTOCOLS
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING
@@ -31,77 +30,20 @@ DESCRIPTION = ("Plan hexapod gaits from YAML specs, check them against the servo
                "export them as firmware frame arrays.")
 
 
-def _number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
-    """An argparse type: a finite decimal number in [lo, hi] (no nan, inf or hex)."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"got {text!r}; expected a number") from None
-        if not math.isfinite(value) or not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(
-                f"got {text!r}; expected a finite number from {lo:g} to {hi:g} {unit}".rstrip())
-        return value
-    parse.__name__ = "number"
-    return parse
-
-
-def _whole(lo: int, hi: int) -> Callable[[str], int]:
-    """An argparse type: a whole number in [lo, hi]."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text, 10)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"got {text!r}; expected a whole number") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"got {value}; expected {lo} to {hi}")
-        return value
-    parse.__name__ = "whole number"
-    return parse
-
-
-def _folder(text: str) -> Path:
-    """An argparse type: an output folder path (not empty)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("got ''; expected a folder path")
-    return Path(text)
-
-
-def _name(text: str) -> str:
-    """An argparse type: a name (not empty, no surrounding spaces)."""
-    if not text.strip() or text != text.strip():
-        raise argparse.ArgumentTypeError(f"got {text!r}; expected a name")
-    return text
-
-
-def _file(text: str) -> Path:
-    """An argparse type: an input file path (not empty)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError("got ''; expected a file path")
-    return Path(text)
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (and exit code 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
-def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
+def _spec_command(sub: argparse._SubParsersAction[Parser], name: str,
                   help_text: str, handler: str, output: str | None,
-                  progress: bool = True, whole_library: bool = True) -> _Parser:
+                  progress: bool = True, whole_library: bool = True) -> Parser:
     """A subcommand taking a gait spec, an output folder and ``--progress``.
 
     ``output`` None makes ``-o`` required; a string makes it optional, with that help.
     ``whole_library`` False: a motion library needs ``--sequence`` (plot, simulate).
     """
     p = sub.add_parser(name, help=help_text)
-    p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
+    p.add_argument("spec", type=file_path, help="gait spec YAML, or a motion library YAML")
     if output is None:
-        p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
+        p.add_argument("-o", "--output", type=folder_path, required=True, help="output folder")
     else:
-        p.add_argument("-o", "--output", type=_folder, help=output)
+        p.add_argument("-o", "--output", type=folder_path, help=output)
     if progress:  # the commands that plan
         talk = p.add_mutually_exclusive_group()
         talk.add_argument("--progress", action="store_true",
@@ -116,24 +58,24 @@ def _spec_command(sub: argparse._SubParsersAction[_Parser], name: str,
                        help="plan unreachable foot targets at the nearest reachable pose, "
                             "and list them and any clearance or torque finding, instead of "
                             "failing")
-        p.add_argument("--sequence", metavar="NAME", type=_name,
+        p.add_argument("--sequence", metavar="NAME", type=name_text,
                        help="with a motion library: plan its sequence NAME as one walk "
                             + ("(without: every segment of the library)" if whole_library
                                else "(required for a library: it works on one sequence)"))
-        p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+        p.add_argument("--jobs", type=whole(1, 256), metavar="N",
                        help="with a motion library: worker processes for its transitions "
                             "(default: one per core; the output is the same for any N)")
     p.set_defaults(handler=handler)
     return p
 
 
-def _robot_after(p: _Parser, what: str, required: bool) -> None:
+def _robot_after(p: Parser, what: str, required: bool) -> None:
     """The robot file as the positional after the command's subject, as in every command.
 
     ``--robot`` (the old spelling of these two commands) is kept for this release.
     """
-    p.add_argument("robot", type=_file, nargs="?", help=what)
-    p.add_argument("--robot", dest="robot_flag", type=_file, metavar="ROBOT",
+    p.add_argument("robot", type=file_path, nargs="?", help=what)
+    p.add_argument("--robot", dest="robot_flag", type=file_path, metavar="ROBOT",
                    help="the same, as a flag (the old spelling, kept for this release)")
     p.set_defaults(robot_required=required)
 
@@ -151,20 +93,20 @@ def _one_robot(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Non
                      f"{'the frames' if args.command == 'check' else 'the source'})")
 
 
-def _tune_options(p: _Parser) -> None:
+def _tune_options(p: Parser) -> None:
     """The options ``tune`` and ``envelope`` share."""
     p.add_argument("--target", choices=target_names(), default="pic18",
                    help="the controller every candidate is rounded for (default pic18)")
     p.add_argument("--min-margin-mm", "--min-margin", dest="min_margin", metavar="MM",
-                   type=_number(0, 500, "mm"),
+                   type=number(0, 500, "mm"),
                    help="least static stability margin of a candidate (default: the smaller "
                         "of 20 mm and the spec's own; 20 mm for an envelope)")
-    p.add_argument("--budget", type=_whole(1, 5000), metavar="N",
+    p.add_argument("--budget", type=whole(1, 5000), metavar="N",
                    help="most candidate plans (a tune's, default 200; each heading's of an "
                         "envelope, default 100)")
-    p.add_argument("--seed", type=_whole(0, 2**32 - 1), metavar="N",
+    p.add_argument("--seed", type=whole(0, 2**32 - 1), metavar="N",
                    help="the optimiser's seed (default: the spec's tune.seed, else 0)")
-    p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+    p.add_argument("--jobs", type=whole(1, 256), metavar="N",
                    help="worker processes (default: one per core; the same result for any N)")
     p.add_argument("--no-cache", action="store_true",
                    help="plan every candidate again, without the planning cache")
@@ -176,33 +118,33 @@ def _tune_options(p: _Parser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="hexaplan", description=DESCRIPTION)
+    parser = Parser(prog="hexaplan", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"hexaplan {hexaplan_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("init", help="a new robot folder to edit: a commented robot file and "
                                     "a tripod spec that plan as written")
-    p.add_argument("folder", type=_folder, help="the folder to create (it names the robot)")
+    p.add_argument("folder", type=folder_path, help="the folder to create (it names the robot)")
     p.add_argument("--preset", choices=tuple(PRESETS), default="paper",
                    help="the build to start from: " + "; ".join(
                        f"{k}: {v.summary}" for k, v in PRESETS.items()) + " (default paper)")
     p.set_defaults(handler="init")
 
     p = sub.add_parser("ik", help="IK of one foot target with both methods")
-    p.add_argument("robot", type=_file, help="robot YAML file")
+    p.add_argument("robot", type=file_path, help="robot YAML file")
     p.add_argument("--leg", required=True, choices=LEG_NAMES, help="the leg")
     for axis in ("x", "y", "z"):
-        p.add_argument(axis, type=_number(-5000, 5000, "mm"), metavar=axis.upper(),
+        p.add_argument(axis, type=number(-5000, 5000, "mm"), metavar=axis.upper(),
                        help=f"foot target {axis} [mm]")
     p.add_argument("--frame", choices=("leg", "body"), default="leg",
                    help="frame of the target (default: leg)")
-    p.add_argument("--previous", nargs=3, type=_number(-360, 360, "deg"), metavar="DEG",
+    p.add_argument("--previous", nargs=3, type=number(-360, 360, "deg"), metavar="DEG",
                    help="previous coxa, femur, tibia angles [deg] (default 0 0 0)")
     p.set_defaults(handler="ik")
 
     p = sub.add_parser("validate", help="check a gait spec (or motion library) and summarise it")
-    p.add_argument("spec", type=_file, help="gait spec YAML, or a motion library YAML")
-    p.add_argument("--jobs", type=_whole(1, 256), metavar="N",
+    p.add_argument("spec", type=file_path, help="gait spec YAML, or a motion library YAML")
+    p.add_argument("--jobs", type=whole(1, 256), metavar="N",
                    help="with a motion library: the workers its planning estimate is for "
                         "(default: one per core)")
     p.set_defaults(handler="validate")
@@ -211,12 +153,12 @@ def build_parser() -> argparse.ArgumentParser:
                   "plan", None)
 
     p = sub.add_parser("check", help="check a frames file against the servo limits")
-    p.add_argument("frames", type=_file,
+    p.add_argument("frames", type=file_path,
                    help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
     _robot_after(p, "robot YAML file", required=True)
     p.add_argument("--units", choices=FRAME_UNITS,
                    help="unit of a header-less CSV (default deg), or pick header columns")
-    p.add_argument("--loop", nargs=2, type=_whole(0, 10**7), metavar="FRAME",
+    p.add_argument("--loop", nargs=2, type=whole(0, 10**7), metavar="FRAME",
                    help="frames the firmware loops (checks the seam too)")
     p.add_argument("--allow-quantisation", action="store_true",
                    help="allow 1 step per frame of speed and 2 steps per frame^2 of "
@@ -236,23 +178,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-quantisation", action="store_true",
                    help="accept rounding noise of 1 step per frame and 2 steps per frame^2 "
                         "beyond the limits (listed in the manifest)")
-    p.add_argument("--flash-reserve-bytes", type=_whole(0, 65535), default=8192,
+    p.add_argument("--flash-reserve-bytes", type=whole(0, 65535), default=8192,
                    help="flash kept free for the player firmware (default 8192)")
 
     _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", "compare",
                   None, progress=False)
 
     p = sub.add_parser("paper-study", help="the paper's rounding study (eqs. 9-11, Fig. 6)")
-    p.add_argument("robot", type=_file, help="robot YAML file")
-    p.add_argument("-o", "--output", type=_folder, help="write paper_study.json, workspace.png")
+    p.add_argument("robot", type=file_path, help="robot YAML file")
+    p.add_argument("-o", "--output", type=folder_path, help="write paper_study.json, workspace.png")
     p.add_argument("--leg", default="LF", choices=LEG_NAMES, help="the leg (default LF)")
-    p.add_argument("--threshold-mm", type=_number(1e-6, 100, "mm"), default=0.1,
+    p.add_argument("--threshold-mm", type=number(1e-6, 100, "mm"), default=0.1,
                    help="a coordinate mismatches above this difference (default 0.1 mm)")
     p.set_defaults(handler="paper_study")
 
     p = _spec_command(sub, "plot", "plot a plan: angles, speeds, feet, stability, GIF",
                       "plot", None, whole_library=False)
-    p.add_argument("--gif-frames", type=_whole(0, 10000), default=60,
+    p.add_argument("--gif-frames", type=whole(0, 10000), default=60,
                    help="instants in walk.gif, evenly spaced (0: no GIF; default 60)")
 
     p = _spec_command(sub, "simulate", "physics check of the exported frames in MuJoCo",
@@ -266,8 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tune", help="find a gait spec's fastest variant -> tuned.yaml, "
                                     "tune.json, tune.png")
-    p.add_argument("spec", type=_file, help="gait spec YAML")
-    p.add_argument("-o", "--output", type=_folder, required=True, help="output folder")
+    p.add_argument("spec", type=file_path, help="gait spec YAML")
+    p.add_argument("-o", "--output", type=folder_path, required=True, help="output folder")
     p.add_argument("--vary", action="append", metavar="KEY[=LOW:HIGH]",
                    help="vary KEY (repeatable; replaces the spec's tune.vary): stride_mm, "
                         "stride_deg, step_height_mm, body_height_mm, stance_radius_mm, "
@@ -277,10 +219,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("envelope", help="a robot's highest sustained speed at each heading "
                                         "and turning on the spot")
-    p.add_argument("robot", type=_file, help="robot YAML file")
+    p.add_argument("robot", type=file_path, help="robot YAML file")
     p.add_argument("--pattern", required=True, choices=BUILT_IN_PATTERNS)
-    p.add_argument("-o", "--output", type=_folder, help="write envelope.json, envelope.png")
-    p.add_argument("--heading-step-deg", type=_number(5, 180, "deg"), default=15.0,
+    p.add_argument("-o", "--output", type=folder_path, help="write envelope.json, envelope.png")
+    p.add_argument("--heading-step-deg", type=number(5, 180, "deg"), default=15.0,
                    help="headings every this many degrees from forward (a divisor of 360; "
                         "default 15)")
     _tune_options(p)
@@ -299,28 +241,28 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=tuple(PROTOCOLS),
                    help="the controller on the port (--protocol: the old name, kept for "
                         "this release)")
-    p.add_argument("--baud", type=_whole(300, 4_000_000),
+    p.add_argument("--baud", type=whole(300, 4_000_000),
                    help="baud rate (default: " + ", ".join(
                        f"{b} for {t}" for t, b in BAUDS.items()) + ")")
     _robot_after(p, "robot file the export must be for (needed for an export folder)",
                  required=False)
-    p.add_argument("--cycles", type=_whole(1, 1000), help="a walk's loops (default: the "
+    p.add_argument("--cycles", type=whole(1, 1000), help="a walk's loops (default: the "
                                                             "export's)")
     p.add_argument("--moves", metavar="M1,M2,...",
                    help="with a library: play these moves in turn, each once, then stand")
-    p.add_argument("--sequence", metavar="NAME", type=_name,
+    p.add_argument("--sequence", metavar="NAME", type=name_text,
                    help="with a library file: play its sequence NAME")
     p.set_defaults(handler="play")
 
     p = sub.add_parser("calibrate", help="set each servo's trim and direction with the robot "
                                          "connected")
-    p.add_argument("robot", type=_file, help="robot YAML file (written back on w)")
+    p.add_argument("robot", type=file_path, help="robot YAML file (written back on w)")
     p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
     p.add_argument("--target", "--protocol", dest="target", required=True,
                    choices=CALIBRATE_PROTOCOLS,
                    help="the servo controller on the port (--protocol: the old name, kept "
                         "for this release)")
-    p.add_argument("--baud", type=_whole(300, 4_000_000),
+    p.add_argument("--baud", type=whole(300, 4_000_000),
                    help="baud rate (default: " + ", ".join(
                        f"{BAUDS[t]} for {t}" for t in CALIBRATE_PROTOCOLS) + ")")
     p.set_defaults(handler="calibrate")

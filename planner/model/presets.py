@@ -126,7 +126,7 @@ def robot_file_text(name: str, preset: str) -> str:
     p = PRESETS[preset]
     body, leg = p.masses_kg
     lines = [
-        f"# {name}: {p.summary} (hexaplan init --preset {preset}).",
+        f"# {name}: {p.summary} (hexaplan init, preset {preset}).",
         "# Replace each figure with your robot's; `hexaplan validate` this file after each",
         "# change. Units are in the key names: mm, deg, us, ms, s, kg, Nm.",
         f"name: {name}",
