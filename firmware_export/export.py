@@ -23,8 +23,9 @@ from gaits.spec import errors_name
 from planner.checks.servo_limits import CheckReport, check_frames, quantisation_allowance
 from planner.model.robot import Robot
 from planner.plan import Plan, loop_frames, plan_safety, retime
+from planner.walk import Walk
 
-__all__ = ["FORMAT_VERSION", "Export", "export_walk", "build_export",
+__all__ = ["FORMAT_VERSION", "Export", "check_targets", "export_walk", "build_export",
            "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE"]
 #: Flash kept free for the player firmware by default [bytes].
 DEFAULT_FLASH_RESERVE = 8192
@@ -64,6 +65,16 @@ def _uniform_pulse_model(plan: Plan) -> None:
 REPLAN_FACTOR = 0.97
 #: The lowest acceleration share a re-plan may go to.
 MIN_ACCEL_SHARE = 0.5
+
+
+def check_targets(walk: Walk, targets: tuple[str, ...]) -> None:
+    """Refuse, before any planning, what an export of ``walk`` for ``targets`` would.
+
+    Unknown targets, a target that plays a library, two targets of one manifest section,
+    and a controller that cannot drive the robot; each error names the spec file first.
+    """
+    with errors_name(walk.spec):
+        resolve_targets(targets, walk.robot).check_controllers(walk.robot)
 
 
 def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",

@@ -95,6 +95,15 @@ class TargetRun:
         """The targets' names, in the order asked."""
         return tuple(t.name for t in self.targets)
 
+    def check_controllers(self, robot: Robot) -> None:
+        """Every requested controller can drive ``robot`` (channels, pulses, pins, grid).
+
+        Raises:
+            ControllerError: naming the robot file's key, line and column.
+        """
+        for target in self.targets:
+            target.check_controller(robot, target.config(self.configs))
+
     def tables(self, robot: Robot, round_on: Callable[[Robot], Rounded], title: str,
                allow: bool) -> dict[str, TargetTable]:
         """Check every controller; round for every target with its own grid.
@@ -106,10 +115,10 @@ class TargetRun:
             QuantisedLimitError: a target's rounded frames break a servo limit.
             RoundingInfeasibleError: ``limits`` found no rounding on a target's grid.
         """
+        self.check_controllers(robot)
         out: dict[str, TargetTable] = {}
         for target in self.targets:
             config = target.config(self.configs)
-            target.check_controller(robot, config)
             if not target.own_grid:
                 continue
             grid = target.grid(robot, config)

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import inspect
+import io
 import math
 import os
+import re
 import shutil
+import signal
+import subprocess
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +32,85 @@ PAPER_ROBOT = EXAMPLES / "robots" / "paper-hexapod.yaml"
 def _own_cache_folder(tmp_path_factory):
     """Planning caches in a folder of this run's, not the user's (subprocesses too)."""
     os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg-cache"))
+
+
+#: Tools a test may need() that mark it ``browser``; any other marks it ``tools``.
+BROWSER_TOOLS = ("chromium", "chromedriver")
+_NEED = re.compile(r"""\bneed\((?:"([^"]*)"|'([^']*)'|[^)]*)""")
+
+
+def _needs(fn: Any, seen: set[Any] | None = None) -> set[str]:
+    """The tools ``fn`` asks for with need() ('?' for one named at run time), itself or
+    through the functions of its own module that it calls."""
+    seen = set() if seen is None else seen
+    if fn in seen:
+        return set()
+    seen.add(fn)
+    try:
+        source = inspect.getsource(fn)
+    except (OSError, TypeError):
+        return set()
+    found = {m.group(1) or m.group(2) or "?" for m in _NEED.finditer(source)
+             if not source[max(0, m.start() - 4):m.start()].endswith("def ")}
+    module = inspect.getmodule(fn)
+    for name in set(re.findall(r"\b([A-Za-z_]\w*)\(", source)):
+        callee = getattr(module, name, None)
+        if inspect.isfunction(callee) and callee.__module__ == fn.__module__:
+            found |= _needs(callee, seen)
+        elif inspect.isclass(callee) and callee.__module__ == fn.__module__:
+            for member in vars(callee).values():
+                if inspect.isfunction(member):
+                    found |= _needs(member, seen)
+    return found
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark each test ``tools`` or ``browser`` when it or a fixture it uses calls need().
+
+    So the marks follow the code: a new test that needs a compiler, a simulator or the
+    browser is left out of ``make test-fast`` without anyone marking it.
+    """
+    for item in items:
+        fns = [getattr(item, "function", None)]
+        info = getattr(item, "_fixtureinfo", None)
+        if info is not None:
+            for defs in info.name2fixturedefs.values():
+                fns += [d.func for d in defs]
+        tools = set().union(*(_needs(fn) for fn in fns if fn is not None))
+        if tools & set(BROWSER_TOOLS):
+            item.add_marker(pytest.mark.browser)
+        if tools - set(BROWSER_TOOLS):
+            item.add_marker(pytest.mark.tools)
+
+
+def cli(*args: Any, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    """``hexaplan ARGS`` run in this process, as ``python -m firmware_export.cli.main`` runs
+    it without the interpreter's start (a second of imports a call): its exit code, stdout
+    and stderr, with every warning written to stderr as ``PYTHONWARNINGS=default`` would.
+
+    For what a process's own life does not decide; signals, blocking reads and the
+    interpreter's start are tested with subprocesses.
+    """
+    from firmware_export.cli.main import main
+
+    out, err = io.StringIO(), io.StringIO()
+    sigint, here = signal.getsignal(signal.SIGINT), os.getcwd()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        try:
+            if cwd is not None:
+                os.chdir(cwd)
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    code = main([str(a) for a in args])
+                except SystemExit as exit_:          # argparse: --help, a usage error
+                    code = exit_.code if isinstance(exit_.code, int) else 1
+        finally:
+            os.chdir(here)
+            signal.signal(signal.SIGINT, sigint)
+    for w in caught:
+        err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def need(tool: str) -> str:

@@ -257,6 +257,7 @@ def test_the_pin_map_is_the_arduino_mega_variant():
         == MEGA_PINS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("pins", "message"), [
     ({"LF_coxa": 0}, "LF_coxa: got pin 0: it is USART0 RX"),
     ({"LF_coxa": 70}, "LF_coxa: got pin 70; expected an Arduino Mega pin"),
@@ -301,6 +302,7 @@ def test_a_walk_is_refused_in_one_line(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_a_library_too_large_for_the_flash_is_refused_with_the_figures(tmp_path, capsys):
     """Eight moves of 30 s cycles: over 12,000 frames of 36 bytes, refused before anything
     is written, with the frames that fit the 253,952 bytes below the boot loader less the

@@ -115,6 +115,7 @@ def robot_with(tmp_path: Path, controllers: str) -> Path:
     return spec
 
 
+@pytest.mark.slow
 def test_eighteen_servos_on_one_pca9685_are_refused(tmp_path, capsys):
     spec = robot_with(tmp_path, "controllers:\n  pca9685: {addresses: [0x40]}\n")
     out = tmp_path / "out"
@@ -146,6 +147,7 @@ def test_two_pca9685_boards_split_the_channels_by_address(tmp_path):
         assert address == (0x41 if channel < 16 else 0x60) and output == channel % 16
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("controllers", "message"), [
     ("controllers:\n  maestro: {model: mini12}\n",
      "controllers.maestro.model: got mini12 (12 channels) for channels up to 17"),

@@ -14,6 +14,9 @@ import pytest
 
 from firmware_export.bench.runner import BENCHMARKS
 
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
+
 #: A line each benchmark's report must hold (its figures, each with a ratio).
 HEADS = {"ik": r"IK, bundled robot, random .*\n  analytic one branch .* 1\.00x",
          "plan": r"plan, tripod example .*\n +1 cycles: .*x the 1-cycle plan",

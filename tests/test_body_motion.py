@@ -20,6 +20,7 @@ def integrate(twist, p0, d, steps=20000):
     return p
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("twist", [(60.0, 0.0, 0.0), (30.0, -20.0, 0.3), (0.0, 0.0, 0.2)])
 def test_exp_se2_solves_the_twist_flow(twist):
     xi = np.array(twist)

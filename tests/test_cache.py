@@ -17,6 +17,9 @@ from gaits.library.library_file import load_library
 from planner.library.library_paths import library_paths
 from planner.library.library_plan import time_library
 
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
+
 LIBRARY = EXAMPLES / "library" / "moves.yaml"
 #: Entries of the example library: 9 moves and 10 transitions, paths and timing each; its
 #: two held poses (stand, rest); sit_down and stand_up, paths and timing each.

@@ -27,6 +27,9 @@ from gaits.library.library_file import load_library
 from planner.library.library_paths import library_paths
 from planner.library.library_plan import time_library
 
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
+
 LIBRARY = EXAMPLES / "library" / "moves.yaml"
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 

@@ -10,9 +10,13 @@ import subprocess
 import sys
 import time
 
+import pytest
 from conftest import PAPER_ROBOT
 
 from firmware_export.bench.emulators import Ssc32Emulator
+
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
 
 
 def _calibrate(tmp_path, keys, pause=0.3):

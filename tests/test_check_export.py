@@ -20,9 +20,21 @@ TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 
 @pytest.fixture(scope="module")
 def exports(tmp_path_factory):
-    """A library export and a walk export, made once."""
+    """A library export (three of the example's moves, three transitions, a pose) and a
+    walk export, made once."""
     root = tmp_path_factory.mktemp("exports")
-    assert main(["export", str(LIBRARY), "-o", str(root / "library"), "--target", "pic18",
+    text = LIBRARY.read_text()
+    head, _, _ = text.partition("\nmoves:")
+    small = root / "small.yaml"
+    small.write_text(head.replace("../", f"{EXAMPLES}/") + """
+moves:
+  forward: {body: {stride: {x_mm: 60.0}}}
+  backward: {body: {stride: {x_mm: -60.0}}}
+  turn_left: {body: {stride: {yaw_deg: 12.0}}}
+transitions:
+  pairs: [[forward, turn_left], [forward, backward], [backward, forward]]
+""")
+    assert main(["export", str(small), "-o", str(root / "library"), "--target", "pic18",
                  "--target", "ssc32"]) == 0
     assert main(["export", str(TRIPOD), "-o", str(root / "walk"), "--target", "pic18"]) == 0
     return root
@@ -84,6 +96,7 @@ LIBRARY_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(LIBRARY_CASES))
 def test_a_broken_segment_table_is_unreadable(exports, tmp_path, capsys, case):
     change, key = LIBRARY_CASES[case]

@@ -46,6 +46,7 @@ def chosen(tmp_path_factory):
     return exports
 
 
+@pytest.mark.slow
 def test_the_librarys_commands_are_every_protocols(chosen):
     streamed, _ = chosen["ssc32"]
     player, _ = chosen["pic18-player"]
@@ -54,6 +55,7 @@ def test_the_librarys_commands_are_every_protocols(chosen):
     assert player["player"]["commands"] == streamed["commands"]
 
 
+@pytest.mark.slow
 def test_a_key_plays_the_librarys_move_over_the_ssc32(chosen):
     _, out = chosen["ssc32"]
     with Ssc32Emulator() as emu:

@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 import yaml
 
 from firmware_export.cli.main import main
@@ -9,6 +10,7 @@ from planner.walk import load_walk
 from tests.conftest import EXAMPLES, paper_robot_data
 
 
+@pytest.mark.slow
 def test_single_branch_spec_agrees_to_1e6_rad(tmp_path, capsys):
     assert main(["compare", str(EXAMPLES / "gaits" / "tripod.yaml"), "-o", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "compare.json").read_text())
@@ -65,6 +67,7 @@ def test_branch_crossing_is_listed(tmp_path):
     assert (np.degrees(q[k - 1, 2]) - 90) * (np.degrees(q[k, 2]) - 90) < 0
 
 
+@pytest.mark.slow
 def test_compare_lists_every_rounding_of_the_exported_frames(tmp_path):
     import json
 

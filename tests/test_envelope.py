@@ -20,6 +20,9 @@ from planner.speed_envelope import robot_digest
 from tests.conftest import EXAMPLES, PAPER_ROBOT
 from tests.test_tune import exported
 
+#: Each of these tests takes over a second, or shares a fixture that does (an envelope, a tune).
+pytestmark = pytest.mark.slow
+
 ROBOT_DATA = yaml.safe_load(PAPER_ROBOT.read_text())
 
 
@@ -32,6 +35,7 @@ def quarter_envelope(tmp_path_factory):
     return out, json.loads((out / "envelope.json").read_text())
 
 
+@pytest.mark.slow
 def test_envelope_has_every_heading_and_the_turn(quarter_envelope):
     out, env = quarter_envelope
     assert [h["heading_deg"] for h in env["headings"]] == [0, 90, 180, 270]
@@ -44,6 +48,7 @@ def test_envelope_has_every_heading_and_the_turn(quarter_envelope):
     assert png.startswith(b"\x89PNG") and len(png) > 20_000
 
 
+@pytest.mark.slow
 def test_forward_entry_agrees_with_tune(quarter_envelope):
     _, env = quarter_envelope
     result = tune(EXAMPLES / "gaits" / "tripod.yaml", TuneSettings())
@@ -176,6 +181,7 @@ def test_an_envelope_of_other_figures_or_no_file_is_refused(capsys, tmp_path):
     assert "env.json:" in err and "headings.0.speed" in err, err
 
 
+@pytest.mark.slow
 def test_bundled_library_cites_the_bundled_envelope():
     lib = yaml.safe_load((EXAMPLES / "library" / "moves.yaml").read_text())
     env_path = (EXAMPLES / "library" / lib["envelope"]).resolve()

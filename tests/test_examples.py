@@ -29,6 +29,7 @@ def test_example_spec_produces_trajectory(spec: Path):
         assert down.min() == EXPECTED_DOWN[spec.stem]
 
 
+@pytest.mark.slow
 def test_example_scripts_run(tmp_path):
     import subprocess
     import sys

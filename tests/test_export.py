@@ -356,6 +356,7 @@ def test_flash_budget_names_frames_that_fit(tmp_path, long_plan):
     assert f"which hold {frames - 100} frames" in str(err.value)
 
 
+@pytest.mark.slow
 def test_too_long_gait_fails_in_cli_without_files(tmp_path, capsys):
     spec = tmp_path / "long.yaml"
     spec.write_text(TRIPOD.read_text().replace("count: 4", "count: 100").replace(
@@ -378,6 +379,7 @@ def test_pulse_out_of_range_is_refused(tripod_plan):
     assert err.value.pulse_us == pytest.approx(2110.0)
 
 
+@pytest.mark.slow
 def test_export_is_deterministic(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     targets = [arg for t in (*ALL, "pic18-player") for arg in ("--target", t)]

@@ -116,6 +116,7 @@ def _wrapped_sq(a, b):
     return float(np.sum(((a - b + np.pi) % (2 * np.pi) - np.pi) ** 2))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("chain", [False, True])
 def test_choice_is_the_nearest_root_found_numerically(chain):
     """Every branch valid somewhere: the answer is on the target, inside the limits, and

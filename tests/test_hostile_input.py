@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import EXAMPLES, PAPER_ROBOT
+from conftest import EXAMPLES, PAPER_ROBOT, cli
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 ROBOT_TEXT = PAPER_ROBOT.read_text()
@@ -24,6 +24,11 @@ BASE = (f"robot: {PAPER_ROBOT}\npattern: {{type: tripod}}\n"
 
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    """The command line, in this process (a device or FIFO read: :func:`run_process`)."""
+    return cli(*args, cwd=cwd)
+
+
+def run_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, PYTHONWARNINGS="default")
     return subprocess.run([sys.executable, "-m", "firmware_export.cli.main", *args],
                           capture_output=True,
@@ -96,6 +101,7 @@ SPEC_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(SPEC_CASES))
 def test_hostile_spec_is_one_line_and_writes_nothing(tmp_path, case):
     text, needles = SPEC_CASES[case]
@@ -140,6 +146,7 @@ ROBOT_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(ROBOT_CASES))
 def test_absurd_robot_is_refused(tmp_path, case):
     old, new, needles = ROBOT_CASES[case]
@@ -157,6 +164,7 @@ def test_direction_true_is_not_one(tmp_path):
                           "direction", "not a boolean")
 
 
+@pytest.mark.slow
 def test_servo_override_error_is_one_plain_line(tmp_path):
     text = ROBOT_TEXT.replace("coxa:  {min_deg:", "coxa:  {servo: {steps: 2}, min_deg:", 1)
     assert text != ROBOT_TEXT
@@ -167,11 +175,12 @@ def test_servo_override_error_is_one_plain_line(tmp_path):
     assert "pydantic" not in line and "errors.pydantic" not in line and "type=" not in line
 
 
+@pytest.mark.slow
 def test_input_files_are_read_with_a_bound(tmp_path):
     big = tmp_path / "big.yaml"
     big.write_text("a: " + "x" * (3 << 20) + "\n")
     assert_one_line_error(run("validate", str(big)), "file too large")
-    assert_one_line_error(run("validate", "/dev/zero"), "is a character device")
+    assert_one_line_error(run_process("validate", "/dev/zero"), "is a character device")
     assert_one_line_error(run("validate", str(tmp_path)), "is a folder")
     binary = tmp_path / "bin.yaml"
     binary.write_bytes(b"name: \xff\xfe\n")
@@ -277,6 +286,7 @@ CORRUPT = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(CORRUPT))
 def test_corrupt_export_folder_is_unreadable_not_a_violation(tmp_path, export_dir, case):
     folder = tmp_path / "copy"
@@ -298,6 +308,7 @@ def _trajectory(tmp_path):
     return (out / "trajectory.csv").read_text().splitlines()
 
 
+@pytest.mark.slow
 def test_frames_csv_errors(tmp_path):
     lines = _trajectory(tmp_path)
     robot = str(PAPER_ROBOT)
@@ -333,6 +344,7 @@ def test_frames_csv_errors(tmp_path):
     assert_one_line_error(run("check", str(empty), "--robot", robot), "no rows")
 
 
+@pytest.mark.slow
 def test_frames_csv_with_a_repeated_column_is_refused(tmp_path):
     lines = _trajectory(tmp_path)
     header = lines[0].split(",")
@@ -356,6 +368,7 @@ def test_frames_csv_in_steps_takes_whole_steps_only(tmp_path, cell, ok):
         assert_one_line_error(out, f"{steps}:2:1: LF_coxa_step", "a whole number of steps")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("height", ["200.0", "400.0"])
 def test_nearest_reachable_of_a_body_height_no_leg_reaches_is_no_traceback(tmp_path, height):
     spec = spec_with(tmp_path, BASE.replace("height_mm: 90.0", f"height_mm: {height}"))

@@ -22,6 +22,7 @@ print(type(plt).__name__, plt.figure is tp.plt.figure, type(fig).__name__)
 """
 
 
+@pytest.mark.slow
 def test_planning_does_not_import_plotting_or_f2py_and_they_work_after():
     out = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True,
                          check=True, env={"MPLBACKEND": "Agg", "PATH": ""}).stdout.split("\n")

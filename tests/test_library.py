@@ -110,6 +110,7 @@ def antiparallel(a, b):
     return cross < 1e-9 * (np.linalg.norm(a) * np.linalg.norm(b)) and float(a @ b) < 0
 
 
+@pytest.mark.slow
 def test_every_pair_of_the_example_library_is_planned_or_reported(all_pairs):
     moves = list(all_pairs.paths.moves)
     assert len(moves) == 9
@@ -131,6 +132,7 @@ def test_every_pair_of_the_example_library_is_planned_or_reported(all_pairs):
                         why), why
 
 
+@pytest.mark.slow
 def test_walking_transitions_never_stop_and_stay_stable_by_fk(all_pairs):
     robot = all_pairs.robot
     period = robot.frame_period_s
@@ -185,6 +187,7 @@ def test_transition_starts_on_the_loop_seam_and_lands_on_the_next(all_pairs):
         assert np.max(np.abs((b[0] - seg.angles_rad[-1]) - (b[0] - b[-1]))) < 0.01, name
 
 
+@pytest.mark.slow
 def test_library_export_and_every_junction_pass_check(exported, capsys):
     assert main(["check", str(exported), "--robot", str(ROBOT)]) == 0
     out = capsys.readouterr().out
@@ -194,6 +197,7 @@ def test_library_export_and_every_junction_pass_check(exported, capsys):
     assert f"{len(m['segments'])} segments and {junctions} junctions" in out
 
 
+@pytest.mark.slow
 def test_check_finds_a_broken_junction(exported, tmp_path, capsys):
     m = json.loads((exported / "manifest.json").read_text())
     seg = next(s for s in m["segments"] if s["name"] == "forward->turn_left")
@@ -210,6 +214,7 @@ def test_check_finds_a_broken_junction(exported, tmp_path, capsys):
     assert "loop:forward -> forward->turn_left" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_library_over_the_flash_budget_is_refused_with_the_figures(exported, tmp_path,
                                                                      capsys):
     m = json.loads((exported / "manifest.json").read_text())
@@ -304,6 +309,7 @@ done:
         assert list(nexts[r[5]:r[5] + r[6]]) == s["next_index"]
 
 
+@pytest.mark.slow
 def test_bundled_sequence_walks_in_mujoco_within_five_percent(tmp_path):
     pytest.importorskip("mujoco")
     out = tmp_path / "sim"
@@ -316,6 +322,7 @@ def test_bundled_sequence_walks_in_mujoco_within_five_percent(tmp_path):
     assert abs(s["heading_deg"] - p["heading_deg"]) <= 0.05 * abs(p["heading_deg"])
 
 
+@pytest.mark.slow
 def test_sequence_plan_checks_and_travels_as_its_moves_say(tmp_path, capsys):
     out = tmp_path / "tour"
     assert main(["plan", str(LIBRARY), "--sequence", "tour", "-o", str(out)]) == 0
@@ -344,6 +351,7 @@ def test_single_walk_export_has_start_loop_stop_segments(tmp_path):
     assert "HEXAPLAN_TRIPOD_SEG_LOOP_TRIPOD 1u" in (out / "tripod.h").read_text()
 
 
+@pytest.mark.slow
 def test_one_or_two_worker_processes_write_the_same_bytes(tmp_path):
     outs = []
     for jobs in ("1", "2"):
@@ -357,6 +365,7 @@ def test_one_or_two_worker_processes_write_the_same_bytes(tmp_path):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_pose_blends_have_finite_toppra_sets_at_every_limit_share():
     """A pose blend starts and ends with every joint at rest (q' ~ 1e-7): toppra's sets
     must stay finite there for any share of the limits (they were NaN for some shares
@@ -398,6 +407,7 @@ def test_generated_library_for_the_scale_benchmark_is_valid_at_ten_times(tmp_pat
         generated_library(91, robot, 9)
 
 
+@pytest.mark.slow
 def test_retiming_some_moves_lends_the_rest_and_equals_a_fresh_plan():
     """Re-timing two moves with ``reuse`` gives the bytes a fresh plan gives, and leaves
     every segment that touches neither move exactly as it was."""

@@ -253,6 +253,7 @@ def _small_library(tmp_path, commands):
     return lib
 
 
+@pytest.mark.slow
 def test_the_library_chooses_its_commands_and_the_rest_are_listed(tmp_path):
     lib = _small_library(tmp_path, "{forward: w, stand: x, rest: f}")
     out = tmp_path / "out"

@@ -120,6 +120,7 @@ def test_the_crossing_legs_are_as_close_as_the_capsules_say(crossing):
     assert float(m.group(5)) == pytest.approx(best - 2 * robot.safety.link_radius_mm, abs=0.05)
 
 
+@pytest.mark.slow
 def test_play_of_the_crossing_library_sends_nothing(crossing):
     with Ssc32Emulator() as emu:
         r = subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "play",

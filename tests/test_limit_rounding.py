@@ -101,6 +101,7 @@ def test_linear_sequence_is_optimal_against_brute_force():
     assert err[idx[0]].sum() == pytest.approx(total.min(), abs=1e-9)
 
 
+@pytest.mark.slow
 def test_every_leg_of_a_linear_sequence_is_optimal_against_brute_force():
     """The legs are searched together: each leg, with its own steps, still gets its own
     optimum (smallest worst foot error, then smallest total)."""
@@ -204,6 +205,7 @@ def _strict_ok(deg, loop):
     return bool(order)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tripod", "ripple", "wave", "crab", "turn-on-the-spot",
                                   "tetrapod-arc"])
 def test_every_bundled_example_exports_within_the_limits(tmp_path, name):

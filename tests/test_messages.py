@@ -12,15 +12,14 @@ import sys
 
 import pytest
 import yaml
-from conftest import EXAMPLES, PAPER_ROBOT, paper_robot_data
+from conftest import EXAMPLES, PAPER_ROBOT, cli, paper_robot_data
 
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 LIBRARY = EXAMPLES / "library" / "moves.yaml"
 
 
 def _run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "firmware_export.cli.main", *map(str, args)],
-                          capture_output=True, text=True, timeout=300, cwd=cwd)
+    return cli(*args, cwd=cwd)
 
 
 def _one_line(r, code=2):
@@ -38,6 +37,7 @@ def _copy_examples(tmp_path):
     return tmp_path / "examples"
 
 
+@pytest.mark.slow
 def test_a_walk_from_standing_starts_on_six_feet():
     from planner.plan import frame_contacts, plan_walk
     from planner.walk import load_walk
@@ -50,6 +50,7 @@ def test_a_walk_from_standing_starts_on_six_feet():
     assert re.search(r"start: .* feet on the ground 3-6", out), out
 
 
+@pytest.mark.slow
 def test_check_with_the_wrong_units_names_the_headers(tmp_path):
     out = tmp_path / "plan"
     assert _run("plan", TRIPOD, "-o", out).returncode == 0
@@ -67,13 +68,14 @@ def test_validate_of_a_robot_file_validates_the_robot():
 
 def test_no_hint_names_a_key_already_given(tmp_path):
     data = paper_robot_data()
-    data["servo"]["pulse_max_us"] = 2095.0
+    data["servo"]["center_uss"] = 1500.0          # near center_us, which is given
     robot = tmp_path / "robot.yaml"
     robot.write_text(yaml.safe_dump(data, sort_keys=False))
     line = _one_line(_run("validate", robot))
-    assert "servo.pulse_max_us: unknown key" in line and "did you mean" not in line
+    assert "servo.center_uss: unknown key" in line and "did you mean" not in line
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("args", "tail", "words"), [
     (["--vary", "stride_mm=10:5"], "", ["--vary: got 'stride_mm=10:5'; expected bounds"]),
     (["--vary", "stride_deg"], "", ["--vary: got 'stride_deg'; expected stride_mm"]),
@@ -90,6 +92,7 @@ def test_tune_errors_name_the_flag_or_the_key(tmp_path, args, tail, words):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_tune_says_the_count_its_files_hold(tmp_path):
     out = tmp_path / "out"
     r = _run("tune", EXAMPLES / "gaits" / "crab.yaml", "-o", out, "--vary", "stride_mm",
@@ -124,6 +127,7 @@ def test_a_bad_envelope_is_one_line_at_its_key(tmp_path, case):
     assert want in line and re.search(r"\.(json|yaml):\d+:\d+: ", line), line
 
 
+@pytest.mark.slow
 def test_validate_refuses_the_pin_map_export_refuses(tmp_path):
     data = paper_robot_data()
     pins = [22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 53, 52, 49, 48, 62, 63, 2, 3]
@@ -158,6 +162,7 @@ def test_a_nul_byte_is_one_line_at_its_line_and_column(tmp_path):
     assert re.search(r"nul\.yaml:2:9: YAML error: unacceptable character #x0000", line), line
 
 
+@pytest.mark.slow
 def test_a_sequence_error_found_while_planning_names_the_file_and_step():
     from gaits.infra.errors import HexaplanError
     from gaits.library.library_file import load_library

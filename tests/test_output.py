@@ -141,6 +141,7 @@ def test_files_get_normal_permissions(tmp_path):
     assert os.stat(tmp_path / "o").st_mode & 0o055 == 0o055
 
 
+@pytest.mark.slow
 def test_kill_9_at_any_instant_leaves_old_or_new_whole(tmp_path):
     """SIGKILL a writer at staggered instants: the folder is always one complete output."""
     out = tmp_path / "out"

@@ -24,6 +24,9 @@ from firmware_export.bench.emulators import (
 )
 from firmware_export.cli.main import main
 
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
+
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 LIBRARY = EXAMPLES / "library" / "moves.yaml"
 

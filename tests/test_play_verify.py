@@ -26,6 +26,9 @@ from firmware_export.cli.main import main
 from firmware_export.routes import MAX_SEGMENTS, routes_for
 from firmware_export.table import SegmentRow, crc16_ccitt
 
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
+
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 
 

@@ -1,7 +1,11 @@
+import pytest
 from PIL import Image
 
 from firmware_export.cli.main import main
 from tests.conftest import EXAMPLES
+
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
 
 
 def test_plot_writes_images_of_expected_size(tmp_path):

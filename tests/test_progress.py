@@ -9,6 +9,7 @@ import select
 import subprocess
 import sys
 
+import pytest
 from conftest import EXAMPLES
 
 from gaits.infra.progress import Progress, counter
@@ -82,6 +83,7 @@ def _export(tmp_path, stderr_tty: bool, *flags: str) -> str:
     return got.decode()
 
 
+@pytest.mark.slow
 def test_an_export_shows_progress_on_a_terminal_and_none_into_a_pipe(tmp_path):
     shown = _export(tmp_path, True)
     assert "hexaplan: transitions: layout and IK: 10/10 in" in shown, shown

@@ -4,9 +4,11 @@ import re
 import subprocess
 import sys
 
+import pytest
 from conftest import ROOT
 
 
+@pytest.mark.slow
 def test_readme_scripting_example_runs(tmp_path):
     text = (ROOT / "README.md").read_text()
     section = text.split("## Scripting", 1)[1]

@@ -45,6 +45,7 @@ def test_segment_distance_hand_cases():
 
 
 
+@pytest.mark.slow
 def test_crossing_stance_is_rejected_and_its_distance_is_the_capsules(tmp_path):
     """Front legs reaching back into the middle legs: LF's foot left of its mount and LM's
     foot forward of its own, 22 mm apart."""

@@ -19,6 +19,9 @@ from pathlib import Path
 import pytest
 from conftest import EXAMPLES
 
+#: Each of these tests takes over a second (left out by make test-fast).
+pytestmark = pytest.mark.slow
+
 
 def _sigint_default() -> None:
     """In the child before exec: Ctrl-C acts, whatever the test runner inherited."""

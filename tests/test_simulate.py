@@ -61,6 +61,7 @@ def test_model_follows_the_documented_conventions(paper_robot):
                                        atol=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tripod", "wave"])
 def test_walks_travel_as_planned(name):
     _need_mujoco()
@@ -91,6 +92,7 @@ def test_dragging_feet_fail_the_travel_check():
     assert np.hypot(*r.simulated[:2]) < 0.5 * np.hypot(*r.planned[:2])
 
 
+@pytest.mark.slow
 def test_weak_servos_fail_the_torque_check():
     _need_mujoco()
     data = paper_robot_data()
@@ -118,6 +120,7 @@ def test_servos_held_at_stall_fail_the_torque_check(stall_nm, fails):
         assert "LM_femur needs 0.67" in stall[0] or "RM_femur needs 0.67" in stall[0]
 
 
+@pytest.mark.slow
 def test_cli_exit_codes_and_report(tmp_path, capsys):
     _need_mujoco()
     assert main(["simulate", str(EXAMPLES / "gaits" / "wave.yaml"), "-o", str(tmp_path)]) == 0
@@ -134,6 +137,7 @@ def test_cli_exit_codes_and_report(tmp_path, capsys):
     assert "FAILED travel" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_render_gif_or_clear_skip_message(tmp_path):
     _need_mujoco()
     env = dict(os.environ)

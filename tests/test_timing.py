@@ -143,6 +143,7 @@ def test_progress_on_stderr(tmp_path, capsys):
         assert f"hexaplan: {stage}" in err
 
 
+@pytest.mark.slow
 def test_unreachable_targets_fail_or_are_listed_on_request(tmp_path, capsys):
     import json
 

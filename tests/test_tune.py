@@ -19,6 +19,9 @@ from planner.plan import plan_walk
 from planner.walk import load_walk
 from tests.conftest import EXAMPLES, PAPER_ROBOT
 
+#: Each of these tests takes over a second, or shares a fixture that does (an envelope, a tune).
+pytestmark = pytest.mark.slow
+
 TRIPOD = EXAMPLES / "gaits" / "tripod.yaml"
 
 
@@ -43,6 +46,7 @@ def bundled():
     return exported(TRIPOD)
 
 
+@pytest.mark.slow
 def test_tuned_tripod_plans_passes_check_and_walks_faster(tuned, bundled, tmp_path):
     out, report = tuned
     speed, plan = exported(out / "tuned.yaml")
@@ -91,6 +95,7 @@ def _grid_point(args):
     return speed, plan.walk.feet.min_margin_mm
 
 
+@pytest.mark.slow
 def test_no_grid_point_beats_the_tune_by_3_percent(tuned, tmp_path):
     """Stride 40-160 mm by 10, step height 15-40 mm by 5, the other keys as tuned."""
     out, report = tuned

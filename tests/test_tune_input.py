@@ -72,6 +72,7 @@ def test_bad_bounds_on_the_command_line(capsys, tmp_path, flag, why):
     assert why in err, err
 
 
+@pytest.mark.slow
 def test_budget_too_small_from_both_sides(capsys, tmp_path):
     path = spec(tmp_path)
     # one key: the start, 3 generations of 8 and 3 rounds of 2 probes = 31 plans
@@ -100,6 +101,7 @@ def test_infeasible_start(capsys, tmp_path):
     assert "swing-foot ground clearance" in err, err
 
 
+@pytest.mark.slow
 def test_min_margin_from_both_sides(capsys, tmp_path):
     """The tripod's own margin is 65.13 mm: a minimum of 65.2 refuses its start, 65 runs."""
     path = spec(tmp_path)
@@ -124,6 +126,7 @@ def test_a_users_folder_is_refused_before_any_planning(capsys, tmp_path):
     assert (out / "notes.txt").read_text() == "keep me"
 
 
+@pytest.mark.slow
 def test_same_result_for_any_number_of_processes(tmp_path):
     path = spec(tmp_path)
     outs = []

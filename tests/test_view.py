@@ -162,6 +162,7 @@ def _watching(tmp_path):
     return source, spec, page, proc
 
 
+@pytest.mark.slow
 def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_path):
 
     source, spec, page, proc = _watching(tmp_path)
@@ -191,6 +192,7 @@ def test_watch_rewrites_the_page_on_a_saved_change_and_survives_a_bad_edit(tmp_p
         proc.wait(timeout=10)
 
 
+@pytest.mark.slow
 def test_watch_survives_any_replacement_of_the_watched_file(tmp_path):
     """A FIFO, a device-sized file or a huge file in place of the spec: one error line each,
     memory stays small (the file is stat'ed, and read only within the YAML bound), and the

@@ -8,7 +8,6 @@ from firmware_export.cli import library_commands, report
 from firmware_export.cli.common import (
     is_library,
     library_report,
-    plan_spec,
     print_lines,
     progress_report,
     said,
@@ -22,11 +21,15 @@ def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan export``; returns the exit code."""
     if is_library(args):
         return said(library_commands.cmd_export(args, library_report(args)))
-    from firmware_export.export import export_walk
+    from firmware_export.export import check_targets, export_walk
     from gaits.infra.output_folder import write_files
+    from planner.plan import plan_walk
+    from planner.walk import load_walk
 
-    plan = plan_spec(args.spec, wants_progress(args), args.nearest_reachable)
+    walk = load_walk(args.spec)
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
+    check_targets(walk, targets)             # before planning: a refusal costs nothing
+    plan = plan_walk(walk, progress_report(wants_progress(args)), args.nearest_reachable)
     export = export_walk(plan, targets, args.rounding, args.flash_reserve_bytes,
                          spec_label=str(args.spec), allow_quantisation=args.allow_quantisation,
                          progress=progress_report(wants_progress(args)))
