@@ -393,6 +393,7 @@ def test_the_pulse_stream_must_fit_the_ram(span_us, fits):
             target.memory(job, None, 0)
 
 
+@pytest.mark.slow
 def test_two_players_in_one_export_are_refused(tmp_path, capsys):
     capsys.readouterr()
     code = main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(tmp_path / "o"),

@@ -176,6 +176,7 @@ def test_walking_transitions_never_stop_and_stay_stable_by_fk(all_pairs):
     assert checked == 72 - len(all_pairs.unplanned)
 
 
+@pytest.mark.slow
 def test_transition_starts_on_the_loop_seam_and_lands_on_the_next(all_pairs):
     for name, seg in all_pairs.segments.items():
         if seg.kind != "transition":
