@@ -16,8 +16,8 @@ def main() -> int:
     anywhere later (:func:`firmware_export.cli.main.main`).
     """
     try:
-        from firmware_export.cli.main import main as run
+        from firmware_export.cli.main import run_program
     except KeyboardInterrupt:
         print("hexaplan: interrupted (nothing half-written)", file=sys.stderr)
         return 130
-    return run()
+    run_program()

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from firmware_export.cli.arg_types import Parser, file_path, folder_path, name_text, number, whole
 from firmware_export.cli.flags import as_flags
@@ -310,5 +312,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def run_program() -> NoReturn:
+    """:func:`main` as the program: its exit code, and 130 after a Ctrl-C, always.
+
+    An interrupted run ends here at once (``os._exit``) once its line is said and its
+    streams flushed: the interpreter's own shutdown, after a KeyboardInterrupt raised in the
+    middle of an import, was seen to end the process by SIGINT instead (1 run in about 6,
+    measured with ``validate --jobs 2`` interrupted at 1 s). Nothing is left to do then:
+    output folders are whole or absent and the workers are killed.
+    """
+    try:
+        code = main()
+    except KeyboardInterrupt:
+        code = 130
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if code == 130:
+        os._exit(130)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run_program()

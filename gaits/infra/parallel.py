@@ -20,6 +20,8 @@ __all__ = ["parallel_map", "default_jobs"]
 T = TypeVar("T")
 R = TypeVar("R")
 _TASK: dict[str, Callable[[Any], Any]] = {}
+#: Longest wait for a worker's result before pending signals are looked at [s].
+WAKE_S = 0.1
 
 
 def default_jobs() -> int:
@@ -85,10 +87,10 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = No
         # a worker, and OpenBLAS's threads on top of them contend for the cores (toppra's
         # small matrix products ran 2-3x slower in two workers than in one process).
         with threadpool_limits(limits=1):
-            pool = multiprocessing.get_context("fork").Pool(n, _worker_start)
+            pool = _pool(n)
             try:
                 results = []
-                for result in pool.imap(_run, items, chunksize=1):
+                for result in _results(pool.imap(_run, items, chunksize=1)):
                     results.append(result)
                     if tick is not None:
                         tick()
@@ -100,6 +102,35 @@ def parallel_map(fn: Callable[[T], R], items: Sequence[T], jobs: int | None = No
             return results
     finally:
         _TASK.clear()
+
+
+def _pool(n: int) -> Any:
+    """A fork pool of ``n`` workers whose helper threads never take Ctrl-C.
+
+    The pool's threads (and the workers, which ignore it anyway) start with SIGINT blocked,
+    so the kernel delivers Ctrl-C to the main thread, whose wait it interrupts at once;
+    a signal taken by a helper thread would wait for the main thread's next result.
+    """
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return multiprocessing.get_context("fork").Pool(n, _worker_start)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _results(it: Any) -> Any:
+    """The results of ``it`` (a pool's imap), waited for in short slices.
+
+    A Ctrl-C that a library's own thread took (OpenBLAS starts threads before any pool) is
+    acted on within :data:`WAKE_S`, not only at the next result.
+    """
+    while True:
+        try:
+            yield it.next(WAKE_S)
+        except StopIteration:
+            return
+        except multiprocessing.TimeoutError:
+            continue
 
 
 def _kill(pool: Any) -> None:
