@@ -144,6 +144,13 @@ def json_file(data: object) -> bytes:
     return (json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n").encode()
 
 
+def _plain_names(out: Path, files: Mapping[str, bytes], reserved: tuple[str, ...]) -> None:
+    """Every name in ``files`` is a plain file name (not ``reserved``)."""
+    bad = [n for n in files if not n or n in (".", "..", *reserved) or "/" in n or "\0" in n]
+    if bad:
+        raise HexaplanError(f"{out}: output file name {bad[0]!r}; expected a plain file name")
+
+
 def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     """Make ``out_dir`` hold exactly ``files`` (name -> content), all-or-nothing.
 
@@ -152,9 +159,7 @@ def write_files(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     and nothing is left behind.
     """
     out = Path(out_dir)
-    bad = [n for n in files if not n or n in (".", "..", MARKER) or "/" in n or "\0" in n]
-    if bad:
-        raise HexaplanError(f"{out}: output file name {bad[0]!r}; expected a plain file name")
+    _plain_names(out, files, (MARKER,))
     real = out.resolve() if out.is_symlink() else out.absolute()
     _replaceable(real)
     parent = real.parent
@@ -238,9 +243,7 @@ def new_folder(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     hidden sibling.
     """
     out = Path(out_dir)
-    bad = [n for n in files if not n or n in (".", "..") or "/" in n or "\0" in n]
-    if bad:
-        raise HexaplanError(f"{out}: file name {bad[0]!r}; expected a plain file name")
+    _plain_names(out, files, ())
     if out.exists() or out.is_symlink():
         raise HexaplanError(f"{out}: already exists; expected a new folder's path (nothing "
                             "there is changed)")

@@ -40,9 +40,11 @@ def _validate_robot(args: argparse.Namespace) -> tuple[int, list[str]]:
              f"{servo.pulse_max_us:g} us, {robot.frame_period_s * 1000:g} ms frames)"]
     given = _servo_section(args.spec).get("pulse_max_us")
     if given is not None:
+        from planner.model.robot_file import PIC18_CYCLE_US
+
         lines.append(f"  pulse grid derived from pulse_max_us {given:g}: {servo.steps} steps "
-                     f"of {servo.step_us:g} us ({round(servo.step_us / 0.0625)} cycles at "
-                     f"64 MHz), the last at {servo.pulse_max_us:g} us")
+                     f"of {servo.step_us:g} us ({round(servo.step_us / PIC18_CYCLE_US)} "
+                     f"cycles at 64 MHz), the last at {servo.pulse_max_us:g} us")
     return 0, lines
 
 
