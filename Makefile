@@ -9,10 +9,11 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 OUT    ?= out
-EXTRAS  = test,sim,render,bench
+EXTRAS  = test,sim,render,bench,urdf,ros2
 # the resolver make lock runs, pinned like everything else
 UV_VERSION = 0.13.15
-LOCK_FLAGS = --extra test --extra sim --extra render --extra bench --python-version 3.11 \
+LOCK_FLAGS = --extra test --extra sim --extra render --extra bench --extra urdf --extra ros2 \
+	--python-version 3.11 \
 	--generate-hashes --quiet
 
 .PHONY: demo test test-fast test-latest lint bench lock clean

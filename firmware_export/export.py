@@ -16,6 +16,7 @@ from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
 from firmware_export.target_run import resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable
+from firmware_export.targets.base import PlannedFrames
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.output_folder import json_file
 from gaits.infra.version import hexaplan_version
@@ -209,7 +210,8 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
     comparison = rounding_comparison(plan, q)
     version = hexaplan_version()
     source = spec_label or (spec.source.name if spec.source else spec.name)
-    jobs = run.jobs(table, tables, robot, source, version, plan)
+    jobs = run.jobs(table, tables, robot, source, version, plan,
+                    PlannedFrames(frames.angles_rad, frames.velocities_rad_s))
     memory = run.budgets(jobs, flash_reserve_bytes, table.frames)
     files = run.render(table, jobs, tables)
     extra = run.finish(jobs, files, flash_reserve_bytes, memory, table.frames)

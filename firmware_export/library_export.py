@@ -41,6 +41,7 @@ from firmware_export.routes import routes_for
 from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_run import TargetRun, resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors
+from firmware_export.targets.base import PlannedFrames
 from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.output_folder import json_file
@@ -162,9 +163,11 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
                                   f"limits, first: {rounded.problems[0]}{hint}")
     table = rounded.table
     tables = run.tables(robot, lambda r: round_on(r)[0], lib.name, allow)
+    planned = PlannedFrames(np.concatenate([plan.segments[n].angles_rad for n in names]),
+                            np.concatenate([plan.segments[n].velocities_rad_s for n in names]))
     files, manifest = _rendered(lib, robot, table, tables, run, rounding, reserve,
                                 source_label, min(plan.accel_share, *plan.start_shares.values()),
-                                first_share)
+                                first_share, planned)
     manifest["acceleration_shares"] = plan.summary()["acceleration_shares"]
     manifest["quantisation"] = {n: {"foot_worst_mm": round(max(e.foot_worst_mm
                                                                 for e in q.errors), 6),
@@ -246,7 +249,8 @@ def _export_sequence(seq: SequencePlan, run: TargetRun, rounding: str,
 
     tables = run.tables(robot, round_on, seq.title, allow)
     files, manifest = _rendered(lib, robot, table, tables, run, rounding, reserve,
-                                source_label, seq.library.accel_share, first_share)
+                                source_label, seq.library.accel_share, first_share,
+                                PlannedFrames(seq.angles_rad, seq.velocities_rad_s))
     manifest["sequence"] = seq.summary()
     manifest["quantisation"] = quantisation_rows(q)
     manifest["quantised_check"] = {
@@ -260,11 +264,12 @@ def _export_sequence(seq: SequencePlan, run: TargetRun, rounding: str,
 def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
               tables: dict[str, TargetTable], run: TargetRun, rounding: str,
               reserve: int, source_label: str | None, share: float,
-              first_share: float) -> tuple[dict[str, bytes], dict[str, Any]]:
+              first_share: float, planned: PlannedFrames
+              ) -> tuple[dict[str, bytes], dict[str, Any]]:
     """Every target's files and the manifest keys a library or sequence export shares."""
     version = hexaplan_version()
     source = source_label or (lib.source.name if lib.source else lib.name)
-    jobs = run.jobs(table, tables, robot, source, version)
+    jobs = run.jobs(table, tables, robot, source, version, None, planned)
     memory = run.budgets(jobs, reserve, table.frames)
     files = run.render(table, jobs, tables)
     extra = run.finish(jobs, files, reserve, memory, table.frames)

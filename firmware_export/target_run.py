@@ -20,7 +20,13 @@ from firmware_export.errors import QuantisedLimitError
 from firmware_export.memory import TargetMemory, require_fit
 from firmware_export.target_tables import Rounded, TargetTable
 from firmware_export.targets import controller_configs, get_target
-from firmware_export.targets.base import Grid, Target, TargetJob, robot_on_grid
+from firmware_export.targets.base import (
+    Grid,
+    PlannedFrames,
+    Target,
+    TargetJob,
+    robot_on_grid,
+)
 from gaits.infra.errors import HexaplanError, option
 
 if TYPE_CHECKING:
@@ -133,8 +139,13 @@ class TargetRun:
         return out
 
     def jobs(self, table: FrameTable, tables: dict[str, TargetTable], robot: Robot,
-             source: str, version: str, plan: Plan | None = None) -> dict[str, TargetJob]:
-        """What each target renders from: its own table, or the primary ``table``."""
+             source: str, version: str, plan: Plan | None = None,
+             planned: PlannedFrames | None = None) -> dict[str, TargetJob]:
+        """What each target renders from: its own table, or the primary ``table``.
+
+        ``planned``: the primary table's frames before rounding (for a target that writes
+        the plan itself, ``ros2``).
+        """
         out = {}
         for target in self.targets:
             config = target.config(self.configs)
@@ -143,7 +154,7 @@ class TargetRun:
             out[target.name] = TargetJob(own.table if own else table, grid,
                                          own.robot if own else robot, config,
                                          comment_text(source), version,
-                                         robot.frame_period_s, plan)
+                                         robot.frame_period_s, plan, planned)
         return out
 
     def budgets(self, jobs: dict[str, TargetJob], reserve_bytes: int,

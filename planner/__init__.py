@@ -33,6 +33,9 @@ _MODULES = {
     ".library.library_plan": ("LibraryPlan", "time_library",),
     ".library.segments": ("Segment", "junction_checks",),
     ".library.sequence": ("SequencePlan", "sequence_plan",),
+    ".urdf.urdf_import": ("ImportedRobot", "import_urdf",),
+    ".urdf.urdf_writer": ("urdf_text",),
+    ".urdf.urdf_source": ("UrdfError",),
     ".errors": ("UnreachableTargetError", "TimingError", "ServoLimitError", "SolverError",
         "FrameDataError",),
 }
@@ -63,6 +66,9 @@ if TYPE_CHECKING:  # what mypy and editors see; _MODULES serves the same names l
     from .plan import LimitClamp, Plan, plan_walk, retime
     from .timing.parameterisation import Binding, Timing
     from .timing.servo_frames import Frames
+    from .urdf.urdf_import import ImportedRobot, import_urdf
+    from .urdf.urdf_source import UrdfError
+    from .urdf.urdf_writer import urdf_text
     from .walk import Walk, load_walk
 
 __all__ = [name for names in _MODULES.values() for name in names]

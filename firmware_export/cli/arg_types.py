@@ -11,7 +11,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-__all__ = ["Parser", "number", "whole", "folder_path", "name_text", "file_path"]
+from gaits.infra.vocabulary import LEG_NAMES
+
+__all__ = ["Parser", "number", "whole", "folder_path", "name_text", "file_path", "leg_map",
+           "number_pair"]
 
 
 def number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
@@ -62,6 +65,38 @@ def file_path(text: str) -> Path:
     if not text.strip():
         raise argparse.ArgumentTypeError("got ''; expected a file path")
     return Path(text)
+
+
+def leg_map(text: str) -> dict[str, str]:
+    """An argparse type: ``LF=link,LM=link,...``, each of the six legs once, to a name."""
+    out: dict[str, str] = {}
+    for part in text.split(","):
+        leg, sep, link = part.partition("=")
+        leg, link = leg.strip(), link.strip()
+        if not sep or leg not in LEG_NAMES or not link or leg in out:
+            raise argparse.ArgumentTypeError(
+                f"got {part!r} in {text!r}; expected LEG=LINK for each of "
+                f"{', '.join(LEG_NAMES)} once, comma-separated")
+        out[leg] = link
+    missing = [leg for leg in LEG_NAMES if leg not in out]
+    if missing:
+        raise argparse.ArgumentTypeError(f"got {text!r}; expected every leg (missing: "
+                                         f"{missing[0]})")
+    return {leg: out[leg] for leg in LEG_NAMES}
+
+
+def number_pair(lo: float, hi: float, unit: str) -> Callable[[str], tuple[float, float]]:
+    """An argparse type: ``A,B``, two numbers in [lo, hi] (``unit`` in its message)."""
+    one = number(lo, hi, unit)
+
+    def parse(text: str) -> tuple[float, float]:
+        parts = text.split(",")
+        if len(parts) != 2:
+            raise argparse.ArgumentTypeError(f"got {text!r}; expected two numbers A,B "
+                                             f"({unit})")
+        return one(parts[0].strip()), one(parts[1].strip())
+    parse.__name__ = "number pair"
+    return parse
 
 
 class Parser(argparse.ArgumentParser):

@@ -27,6 +27,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
+import numpy as np
+import numpy.typing as npt
 from pydantic import BaseModel
 
 from firmware_export.memory import TargetMemory, streamed_memory
@@ -38,8 +40,8 @@ if TYPE_CHECKING:
     from planner.model.robot import Robot
     from planner.plan import Plan
 
-__all__ = ["Grid", "ControllerError", "TargetJob", "Target", "OneFileTarget", "covering_grid",
-           "robot_on_grid", "require_pulses_within", "every_joint_once"]
+__all__ = ["Grid", "ControllerError", "PlannedFrames", "TargetJob", "Target", "OneFileTarget",
+           "covering_grid", "robot_on_grid", "require_pulses_within", "every_joint_once"]
 
 
 class ControllerError(HexaplanError):
@@ -135,6 +137,19 @@ def every_joint_once(pins: dict[str, P] | None,
 
 
 @dataclass(frozen=True)
+class PlannedFrames:
+    """The planned frames a table was rounded from, before rounding (robot-file order).
+
+    Attributes:
+        angles_rad: (n, 18) joint angles [rad], one row per table frame.
+        velocities_rad_s: (n, 18) joint velocities [rad/s].
+    """
+
+    angles_rad: npt.NDArray[np.float64]
+    velocities_rad_s: npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
 class TargetJob:
     """What a target renders from.
 
@@ -147,6 +162,7 @@ class TargetJob:
         version: the hexaplan version written into the files.
         period_s: the frame period [s].
         plan: the walk exported (None for a library or a sequence).
+        planned: the table's frames as planned, before rounding (None: not given).
     """
 
     table: FrameTable
@@ -157,6 +173,7 @@ class TargetJob:
     version: str
     period_s: float
     plan: Plan | None
+    planned: PlannedFrames | None = None
 
 
 class Target(ABC):

@@ -24,7 +24,7 @@ from pathlib import Path
 from gaits.infra.errors import HexaplanError
 from gaits.infra.input_files import parse_json_bounded, read_bytes_bounded
 
-__all__ = ["write_files", "new_folder", "check_writable", "json_file", "MARKER"]
+__all__ = ["write_files", "new_folder", "new_file", "check_writable", "json_file", "MARKER"]
 
 #: The file in every output folder that lists what hexaplan wrote there.
 MARKER = ".hexaplan-output"
@@ -267,3 +267,38 @@ def new_folder(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
     return [out / name for name in files]
+
+
+def new_file(path: str | Path, data: bytes) -> Path:
+    """Create the file ``path`` holding ``data``, all-or-nothing; it must not exist.
+
+    For a file a user edits afterwards (``hexaplan import-urdf``): an existing path is
+    refused, never touched. The file is written and flushed as a hidden sibling, then
+    linked into place in one step (``link`` fails if the name exists, even one made in the
+    meantime); a kill leaves at most the hidden sibling.
+    """
+    out = Path(path)
+    if out.exists() or out.is_symlink():
+        raise HexaplanError(f"{out}: already exists; expected a new file's path (nothing "
+                            "there is changed)")
+    real = out.absolute()
+    if not real.parent.is_dir():
+        raise HexaplanError(f"{out}: no folder {real.parent}; expected a path in an existing "
+                            "folder")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
+                                    dir=real.parent)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.link(tmp, real)
+        _fsync_dir(real.parent)
+    except OSError as err:
+        raise HexaplanError(f"{out}: cannot write the file "
+                            f"({err.strerror or err.__class__.__name__})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out

@@ -62,10 +62,28 @@ class ServoModel:
 
 
 @dataclass(frozen=True)
+class UrdfJoint:
+    """The URDF joint a joint is: its name, and its angle ``sign * angle + offset_rad``."""
+
+    name: str
+    sign: int = 1
+    offset_rad: float = 0.0
+
+    def angle(self, angle_rad: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The URDF's angle [rad] of hexaplan's ``angle_rad`` (any shape)."""
+        return self.sign * np.asarray(angle_rad, dtype=float) + self.offset_rad
+
+    def rate(self, rate: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The URDF's velocity or acceleration of hexaplan's (rad/s, rad/s²)."""
+        return self.sign * np.asarray(rate, dtype=float)
+
+
+@dataclass(frozen=True)
 class Joint:
     """A joint with its limits (rad) and servo calibration.
 
     ``pulse_us = center_us + trim_us + direction * (angle_deg - zero_deg) / deg_per_us``.
+    ``urdf``: the URDF joint it is (None: hexaplan's own, ``<leg>_<joint>``, same angle).
     """
 
     leg: str
@@ -77,11 +95,17 @@ class Joint:
     zero_rad: float
     trim_us: float
     servo: ServoModel
+    urdf: UrdfJoint | None = None
 
     @property
     def label(self) -> str:
         """``<leg>_<joint>``, e.g. ``LF_coxa``."""
         return f"{self.leg}_{self.name}"
+
+    @property
+    def urdf_joint(self) -> UrdfJoint:
+        """The URDF joint it is: the robot file's ``urdf``, else ``<leg>_<joint>`` as is."""
+        return self.urdf or UrdfJoint(self.label)
 
 
 
@@ -246,13 +270,16 @@ def build_robot(doc: YamlDocument) -> Robot:
                 leg=name, name=jname,
                 lower_rad=math.radians(js.min_deg), upper_rad=math.radians(js.max_deg),
                 channel=js.channel, direction=js.direction,
-                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo))
+                zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo,
+                urdf=None if js.urdf is None else UrdfJoint(
+                    js.urdf.joint, js.urdf.sign, math.radians(js.urdf.offset_deg))))
         legs.append(Leg(
             name=name,
             mount_mm=read_only([leg.mount.x_mm, leg.mount.y_mm, leg.mount.z_mm]),
             mount_yaw_rad=math.radians(leg.mount.yaw_deg),
             coxa_mm=leg.links_mm.coxa, femur_mm=leg.links_mm.femur, tibia_mm=leg.links_mm.tibia,
             joints=(joints[0], joints[1], joints[2])))
+    _urdf_names_once(doc, legs)
     if len(periods) != 1:
         raise SpecError(doc.locate(("legs",)), "legs", sorted(periods),
                         "one servo frame period for all 18 servos")
@@ -262,6 +289,18 @@ def build_robot(doc: YamlDocument) -> Robot:
         center_of_mass_mm=read_only(spec.center_of_mass_mm),
         body_mass_kg=spec.body_mass_kg, leg_mass_kg=spec.leg_mass_kg, source=doc.path,
         safety=spec.safety, controllers=_controllers(doc))
+
+
+def _urdf_names_once(doc: YamlDocument, legs: list[Leg]) -> None:
+    """Every joint's URDF name (``urdf.joint``, else ``<leg>_<joint>``) differs."""
+    seen: dict[str, str] = {}
+    for joint in (j for leg in legs for j in leg.joints):
+        name = joint.urdf_joint.name
+        if name in seen:
+            key = ("legs", joint.leg, "joints", joint.name, "urdf", "joint")
+            raise SpecError(doc.locate(key), ".".join(key), name,
+                            f"a URDF joint name not used already (by {seen[name]})")
+        seen[name] = joint.label
 
 
 def _controllers(doc: YamlDocument) -> YamlDocument | None:

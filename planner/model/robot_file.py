@@ -16,7 +16,8 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from gaits.infra.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
 
-__all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "MountSpec",
+__all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "UrdfJointSpec",
+           "MountSpec",
            "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US"]
 
 #: Longest pulse any servo model may describe [µs].
@@ -124,6 +125,18 @@ class ServoOverride(StrictModel):
     stall_torque_nm: TorqueNm | None = None
 
 
+class UrdfJointSpec(StrictModel):
+    """The joint of a URDF this one is (``hexaplan import-urdf`` writes it).
+
+    The URDF's angle is ``sign * angle + offset_deg``: the ROS 2 export names the joint
+    ``joint`` and writes its positions in the URDF's convention.
+    """
+
+    joint: Annotated[str, Field(min_length=1, max_length=128, pattern=r"^[^\s]+$")]
+    sign: Direction = 1
+    offset_deg: Angle = 0.0
+
+
 class JointSpec(StrictModel):
     """One joint: limits (deg), servo channel and calibration."""
 
@@ -134,6 +147,7 @@ class JointSpec(StrictModel):
     zero_deg: Angle = 0.0
     trim_us: Annotated[float, number(-1000, 1000)] = 0.0
     servo: ServoOverride | None = None
+    urdf: UrdfJointSpec | None = None
 
     @model_validator(mode="after")
     def _ordered(self) -> JointSpec:
