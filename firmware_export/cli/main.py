@@ -156,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "by position)")
     p.add_argument("--standing-mm", type=number_pair(1, 3000, "mm"), metavar="REACH,HEIGHT",
                    help="the standing foot: reach out from the coxa axis and height below the "
-                        "hip [mm] (default: coxa + femur, and 0.75 of the tibia)")
+                        "hip [mm] (default: the LF foot with its femur and tibia mid-range)")
     p.set_defaults(handler="urdf")
 
     p = sub.add_parser("export-urdf", help="a URDF of a robot file, for RViz, MuJoCo and ROS 2")

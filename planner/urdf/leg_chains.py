@@ -114,6 +114,8 @@ def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[
     for leaf in feet_found:
         by_joints.setdefault(names[leaf], []).append(leaf)
     for joints, leafs in by_joints.items():
+        if len(joints) != 3:
+            _chain(model, leafs[0])       # refuses the leg for its count of joints
         if len(leafs) > 1:
             last = model.joints[joints[-1]]
             raise model.error(last.line, f"joint {last.name}", leafs,

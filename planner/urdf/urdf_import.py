@@ -19,9 +19,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from gaits.infra.errors import SpecError
 from gaits.infra.vocabulary import JOINT_NAMES, LEG_NAMES
 from gaits.infra.yaml_source import parse_yaml
+from planner.model.kinematics import fk_leg
 from planner.model.presets import PRESETS, Preset
 from planner.model.robot import Robot, build_robot
 from planner.model.robot_file import ServoModelSpec
@@ -29,11 +32,8 @@ from planner.urdf.leg_chains import LegChain, leg_chains, path_to
 from planner.urdf.leg_fit import FittedLeg, fit_leg
 from planner.urdf.urdf_source import UrdfModel, read_urdf
 
-__all__ = ["ImportedRobot", "import_urdf", "STANDING_SHARE"]
+__all__ = ["ImportedRobot", "import_urdf"]
 
-#: The standing foot a URDF does not give: reach coxa + femur, height this share of the
-#: tibia below the hip (the paper robot's 115 mm and 90 mm are 114.9 and 92.1 by it).
-STANDING_SHARE = 0.75
 _SPEED_DEG_S = (1.0, 10000.0)
 _TORQUE_NM = (0.001, 100.0)
 
@@ -183,6 +183,13 @@ def _joint_lines(model: UrdfModel, leg: str, fitted: FittedLeg, k: int, preset: 
     return out
 
 
+def _mid_range_foot(leg: FittedLeg) -> tuple[float, float]:
+    """(reach, depth) [mm] of the foot at coxa 0 and femur and tibia mid-range."""
+    mid = np.mean(leg.limits_rad, axis=1)
+    r, _, z = fk_leg(np.array([[0.0, mid[1], mid[2]]]), leg.links_mm)[0]
+    return float(r), float(-z)
+
+
 def _robot_name(raw: str, notes: list[str]) -> str:
     name = re.sub(r"[^A-Za-z0-9_.-]+", "-", raw).lstrip("-_.")[:64] or "robot"
     if name != raw:
@@ -196,8 +203,8 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
     """The robot file of the URDF at ``path``, with servo figures from ``preset_name``.
 
     ``feet``: leg name (LF...RR) -> its foot link; without it the legs are found and named
-    by position. ``standing_mm``: (reach, height) of the standing foot; without it, reach
-    coxa + femur and height :data:`STANDING_SHARE` of the tibia (of the shortest leg).
+    by position. ``standing_mm``: (reach, height) of the standing foot; without it, the LF
+    foot at coxa 0 with its femur and tibia at the middle of their limits.
 
     Raises:
         UrdfError: what the URDF cannot say as a hexaplan robot, at its line.
@@ -214,10 +221,9 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
     name = _robot_name(model.name, notes)
     body_kg, leg_kg, com = _masses(model, legs, preset, notes)
     if standing_mm is None:
-        standing_mm = (min(f.links_mm[0] + f.links_mm[1] for f in legs.values()),
-                       STANDING_SHARE * min(f.links_mm[2] for f in legs.values()))
-        standing_from = (f"not in a URDF: reach coxa + femur, height {STANDING_SHARE} of the "
-                         "tibia (give --standing-mm REACH,HEIGHT to choose)")
+        standing_mm = _mid_range_foot(legs["LF"])
+        standing_from = ("not in a URDF: the LF foot with its femur and tibia at the middle "
+                         "of their limits (give --standing-mm REACH,HEIGHT to choose)")
     else:
         standing_from = "given with --standing-mm"
     reach_deg = _servo_reach_deg(preset)
