@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from conftest import EXAMPLES, PAPER_ROBOT, cli
 
 pytest.importorskip("mcap_ros2")

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from conftest import PAPER_ROBOT, cli
+
 from planner.model.kinematics import fk_body
 from planner.model.robot import load_robot
 

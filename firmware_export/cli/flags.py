@@ -11,7 +11,8 @@ FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
          "allow_quantisation": "--allow-quantisation", "sequence": "--sequence",
          "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames",
          "budget": "--budget", "pattern": "--pattern", "heading_step": "--heading-step-deg",
-         "vary": "--vary", "min_margin": "--min-margin", "units": "--units"}
+         "vary": "--vary", "min_margin": "--min-margin", "units": "--units",
+         "feet": "--legs", "standing_mm": "--standing-mm"}
 
 
 def as_flags(message: str) -> str:

@@ -55,7 +55,11 @@ MAX_BYTES = 512 << 20
 #: Writes between two size checks of the folder.
 PRUNE_EVERY = 64
 _MAGIC = b"hexaplan-cache 2\n"
-_SKIP = frozenset({"source", "key_positions", "robot_doc", "robot_path", "controllers"})
+#: Fields that decide nothing a digest stands for: where a thing was read from, the
+#: controllers' sections, and a joint's URDF name and angle map (``urdf``: only the ROS 2
+#: export reads it, never from the cache, which holds no robot).
+_SKIP = frozenset({"source", "key_positions", "robot_doc", "robot_path", "controllers",
+                   "urdf"})
 
 
 def default_cache_dir() -> Path:

@@ -2,7 +2,7 @@
 
 A leg is the path from the root (the body) to a foot: any fixed joints, exactly three
 revolute joints that move on their own (coxa, femur, tibia, in that order from the body),
-and any mimic joints (which follow one of those three). Without ``--legs`` the feet are the
+and any mimic joints (which follow one of those three). Without a map of the feet the feet are the
 leaf links below three moving joints; a leaf on a shorter branch of a leg (a sensor on the
 femur) is not a foot. Each refusal names the joint, or the link, and its line.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from gaits.infra.errors import option
 from planner.urdf.urdf_source import UrdfJoint, UrdfModel
 
 __all__ = ["LegChain", "leg_chains", "path_to"]
@@ -96,8 +97,8 @@ def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[
     if feet is not None:
         for leg, link in feet.items():
             if link not in model.links:
-                raise model.error(None, f"--legs {leg}", link, "the name of a link of the "
-                                  "file", problem=f"no link {link!r}")
+                raise model.error(None, f"{option('feet')} {leg}", link,
+                                  "the name of a link of the file", problem=f"no link {link!r}")
         chains = {link: _chain(model, link) for link in feet.values()}
         return _distinct(model, chains)
     leaves = [name for name in model.links if not model.below(name)]
@@ -119,14 +120,14 @@ def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[
         if len(leafs) > 1:
             last = model.joints[joints[-1]]
             raise model.error(last.line, f"joint {last.name}", leafs,
-                              "one foot link below it (name the feet with --legs "
+                              f"one foot link below it (name the feet with {option('feet')} "
                               "LF=link,LM=link,...)",
                               problem=f"{len(leafs)} leaf links below it "
                                       f"({', '.join(leafs[:4])})")
     chains = {leaf: _chain(model, leaf) for leaf in feet_found}
     if len(chains) != 6:
-        raise model.error(None, "", sorted(chains), "6 legs (a hexapod), or the feet named "
-                          "with --legs", problem=f"{len(chains)} legs found (feet: "
+        raise model.error(None, "", sorted(chains), f"6 legs (a hexapod), or the feet named "
+                          f"with {option('feet')}", problem=f"{len(chains)} legs found (feet: "
                           f"{', '.join(sorted(chains)[:8]) or 'none'})")
     return _distinct(model, chains)
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaits.infra.errors import SpecError
+from gaits.infra.errors import SpecError, option
 from gaits.infra.vocabulary import JOINT_NAMES, LEG_NAMES
 from gaits.infra.yaml_source import parse_yaml
 from planner.model.kinematics import fk_leg
@@ -80,7 +80,7 @@ def _names(model: UrdfModel, fitted: dict[str, FittedLeg],
         where = ", ".join(f"{f.chain.foot} at ({_num(f.mount_mm[0])}, {_num(f.mount_mm[1])})"
                           for f in fitted.values())
         raise model.error(None, "", None, "three legs each side (y > 0 left), one ahead of "
-                          "another, or the legs named with --legs LF=link,LM=link,...",
+                          f"another, or the legs named with {option('feet')} LF=link,LM=link,...",
                           problem=f"the legs cannot be named by position (hips: {where} mm)")
     out = {}
     for side, legs in sides.items():
@@ -223,9 +223,9 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
     if standing_mm is None:
         standing_mm = _mid_range_foot(legs["LF"])
         standing_from = ("not in a URDF: the LF foot with its femur and tibia at the middle "
-                         "of their limits (give --standing-mm REACH,HEIGHT to choose)")
+                         "of their limits (edit it, or give it to import-urdf)")
     else:
-        standing_from = "given with --standing-mm"
+        standing_from = "given to import-urdf"
     reach_deg = _servo_reach_deg(preset)
     lines = [f"# {name}: imported by hexaplan import-urdf from {_q(Path(path).name)}.",
              "# Each value says where it came from. The URDF's metres and radians are mm and",
@@ -280,7 +280,7 @@ def _stands(model: UrdfModel, robot: Robot) -> None:
     foot = robot.standing_foot_leg_mm()[None]
     for leg in robot.legs:
         if not bool(solve(foot, leg, strict=False).ok[0]):
-            raise model.error(None, "--standing-mm", [robot.standing_reach_mm,
+            raise model.error(None, option("standing_mm"), [robot.standing_reach_mm,
                                                       robot.standing_height_mm],
                               "a standing foot every leg reaches within its limits",
                               problem=f"leg {leg.name} cannot reach the standing foot "
