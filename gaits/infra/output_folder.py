@@ -273,22 +273,21 @@ def new_file(path: str | Path, data: bytes) -> Path:
     """Create the file ``path`` holding ``data``, all-or-nothing; it must not exist.
 
     For a file a user edits afterwards (``hexaplan import-urdf``): an existing path is
-    refused, never touched. The file is written and flushed as a hidden sibling, then
-    linked into place in one step (``link`` fails if the name exists, even one made in the
-    meantime); a kill leaves at most the hidden sibling.
+    refused, never touched; missing parent folders are made. The file is written and
+    flushed as a hidden sibling, then linked into place in one step (``link`` fails if the
+    name exists, even one made in the meantime); a kill leaves at most the hidden sibling.
     """
     out = Path(path)
     if out.exists() or out.is_symlink():
         raise HexaplanError(f"{out}: already exists; expected a new file's path (nothing "
                             "there is changed)")
     real = out.absolute()
-    if not real.parent.is_dir():
-        raise HexaplanError(f"{out}: no folder {real.parent}; expected a path in an existing "
-                            "folder")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
-                                    dir=real.parent)
-    tmp = Path(tmp_name)
+    tmp: Path | None = None
     try:
+        real.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{real.name}.hexaplan-{os.getpid()}-",
+                                        dir=real.parent)
+        tmp = Path(tmp_name)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -300,5 +299,6 @@ def new_file(path: str | Path, data: bytes) -> Path:
         raise HexaplanError(f"{out}: cannot write the file "
                             f"({err.strerror or err.__class__.__name__})") from None
     finally:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
     return out
