@@ -371,3 +371,79 @@ def test_export_urdf_refuses_an_existing_file(tmp_path):
     out.write_text("keep")
     done = cli("export-urdf", PAPER_ROBOT, "-o", out)
     assert done.returncode == 2 and out.read_text() == "keep"
+
+
+def test_hostile_urdfs_are_one_line_refusals(tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo.urdf"
+    os.mkfifo(fifo)
+    bomb = ('<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaa">'
+            '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>\n<robot name="&b;"></robot>\n')
+    xxe = ('<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+           '\n<robot name="&x;"></robot>\n')
+    cases = {
+        "fifo": (fifo, "is a FIFO"),
+        "bomb": (bomb, "DOCTYPE"),
+        "xxe": (xxe, "entity"),
+        "huge": ("<robot>" + " " * (8 << 20) + "</robot>", "too large"),
+        "axis": (test_urdf().replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>', 1),
+                 "not zero"),
+        "xyz": (test_urdf().replace('rpy="0 0 0.3"', 'rpy="0 0"', 1), "3 finite numbers"),
+        "nan": (test_urdf().replace('effort="1.1"', 'effort="nan"', 1), "finite number"),
+        "twice": (test_urdf().replace('<link name="lf_hip"/>',
+                                      '<link name="lf_hip"/><link name="lf_hip"/>'),
+                  "named once"),
+        "not a urdf": ("<sdf></sdf>\n", "a <robot> element"),
+        "loop": (test_urdf().replace('<parent link="lf_hip"/><child link="lf_coxa"/>',
+                                     '<parent link="lf_foot"/><child link="lf_coxa"/>'),
+                 "loop of joints"),
+    }
+    for name, (text, words) in cases.items():
+        src = fifo if name == "fifo" else tmp_path / f"{name.replace(' ', '_')}.urdf"
+        if name != "fifo":
+            src.write_text(text)
+        out = tmp_path / "out" / "bot.yaml"
+        done = cli("import-urdf", src, "-o", out, "--servo", "paper")
+        assert done.returncode == 2, (name, done.stdout)
+        assert len(done.stderr.strip().splitlines()) == 1, (name, done.stderr)
+        assert str(src) in done.stderr and words in done.stderr, (name, done.stderr)
+        assert "Traceback" not in done.stderr
+        assert not (tmp_path / "out").exists(), name
+
+
+def test_import_is_byte_identical_and_a_foot_may_be_any_link(tmp_path):
+    src = tmp_path / "bot.urdf"
+    src.write_text(test_urdf())
+    feet = "LF=lf_ankle_link,LM=lm_foot,LR=lr_foot,RF=rf_foot,RM=rm_foot,RR=rr_foot"
+    texts = []
+    for k in range(2):
+        out = tmp_path / f"bot{k}.yaml"
+        done = cli("import-urdf", src, "-o", out, "--servo", "mg996r", "--legs", feet)
+        assert done.returncode == 0, done.stderr
+        texts.append(out.read_bytes())
+    assert texts[0] == texts[1]
+    assert b'URDF chain "base_link -> lf_hip -> lf_coxa -> lf_coxa_tip -> lf_femur -> ' \
+        b'lf_tibia -> lf_ankle_link"' in texts[0]
+
+
+def test_a_robot_file_names_each_urdf_joint_once(tmp_path):
+    from conftest import paper_robot_data, robot_from_data
+    from gaits.infra.errors import SpecError
+
+    data = paper_robot_data()
+    data["legs"]["LF"]["joints"]["coxa"]["urdf"] = {"joint": "hip", "sign": -1,
+                                                    "offset_deg": 10.0}
+    robot = robot_from_data(data)
+    assert robot.joints[0].urdf_joint.name == "hip"
+    assert robot.joints[0].urdf_joint.angle(math.radians(5.0)) == pytest.approx(
+        -math.radians(5.0) + math.radians(10.0))
+    data["legs"]["RR"]["joints"]["tibia"]["urdf"] = {"joint": "hip"}
+    with pytest.raises(SpecError, match="legs.RR.joints.tibia.urdf.joint.*used already"):
+        robot_from_data(data)
+    data["legs"]["RR"]["joints"]["tibia"]["urdf"] = {"joint": "LF_femur"}   # a default name
+    with pytest.raises(SpecError, match="used already"):
+        robot_from_data(data)
+    data["legs"]["RR"]["joints"]["tibia"]["urdf"] = {"joint": "x", "sign": 2}
+    with pytest.raises(SpecError, match="sign"):
+        robot_from_data(data)

@@ -153,6 +153,10 @@ def _parse_strict(path: Path, raw: bytes) -> Any:
         line, col = (err.position if err.position else (err.lineno, None))
         raise UrdfError(SourceLocation(path, line, col), "", None, "well-formed XML",
                         problem=f"not XML ({err.msg})") from None
+    info = root.getroottree().docinfo
+    if info.doctype or info.internalDTD is not None:
+        raise UrdfError(SourceLocation(path, 1), "", info.doctype or "<!DOCTYPE ...>",
+                        "a URDF without a DOCTYPE (hexaplan reads no entities)")
     if root.tag != "robot":
         raise UrdfError(SourceLocation(path, root.sourceline), "", root.tag,
                         "a URDF: a <robot> element at the top")
@@ -194,6 +198,9 @@ def _check_elements(path: Path, root: Any) -> tuple[dict[str, int], dict[str, in
             _floats(shell, node, "rpy", 3, f"{key}.origin")
         for node in el.findall("axis"):
             _floats(shell, node, "xyz", 3, f"{key}.axis")
+            if node.get("xyz") is not None and not any(float(v) for v in node.get("xyz").split()):
+                raise shell.error(node.sourceline, f"{key}.axis.xyz", node.get("xyz"),
+                                  "an axis that is not zero")
         for node in el.findall("limit"):
             for attr in ("lower", "upper", "velocity", "effort"):
                 _floats(shell, node, attr, 1, f"{key}.limit")
