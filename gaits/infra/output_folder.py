@@ -233,6 +233,14 @@ def _swap_in(tmp: Path, real: Path) -> Path | None:
     return aside
 
 
+def _unused(out: Path, what: str) -> Path:
+    """``out`` made absolute; refused when anything is there (even a dangling link)."""
+    if out.exists() or out.is_symlink():
+        raise HexaplanError(f"{out}: already exists; expected a new {what}'s path (nothing "
+                            "there is changed)")
+    return out.absolute()
+
+
 def new_folder(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     """Create ``out_dir`` holding exactly ``files``, all-or-nothing; it must not exist.
 
@@ -244,10 +252,7 @@ def new_folder(out_dir: str | Path, files: Mapping[str, bytes]) -> list[Path]:
     """
     out = Path(out_dir)
     _plain_names(out, files, ())
-    if out.exists() or out.is_symlink():
-        raise HexaplanError(f"{out}: already exists; expected a new folder's path (nothing "
-                            "there is changed)")
-    real = out.absolute()
+    real = _unused(out, "folder")
     tmp: Path | None = None
     try:
         real.parent.mkdir(parents=True, exist_ok=True)
@@ -278,10 +283,7 @@ def new_file(path: str | Path, data: bytes) -> Path:
     name exists, even one made in the meantime); a kill leaves at most the hidden sibling.
     """
     out = Path(path)
-    if out.exists() or out.is_symlink():
-        raise HexaplanError(f"{out}: already exists; expected a new file's path (nothing "
-                            "there is changed)")
-    real = out.absolute()
+    real = _unused(out, "file")
     tmp: Path | None = None
     try:
         real.parent.mkdir(parents=True, exist_ok=True)
