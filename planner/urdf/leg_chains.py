@@ -101,6 +101,16 @@ def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[
                                   "the name of a link of the file", problem=f"no link {link!r}")
         chains = {link: _chain(model, link) for link in feet.values()}
         return _distinct(model, chains)
+    chains = {leaf: _chain(model, leaf) for leaf in _feet(model)}
+    if len(chains) != 6:
+        raise model.error(None, "", sorted(chains), "6 legs (a hexapod), or the feet named "
+                          f"with {option('feet')}", problem=f"{len(chains)} legs found (feet: "
+                          f"{', '.join(sorted(chains)[:8]) or 'none'})")
+    return _distinct(model, chains)
+
+
+def _feet(model: UrdfModel) -> list[str]:
+    """The leaf links below moving joints, but those on a shorter branch of a leg."""
     leaves = [name for name in model.links if not model.below(name)]
     found: dict[str, tuple[UrdfJoint, ...]] = {}
     for leaf in leaves:
@@ -124,12 +134,7 @@ def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[
                               "LF=link,LM=link,...)",
                               problem=f"{len(leafs)} leaf links below it "
                                       f"({', '.join(leafs[:4])})")
-    chains = {leaf: _chain(model, leaf) for leaf in feet_found}
-    if len(chains) != 6:
-        raise model.error(None, "", sorted(chains), f"6 legs (a hexapod), or the feet named "
-                          f"with {option('feet')}", problem=f"{len(chains)} legs found (feet: "
-                          f"{', '.join(sorted(chains)[:8]) or 'none'})")
-    return _distinct(model, chains)
+    return feet_found
 
 
 def _distinct(model: UrdfModel, chains: dict[str, LegChain]) -> dict[str, LegChain]:

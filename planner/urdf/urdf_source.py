@@ -182,37 +182,42 @@ def _check_elements(path: Path, root: Any) -> tuple[dict[str, int], dict[str, in
                                   f"each {tag} named once (also at line {seen[name]})")
             seen[name] = el.sourceline
     for el in root.findall("joint"):
-        key = f"joint {el.get('name')}"
-        kind = el.get("type")
-        if kind not in JOINT_TYPES:
-            raise shell.error(el.sourceline, f"{key}.type", kind, ", ".join(JOINT_TYPES))
-        for sub in ("parent", "child"):
-            node = el.find(sub)
-            link = node.get("link") if node is not None else None
-            if link not in links:
-                raise shell.error(el.sourceline if node is None else node.sourceline,
-                                  f"{key}.{sub}", link, "the name of a link of the file",
-                                  problem=f"no link {link!r}" if link else f"no <{sub}>")
-        for node in el.findall("origin"):
-            _floats(shell, node, "xyz", 3, f"{key}.origin")
-            _floats(shell, node, "rpy", 3, f"{key}.origin")
-        for node in el.findall("axis"):
-            _floats(shell, node, "xyz", 3, f"{key}.axis")
-            if node.get("xyz") is not None and not any(float(v) for v in node.get("xyz").split()):
-                raise shell.error(node.sourceline, f"{key}.axis.xyz", node.get("xyz"),
-                                  "an axis that is not zero")
-        for node in el.findall("limit"):
-            for attr in ("lower", "upper", "velocity", "effort"):
-                _floats(shell, node, attr, 1, f"{key}.limit")
-        for node in el.findall("mimic"):
-            _floats(shell, node, "multiplier", 1, f"{key}.mimic")
-            _floats(shell, node, "offset", 1, f"{key}.mimic")
+        _check_joint(shell, el, links)
     for el in root.findall("link"):
         for node in el.findall("inertial/mass"):
             _floats(shell, node, "value", 1, f"link {el.get('name')}.inertial.mass")
         for node in el.findall("inertial/origin"):
             _floats(shell, node, "xyz", 3, f"link {el.get('name')}.inertial.origin")
     return links, joints
+
+
+def _check_joint(shell: UrdfModel, el: Any, links: dict[str, int]) -> None:
+    """One ``<joint>``: a known type, existing links, numbers where hexaplan reads them."""
+    key = f"joint {el.get('name')}"
+    kind = el.get("type")
+    if kind not in JOINT_TYPES:
+        raise shell.error(el.sourceline, f"{key}.type", kind, ", ".join(JOINT_TYPES))
+    for sub in ("parent", "child"):
+        node = el.find(sub)
+        link = node.get("link") if node is not None else None
+        if link not in links:
+            raise shell.error(el.sourceline if node is None else node.sourceline,
+                              f"{key}.{sub}", link, "the name of a link of the file",
+                              problem=f"no link {link!r}" if link else f"no <{sub}>")
+    for node in el.findall("origin"):
+        _floats(shell, node, "xyz", 3, f"{key}.origin")
+        _floats(shell, node, "rpy", 3, f"{key}.origin")
+    for node in el.findall("axis"):
+        _floats(shell, node, "xyz", 3, f"{key}.axis")
+        if node.get("xyz") is not None and not any(float(v) for v in node.get("xyz").split()):
+            raise shell.error(node.sourceline, f"{key}.axis.xyz", node.get("xyz"),
+                              "an axis that is not zero")
+    for node in el.findall("limit"):
+        for attr in ("lower", "upper", "velocity", "effort"):
+            _floats(shell, node, attr, 1, f"{key}.limit")
+    for node in el.findall("mimic"):
+        _floats(shell, node, "multiplier", 1, f"{key}.mimic")
+        _floats(shell, node, "offset", 1, f"{key}.mimic")
 
 
 def read_urdf(path: str | Path) -> UrdfModel:
