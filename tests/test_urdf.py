@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from conftest import PAPER_ROBOT, cli
+from conftest import EXAMPLES, PAPER_ROBOT, cli
 
 from planner.model.kinematics import fk_body
 from planner.model.robot import load_robot
@@ -429,6 +430,7 @@ def test_import_is_byte_identical_and_a_foot_may_be_any_link(tmp_path):
 
 def test_a_robot_file_names_each_urdf_joint_once(tmp_path):
     from conftest import paper_robot_data, robot_from_data
+
     from gaits.infra.errors import SpecError
 
     data = paper_robot_data()
@@ -447,3 +449,16 @@ def test_a_robot_file_names_each_urdf_joint_once(tmp_path):
     data["legs"]["RR"]["joints"]["tibia"]["urdf"] = {"joint": "x", "sign": 2}
     with pytest.raises(SpecError, match="sign"):
         robot_from_data(data)
+
+
+def test_without_the_extras_one_line_says_what_to_install(tmp_path, monkeypatch):
+    src = tmp_path / "bot.urdf"
+    src.write_text(test_urdf())
+    monkeypatch.setitem(sys.modules, "yourdfpy", None)
+    done = cli("import-urdf", src, "-o", tmp_path / "bot.yaml", "--servo", "paper")
+    assert done.returncode == 2 and "pip install 'hexaplan[urdf]'" in done.stderr
+    monkeypatch.setitem(sys.modules, "mcap_ros2", None)
+    done = cli("export", EXAMPLES / "gaits" / "tripod.yaml", "-o", tmp_path / "r", "--target",
+               "ros2", "--quiet")
+    assert done.returncode == 2 and "pip install 'hexaplan[ros2]'" in done.stderr
+    assert not (tmp_path / "bot.yaml").exists() and not (tmp_path / "r").exists()
