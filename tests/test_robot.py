@@ -49,6 +49,8 @@ BAD = [
     (("legs", "XX"), {"a": 1}, "legs.XX: got 'XX'; expected one of 'LF'"),
     (("legs", "LR"), KeyError, "missing: LR"),
     (("standing",), KeyError, "standing: missing required key"),
+    (("body_mass_kg",), KeyError, "body_mass_kg: missing required key"),  # weighed, not assumed
+    (("leg_mass_kg",), KeyError, "leg_mass_kg: missing required key"),
     (("servo", "max_sped_deg_s"), 3.0, "max_sped_deg_s: unknown key; expected one of"),
 ]
 

@@ -222,8 +222,9 @@ class RobotSpec(StrictModel):
     standing: StandingSpec
     center_of_mass_mm: Annotated[list[Coordinate], Field(min_length=3, max_length=3)] = [
         0.0, 0.0, 0.0]
-    body_mass_kg: Annotated[float, number(0.01, 200)] = 1.2
-    leg_mass_kg: Annotated[float, number(0.001, 50)] = 0.15
+    # weighed, never assumed: the torque check and the physics check depend on them
+    body_mass_kg: Annotated[float, number(0.01, 200)]
+    leg_mass_kg: Annotated[float, number(0.001, 50)]
     safety: SafetySpec = SafetySpec()
     controllers: dict[Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,31}$")],
                       dict[str, Any]] = {}
