@@ -462,3 +462,24 @@ def test_without_the_extras_one_line_says_what_to_install(tmp_path, monkeypatch)
                "ros2", "--quiet")
     assert done.returncode == 2 and "pip install 'hexaplan[ros2]'" in done.stderr
     assert not (tmp_path / "bot.yaml").exists() and not (tmp_path / "r").exists()
+
+
+def test_a_world_link_above_the_body_and_more_refusals(tmp_path):
+    world = ('\n  <link name="world"/>\n  <joint name="float" type="floating">'
+             '<parent link="world"/><child link="base_link"/></joint>')
+    done, _, out = _import(tmp_path, test_urdf(extra=world))
+    assert done.returncode == 0, done.stderr
+    assert yaml.safe_load(out.read_text())["legs"]["LF"]["mount"]["x_mm"] == pytest.approx(
+        80.0, abs=1e-6)
+    out.unlink()
+    # a tibia without a foot below it: the foot would be on the knee's axis
+    text = test_urdf().replace(f'<origin xyz="0.01 -{L3} 0" rpy="0 0 0"/>',
+                               '<origin xyz="0 0 0" rpy="0 0 0"/>', 1)
+    _refused(tmp_path, text, '<joint name="lf_tibia_joint"', "lf_tibia_joint", "tibia is")
+    flat = test_urdf().replace(f'lower="{LIMITS["femur"][0]}" upper="{LIMITS["femur"][1]}"',
+                               'lower="0.5" upper="0.5"', 1)
+    _refused(tmp_path, flat, '<joint name="lf_femur_joint"', "lf_femur_joint",
+             "lower limit below the upper")
+    xacro = test_urdf().replace('<robot name="test bot">',
+                                '<robot name="test bot" xmlns:xacro="http://www.ros.org/wiki/xacro">')
+    _refused(tmp_path, xacro, '<robot name=', "xacro")

@@ -84,6 +84,9 @@ def _chain(model: UrdfModel, foot: str) -> LegChain:
         if j.lower is None or j.upper is None:
             raise model.error(j.line, f"joint {j.name}.limit", None,
                               "lower and upper limits (radians)", problem="no limits")
+        if not j.lower < j.upper:
+            raise model.error(j.line, f"joint {j.name}.limit", [j.lower, j.upper],
+                              "a lower limit below the upper one (radians)")
     return LegChain(foot, path, (moving[0], moving[1], moving[2]))
 
 

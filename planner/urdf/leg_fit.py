@@ -35,6 +35,8 @@ FIT_TOLERANCE_MM = 1e-3
 FIT_SAMPLES = 256
 #: Largest sine of an axis' tilt from where hexaplan's leg has it.
 AXIS_TOLERANCE = 1e-6
+#: Shortest femur and tibia a robot file takes [mm].
+MIN_LINK_MM = 1.0
 _Z = np.array([0.0, 0.0, 1.0])
 
 
@@ -176,6 +178,14 @@ def fit_leg(model: UrdfModel, chain: LegChain) -> FittedLeg:
     signs = (round(float(axes[0] @ _Z)), round(float(a1 @ n)),
              round(float(axes[2] @ n)))
     offsets = (0.0, rise, swing - rise)
+    for joint, length, part in ((femur, math.hypot(femur_r, femur_z), "femur"),
+                                (tibia, math.hypot(tibia_r, tibia_z), "tibia")):
+        if length < MIN_LINK_MM:
+            raise model.error(joint.line, f"joint {joint.name}", round(length, 6),
+                              f"a {part} of at least {MIN_LINK_MM:g} mm to the next joint or "
+                              "the foot (a foot link below the tibia, or name one)",
+                              problem=f"its {part} is {length:.3g} mm long (foot: link "
+                                      f"{chain.foot})")
     limits = np.array([sorted((s * j.lower + o, s * j.upper + o))  # type: ignore[operator]
                        for s, o, j in zip(signs, offsets, chain.moving, strict=True)])
     limits.setflags(write=False)

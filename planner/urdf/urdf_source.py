@@ -153,6 +153,9 @@ def _parse_strict(path: Path, raw: bytes) -> Any:
         line, col = (err.position if err.position else (err.lineno, None))
         raise UrdfError(SourceLocation(path, line, col), "", None, "well-formed XML",
                         problem=f"not XML ({err.msg})") from None
+    if any("xacro" in str(uri) for uri in root.nsmap.values()):
+        raise UrdfError(SourceLocation(path, root.sourceline), "", "xacro",
+                        "a URDF, its xacro macros expanded (run xacro on it first)")
     info = root.getroottree().docinfo
     if info.doctype or info.internalDTD is not None:
         raise UrdfError(SourceLocation(path, 1), "", info.doctype or "<!DOCTYPE ...>",
@@ -294,5 +297,10 @@ def _rooted(model: UrdfModel) -> UrdfModel:
                                   "a tree of links (this one is in a loop of joints)")
             seen.add(link)
             link = above[link].parent
-    return UrdfModel(model.path, model.name, roots[0], model.joints, model.links,
-                     model.masses_kg, model.coms_m)
+    root, joints, links = roots[0], dict(model.joints), dict(model.links)
+    below = [j for j in joints.values() if j.parent == root]
+    if len(below) == 1 and below[0].kind == "floating":   # a world link: the body is below
+        del joints[below[0].name], links[root]
+        root = below[0].child
+    return UrdfModel(model.path, model.name, root, joints, links, model.masses_kg,
+                     model.coms_m)
