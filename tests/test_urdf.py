@@ -33,8 +33,9 @@ LIMITS = {"coxa": (-0.6, 0.6), "femur": (-0.8, 0.9), "tibia": (-0.7, 0.6)}
 
 def _leg(name: str, mount: tuple[float, float, float, float]) -> str:
     x, y, z, yaw = mount
-    roll = math.pi if y < 0 else 0.0
-    tilt = -math.pi / 2 if y < 0 else math.pi / 2   # the femur frame's y axis up
+    right = name.startswith("r")
+    roll = math.pi if right else 0.0
+    tilt = -math.pi / 2 if right else math.pi / 2   # the femur frame's y axis up
     return f"""
   <joint name="{name}_mount" type="fixed">
     <parent link="base_link"/><child link="{name}_hip"/>
@@ -124,6 +125,14 @@ def _hexaplan_angles(robot_data: dict, leg: str, urdf_q: np.ndarray) -> np.ndarr
     return np.stack(out, axis=1)
 
 
+def _in_root(data: dict, body_mm: np.ndarray) -> np.ndarray:
+    """Body-frame points in the URDF root link's frame, by the robot file's urdf section."""
+    turn = math.radians(data["urdf"]["turn_deg"])
+    c, s = math.cos(turn), math.sin(turn)
+    back = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])     # Rz(-turn)
+    return body_mm @ back.T + [0.0, 0.0, data["urdf"]["lift_mm"]]
+
+
 def test_import_matches_the_parsers_fk_at_1000_joint_vectors(tmp_path):
     import yourdfpy
 
@@ -142,7 +151,7 @@ def test_import_matches_the_parsers_fk_at_1000_joint_vectors(tmp_path):
         lo = np.array([LIMITS[j][0] for j in ("coxa", "femur", "tibia")])
         hi = np.array([LIMITS[j][1] for j in ("coxa", "femur", "tibia")])
         q = rng.uniform(lo, hi, size=(1000, 3))
-        ours = fk_body(_hexaplan_angles(data, leg, q), robot.leg(leg))
+        ours = _in_root(data, fk_body(_hexaplan_angles(data, leg, q), robot.leg(leg)))
         for k in range(0, 1000):
             urdf.update_cfg(dict(zip(names, q[k], strict=True)))
             theirs = urdf.get_transform(f"{prefix}_foot", "base_link")[:3, 3] * 1000.0
@@ -163,6 +172,12 @@ def test_import_matches_the_parsers_fk_at_1000_joint_vectors(tmp_path):
                                                                               "tibia")]
         assert signs == ([1, -1, 1] if leg[0] == "L" else [-1, -1, 1])
     assert data["name"] == "test-bot"
+    # the body frame in the hips' plane: a left femur axis is 10 + 4 mm above the root link,
+    # a right one 10 - 4 (its frame is rolled by pi, the coxa joint's 4 mm point down)
+    assert data["urdf"] == {"root": "base_link", "turn_deg": 0.0,
+                            "lift_mm": pytest.approx(10.0, abs=1e-9)}
+    for leg, spec in data["legs"].items():
+        assert spec["mount"]["z_mm"] == pytest.approx(4.0 if leg[0] == "L" else -4.0, abs=1e-9)
     assert data["body_mass_kg"] == pytest.approx(0.8)
     assert data["leg_mass_kg"] == pytest.approx(0.09)
     assert data["legs"]["LF"]["joints"]["femur"]["servo"]["max_speed_deg_s"] == \
@@ -483,3 +498,28 @@ def test_a_world_link_above_the_body_and_more_refusals(tmp_path):
     xacro = test_urdf().replace('<robot name="test bot">',
                                 '<robot name="test bot" xmlns:xacro="http://www.ros.org/wiki/xacro">')
     _refused(tmp_path, xacro, '<robot name=', "xacro")
+
+
+def test_a_urdf_whose_front_is_y(tmp_path):
+    """The test robot turned +90 deg in its URDF (its front along +y): --forward +y gives
+    the same legs, mounts and yaws as the robot itself."""
+    turned = {n: (-y, x, z, yaw + math.pi / 2) for n, (x, y, z, yaw) in MOUNTS.items()}
+    text = test_urdf("".join(_leg(n, m) for n, m in turned.items()))
+    plain, _, out_plain = _import(tmp_path, test_urdf())
+    src = tmp_path / "turned.urdf"
+    src.write_text(text)
+    refused = cli("import-urdf", src, "-o", tmp_path / "t.yaml", "--servo", "mg996r")
+    assert refused.returncode == 2 and "--forward" in refused.stderr
+    done = cli("import-urdf", src, "-o", tmp_path / "t.yaml", "--servo", "mg996r",
+               "--forward", "+y")
+    assert plain.returncode == 0 and done.returncode == 0, done.stderr
+    a, b = yaml.safe_load(out_plain.read_text()), yaml.safe_load((tmp_path / "t.yaml").read_text())
+    assert b["urdf"]["turn_deg"] == -90.0
+    for leg in a["legs"]:
+        for key in ("x_mm", "y_mm", "z_mm"):
+            assert b["legs"][leg]["mount"][key] == pytest.approx(a["legs"][leg]["mount"][key],
+                                                                 abs=1e-6)
+        assert math.remainder(b["legs"][leg]["mount"]["yaw_deg"]
+                              - a["legs"][leg]["mount"]["yaw_deg"], 360) == pytest.approx(
+                                  0.0, abs=1e-6)
+        assert b["legs"][leg]["joints"] == a["legs"][leg]["joints"]

@@ -12,7 +12,7 @@ FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
          "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames",
          "budget": "--budget", "pattern": "--pattern", "heading_step": "--heading-step-deg",
          "vary": "--vary", "min_margin": "--min-margin", "units": "--units",
-         "feet": "--legs", "standing_mm": "--standing-mm"}
+         "feet": "--legs", "standing_mm": "--standing-mm", "forward": "--forward"}
 
 
 def as_flags(message: str) -> str:

@@ -36,6 +36,9 @@ def add_robot_commands(sub: argparse._SubParsersAction[Parser]) -> None:
                    help="each leg's foot link, LF=link,LM=link,LR=link,RF=link,RM=link,"
                         "RR=link (default: the leaf links below three moving joints, named "
                         "by position)")
+    p.add_argument("--forward", choices=("+x", "+y", "-x", "-y"), default="+x",
+                   help="the root link's axis that is the robot's front (default +x, as "
+                        "ROS's REP 103 has it)")
     p.add_argument("--standing-mm", type=number_pair(1, 3000, "mm"), metavar="REACH,HEIGHT",
                    help="the standing foot: reach out from the coxa axis and height below the "
                         "hip [mm] (default: the LF foot with its femur and tibia mid-range)")

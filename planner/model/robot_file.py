@@ -17,6 +17,7 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 from gaits.infra.fields import LEG_NAMES, Direction, LegName, Name, StrictModel, number, whole
 
 __all__ = ["RobotSpec", "ServoModelSpec", "ServoOverride", "JointSpec", "UrdfJointSpec",
+           "UrdfBodySpec",
            "MountSpec",
            "LinksSpec", "JointsSpec", "LegSpec", "StandingSpec", "SafetySpec", "MAX_PULSE_US"]
 
@@ -213,6 +214,18 @@ class SafetySpec(StrictModel):
     friction: Annotated[float, number(0.05, 3.0)] = 0.8
 
 
+class UrdfBodySpec(StrictModel):
+    """Where the body frame is in the URDF a robot file came from (``import-urdf``).
+
+    The body frame is the URDF root link's frame turned ``turn_deg`` about its z axis and
+    raised ``lift_mm`` along it: a point is ``Rz(turn) (p_root - (0, 0, lift))`` [mm].
+    """
+
+    root: Annotated[str, Field(min_length=1, max_length=128)]
+    turn_deg: Angle = 0.0
+    lift_mm: Coordinate = 0.0
+
+
 class RobotSpec(StrictModel):
     """A robot file as written in YAML."""
 
@@ -226,6 +239,7 @@ class RobotSpec(StrictModel):
     body_mass_kg: Annotated[float, number(0.01, 200)]
     leg_mass_kg: Annotated[float, number(0.001, 50)]
     safety: SafetySpec = SafetySpec()
+    urdf: UrdfBodySpec | None = None
     controllers: dict[Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,31}$")],
                       dict[str, Any]] = {}
 

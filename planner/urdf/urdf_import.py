@@ -16,7 +16,7 @@ import json
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,7 @@ import numpy as np
 from gaits.infra.errors import SpecError, option
 from gaits.infra.vocabulary import JOINT_NAMES, LEG_NAMES
 from gaits.infra.yaml_source import parse_yaml
-from planner.model.kinematics import fk_leg
+from planner.model.kinematics import fk_leg, rot_z
 from planner.model.presets import PRESETS, Preset
 from planner.model.robot import Robot, build_robot
 from planner.model.robot_file import ServoModelSpec
@@ -80,7 +80,8 @@ def _names(model: UrdfModel, fitted: dict[str, FittedLeg],
         where = ", ".join(f"{f.chain.foot} at ({_num(f.mount_mm[0])}, {_num(f.mount_mm[1])})"
                           for f in fitted.values())
         raise model.error(None, "", None, "three legs each side (y > 0 left), one ahead of "
-                          f"another, or the legs named with {option('feet')} LF=link,LM=link,...",
+                          f"another (with {option('forward')} the root link's axis that is the front), "
+                          f"or the legs named with {option('feet')} LF=link,LM=link,...",
                           problem=f"the legs cannot be named by position (hips: {where} mm)")
     out = {}
     for side, legs in sides.items():
@@ -198,13 +199,38 @@ def _robot_name(raw: str, notes: list[str]) -> str:
     return name
 
 
+#: The root link's axis that is the robot's front -> the turn about z that makes it +x.
+FORWARD_TURN_DEG = {"+x": 0.0, "+y": -90.0, "-x": 180.0, "-y": 90.0}
+
+
+def _body_frame(fitted: dict[str, FittedLeg], forward: str
+                ) -> tuple[dict[str, FittedLeg], float]:
+    """The legs in the body frame, and its height above the root link's origin [mm].
+
+    The body frame is the root link's turned about z to make ``forward`` +x, its origin
+    raised to the hips' plane (the mounts' mean height), as docs/conventions.md has it.
+    """
+    turn = math.radians(FORWARD_TURN_DEG[forward])
+    lift = float(np.mean([f.mount_mm[2] for f in fitted.values()]))
+    out = {}
+    for foot, f in fitted.items():
+        mount = (np.array(f.mount_mm) - [0.0, 0.0, lift]) @ rot_z(turn).T
+        mount.setflags(write=False)
+        yaw = math.remainder(f.yaw_rad + turn, 2 * math.pi)
+        out[foot] = replace(f, mount_mm=mount, yaw_rad=yaw)
+    return out, lift
+
+
 def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | None = None,
-                standing_mm: tuple[float, float] | None = None) -> ImportedRobot:
+                standing_mm: tuple[float, float] | None = None,
+                forward: str = "+x") -> ImportedRobot:
     """The robot file of the URDF at ``path``, with servo figures from ``preset_name``.
 
     ``feet``: leg name (LF...RR) -> its foot link; without it the legs are found and named
     by position. ``standing_mm``: (reach, height) of the standing foot; without it, the LF
-    foot at coxa 0 with its femur and tibia at the middle of their limits.
+    foot at coxa 0 with its femur and tibia at the middle of their limits. ``forward``: the
+    root link's axis that is the robot's front (``+x`` in ROS's REP 103; ``+y``, ``-x``,
+    ``-y``): the body frame is the root link's turned about z to make it hexaplan's +x.
 
     Raises:
         UrdfError: what the URDF cannot say as a hexaplan robot, at its line.
@@ -212,14 +238,21 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
     model = read_urdf(path)
     preset = PRESETS[preset_name]
     chains = leg_chains(model, feet)
-    fitted = {foot: fit_leg(model, chain) for foot, chain in chains.items()}
+    fitted, lift = _body_frame({foot: fit_leg(model, chain)
+                                for foot, chain in chains.items()}, forward)
     legs = _names(model, fitted, feet)
     notes: list[str] = [f"servo: the URDF has no pulse model; preset {preset_name}'s "
                         f"{preset.servo[0][1]} figures are used: {preset.servo_notes}",
                         "direction: every servo's is 1 (the URDF does not say how a servo "
                         "is mounted; hexaplan calibrate finds it)"]
     name = _robot_name(model.name, notes)
+    if forward != "+x" or abs(lift) > 1e-9:
+        notes.append(f"body frame: the URDF root link's, turned {FORWARD_TURN_DEG[forward]:g} "
+                     f"deg about z so that its {forward} axis is forward (x), its origin "
+                     f"{_num(lift)} mm up in the hips' plane")
     body_kg, leg_kg, com = _masses(model, legs, preset, notes)
+    com = list((np.array(com) - [0.0, 0.0, lift]) @ rot_z(
+        math.radians(FORWARD_TURN_DEG[forward])).T)
     if standing_mm is None:
         standing_mm = _mid_range_foot(legs["LF"])
         standing_from = ("not in a URDF: the LF foot with its femur and tibia at the middle "
@@ -242,6 +275,10 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
              f"center_of_mass_mm: [{', '.join(_num(round(v, 6)) for v in com)}]",
              f"body_mass_kg: {_num(round(body_kg, 6))}",
              f"leg_mass_kg: {_num(round(leg_kg, 6))}", "",
+             "# the body frame in the URDF: its root link's frame turned turn_deg about z and",
+             "# raised lift_mm (docs/urdf-and-ros2.md)",
+             f"urdf: {{root: {_q(model.root)}, turn_deg: {_num(FORWARD_TURN_DEG[forward])}, "
+             f"lift_mm: {_num(lift)}}}", "",
              f"# the clearance checks' capsule radius: preset {preset_name}'s",
              "safety:", f"  link_radius_mm: {preset.link_radius_mm}", "",
              "legs:"]

@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     from planner.urdf.urdf_import import import_urdf
 
-    imported = import_urdf(args.urdf, args.servo, args.legs, args.standing_mm)
+    imported = import_urdf(args.urdf, args.servo, args.legs, args.standing_mm, args.forward)
     written = new_file(args.output, imported.text.encode())
     worst = max(f.worst_mm for f in imported.legs.values())
     print(f"wrote {written}: {imported.robot.name}, legs "
