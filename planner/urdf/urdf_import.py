@@ -80,8 +80,9 @@ def _names(model: UrdfModel, fitted: dict[str, FittedLeg],
         where = ", ".join(f"{f.chain.foot} at ({_num(f.mount_mm[0])}, {_num(f.mount_mm[1])})"
                           for f in fitted.values())
         raise model.error(None, "", None, "three legs each side (y > 0 left), one ahead of "
-                          f"another (with {option('forward')} the root link's axis that is the front), "
-                          f"or the legs named with {option('feet')} LF=link,LM=link,...",
+                          f"another (with {option('forward')} the root link's axis that is "
+                          f"the front), or the legs named with {option('feet')} "
+                          "LF=link,LM=link,...",
                           problem=f"the legs cannot be named by position (hips: {where} mm)")
     out = {}
     for side, legs in sides.items():
