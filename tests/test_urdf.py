@@ -495,9 +495,16 @@ def test_a_world_link_above_the_body_and_more_refusals(tmp_path):
                                'lower="0.5" upper="0.5"', 1)
     _refused(tmp_path, flat, '<joint name="lf_femur_joint"', "lf_femur_joint",
              "lower limit below the upper")
-    xacro = test_urdf().replace('<robot name="test bot">',
-                                '<robot name="test bot" xmlns:xacro="http://www.ros.org/wiki/xacro">')
-    _refused(tmp_path, xacro, '<robot name=', "xacro")
+    ns = '<robot name="test bot" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+    expanded = test_urdf().replace('<robot name="test bot">', ns)   # xacro's output keeps it
+    done, _, out = _import(tmp_path, expanded)
+    assert done.returncode == 0, done.stderr
+    out.unlink()
+    macro = expanded.replace('<link name="lf_hip"/>',
+                             '<link name="lf_hip"/><xacro:property name="a" value="1"/>')
+    _refused(tmp_path, macro, '<xacro:property', "xacro")
+    formula = test_urdf().replace('lower="-0.6"', 'lower="${-pi/5}"', 1)
+    _refused(tmp_path, formula, '${-pi/5}', "xacro")
 
 
 def test_a_urdf_whose_front_is_y(tmp_path):

@@ -153,9 +153,13 @@ def _parse_strict(path: Path, raw: bytes) -> Any:
         line, col = (err.position if err.position else (err.lineno, None))
         raise UrdfError(SourceLocation(path, line, col), "", None, "well-formed XML",
                         problem=f"not XML ({err.msg})") from None
-    if any("xacro" in str(uri) for uri in root.nsmap.values()):
-        raise UrdfError(SourceLocation(path, root.sourceline), "", "xacro",
-                        "a URDF, its xacro macros expanded (run xacro on it first)")
+    for el in root.iter():      # xacro's output keeps its namespace: its elements are refused
+        if not isinstance(el.tag, str):
+            continue
+        macro = "xacro" in el.tag or any("${" in str(v) for v in el.attrib.values())
+        if macro:
+            raise UrdfError(SourceLocation(path, el.sourceline), "", el.tag.split("}")[-1],
+                            "a URDF, its xacro macros expanded (run xacro on it first)")
     info = root.getroottree().docinfo
     if info.doctype or info.internalDTD is not None:
         raise UrdfError(SourceLocation(path, 1), "", info.doctype or "<!DOCTYPE ...>",
