@@ -31,7 +31,11 @@ L1, L2, L3 = 0.035, 0.08, 0.12
 LIMITS = {"coxa": (-0.6, 0.6), "femur": (-0.8, 0.9), "tibia": (-0.7, 0.6)}
 
 
-def _leg(name: str, mount: tuple[float, float, float, float]) -> str:
+FOOTLESS_TIBIA = """<collision><origin xyz="0.01 -0.06 0.005" rpy="1.5707963267948966 0 0"/>
+    <geometry><cylinder radius="0.01" length="0.12"/></geometry></collision>"""
+
+
+def _leg(name: str, mount: tuple[float, float, float, float], foot: bool = True) -> str:
     x, y, z, yaw = mount
     right = name.startswith("r")
     roll = math.pi if right else 0.0
@@ -75,7 +79,8 @@ def _leg(name: str, mount: tuple[float, float, float, float]) -> str:
     <limit lower="{LIMITS['tibia'][0]}" upper="{LIMITS['tibia'][1]}" effort="1.3" velocity="3.0"/>
   </joint>
   <link name="{name}_tibia"><inertial><mass value="0.04"/>
-    <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
+    <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
+    {"" if foot else FOOTLESS_TIBIA}</link>""" + ("" if not foot else f"""
   <joint name="{name}_ankle" type="fixed">
     <parent link="{name}_tibia"/><child link="{name}_ankle_link"/>
     <origin xyz="0.01 -{L3} 0" rpy="0 0 0"/>
@@ -88,7 +93,7 @@ def _leg(name: str, mount: tuple[float, float, float, float]) -> str:
     <limit lower="-3" upper="3" effort="1" velocity="1"/>
     <mimic joint="{name}_tibia_joint" multiplier="-1" offset="0.1"/>
   </joint>
-  <link name="{name}_foot"/>"""
+  <link name="{name}_foot"/>""")
 
 
 def test_urdf(legs: str | None = None, extra: str = "") -> str:
@@ -530,3 +535,27 @@ def test_a_urdf_whose_front_is_y(tmp_path):
                               - a["legs"][leg]["mount"]["yaw_deg"], 360) == pytest.approx(
                                   0.0, abs=1e-6)
         assert b["legs"][leg]["joints"] == a["legs"][leg]["joints"]
+
+
+def test_a_tibia_without_a_foot_link_ends_where_its_geometry_does(tmp_path):
+    import yourdfpy
+
+    legs = "".join(_leg(n, m, foot=n != "lf") for n, m in MOUNTS.items())
+    done, src, out = _import(tmp_path, test_urdf(legs))
+    assert done.returncode == 0, done.stderr
+    # the cylinder along the tibia frame's -y from y = 0 to -0.12 m, 5 mm along the knee's
+    # axis (z): its far end (0.01, -0.12, 0.005) m, taken in the leg's plane, z = 0
+    assert "moved 5 mm into the leg's plane" in done.stdout
+    data = yaml.safe_load(out.read_text())
+    robot = load_robot(out)
+    urdf = yourdfpy.URDF.load(str(src), build_scene_graph=True, load_meshes=False)
+    names = ["lf_coxa_joint", "lf_femur_joint", "lf_tibia_joint"]
+    rng = np.random.default_rng(11)
+    q = rng.uniform([v[0] for v in LIMITS.values()], [v[1] for v in LIMITS.values()],
+                    size=(200, 3))
+    ours = _in_root(data, fk_body(_hexaplan_angles(data, "LF", q), robot.leg("LF")))
+    for k in range(200):
+        urdf.update_cfg(dict(zip(names, q[k], strict=True)))
+        tibia = urdf.get_transform("lf_tibia", "base_link")
+        theirs = (tibia @ [0.01, -0.12, 0.0, 1.0])[:3] * 1000.0
+        assert np.linalg.norm(ours[k] - theirs) < 0.01

@@ -10,7 +10,10 @@ femur) is not a foot. Each refusal names the joint, or the link, and its line.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
 
 from gaits.infra.errors import option
 from planner.urdf.urdf_source import UrdfJoint, UrdfModel
@@ -26,14 +29,19 @@ class LegChain:
     """One leg of a URDF.
 
     Attributes:
-        foot: the link whose origin is the foot.
+        foot: the foot's link.
         path: every joint from the root to the foot, in order.
         moving: its coxa, femur and tibia joints (revolute, not mimic), in order.
+        tip_m: (3,) the foot in its link's frame [m]: the link's origin, or, for a tibia
+            link with no foot link below it, the end of its geometry.
+        tip_from: where the foot is, in words (for the robot file's comment).
     """
 
     foot: str
     path: tuple[UrdfJoint, ...]
     moving: tuple[UrdfJoint, UrdfJoint, UrdfJoint]
+    tip_m: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    tip_from: str = "the link's origin"
 
 
 def path_to(model: UrdfModel, link: str) -> tuple[UrdfJoint, ...]:
@@ -67,7 +75,7 @@ def _moving(model: UrdfModel, path: tuple[UrdfJoint, ...]) -> tuple[UrdfJoint, .
     return tuple(out)
 
 
-def _chain(model: UrdfModel, foot: str) -> LegChain:
+def _chain(model: UrdfModel, foot: str, named: bool = False) -> LegChain:
     path = path_to(model, foot)
     moving = _moving(model, path)
     for j in path:
@@ -87,7 +95,14 @@ def _chain(model: UrdfModel, foot: str) -> LegChain:
         if not j.lower < j.upper:
             raise model.error(j.line, f"joint {j.name}.limit", [j.lower, j.upper],
                               "a lower limit below the upper one (radians)")
-    return LegChain(foot, path, (moving[0], moving[1], moving[2]))
+    chain = LegChain(foot, path, (moving[0], moving[1], moving[2]))
+    ends = model.ends_m.get(foot)
+    if not named and path[-1] is moving[2] and ends is not None:
+        # the tibia link is the leaf: the foot is where its geometry ends, farthest out
+        far = ends[int(np.argmax(np.linalg.norm(ends, axis=1)))]
+        chain = LegChain(foot, path, chain.moving, np.array(far, dtype=float),
+                         "the end of the link's geometry (no foot link below it)")
+    return chain
 
 
 def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[str, LegChain]:
@@ -102,7 +117,7 @@ def leg_chains(model: UrdfModel, feet: Mapping[str, str] | None = None) -> dict[
             if link not in model.links:
                 raise model.error(None, f"{option('feet')} {leg}", link,
                                   "the name of a link of the file", problem=f"no link {link!r}")
-        chains = {link: _chain(model, link) for link in feet.values()}
+        chains = {link: _chain(model, link, named=True) for link in feet.values()}
         return _distinct(model, chains)
     chains = {leaf: _chain(model, leaf) for leaf in _feet(model)}
     if len(chains) != 6:

@@ -17,7 +17,7 @@ Lengths: metres in the URDF, mm here on; angles rad.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -76,7 +76,9 @@ def _frames(chain: LegChain, q: Array) -> tuple[Array, list[Array]]:
             at.append(t.copy())
             angle = value[j.name]
         t = t @ _motion(j, angle)
-    return t, at
+    tip = np.eye(4)
+    tip[:3, 3] = chain.tip_m
+    return t @ tip, at
 
 
 def chain_fk(chain: LegChain, q: npt.ArrayLike) -> Array:
@@ -160,6 +162,15 @@ def fit_leg(model: UrdfModel, chain: LegChain) -> FittedLeg:
     if reach < 0 or (abs(reach) < 1e-9 and float((foot - c) @ u) < 0):
         u, reach = -u, -reach
     lateral = float((foot - c) @ a1)
+    if abs(lateral) > FIT_TOLERANCE_MM and chain.tip_from != "the link's origin" \
+            and "moved" not in chain.tip_from:
+        # a geometry's end beside the leg's plane: taken in the plane, and said
+        tip_frame, _ = _frames(chain, np.zeros((1, 3)))
+        along = tip_frame[0, :3, :3].T @ a1
+        moved = replace(chain, tip_m=chain.tip_m - lateral / 1000.0 * along,
+                        tip_from=f"{chain.tip_from}, moved {abs(lateral):.4g} mm into the "
+                                 "leg's plane")
+        return fit_leg(model, moved)
     if abs(lateral) > FIT_TOLERANCE_MM:
         raise model.error(tibia.line, f"joint {tibia.name}", round(lateral, 6),
                           "the foot in the plane of the coxa axis and the leg (hexaplan's "

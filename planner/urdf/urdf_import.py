@@ -247,6 +247,10 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
                         "direction: every servo's is 1 (the URDF does not say how a servo "
                         "is mounted; hexaplan calibrate finds it)"]
     name = _robot_name(model.name, notes)
+    for leg, f in legs.items():
+        if f.chain.tip_from != "the link's origin":
+            notes.append(f"{leg} foot: {f.chain.tip_from} (link {f.chain.foot}); name a foot "
+                         "link with the legs map to choose another")
     if forward != "+x" or abs(lift) > 1e-9:
         notes.append(f"body frame: the URDF root link's, turned {FORWARD_TURN_DEG[forward]:g} "
                      f"deg about z so that its {forward} axis is forward (x), its origin "
@@ -285,7 +289,9 @@ def import_urdf(path: str | Path, preset_name: str, feet: Mapping[str, str] | No
              "legs:"]
     for leg, f in legs.items():
         chain = " -> ".join([model.root, *(j.child for j in f.chain.path)])
-        lines += [f"  {leg}:   # URDF chain {_q(chain)}",
+        tip = ", ".join(_num(v * 1000.0) for v in f.chain.tip_m)
+        lines += [f"  {leg}:   # URDF chain {_q(chain)}; foot at ({tip}) mm in link "
+                  f"{_q(f.chain.foot)}: {f.chain.tip_from}",
                   f"    mount: {{x_mm: {_num(f.mount_mm[0])}, y_mm: {_num(f.mount_mm[1])}, "
                   f"z_mm: {_num(f.mount_mm[2])}, yaw_deg: {_num(math.degrees(f.yaw_rad))}}}",
                   f"    links_mm: {{coxa: {_num(f.links_mm[0])}, femur: {_num(f.links_mm[1])},"

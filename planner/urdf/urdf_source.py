@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -80,6 +80,9 @@ class UrdfModel:
         links: link name -> its line.
         masses_kg: link name -> its ``<inertial><mass>`` (links without one left out).
         coms_m: link name -> (3,) its ``<inertial><origin>`` [m] (where a mass is given).
+        ends_m: link name -> (k, 3) where its geometry may end, in its frame [m]: each
+            sphere's centre, each cylinder's two end centres, each box's six face centres
+            (collision geometry, else visual; meshes give none; links without any left out).
     """
 
     path: Path
@@ -89,6 +92,7 @@ class UrdfModel:
     links: dict[str, int]
     masses_kg: dict[str, float]
     coms_m: dict[str, Array]
+    ends_m: dict[str, Array] = field(default_factory=dict)
 
     def at(self, line: int | None) -> SourceLocation:
         """The file at ``line``."""
@@ -258,9 +262,35 @@ def read_urdf(path: str | Path) -> UrdfModel:
             origin = link.inertial.origin
             coms[link.name] = np.array(origin[:3, 3] if origin is not None else np.zeros(3),
                                        dtype=float)
+    ends = {link.name: e for link in parsed.robot.links
+            if (e := _geometry_ends(link.collisions or link.visuals)) is not None}
     model = UrdfModel(path, str(parsed.robot.name or path.stem), "", joints, links,
-                      masses, coms)
+                      masses, coms, ends)
     return _rooted(model)
+
+
+def _geometry_ends(shapes: Any) -> Array | None:
+    """(k, 3) the points where a link's shapes may end, in its frame [m] (None: none)."""
+    points = []
+    for shape in shapes or ():
+        origin = np.eye(4) if shape.origin is None else np.asarray(shape.origin, dtype=float)
+        g = shape.geometry
+        local: list[list[float]] = []
+        if g.sphere is not None:
+            local = [[0.0, 0.0, 0.0]]
+        elif g.cylinder is not None:
+            half = float(g.cylinder.length) / 2
+            local = [[0.0, 0.0, half], [0.0, 0.0, -half]]
+        elif g.box is not None:
+            hx, hy, hz = (float(v) / 2 for v in g.box.size)
+            local = [[hx, 0, 0], [-hx, 0, 0], [0, hy, 0], [0, -hy, 0], [0, 0, hz], [0, 0, -hz]]
+        for p in local:
+            points.append(origin[:3, :3] @ np.array(p, dtype=float) + origin[:3, 3])
+    if not points:
+        return None
+    out = np.array(points)
+    out.setflags(write=False)
+    return out
 
 
 def _joint(j: Any, line: int) -> UrdfJoint:
@@ -307,4 +337,4 @@ def _rooted(model: UrdfModel) -> UrdfModel:
         del joints[below[0].name], links[root]
         root = below[0].child
     return UrdfModel(model.path, model.name, root, joints, links, model.masses_kg,
-                     model.coms_m)
+                     model.coms_m, model.ends_m)
