@@ -559,3 +559,18 @@ def test_a_tibia_without_a_foot_link_ends_where_its_geometry_does(tmp_path):
         tibia = urdf.get_transform("lf_tibia", "base_link")
         theirs = (tibia @ [0.01, -0.12, 0.0, 1.0])[:3] * 1000.0
         assert np.linalg.norm(ours[k] - theirs) < 0.01
+
+
+def test_masses_from_the_urdf_else_the_preset_said(tmp_path):
+    bare = re.sub(r"<inertial>.*?</inertial>", "", test_urdf(), flags=re.S)
+    done, _, out = _import(tmp_path, bare)
+    assert done.returncode == 0, done.stderr
+    data = yaml.safe_load(out.read_text())
+    assert (data["body_mass_kg"], data["leg_mass_kg"]) == (1.2, 0.12)   # mg996r's, said:
+    assert "no mass for the body's links" in done.stdout
+    assert "no mass for the leg's links" in done.stdout
+    heavy = test_urdf().replace('<mass value="0.8"/>', '<mass value="900"/>')
+    out.unlink()
+    done, _, out = _import(tmp_path, heavy)
+    assert done.returncode == 2 and "900" in done.stderr and "0.01 to 200 kg" in done.stderr
+    assert not out.exists()

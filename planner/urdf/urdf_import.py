@@ -113,16 +113,20 @@ def _masses(model: UrdfModel, legs: dict[str, FittedLeg], preset: Preset,
     com = [0.0, 0.0, 0.0]
     if model.root in model.masses_kg:
         com = [float(v) * 1000.0 for v in model.coms_m[model.root]]
-    if not 0.01 <= body_kg <= 200:
-        notes.append(f"body_mass_kg: the URDF's body links weigh {body_kg:g} kg; the preset's "
-                     f"{preset.masses_kg[0]} kg is used (weigh the body)")
-        body_kg = preset.masses_kg[0]
     mean_leg = sum(leg_kg) / len(leg_kg)
-    if not 0.001 <= mean_leg <= 50:
-        notes.append(f"leg_mass_kg: the URDF's leg links weigh {mean_leg:g} kg; the preset's "
-                     f"{preset.masses_kg[1]} kg is used (weigh a leg)")
-        mean_leg = preset.masses_kg[1]
-    return body_kg, mean_leg, com
+    out = []
+    for key, kg, (lo, hi), fallback, what in (
+            ("body_mass_kg", body_kg, (0.01, 200.0), preset.masses_kg[0], "body"),
+            ("leg_mass_kg", mean_leg, (0.001, 50.0), preset.masses_kg[1], "leg")):
+        if kg == 0.0:
+            notes.append(f"{key}: the URDF gives no mass for the {what}'s links; the "
+                         f"preset's {fallback} kg is used (weigh the {what})")
+            kg = fallback
+        elif not lo <= kg <= hi:
+            raise model.error(None, f"link masses ({what})", round(kg, 6),
+                              f"a {what} of {lo:g} to {hi:g} kg (a hexapod's)")
+        out.append(kg)
+    return out[0], out[1], com
 
 
 def _servo_reach_deg(preset: Preset) -> tuple[float, float]:
