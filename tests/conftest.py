@@ -12,6 +12,7 @@ import re
 import shutil
 import signal
 import subprocess
+import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -111,6 +112,19 @@ def cli(*args: Any, cwd: Path | None = None) -> subprocess.CompletedProcess[str]
     for w in caught:
         err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno))
     return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
+def read_until(proc: subprocess.Popen[str], prefix: str, timeout_s: float = 120) -> str:
+    """The lines ``proc`` prints up to one starting with ``prefix`` (e.g. its keys prompt,
+    said once it reads keys), whatever the machine's load; all it printed if it ends first."""
+    deadline = time.monotonic() + timeout_s
+    head = ""
+    while time.monotonic() < deadline and proc.stdout is not None:
+        line = proc.stdout.readline()
+        head += line
+        if line.startswith(prefix) or (not line and proc.poll() is not None):
+            break
+    return head
 
 
 def need(tool: str) -> str:

@@ -11,7 +11,7 @@ import sys
 import time
 
 import pytest
-from conftest import PAPER_ROBOT
+from conftest import PAPER_ROBOT, read_until
 
 from firmware_export.bench.emulators import Ssc32Emulator
 
@@ -28,11 +28,12 @@ def _calibrate(tmp_path, keys, pause=0.3):
                                  str(robot), "--port", emu.port, "--protocol", "ssc32"],
                                 stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
-        time.sleep(1.5)
+        head = read_until(proc, "keys:")       # said once it reads keys, on any load
         for k in keys:
             os.write(master, k.encode())
             time.sleep(pause if k != "d" else 1.5)
         out, err = proc.communicate(timeout=60)
+        out = head + out
         time.sleep(0.2)
     os.close(master)
     os.close(slave)
@@ -87,7 +88,7 @@ def test_a_port_lost_mid_session_keeps_the_trims_and_offers_to_write_them(tmp_pa
                              str(robot), "--port", emu.port, "--protocol", "ssc32"],
                             stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
-    time.sleep(1.5)
+    head = read_until(proc, "keys:")               # said once it reads keys, on any load
     for k in ("n", "+", "+"):
         os.write(master, k.encode())
         time.sleep(0.3)
@@ -99,6 +100,7 @@ def test_a_port_lost_mid_session_keeps_the_trims_and_offers_to_write_them(tmp_pa
     time.sleep(2.5)
     os.write(master, b"w")
     out, err = proc.communicate(timeout=60)
+    out = head + out
     os.close(master)
     os.close(slave)
     assert proc.returncode == 1, (out, err)

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import EXAMPLES, ROOT
+from conftest import EXAMPLES, ROOT, read_until
 
 from firmware_export.bench.emulators import (
     LibraryPlayerEmulator,
@@ -85,11 +85,12 @@ def _run_hexaplan(words: list[str], keys: str, work: Path) -> subprocess.Complet
         try:
             proc = subprocess.Popen(argv, stdin=slave, stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE, text=True, cwd=work)
-            time.sleep(1.5)
+            head = read_until(proc, "keys:")           # said once it reads keys
             for k in keys:
                 os.write(master, k.encode())
                 time.sleep(0.3)
             out, err = proc.communicate(timeout=60)
+            out = head + out
         finally:
             os.close(master)
             os.close(slave)

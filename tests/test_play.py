@@ -119,7 +119,10 @@ def test_a_port_that_vanishes_is_one_line_and_exit_1(walk_export):
     proc = subprocess.Popen(hexaplan("play", walk_export, "--port", emu.port, "--protocol",
                                      "ssc32", "--cycles", "50"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.5)
+    deadline = time.monotonic() + 60
+    while len(emu.commands) < 5 and time.monotonic() < deadline:   # playing (on any load)
+        time.sleep(0.05)
+    assert len(emu.commands) >= 5, "play never streamed"
     emu.close()
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, (out, err)

@@ -78,3 +78,30 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, big_library, command, after_s
     time.sleep(0.5)
     assert _processes_naming(str(out)) == [] or command[0] == "validate"
     assert not [p for p in _processes_naming(str(big_library)) if p != os.getpid()]
+
+
+FAKE_EXTENSION = """
+import importlib, os, signal, sys, time
+cli_main = importlib.import_module("firmware_export.cli.main")
+
+def interrupted_while_an_extension_initialises(name, args):
+    try:                        # as a C extension's module init turns a Ctrl-C into its error
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(5)
+    except KeyboardInterrupt:
+        raise ImportError("initialization failed") from None
+    return 0
+
+cli_main.run_command = interrupted_while_an_extension_initialises
+sys.exit(cli_main.main(["validate", sys.argv[1]]))
+"""
+
+
+def test_a_ctrl_c_that_becomes_another_error_is_still_the_interruption():
+    """Seen under load: a Ctrl-C while scipy's HiGHS initialised came out as its
+    ImportError, a traceback and exit 1."""
+    proc = subprocess.run([sys.executable, "-c", FAKE_EXTENSION,
+                           str(EXAMPLES / "gaits" / "tripod.yaml")], capture_output=True,
+                          text=True, timeout=60, preexec_fn=_sigint_default)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip().splitlines() == ["hexaplan: interrupted (nothing half-written)"]

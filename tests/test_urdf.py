@@ -475,9 +475,11 @@ def test_without_the_extras_one_line_says_what_to_install(tmp_path, monkeypatch)
     src = tmp_path / "bot.urdf"
     src.write_text(test_urdf())
     monkeypatch.setitem(sys.modules, "yourdfpy", None)
+    monkeypatch.setitem(sys.modules, "lxml.etree", None)
     done = cli("import-urdf", src, "-o", tmp_path / "bot.yaml", "--servo", "paper")
     assert done.returncode == 2 and "pip install 'hexaplan[urdf]'" in done.stderr
-    monkeypatch.setitem(sys.modules, "mcap_ros2", None)
+    for name in ("mcap_ros2", "mcap_ros2.writer", "mcap", "mcap.writer"):  # even if loaded
+        monkeypatch.setitem(sys.modules, name, None)
     done = cli("export", EXAMPLES / "gaits" / "tripod.yaml", "-o", tmp_path / "r", "--target",
                "ros2", "--quiet")
     assert done.returncode == 2 and "pip install 'hexaplan[ros2]'" in done.stderr

@@ -18,6 +18,7 @@ from typing import NoReturn
 
 from firmware_export.cli.arg_types import Parser, file_path, folder_path, name_text, number, whole
 from firmware_export.cli.flags import as_flags
+from firmware_export.cli.interrupts import interrupted, interrupts_seen, watch_interrupts
 from firmware_export.cli.robot_parsers import add_robot_commands
 from firmware_export.live.protocols import BAUDS, CALIBRATE_PROTOCOLS, PROTOCOLS
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING
@@ -291,19 +292,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _one_robot(parser, args)
+    watch_interrupts()
     try:
         code = run_command(args.handler, args)
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # done: a Ctrl-C now ends nothing
         return code
-    except HexaplanError as err:
-        print(f"hexaplan: error: {as_flags(str(err))}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # pragma: no cover - e.g. piped into head
-        return 0
     except KeyboardInterrupt:  # Ctrl-C: output folders are whole or absent, workers ended
-        signal.signal(signal.SIGINT, signal.SIG_IGN)      # said once; the exit stays 130
-        print("hexaplan: interrupted (nothing half-written)", file=sys.stderr)
-        return 130
+        return interrupted()
+    except Exception as err:
+        if interrupts_seen():
+            return interrupted()
+        if isinstance(err, HexaplanError):
+            print(f"hexaplan: error: {as_flags(str(err))}", file=sys.stderr)
+            return 2
+        if isinstance(err, BrokenPipeError):  # pragma: no cover - e.g. piped into head
+            return 0
+        raise
 
 
 def run_program() -> NoReturn:

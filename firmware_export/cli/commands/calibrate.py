@@ -56,10 +56,10 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         hold(link, cal)
-        say("keys: n/p next/previous joint, +/- trim 1 us, ]/[ trim 10 us, d direction test, "
-            "r reverse direction, w write and quit, q quit")
-        say(cal.status())
-        with KeyReader() as keys:
+        with KeyReader() as keys:          # the keys are said once they are read
+            say("keys: n/p next/previous joint, +/- trim 1 us, ]/[ trim 10 us, d direction "
+                "test, r reverse direction, w write and quit, q quit")
+            say(cal.status())
             while True:
                 try:
                     typed = keys.poll(0.1)
