@@ -62,7 +62,7 @@ class ServoModel:
 
 
 @dataclass(frozen=True)
-class UrdfJoint:
+class UrdfJointMap:
     """The URDF joint a joint is: its name, and its angle ``sign * angle + offset_rad``."""
 
     name: str
@@ -95,7 +95,7 @@ class Joint:
     zero_rad: float
     trim_us: float
     servo: ServoModel
-    urdf: UrdfJoint | None = None
+    urdf: UrdfJointMap | None = None
 
     @property
     def label(self) -> str:
@@ -103,9 +103,9 @@ class Joint:
         return f"{self.leg}_{self.name}"
 
     @property
-    def urdf_joint(self) -> UrdfJoint:
+    def urdf_joint(self) -> UrdfJointMap:
         """The URDF joint it is: the robot file's ``urdf``, else ``<leg>_<joint>`` as is."""
-        return self.urdf or UrdfJoint(self.label)
+        return self.urdf or UrdfJointMap(self.label)
 
 
 
@@ -271,7 +271,7 @@ def build_robot(doc: YamlDocument) -> Robot:
                 lower_rad=math.radians(js.min_deg), upper_rad=math.radians(js.max_deg),
                 channel=js.channel, direction=js.direction,
                 zero_rad=math.radians(js.zero_deg), trim_us=js.trim_us, servo=servo,
-                urdf=None if js.urdf is None else UrdfJoint(
+                urdf=None if js.urdf is None else UrdfJointMap(
                     js.urdf.joint, js.urdf.sign, math.radians(js.urdf.offset_deg))))
         legs.append(Leg(
             name=name,
