@@ -89,8 +89,11 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                    rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                    source_label: str | None = None, allow_quantisation: bool = False,
                    progress: Callable[[str], None] | None = None,
-                   jobs: int | None = None, disk: DiskCache | None = None) -> LibraryExport:
+                   jobs: int | None = None, disk: DiskCache | None = None,
+                   compress: bool = True) -> LibraryExport:
     """Quantise, check and render a library; re-time it when ``limits`` rounding needs it.
+
+    ``compress``: players keep their tables compressed where that takes less flash.
 
     ``disk`` keeps each segment's rounding on each grid across runs (and a re-timing's
     timings): the same files, to the byte, as without it.
@@ -101,7 +104,7 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
             walk (naming the library file).
     """
     report = progress or (lambda _m: None)
-    run = _resolve(targets, rounding, plan.robot, "a library")
+    run = _resolve(targets, rounding, plan.robot, "a library", compress)
     lib = plan.paths.library
     cache: RoundCache = {}
     current = plan
@@ -187,14 +190,17 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
 def export_sequence(seq: SequencePlan, targets: tuple[str, ...] = ("pic18",),
                     rounding: str = "limits", flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                     source_label: str | None = None, allow_quantisation: bool = False,
-                    progress: Callable[[str], None] | None = None) -> SequenceExport:
+                    progress: Callable[[str], None] | None = None,
+                    compress: bool = True) -> SequenceExport:
     """Export a sequence as one linear table whose segment table is the played chain.
+
+    ``compress``: players keep their tables compressed where that takes less flash.
 
     ``limits`` rounding runs over the whole sequence at once; without a solution the
     library is timed again at 97 % of its share (down to half) and the sequence rebuilt.
     """
     report = progress or (lambda _m: None)
-    run = _resolve(targets, rounding, seq.robot, "a sequence")
+    run = _resolve(targets, rounding, seq.robot, "a sequence", compress)
 
     def attempt(plan: LibraryPlan) -> SequenceExport:
         played = seq if plan is seq.library else sequence_plan(plan, seq.name)
@@ -289,8 +295,9 @@ def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
     return files, manifest
 
 
-def _resolve(targets: tuple[str, ...], rounding: str, robot: Robot, what: str) -> TargetRun:
-    run = resolve_targets(targets, robot, what)
+def _resolve(targets: tuple[str, ...], rounding: str, robot: Robot, what: str,
+             compress: bool) -> TargetRun:
+    run = resolve_targets(targets, robot, what, compress)
     if rounding not in SEQUENCE_ROUNDING:
         raise HexaplanError(f"{option('rounding')}: got {rounding!r}; expected one of "
                             f"{', '.join(SEQUENCE_ROUNDING)}")

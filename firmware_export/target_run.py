@@ -60,8 +60,11 @@ def target_csv(table: FrameTable, grid: Grid, period_s: float) -> str:
     return buf.getvalue()
 
 
-def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None) -> TargetRun:
+def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None,
+                    compress: bool = True) -> TargetRun:
     """The targets called ``names`` with their validated robot file sections.
+
+    ``compress``: players may keep their tables compressed (False: ``--no-compress``).
 
     ``what`` (``a library``, ``a sequence``): the export is not of one walk, so a target
     that plays one walk is refused.
@@ -86,15 +89,19 @@ def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None)
         if what is None and target.needs_segments is not None:
             raise HexaplanError(f"{option('targets')}: got {target.name!r} for one walk; "
                                 f"{target.needs_segments}")
-    return TargetRun(targets, controller_configs(robot))
+    return TargetRun(targets, controller_configs(robot), compress)
 
 
 @dataclass(frozen=True)
 class TargetRun:
-    """The requested targets of one export (in the order asked) and their configs."""
+    """The requested targets of one export (in the order asked) and their configs.
+
+    ``compress``: players may keep their tables compressed (False: ``--no-compress``).
+    """
 
     targets: tuple[Target, ...]
     configs: dict[str, BaseModel]
+    compress: bool = True
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -154,7 +161,7 @@ class TargetRun:
             out[target.name] = TargetJob(own.table if own else table, grid,
                                          own.robot if own else robot, config,
                                          comment_text(source), version,
-                                         robot.frame_period_s, plan, planned)
+                                         robot.frame_period_s, plan, planned, self.compress)
         return out
 
     def budgets(self, jobs: dict[str, TargetJob], reserve_bytes: int,

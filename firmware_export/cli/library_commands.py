@@ -147,7 +147,7 @@ def cmd_export(args: argparse.Namespace, report: Progress) -> Said:
     targets = tuple(dict.fromkeys(args.target or ["pic18"]))
     kwargs = {"rounding": args.rounding, "flash_reserve_bytes": args.flash_reserve_bytes,
               "source_label": str(args.spec), "allow_quantisation": args.allow_quantisation,
-              "progress": report}
+              "progress": report, "compress": not args.no_compress}
     out: list[str] = []
     if args.sequence:
         export = export_sequence(sequence_of(args, report), targets, **kwargs)

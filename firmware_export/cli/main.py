@@ -177,6 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "beyond the limits (listed in the manifest)")
     p.add_argument("--flash-reserve-bytes", type=whole(0, 65535), default=8192,
                    help="flash kept free for the player firmware (default 8192)")
+    p.add_argument("--no-compress", action="store_true",
+                   help="players keep their frames raw (default: compressed where that "
+                        "takes less flash; docs/compressed-tables.md)")
 
     _spec_command(sub, "compare", "CasADi plan vs the paper's geometric IK", "compare",
                   None, progress=False)

@@ -27,6 +27,7 @@ segment and goal) and ``cmdmap``.
 
 from __future__ import annotations
 
+from firmware_export.codegen import pic18_decoder_asm as dec
 from firmware_export.codegen.pic18_player_asm import (
     cblock_lines,
     check_table,
@@ -37,6 +38,7 @@ from firmware_export.codegen.pic18_player_asm import (
     pulse_lines,
 )
 from firmware_export.codegen.player_playback import fetch_lines, table_lines
+from firmware_export.compression import CompressedTable
 from firmware_export.routes import Routes
 from firmware_export.table import FrameTable
 
@@ -50,6 +52,8 @@ BYTES_PER_FRAME = 2
 #: Frames the first frame is held at power-up.
 STAND_FRAMES = 25
 _NO_GOAL = 0xFF
+#: Where the tables start in program flash (the code fits below) [bytes].
+TABLE_AT = 0x0800
 
 
 def _tblptr(label: str, index_reg: str, scale: int) -> list[str]:
@@ -60,9 +64,17 @@ def _tblptr(label: str, index_reg: str, scale: int) -> list[str]:
             f"    movlw upper {label}", "    clrf TBLPTRU, A", "    addwfc TBLPTRU, F, A"]
 
 
-def _logic(routes: Routes) -> list[str]:
-    """After the pulses: commands, RC5, the next frame or segment, then the fetch."""
+def _logic(routes: Routes, packed: bool) -> list[str]:
+    """After the pulses: commands, RC5, the next frame or segment, then the fetch.
+
+    ``packed``: the table is compressed: a segment starts from its keyframe (``keyload``),
+    each later frame is decoded from the previous one (``decode``), a held frame is kept.
+    """
     ng = len(routes.goals)
+    row = dec.SEGROW_BYTES if packed else 4
+    first = (["    tblrd*+", "    movff TABLAT, bpl", "    tblrd*+", "    movff TABLAT, bph",
+              "    tblrd*+", "    movff TABLAT, bpu"] if packed else
+             ["    tblrd*+", "    movff TABLAT, frm_l", "    tblrd*+", "    movff TABLAT, frm_h"])
     stand = routes.stand_goal if routes.stand_goal is not None else _NO_GOAL
     return [
         "; ---- idle part of the frame: commands, stop input, next frame ----",
@@ -76,7 +88,7 @@ def _logic(routes: Routes) -> list[str]:
         "    movf stand, W, A",
         "    bz playing",
         "    decfsz stand, F, A         ; power-up: hold the first frame",
-        "    bra go",
+        "    bra " + ("wait_go" if packed else "go"),
         "    clrf seg, A                ; then segment 0 starts",
         "    bra seg_start",
         "playing:",
@@ -86,9 +98,9 @@ def _logic(routes: Routes) -> list[str]:
         "    movf rem_l, W, A",
         "    iorwf rem_h, W, A",
         "    bz seg_end",
-        "    infsnz frm_l, F, A",
-        "    incf frm_h, F, A",
-        "    bra go",
+        *(["    call decode                ; the next frame from this one",
+           "    goto wait"] if packed else
+          ["    infsnz frm_l, F, A", "    incf frm_h, F, A", "    bra go"]),
         "seg_end:                       ; next = routes[seg][goal]",
         "    movff seg, prev",
         *_tblptr("routes", "seg", ng),
@@ -99,12 +111,9 @@ def _logic(routes: Routes) -> list[str]:
         "    addwfc TBLPTRU, F, A",
         "    tblrd*",
         "    movff TABLAT, seg",
-        "seg_start:                     ; frm = first, rem = count; report seg on TX",
-        *_tblptr("segrows", "seg", 4),
-        "    tblrd*+",
-        "    movff TABLAT, frm_l",
-        "    tblrd*+",
-        "    movff TABLAT, frm_h",
+        "seg_start:                     ; first frame, rem = count; report seg on TX",
+        *_tblptr("segrows", "seg", row),
+        *first,
         "    tblrd*+",
         "    movff TABLAT, rem_l",
         "    tblrd*+",
@@ -118,7 +127,8 @@ def _logic(routes: Routes) -> list[str]:
         "report:",
         "    movff seg, TXREG1",
         "go:",
-        "    call fetch",
+        "    call " + ("keyload" if packed else "fetch"),
+        *(["wait_go:"] if packed else []),
         "    goto wait",
         "",
         "rx_drain:                      ; every byte in the FIFO; errors cleared",
@@ -157,10 +167,14 @@ def _logic(routes: Routes) -> list[str]:
     ]
 
 
-def _data(table: FrameTable, routes: Routes) -> list[str]:
-    lines = ["segrows:                       ; first frame, count (little-endian words)"]
-    for i, r in enumerate(table.segments):
-        lines.append(f"    dw D'{r.first}', D'{r.frames}'  ; {i}")
+def _data(table: FrameTable, routes: Routes, packed: CompressedTable | None) -> list[str]:
+    if packed is not None:
+        lines = dec.db_lines("segrows", dec.segment_row_bytes(packed, TABLE_AT),
+                             "keyframe address (3 bytes), frame count (2) a segment")
+    else:
+        lines = ["segrows:                       ; first frame, count (little-endian words)"]
+        for i, r in enumerate(table.segments):
+            lines.append(f"    dw D'{r.first}', D'{r.frames}'  ; {i}")
     lines.append("routes:                        ; next segment per goal, row by segment: "
                  + ", ".join(routes.goals))
     flat = [v for row in routes.table for v in row]
@@ -177,8 +191,13 @@ def _data(table: FrameTable, routes: Routes) -> list[str]:
 
 
 def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
-                       part: str = "18f46k22", source: str = "", version: str = "") -> str:
-    """The whole gpasm program of the library player (absolute mode)."""
+                       part: str = "18f46k22", source: str = "", version: str = "",
+                       packed: CompressedTable | None = None) -> str:
+    """The whole gpasm program of the library player (absolute mode).
+
+    ``packed``: the table compressed (:mod:`firmware_export.codegen.pic18_decoder_asm`),
+    played from its keyframes and decoded frame by frame; None: the raw frames.
+    """
     check_table(table, pins, part)
     ports = [parse_pin(p) for p in pins]
     w = table.width
@@ -194,7 +213,7 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         *config_lines(part),
         "",
         *cblock_lines(w, "iter, dly, tick, stand, seg, prev, goal, rxb, frm_l, frm_h, rem_l, "
-                         "rem_h"),
+                         "rem_h" + (", " + dec.decoder_variables(w) if packed else "")),
         "",
         *init_lines(),
         f"    movlw D'{STAND_FRAMES}'",
@@ -212,7 +231,12 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         "    movwf TXSTA1, A",
         "    movlw b'10010000'          ; SPEN, CREN",
         "    movwf RCSTA1, A",
-        "    call fetch                 ; frame 0 into nxt",
+        *(dec.decoder_init_lines(packed) + [
+            *_tblptr("segrows", "seg", dec.SEGROW_BYTES),
+            "    tblrd*+", "    movff TABLAT, bpl", "    tblrd*+", "    movff TABLAT, bph",
+            "    tblrd*+", "    movff TABLAT, bpu",
+            "    call keyload               ; segment 0's keyframe into nxt"]
+          if packed is not None else ["    call fetch                 ; frame 0 into nxt"]),
         f"; segment {initial} is the stand goal's",
         "wait:                          ; ticks 1-4: read commands while waiting",
         "    btfsc PIR1, TMR2IF, A",
@@ -232,13 +256,14 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         "    movlw D'5'",
         "    movwf tick, A",
         *pulse_lines(ports, w),
-        *_logic(routes),
+        *_logic(routes, packed is not None),
         "",
-        *fetch_lines(table),
+        *(dec.decoder_lines(packed) if packed is not None else fetch_lines(table)),
         "",
-        "    org 0x0800",
-        *table_lines(table),
-        *_data(table, routes),
+        f"    org 0x{TABLE_AT:04X}",
+        *(dec.stream_lines(packed) if packed is not None else table_lines(table)),
+        *_data(table, routes, packed),
+        *(dec.tree_lines(packed) if packed is not None else []),
         "    end",
     ]
     return "\n".join(lines) + "\n"

@@ -163,6 +163,8 @@ class TargetJob:
         period_s: the frame period [s].
         plan: the walk exported (None for a library or a sequence).
         planned: the table's frames as planned, before rounding (None: not given).
+        compress: a player may keep its table compressed where that takes less flash
+            (``--no-compress``: False, the frames raw).
     """
 
     table: FrameTable
@@ -174,6 +176,7 @@ class TargetJob:
     period_s: float
     plan: Plan | None
     planned: PlannedFrames | None = None
+    compress: bool = True
 
 
 class Target(ABC):

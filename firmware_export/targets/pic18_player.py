@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import Field, field_validator
 
+from firmware_export.codegen import pic18_decoder_asm as dec
 from firmware_export.codegen.gpasm import assemble, hex_program_bytes
 from firmware_export.codegen.pic18_library_asm import (
     BAUD,
@@ -36,6 +37,7 @@ from firmware_export.codegen.pic18_player_asm import (
     player_asm,
 )
 from firmware_export.codegen.pic18_tables import FLASH_BYTES
+from firmware_export.compression.choice import Packing, choose_packing
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
@@ -45,6 +47,7 @@ from gaits.infra.errors import HexaplanError
 from gaits.infra.fields import JointLabel, StrictModel
 
 if TYPE_CHECKING:
+    from firmware_export.compression import CompressedTable
     from planner.model.robot import Robot
     from planner.plan import Plan
 
@@ -96,14 +99,45 @@ def player_layout(plan: Plan) -> PlayerLayout:
 TABLE_AT = 0x0800
 
 
-def _table_extra(table: FrameTable) -> int:
+def _table_extra(table: FrameTable, row_bytes: int = 4) -> int:
     """Flash of a library player's tables beside the frames [bytes].
 
-    Segment rows (4 bytes a segment), routes (one byte a segment and goal, padded to a
-    word) and the 128-byte command map.
+    Segment rows (``row_bytes`` a segment: 4 raw, 5 compressed, padded to a word),
+    routes (one byte a segment and goal, padded to a word) and the 128-byte command map.
     """
     routes = len(table.segments) * len(routes_of(table).goals)
-    return 4 * len(table.segments) + routes + routes % 2 + 128
+    rows = row_bytes * len(table.segments)
+    return rows + rows % 2 + routes + routes % 2 + 128
+
+
+def _packed_flash(packed: CompressedTable) -> int:
+    """A compressed table's flash: stream, segment rows and tree, each padded to a word."""
+    parts = (len(packed.stream), dec.SEGROW_BYTES * len(packed.segments),
+             dec.tree_bytes(packed))
+    return sum(n + n % 2 for n in parts)
+
+
+def packing(job: TargetJob) -> Packing:
+    """The library player's table: compressed where that takes less flash (a walk: raw).
+
+    Raises:
+        HexaplanError: a frame whose decoding would not end before the frame's first
+            Timer2 flag (:data:`~firmware_export.codegen.pic18_decoder_asm.BUDGET_CYCLES`).
+    """
+    table = job.table
+    raw = table.frames * table.width
+    if job.plan is not None:
+        return Packing(None, raw, raw, "a walk player plays its frames raw")
+    pack = choose_packing(table.steps, [(r.first, r.frames) for r in table.segments],
+                          job.compress, 1, dec.MAX_PIC18_SYMBOLS, raw, _packed_flash)
+    if pack.table is not None:
+        worst = dec.decode_cycles(pack.table.worst_frame_bits, table.width)
+        if worst > dec.BUDGET_CYCLES:
+            raise HexaplanError(f"pic18-player: a frame of {pack.table.worst_frame_bits} code "
+                                f"bits takes {worst} cycles to decode; expected at most "
+                                f"{dec.BUDGET_CYCLES} (before the frame's first Timer2 flag); "
+                                "export with --no-compress")
+    return pack
 
 
 def _library_manifest(table: FrameTable, pins: tuple[str, ...],
@@ -126,6 +160,22 @@ def _library_manifest(table: FrameTable, pins: tuple[str, ...],
         "routes": {names[s]: {g: names[row[k]] for k, g in enumerate(routes.goals)}
                    for s, row in enumerate(routes.table)},
         "assembled": "player.hex" in files}
+
+
+def hxz_name(job: TargetJob) -> str:
+    """The compressed table's file: the stream in flash, with what a reader needs."""
+    return f"{job.table.name}_pic18-player.hxz"
+
+
+def _decoder(pack: Packing) -> dict[str, Any]:
+    """The decoder's worst frame in silicon cycles, against its budget."""
+    if pack.table is None:
+        return {}
+    bits = pack.table.worst_frame_bits
+    return {"decoder": {"worst_frame_cycles": dec.decode_cycles(bits),
+                        "budget_cycles": dec.BUDGET_CYCLES,
+                        "cycles": "28 + 17 a joint + 12 a code bit + 5 a byte read "
+                                  "(silicon; TBLRD 2 cycles)"}}
 
 
 class Pic18PlayerTarget(Target):
@@ -156,6 +206,7 @@ class Pic18PlayerTarget(Target):
     def render(self, job: TargetJob) -> dict[str, bytes]:
         """player.asm (PIC18F46K22) and player_26k22.asm, assembled where gpasm is installed."""
         pins = column_pins(job.table, job.config.pins)
+        pack = packing(job)
         out: dict[str, bytes] = {}
         for part, stem in (("18f46k22", "player"), ("18f26k22", "player_26k22")):
             if job.plan is not None:
@@ -163,9 +214,11 @@ class Pic18PlayerTarget(Target):
                                  job.version)
             else:
                 asm = library_player_asm(job.table, routes_of(job.table), pins, part,
-                                         job.source, job.version)
+                                         job.source, job.version, pack.table)
             out[f"{stem}.asm"] = asm.encode()
             out.update(assemble(asm, stem))
+        if pack.table is not None:
+            out[hxz_name(job)] = pack.table.hxz()
         return out
 
     def memory(self, job: TargetJob, files: Mapping[str, bytes] | None,
@@ -177,36 +230,58 @@ class Pic18PlayerTarget(Target):
         rounded; after, the assembled program's own size.
         """
         table = job.table
+        library = job.plan is None
         if files is None:
-            extra = _table_extra(table) if job.plan is None else 0
             budget = FLASH_BYTES - TABLE_AT
+            if library and job.compress:
+                # compressed, a table takes at least its keyframes and rows; its size is
+                # known once rounded, and checked again then
+                extra = _table_extra(table, dec.SEGROW_BYTES)
+                least = len(table.segments) * table.width + extra
+                return TargetMemory(self.name, "PIC18F46K22", "program flash above the "
+                                    f"player code at 0x{TABLE_AT:04X} (compressed: at least "
+                                    "the keyframes)", FLASH_BYTES, TABLE_AT, least, budget,
+                                    None if least <= budget else 0)
+            extra = _table_extra(table) if library else 0
             tables = table.frames * table.width + extra
             return TargetMemory(self.name, "PIC18F46K22", "program flash above the player "
                                 f"code at 0x{TABLE_AT:04X}", FLASH_BYTES, TABLE_AT, tables,
                                 budget, max(budget - extra, 0) // table.width)
+        pack = packing(job)
         used = hex_program_bytes(files["player.hex"]) if "player.hex" in files else None
-        table_bytes = table.frames * table.width
-        if used is not None and used > FLASH_BYTES:
-            raise FlashBudgetError(used, FLASH_BYTES, table.frames,
-                                   (FLASH_BYTES - (used - table_bytes)) // table.width,
-                                   "pic18-player (PIC18F46K22)")
+        if pack.table is not None:
+            extra = _table_extra(table, dec.SEGROW_BYTES)
+            table_bytes = pack.flash_bytes + extra
+            per_frame = pack.flash_bytes / table.frames
+            how = f"compressed table {table_bytes} bytes ({per_frame:.2f} a frame)"
+        else:
+            extra = _table_extra(table) if library else 0
+            table_bytes = table.frames * table.width + (extra if library else 0)
+            per_frame = float(table.width)
+            how = f"table {table_bytes} bytes"
         if used is None:
             return TargetMemory(self.name, "PIC18F46K22",
                                 "program flash (not assembled here: gpasm not installed)",
                                 FLASH_BYTES, 0, table_bytes, FLASH_BYTES,
-                                FLASH_BYTES // table.width)
+                                int((FLASH_BYTES - TABLE_AT - extra) // per_frame))
         code = used - table_bytes
+        fit = int((FLASH_BYTES - code - extra) // per_frame)
+        if used > FLASH_BYTES:
+            raise FlashBudgetError(used, FLASH_BYTES, table.frames, fit,
+                                   "pic18-player (PIC18F46K22)")
         return TargetMemory(self.name, "PIC18F46K22",
-                            f"program flash: player code {code} bytes and table {table_bytes} "
-                            "bytes", FLASH_BYTES, code, used, FLASH_BYTES,
-                            (FLASH_BYTES - code) // table.width)
+                            f"program flash: player code {code} bytes and {how}",
+                            FLASH_BYTES, code, used, FLASH_BYTES, fit)
 
     def manifest(self, job: TargetJob, files: Mapping[str, bytes]) -> dict[str, Any]:
         """The manifest's ``player`` section: parts, clock, pins, stop pin and segments."""
         table = job.table
         pins = column_pins(table, job.config.pins)
         if job.plan is None:
-            return {"player": _library_manifest(table, pins, files)}
+            pack = packing(job)
+            name = hxz_name(job) if pack.table is not None else None
+            return {"player": {**_library_manifest(table, pins, files),
+                               "table": {**pack.manifest(name), **_decoder(pack)}}}
         lay = player_layout(job.plan)
         return {"player": {
             "parts": ["PIC18F46K22 (player.asm)", "PIC18F26K22 (player_26k22.asm)"],
