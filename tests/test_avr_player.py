@@ -304,12 +304,13 @@ def test_a_walk_is_refused_in_one_line(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_library_too_large_for_the_flash_is_refused_with_the_figures(tmp_path, capsys):
-    """Eight moves of 30 s cycles: over 12,000 frames of 36 bytes, refused before anything
-    is written, with the frames that fit the 253,952 bytes below the boot loader less the
-    4,096 kept for the code."""
+    """Eight moves of 30 s cycles, raw (``--no-compress``): over 12,000 frames of 36 bytes,
+    refused before anything is written, with the frames that fit the 253,952 bytes below
+    the boot loader less the 4,096 kept for the code."""
     lib = slow_library(tmp_path / "slow.yaml", "abcdefgh", 30.0)
     capsys.readouterr()
-    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "avr-player"])
+    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "avr-player",
+                 "--no-compress"])
     err = capsys.readouterr().err
     m = re.search(r"avr-player \(ATmega2560\): the (\d+)-frame table needs (\d+) bytes of "
                   r"flash; expected at most 249856 bytes, which hold (\d+) frames", err)

@@ -209,12 +209,13 @@ def test_rc5_stops_at_the_next_boundary_whatever_is_commanded(library_player):
 
 
 def test_a_library_that_does_not_fit_is_refused_with_the_figures(tmp_path, capsys):
-    """Four moves of 20 s cycles: 4 x (65 + 1000 + 65) + 1 frames, refused before rounding
-    with the table's bytes (18 a frame, plus its segment rows, routes and command map)
-    against the 63,488 bytes above the player's code."""
+    """Four moves of 20 s cycles, raw (``--no-compress``): 4 x (65 + 1000 + 65) + 1 frames,
+    refused before rounding with the table's bytes (18 a frame, plus its segment rows,
+    routes and command map) against the 63,488 bytes above the player's code."""
     lib = slow_library(tmp_path / "slow.yaml", "abcd", 20.0)
     capsys.readouterr()
-    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "pic18-player"])
+    code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target", "pic18-player",
+                 "--no-compress"])
     err = capsys.readouterr().err
     m = re.search(r"the (\d+)-frame table needs (\d+) bytes of flash; expected at most 63488 "
                   r"bytes, which hold (\d+) frames", err)

@@ -31,6 +31,8 @@ import numpy as np
 
 from firmware_export.codegen.avr_pins import PortPin
 from firmware_export.codegen.avr_pulse_asm import LEAD_TICKS
+from firmware_export.codegen.delta_decoder_c import decoder_c
+from firmware_export.compression import CompressedTable
 from firmware_export.routes import Routes
 from firmware_export.table import FrameTable
 
@@ -106,8 +108,14 @@ def _route_rows(table: FrameTable, routes: Routes) -> list[int]:
 
 
 def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_us: int,
-             source: str = "", version: str = "") -> str:
-    """The whole ``player.c``; ``pins`` per table column, ``first_us`` the pulse of step 0."""
+             source: str = "", version: str = "", packed: CompressedTable | None = None
+             ) -> str:
+    """The whole ``player.c``; ``pins`` per table column, ``first_us`` the pulse of step 0.
+
+    ``packed``: the table compressed (:mod:`firmware_export.codegen.delta_decoder_c`): each
+    segment starts from its keyframe and each later frame is decoded from the one before;
+    None: the frames raw.
+    """
     ports = sorted({p.port for p in pins})
     slot = {port: k for k, port in enumerate(ports)}
     high = [sum(1 << p.bit for p in pins if p.port == port) for port in ports]
@@ -116,7 +124,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
     cmd = [_NO_GOAL] * 128
     for g, goal in enumerate(routes.goals):
         cmd[ord(routes.commands[goal])] = g
-    data, address = _frames(table)
+    data, address = _frames(table) if packed is None else ([], [])
     commands = ", ".join(f"{g} {routes.commands[g]!r}" for g in routes.goals)
     lines = [
         f"/* hexaplan {version}: ATmega2560 library player for {table.name} ({source}).",
@@ -160,9 +168,10 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "static const uint8_t port_high[PORTS] = {"
         + ", ".join(f"0x{h:02X}" for h in high) + "};",
         "",
-        *data,
-        "/* first frame and frame count of each segment */",
-        *_array("segrows", "uint16_t", [v for r in table.segments for v in (r.first, r.frames)]),
+        *(data + ["/* first frame and frame count of each segment */",
+                  *_array("segrows", "uint16_t",
+                          [v for r in table.segments for v in (r.first, r.frames)])]
+          if packed is None else decoder_c(packed, far=True)),
         "/* next segment at each segment's end, per goal: " + ", ".join(routes.goals) + " */",
         *_array("routes", "uint8_t", _route_rows(table, routes)),
         "/* ASCII -> goal (255: none) */",
@@ -172,21 +181,37 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "static uint16_t delay_iterations, ticks;",
         f"static volatile uint8_t goal = {stand}u;",
         "",
-        "static uint32_t frame_address(uint16_t f)",
-        "{",
-        *address,
-        "    return 0;",
-        "}",
+        *([] if packed is not None else [
+            "static uint16_t cur[CHANNELS];",
+            "",
+            "static uint32_t frame_address(uint16_t f)",
+            "{",
+            *address,
+            "    return 0;",
+            "}",
+            "",
+            "/* frame f into cur */",
+            "static void load(uint16_t f)",
+            "{",
+            "    uint32_t a = frame_address(f);",
+            "    uint8_t c;",
+            "    for (c = 0; c < CHANNELS; c++)",
+            "        cur[c] = pgm_read_word_far(a + 2u * c);",
+            "}",
+            "",
+            "static uint16_t segrow(uint8_t seg, uint8_t k)",
+            "{",
+            "    return pgm_read_word_far(pgm_get_far_address(segrows) + 4u * seg + 2u * k);",
+            "}"]),
         "",
-        "/* the stream of frame f: the rise, then one record a tick from its shortest pulse */",
-        "static void build(uint16_t f)",
+        "/* the stream of the frame in cur: the rise, then one record a tick from its "
+        "shortest pulse */",
+        "static void __attribute__((noinline)) build(void)",
         "{",
-        "    uint16_t s[CHANNELS], lo = 0xFFFFu, hi = 0u, n, j;",
-        "    uint32_t a = frame_address(f);",
+        "    uint16_t *s = cur, lo = 0xFFFFu, hi = 0u, n, j;",
         "    uint8_t c, p, state[PORTS];",
         "    uint8_t *t = stream + PORTS;",
         "    for (c = 0; c < CHANNELS; c++) {",
-        "        s[c] = pgm_read_word_far(a + 2u * c);",
         "        if (s[c] < lo) lo = s[c];",
         "        if (s[c] > hi) hi = s[c];",
         "    }",
@@ -214,15 +239,10 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "    if (g != NO_GOAL) goal = g;",
         "}",
         "",
-        "static uint16_t segrow(uint8_t seg, uint8_t k)",
-        "{",
-        "    return pgm_read_word_far(pgm_get_far_address(segrows) + 4u * seg + 2u * k);",
-        "}",
-        "",
         "int main(void)",
         "{",
         "    uint8_t stand = STAND_FRAMES, seg = 0, prev = 0xFFu;",
-        "    uint16_t frm = 0, rem = 0;",
+        "    uint16_t " + ("rem = 0;" if packed is not None else "frm = 0, rem = 0;"),
         *[f"    PORT{port} = 0;\n    DDR{port} = 0x{h:02X};" for port, h in zip(ports, high,
                                                                             strict=True)],
         "    UBRR0 = UBRR;",
@@ -232,7 +252,8 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "    TCCR1A = 0;",
         "    OCR1A = FRAME_TIMER_TICKS - 1u;",
         "    TCCR1B = _BV(WGM12) | _BV(CS11);               /* CTC, clk / 8 */",
-        "    build(0);",
+        "    " + ("keyload(0);" if packed is not None else "load(0);"),
+        "    build();",
         "    sei();",
         "    for (;;) {",
         "        while (TCNT1 < PREPARE_AT) {}",
@@ -248,21 +269,23 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "        }",
         "        rem -= 1u;",
         "        if (rem) {",
-        "            frm++;",
+        *(["            decode();             /* the next frame from this one */"]
+          if packed is not None else ["            frm++;", "            load(frm);"]),
         "            goto fetch;",
         "        }",
         "        prev = seg;",
         "        seg = pgm_read_byte_far(pgm_get_far_address(routes) + (uint16_t)seg * GOALS "
         "+ goal);",
         "    start:",
-        "        frm = segrow(seg, 0);",
-        "        rem = segrow(seg, 1);",
+        *(["        rem = seg_frames(seg);", "        keyload(seg);"] if packed is not None
+          else ["        frm = segrow(seg, 0);", "        rem = segrow(seg, 1);",
+                "        load(frm);"]),
         "        if (seg != prev || rem > 1u) {   /* a one-frame hold held on: once */",
         "            while (!(UCSR0A & _BV(UDRE0))) {}",
         "            UDR0 = seg;",
         "        }",
         "    fetch:",
-        "        build(frm);",
+        "        build();",
         "    }",
         "}",
     ]

@@ -42,14 +42,17 @@ def assemble(asm_text: str, stem: str) -> dict[str, bytes]:
         return {f"{stem}.hex": (Path(tmp) / f"{stem}.hex").read_bytes(), f"{stem}.cod": bytes(cod)}
 
 
-def hex_program_bytes(hex_bytes: bytes) -> int:
-    """Program-memory bytes an Intel HEX file fills (configuration words excluded)."""
+def hex_program_bytes(hex_bytes: bytes, below: int = 0x200000) -> int:
+    """Program-memory bytes an Intel HEX file fills below address ``below``.
+
+    Configuration words are not counted.
+    """
     upper = 0
     total = 0
     for line in hex_bytes.decode("ascii").split():
         count, addr, kind = int(line[1:3], 16), int(line[3:7], 16), int(line[7:9], 16)
         if kind == 4:
             upper = int(line[9:13], 16) << 16
-        elif kind == 0 and upper + addr < 0x200000:
-            total += count
+        elif kind == 0 and upper + addr < min(below, 0x200000):
+            total += min(count, below - upper - addr)
     return total

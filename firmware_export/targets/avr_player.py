@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import field_validator
 
+from firmware_export.codegen import delta_decoder_c
 from firmware_export.codegen.avr_gcc import avr_build, elf_sections
 from firmware_export.codegen.avr_pins import DEFAULT_PINS, PortPin, port_pin
 from firmware_export.codegen.avr_player_c import (
@@ -40,6 +41,8 @@ from firmware_export.codegen.avr_pulse_asm import (
     pulse_asm,
     pulse_inline,
 )
+from firmware_export.compression import MAX_SYMBOLS, CompressedTable
+from firmware_export.compression.choice import Packing, choose_packing
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
@@ -102,6 +105,25 @@ def _pin_numbers(robot: Robot, pins: Mapping[str, int] | None) -> list[int]:
     return list(pins.values())
 
 
+def packed_flash(packed: CompressedTable) -> int:
+    """A compressed table's flash on an AVR: stream, segment rows, tree and values [bytes]."""
+    return (len(packed.stream) + delta_decoder_c.row_bytes * len(packed.segments)
+            + 2 * len(packed.code.nodes) + 2 * len(packed.symbols))
+
+
+def packing(job: TargetJob) -> Packing:
+    """The player's table: compressed where that takes less flash, else raw."""
+    table = job.table
+    raw = table.frames * frame_bytes(table.width) + 4 * len(table.segments)
+    return choose_packing(table.steps, [(r.first, r.frames) for r in table.segments],
+                          job.compress, 2, MAX_SYMBOLS, raw, packed_flash)
+
+
+def hxz_name(job: TargetJob, target: str) -> str:
+    """The compressed table's file beside the firmware."""
+    return f"{job.table.name}_{target}.hxz"
+
+
 class AvrPlayerTarget(Target):
     """The ATmega2560 library player."""
 
@@ -149,10 +171,14 @@ class AvrPlayerTarget(Target):
         """
         pins = column_pins(job.table, job.config.pins)
         ports = sorted({p.port for p in pins})
+        pack = packing(job)
         sources = {"player.c": player_c(job.table, routes_of(job.table), pins,
-                                        job.grid.unit_offset, job.source, job.version),
+                                        job.grid.unit_offset, job.source, job.version,
+                                        pack.table),
                    "pulse.S": pulse_asm(ports, job.version)}
         out = {name: text.encode() for name, text in sources.items()}
+        if pack.table is not None:
+            out[hxz_name(job, self.name)] = pack.table.hxz()
         out["player.ino"] = (sources["player.c"] + "\n" + pulse_inline(ports)).encode()
         built = avr_build(sources, "player", "atmega2560")
         if built is not None:
@@ -173,8 +199,10 @@ class AvrPlayerTarget(Target):
         """
         table = job.table
         row = frame_bytes(table.width)
-        extra = table_extra_bytes(len(table.segments), len(routes_of(table).goals))
-        tables = table.frames * row + extra
+        # routes and command map; the segment rows count with the frames (raw 4 bytes a
+        # segment, compressed 5)
+        extra = table_extra_bytes(len(table.segments), len(routes_of(table).goals)) \
+            - 4 * len(table.segments)
         if files is None:
             ram = stream_bytes(table, self._ports(job))
             if ram > SRAM_BYTES - RAM_RESERVE_BYTES:
@@ -183,22 +211,36 @@ class AvrPlayerTarget(Target):
                                     f"expected at most {SRAM_BYTES - RAM_RESERVE_BYTES} bytes "
                                     f"of the {SRAM_BYTES}-byte SRAM")
             budget = FLASH_BYTES - CODE_RESERVE_BYTES
+            if job.compress:
+                # compressed, at least the keyframes: its size is checked once rounded
+                least = len(table.segments) * (row + delta_decoder_c.row_bytes) + extra
+                return TargetMemory(self.name, "ATmega2560", "program flash (PROGMEM) below "
+                                    "the boot loader (compressed: at least the keyframes)",
+                                    FLASH_BYTES, CODE_RESERVE_BYTES, least, budget,
+                                    None if least <= budget else 0)
+            rows = 4 * len(table.segments)
+            tables = table.frames * row + rows + extra
             return TargetMemory(self.name, "ATmega2560", "program flash (PROGMEM) below the "
                                 "boot loader", FLASH_BYTES, CODE_RESERVE_BYTES, tables, budget,
-                                max(budget - extra, 0) // row)
+                                max(budget - extra - rows, 0) // row)
+        pack = packing(job)
+        tables = pack.flash_bytes + extra
+        per_frame = pack.flash_bytes / table.frames
+        how = (f"compressed tables {tables} bytes ({per_frame:.2f} a frame)"
+               if pack.table is not None else f"tables {tables} bytes")
         if "player.elf" not in files:
             return TargetMemory(self.name, "ATmega2560", "program flash (not built here: "
                                 "avr-gcc not installed)", FLASH_BYTES, 0, tables, FLASH_BYTES,
-                                (FLASH_BYTES - extra) // row)
+                                int((FLASH_BYTES - extra) // per_frame))
         sections = elf_sections(files["player.elf"])
         used = sections.get(".text", 0) + sections.get(".data", 0)
         code = used - tables
+        fit = int((FLASH_BYTES - code - extra) // per_frame)
         if used > FLASH_BYTES:
-            raise FlashBudgetError(used, FLASH_BYTES, table.frames,
-                                   (FLASH_BYTES - code - extra) // row, "avr-player (ATmega2560)")
+            raise FlashBudgetError(used, FLASH_BYTES, table.frames, fit,
+                                   "avr-player (ATmega2560)")
         return TargetMemory(self.name, "ATmega2560", f"program flash: player code {code} bytes "
-                            f"and tables {tables} bytes", FLASH_BYTES, code, used, FLASH_BYTES,
-                            (FLASH_BYTES - code - extra) // row)
+                            f"and {how}", FLASH_BYTES, code, used, FLASH_BYTES, fit)
 
     def manifest(self, job: TargetJob, files: Mapping[str, bytes]) -> dict[str, Any]:
         """The manifest's ``player`` section: part, clock, pins, UART, commands, routes."""
@@ -228,6 +270,8 @@ class AvrPlayerTarget(Target):
             "routes": {names[s]: {g: names[row[k]] for k, g in enumerate(routes.goals)}
                        for s, row in enumerate(routes.table)},
             "static_ram_bytes": ram,
+            "table": packing(job).manifest(hxz_name(job, self.name)
+                                           if packing(job).table is not None else None),
             "built": "player.hex" in files,
             "flash_command": FLASH_COMMAND}}
 

@@ -248,24 +248,25 @@ class Pic18PlayerTarget(Target):
                                 f"code at 0x{TABLE_AT:04X}", FLASH_BYTES, TABLE_AT, tables,
                                 budget, max(budget - extra, 0) // table.width)
         pack = packing(job)
-        used = hex_program_bytes(files["player.hex"]) if "player.hex" in files else None
         if pack.table is not None:
             extra = _table_extra(table, dec.SEGROW_BYTES)
-            table_bytes = pack.flash_bytes + extra
+            estimate = pack.flash_bytes + extra
             per_frame = pack.flash_bytes / table.frames
-            how = f"compressed table {table_bytes} bytes ({per_frame:.2f} a frame)"
         else:
             extra = _table_extra(table) if library else 0
-            table_bytes = table.frames * table.width + (extra if library else 0)
+            estimate = table.frames * table.width + extra
             per_frame = float(table.width)
-            how = f"table {table_bytes} bytes"
-        if used is None:
+        if "player.hex" not in files:
             return TargetMemory(self.name, "PIC18F46K22",
                                 "program flash (not assembled here: gpasm not installed)",
-                                FLASH_BYTES, 0, table_bytes, FLASH_BYTES,
+                                FLASH_BYTES, 0, estimate, FLASH_BYTES,
                                 int((FLASH_BYTES - TABLE_AT - extra) // per_frame))
-        code = used - table_bytes
-        fit = int((FLASH_BYTES - code - extra) // per_frame)
+        used = hex_program_bytes(files["player.hex"])
+        code = hex_program_bytes(files["player.hex"], TABLE_AT)
+        tables = used - code
+        how = (f"compressed table {tables} bytes ({per_frame:.2f} a frame)"
+               if pack.table is not None else f"table {tables} bytes")
+        fit = int((FLASH_BYTES - TABLE_AT - extra) // per_frame)
         if used > FLASH_BYTES:
             raise FlashBudgetError(used, FLASH_BYTES, table.frames, fit,
                                    "pic18-player (PIC18F46K22)")
