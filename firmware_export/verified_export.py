@@ -3,8 +3,9 @@
 What ``check`` and ``play`` read of an export folder (or of the files of an export made in
 this process): the files its manifest lists, each a plain name inside the folder, read
 once (the bytes verified are the bytes used); the manifest's schema, the checksum and
-every file's SHA-256, the robot's calibration and frame period, and the segment table
-(:mod:`firmware_export.export_checks`); then its frames in the robot's joint order.
+every file's SHA-256, the robot's calibration and frame period, the segment table
+(:mod:`firmware_export.export_checks`) and each compressed table decoded against its frames
+(:mod:`firmware_export.compressed_check`); then its frames in the robot's joint order.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from firmware_export.compressed_check import verify_compressed
 from firmware_export.export_checks import (
     listed_files,
     verify_files,
@@ -91,6 +93,7 @@ def verify_export(files: Mapping[str, bytes], robot: Robot, folder: Path | None 
     verify_files(files, manifest, doc)
     verify_robot(manifest, doc, robot)
     verify_segments(manifest, doc, decoded.steps)
+    verify_compressed(files, manifest, doc, decoded.steps)
     try:
         order = robot_order(decoded, robot)
     except FrameDataError as err:

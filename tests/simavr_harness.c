@@ -12,6 +12,9 @@
  * "PTY /dev/pts/N"; the simulation then runs no faster than real time, bytes written to
  * the terminal reach the receiver one a byte time apart, and TX bytes go back to it.
  * SIGTERM ends the run with the log complete.
+ *
+ * HARNESS_WATCH (environment): hex program addresses, comma-separated; "W cycle addr" is
+ * logged each time an instruction at one of them is about to run.
  */
 #define _XOPEN_SOURCE 600
 #include <fcntl.h>
@@ -87,6 +90,26 @@ static void pty_input(avr_irq_t *rx, double start)
     }
 }
 
+static unsigned watch[8];
+static int watches;
+
+static void read_watch(void)
+{
+    const char *w = getenv("HARNESS_WATCH");
+    char *end;
+    while (w && *w && watches < 8) {
+        watch[watches++] = (unsigned)strtoul(w, &end, 16);
+        w = *end == ',' ? end + 1 : NULL;
+    }
+}
+
+static void log_watch(void)
+{
+    for (int k = 0; k < watches; k++)
+        if (avr->pc == watch[k])
+            fprintf(log_file, "W %llu %x\n", (unsigned long long)avr->cycle, watch[k]);
+}
+
 int main(int argc, char **argv)
 {
     elf_firmware_t firmware;
@@ -118,6 +141,7 @@ int main(int argc, char **argv)
         fclose(in);
     }
     signal(SIGTERM, on_term);
+    read_watch();
     memset(&firmware, 0, sizeof firmware);
     if (elf_read_firmware(argv[1], &firmware) != 0)
         return 2;
@@ -153,6 +177,8 @@ int main(int argc, char **argv)
             pty_input(rx, start);
             polled = avr->cycle + 1600;             /* every 100 us of the AVR's time */
         }
+        if (watches)
+            log_watch();
         state = avr_run(avr);
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "the firmware stopped at cycle %llu (state %d)\n",

@@ -62,6 +62,7 @@ class Run:
 
     def __init__(self, folder: Path, log: str):
         self.manifest = json.loads((folder / "manifest.json").read_text())
+        self.log = log
         pins = self.manifest["player"]["pins"]
         self.labels = list(pins)
         where = {(p["port"][1], int(p["port"][2])): k for k, p in enumerate(pins.values())}
@@ -73,6 +74,8 @@ class Run:
             kind, *rest = line.split()
             if kind == "T":
                 self.tx.append((int(rest[0]), int(rest[1])))
+                continue
+            if kind != "P":
                 continue
             cycle, port, value = int(rest[0]), rest[1], int(rest[2])
             for bit in range(8):
@@ -93,13 +96,17 @@ class Run:
         return [self.manifest["segments"][s]["name"] for _, s in self.tx]
 
 
-def run(harness, folder: Path, frames: int, sends=()) -> Run:
-    """Run player.elf for ``frames`` frames after the first; ``sends``: (frame, byte)."""
+def run(harness, folder: Path, frames: int, sends=(), watch=()) -> Run:
+    """Run player.elf for ``frames`` frames after the first; ``sends``: (frame, byte).
+
+    ``watch``: program addresses (bytes) whose execution the harness logs ("W cycle addr")."""
     first = 350_000                                   # frame 0 rises near cycle 344,000
     (folder / "inputs.txt").write_text("".join(f"{first + int(f * FRAME)} {b}\n"
                                                for f, b in sends))
+    env = {**os.environ, "HARNESS_WATCH": ",".join(f"{a:x}" for a in watch)}
     subprocess.run([str(harness), "player.elf", str(first + frames * FRAME), "inputs.txt",
-                    "run.log"], cwd=folder, check=True, capture_output=True, timeout=900)
+                    "run.log"], cwd=folder, check=True, capture_output=True, timeout=900,
+                   env=env)
     return Run(folder, (folder / "run.log").read_text())
 
 

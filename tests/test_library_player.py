@@ -45,8 +45,10 @@ def _byte_edges(cycle, byte, stop_bit=1):
     return edges
 
 
-def run(folder, frames, sends=(), stop_from=None):
-    """Run player_26k22 for ``frames`` frames; ``sends``: (frame, byte[, stop bit]) on RC7."""
+def run(folder, frames, sends=(), stop_from=None, watch=()):
+    """Run player_26k22 for ``frames`` frames; ``sends``: (frame, byte[, stop bit]) on RC7.
+
+    ``watch``: more register addresses whose writes gpsim logs."""
     gpsim = need("gpsim")
     cycles = FIRST + frames * FRAME
     rx = []
@@ -62,6 +64,7 @@ def run(folder, frames, sends=(), stop_from=None):
                    " ".join(f"{{ {c}, {v} }}" for c, v in sorted(edges)), f"name {name}",
                    "end", f"node n{name}", f"attach n{name} {name} {pin}"]
     script += ["log on run.log", "log w 0xf89", "log w 0xf8a", "log w 0xf8b", "log w 0xfad",
+               *(f"log w {a:#x}" for a in watch),
                f"break c {cycles}", "run", "quit"]
     (folder / "run.stc").write_text("\n".join(script) + "\n")
     subprocess.run([gpsim, "-i", "-s", "player_26k22.cod", "-c", "run.stc"], cwd=folder,
@@ -69,17 +72,23 @@ def run(folder, frames, sends=(), stop_from=None):
     return (folder / "run.log").read_text()
 
 
-def tx_bytes(log):
-    """(cycle, byte) of every write to TXREG1."""
+def writes(log, register):
+    """(cycle, value) of every write gpsim logged to ``register`` (its name in the log)."""
     out, cycle = [], None
+    pattern = re.compile(rf"Wrote: 0x([0-9A-Fa-f]+) to {register}\(")
     for line in log.splitlines():
         m = re.match(r"^0x([0-9A-Fa-f]+) p18f", line)
         if m:
             cycle = int(m.group(1), 16)
-        m = re.search(r"Wrote: 0x([0-9A-Fa-f]+) to txreg1", line)
+        m = pattern.search(line)
         if m:
             out.append((cycle, int(m.group(1), 16)))
     return out
+
+
+def tx_bytes(log):
+    """(cycle, byte) of every write to TXREG1."""
+    return writes(log, "txreg1")
 
 
 def played(folder, log):
