@@ -15,6 +15,15 @@
  *
  * HARNESS_WATCH (environment): hex program addresses, comma-separated; "W cycle addr" is
  * logged each time an instruction at one of them is about to run.
+ * HARNESS_MCU: the part (default atmega2560).
+ * HARNESS_PCA9685: hex 7-bit I2C addresses, comma-separated: a PCA9685 model at each on the
+ * TWI bus, which acknowledges its address and every byte written to it, keeps a register
+ * pointer (auto-incremented when MODE1's AI bit is set; PRE_SCALE written only while MODE1's
+ * SLEEP bit is set, as the chip) and logs "I cycle address register value" for each register
+ * written. With it, two faults of Debian's simavr 1.6 TWI unit, which later versions fix,
+ * are corrected here, so that firmware written to the datasheet runs: writing 1 to TWINT
+ * does not clear it (the harness clears it after the write), and after SLA+W the status
+ * reads 0x28 where the datasheet says 0x18 (the harness's TWSR read gives 0x18 then).
  */
 #define _XOPEN_SOURCE 600
 #include <fcntl.h>
@@ -30,6 +39,7 @@
 #include "sim_elf.h"
 #include "avr_ioport.h"
 #include "avr_uart.h"
+#include "avr_twi.h"
 
 static avr_t *avr;
 static FILE *log_file;
@@ -90,6 +100,101 @@ static void pty_input(avr_irq_t *rx, double start)
     }
 }
 
+/* ---- PCA9685 models on the TWI bus ---- */
+#define TWSR_ADDR 0xB9
+#define TWCR_ADDR 0xBC
+#define TWINT_BIT 0x80
+#define TWSTA_BIT 0x20
+#define TWSTO_BIT 0x10
+#define TWEN_BIT 0x04
+
+typedef struct {
+    unsigned addr;                  /* 7-bit */
+    uint8_t reg[256];
+    int selected, pointer_set;
+    uint8_t pointer;
+} pca_t;
+
+static pca_t pcas[8];
+static int npca;
+static avr_irq_t *twi_in;
+static int twi_phase;               /* 0 idle, 1 after START, 2 SLA sent, 3 data */
+
+static void pca_hook(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    avr_twi_msg_irq_t v;
+    (void)irq;
+    (void)param;
+    v.u.v = value;
+    for (int k = 0; k < npca; k++) {
+        pca_t *p = &pcas[k];
+        if (v.u.twi.msg & TWI_COND_STOP)
+            p->selected = 0;
+        if (v.u.twi.msg & TWI_COND_START) {
+            p->selected = (v.u.twi.addr >> 1) == p->addr && !(v.u.twi.addr & 1);
+            p->pointer_set = 0;
+            if (p->selected)
+                avr_raise_irq(twi_in, avr_twi_irq_msg(TWI_COND_ACK, v.u.twi.addr, 1));
+        }
+        if (p->selected && (v.u.twi.msg & TWI_COND_WRITE)) {
+            avr_raise_irq(twi_in, avr_twi_irq_msg(TWI_COND_ACK, v.u.twi.addr, 1));
+            if (!p->pointer_set) {
+                p->pointer = v.u.twi.data;
+                p->pointer_set = 1;
+            } else {
+                uint8_t r = p->pointer;
+                if (r != 0xFE || (p->reg[0] & 0x10))
+                    p->reg[r] = v.u.twi.data;
+                fprintf(log_file, "I %llu %x %u %u\n", (unsigned long long)avr->cycle,
+                        p->addr, r, v.u.twi.data);
+                if (p->reg[0] & 0x20)
+                    p->pointer = (uint8_t)(r + 1);
+            }
+        }
+    }
+}
+
+static void twcr_written(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param)
+{
+    (void)addr;
+    (void)param;
+    if (v & TWSTA_BIT)
+        twi_phase = 1;
+    else if (v & TWSTO_BIT)
+        twi_phase = 0;
+    else if ((v & TWINT_BIT) && (v & TWEN_BIT))
+        twi_phase = twi_phase == 1 ? 2 : (twi_phase ? 3 : 0);
+    if (v & TWINT_BIT)              /* simavr 1.6: writing 1 does not clear TWINT */
+        a->data[TWCR_ADDR] &= (uint8_t)~TWINT_BIT;
+}
+
+static uint8_t twsr_read(struct avr_t *a, avr_io_addr_t addr, void *param)
+{
+    uint8_t s = a->data[addr];
+    (void)param;
+    if (twi_phase == 2 && (s & 0xF8) == 0x28)   /* simavr 1.6: 0x28 after SLA+W */
+        s = (uint8_t)((s & 0x07) | 0x18);
+    return s;
+}
+
+static void attach_pcas(void)
+{
+    const char *w = getenv("HARNESS_PCA9685");
+    char *end;
+    while (w && *w && npca < 8) {
+        pcas[npca].addr = (unsigned)strtoul(w, &end, 16);
+        npca++;
+        w = *end == ',' ? end + 1 : NULL;
+    }
+    if (!npca)
+        return;
+    twi_in = avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT),
+                            pca_hook, NULL);
+    avr_register_io_write(avr, TWCR_ADDR, twcr_written, NULL);
+    avr_register_io_read(avr, TWSR_ADDR, twsr_read, NULL);
+}
+
 static unsigned watch[8];
 static int watches;
 
@@ -145,7 +250,7 @@ int main(int argc, char **argv)
     memset(&firmware, 0, sizeof firmware);
     if (elf_read_firmware(argv[1], &firmware) != 0)
         return 2;
-    avr = avr_make_mcu_by_name("atmega2560");
+    avr = avr_make_mcu_by_name(getenv("HARNESS_MCU") ? getenv("HARNESS_MCU") : "atmega2560");
     if (!avr)
         return 2;
     avr_init(avr);
@@ -167,6 +272,7 @@ int main(int argc, char **argv)
     }
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_tx, NULL);
+    attach_pcas();
     rx = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
     double start = now_s();
     unsigned long long polled = 0;

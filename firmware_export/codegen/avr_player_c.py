@@ -30,6 +30,15 @@ from collections.abc import Sequence
 import numpy as np
 
 from firmware_export.codegen.avr_pins import PortPin
+from firmware_export.codegen.avr_playback_c import (
+    NO_GOAL,
+    c_array,
+    command_isr,
+    command_map,
+    playback_step,
+    route_rows,
+    usart_init,
+)
 from firmware_export.codegen.avr_pulse_asm import LEAD_TICKS
 from firmware_export.codegen.delta_decoder_c import decoder_c
 from firmware_export.compression import CompressedTable
@@ -52,7 +61,6 @@ FRAME_TIMER_TICKS = 40000
 PREPARE_TICKS = 200
 #: Frames a C array part holds (under 32,767 bytes).
 _PART_BYTES = 32767
-_NO_GOAL = 0xFF
 
 
 def frame_bytes(width: int) -> int:
@@ -76,13 +84,6 @@ def stream_bytes(table: FrameTable, ports: int) -> int:
     return (max_ticks(table) + 1) * ports
 
 
-def _array(name: str, ctype: str, values: Sequence[int], per_line: int = 16) -> list[str]:
-    lines = [f"static const {ctype} {name}[{len(values)}] PROGMEM = {{"]
-    for k in range(0, len(values), per_line):
-        lines.append("    " + ", ".join(str(int(v)) for v in values[k:k + per_line]) + ",")
-    return [*lines, "};"]
-
-
 def _frames(table: FrameTable) -> tuple[list[str], list[str]]:
     """The frame parts, and the body of ``frame_address``."""
     steps = np.asarray(table.steps, dtype=np.int64)
@@ -100,13 +101,6 @@ def _frames(table: FrameTable) -> tuple[list[str], list[str]]:
     return data, address
 
 
-def _route_rows(table: FrameTable, routes: Routes) -> list[int]:
-    """Routes row by segment; without goals, each segment's first successor (or itself)."""
-    if routes.goals:
-        return [v for row in routes.table for v in row]
-    return [r.next[0] if r.next else s for s, r in enumerate(table.segments)]
-
-
 def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_us: int,
              source: str = "", version: str = "", packed: CompressedTable | None = None
              ) -> str:
@@ -121,9 +115,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
     high = [sum(1 << p.bit for p in pins if p.port == port) for port in ports]
     goals = max(len(routes.goals), 1)
     stand = routes.stand_goal if routes.stand_goal is not None else 0
-    cmd = [_NO_GOAL] * 128
-    for g, goal in enumerate(routes.goals):
-        cmd[ord(routes.commands[goal])] = g
+    cmd = command_map(routes)
     data, address = _frames(table) if packed is None else ([], [])
     commands = ", ".join(f"{g} {routes.commands[g]!r}" for g in routes.goals)
     lines = [
@@ -152,7 +144,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         f"#define UBRR {UBRR}u",
         f"#define FRAME_TIMER_TICKS {FRAME_TIMER_TICKS}u",
         f"#define PREPARE_AT {FRAME_TIMER_TICKS - PREPARE_TICKS}u",
-        f"#define NO_GOAL {_NO_GOAL}u",
+        f"#define NO_GOAL {NO_GOAL}u",
         "",
         "#ifdef __cplusplus",
         'extern "C"',
@@ -169,13 +161,13 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         + ", ".join(f"0x{h:02X}" for h in high) + "};",
         "",
         *(data + ["/* first frame and frame count of each segment */",
-                  *_array("segrows", "uint16_t",
+                  *c_array("segrows", "uint16_t",
                           [v for r in table.segments for v in (r.first, r.frames)])]
           if packed is None else decoder_c(packed, far=True)),
         "/* next segment at each segment's end, per goal: " + ", ".join(routes.goals) + " */",
-        *_array("routes", "uint8_t", _route_rows(table, routes)),
+        *c_array("routes", "uint8_t", route_rows(table, routes)),
         "/* ASCII -> goal (255: none) */",
-        *_array("cmdmap", "uint8_t", cmd),
+        *c_array("cmdmap", "uint8_t", cmd),
         "",
         "static uint8_t stream[(MAX_TICKS + 1u) * PORTS];",
         "static uint16_t delay_iterations, ticks;",
@@ -230,14 +222,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "    ticks = n;",
         "}",
         "",
-        "ISR(USART0_RX_vect)",
-        "{",
-        "    uint8_t status = UCSR0A, b = UDR0, g;",
-        "    if (status & _BV(FE0)) return;      /* a bad stop bit: dropped */",
-        "    if (b & 0x80u) return;              /* not ASCII */",
-        "    g = pgm_read_byte_far(pgm_get_far_address(cmdmap) + b);",
-        "    if (g != NO_GOAL) goal = g;",
-        "}",
+        *command_isr(far=True),
         "",
         "int main(void)",
         "{",
@@ -245,10 +230,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "    uint16_t " + ("rem = 0;" if packed is not None else "frm = 0, rem = 0;"),
         *[f"    PORT{port} = 0;\n    DDR{port} = 0x{h:02X};" for port, h in zip(ports, high,
                                                                             strict=True)],
-        "    UBRR0 = UBRR;",
-        "    UCSR0A = _BV(U2X0);",
-        "    UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);            /* 8N1 */",
-        "    UCSR0B = _BV(RXCIE0) | _BV(RXEN0) | _BV(TXEN0);",
+        *usart_init(),
         "    TCCR1A = 0;",
         "    OCR1A = FRAME_TIMER_TICKS - 1u;",
         "    TCCR1B = _BV(WGM12) | _BV(CS11);               /* CTC, clk / 8 */",
@@ -261,31 +243,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "        TIFR1 = _BV(OCF1A);       /* only this frame's compare starts it */",
         "        hexaplan_pulse(stream, delay_iterations, ticks);",
         "        sei();",
-        "        if (stand) {              /* power-up: the first frame held */",
-        "            stand -= 1u;",
-        "            if (stand) goto fetch;",
-        "            seg = 0;",
-        "            goto start;",
-        "        }",
-        "        rem -= 1u;",
-        "        if (rem) {",
-        *(["            decode();             /* the next frame from this one */"]
-          if packed is not None else ["            frm++;", "            load(frm);"]),
-        "            goto fetch;",
-        "        }",
-        "        prev = seg;",
-        "        seg = pgm_read_byte_far(pgm_get_far_address(routes) + (uint16_t)seg * GOALS "
-        "+ goal);",
-        "    start:",
-        *(["        rem = seg_frames(seg);", "        keyload(seg);"] if packed is not None
-          else ["        frm = segrow(seg, 0);", "        rem = segrow(seg, 1);",
-                "        load(frm);"]),
-        "        if (seg != prev || rem > 1u) {   /* a one-frame hold held on: once */",
-        "            while (!(UCSR0A & _BV(UDRE0))) {}",
-        "            UDR0 = seg;",
-        "        }",
-        "    fetch:",
-        "        build();",
+        *playback_step(packed is not None, True, "build();"),
         "    }",
         "}",
     ]

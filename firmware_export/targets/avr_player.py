@@ -161,6 +161,22 @@ class AvrPlayerTarget(Target):
                                   "four of ports A-G, or three with H, J, K or L (e.g. Arduino "
                                   "pins 22-39: ports A, C, D, G)")
 
+    def _require_tables_fit(self, job: TargetJob, pack: Packing) -> None:
+        """Refuse, before building, tables larger than the flash less the code's reserve.
+
+        Raises:
+            FlashBudgetError: with the frames that would fit at this table's bytes a frame.
+        """
+        table = job.table
+        extra = table_extra_bytes(len(table.segments), len(routes_of(table).goals)) \
+            - 4 * len(table.segments)
+        budget = FLASH_BYTES - CODE_RESERVE_BYTES
+        tables = pack.flash_bytes + extra
+        if tables > budget:
+            raise FlashBudgetError(tables, budget, table.frames,
+                                   int((budget - extra) // (pack.flash_bytes / table.frames)),
+                                   f"{self.name} (ATmega2560)")
+
     def _ports(self, job: TargetJob) -> int:
         return len({p.port for p in column_pins(job.table, job.config.pins)})
 
@@ -172,6 +188,7 @@ class AvrPlayerTarget(Target):
         pins = column_pins(job.table, job.config.pins)
         ports = sorted({p.port for p in pins})
         pack = packing(job)
+        self._require_tables_fit(job, pack)
         sources = {"player.c": player_c(job.table, routes_of(job.table), pins,
                                         job.grid.unit_offset, job.source, job.version,
                                         pack.table),

@@ -207,6 +207,15 @@ class Pic18PlayerTarget(Target):
         """player.asm (PIC18F46K22) and player_26k22.asm, assembled where gpasm is installed."""
         pins = column_pins(job.table, job.config.pins)
         pack = packing(job)
+        if pack.table is not None:
+            extra = _table_extra(job.table, dec.SEGROW_BYTES)
+            budget = FLASH_BYTES - TABLE_AT
+            tables = pack.flash_bytes + extra
+            if tables > budget:                      # before gpasm meets the end of flash
+                raise FlashBudgetError(tables, budget, job.table.frames,
+                                       int((budget - extra) // (pack.flash_bytes
+                                                                / job.table.frames)),
+                                       "pic18-player (PIC18F46K22)")
         out: dict[str, bytes] = {}
         for part, stem in (("18f46k22", "player"), ("18f26k22", "player_26k22")):
             if job.plan is not None:

@@ -49,9 +49,12 @@ def _verdict(args: argparse.Namespace, found: Any, unit: str, n: int, segments: 
     """The exit code and the lines that say what the check found."""
     extra = " (with the quantisation allowance)" if args.allow_quantisation else ""
     if found.ok and segments:
+        packed = _compressed(args.frames)
+        said = (f"; {', '.join(packed)}: each compressed table decoded to these frames"
+                if packed else "")
         return 0, [f"{args.frames}: {segments} segments and {found.junctions} junctions "
                    f"({n} frames) within every servo's speed, acceleration, joint and pulse "
-                   f"limits and the robot's clearances{extra}"]
+                   f"limits and the robot's clearances{extra}{said}"]
     if found.ok and found.report is not None:
         report = found.report
         return 0, [f"{args.frames}: {report.frames} frames ({unit}) within every "
@@ -68,6 +71,16 @@ def _verdict(args: argparse.Namespace, found: Any, unit: str, n: int, segments: 
     table = [checked.table()] if checked is not None and not checked.ok else []
     clearance = [f"  {line}" for line in found.lines if line.startswith("clearance")]
     return 1, head + table + clearance
+
+
+def _compressed(folder: Any) -> list[str]:
+    """The compressed tables a verified export folder's manifest lists (each decoded)."""
+    import json
+
+    if not folder.is_dir():
+        return []
+    files = json.loads((folder / "manifest.json").read_text()).get("files") or {}
+    return sorted(name for name in files if name.endswith(".hxz"))
 
 
 def run(args: argparse.Namespace) -> int:
