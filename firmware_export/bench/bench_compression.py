@@ -66,8 +66,16 @@ def bench_compression(lines: list[str], size: Size = FULL) -> None:
         lines.append("compression, the example library (HXZ1: keyframes and Huffman-coded "
                      "second differences; docs/compressed-tables.md):")
         for target in PLAYERS:
+            from firmware_export.errors import FlashBudgetError
+
             packed_s, packed = _export(lib, target, True)
-            raw_s, raw = _export(lib, target, False)
+            try:
+                raw_s, raw = _export(lib, target, False)
+                raw_said = (f"raw {raw.manifest['memory'][target]['table_bytes']}, "
+                            f"exported in {raw_s:.2f} s")
+            except FlashBudgetError as err:
+                raw_said = (f"raw refused: {err.table_bytes} bytes against "
+                            f"{err.budget_bytes}")
             fig = packed.manifest["player"]["table"]
             if fig["format"] != "hxz1":
                 lines.append(f"  {target}: raw ({fig['reason']})")
@@ -81,16 +89,16 @@ def bench_compression(lines: list[str], size: Size = FULL) -> None:
             squeeze_s = time.perf_counter() - t0
             same = "the same bytes" if again.hxz() == packed.files[fig["file"]] else \
                 "NOT the same bytes"
-            mem, raw_mem = packed.manifest["memory"][target], raw.manifest["memory"][target]
+            mem = packed.manifest["memory"][target]
             lines.append(
                 f"  {target}: {fig['bytes']} bytes all in against {fig['raw_bytes']} raw "
                 f"({fig['ratio_to_raw']:.3f}x; target 0.3x), {fig['bytes_per_frame']:.2f} "
                 f"bytes a frame, {fig['ratio_to_entropy']:.3f}x the export's Δ² entropy "
                 f"({fig['entropy_bytes_per_frame']:.2f} bytes a frame; target 1.15x); "
-                f"program {mem['table_bytes']} of {mem['capacity_bytes']} bytes (raw "
-                f"{raw_mem['table_bytes']}); compressing {squeeze_s * 1000:.0f} ms, "
-                f"{squeeze_s / packed_s:.3f}x the export ({packed_s:.2f} s; raw "
-                f"{raw_s:.2f} s; {same} again)")
+                f"program {mem['table_bytes']} of {mem['capacity_bytes']} bytes "
+                f"({raw_said}); compressing {squeeze_s * 1000:.0f} ms, "
+                f"{squeeze_s / packed_s:.3f}x the export ({packed_s:.2f} s); {same} "
+                "again")
             if target == "pic18-player":
                 worst = decode_cycles(fig["worst_frame_bits"])
                 lines.append(f"    PIC18 decoder: worst frame {fig['worst_frame_bits']} bits, "
