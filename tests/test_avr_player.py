@@ -250,7 +250,7 @@ def test_a_pin_map_drives_those_port_pins(harness, tmp_path):
 
 def test_the_pin_map_is_the_arduino_mega_variant():
     """Every Mega pin's port and bit as the Arduino core's variants/mega/pins_arduino.h."""
-    from firmware_export.codegen.avr_pins import MEGA_PINS
+    from firmware_export.codegen.avr.avr_pins import MEGA_PINS
 
     _need_file(MEGA_VARIANT, "arduino-core-avr")
     text = MEGA_VARIANT.read_text()
@@ -474,7 +474,7 @@ def test_the_mega_figures_are_the_arduino_cores():
 def test_the_sketchs_numeric_addresses_are_avr_libcs(tmp_path):
     """The one-file sketch writes ports by number: each is avr/io.h's for the ATmega2560
     (a C file of static assertions, compiled by avr-gcc)."""
-    from firmware_export.codegen.avr_pulse_asm import OCF1A_BIT, PORT_ADDRESSES, TIFR1_IO
+    from firmware_export.codegen.avr.avr_pulse_asm import OCF1A_BIT, PORT_ADDRESSES, TIFR1_IO
 
     gcc = need("avr-gcc")
     lines = ["#include <avr/io.h>"]

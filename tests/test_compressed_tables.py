@@ -159,7 +159,7 @@ def test_no_compress_keeps_the_raw_table(tmp_path, pic18):
                  "--no-compress", "--quiet"]) == 0
     manifest = _manifest(out)
     assert manifest["player"]["table"] == {"format": "raw", "bytes": 2918 * 18,
-                                           "reason": "--no-compress"}
+                                           "reason": "compression turned off"}
     assert not list(out.glob("*.hxz"))
     assert _hex_bytes_from(out / "player.hex", 0x0800) > 3 * _hex_bytes_from(
         pic18 / "player.hex", 0x0800)
@@ -214,7 +214,7 @@ def _cblock(asm: str) -> dict[str, int]:
 def test_the_pic18_decoder_ends_before_the_frames_first_timer2_flag(pic18):
     """From gpsim's log: each decode from its set-up (jcnt = 18) to its last joint's write
     (nxt17), against the documented cycle count and the 64,000 cycles to the first flag."""
-    from firmware_export.codegen.pic18_decoder_asm import BUDGET_CYCLES, decode_cycles
+    from firmware_export.codegen.pic18.pic18_decoder_asm import BUDGET_CYCLES, decode_cycles
 
     need("gpasm")
     manifest = _manifest(pic18)
@@ -240,7 +240,7 @@ def test_the_pic18_decoder_ends_before_the_frames_first_timer2_flag(pic18):
 
 def test_a_frame_that_would_not_decode_in_time_is_refused(tmp_path, capsys, monkeypatch, pic18):
     """The budget set just below the worst frame's cycles refuses; at them, exports."""
-    from firmware_export.codegen import pic18_decoder_asm as dec
+    from firmware_export.codegen.pic18 import pic18_decoder_asm as dec
 
     worst = dec.decode_cycles(_manifest(pic18)["player"]["table"]["worst_frame_bits"])
     monkeypatch.setattr(dec, "BUDGET_CYCLES", worst - 1)
@@ -249,6 +249,7 @@ def test_a_frame_that_would_not_decode_in_time_is_refused(tmp_path, capsys, monk
                  "pic18-player", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert f"takes {worst} cycles to decode; expected at most {worst - 1}" in err
+    assert "export with --no-compress (raw tables)" in err
     assert not (tmp_path / "a").exists()
     monkeypatch.setattr(dec, "BUDGET_CYCLES", worst)
     assert main(["export", str(LIBRARY), "-o", str(tmp_path / "b"), "--target",

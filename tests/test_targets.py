@@ -22,7 +22,7 @@ from firmware_export.targets.base import Target
 FAKE_MODULE = '''
 """A fake servo board: pulses on a grid of step_us, one text line per frame."""
 
-from firmware_export.codegen.avr_tables import values
+from firmware_export.codegen.avr.avr_tables import values
 from firmware_export.memory import streamed_memory
 from firmware_export.targets import register
 from firmware_export.targets.base import Target, covering_grid

@@ -58,7 +58,7 @@ def _library(tmp: Path, size: Size, all_pairs: bool) -> Path:
 
 def bench_compression(lines: list[str], size: Size = FULL) -> None:
     """Compressed against raw for each library player; every pair on the PIC18."""
-    from firmware_export.codegen.pic18_decoder_asm import BUDGET_CYCLES, decode_cycles
+    from firmware_export.codegen.pic18.pic18_decoder_asm import BUDGET_CYCLES, decode_cycles
     from firmware_export.compression import compress, read_hxz
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -12,7 +12,8 @@ FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
          "targets": "--target", "jobs": "--jobs", "gif_frames": "--gif-frames",
          "budget": "--budget", "pattern": "--pattern", "heading_step": "--heading-step-deg",
          "vary": "--vary", "min_margin": "--min-margin", "units": "--units",
-         "feet": "--legs", "standing_mm": "--standing-mm", "forward": "--forward"}
+         "feet": "--legs", "standing_mm": "--standing-mm", "forward": "--forward",
+         "compress": "--no-compress"}
 
 
 def as_flags(message: str) -> str:

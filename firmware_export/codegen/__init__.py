@@ -1,4 +1,5 @@
 """Generated code shared by the targets.
 
-C and gpasm tables, the segment table, the PIC18 player's playback, and gpasm wrapped.
+The segment table and comments every table writer uses; ``pic18`` (the PIC18 players, their
+tables, gpasm) and ``avr`` (the AVR players, their tables, avr-gcc); the ROS 2 messages.
 """

@@ -43,7 +43,7 @@ def choose_packing(steps: npt.ArrayLike, rows: Sequence[tuple[int, int]], allowe
     ``flash_of``: the player's flash for a compressed table (stream, rows, tree) [bytes].
     """
     if not allowed:
-        return Packing(None, raw_bytes, raw_bytes, "--no-compress")
+        return Packing(None, raw_bytes, raw_bytes, "compression turned off")
     try:
         packed = compress(steps, rows, value_bytes)
     except NotCompressible as err:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
+from firmware_export.codegen.avr.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
 from firmware_export.targets.base import (
     ControllerError,
     Grid,

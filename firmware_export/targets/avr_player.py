@@ -2,8 +2,8 @@
 
 It plays the segment graph and moves from move to move on one-byte commands on USART0 (the
 Mega's USB serial port), reporting each segment it starts on TX, as the PIC18 library
-player does (:mod:`firmware_export.codegen.avr_player_c`). It drives the 18 servos on
-port pins from cycle-counted code (:mod:`firmware_export.codegen.avr_pulse_asm`): every
+player does (:mod:`firmware_export.codegen.avr.avr_player_c`). It drives the 18 servos on
+port pins from cycle-counted code (:mod:`firmware_export.codegen.avr.avr_pulse_asm`): every
 pulse is its whole-µs value to the cycle, every frame exactly 20 ms of Timer1. It is built
 with avr-gcc and avr-libc where they are installed (``player.elf`` and ``player.hex``
 beside ``player.c`` and ``pulse.S``), and ``player.ino`` holds the same program in one
@@ -22,10 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import field_validator
 
-from firmware_export.codegen import delta_decoder_c
-from firmware_export.codegen.avr_gcc import avr_build, elf_sections
-from firmware_export.codegen.avr_pins import DEFAULT_PINS, PortPin, port_pin
-from firmware_export.codegen.avr_player_c import (
+from firmware_export.codegen.avr import delta_decoder_c
+from firmware_export.codegen.avr.avr_gcc import avr_build, elf_sections
+from firmware_export.codegen.avr.avr_pins import DEFAULT_PINS, PortPin, port_pin
+from firmware_export.codegen.avr.avr_player_c import (
     BAUD,
     BYTES_PER_FRAME,
     STAND_FRAMES,
@@ -35,7 +35,7 @@ from firmware_export.codegen.avr_player_c import (
     stream_bytes,
     table_extra_bytes,
 )
-from firmware_export.codegen.avr_pulse_asm import (
+from firmware_export.codegen.avr.avr_pulse_asm import (
     TICK_WRITE_CYCLES,
     port_write_cycles,
     pulse_asm,

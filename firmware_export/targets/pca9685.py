@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import Field, ValidationInfo, field_validator
 
-from firmware_export.codegen.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
+from firmware_export.codegen.avr.avr_tables import PROGMEM, AvrMcu, AvrTableTarget, c_table, values
 from firmware_export.targets.base import ControllerError, Grid, TargetJob, covering_grid
 from gaits.infra.errors import HexaplanError
 from gaits.infra.fields import StrictModel, number, whole

@@ -3,7 +3,7 @@
 The most common hobby set-up: an Uno, one or two PCA9685 boards on its I²C pins, the servos
 on the boards. It plays a motion library's (or a sequence's) segment graph on the one-byte
 commands of the other library players and reports each segment it starts
-(:mod:`firmware_export.codegen.uno_pca9685_c`); the boards are the robot file's
+(:mod:`firmware_export.codegen.avr.uno_pca9685_c`); the boards are the robot file's
 ``controllers.pca9685`` section (oscillator, PWM frequency, board addresses: channel ``c`` on
 board ``c // 16``, output ``c % 16``), the table on their count grid, compressed where that
 is smaller. Built with avr-gcc where it is installed (``player.elf``, ``player.hex``), and
@@ -15,10 +15,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from firmware_export.codegen import delta_decoder_c
-from firmware_export.codegen.avr_gcc import avr_build, elf_sections
-from firmware_export.codegen.avr_tables import AVR_PARTS
-from firmware_export.codegen.uno_pca9685_c import (
+from firmware_export.codegen.avr import delta_decoder_c
+from firmware_export.codegen.avr.avr_gcc import avr_build, elf_sections
+from firmware_export.codegen.avr.avr_tables import AVR_PARTS
+from firmware_export.codegen.avr.uno_pca9685_c import (
     BAUD,
     STAND_FRAMES,
     TWBR_400KHZ,

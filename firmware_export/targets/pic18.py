@@ -2,14 +2,14 @@
 
 The export's primary table: the servo section's software-PWM grid (900 µs + step x
 4.6875 µs, 256 steps), one byte a step, in program flash beside the firmware that plays it
-(:mod:`firmware_export.codegen.pic18_tables`).
+(:mod:`firmware_export.codegen.pic18.pic18_tables`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-from firmware_export.codegen.pic18_tables import (
+from firmware_export.codegen.pic18.pic18_tables import (
     FLASH_BYTES,
     c_header,
     flash_bytes,

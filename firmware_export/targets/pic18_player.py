@@ -1,8 +1,8 @@
 """``pic18-player``: a complete PIC18F46K22 / PIC18F26K22 firmware for the export's table.
 
-For one walk (:mod:`firmware_export.codegen.pic18_player_asm`) it plays the standing pose,
+For one walk (:mod:`firmware_export.codegen.pic18.pic18_player_asm`) it plays the standing pose,
 the start transition and the loop, and the stop segment after RC5 goes low. For a motion
-library or a sequence (:mod:`firmware_export.codegen.pic18_library_asm`) it plays the
+library or a sequence (:mod:`firmware_export.codegen.pic18.pic18_library_asm`) it plays the
 segment graph and moves from move to move on one-byte commands on the EUSART, reporting
 each segment it starts on TX. The table (the servo section's 256-step grid) is in program
 flash. It is assembled with gpasm where gpasm is installed (``.hex`` and ``.cod`` beside
@@ -10,7 +10,7 @@ the ``.asm``).
 
 Its robot file section, ``controllers.pic18_player``, may give every joint's pin
 (``pins: {LF_coxa: RB0, ...}``: all 18 or none, each pin once); without it the pins are
-:data:`~firmware_export.codegen.pic18_player_asm.DEFAULT_PINS` in servo-channel order.
+:data:`~firmware_export.codegen.pic18.pic18_player_asm.DEFAULT_PINS` in servo-channel order.
 """
 
 from __future__ import annotations
@@ -20,30 +20,30 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 from pydantic import Field, field_validator
 
-from firmware_export.codegen import pic18_decoder_asm as dec
-from firmware_export.codegen.gpasm import assemble, hex_program_bytes
-from firmware_export.codegen.pic18_library_asm import (
+from firmware_export.codegen.pic18 import pic18_decoder_asm as dec
+from firmware_export.codegen.pic18.gpasm import assemble, hex_program_bytes
+from firmware_export.codegen.pic18.pic18_library_asm import (
     BAUD,
     BYTES_PER_FRAME,
     SPBRG,
     STAND_FRAMES,
     library_player_asm,
 )
-from firmware_export.codegen.pic18_player_asm import (
+from firmware_export.codegen.pic18.pic18_player_asm import (
     DEFAULT_PINS,
     USABLE,
     PlayerLayout,
     parse_pin,
     player_asm,
 )
-from firmware_export.codegen.pic18_tables import FLASH_BYTES
+from firmware_export.codegen.pic18.pic18_tables import FLASH_BYTES
 from firmware_export.compression.choice import Packing, choose_packing
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
 from firmware_export.table import FrameTable, frame_layout
 from firmware_export.targets.base import ControllerError, Target, TargetJob, every_joint_once
-from gaits.infra.errors import HexaplanError
+from gaits.infra.errors import HexaplanError, option
 from gaits.infra.fields import JointLabel, StrictModel
 
 if TYPE_CHECKING:
@@ -122,7 +122,7 @@ def packing(job: TargetJob) -> Packing:
 
     Raises:
         HexaplanError: a frame whose decoding would not end before the frame's first
-            Timer2 flag (:data:`~firmware_export.codegen.pic18_decoder_asm.BUDGET_CYCLES`).
+            Timer2 flag (:data:`~firmware_export.codegen.pic18.pic18_decoder_asm.BUDGET_CYCLES`).
     """
     table = job.table
     raw = table.frames * table.width
@@ -136,7 +136,7 @@ def packing(job: TargetJob) -> Packing:
             raise HexaplanError(f"pic18-player: a frame of {pack.table.worst_frame_bits} code "
                                 f"bits takes {worst} cycles to decode; expected at most "
                                 f"{dec.BUDGET_CYCLES} (before the frame's first Timer2 flag); "
-                                "export with --no-compress")
+                                f"export with {option('compress')} (raw tables)")
     return pack
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Literal
 
-from firmware_export.codegen.avr_tables import values
+from firmware_export.codegen.avr.avr_tables import values
 from firmware_export.targets.base import (
     ControllerError,
     Grid,

@@ -1,6 +1,6 @@
 """The AVR player's pulse window: cycle-counted AVR assembly (``pulse.S``).
 
-Every frame the C side (:mod:`firmware_export.codegen.avr_player_c`) builds a *stream* in
+Every frame the C side (:mod:`firmware_export.codegen.avr.avr_player_c`) builds a *stream* in
 RAM: one byte per servo port for the rise (every servo pin high), then one record per
 1 µs tick from the frame's shortest pulse to its longest, each the ports' values after
 that tick's falls. ``hexaplan_pulse(stream, delay, ticks)`` runs with interrupts off:
@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from firmware_export.codegen.avr_pins import OUT_PORTS
+from firmware_export.codegen.avr.avr_pins import OUT_PORTS
 
 __all__ = ["TICK_CYCLES", "TICK_WRITE_CYCLES", "LEAD_TICKS", "PORT_ADDRESSES", "TIFR1_IO",
            "OCF1A_BIT", "port_write_cycles", "pulse_asm", "pulse_inline"]

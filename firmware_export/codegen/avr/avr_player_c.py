@@ -1,7 +1,7 @@
 """The AVR library player: ``player.c`` for the ATmega2560 of an Arduino Mega at 16 MHz.
 
 Built with avr-gcc and avr-libc (no Arduino core), with ``pulse.S``
-(:mod:`firmware_export.codegen.avr_pulse_asm`), which writes the pins. Around it:
+(:mod:`firmware_export.codegen.avr.avr_pulse_asm`), which writes the pins. Around it:
 
 - **Frames.** Timer1 counts the 16 MHz clock / 8 to 40,000 (CTC, OCR1A = 39,999): a frame
   is exactly 320,000 cycles, 20 ms. From 100 µs before the frame starts until its last
@@ -29,8 +29,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from firmware_export.codegen.avr_pins import PortPin
-from firmware_export.codegen.avr_playback_c import (
+from firmware_export.codegen.avr.avr_pins import PortPin
+from firmware_export.codegen.avr.avr_playback_c import (
     NO_GOAL,
     c_array,
     command_isr,
@@ -39,8 +39,8 @@ from firmware_export.codegen.avr_playback_c import (
     route_rows,
     usart_init,
 )
-from firmware_export.codegen.avr_pulse_asm import LEAD_TICKS
-from firmware_export.codegen.delta_decoder_c import decoder_c
+from firmware_export.codegen.avr.avr_pulse_asm import LEAD_TICKS
+from firmware_export.codegen.avr.delta_decoder_c import decoder_c
 from firmware_export.compression import CompressedTable
 from firmware_export.routes import Routes
 from firmware_export.table import FrameTable
@@ -106,7 +106,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
              ) -> str:
     """The whole ``player.c``; ``pins`` per table column, ``first_us`` the pulse of step 0.
 
-    ``packed``: the table compressed (:mod:`firmware_export.codegen.delta_decoder_c`): each
+    ``packed``: the table compressed (:mod:`firmware_export.codegen.avr.delta_decoder_c`): each
     segment starts from its keyframe and each later frame is decoded from the one before;
     None: the frames raw.
     """

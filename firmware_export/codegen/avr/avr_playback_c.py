@@ -1,12 +1,12 @@
 """What the AVR library players share, as C lines: commands on USART0, segments and routes.
 
-Both players (the Mega's software PWM, :mod:`firmware_export.codegen.avr_player_c`, and the
-Uno's PCA9685 boards, :mod:`firmware_export.codegen.uno_pca9685_c`) take one-byte commands
+Both players (the Mega's software PWM, :mod:`firmware_export.codegen.avr.avr_player_c`, and the
+Uno's PCA9685 boards, :mod:`firmware_export.codegen.avr.uno_pca9685_c`) take one-byte commands
 on USART0 (8N1, 57,600 baud: U2X0 = 1, UBRR0 = 34), map each through ``cmdmap`` to a goal in
 the receive interrupt, and at each segment's end go to ``routes[segment][goal]``, reporting
 the new segment's index on TX (a one-frame hold held on once). The frame in ``cur`` is
 loaded raw (``load``) or decoded (``keyload``, ``decode``:
-:mod:`firmware_export.codegen.delta_decoder_c`).
+:mod:`firmware_export.codegen.avr.delta_decoder_c`).
 """
 
 from __future__ import annotations

@@ -27,8 +27,8 @@ segment and goal) and ``cmdmap``.
 
 from __future__ import annotations
 
-from firmware_export.codegen import pic18_decoder_asm as dec
-from firmware_export.codegen.pic18_player_asm import (
+from firmware_export.codegen.pic18 import pic18_decoder_asm as dec
+from firmware_export.codegen.pic18.pic18_player_asm import (
     cblock_lines,
     check_table,
     config_lines,
@@ -37,7 +37,7 @@ from firmware_export.codegen.pic18_player_asm import (
     pins_comment,
     pulse_lines,
 )
-from firmware_export.codegen.player_playback import fetch_lines, table_lines
+from firmware_export.codegen.pic18.player_playback import fetch_lines, table_lines
 from firmware_export.compression import CompressedTable
 from firmware_export.routes import Routes
 from firmware_export.table import FrameTable
@@ -195,7 +195,7 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
                        packed: CompressedTable | None = None) -> str:
     """The whole gpasm program of the library player (absolute mode).
 
-    ``packed``: the table compressed (:mod:`firmware_export.codegen.pic18_decoder_asm`),
+    ``packed``: the table compressed (:mod:`firmware_export.codegen.pic18.pic18_decoder_asm`),
     played from its keyframes and decoded frame by frame; None: the raw frames.
     """
     check_table(table, pins, part)

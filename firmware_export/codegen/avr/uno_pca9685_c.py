@@ -2,8 +2,8 @@
 
 Built with avr-gcc and avr-libc (no Arduino core). It plays the segment graph on the
 commands, routes and reports of the other library players
-(:mod:`firmware_export.codegen.avr_playback_c`), its table compressed where that is
-smaller (:mod:`firmware_export.codegen.delta_decoder_c`), and drives the servos through
+(:mod:`firmware_export.codegen.avr.avr_playback_c`), its table compressed where that is
+smaller (:mod:`firmware_export.codegen.avr.delta_decoder_c`), and drives the servos through
 PCA9685 boards:
 
 - **Frames.** Timer1 counts the 16 MHz clock / 8 to 40,000 (CTC): every 20 ms, at the
@@ -24,7 +24,7 @@ PCA9685 boards:
 
 from __future__ import annotations
 
-from firmware_export.codegen.avr_playback_c import (
+from firmware_export.codegen.avr.avr_playback_c import (
     NO_GOAL,
     c_array,
     command_isr,
@@ -33,7 +33,7 @@ from firmware_export.codegen.avr_playback_c import (
     route_rows,
     usart_init,
 )
-from firmware_export.codegen.delta_decoder_c import decoder_c
+from firmware_export.codegen.avr.delta_decoder_c import decoder_c
 from firmware_export.compression import CompressedTable
 from firmware_export.routes import Routes
 from firmware_export.table import FrameTable

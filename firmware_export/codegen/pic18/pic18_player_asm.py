@@ -30,7 +30,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from firmware_export.codegen.player_playback import fetch_and_table, next_frame_logic
+from firmware_export.codegen.pic18.player_playback import fetch_and_table, next_frame_logic
 from firmware_export.table import FrameTable
 from gaits.infra.errors import HexaplanError
 
