@@ -110,28 +110,39 @@ def run(harness, folder: Path, frames: int, sends=(), watch=()) -> Run:
     return Run(folder, (folder / "run.log").read_text())
 
 
-def pulses_us(folder: Path) -> np.ndarray:
-    """(frames, channels) the export's CSV of the player's pulses [µs]."""
-    (path,) = folder.glob("*_avr-player.csv")
+def target_values(folder: Path, target: str, unit: str) -> np.ndarray:
+    """(frames, channels) the export's CSV of ``target``'s values (columns ``*_<unit>``)."""
+    (path,) = folder.glob(f"*_{target}.csv")
     with open(path) as f:
         rows = list(csv.reader(f))
-    assert rows[0][2].endswith("_us")
+    assert rows[0][2].endswith(f"_{unit}")
     return np.array([[int(v) for v in r[2:]] for r in rows[1:]])
+
+
+def pulses_us(folder: Path) -> np.ndarray:
+    """(frames, channels) the export's CSV of the player's pulses [µs]."""
+    return target_values(folder, "avr-player", "us")
+
+
+def frames_from_reports(starts: np.ndarray, tx: list[tuple[int, int]],
+                        segments: list[dict]) -> np.ndarray:
+    """The table frame each played frame (starting at ``starts``) should be, from the
+    reported segments alone (before any report: the first frame, held)."""
+    out = []
+    for j, start in enumerate(starts):
+        started = [(c, s) for c, s in tx if c < start]
+        if not started:
+            out.append(0)
+            continue
+        c, s = started[-1]
+        j0 = int(np.searchsorted(starts, c))
+        out.append(segments[s]["first_frame"] + min(j - j0, segments[s]["frames"] - 1))
+    return np.array(out)
 
 
 def expected_frames(r: Run) -> np.ndarray:
     """The table frame each played frame should be, from the reported segments alone."""
-    segs = r.manifest["segments"]
-    out = []
-    for j, rise in enumerate(r.rise[:, 0]):
-        started = [(c, s) for c, s in r.tx if c < rise]
-        if not started:
-            out.append(0)                             # power-up: the first frame held
-            continue
-        c, s = started[-1]
-        j0 = int(np.searchsorted(r.rise[:, 0], c))
-        out.append(segs[s]["first_frame"] + min(j - j0, segs[s]["frames"] - 1))
-    return np.array(out)
+    return frames_from_reports(r.rise[:, 0], r.tx, r.manifest["segments"])
 
 
 def check_play(folder: Path, r: Run) -> None:
@@ -415,20 +426,14 @@ def test_two_players_in_one_export_are_refused(tmp_path, capsys):
 ARDUINO_AVR = Path("/usr/share/arduino/hardware/arduino/avr")
 
 
-def test_the_sketch_builds_as_the_arduino_ide_builds_it_and_plays_the_same(harness, tmp_path):
-    """player.ino compiled as the Arduino IDE compiles a Mega sketch (platform.txt's flags,
-    Arduino.h first, C++, LTO, linked with the core's archive), run in simavr: every pulse
-    is the CSV's to the cycle, frames 320,000 cycles apart, the sequence's chain reported."""
-    need("avr-g++")
-    _need_file(ARDUINO_AVR / "cores" / "arduino" / "Arduino.h", "arduino-core-avr")
-    out = tmp_path / "tour"
-    assert main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(out), "--target",
-                 "avr-player", "--quiet"]) == 0
-    build = tmp_path / "build"
+def arduino_ide_build(ino: Path, elf: Path, mcu: str, board: str, variant: str,
+                      build: Path) -> None:
+    """``ino`` compiled as the Arduino IDE compiles a sketch (platform.txt's flags,
+    Arduino.h first, C++, LTO, linked with the core's archive) into ``elf``."""
     build.mkdir()
-    flags = ["-mmcu=atmega2560", "-DF_CPU=16000000L", "-DARDUINO=10819",
-             "-DARDUINO_AVR_MEGA2560", "-DARDUINO_ARCH_AVR",
-             f"-I{ARDUINO_AVR / 'cores' / 'arduino'}", f"-I{ARDUINO_AVR / 'variants' / 'mega'}"]
+    flags = [f"-mmcu={mcu}", "-DF_CPU=16000000L", "-DARDUINO=10819", f"-D{board}",
+             "-DARDUINO_ARCH_AVR", f"-I{ARDUINO_AVR / 'cores' / 'arduino'}",
+             f"-I{ARDUINO_AVR / 'variants' / variant}"]
     c_flags = ["-c", "-g", "-Os", "-w", "-std=gnu11", "-ffunction-sections", "-fdata-sections",
                "-flto", "-fno-fat-lto-objects"]
     cpp_flags = ["-c", "-g", "-Os", "-w", "-std=gnu++11", "-fpermissive", "-fno-exceptions",
@@ -443,14 +448,26 @@ def test_the_sketch_builds_as_the_arduino_ide_builds_it_and_plays_the_same(harne
             objects.append(str(obj))
     subprocess.run(["avr-gcc-ar", "rcs", str(build / "core.a"), *objects], check=True)
     sketch = build / "sketch.cpp"      # what the IDE's preprocessor makes of the .ino
-    sketch.write_text('#include <Arduino.h>\n#line 1 "player.ino"\n'
-                      + (out / "player.ino").read_text())
+    sketch.write_text(f'#include <Arduino.h>\n#line 1 "{ino.name}"\n' + ino.read_text())
     subprocess.run(["avr-g++", *cpp_flags, *flags, str(sketch), "-o", str(build / "sketch.o")],
                    check=True, capture_output=True)
     subprocess.run(["avr-gcc", "-w", "-Os", "-g", "-flto", "-fuse-linker-plugin",
-                    "-Wl,--gc-sections", "-mmcu=atmega2560", "-o", str(out / "player.elf"),
+                    "-Wl,--gc-sections", f"-mmcu={mcu}", "-o", str(elf),
                     str(build / "sketch.o"), str(build / "core.a"), "-lm"],
                    check=True, capture_output=True)
+
+
+def test_the_sketch_builds_as_the_arduino_ide_builds_it_and_plays_the_same(harness, tmp_path):
+    """player.ino compiled as the Arduino IDE compiles a Mega sketch (platform.txt's flags,
+    Arduino.h first, C++, LTO, linked with the core's archive), run in simavr: every pulse
+    is the CSV's to the cycle, frames 320,000 cycles apart, the sequence's chain reported."""
+    need("avr-g++")
+    _need_file(ARDUINO_AVR / "cores" / "arduino" / "Arduino.h", "arduino-core-avr")
+    out = tmp_path / "tour"
+    assert main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(out), "--target",
+                 "avr-player", "--quiet"]) == 0
+    arduino_ide_build(out / "player.ino", out / "player.elf", "atmega2560",
+                      "ARDUINO_AVR_MEGA2560", "mega", tmp_path / "build")
     manifest = json.loads((out / "manifest.json").read_text())
     r = run(harness, out, manifest["player"]["stand_frames"] + 120)
     check_play(out, r)

@@ -351,3 +351,25 @@ def test_every_pair_fits_the_mega_and_plays_cycle_exact(all_pairs, tmp_path, har
 
 
 harness = avr.harness
+
+
+@pytest.mark.parametrize("spare", [0, -1])
+def test_a_compressed_table_too_large_is_refused_before_gpasm(pic18, tmp_path, capsys,
+                                                            monkeypatch, spare):
+    """The part's flash set to the player's code area and this table's bytes in the hex
+    (above 0x0800): it exports; one byte less: refused with the figures, nothing written."""
+    from firmware_export.targets import pic18_player
+
+    tables = _hex_bytes_from(pic18 / "player.hex", 0x0800)
+    monkeypatch.setattr(pic18_player, "FLASH_BYTES", 0x0800 + tables + spare)
+    capsys.readouterr()
+    out = tmp_path / "o"
+    code = main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player",
+                 "--quiet"])
+    err = capsys.readouterr().err
+    if spare == 0:
+        assert code == 0, err
+        assert _hex_bytes_from(out / "player.hex", 0x0800) == tables
+        return
+    assert code == 2 and not out.exists()
+    assert f"table needs {tables} bytes of flash; expected at most {tables - 1} bytes" in err

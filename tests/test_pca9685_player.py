@@ -9,7 +9,6 @@ the firmware keeps the datasheet's behaviour.
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import re
@@ -40,11 +39,7 @@ def uno(tmp_path_factory):
 
 def counts(folder: Path) -> np.ndarray:
     """(frames, channels) the export's CSV of the boards' OFF counts."""
-    (path,) = folder.glob("*_pca9685-player.csv")
-    with open(path) as f:
-        rows = list(csv.reader(f))
-    assert rows[0][2].endswith("_count")
-    return np.array([[int(v) for v in r[2:]] for r in rows[1:]])
+    return avr.target_values(folder, "pca9685-player", "count")
 
 
 class Run:
@@ -100,17 +95,7 @@ def run(harness, folder: Path, frames: int, sends=(), boards: str | None = None)
 
 def expected_frames(r: Run) -> np.ndarray:
     """The table frame each written frame should be, from the reported segments alone."""
-    segs = r.manifest["segments"]
-    out = []
-    for j, start in enumerate(r.start):
-        started = [(c, s) for c, s in r.tx if c < start]
-        if not started:
-            out.append(0)
-            continue
-        c, s = started[-1]
-        j0 = int(np.searchsorted(r.start, c))
-        out.append(segs[s]["first_frame"] + min(j - j0, segs[s]["frames"] - 1))
-    return np.array(out)
+    return avr.frames_from_reports(r.start, r.tx, r.manifest["segments"])
 
 
 def test_the_boards_are_set_up_as_the_datasheet_says(harness, uno):
@@ -197,39 +182,13 @@ def test_the_sketch_builds_as_the_arduino_ide_builds_it_for_the_uno(harness, uno
     """player.ino compiled as the Arduino IDE compiles an Uno sketch (Arduino.h first, C++,
     LTO, the core's archive), run in simavr: the same register writes as player.c's."""
     need("avr-g++")
-    core = avr.ARDUINO_AVR / "cores" / "arduino"
-    avr._need_file(core / "Arduino.h", "arduino-core-avr")
-    build = tmp_path / "build"
-    build.mkdir()
-    flags = ["-mmcu=atmega328p", "-DF_CPU=16000000L", "-DARDUINO=10819", "-DARDUINO_AVR_UNO",
-             "-DARDUINO_ARCH_AVR", f"-I{core}",
-             f"-I{avr.ARDUINO_AVR / 'variants' / 'standard'}"]
-    c_flags = ["-c", "-g", "-Os", "-w", "-std=gnu11", "-ffunction-sections", "-fdata-sections",
-               "-flto", "-fno-fat-lto-objects"]
-    cpp_flags = ["-c", "-g", "-Os", "-w", "-std=gnu++11", "-fpermissive", "-fno-exceptions",
-                 "-ffunction-sections", "-fdata-sections", "-fno-threadsafe-statics",
-                 "-Wno-error=narrowing", "-flto"]
-    objects = []
-    for src in sorted(core.glob("*.c*")):
-        obj = build / f"{src.name}.o"
-        cmd = ["avr-gcc", *c_flags] if src.suffix == ".c" else ["avr-g++", *cpp_flags]
-        if subprocess.run([*cmd, *flags, str(src), "-o", str(obj)],
-                          capture_output=True).returncode == 0:
-            objects.append(str(obj))
-    subprocess.run(["avr-gcc-ar", "rcs", str(build / "core.a"), *objects], check=True)
-    sketch = build / "sketch.cpp"
-    sketch.write_text('#include <Arduino.h>\n#line 1 "player.ino"\n'
-                      + (uno / "player.ino").read_text())
-    subprocess.run(["avr-g++", *cpp_flags, *flags, str(sketch), "-o", str(build / "sketch.o")],
-                   check=True, capture_output=True)
+    avr._need_file(avr.ARDUINO_AVR / "cores" / "arduino" / "Arduino.h", "arduino-core-avr")
     ide = tmp_path / "ide"
     ide.mkdir()
     for name in ("manifest.json", *[p.name for p in uno.glob("*.csv")]):
         (ide / name).write_bytes((uno / name).read_bytes())
-    subprocess.run(["avr-gcc", "-w", "-Os", "-g", "-flto", "-fuse-linker-plugin",
-                    "-Wl,--gc-sections", "-mmcu=atmega328p", "-o", str(ide / "player.elf"),
-                    str(build / "sketch.o"), str(build / "core.a"), "-lm"],
-                   check=True, capture_output=True)
+    avr.arduino_ide_build(uno / "player.ino", ide / "player.elf", "atmega328p",
+                          "ARDUINO_AVR_UNO", "standard", tmp_path / "build")
     a = run(harness, uno, 80)
     b = run(harness, ide, 80)
     assert len(a.start) >= 78 and np.array_equal(a.off[:78], b.off[:78])

@@ -8,8 +8,10 @@ from dataclasses import dataclass
 import numpy.typing as npt
 
 from firmware_export.compression.delta_table import CompressedTable, NotCompressible, compress
+from firmware_export.errors import FlashBudgetError
+from firmware_export.table import FrameTable
 
-__all__ = ["Packing", "choose_packing"]
+__all__ = ["Packing", "choose_packing", "pack_segments"]
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,22 @@ class Packing:
     flash_bytes: int
     raw_bytes: int
     reason: str
+
+    def require_fit(self, beside_bytes: int, budget_bytes: int, frames: int,
+                    part: str) -> None:
+        """Refuse tables larger than ``budget_bytes`` with ``beside_bytes`` beside the frames.
+
+        Checked before a player is built, so its assembler or linker never meets the end
+        of flash.
+
+        Raises:
+            FlashBudgetError: the bytes, the budget and the frames that would fit at this
+                table's bytes a frame.
+        """
+        tables = self.flash_bytes + beside_bytes
+        if tables > budget_bytes:
+            fit = int((budget_bytes - beside_bytes) // (self.flash_bytes / max(frames, 1)))
+            raise FlashBudgetError(tables, budget_bytes, frames, max(fit, 0), part)
 
     def manifest(self, file: str | None) -> dict[str, object]:
         """The manifest's ``table`` entry: the format and its figures."""
@@ -56,3 +74,10 @@ def choose_packing(steps: npt.ArrayLike, rows: Sequence[tuple[int, int]], allowe
         return Packing(None, raw_bytes, raw_bytes, f"compressed {size} bytes, no smaller "
                        f"than raw {raw_bytes}")
     return Packing(packed, size, raw_bytes, "")
+
+
+def pack_segments(table: FrameTable, allowed: bool, value_bytes: int, max_symbols: int,
+                  raw_bytes: int, flash_of: Callable[[CompressedTable], int]) -> Packing:
+    """:func:`choose_packing` of a frame table's segments (its steps, row by row)."""
+    return choose_packing(table.steps, [(r.first, r.frames) for r in table.segments], allowed,
+                          value_bytes, max_symbols, raw_bytes, flash_of)

@@ -41,8 +41,8 @@ from firmware_export.codegen.avr.avr_pulse_asm import (
     pulse_asm,
     pulse_inline,
 )
-from firmware_export.compression import MAX_SYMBOLS, CompressedTable
-from firmware_export.compression.choice import Packing, choose_packing
+from firmware_export.compression import MAX_SYMBOLS
+from firmware_export.compression.choice import Packing, pack_segments
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
@@ -105,18 +105,11 @@ def _pin_numbers(robot: Robot, pins: Mapping[str, int] | None) -> list[int]:
     return list(pins.values())
 
 
-def packed_flash(packed: CompressedTable) -> int:
-    """A compressed table's flash on an AVR: stream, segment rows, tree and values [bytes]."""
-    return (len(packed.stream) + delta_decoder_c.row_bytes * len(packed.segments)
-            + 2 * len(packed.code.nodes) + 2 * len(packed.symbols))
-
-
 def packing(job: TargetJob) -> Packing:
     """The player's table: compressed where that takes less flash, else raw."""
     table = job.table
     raw = table.frames * frame_bytes(table.width) + 4 * len(table.segments)
-    return choose_packing(table.steps, [(r.first, r.frames) for r in table.segments],
-                          job.compress, 2, MAX_SYMBOLS, raw, packed_flash)
+    return pack_segments(table, job.compress, 2, MAX_SYMBOLS, raw, delta_decoder_c.flash_bytes)
 
 
 def hxz_name(job: TargetJob, target: str) -> str:
@@ -161,22 +154,6 @@ class AvrPlayerTarget(Target):
                                   "four of ports A-G, or three with H, J, K or L (e.g. Arduino "
                                   "pins 22-39: ports A, C, D, G)")
 
-    def _require_tables_fit(self, job: TargetJob, pack: Packing) -> None:
-        """Refuse, before building, tables larger than the flash less the code's reserve.
-
-        Raises:
-            FlashBudgetError: with the frames that would fit at this table's bytes a frame.
-        """
-        table = job.table
-        extra = table_extra_bytes(len(table.segments), len(routes_of(table).goals)) \
-            - 4 * len(table.segments)
-        budget = FLASH_BYTES - CODE_RESERVE_BYTES
-        tables = pack.flash_bytes + extra
-        if tables > budget:
-            raise FlashBudgetError(tables, budget, table.frames,
-                                   int((budget - extra) // (pack.flash_bytes / table.frames)),
-                                   f"{self.name} (ATmega2560)")
-
     def _ports(self, job: TargetJob) -> int:
         return len({p.port for p in column_pins(job.table, job.config.pins)})
 
@@ -188,7 +165,10 @@ class AvrPlayerTarget(Target):
         pins = column_pins(job.table, job.config.pins)
         ports = sorted({p.port for p in pins})
         pack = packing(job)
-        self._require_tables_fit(job, pack)
+        table = job.table
+        pack.require_fit(table_extra_bytes(len(table.segments), len(routes_of(table).goals))
+                         - 4 * len(table.segments), FLASH_BYTES - CODE_RESERVE_BYTES,
+                         table.frames, f"{self.name} (ATmega2560)")
         sources = {"player.c": player_c(job.table, routes_of(job.table), pins,
                                         job.grid.unit_offset, job.source, job.version,
                                         pack.table),

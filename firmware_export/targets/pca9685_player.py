@@ -25,8 +25,8 @@ from firmware_export.codegen.avr.uno_pca9685_c import (
     UBRR,
     uno_player_c,
 )
-from firmware_export.compression import MAX_SYMBOLS, CompressedTable
-from firmware_export.compression.choice import Packing, choose_packing
+from firmware_export.compression import MAX_SYMBOLS
+from firmware_export.compression.choice import Packing, pack_segments
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
@@ -50,39 +50,16 @@ FLASH_COMMAND = ("avrdude -p atmega328p -c arduino -P /dev/ttyACM0 -b 115200 -D 
                  "-U flash:w:player.hex:i")
 
 
-def _flash_of(packed: CompressedTable) -> int:
-    """A compressed table's flash: stream, segment rows, tree and values [bytes]."""
-    return (len(packed.stream) + delta_decoder_c.row_bytes * len(packed.segments)
-            + 2 * len(packed.code.nodes) + 2 * len(packed.symbols))
-
-
 def packing(job: TargetJob) -> Packing:
     """The player's table: compressed where that takes less flash, else raw."""
     table = job.table
     raw = table.frames * 2 * table.width + 4 * len(table.segments)
-    return choose_packing(table.steps, [(r.first, r.frames) for r in table.segments],
-                          job.compress, 2, MAX_SYMBOLS, raw, _flash_of)
+    return pack_segments(table, job.compress, 2, MAX_SYMBOLS, raw, delta_decoder_c.flash_bytes)
 
 
 def _beside(table: Any) -> int:
     """Routes, command map and board tables [bytes]."""
     return len(table.segments) * max(len(routes_of(table).goals), 1) + 128 + 8 + 2 * table.width
-
-
-def _require_tables_fit(job: TargetJob, pack: Packing) -> None:
-    """Refuse, before building, tables larger than the flash less the code's reserve.
-
-    Raises:
-        FlashBudgetError: with the frames that would fit at this table's bytes a frame.
-    """
-    table = job.table
-    beside = _beside(table)
-    budget = FLASH_BYTES - CODE_RESERVE_BYTES
-    tables = pack.flash_bytes + beside
-    if tables > budget:
-        raise FlashBudgetError(tables, budget, table.frames,
-                               int((budget - beside) // (pack.flash_bytes / table.frames)),
-                               f"pca9685-player ({_PART})")
 
 
 class Pca9685PlayerTarget(Target):
@@ -118,7 +95,8 @@ class Pca9685PlayerTarget(Target):
         self._require_uno(job)
         spec = job.config
         pack = packing(job)
-        _require_tables_fit(job, pack)
+        pack.require_fit(_beside(job.table), FLASH_BYTES - CODE_RESERVE_BYTES, job.table.frames,
+                         f"{self.name} ({_PART})")
         text = uno_player_c(job.table, routes_of(job.table), list(spec.addresses),
                             pca9685_prescale(spec.oscillator_hz, spec.frequency_hz),
                             job.grid.unit_offset, job.source, job.version, pack.table)
@@ -161,7 +139,8 @@ class Pca9685PlayerTarget(Target):
         how = (f"compressed tables {tables} bytes ({per_frame:.2f} a frame)"
                if pack.table is not None else f"tables {tables} bytes")
         if "player.elf" not in files:
-            _require_tables_fit(job, pack)
+            pack.require_fit(_beside(job.table), FLASH_BYTES - CODE_RESERVE_BYTES, job.table.frames,
+                         f"{self.name} ({_PART})")
             fit = int((budget - beside) // per_frame)
             return TargetMemory(self.name, _PART, "program flash (not built here: avr-gcc "
                                 "not installed)", FLASH_BYTES, CODE_RESERVE_BYTES, tables,

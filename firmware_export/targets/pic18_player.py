@@ -37,7 +37,7 @@ from firmware_export.codegen.pic18.pic18_player_asm import (
     player_asm,
 )
 from firmware_export.codegen.pic18.pic18_tables import FLASH_BYTES
-from firmware_export.compression.choice import Packing, choose_packing
+from firmware_export.compression.choice import Packing, pack_segments
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
 from firmware_export.routes import routes_of
@@ -102,7 +102,8 @@ TABLE_AT = 0x0800
 def _table_extra(table: FrameTable, row_bytes: int = 4) -> int:
     """Flash of a library player's tables beside the frames [bytes].
 
-    Segment rows (``row_bytes`` a segment: 4 raw, 5 compressed, padded to a word),
+    Segment rows (``row_bytes`` a segment: 4 raw, 5 compressed, 0 when counted with the
+    compressed frames; padded to a word),
     routes (one byte a segment and goal, padded to a word) and the 128-byte command map.
     """
     routes = len(table.segments) * len(routes_of(table).goals)
@@ -128,8 +129,7 @@ def packing(job: TargetJob) -> Packing:
     raw = table.frames * table.width
     if job.plan is not None:
         return Packing(None, raw, raw, "a walk player plays its frames raw")
-    pack = choose_packing(table.steps, [(r.first, r.frames) for r in table.segments],
-                          job.compress, 1, dec.MAX_PIC18_SYMBOLS, raw, _packed_flash)
+    pack = pack_segments(table, job.compress, 1, dec.MAX_PIC18_SYMBOLS, raw, _packed_flash)
     if pack.table is not None:
         worst = dec.decode_cycles(pack.table.worst_frame_bits, table.width)
         if worst > dec.BUDGET_CYCLES:
@@ -208,14 +208,8 @@ class Pic18PlayerTarget(Target):
         pins = column_pins(job.table, job.config.pins)
         pack = packing(job)
         if pack.table is not None:
-            extra = _table_extra(job.table, dec.SEGROW_BYTES)
-            budget = FLASH_BYTES - TABLE_AT
-            tables = pack.flash_bytes + extra
-            if tables > budget:                      # before gpasm meets the end of flash
-                raise FlashBudgetError(tables, budget, job.table.frames,
-                                       int((budget - extra) // (pack.flash_bytes
-                                                                / job.table.frames)),
-                                       "pic18-player (PIC18F46K22)")
+            pack.require_fit(_table_extra(job.table, 0), FLASH_BYTES - TABLE_AT,
+                             job.table.frames, "pic18-player (PIC18F46K22)")
         out: dict[str, bytes] = {}
         for part, stem in (("18f46k22", "player"), ("18f26k22", "player_26k22")):
             if job.plan is not None:
@@ -258,7 +252,7 @@ class Pic18PlayerTarget(Target):
                                 budget, max(budget - extra, 0) // table.width)
         pack = packing(job)
         if pack.table is not None:
-            extra = _table_extra(table, dec.SEGROW_BYTES)
+            extra = _table_extra(table, 0)           # the rows are in the packed bytes
             estimate = pack.flash_bytes + extra
             per_frame = pack.flash_bytes / table.frames
         else:

@@ -14,12 +14,18 @@ from __future__ import annotations
 
 from firmware_export.compression import CompressedTable
 
-__all__ = ["decoder_c", "stream_parts", "row_bytes", "PART_BYTES"]
+__all__ = ["decoder_c", "stream_parts", "row_bytes", "flash_bytes", "PART_BYTES"]
 
 #: Bytes a C array may hold (avr-gcc's object limit).
 PART_BYTES = 32767
 #: Flash of one segment row: part (1), offset (2), frames (2) [bytes].
 row_bytes = 5
+
+
+def flash_bytes(table: CompressedTable) -> int:
+    """The decoder's tables in flash: stream, segment rows, tree and values [bytes]."""
+    return (len(table.stream) + row_bytes * len(table.segments) + 2 * len(table.code.nodes)
+            + 2 * len(table.symbols))
 
 
 def stream_parts(table: CompressedTable) -> list[tuple[int, int]]:
