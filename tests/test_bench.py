@@ -26,7 +26,9 @@ HEADS = {"ik": r"IK, bundled robot, random .*\n  analytic one branch .* 1\.00x",
          "startup": r"start-up, whole process(.|\n)*hexaplan export tripod +\d+ ms +\d",
          "watch": r"view --watch, the example library(.|\n)*saved change -> new view.html",
          "play": r"play \(SSC-32 emulator on a pty, tripod x 1 cycles",
-         "tune": r"tune: a candidate from the planning cache: .*x planning it"}
+         "tune": r"tune: a candidate from the planning cache: .*x planning it",
+         "compression": r"compression, the example library(.|\n)*pic18-player: \d+ bytes all "
+                        r"in against \d+ raw \(0\.\d+x(.|\n)*PIC18 decoder: worst frame"}
 
 
 def test_every_benchmark_has_a_smoke_check():
