@@ -373,3 +373,30 @@ def test_a_compressed_table_too_large_is_refused_before_gpasm(pic18, tmp_path, c
         return
     assert code == 2 and not out.exists()
     assert f"table needs {tables} bytes of flash; expected at most {tables - 1} bytes" in err
+
+
+def test_raw_tables_still_play_on_the_pic18(tmp_path):
+    """``--no-compress``: the raw player of before, pulse-exact in gpsim."""
+    need("gpasm")
+    out = tmp_path / "raw"
+    assert main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player",
+                 "--no-compress", "--quiet"]) == 0
+    manifest = _manifest(out)
+    assert manifest["player"]["table"]["format"] == "raw"
+    cmd = manifest["player"]["commands"]
+    log = pic.run(out, 200, [(30, ord(cmd["forward"])), (150, ord(cmd["stand"]))])
+    manifest, _, tx = pic.check_play(out, log, _frames_bin(out))
+    assert pic.names(manifest, tx)[:3] == ["hold:stand", "start:forward", "loop:forward"]
+
+
+def test_raw_tables_still_play_on_the_mega(tmp_path, harness):
+    """``--no-compress``: the raw Mega player of before, exact to the cycle in simavr."""
+    need("avr-gcc")
+    out = tmp_path / "raw"
+    assert main(["export", str(LIBRARY), "--sequence", "tour", "-o", str(out), "--target",
+                 "avr-player", "--no-compress", "--quiet"]) == 0
+    manifest = _manifest(out)
+    assert manifest["player"]["table"]["format"] == "raw"
+    r = avr.run(harness, out, manifest["player"]["stand_frames"] + 120)
+    avr.check_play(out, r)
+    assert [s for _, s in r.tx] == list(range(len(r.tx))) and len(r.tx) >= 3
