@@ -140,7 +140,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
     # the budgets depend on the frame count only: refuse before rounding
     commands = tuple(lib.commands.items())
     blank = frame_table(lib.name, np.zeros((total, 18), dtype=np.int64), robot, 0, total,
-                        rows, moves, commands)
+                        rows, moves, commands, lib.watchdog_s)
     run.budgets(run.jobs(blank, {}, robot, "", ""), reserve, total)
     def round_on(on_grid: Robot) -> tuple[Rounded, dict[str, Quantised]]:
         quantised = round_library(plan, rounding, on_grid, jobs,
@@ -155,7 +155,8 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
             if unsafe:
                 raise _UnsafeTransitions(unsafe)
         steps = np.concatenate([quantised[n].steps for n in names])
-        table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves, commands)
+        table = frame_table(lib.name, steps, on_grid, 0, total, rows, moves, commands,
+                            lib.watchdog_s)
         errors = merge_errors([(quantised[n].errors, plan.segments[n].frames) for n in names])
         return Rounded(errors, tuple(bad), None, None, table), quantised
 

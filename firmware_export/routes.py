@@ -33,7 +33,10 @@ from firmware_export.table import FrameTable, SegmentRow
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["Routes", "routes_of", "routes_for", "default_commands", "MAX_SEGMENTS",
-           "route_time", "DEFAULT_KEYS", "RESERVED_KEYS"]
+           "route_time", "DEFAULT_KEYS", "RESERVED_KEYS", "KEEPALIVE", "watchdog_manifest"]
+
+#: The byte a host sends to keep a player's watchdog from firing (no command).
+KEEPALIVE = b"\x00"
 
 #: Keys no goal takes: ``play``'s quit key (space is ``stand``'s).
 RESERVED_KEYS = frozenset("q")
@@ -227,3 +230,15 @@ def route_time(routes: Routes, rows: tuple[SegmentRow, ...], at: int, goal: str
         frames += rows[seg].frames
         names.append(rows[seg].name)
     return frames, names                     # not reachable: the chain as it goes
+
+
+def watchdog_manifest(table: FrameTable) -> dict[str, object] | None:
+    """The manifest's ``player.watchdog``: its time and what keeps it quiet (None: none)."""
+    frames = table.watchdog_frames
+    if frames is None or table.watchdog_s is None:
+        return None
+    return {"s": table.watchdog_s, "frames": frames,
+            "keepalive": "any byte received without a framing error (hexaplan play sends "
+                         "0x00, which is no command)",
+            "fires": f"{frames} frames after the last byte (within a frame): the goal "
+                     "becomes stand, as a stand command"}

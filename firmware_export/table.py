@@ -89,6 +89,8 @@ class FrameTable:
         segments: the segment table (what the firmware may play after what).
         moves: the move names the segment table's from/to indices refer to.
         commands: (move or pose, command character) a library chose for its player.
+        watchdog_s: a library player stands after this long without a byte received [s]
+            (None: never).
     """
 
     name: str
@@ -104,6 +106,14 @@ class FrameTable:
     segments: tuple[SegmentRow, ...] = ()
     moves: tuple[str, ...] = ()
     commands: tuple[tuple[str, str], ...] = ()
+    watchdog_s: float | None = None
+
+    @property
+    def watchdog_frames(self) -> int | None:
+        """The watchdog's time in whole frames (at least one; None: no watchdog)."""
+        if self.watchdog_s is None:
+            return None
+        return max(1, round(self.watchdog_s * 1e6 / self.period_us))
 
     @property
     def frames(self) -> int:
@@ -147,7 +157,8 @@ def c_identifier(name: str) -> str:
 def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_start: int,
                 loop_end: int, segments: tuple[SegmentRow, ...] = (),
                 moves: tuple[str, ...] = (),
-                commands: tuple[tuple[str, str], ...] = ()) -> FrameTable:
+                commands: tuple[tuple[str, str], ...] = (),
+                watchdog_s: float | None = None) -> FrameTable:
     """Reorder (n, 18) steps from robot-file order into channel order."""
     steps = np.asarray(steps_robot_order, dtype=np.int64)
     joints = robot.joints
@@ -164,7 +175,7 @@ def frame_table(name: str, steps_robot_order: npt.ArrayLike, robot: Robot, loop_
         period_us=round(robot.frame_period_s * 1e6),
         pulse_min_us=Fraction(servo.pulse_min_us).limit_denominator(1 << 20),
         step_us=step, steps_per_servo=servo.steps, segments=segments, moves=moves,
-        commands=commands)
+        commands=commands, watchdog_s=watchdog_s)
 
 
 def walk_segments(plan: Plan) -> tuple[tuple[SegmentRow, ...], tuple[str, ...]]:

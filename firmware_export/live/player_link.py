@@ -7,6 +7,10 @@ it (the goal played once), then the next goal; the end (or a stop) sends the sta
 and waits for ``hold:stand``. Keys (:func:`key_player`) send each key's command as it is
 typed, and show the segments reported.
 
+A player with a link watchdog (the manifest's ``player.watchdog``) stands when it receives
+no byte for the watchdog's time: while it plays, a keep-alive byte (0x00, no command) goes
+out whenever a quarter of that time has passed without a byte sent.
+
 A player that reports nothing at all within :data:`SILENT_S` of a first command to move
 is refused in one line naming the baud and the wiring; a player at rest (already in the
 goal's segment) reports nothing more, so a goal it is already at is not waited on (and
@@ -20,7 +24,7 @@ from collections.abc import Callable, Sequence
 
 from firmware_export.live.serial_link import Link
 from firmware_export.live.show import Show
-from firmware_export.routes import Routes
+from firmware_export.routes import KEEPALIVE, Routes
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["command_player", "key_player", "SILENT_S", "REPORT_TIMEOUT_S"]
@@ -40,16 +44,29 @@ class _Player:
         self.reported: list[str] = []
         self.sent_at: float | None = None
         self.first_moves = False
+        watchdog = (show.manifest.get("player") or {}).get("watchdog")
+        self.keepalive_s = watchdog["s"] / 4 if isinstance(watchdog, dict) else None
+        self.written = time.monotonic()
+
+    def write(self, data: bytes) -> None:
+        self.link.write(data)
+        self.written = time.monotonic()
+
+    def keep_alive(self) -> None:
+        """A keep-alive byte when a quarter of the player's watchdog time has passed."""
+        if self.keepalive_s is not None and time.monotonic() - self.written >= self.keepalive_s:
+            self.write(KEEPALIVE)
 
     def send(self, goal: str) -> None:
         routes = _routes(self.show)
-        self.link.write(routes.commands[goal].encode("ascii"))
+        self.write(routes.commands[goal].encode("ascii"))
         if self.sent_at is None:     # silence after a move is a silent player; after
             self.sent_at = time.monotonic()    # stand, a player at rest
             self.first_moves = routes.stand_goal is None or \
                 goal != routes.goals[routes.stand_goal]
 
     def read(self) -> list[str]:
+        self.keep_alive()
         names = []
         for b in self.link.read_available():
             name = self.show.rows[b].name if b < len(self.show.rows) else f"#{b}"

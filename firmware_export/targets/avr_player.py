@@ -45,7 +45,7 @@ from firmware_export.compression import MAX_SYMBOLS
 from firmware_export.compression.choice import Packing, pack_segments
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
-from firmware_export.routes import routes_of
+from firmware_export.routes import routes_of, watchdog_manifest
 from firmware_export.targets.base import (
     ControllerError,
     Grid,
@@ -262,6 +262,7 @@ class AvrPlayerTarget(Target):
             "commands": dict(routes.commands),
             "command_bytes_per_frame": BYTES_PER_FRAME,
             "stand_frames": STAND_FRAMES,
+            "watchdog": watchdog_manifest(table),
             "goals": {g: names[s] for g, s in zip(routes.goals, routes.goal_segments,
                                                  strict=True)},
             "routes": {names[s]: {g: names[row[k]] for k, g in enumerate(routes.goals)}

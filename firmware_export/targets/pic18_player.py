@@ -40,7 +40,7 @@ from firmware_export.codegen.pic18.pic18_tables import FLASH_BYTES
 from firmware_export.compression.choice import Packing, pack_segments
 from firmware_export.errors import FlashBudgetError
 from firmware_export.memory import TargetMemory
-from firmware_export.routes import routes_of
+from firmware_export.routes import routes_of, watchdog_manifest
 from firmware_export.table import FrameTable, frame_layout
 from firmware_export.targets.base import ControllerError, Target, TargetJob, every_joint_once
 from gaits.infra.errors import HexaplanError, option
@@ -156,6 +156,7 @@ def _library_manifest(table: FrameTable, pins: tuple[str, ...],
         "command_bytes_per_frame": BYTES_PER_FRAME,
         "stop_pin": "RC5 (low: stand at the next segment boundary)",
         "stand_frames": STAND_FRAMES,
+        "watchdog": watchdog_manifest(table),
         "goals": {g: names[s] for g, s in zip(routes.goals, routes.goal_segments, strict=True)},
         "routes": {names[s]: {g: names[row[k]] for k, g in enumerate(routes.goals)}
                    for s, row in enumerate(routes.table)},

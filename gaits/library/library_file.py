@@ -118,6 +118,15 @@ class SequenceItem(StrictModel):
         return self
 
 
+class LinkModel(StrictModel):
+    """The library players' serial link.
+
+    ``watchdog_s``: how long without a byte received before a player stands (None: never).
+    """
+
+    watchdog_s: Annotated[float, number(0.1, 60.0)] | None = None
+
+
 class LibraryModel(StrictModel):
     """A motion library as written in YAML (moves are validated one by one)."""
 
@@ -132,6 +141,7 @@ class LibraryModel(StrictModel):
                                     Field(min_length=1, max_length=MAX_SEQUENCE_STEPS)]] = {}
     simulation: SimulationModel = SimulationModel()
     commands: dict[Name, Annotated[str, Field(min_length=1, max_length=1)]] = {}
+    link: LinkModel = LinkModel()
     envelope: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
 
 
@@ -182,6 +192,8 @@ class LibrarySpec:
         commands: move or pose -> the one-character command a player takes for it (the
             ones not given get defaults: space for ``stand``, else a letter of the name).
         envelope_path: the speed envelope the fixed-cycle moves are held to, or None.
+        watchdog_s: a library player stands after this long without a byte received
+            (``link.watchdog_s``) [s]; None: never.
         key_positions: dotted key -> (line, column), for later stages' errors.
     """
 
@@ -200,6 +212,7 @@ class LibrarySpec:
     key_positions: Mapping[str, tuple[int, int]] = field(default_factory=dict)
     commands: Mapping[str, str] = field(default_factory=dict)
     envelope_path: Path | None = None
+    watchdog_s: float | None = None
 
 
 def _pose(doc: YamlDocument, name: str, m: HoldModel, key: KeyPath) -> PoseSpec:
@@ -256,7 +269,8 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
         key_positions=MappingProxyType({".".join(map(str, k)): v for k, v in doc.marks.items()
                                         if k}),
         envelope_path=None if m.envelope is None else referenced_file(
-            doc, ("envelope",), m.envelope, "an envelope.json of hexaplan envelope"))
+            doc, ("envelope",), m.envelope, "an envelope.json of hexaplan envelope"),
+        watchdog_s=m.link.watchdog_s)
 
 
 def _stem_name(doc: YamlDocument, stem: str) -> str:

@@ -17,7 +17,7 @@ from firmware_export.routes import Routes
 from firmware_export.table import FrameTable
 
 __all__ = ["c_array", "command_map", "route_rows", "command_isr", "usart_init",
-           "playback_step", "NO_GOAL"]
+           "playback_step", "watchdog_lines", "NO_GOAL"]
 
 #: A command byte that is no goal's.
 NO_GOAL = 0xFF
@@ -46,8 +46,27 @@ def route_rows(table: FrameTable, routes: Routes) -> list[int]:
     return [r.next[0] if r.next else s for s, r in enumerate(table.segments)]
 
 
-def command_isr(far: bool) -> list[str]:
-    """The receive interrupt: a byte's goal, unless it has a bad stop bit or none."""
+def watchdog_lines(frames: int | None, stand: int) -> tuple[list[str], list[str]]:
+    """The link watchdog: its declaration, and what each frame does (none: no watchdog).
+
+    ``quiet`` counts the frames left without a received byte (the receive interrupt sets
+    it to ``frames``); each frame takes one, and with none left the goal is ``stand``.
+    """
+    if frames is None:
+        return [], []
+    return ([f"#define WATCHDOG_FRAMES {frames}u",
+             "static volatile uint16_t quiet = WATCHDOG_FRAMES;"],
+            ["        cli();                    /* the link watchdog */",
+             "        if (quiet) quiet--;",
+             f"        if (!quiet) goal = {stand}u;  /* quiet too long: stand */",
+             "        sei();"])
+
+
+def command_isr(far: bool, watchdog: bool = False) -> list[str]:
+    """The receive interrupt: a byte's goal, unless it has a bad stop bit or none.
+
+    ``watchdog``: every byte received (a command or not) starts the watchdog again.
+    """
     read = ("pgm_read_byte_far(pgm_get_far_address(cmdmap) + b)" if far
             else "pgm_read_byte(cmdmap + b)")
     return [
@@ -55,6 +74,8 @@ def command_isr(far: bool) -> list[str]:
         "{",
         "    uint8_t status = UCSR0A, b = UDR0, g;",
         "    if (status & _BV(FE0)) return;      /* a bad stop bit: dropped */",
+        *(["    quiet = WATCHDOG_FRAMES;            /* a byte: the watchdog again */"]
+          if watchdog else []),
         "    if (b & 0x80u) return;              /* not ASCII */",
         f"    g = {read};",
         "    if (g != NO_GOAL) goal = g;",

@@ -38,6 +38,7 @@ from firmware_export.codegen.avr.avr_playback_c import (
     playback_step,
     route_rows,
     usart_init,
+    watchdog_lines,
 )
 from firmware_export.codegen.avr.avr_pulse_asm import LEAD_TICKS
 from firmware_export.codegen.avr.delta_decoder_c import decoder_c
@@ -115,6 +116,8 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
     high = [sum(1 << p.bit for p in pins if p.port == port) for port in ports]
     goals = max(len(routes.goals), 1)
     stand = routes.stand_goal if routes.stand_goal is not None else 0
+    wd_decl, wd_frame = watchdog_lines(
+        table.watchdog_frames if routes.stand_goal is not None else None, stand)
     cmd = command_map(routes)
     data, address = _frames(table) if packed is None else ([], [])
     commands = ", ".join(f"{g} {routes.commands[g]!r}" for g in routes.goals)
@@ -222,7 +225,8 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "    ticks = n;",
         "}",
         "",
-        *command_isr(far=True),
+        *wd_decl,
+        *command_isr(far=True, watchdog=bool(wd_decl)),
         "",
         "int main(void)",
         "{",
@@ -243,6 +247,7 @@ def player_c(table: FrameTable, routes: Routes, pins: Sequence[PortPin], first_u
         "        TIFR1 = _BV(OCF1A);       /* only this frame's compare starts it */",
         "        hexaplan_pulse(stream, delay_iterations, ticks);",
         "        sei();",
+        *wd_frame,
         *playback_step(packed is not None, True, "build();"),
         "    }",
         "}",

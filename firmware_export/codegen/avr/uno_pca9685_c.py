@@ -32,6 +32,7 @@ from firmware_export.codegen.avr.avr_playback_c import (
     playback_step,
     route_rows,
     usart_init,
+    watchdog_lines,
 )
 from firmware_export.codegen.avr.delta_decoder_c import decoder_c
 from firmware_export.compression import CompressedTable
@@ -158,6 +159,8 @@ def uno_player_c(table: FrameTable, routes: Routes, addresses: list[int], presca
     """
     goals = max(len(routes.goals), 1)
     stand = routes.stand_goal if routes.stand_goal is not None else 0
+    wd_decl, wd_frame = watchdog_lines(
+        table.watchdog_frames if routes.stand_goal is not None else None, stand)
     commands = ", ".join(f"{g} {routes.commands[g]!r}" for g in routes.goals)
     slas = [addresses[c // 16] << 1 for c in table.channels]
     outputs = [c % 16 for c in table.channels]
@@ -197,7 +200,8 @@ def uno_player_c(table: FrameTable, routes: Routes, addresses: list[int], presca
         *c_array("cmdmap", "uint8_t", command_map(routes)),
         f"static volatile uint8_t goal = {stand}u;",
         "",
-        *command_isr(far=False),
+        *wd_decl,
+        *command_isr(far=False, watchdog=bool(wd_decl)),
         "",
         *_twi_lines(),
         "",
@@ -220,6 +224,7 @@ def uno_player_c(table: FrameTable, routes: Routes, addresses: list[int], presca
         "        while (!(TIFR1 & _BV(OCF1A))) {}",
         "        TIFR1 = _BV(OCF1A);",
         "        send_frame();",
+        *wd_frame,
         *playback_step(packed is not None, False, "continue;"),
         "    }",
         "}",

@@ -64,11 +64,44 @@ def _tblptr(label: str, index_reg: str, scale: int) -> list[str]:
             f"    movlw upper {label}", "    clrf TBLPTRU, A", "    addwfc TBLPTRU, F, A"]
 
 
-def _logic(routes: Routes, packed: bool) -> list[str]:
+def _watchdog(frames: int | None, stand: int) -> list[str]:
+    """Each frame: one frame less of the link's quiet time; none left: the goal is stand."""
+    if frames is None or stand == _NO_GOAL:
+        return []
+    return [
+        "    movf wd_l, W, A            ; link watchdog: frames left without a byte",
+        "    iorwf wd_h, W, A",
+        "    bz wd_fired",
+        "    decf wd_l, F, A",
+        "    movlw D'0'",
+        "    subwfb wd_h, F, A",
+        "    movf wd_l, W, A",
+        "    iorwf wd_h, W, A",
+        "    bnz wd_ok",
+        "wd_fired:                      ; quiet too long: stand, as RC5",
+        f"    movlw D'{stand}'",
+        "    movwf goal, A",
+        "wd_ok:",
+    ]
+
+
+def _watchdog_reset(frames: int | None) -> list[str]:
+    """A byte received: the watchdog's frames again."""
+    if frames is None:
+        return []
+    return [f"    movlw low D'{frames}'         ; a byte: the watchdog starts again",
+            "    movwf wd_l, A",
+            f"    movlw high D'{frames}'",
+            "    movwf wd_h, A"]
+
+
+def _logic(routes: Routes, packed: bool, watchdog: int | None) -> list[str]:
     """After the pulses: commands, RC5, the next frame or segment, then the fetch.
 
     ``packed``: the table is compressed: a segment starts from its keyframe (``keyload``),
     each later frame is decoded from the previous one (``decode``), a held frame is kept.
+    ``watchdog``: frames without a received byte before the goal becomes stand (None:
+    never).
     """
     ng = len(routes.goals)
     row = dec.SEGROW_BYTES if packed else 4
@@ -79,6 +112,7 @@ def _logic(routes: Routes, packed: bool) -> list[str]:
     return [
         "; ---- idle part of the frame: commands, stop input, next frame ----",
         "    call rx_drain",
+        *_watchdog(watchdog, stand),
         *([] if stand == _NO_GOAL else [
             "    btfsc PORTC, 5, A          ; RC5 low: stand, whatever was commanded",
             "    bra no_estop",
@@ -140,6 +174,7 @@ def _logic(routes: Routes, packed: bool) -> list[str]:
         "    bra rx_framing",
         "    movf RCREG1, W, A",
         "    movwf rxb, A",
+        *_watchdog_reset(watchdog),
         "    btfsc rxb, 7, A            ; not ASCII: ignored",
         "    bra rx_drain",
         "    movlw low cmdmap",
@@ -213,7 +248,8 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         *config_lines(part),
         "",
         *cblock_lines(w, "iter, dly, tick, stand, seg, prev, goal, rxb, frm_l, frm_h, rem_l, "
-                         "rem_h" + (", " + dec.decoder_variables(w) if packed else "")),
+                         "rem_h" + (", " + dec.decoder_variables(w) if packed else "")
+                         + (", wd_l, wd_h" if table.watchdog_frames is not None else "")),
         "",
         *init_lines(),
         f"    movlw D'{STAND_FRAMES}'",
@@ -224,6 +260,7 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         "    setf prev, A",
         "    clrf frm_l, A",
         "    clrf frm_h, A",
+        *_watchdog_reset(table.watchdog_frames),
         f"    movlw D'{SPBRG}'             ; {BAUD} baud: BRGH = 1, BRG16 = 0",
         "    movwf SPBRG1, A",
         "    clrf BAUDCON1, A",
@@ -256,7 +293,7 @@ def library_player_asm(table: FrameTable, routes: Routes, pins: tuple[str, ...],
         "    movlw D'5'",
         "    movwf tick, A",
         *pulse_lines(ports, w),
-        *_logic(routes, packed is not None),
+        *_logic(routes, packed is not None, table.watchdog_frames),
         "",
         *(dec.decoder_lines(packed) if packed is not None else fetch_lines(table)),
         "",
