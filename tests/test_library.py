@@ -430,3 +430,22 @@ def test_retiming_some_moves_lends_the_rest_and_equals_a_fresh_plan():
         if name not in touched:
             assert lent.segments[name].angles_rad.tobytes() == seg.angles_rad.tobytes(), name
     assert lent.segments["loop:forward"].frames > first.segments["loop:forward"].frames
+
+
+@pytest.mark.parametrize("height_mm", [89.5, 86.2, 84.0])
+def test_a_move_standing_a_little_lower_than_stand_plans(tmp_path, height_mm):
+    """The pose blend from stand to a move's own standing pose a few mm lower (the joints
+    move at most 0.05 rad) once came out "not controllable" in toppra; it plans, and every
+    frame of it is within the servo limits."""
+    from planner.checks.servo_limits import check_frames
+
+    lib = tmp_path / "low.yaml"
+    lib.write_text(f"name: low\nrobot: {EXAMPLES / 'robots' / 'paper-hexapod.yaml'}\n"
+                   "defaults: {pattern: {type: tripod, duty_factor: 0.5}, swing: "
+                   "{step_height_mm: 20.7}}\nstand: {}\nmoves:\n"
+                   f"  fwd: {{body: {{stride: {{x_mm: 96.55}}, height_mm: {height_mm}}}, "
+                   "cycle: {time_s: 1.1}}\n")
+    plan = time_library(library_paths(load_library(lib)))
+    for name in ("start:fwd", "stop:fwd"):
+        seg = plan.segments[name]
+        assert check_frames(seg.angles_rad, plan.paths.robot).ok, name

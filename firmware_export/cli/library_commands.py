@@ -29,11 +29,15 @@ __all__ = ["is_library_file", "library_plan", "cmd_validate", "cmd_plan", "cmd_e
 
 
 def is_library_file(path: Path) -> bool:
-    """Whether ``path`` is a motion library (its YAML has ``moves``); errors: SpecError."""
+    """Whether ``path`` is a motion library (its YAML has ``moves`` or ``drive``).
+
+    Raises:
+        SpecError: an unreadable file.
+    """
     from gaits.infra.yaml_source import read_yaml
 
     data = read_yaml(path).data
-    return isinstance(data, dict) and "moves" in data
+    return isinstance(data, dict) and ("moves" in data or "drive" in data)
 
 
 def cache_of(args: argparse.Namespace) -> DiskCache | None:

@@ -37,6 +37,7 @@ from gaits.infra.errors import InputError, SourceLocation, SpecError
 from gaits.infra.fields import LegName, Name, StrictModel, number, read_only, whole
 from gaits.infra.validation import validate
 from gaits.infra.yaml_source import KeyPath, YamlDocument, read_yaml, referenced_file
+from gaits.library.drive import DriveBank, DriveModel, DriveSpec, drive_spec
 from gaits.library.library_checks import (
     require_commands,
     require_distinct_c_names,
@@ -135,14 +136,15 @@ class LibraryModel(StrictModel):
     defaults: dict[str, Any] = {}
     stand: HoldModel = HoldModel()
     rest: HoldModel | None = None
-    moves: Annotated[dict[Name, dict[str, Any]], Field(min_length=1, max_length=MAX_MOVES)]
+    moves: Annotated[dict[Name, dict[str, Any]], Field(max_length=MAX_MOVES)] = {}
     transitions: TransitionsModel = TransitionsModel()
     sequences: dict[Name, Annotated[list[SequenceItem],
                                     Field(min_length=1, max_length=MAX_SEQUENCE_STEPS)]] = {}
     simulation: SimulationModel = SimulationModel()
     commands: dict[Name, Annotated[str, Field(min_length=1, max_length=1)]] = {}
-    link: LinkModel = LinkModel()
+    link: LinkModel | None = None
     envelope: Annotated[str, Field(min_length=1, max_length=4096)] | None = None
+    drive: DriveModel | None = None
 
 
 @dataclass(frozen=True)
@@ -193,7 +195,11 @@ class LibrarySpec:
             ones not given get defaults: space for ``stand``, else a letter of the name).
         envelope_path: the speed envelope the fixed-cycle moves are held to, or None.
         watchdog_s: a library player stands after this long without a byte received
-            (``link.watchdog_s``) [s]; None: never.
+            (``link.watchdog_s``; 0.5 s by default with a ``drive`` section) [s]; None:
+            never.
+        drive: the ``drive`` section (:mod:`gaits.library.drive`), until its bank is made.
+        bank: the drive bank made from it (its moves are among ``moves``), once made.
+        document: the library's document (the bank's moves are merged over its defaults).
         key_positions: dotted key -> (line, column), for later stages' errors.
     """
 
@@ -213,6 +219,13 @@ class LibrarySpec:
     commands: Mapping[str, str] = field(default_factory=dict)
     envelope_path: Path | None = None
     watchdog_s: float | None = None
+    drive: DriveSpec | None = None
+    bank: DriveBank | None = None
+    document: YamlDocument | None = None
+
+
+#: The link watchdog of a library with a ``drive`` section that gives none [s].
+DRIVE_WATCHDOG_S = 0.5
 
 
 def _pose(doc: YamlDocument, name: str, m: HoldModel, key: KeyPath) -> PoseSpec:
@@ -245,9 +258,10 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
             poses[name] = _pose(doc, name, pm.hold, ("moves", name, "hold"))
         else:
             moves[name] = move_spec(doc, name, raw)
-    if not moves:
-        raise SpecError(doc.locate(("moves",)), "moves", sorted(m.moves),
-                        "at least one walking move (a gait)", problem="no walking move")
+    if not moves and m.drive is None:
+        raise SpecError(doc.locate(("moves",) if "moves" in doc.data else ()), "moves",
+                        sorted(m.moves), "at least one walking move (a gait), or a drive "
+                        "section", problem="no walking move")
     pairs = _pairs(doc, m.transitions, tuple(moves))
     require_distinct_c_names(doc, moves, poses, pairs)
     sequences = {name: _sequence(doc, name, items, moves, poses)
@@ -255,8 +269,13 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
     for name, entries in sequences.items():
         require_transitions(doc, name, entries, moves, set(pairs),
                              m.transitions.through_standing)
-    first = next(iter(moves.values()))
-    robot_path, robot_doc = first.robot_path, first.robot_doc
+    if m.drive is not None and m.envelope is None:
+        raise SpecError(doc.locate(("drive",)), "drive", "a drive section",
+                        "an envelope: FILE beside it (the bank's speeds are fractions of the "
+                        "envelope's)", problem="no envelope to make the bank from")
+    watchdog = (m.link.watchdog_s if m.link is not None else
+                DRIVE_WATCHDOG_S if m.drive is not None else None)
+    robot_path, robot_doc = _robot(doc, m, moves)
     stem = doc.path.stem if doc.path is not None else "library"
     return LibrarySpec(
         name=m.name if m.name else _stem_name(doc, stem), source=doc.path,
@@ -270,7 +289,20 @@ def build_library(doc: YamlDocument) -> LibrarySpec:
                                         if k}),
         envelope_path=None if m.envelope is None else referenced_file(
             doc, ("envelope",), m.envelope, "an envelope.json of hexaplan envelope"),
-        watchdog_s=m.link.watchdog_s)
+        watchdog_s=watchdog, drive=None if m.drive is None else drive_spec(m.drive),
+        document=doc)
+
+
+def _robot(doc: YamlDocument, m: LibraryModel, moves: Mapping[str, GaitSpec]
+           ) -> tuple[Path | None, YamlDocument | None]:
+    """The library's robot file (or inline section), as its moves resolved it."""
+    if moves:
+        first = next(iter(moves.values()))
+        return first.robot_path, first.robot_doc
+    if isinstance(m.robot, str):
+        return referenced_file(doc, ("robot",), m.robot, "a robot file",
+                               problem=f"robot file not found: {m.robot!r}"), None
+    return None, doc.sub(("robot",))
 
 
 def _stem_name(doc: YamlDocument, stem: str) -> str:

@@ -32,6 +32,7 @@ from planner.ik.joint_path import (
     solve_segment,
     standing_angles,
 )
+from planner.library.drive_bank import with_bank
 from planner.library.move_paths import MovePaths, move_paths
 from planner.model.kinematics import rotation_rpy
 from planner.model.robot import Robot, build_robot, load_robot
@@ -165,6 +166,9 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     """
     report = progress or (lambda _msg: None)
     robot = library_robot(lib)
+    lib = with_bank(lib, robot)
+    if pairs is None:
+        pairs = lib.pairs
     robot_key = content_digest(robot) if cache is not None else ""
     moves = move_paths(lib, robot, report, cache, jobs)
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}

@@ -17,7 +17,13 @@ from gaits.infra.errors import HexaplanError
 from planner.library.library_paths import BlendPaths, LibraryPaths
 from planner.library.segments import Segment, SegmentKind, junction_checks, sample_segment
 from planner.timing.parameterisation import Timing
-from planner.timing.path_profile import SegmentTiming, Spline, time_optimal_profile, toppra_instance
+from planner.timing.path_profile import (
+    SegmentTiming,
+    Spline,
+    rest_to_rest_profile,
+    time_optimal_profile,
+    toppra_instance,
+)
 from planner.timing.whole_frames import to_whole_frames
 
 __all__ = ["blend_timing", "checked", "move_segments"]
@@ -38,8 +44,10 @@ def blend_timing(blend: BlendPaths, robot: Any, share: float, sd_from: float,
                     bc_type="natural" if blend.kind == "pose" else "not-a-knot")
     phase = np.asarray(seg.phase, dtype=float)
     grid = phase[(phase >= -1e-12) & (phase <= blend.path.length + 1e-12)]
-    inst = toppra_instance(spline, grid, robot, share)
     bound = 60.0 * (grid[-1] - grid[0]) + 30.0
+    if blend.kind == "pose":
+        return rest_to_rest_profile(blend.name, spline, grid, robot, share, bound)
+    inst = toppra_instance(spline, grid, robot, share)
     return time_optimal_profile(blend.name, inst, spline, grid, sd_from, sd_to, bound)
 
 

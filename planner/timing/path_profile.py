@@ -40,7 +40,8 @@ from planner.model.robot import Robot
 
 __all__ = ["SegmentTiming", "Spline", "Instance", "joint_spline", "phase_grid",
            "toppra_instance", "time_optimal_profile", "toppra_seconds", "VELOCITY_SHARE",
-           "PATH_VELOCITY_CAP", "PATH_ACCEL_CAP"]
+           "PATH_VELOCITY_CAP", "PATH_ACCEL_CAP", "rest_to_rest_profile",
+           "FALLBACK_ACCEL_CAPS"]
 
 Array = npt.NDArray[np.float64]
 Spline: TypeAlias = toppra.SplineInterpolator
@@ -214,15 +215,17 @@ class _Counted(toppra.algorithm.TOPPRA):
 
 
 def toppra_instance(path: Spline, grid: Array, robot: Robot,
-              accel_share: float, speed_share: float = 1.0) -> Instance:
+              accel_share: float, speed_share: float = 1.0,
+              path_accel_cap: float = PATH_ACCEL_CAP) -> Instance:
     """A toppra instance of ``path`` on ``grid`` within the servo limits.
 
     ``accel_share`` of every acceleration limit and ``speed_share`` x
-    :data:`VELOCITY_SHARE` of every speed limit.
+    :data:`VELOCITY_SHARE` of every speed limit; ``path_accel_cap``: the virtual joint's
+    path acceleration limit [1/s^2].
     """
     v = np.append(np.asarray(robot.max_speed_rad_s) * (VELOCITY_SHARE * speed_share),
                   PATH_VELOCITY_CAP)
-    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, PATH_ACCEL_CAP)
+    a = np.append(np.asarray(robot.max_accel_rad_s2) * accel_share, path_accel_cap)
     constraints = _constraints(tuple(float(x) for x in v), tuple(float(x) for x in a))
     interval = np.array([grid[0], grid[-1]], dtype=float)
     began = time.perf_counter()
@@ -230,6 +233,35 @@ def toppra_instance(path: Spline, grid: Array, robot: Robot,
                     solver_wrapper="seidel", parametrizer="ParametrizeConstAccel")
     _IN_TOPPRA_S[0] += time.perf_counter() - began
     return inst
+
+
+#: The virtual joint's path acceleration caps a rest-to-rest profile tries, in turn, after
+#: :data:`PATH_ACCEL_CAP` when toppra's sets come out empty there [1/s^2]. A pose blend
+#: that moves the joints little (the body 1 to 6 mm lower: at most 0.05 rad) came out
+#: "not controllable" at 1e4, 1e3 and 1e2 for some acceleration shares (a NaN bound of
+#: toppra's seidel solver a few grid points in), and timed at 10 at every share tried. A
+#: cap slows only a blend it binds: at 1 1/s^2 a blend takes at least 2 s.
+FALLBACK_ACCEL_CAPS = (1e3, 1e2, 10.0, 1.0)
+
+
+def rest_to_rest_profile(name: str, path: Spline, grid: Array, robot: Robot,
+                         accel_share: float, bound_s: float) -> SegmentTiming:
+    """The time-optimal profile from rest to rest.
+
+    At :data:`PATH_ACCEL_CAP`, or at the first fallback cap that gives one where toppra
+    finds none there (:data:`FALLBACK_ACCEL_CAPS`).
+
+    Raises:
+        TimingError: no cap gives a timing.
+    """
+    for k, cap in enumerate((PATH_ACCEL_CAP, *FALLBACK_ACCEL_CAPS)):
+        inst = toppra_instance(path, grid, robot, accel_share, path_accel_cap=cap)
+        try:
+            return time_optimal_profile(name, inst, path, grid, 0.0, 0.0, bound_s)
+        except TimingError:
+            if k == len(FALLBACK_ACCEL_CAPS):
+                raise
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def time_optimal_profile(name: str, instance: Instance, path: Spline,

@@ -1,0 +1,169 @@
+"""A library's drive bank, made from the speed envelope it cites (:mod:`gaits.library.drive`).
+
+For each heading ``h`` (every ``360 / headings`` degrees from forward) and speed level
+``f`` the bank has a walking move with the envelope's tuned walk at that heading (the entry
+that bounds it: :meth:`~planner.speed_envelope.Envelope.allowed`), its stride scaled by
+``f`` and its cycle kept, so its speed is ``f`` times the envelope's there; for each turn
+level, a turn on the spot each way with the envelope's turn scaled the same way. Each move
+is merged over the library's ``defaults`` and validated as a move of the file, then held to
+the envelope (:func:`~planner.speed_envelope.check_move_speeds`). The transitions: between
+neighbouring headings at each speed, neighbouring speeds at each heading, neighbouring turn
+levels, and from the slowest walk at every heading to the slowest turn each way and back.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from types import MappingProxyType
+from typing import Any
+
+from gaits.infra.errors import HexaplanError, SpecError
+from gaits.library.drive import BankMove, DriveBank, DriveSpec
+from gaits.library.library_file import MAX_PAIRS, LibrarySpec
+from gaits.library.moves import move_spec
+from gaits.spec import GaitSpec
+from planner.model.kinematics import body_to_leg, leg_to_body
+from planner.model.robot import Robot
+from planner.speed_envelope import Envelope, EnvelopeEntry, check_move_speeds, read_envelope
+from planner.walk import default_stance_xy
+
+__all__ = ["with_bank", "bank_moves", "walk_name", "spin_name"]
+
+
+def walk_name(heading_deg: int, level: int) -> str:
+    """The bank's walking move at ``heading_deg`` and speed ``level`` (from 1)."""
+    return f"drive_{heading_deg:03d}_{level}"
+
+
+def spin_name(left: bool, level: int) -> str:
+    """The bank's turn on the spot, to the left (counter-clockwise) or right."""
+    return f"spin_{'left' if left else 'right'}_{level}"
+
+
+def _stance(robot: Robot, radius_mm: float) -> dict[str, dict[str, float]]:
+    """Every neutral foot at ``radius_mm`` from its coxa axis, along the standing foot's.
+
+    As ``hexaplan tune`` and ``envelope`` set a stance radius.
+    """
+    feet = {}
+    for leg, (x, y) in zip(robot.legs, default_stance_xy(robot), strict=True):
+        u = body_to_leg([x, y, 0.0], leg)[:2]
+        u = u / max(math.hypot(*u), 1e-12)
+        p = leg_to_body([radius_mm * u[0], radius_mm * u[1], 0.0], leg)
+        feet[leg.name] = {"x_mm": round(float(p[0]), 3), "y_mm": round(float(p[1]), 3)}
+    return feet
+
+
+def _raw(entry: EnvelopeEntry, env: Envelope, robot: Robot, stride: dict[str, float]
+         ) -> dict[str, Any]:
+    """A move's YAML data: the entry's tuned walk with ``stride``."""
+    v = entry.values
+    raw: dict[str, Any] = {"pattern": {"type": env.pattern},
+                           "body": {"stride": stride},
+                           "cycle": {"time_s": entry.cycle_time_s}}
+    if "duty_factor" in v:
+        raw["pattern"]["duty_factor"] = v["duty_factor"]
+    if "body_height_mm" in v:
+        raw["body"]["height_mm"] = v["body_height_mm"]
+    if "step_height_mm" in v:
+        raw["swing"] = {"step_height_mm": v["step_height_mm"]}
+    if "stance_radius_mm" in v:
+        raw["stance"] = _stance(robot, v["stance_radius_mm"])
+    return raw
+
+
+def _down(x: float) -> float:
+    """``x`` rounded towards zero to 1e-6 (a stride never above the envelope's)."""
+    return math.trunc(x * 1e6) / 1e6 + 0.0
+
+
+def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot
+               ) -> tuple[dict[str, dict[str, Any]], tuple[BankMove, ...]]:
+    """Each bank move's YAML data, and what it is (heading, level, speed).
+
+    Raises:
+        HexaplanError: a heading or the turn where the envelope found no speed.
+    """
+    data: dict[str, dict[str, Any]] = {}
+    moves: list[BankMove] = []
+    for i in range(drive.headings):
+        h = i * drive.step_deg
+        entry = env.allowed(float(h))
+        if entry.speed is None or entry.stride is None or entry.cycle_time_s is None:
+            raise HexaplanError(f"drive: heading {h} deg: the envelope found no speed there "
+                                f"({entry.binding}); expected a heading it has")
+        a = math.radians(h)
+        for level, f in enumerate(drive.speeds, 1):
+            s = f * entry.stride
+            stride = {k: c for k, c in (("x_mm", _down(s * math.cos(a))),
+                                        ("y_mm", _down(s * math.sin(a)))) if c != 0.0}
+            name = walk_name(h, level)
+            data[name] = _raw(entry, env, robot, stride)
+            moves.append(BankMove(name, h, level, f, s / entry.cycle_time_s, 0.0))
+    if drive.turns:
+        turn = env.turn
+        if turn is None or turn.speed is None or turn.stride is None or \
+                turn.cycle_time_s is None:
+            raise HexaplanError("drive.turns: the envelope found no turn on the spot; "
+                                "expected an envelope with a turn")
+        for left in (True, False):
+            for level, f in enumerate(drive.turns, 1):
+                yaw = _down(f * turn.stride) * (1 if left else -1)
+                name = spin_name(left, level)
+                data[name] = _raw(turn, env, robot, {"yaw_deg": yaw})
+                moves.append(BankMove(name, None, level, f, 0.0, yaw / turn.cycle_time_s))
+    return data, tuple(moves)
+
+
+def _pairs(drive: DriveSpec) -> list[tuple[str, str]]:
+    """The bank's transitions (see the module), each way."""
+    out: list[tuple[str, str]] = []
+    n, step = drive.headings, drive.step_deg
+    for level in range(1, len(drive.speeds) + 1):
+        for i in range(n if n > 1 else 0):
+            a, b = walk_name(i * step, level), walk_name(((i + 1) % n) * step, level)
+            out += [(a, b), (b, a)]
+    for i in range(n):
+        for level in range(1, len(drive.speeds)):
+            a, b = walk_name(i * step, level), walk_name(i * step, level + 1)
+            out += [(a, b), (b, a)]
+    for left in (True, False):
+        for level in range(1, len(drive.turns)):
+            a, b = spin_name(left, level), spin_name(left, level + 1)
+            out += [(a, b), (b, a)]
+        if drive.turns:
+            for i in range(n):
+                a, b = walk_name(i * step, 1), spin_name(left, 1)
+                out += [(a, b), (b, a)]
+    return list(dict.fromkeys(out))
+
+
+def with_bank(lib: LibrarySpec, robot: Robot) -> LibrarySpec:
+    """``lib`` with its drive bank's moves and transitions (``lib`` itself without one).
+
+    Raises:
+        SpecError: at ``drive``: a bank move named like one of the file's, or more
+            transitions than a library plans.
+        HexaplanError: the envelope has no speed at a heading (or no turn).
+    """
+    if lib.drive is None or lib.envelope_path is None or lib.document is None:
+        return lib
+    doc = lib.document
+    env = read_envelope(lib.envelope_path, robot)
+    data, moves = bank_moves(lib.drive, env, robot)
+    clash = sorted(set(data) & (set(lib.moves) | set(lib.poses)))
+    if clash:
+        raise SpecError(doc.locate(("drive",)), "drive", clash[0],
+                        "bank moves of their own names (drive_<heading>_<level>, "
+                        "spin_left_<level>, spin_right_<level>): rename the move",
+                        problem=f"the library has a move {clash[0]!r} too")
+    specs: dict[str, GaitSpec] = {name: move_spec(doc, name, raw) for name, raw in data.items()}
+    check_move_speeds(env, specs, lib.envelope_path.name)
+    pairs = tuple(dict.fromkeys([*lib.pairs, *_pairs(lib.drive)]))
+    if len(pairs) > MAX_PAIRS:
+        raise SpecError(doc.locate(("drive",)), "drive", f"{len(pairs)} transitions",
+                        f"at most {MAX_PAIRS} with the file's pairs (fewer headings or "
+                        "levels)")
+    return replace(lib, moves=MappingProxyType({**lib.moves, **specs}), pairs=pairs,
+                   drive=None, bank=DriveBank(lib.drive, moves))
