@@ -288,6 +288,8 @@ def _rendered(lib: LibrarySpec, robot: Robot, table: FrameTable,
                                            None, False).commands)
     lib_bytes = lib.source.read_bytes() if lib.source and lib.source.is_file() else b""
     manifest["library"] = {"name": lib.name, "file": source, "sha256": sha256_hex(lib_bytes)}
+    if lib.bank is not None:
+        manifest["drive"] = lib.bank.manifest()
     manifest["acceleration_share"] = round(share, 6)
     manifest["replanned"] = None if share == first_share else {
         "from_acceleration_share": round(first_share, 6),

@@ -11,7 +11,7 @@ import argparse
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from gaits.infra.errors import HexaplanError
 
@@ -25,7 +25,7 @@ Progress = Callable[[str], None]
 Said = tuple[int, list[str]]
 
 __all__ = ["is_library_file", "library_plan", "cmd_validate", "cmd_plan", "cmd_export",
-           "cmd_plot", "library_lines", "sequence_of"]
+           "cmd_plot", "library_lines", "sequence_of", "bank_lines"]
 
 
 def is_library_file(path: Path) -> bool:
@@ -105,12 +105,14 @@ def cmd_validate(args: argparse.Namespace) -> Said:
     from firmware_export.targets import check_configured_controllers
     from gaits.infra.parallel import default_jobs
     from gaits.library.library_file import load_library
+    from planner.library.drive_bank import with_bank
     from planner.library.library_paths import library_robot, planning_estimate_s
     from planner.library.move_paths import move_paths
 
     lib = load_library(args.spec)
     robot = library_robot(lib)        # the robot file, and its controllers' sections
     check_configured_controllers(robot)
+    lib = with_bank(lib, robot)       # a drive section's moves and transitions
     move_paths(lib, robot, lambda _m: None)   # every move stable and reachable
     workers = args.jobs or default_jobs()
     out = [f"{args.spec}: valid motion library '{lib.name}': {len(lib.moves)} walking moves "
@@ -119,10 +121,50 @@ def cmd_validate(args: argparse.Namespace) -> Said:
            f"{lib.max_blend_cycles:g} cycles), through standing "
            f"{'allowed' if lib.through_standing else 'not allowed'}; planning them takes "
            f"about {planning_estimate_s(lib, workers):.1f} s on {workers} worker(s)"]
+    if lib.bank is not None:
+        out += bank_lines(lib.bank, lib, robot)
     for name, steps in lib.sequences.items():
         out.append(f"  sequence {name}: " + ", ".join(
             f"{s.move} x{s.cycles}" if s.cycles else f"{s.move} {s.hold_s:g} s" for s in steps))
     return 0, out
+
+
+def bank_lines(bank: Any, lib: Any, robot: Any) -> list[str]:
+    """What a drive bank is: its moves and speeds, its transitions, and its flash, about.
+
+    The flash is estimated from each move's cycle (a start and a stop of about 1.9 cycles
+    each, and the loop) and 1.55 cycles a transition, as planned on a 4-heading bank,
+    at the bytes a frame the players' compressed tables took on the example library
+    (``hexaplan bench compression``); the export gives the real figures.
+    """
+    from planner.library.drive_bank import bank_pairs
+
+    s = bank.spec
+    walks = [m for m in bank.moves if m.heading_deg is not None]
+    spins = [m for m in bank.moves if m.heading_deg is None]
+    out = [f"  drive bank: {len(walks)} walks ({s.headings} headings every {s.step_deg} deg "
+           f"x speeds {', '.join(f'{f:g}' for f in s.speeds)} of the envelope's) and "
+           f"{len(spins)} turns on the spot; {len(bank_pairs(s))} transitions between "
+           "neighbours"]
+    for level, f in enumerate(s.speeds, 1):
+        row = [m for m in walks if m.level == level]
+        out.append(f"    speed {level} ({f:g}): " + ", ".join(
+            f"{m.heading_deg} deg {m.speed_mm_s:.1f} mm/s" for m in row))
+    for m in spins:
+        out.append(f"    {m.name}: {m.yaw_deg_s:+.1f} deg/s")
+    period = robot.frame_period_s
+    frames = 0.0
+    cycles = {name: spec.cycle_time_s for name, spec in lib.moves.items()}
+    for m in bank.moves:
+        frames += 4.8 * (cycles[m.name] or 1.0) / period
+    mean = sum(cycles[m.name] or 1.0 for m in bank.moves) / len(bank.moves)
+    frames += 1.55 * len(bank_pairs(s)) * mean / period
+    figures = {"pic18-player": (4.7, 65536 - 2048), "avr-player": (7.9, 253952 - 4096),
+               "pca9685-player": (4.8, 32256 - 3072)}
+    out.append(f"    about {frames:,.0f} frames; compressed about " + ", ".join(
+        f"{frames * b / 1000:.0f} KB for {t} ({'fits' if frames * b <= room else 'over'} "
+        f"its {room / 1000:.0f} KB)" for t, (b, room) in figures.items()))
+    return out
 
 
 def cmd_plan(args: argparse.Namespace, report: Progress) -> Said:

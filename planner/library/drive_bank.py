@@ -28,7 +28,7 @@ from planner.model.robot import Robot
 from planner.speed_envelope import Envelope, EnvelopeEntry, check_move_speeds, read_envelope
 from planner.walk import default_stance_xy
 
-__all__ = ["with_bank", "bank_moves", "walk_name", "spin_name"]
+__all__ = ["with_bank", "bank_moves", "bank_pairs", "walk_name", "spin_name"]
 
 
 def walk_name(heading_deg: int, level: int) -> str:
@@ -55,9 +55,13 @@ def _stance(robot: Robot, radius_mm: float) -> dict[str, dict[str, float]]:
     return feet
 
 
-def _raw(entry: EnvelopeEntry, env: Envelope, robot: Robot, stride: dict[str, float]
-         ) -> dict[str, Any]:
-    """A move's YAML data: the entry's tuned walk with ``stride``."""
+def _raw(entry: EnvelopeEntry, env: Envelope, robot: Robot, stride: dict[str, float],
+         defaults: dict[str, Any]) -> dict[str, Any]:
+    """A move's YAML data: the entry's tuned walk with ``stride``.
+
+    The library's ``defaults.swing.step_height_mm``, when given, is kept (the clearance the
+    robot's owner asks for); else the envelope's tuned step height.
+    """
     v = entry.values
     raw: dict[str, Any] = {"pattern": {"type": env.pattern},
                            "body": {"stride": stride},
@@ -66,7 +70,9 @@ def _raw(entry: EnvelopeEntry, env: Envelope, robot: Robot, stride: dict[str, fl
         raw["pattern"]["duty_factor"] = v["duty_factor"]
     if "body_height_mm" in v:
         raw["body"]["height_mm"] = v["body_height_mm"]
-    if "step_height_mm" in v:
+    given = (defaults.get("swing") or {}).get("step_height_mm") if isinstance(
+        defaults.get("swing"), dict) else None
+    if "step_height_mm" in v and given is None:
         raw["swing"] = {"step_height_mm": v["step_height_mm"]}
     if "stance_radius_mm" in v:
         raw["stance"] = _stance(robot, v["stance_radius_mm"])
@@ -78,7 +84,8 @@ def _down(x: float) -> float:
     return math.trunc(x * 1e6) / 1e6 + 0.0
 
 
-def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot
+def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot,
+               defaults: dict[str, Any] | None = None
                ) -> tuple[dict[str, dict[str, Any]], tuple[BankMove, ...]]:
     """Each bank move's YAML data, and what it is (heading, level, speed).
 
@@ -87,6 +94,7 @@ def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot
     """
     data: dict[str, dict[str, Any]] = {}
     moves: list[BankMove] = []
+    defaults = defaults or {}
     for i in range(drive.headings):
         h = i * drive.step_deg
         entry = env.allowed(float(h))
@@ -95,11 +103,11 @@ def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot
                                 f"({entry.binding}); expected a heading it has")
         a = math.radians(h)
         for level, f in enumerate(drive.speeds, 1):
-            s = f * entry.stride
+            s = f * entry.speed * entry.cycle_time_s     # the stride of f x its speed
             stride = {k: c for k, c in (("x_mm", _down(s * math.cos(a))),
                                         ("y_mm", _down(s * math.sin(a)))) if c != 0.0}
             name = walk_name(h, level)
-            data[name] = _raw(entry, env, robot, stride)
+            data[name] = _raw(entry, env, robot, stride, defaults)
             moves.append(BankMove(name, h, level, f, s / entry.cycle_time_s, 0.0))
     if drive.turns:
         turn = env.turn
@@ -109,14 +117,14 @@ def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot
                                 "expected an envelope with a turn")
         for left in (True, False):
             for level, f in enumerate(drive.turns, 1):
-                yaw = _down(f * turn.stride) * (1 if left else -1)
+                yaw = _down(f * turn.speed * turn.cycle_time_s) * (1 if left else -1)
                 name = spin_name(left, level)
-                data[name] = _raw(turn, env, robot, {"yaw_deg": yaw})
+                data[name] = _raw(turn, env, robot, {"yaw_deg": yaw}, defaults)
                 moves.append(BankMove(name, None, level, f, 0.0, yaw / turn.cycle_time_s))
     return data, tuple(moves)
 
 
-def _pairs(drive: DriveSpec) -> list[tuple[str, str]]:
+def bank_pairs(drive: DriveSpec) -> list[tuple[str, str]]:
     """The bank's transitions (see the module), each way."""
     out: list[tuple[str, str]] = []
     n, step = drive.headings, drive.step_deg
@@ -151,7 +159,9 @@ def with_bank(lib: LibrarySpec, robot: Robot) -> LibrarySpec:
         return lib
     doc = lib.document
     env = read_envelope(lib.envelope_path, robot)
-    data, moves = bank_moves(lib.drive, env, robot)
+    defaults = doc.data.get("defaults") if isinstance(doc.data, dict) else None
+    data, moves = bank_moves(lib.drive, env, robot,
+                             defaults if isinstance(defaults, dict) else None)
     clash = sorted(set(data) & (set(lib.moves) | set(lib.poses)))
     if clash:
         raise SpecError(doc.locate(("drive",)), "drive", clash[0],
@@ -160,7 +170,7 @@ def with_bank(lib: LibrarySpec, robot: Robot) -> LibrarySpec:
                         problem=f"the library has a move {clash[0]!r} too")
     specs: dict[str, GaitSpec] = {name: move_spec(doc, name, raw) for name, raw in data.items()}
     check_move_speeds(env, specs, lib.envelope_path.name)
-    pairs = tuple(dict.fromkeys([*lib.pairs, *_pairs(lib.drive)]))
+    pairs = tuple(dict.fromkeys([*lib.pairs, *bank_pairs(lib.drive)]))
     if len(pairs) > MAX_PAIRS:
         raise SpecError(doc.locate(("drive",)), "drive", f"{len(pairs)} transitions",
                         f"at most {MAX_PAIRS} with the file's pairs (fewer headings or "
