@@ -119,6 +119,11 @@ def _tune_options(p: Parser) -> None:
     talk.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
+def _drive_input(text: str) -> str | Path:
+    """``keys``, or a CSV file's path (one that exists)."""
+    return "keys" if text == "keys" else file_path(text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = Parser(prog="hexaplan", description=DESCRIPTION)
@@ -253,6 +258,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sequence", metavar="NAME", type=name_text,
                    help="with a library file: play its sequence NAME")
     p.set_defaults(handler="play")
+
+    p = sub.add_parser("drive", help="steer a drive library's robot with velocity commands "
+                                     "(a CSV or the keys)")
+    p.add_argument("source", type=Path, help="a library with a drive section, or its export")
+    p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
+    p.add_argument("--target", "--protocol", dest="target", required=True,
+                   choices=tuple(PROTOCOLS), help="the controller on the port")
+    p.add_argument("--baud", type=whole(300, 4_000_000),
+                   help="baud rate (default: the controller's, as for play)")
+    _robot_after(p, "robot file the export must be for (needed for an export folder)",
+                 required=False)
+    p.add_argument("--input", default="keys", type=_drive_input, metavar="keys|FILE.csv",
+                   help="the commands: the keys (default) or a CSV of t_s,vx_mm_s,vy_mm_s,"
+                        "yaw_deg_s (each row holds until the next; the run ends at the last)")
+    p.set_defaults(handler="drive", sequence=None)
 
     p = sub.add_parser("calibrate", help="set each servo's trim and direction with the robot "
                                          "connected")

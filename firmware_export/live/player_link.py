@@ -27,7 +27,7 @@ from firmware_export.live.show import Show
 from firmware_export.routes import KEEPALIVE, Routes
 from gaits.infra.errors import HexaplanError
 
-__all__ = ["command_player", "key_player", "SILENT_S", "REPORT_TIMEOUT_S"]
+__all__ = ["command_player", "key_player", "goal_player", "SILENT_S", "REPORT_TIMEOUT_S"]
 
 #: Longest wait for the player to report a segment [s], once it has reported one.
 REPORT_TIMEOUT_S = 30.0
@@ -157,6 +157,45 @@ def key_player(show: Show, link: Link, keys: Callable[[], str], say: Callable[[s
         player.read()
         time.sleep(0.005)
     player.send(stand)
+    player.wait_for(show.rows[routes.goal_segments[routes.goals.index(stand)]].name,
+                    then_one_more=False)
+    return player.reported
+
+
+def goal_player(show: Show, link: Link, next_goal: Callable[[], str | None],
+                say: Callable[[str], None], stopped: Callable[[], bool] = lambda: False
+                ) -> list[str]:
+    """Send each new goal ``next_goal`` gives (None: the end: stand).
+
+    The reports are shown with the time since the goal was sent; keep-alives go out as
+    for every player.
+    """
+    routes = _routes(show)
+    player = _Player(show, link, say, stopped)
+    stand = routes.goals[routes.stand_goal or 0]
+    sent: str | None = None
+    sent_at = time.monotonic()
+    say_report = player.say
+
+    def timed(line: str) -> None:
+        say_report(f"{line} (+{time.monotonic() - sent_at:.2f} s after the command)")
+
+    player.say = timed
+    while not stopped():
+        goal = next_goal()
+        if goal is None:
+            break
+        if goal != sent:
+            if goal not in routes.commands:
+                raise HexaplanError(f"drive: the bank move {goal!r} is no command of the "
+                                    f"player; expected one of {', '.join(routes.goals)}")
+            player.send(goal)
+            sent, sent_at = goal, time.monotonic()
+        player.read()
+        time.sleep(0.005)
+    if sent != stand:
+        player.send(stand)
+        sent_at = time.monotonic()
     player.wait_for(show.rows[routes.goal_segments[routes.goals.index(stand)]].name,
                     then_one_more=False)
     return player.reported
