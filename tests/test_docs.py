@@ -132,6 +132,10 @@ def run_yaml(body: str, work: Path, where: str) -> None:
         robot["controllers"].pop("pic18_player", None)    # the fragment's "..." pins
         path = work / "examples" / "robots" / "from-docs.yaml"
         path.write_text(yaml.safe_dump(robot))
+    elif "drive" in data:
+        lib = yaml.safe_load((EXAMPLES / "library" / "drive.yaml").read_text())
+        path = work / "examples" / "library" / "from-docs.yaml"
+        path.write_text(yaml.safe_dump(_deep_merge(lib, data)))
     elif "moves" in data:
         lib = yaml.safe_load((EXAMPLES / "library" / "moves.yaml").read_text())
         merged = _deep_merge(lib, data)
