@@ -280,7 +280,8 @@ def test_the_streamed_body_reaches_each_command_within_two_cycles(tmp_path):
             assert abs(heading - np.degrees(np.arctan2(vy, vx))) <= 10.0, (t, got)
     # standing: from the release, the rest of the loop (at most a cycle) and the stop
     # (about 1.9 cycles here) are played, then nothing moves
-    moving = np.nanmax(np.abs(vel), axis=1) > 0.5
+    mag = np.abs(vel)                     # a frame with fewer than 3 feet down: a step
+    moving = np.isnan(mag).any(axis=1) | (np.nan_to_num(mag).max(axis=1) > 0.5)
     stood = np.flatnonzero(moving)[-1] * frame_s
     assert 24.0 < stood <= 24.0 + 3 * cycle_s, stood
     assert not moving[int((24.0 + 3 * cycle_s) / frame_s):].any()

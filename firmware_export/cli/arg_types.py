@@ -14,7 +14,7 @@ from typing import NoReturn
 from gaits.infra.vocabulary import LEG_NAMES
 
 __all__ = ["Parser", "number", "whole", "folder_path", "name_text", "file_path", "leg_map",
-           "number_pair"]
+           "number_pair", "robot_after"]
 
 
 def number(lo: float, hi: float, unit: str) -> Callable[[str], float]:
@@ -104,3 +104,14 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def robot_after(p: Parser, what: str, required: bool) -> None:
+    """The robot file as the positional after the command's subject, as in every command.
+
+    ``--robot`` (the old spelling of these two commands) is kept for this release.
+    """
+    p.add_argument("robot", type=file_path, nargs="?", help=what)
+    p.add_argument("--robot", dest="robot_flag", type=file_path, metavar="ROBOT",
+                   help="the same, as a flag (the old spelling, kept for this release)")
+    p.set_defaults(robot_required=required)

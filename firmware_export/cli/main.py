@@ -13,14 +13,21 @@ import os
 import signal
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import NoReturn
 
-from firmware_export.cli.arg_types import Parser, file_path, folder_path, name_text, number, whole
+from firmware_export.cli.arg_types import (
+    Parser,
+    file_path,
+    folder_path,
+    name_text,
+    number,
+    robot_after,
+    whole,
+)
 from firmware_export.cli.flags import as_flags
 from firmware_export.cli.interrupts import interrupted, interrupts_seen, watch_interrupts
+from firmware_export.cli.live_parsers import add_live_commands
 from firmware_export.cli.robot_parsers import add_robot_commands
-from firmware_export.live.protocols import BAUDS, CALIBRATE_PROTOCOLS, PROTOCOLS
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING
 from firmware_export.targets import target_names
 from gaits.infra.errors import HexaplanError
@@ -72,17 +79,6 @@ def _spec_command(sub: argparse._SubParsersAction[Parser], name: str,
     return p
 
 
-def _robot_after(p: Parser, what: str, required: bool) -> None:
-    """The robot file as the positional after the command's subject, as in every command.
-
-    ``--robot`` (the old spelling of these two commands) is kept for this release.
-    """
-    p.add_argument("robot", type=file_path, nargs="?", help=what)
-    p.add_argument("--robot", dest="robot_flag", type=file_path, metavar="ROBOT",
-                   help="the same, as a flag (the old spelling, kept for this release)")
-    p.set_defaults(robot_required=required)
-
-
 def _one_robot(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """A robot given once, positional or as ``--robot``; required where the command needs it."""
     if not hasattr(args, "robot_flag"):
@@ -119,11 +115,6 @@ def _tune_options(p: Parser) -> None:
     talk.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
-def _drive_input(text: str) -> str | Path:
-    """``keys``, or a CSV file's path (one that exists)."""
-    return "keys" if text == "keys" else file_path(text)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = Parser(prog="hexaplan", description=DESCRIPTION)
@@ -157,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="check a frames file against the servo limits")
     p.add_argument("frames", type=file_path,
                    help="trajectory.csv, a CSV of deg, us or steps, or an export folder")
-    _robot_after(p, "robot YAML file", required=True)
+    robot_after(p, "robot YAML file", required=True)
     p.add_argument("--units", choices=FRAME_UNITS,
                    help="unit of a header-less CSV (default deg), or pick header columns")
     p.add_argument("--loop", nargs=2, type=whole(0, 10**7), metavar="FRAME",
@@ -238,54 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--watch", action="store_true",
                    help="keep running: plan again and rewrite view.html on every saved change")
 
-    p = sub.add_parser("play", help="play an export, gait spec or library on a connected "
-                                    "servo controller")
-    p.add_argument("source", type=Path, help="export folder, gait spec or motion library")
-    p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
-    p.add_argument("--target", "--protocol", dest="target", required=True,
-                   choices=tuple(PROTOCOLS),
-                   help="the controller on the port (--protocol: the old name, kept for "
-                        "this release)")
-    p.add_argument("--baud", type=whole(300, 4_000_000),
-                   help="baud rate (default: " + ", ".join(
-                       f"{b} for {t}" for t, b in BAUDS.items()) + ")")
-    _robot_after(p, "robot file the export must be for (needed for an export folder)",
-                 required=False)
-    p.add_argument("--cycles", type=whole(1, 1000), help="a walk's loops (default: the "
-                                                            "export's)")
-    p.add_argument("--moves", metavar="M1,M2,...",
-                   help="with a library: play these moves in turn, each once, then stand")
-    p.add_argument("--sequence", metavar="NAME", type=name_text,
-                   help="with a library file: play its sequence NAME")
-    p.set_defaults(handler="play")
-
-    p = sub.add_parser("drive", help="steer a drive library's robot with velocity commands "
-                                     "(a CSV or the keys)")
-    p.add_argument("source", type=Path, help="a library with a drive section, or its export")
-    p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
-    p.add_argument("--target", "--protocol", dest="target", required=True,
-                   choices=tuple(PROTOCOLS), help="the controller on the port")
-    p.add_argument("--baud", type=whole(300, 4_000_000),
-                   help="baud rate (default: the controller's, as for play)")
-    _robot_after(p, "robot file the export must be for (needed for an export folder)",
-                 required=False)
-    p.add_argument("--input", default="keys", type=_drive_input, metavar="keys|FILE.csv",
-                   help="the commands: the keys (default) or a CSV of t_s,vx_mm_s,vy_mm_s,"
-                        "yaw_deg_s (each row holds until the next; the run ends at the last)")
-    p.set_defaults(handler="drive", sequence=None)
-
-    p = sub.add_parser("calibrate", help="set each servo's trim and direction with the robot "
-                                         "connected")
-    p.add_argument("robot", type=file_path, help="robot YAML file (written back on w)")
-    p.add_argument("--port", required=True, help="serial port (e.g. /dev/ttyUSB0)")
-    p.add_argument("--target", "--protocol", dest="target", required=True,
-                   choices=CALIBRATE_PROTOCOLS,
-                   help="the servo controller on the port (--protocol: the old name, kept "
-                        "for this release)")
-    p.add_argument("--baud", type=whole(300, 4_000_000),
-                   help="baud rate (default: " + ", ".join(
-                       f"{BAUDS[t]} for {t}" for t in CALIBRATE_PROTOCOLS) + ")")
-    p.set_defaults(handler="calibrate")
+    add_live_commands(sub)
 
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",

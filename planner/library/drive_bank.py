@@ -20,7 +20,8 @@ from typing import Any
 
 from gaits.infra.errors import HexaplanError, SpecError
 from gaits.library.drive import BankMove, DriveBank, DriveSpec
-from gaits.library.library_file import MAX_PAIRS, LibrarySpec
+from gaits.library.library_file import LibrarySpec
+from gaits.library.library_model import MAX_PAIRS
 from gaits.library.moves import move_spec
 from gaits.spec import GaitSpec
 from planner.model.kinematics import body_to_leg, leg_to_body
