@@ -135,6 +135,7 @@ def test_the_pic18_table_decodes_to_frames_bin(pic18):
 def test_the_example_library_takes_under_0_3_of_raw_within_15_percent_of_its_entropy(pic18):
     """All in: keyframes, segment rows and tree (the hex's bytes above 0x0800 less the
     routes and command map, which a raw table has too)."""
+    need("gpasm")
     manifest = _manifest(pic18)
     table = _frames_bin(pic18)
     segments = manifest["segments"]
@@ -154,6 +155,7 @@ def test_the_example_library_takes_under_0_3_of_raw_within_15_percent_of_its_ent
 
 
 def test_no_compress_keeps_the_raw_table(tmp_path, pic18):
+    need("gpasm")
     out = tmp_path / "raw"
     assert main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player",
                  "--no-compress", "--quiet"]) == 0
@@ -360,6 +362,7 @@ def test_a_compressed_table_too_large_is_refused_before_gpasm(pic18, tmp_path, c
     (above 0x0800): it exports; one byte less: refused with the figures, nothing written."""
     from firmware_export.targets import pic18_player
 
+    need("gpasm")
     tables = _hex_bytes_from(pic18 / "player.hex", 0x0800)
     monkeypatch.setattr(pic18_player, "FLASH_BYTES", 0x0800 + tables + spare)
     capsys.readouterr()
