@@ -285,3 +285,14 @@ def test_the_streamed_body_reaches_each_command_within_two_cycles(tmp_path):
     stood = np.flatnonzero(moving)[-1] * frame_s
     assert 24.0 < stood <= 24.0 + 3 * cycle_s, stood
     assert not moving[int((24.0 + 3 * cycle_s) / frame_s):].any()
+
+
+def test_each_csv_row_holds_until_the_next_and_the_run_ends_after_the_last():
+    from firmware_export.live.drive import CsvCommands
+
+    rows = [(1.0, Command(10)), (2.0, Command(20)), (2.0, Command(30)), (4.0, Command(40))]
+    c = CsvCommands(rows)
+    assert c.at(0.5) == Command()                      # before the first row: still
+    assert c.at(1.0) == Command(10) and c.at(1.99) == Command(10)
+    assert c.at(2.0) == Command(30)                    # two rows at one time: the later
+    assert c.at(4.0) == Command(40) and c.at(4.01) is None

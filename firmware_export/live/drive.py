@@ -23,6 +23,7 @@ silent; the player link sends keep-alives (:mod:`firmware_export.live.player_lin
 
 from __future__ import annotations
 
+import bisect
 import csv
 import io
 import math
@@ -226,17 +227,17 @@ class CsvCommands:
 
     def __init__(self, rows: list[tuple[float, Command]]) -> None:
         self.rows = rows
+        self.times = [t for t, _ in rows]
 
     def at(self, now: float) -> Command | None:
-        """The command at ``now`` (None: past the last row: the run ends)."""
-        if now > self.rows[-1][0]:
+        """The command at ``now`` (None: past the last row: the run ends).
+
+        Polled every frame: a bisection, not a scan of the rows.
+        """
+        if now > self.times[-1]:
             return None
-        current = Command()
-        for t, cmd in self.rows:
-            if t > now:
-                break
-            current = cmd
-        return current
+        k = bisect.bisect_right(self.times, now)
+        return self.rows[k - 1][1] if k else Command()
 
 
 #: The keys' command steps: arrows or WASD walk and strafe, Q/E turn, +/- change speed.
