@@ -9,10 +9,10 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 OUT    ?= out
-EXTRAS  = test,sim,render,bench,urdf,ros2
+EXTRAS  = test,sim,render,bench,urdf,ros2,gamepad
 # the resolver make lock runs, pinned like everything else
 UV_VERSION = 0.13.15
-LOCK_FLAGS = --extra test --extra sim --extra render --extra bench --extra urdf --extra ros2 \
+LOCK_FLAGS = --extra test --extra sim --extra render --extra bench --extra urdf --extra ros2 --extra gamepad \
 	--python-version 3.11 \
 	--generate-hashes --quiet
 

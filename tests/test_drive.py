@@ -288,7 +288,7 @@ def test_the_streamed_body_reaches_each_command_within_two_cycles(tmp_path):
 
 
 def test_each_csv_row_holds_until_the_next_and_the_run_ends_after_the_last():
-    from firmware_export.live.drive import CsvCommands
+    from firmware_export.live.drive_input import CsvCommands
 
     rows = [(1.0, Command(10)), (2.0, Command(20)), (2.0, Command(30)), (4.0, Command(40))]
     c = CsvCommands(rows)

@@ -152,6 +152,9 @@ def bank_lines(bank: Any, lib: Any, robot: Any) -> list[str]:
             f"{m.heading_deg} deg {m.speed_mm_s:.1f} mm/s" for m in row))
     for m in spins:
         out.append(f"    {m.name}: {m.yaw_deg_s:+.1f} deg/s")
+    out.append(f"    continuous mode (a streamed controller): walks up to {s.top_walk:g} of the "
+               "envelope's speed at any heading" + (f", turns up to {s.top_turn:g} of its turn"
+                                                    if s.top_turn else ""))
     period = robot.frame_period_s
     frames = 0.0
     cycles = {name: spec.cycle_time_s for name, spec in lib.moves.items()}

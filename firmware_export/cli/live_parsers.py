@@ -15,8 +15,8 @@ __all__ = ["add_live_commands"]
 
 
 def _drive_input(text: str) -> str | Path:
-    """``keys``, or a CSV file's path (one that exists)."""
-    return "keys" if text == "keys" else file_path(text)
+    """``keys``, ``gamepad``, or a CSV file's path (one that exists)."""
+    return text if text in ("keys", "gamepad") else file_path(text)
 
 
 def add_live_commands(sub: argparse._SubParsersAction[Parser]) -> None:
@@ -52,9 +52,14 @@ def add_live_commands(sub: argparse._SubParsersAction[Parser]) -> None:
                    help="baud rate (default: the controller's, as for play)")
     robot_after(p, "robot file the export must be for (needed for an export folder)",
                  required=False)
-    p.add_argument("--input", default="keys", type=_drive_input, metavar="keys|FILE.csv",
-                   help="the commands: the keys (default) or a CSV of t_s,vx_mm_s,vy_mm_s,"
-                        "yaw_deg_s (each row holds until the next; the run ends at the last)")
+    p.add_argument("--input", default="keys", type=_drive_input,
+                   metavar="keys|gamepad|FILE.csv",
+                   help="the commands: the keys (default), a gamepad (pygame-ce) or a CSV of "
+                        "t_s,vx_mm_s,vy_mm_s,yaw_deg_s (each row holds until the next; the "
+                        "run ends at the last)")
+    p.add_argument("--gamepad-map", type=file_path, metavar="FILE.yaml",
+                   help="the gamepad's axes, buttons, deadzone and full scale (default: "
+                        "examples/drive/gamepad.yaml's)")
     p.set_defaults(handler="drive", sequence=None)
 
     p = sub.add_parser("calibrate", help="set each servo's trim and direction with the robot "

@@ -15,40 +15,25 @@ bank move nearest it (the export manifest's ``drive``):
   :data:`HYSTERESIS` of the way to the next heading (or level) past the midpoint, so a
   command on a boundary does not chatter between neighbours.
 
-Failsafes: a zero command stands; a CSV's last row ends the run (the robot stands); the
-keys hold their command until changed (space stands, ``x`` stands and ends). A player's
-link watchdog (the library's ``link.watchdog_s``) stands the robot when the host falls
-silent; the player link sends keep-alives (:mod:`firmware_export.live.player_link`).
+The commands' inputs (a CSV, the keys, a gamepad) and their failsafes are in
+:mod:`firmware_export.live.drive_input`.
 """
 
 from __future__ import annotations
 
-import bisect
-import csv
-import io
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from gaits.infra.errors import HexaplanError, SourceLocation
-from gaits.infra.input_files import read_bytes_bounded
-from planner.errors import FrameDataError
+from gaits.infra.errors import HexaplanError
 
-__all__ = ["Command", "Choice", "Bank", "read_drive_csv", "CsvCommands", "KeyCommands",
-           "STAND_BELOW", "HYSTERESIS", "CSV_HEADER", "MAX_ROWS"]
+__all__ = ["Command", "Choice", "Bank", "STAND_BELOW", "HYSTERESIS"]
 
 #: A command below this share of the bank's slowest walk (and turn) is a stop.
 STAND_BELOW = 0.5
 #: How far past the midpoint to the next heading or level a command must go to change.
 HYSTERESIS = 0.1
-CSV_HEADER = ("t_s", "vx_mm_s", "vy_mm_s", "yaw_deg_s")
-#: Most rows, largest file and time a drive CSV may have.
-MAX_ROWS = 100_000
-MAX_CSV_BYTES = 8 << 20
-MAX_T_S = 86_400.0
-MAX_SPEED = 10_000.0
 
 
 @dataclass(frozen=True)
@@ -164,124 +149,3 @@ def _level(levels: list[tuple[float, str]], value: float, current: str | None) -
             if abs(value - mid) < HYSTERESIS * abs(near - levels[k][0]):
                 return names[k]
     return names[best]
-
-
-def read_drive_csv(path: Path) -> list[tuple[float, Command]]:
-    """A drive CSV: ``t_s,vx_mm_s,vy_mm_s,yaw_deg_s``, each row holding until the next.
-
-    Raises:
-        FrameDataError: one line naming the file, line and column, the column, the value
-            and what was expected: a header other than the four columns, a row of another
-            width, a value that is no finite number or out of range, a time before the
-            last, too many rows or too large a file.
-    """
-    data = read_bytes_bounded(path, "a drive CSV", MAX_CSV_BYTES, FrameDataError)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise FrameDataError(SourceLocation(path), "", None, "UTF-8 text") from None
-    rows = list(csv.reader(io.StringIO(text)))
-    if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
-        raise FrameDataError(SourceLocation(path, 1, 1), "header",
-                             ",".join(rows[0]) if rows else "", ",".join(CSV_HEADER))
-    if len(rows) - 1 > MAX_ROWS:
-        raise FrameDataError(SourceLocation(path), "rows", len(rows) - 1,
-                             f"at most {MAX_ROWS} rows")
-    out: list[tuple[float, Command]] = []
-    last = 0.0
-    for n, row in enumerate(rows[1:], 2):
-        if not row:
-            continue
-        if len(row) != 4:
-            raise FrameDataError(SourceLocation(path, n, 1), "row", ",".join(row),
-                                 f"4 values ({','.join(CSV_HEADER)})")
-        values = []
-        for k, (cell, key) in enumerate(zip(row, CSV_HEADER, strict=True)):
-            col = sum(len(c) + 1 for c in row[:k]) + 1
-            try:
-                x = float(cell)
-            except ValueError:
-                x = math.nan
-            top = MAX_T_S if key == "t_s" else MAX_SPEED
-            low = 0.0 if key == "t_s" else -MAX_SPEED
-            if not math.isfinite(x) or not low <= x <= top:
-                raise FrameDataError(SourceLocation(path, n, col), key, cell.strip(),
-                                     f"a finite number from {low:g} to {top:g}")
-            values.append(x)
-        if values[0] < last:
-            raise FrameDataError(SourceLocation(path, n, 1), "t_s", row[0].strip(),
-                                 f"a time at or after the row before's {last:g} s",
-                                 problem=f"got {row[0].strip()}: a time going backwards")
-        last = values[0]
-        out.append((values[0], Command(*values[1:])))
-    if not out:
-        raise FrameDataError(SourceLocation(path, 2, 1), "rows", 0, "one row at least")
-    return out
-
-
-class CsvCommands:
-    """A CSV's commands in time: each row holds until the next; after the last, the end.
-
-    ``now`` [s] counts from the start of the run.
-    """
-
-    def __init__(self, rows: list[tuple[float, Command]]) -> None:
-        self.rows = rows
-        self.times = [t for t, _ in rows]
-
-    def at(self, now: float) -> Command | None:
-        """The command at ``now`` (None: past the last row: the run ends).
-
-        Polled every frame: a bisection, not a scan of the rows.
-        """
-        if now > self.times[-1]:
-            return None
-        k = bisect.bisect_right(self.times, now)
-        return self.rows[k - 1][1] if k else Command()
-
-
-#: The keys' command steps: arrows or WASD walk and strafe, Q/E turn, +/- change speed.
-KEY_STEP_MM_S = 40.0
-KEY_STEP_DEG_S = 10.0
-
-
-class KeyCommands:
-    """Keys held as a command.
-
-    Arrows or WASD walk and strafe, Q/E turn (left, right), +/- scale the steps, space
-    stands, ``x`` stands and ends.
-    """
-
-    def __init__(self) -> None:
-        self.cmd = Command()
-        self.scale = 1.0
-        self.quit = False
-
-    def feed(self, keys: str) -> None:
-        """Apply the keys typed (escape sequences of the arrows included)."""
-        keys = (keys.replace("\x1b[A", "w").replace("\x1b[B", "s").replace("\x1b[C", "d")
-                .replace("\x1b[D", "a"))
-        for ch in keys:
-            c = self.cmd
-            step, turn = KEY_STEP_MM_S * self.scale, KEY_STEP_DEG_S * self.scale
-            if ch in "xX":
-                self.quit = True
-                self.cmd = Command()
-            elif ch == " ":
-                self.cmd = Command()
-            elif ch in "wW":
-                self.cmd = Command(c.vx_mm_s + step, c.vy_mm_s, c.yaw_deg_s)
-            elif ch in "sS":
-                self.cmd = Command(c.vx_mm_s - step, c.vy_mm_s, c.yaw_deg_s)
-            elif ch in "aA":
-                self.cmd = Command(c.vx_mm_s, c.vy_mm_s + step, c.yaw_deg_s)
-            elif ch in "dD":
-                self.cmd = Command(c.vx_mm_s, c.vy_mm_s - step, c.yaw_deg_s)
-            elif ch in "qQ":
-                self.cmd = Command(c.vx_mm_s, c.vy_mm_s, c.yaw_deg_s + turn)
-            elif ch in "eE":
-                self.cmd = Command(c.vx_mm_s, c.vy_mm_s, c.yaw_deg_s - turn)
-            elif ch == "+":
-                self.scale = min(self.scale * 1.25, 4.0)
-            elif ch == "-":
-                self.scale = max(self.scale / 1.25, 0.25)

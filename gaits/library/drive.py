@@ -7,6 +7,7 @@
       headings: 8                 # a divisor of 360: every 45 deg from forward
       speeds: [0.5, 1.0]          # fractions of the envelope's speed at each heading
       turns: [1.0]                # turning on the spot, fractions of the envelope's turn
+      top: 0.9                    # continuous mode's fastest command (default: the top level)
 
 The bank (made by :mod:`planner.library.drive_bank` from the envelope the library cites)
 is one walking move a heading and speed level (``drive_<heading>_<level>``, heading in
@@ -15,6 +16,11 @@ direction and level (``spin_left_<level>``, ``spin_right_<level>``), and the tra
 between neighbours: the next heading at the same speed, the next speed at the same
 heading, the next turn level, and from the slowest speed at every heading to the slowest
 turn and back. Standing is every move's start and stop, so any command is reachable.
+
+``top`` bounds the commands ``hexaplan drive`` plans ahead between the bank's moves for a
+streamed controller (continuous mode): a walk up to ``top`` of the envelope's speed at its
+heading, a turn up to ``top`` of its turn; without it, the bank's highest speed (and turn)
+level.
 
 Units: headings in degrees, speeds as fractions (the bank's speeds in mm/s and deg/s).
 """
@@ -41,6 +47,7 @@ class DriveModel(StrictModel):
     headings: Annotated[int, whole(1, 72)]
     speeds: Annotated[list[_Fraction], Field(min_length=1, max_length=MAX_LEVELS)]
     turns: Annotated[list[_Fraction], Field(max_length=MAX_LEVELS)] = []
+    top: _Fraction | None = None
 
     @field_validator("headings")
     @classmethod
@@ -62,12 +69,24 @@ class DriveSpec:
     """A validated ``drive`` section.
 
     ``headings``: a divisor of 360; ``speeds``, ``turns``: the levels, as fractions of the
-    envelope's speed at each heading and of its turn.
+    envelope's speed at each heading and of its turn; ``top``: continuous mode's fastest
+    walk and turn, as such fractions (None: the top levels).
     """
 
     headings: int
     speeds: tuple[float, ...]
     turns: tuple[float, ...]
+    top: float | None = None
+
+    @property
+    def top_walk(self) -> float:
+        """Continuous mode's fastest walk, a fraction of the envelope's speed."""
+        return self.top if self.top is not None else self.speeds[-1]
+
+    @property
+    def top_turn(self) -> float:
+        """Continuous mode's fastest turn, a fraction of the envelope's turn (0: none)."""
+        return (self.top if self.top is not None else self.turns[-1]) if self.turns else 0.0
 
     @property
     def step_deg(self) -> int:
@@ -77,7 +96,7 @@ class DriveSpec:
 
 def drive_spec(m: DriveModel) -> DriveSpec:
     """The resolved section."""
-    return DriveSpec(m.headings, tuple(m.speeds), tuple(m.turns))
+    return DriveSpec(m.headings, tuple(m.speeds), tuple(m.turns), m.top)
 
 
 @dataclass(frozen=True)
@@ -111,7 +130,8 @@ class DriveBank:
     def manifest(self) -> dict[str, object]:
         """Plain data for the manifest's ``drive``."""
         return {"headings": self.spec.headings, "speeds": list(self.spec.speeds),
-                "turns": list(self.spec.turns),
+                "turns": list(self.spec.turns), "top": {
+                    "walk": self.spec.top_walk, "turn": self.spec.top_turn},
                 "moves": {m.name: {"heading_deg": m.heading_deg, "level": m.level,
                                    "fraction": m.fraction,
                                    "speed_mm_s": round(m.speed_mm_s, 3),

@@ -29,7 +29,8 @@ from planner.model.robot import Robot
 from planner.speed_envelope import Envelope, EnvelopeEntry, check_move_speeds, read_envelope
 from planner.walk import default_stance_xy
 
-__all__ = ["with_bank", "bank_moves", "bank_pairs", "walk_name", "spin_name"]
+__all__ = ["with_bank", "bank_moves", "bank_pairs", "walk_name", "spin_name", "walk_entry",
+           "turn_entry", "walk_data", "turn_data"]
 
 
 def walk_name(heading_deg: int, level: int) -> str:
@@ -85,6 +86,62 @@ def _down(x: float) -> float:
     return math.trunc(x * 1e6) / 1e6 + 0.0
 
 
+def walk_entry(env: Envelope, heading_deg: float) -> EnvelopeEntry:
+    """The envelope's entry that bounds a walk at ``heading_deg``.
+
+    Raises:
+        HexaplanError: the envelope found no speed there.
+    """
+    entry = env.allowed(heading_deg)
+    if entry.speed is None or entry.stride is None or entry.cycle_time_s is None:
+        raise HexaplanError(f"drive: heading {heading_deg:g} deg: the envelope found no "
+                            f"speed there ({entry.binding}); expected a heading it has")
+    return entry
+
+
+def turn_entry(env: Envelope) -> EnvelopeEntry:
+    """The envelope's turn on the spot.
+
+    Raises:
+        HexaplanError: the envelope found no turn.
+    """
+    turn = env.turn
+    if turn is None or turn.speed is None or turn.stride is None or turn.cycle_time_s is None:
+        raise HexaplanError("drive.turns: the envelope found no turn on the spot; "
+                            "expected an envelope with a turn")
+    return turn
+
+
+def _speed(entry: EnvelopeEntry) -> float:
+    return float(entry.speed or 0.0)
+
+
+def walk_data(entry: EnvelopeEntry, env: Envelope, robot: Robot, heading_deg: float,
+              speed_mm_s: float, defaults: dict[str, Any]) -> tuple[dict[str, Any], float]:
+    """A walk's YAML data at ``heading_deg`` [deg] and ``speed_mm_s`` [mm/s], and its speed.
+
+    The entry's tuned walk with its cycle kept and the stride of that speed, each component
+    rounded towards zero to 1e-6 mm (never above the speed asked).
+    """
+    cycle = float(entry.cycle_time_s or 0.0)
+    s = speed_mm_s * cycle
+    a = math.radians(heading_deg)
+    stride = {k: c for k, c in (("x_mm", _down(s * math.cos(a))),
+                                ("y_mm", _down(s * math.sin(a)))) if c != 0.0}
+    return _raw(entry, env, robot, stride, defaults), s / cycle
+
+
+def turn_data(turn: EnvelopeEntry, env: Envelope, robot: Robot, yaw_deg_s: float,
+              defaults: dict[str, Any]) -> tuple[dict[str, Any], float]:
+    """A turn on the spot's YAML data at ``yaw_deg_s`` (counter-clockwise +), and its rate.
+
+    The envelope's turn with its cycle kept, the yaw per cycle rounded towards zero.
+    """
+    cycle = float(turn.cycle_time_s or 0.0)
+    yaw = _down(yaw_deg_s * cycle)
+    return _raw(turn, env, robot, {"yaw_deg": yaw}, defaults), yaw / cycle
+
+
 def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot,
                defaults: dict[str, Any] | None = None
                ) -> tuple[dict[str, dict[str, Any]], tuple[BankMove, ...]]:
@@ -98,30 +155,20 @@ def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot,
     defaults = defaults or {}
     for i in range(drive.headings):
         h = i * drive.step_deg
-        entry = env.allowed(float(h))
-        if entry.speed is None or entry.stride is None or entry.cycle_time_s is None:
-            raise HexaplanError(f"drive: heading {h} deg: the envelope found no speed there "
-                                f"({entry.binding}); expected a heading it has")
-        a = math.radians(h)
+        entry = walk_entry(env, float(h))
         for level, f in enumerate(drive.speeds, 1):
-            s = f * entry.speed * entry.cycle_time_s     # the stride of f x its speed
-            stride = {k: c for k, c in (("x_mm", _down(s * math.cos(a))),
-                                        ("y_mm", _down(s * math.sin(a)))) if c != 0.0}
             name = walk_name(h, level)
-            data[name] = _raw(entry, env, robot, stride, defaults)
-            moves.append(BankMove(name, h, level, f, s / entry.cycle_time_s, 0.0))
+            data[name], speed = walk_data(entry, env, robot, float(h),
+                                          f * _speed(entry), defaults)
+            moves.append(BankMove(name, h, level, f, speed, 0.0))
     if drive.turns:
-        turn = env.turn
-        if turn is None or turn.speed is None or turn.stride is None or \
-                turn.cycle_time_s is None:
-            raise HexaplanError("drive.turns: the envelope found no turn on the spot; "
-                                "expected an envelope with a turn")
+        turn = turn_entry(env)
         for left in (True, False):
             for level, f in enumerate(drive.turns, 1):
-                yaw = _down(f * turn.speed * turn.cycle_time_s) * (1 if left else -1)
                 name = spin_name(left, level)
-                data[name] = _raw(turn, env, robot, {"yaw_deg": yaw}, defaults)
-                moves.append(BankMove(name, None, level, f, 0.0, yaw / turn.cycle_time_s))
+                data[name], yaw = turn_data(turn, env, robot, f * _speed(turn) * (
+                    1 if left else -1), defaults)
+                moves.append(BankMove(name, None, level, f, 0.0, yaw))
     return data, tuple(moves)
 
 

@@ -1,11 +1,12 @@
 """``hexaplan drive``: steer the robot with velocity commands onto a drive bank's moves.
 
 SOURCE is a library with a ``drive`` section, or its export folder (with ``--robot``). The
-commands come from ``--input FILE.csv`` (``t_s,vx_mm_s,vy_mm_s,yaw_deg_s``) or the keys.
-Each is mapped onto the bank (:mod:`firmware_export.live.drive`); a library player is sent
-the move's command byte (and keep-alives), a streamed controller is sent its frames, the
-move changing at a segment boundary. The display shows each command, the move chosen, its
-speed and, from a player, each segment reported with the time since the command.
+commands come from ``--input FILE.csv`` (``t_s,vx_mm_s,vy_mm_s,yaw_deg_s``), the keys or a
+gamepad, each through its failsafe (:mod:`firmware_export.live.drive_input`). A library
+player is sent the bank move's command byte (and keep-alives); a streamed controller is
+sent frames (:mod:`firmware_export.live.drive_stream`), with the commands between the
+bank's moves planned ahead when SOURCE is the library (continuous mode). The display
+shows each command, the move chosen, its speed, the segments played and the latency.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import signal
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from types import FrameType
 from typing import Any
 
@@ -27,57 +29,101 @@ __all__ = ["run"]
 
 @dataclass
 class _State:
-    """What the run has: the goal and command now, the stop signals, the key reader."""
+    """What the run has: the goal and command now, the stop signals."""
 
     goal: str
     cmd: Any = None
+    note: str = ""
     stops: int = 0
-    reader: Any = None
+
+
+def _input(args: argparse.Namespace, drive: dict[str, Any]) -> Any:
+    """The command input ``--input`` names, not yet started (keys need a terminal)."""
+    from firmware_export.live.drive_input import CsvCommands, KeyCommands, read_drive_csv
+
+    if args.input == "gamepad":
+        from firmware_export.live.gamepad import GamepadCommands, read_gamepad_map
+        from firmware_export.live.pygame_pad import open_gamepad
+
+        mapping = read_gamepad_map(args.gamepad_map)
+        moves = drive["moves"].values()
+        top_v = max((float(m["speed_mm_s"]) for m in moves), default=0.0)
+        top_yaw = max((abs(float(m["yaw_deg_s"])) for m in moves), default=0.0)
+        return GamepadCommands(open_gamepad(), mapping, top_v, top_yaw)
+    if args.gamepad_map is not None:
+        raise HexaplanError(f"--gamepad-map: got {args.gamepad_map}; expected it with "
+                            "--input gamepad")
+    if args.input == "keys":
+        if not sys.stdin.isatty():
+            raise HexaplanError("--input: keys, and stdin is no terminal; expected a "
+                                "terminal to type on, or --input FILE.csv")
+        return KeyCommands()
+    return CsvCommands(read_drive_csv(args.input))
+
+
+def _grid(source: Path, drive: dict[str, Any]) -> Any:
+    """Continuous mode's limits from the library's envelope (None for an export folder)."""
+    if source.is_dir():
+        return None
+    from firmware_export.live.drive_stream import Grid
+    from gaits.library.library_file import load_library
+    from planner.library.drive_bank import turn_entry, walk_entry
+    from planner.library.library_paths import library_robot
+    from planner.speed_envelope import read_envelope
+
+    lib = load_library(source)
+    if lib.envelope_path is None:   # pragma: no cover - a drive section needs one
+        return None
+    env = read_envelope(lib.envelope_path, library_robot(lib))
+    top = drive["top"]
+    turn = top["turn"] * float(turn_entry(env).speed or 0.0) if top["turn"] else 0.0
+    return Grid(lambda h: top["walk"] * float(walk_entry(env, float(h)).speed or 0.0), turn)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan drive``; returns the exit code."""
-    from firmware_export.live.drive import Bank, Command, CsvCommands, KeyCommands, read_drive_csv
+    from firmware_export.live.drive import Bank
+    from firmware_export.live.drive_input import InputWatch
     from firmware_export.live.keys import KeyReader
     from firmware_export.live.player_link import goal_player
     from firmware_export.live.protocols import PLAYERS
     from firmware_export.live.serial_link import PortLostError, open_link
-    from firmware_export.live.session import Session
     from firmware_export.live.show import show_of
     from planner.model.robot import load_robot
 
-    rows = read_drive_csv(args.input) if args.input != "keys" else None
-    if rows is None and not sys.stdin.isatty():
-        raise HexaplanError("--input: keys, and stdin is no terminal; expected a terminal to "
-                            "type on, or --input FILE.csv")
     given = load_robot(args.robot) if args.robot else None
     verified, robot = _verified(args, given)
     drive = verified.manifest.get("drive")
     if not isinstance(drive, dict):
         raise HexaplanError(f"{args.source}: no drive bank; expected a library with a drive "
                             "section (or its export)")
+    source = _input(args, drive)
     show = show_of(verified, args.target, robot, str(args.source))
     routes = show.routes
     stand = routes.goals[routes.stand_goal] if routes and routes.stand_goal is not None \
         else "stand"
     bank = Bank(drive, stand)
+    streamed = args.target not in PLAYERS
+    grid = _grid(args.source, drive) if streamed else None
     link = open_link(args.port, args.baud or BAUDS[args.target])
-    keys = KeyCommands()
-    csv_input = CsvCommands(rows) if rows is not None else None
+    watch = InputWatch(source)
     state = _State(stand)
     start = time.monotonic()
 
     def say(line: str) -> None:
         print(line, flush=True)
 
-    def command_now() -> Command | None:
-        if csv_input is not None:
-            return csv_input.at(time.monotonic() - start)
-        keys.feed(state.reader.poll())
-        return None if keys.quit else keys.cmd
+    def poll(now: float) -> Any:
+        reading = watch.poll(now)
+        if reading.note != state.note:
+            state.note = reading.note
+            if reading.note:
+                say(f"input: {reading.note}")
+        return reading
 
     def next_goal() -> str | None:
-        cmd = command_now()
+        reading = poll(time.monotonic() - start)
+        cmd = reading.command
         if cmd is None:
             return None
         choice = bank.choose(cmd, state.goal)
@@ -93,40 +139,41 @@ def run(args: argparse.Namespace) -> int:
     def on_signal(_sig: int, _frame: FrameType | None) -> None:
         state.stops += 1
 
+    reader = KeyReader() if args.input == "keys" else None
+    plans = None
     try:
         for s in STOP_SIGNALS:
             signal.signal(s, on_signal)
-        reader = KeyReader() if csv_input is None else None
         if reader is not None:
-            state.reader = reader.__enter__()
+            source.read = reader.__enter__().poll
             say("keys: arrows or WASD walk and strafe, Q/E turn, +/- speed, space stands, "
                 "x stands and ends")
-        try:
-            if args.target in PLAYERS:
-                goal_player(show, link, next_goal, say, lambda: state.stops > 0)
-            else:
-                session = Session(show, link, say)
+        if not streamed:
+            goal_player(show, link, next_goal, say, lambda: state.stops > 0)
+            return 0
+        from firmware_export.live.drive_stream import DriveStream, steer
+        from firmware_export.live.plan_ahead import PlanAhead
 
-                def between() -> None:
-                    if state.stops > 1:
-                        session.abort()
-                    if session.stopping:
-                        return
-                    goal = next_goal() if not state.stops else None
-                    if goal is None:
-                        session.stop()
-                    else:
-                        session.command(goal)
-
-                say(session.run(None, between).summary())
-        finally:
-            if reader is not None:
-                reader.__exit__(None, None, None)
+        if grid is not None:
+            plans = PlanAhead(args.source, float(verified.manifest["acceleration_share"]),
+                              args.target)
+            say("continuous mode: commands between the bank's moves are planned ahead")
+        else:
+            say("the bank's moves only (continuous mode plans from the library file, not "
+                "an export folder)")
+        stream = DriveStream(show, bank, link, say, poll,
+                             lambda cmd, cur: steer(bank, grid, cmd, cur), plans,
+                             lambda: state.stops)
+        say(stream.run(lambda: time.monotonic() - start).summary())
         return 0
     except PortLostError as err:
         print(f"hexaplan: error: {err}", file=sys.stderr, flush=True)
         return 1
     finally:
+        if plans is not None:
+            plans.close()
+        if reader is not None:
+            reader.__exit__(None, None, None)
         link.close()
         for s, handler in saved.items():
             signal.signal(s, handler)

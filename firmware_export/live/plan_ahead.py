@@ -1,0 +1,164 @@
+"""Planning drive switches ahead, in a worker process, for a streamed controller.
+
+A switch (:func:`~planner.library.drive_switch.switch_library`) is planned with the bank's
+acceleration share, exported for the controller's target (limit-keeping rounding on its
+grid, every junction, clearance and torque as played, as any export), verified and read
+back as a :class:`~firmware_export.live.show.Show` with every frame checked against the
+robot (as ``play`` checks an export before its first byte). Only such a show is ever
+played; a switch that fails any of it is a :class:`Switch` with its reason.
+
+The worker is one process (``spawn``: nothing of the driving process is inherited), so the
+frames keep their pace on the other core. Results are kept by (move playing, new move):
+the command grid is fine (1 deg, 1 mm/s, 1 deg/s), and a command given again is
+ready at once. The worker keeps its cache of plans on disk too (the planning cache).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from firmware_export.live.show import Show
+from gaits.infra.errors import HexaplanError
+
+__all__ = ["Switch", "PlanAhead", "plan_switch", "MAX_KEPT"]
+
+#: Most switches kept (the oldest are dropped).
+MAX_KEPT = 256
+
+_WORKER: dict[str, Any] = {}
+
+
+@dataclass(frozen=True)
+class Switch:
+    """A planned switch: ``show`` (None: refused, ``reason`` says why) and its figures.
+
+    Attributes:
+        playing: the move it starts from (None: standing).
+        new: the move it goes to.
+        show: the switch's frames for the controller, every one checked.
+        seconds: the planning time in the worker [s] (wall clock, one core).
+        reason: why it was refused ("" when it was not).
+    """
+
+    playing: str | None
+    new: str
+    show: Show | None
+    seconds: float
+    reason: str = ""
+
+
+def _moves(library: str) -> Any:
+    """The drive library's moves in this worker (loaded once)."""
+    if library not in _WORKER:
+        from gaits.library.library_file import load_library
+        from planner.library.drive_bank import with_bank
+        from planner.library.drive_switch import DriveMoves
+        from planner.library.library_paths import library_robot
+
+        lib = load_library(Path(library))
+        robot = library_robot(lib)
+        _WORKER[library] = DriveMoves(with_bank(lib, robot), robot)
+    return _WORKER[library]
+
+
+def _warm(library: str) -> None:
+    """Load the library and the planner's modules before the first switch is asked."""
+    _moves(library)
+    import firmware_export.library_export  # noqa: F401
+    import planner.library.library_plan  # noqa: F401
+
+
+def plan_switch(library: str, playing: str | None, new: str, share: float,
+                protocol: str) -> Switch:
+    """Plan, export, verify and read back one switch (see the module)."""
+    from firmware_export.frame_limits import frame_findings
+    from firmware_export.library_export import export_library
+    from firmware_export.live.protocols import PROTOCOLS
+    from firmware_export.live.show import show_of
+    from firmware_export.verified_export import verify_export
+    from gaits.infra.disk_cache import DiskCache
+    from planner.library.drive_switch import switch_library
+    from planner.library.library_paths import library_paths
+    from planner.library.library_plan import time_library
+
+    start = time.perf_counter()
+    try:
+        moves = _moves(library)
+        lib = switch_library(moves, playing, new)
+        cache = DiskCache()
+        plan = time_library(library_paths(lib, None, jobs=1, cache=cache), share, jobs=1,
+                            cache=cache)
+        if playing is not None and f"{playing}->{new}" not in plan.segments:
+            why = plan.unplanned.get((playing, new), "not planned")
+            raise HexaplanError(f"the transition {playing} -> {new}: {why}")
+        exported = export_library(plan, (PROTOCOLS[protocol],), jobs=1, disk=cache,
+                                  source_label=f"{lib.name}: {playing} -> {new}")
+        if playing is not None and (playing, new) in {(u["from"], u["to"]) for u in
+                                                      exported.manifest["unplanned_pairs"]}:
+            raise HexaplanError(f"the transition {playing} -> {new} breaks a check as rounded")
+        verified = verify_export(exported.files, moves.robot)
+        d = verified.decoded
+        found = frame_findings(verified.frames.angles_rad, moves.robot,
+                               verified.frames.pulses_us, d.segments)
+        if not found.ok:
+            raise HexaplanError(found.lines[0])
+        show = show_of(verified, protocol, moves.robot, lib.name)
+    except HexaplanError as err:
+        return Switch(playing, new, None, time.perf_counter() - start, str(err))
+    return Switch(playing, new, show, time.perf_counter() - start)
+
+
+class PlanAhead:
+    """Switches planned in a worker process and kept (see the module).
+
+    ``library``: the drive library's file; ``share``: the bank's acceleration share;
+    ``protocol``: the controller's.
+    """
+
+    def __init__(self, library: Path, share: float, protocol: str) -> None:
+        self.library, self.share, self.protocol = str(library), share, protocol
+        self.pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_warm, initargs=(self.library,))
+        self.kept: dict[tuple[str | None, str], Future[Switch]] = {}
+
+    def get(self, playing: str | None, new: str) -> Switch | None:
+        """The switch from ``playing`` to ``new`` if planned (None: asked, not ready yet).
+
+        Asking starts it; a switch asked earlier and not started yet is put behind it.
+        """
+        key = (playing, new)
+        future = self.kept.get(key)
+        if future is None:
+            for other, f in list(self.kept.items()):
+                if not f.running() and not f.done() and f.cancel():
+                    del self.kept[other]
+            while len(self.kept) >= MAX_KEPT:
+                del self.kept[next(iter(self.kept))]
+            future = self.pool.submit(plan_switch, self.library, playing, new, self.share,
+                                      self.protocol)
+            self.kept[key] = future
+        if not future.done():
+            return None
+        try:
+            return future.result()
+        except Exception as err:  # the worker itself failed (killed, out of memory)
+            return Switch(playing, new, None, 0.0, f"the planning worker failed: {err!r}")
+
+    def wait(self, playing: str | None, new: str, timeout_s: float) -> Switch | None:
+        """:meth:`get`, waiting at most ``timeout_s`` for it."""
+        self.get(playing, new)
+        future = self.kept[(playing, new)]
+        try:
+            future.result(timeout=timeout_s)
+        except Exception:  # noqa: BLE001 - a timeout, or the failure get() reports
+            pass
+        return self.get(playing, new)
+
+    def close(self) -> None:
+        """Stop the worker (a switch being planned is dropped)."""
+        self.pool.shutdown(wait=False, cancel_futures=True)
