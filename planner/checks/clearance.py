@@ -130,18 +130,20 @@ class LegClearance(Check):
         r = robot.safety.link_radius_mm
         names = robot.leg_names
         found: list[tuple[str, float, float, str]] = []
-        for a, b in NEIGHBOURS:
-            i, j = names.index(a), names.index(b)
-            best = (math.inf, 0.0, "")
-            for la in range(3):
-                for lb in range(3):
-                    d = segment_distance(pts[:, i, la], pts[:, i, la + 1], pts[:, j, lb],
-                                         pts[:, j, lb + 1]) - 2 * r
-                    k = int(np.argmin(d))
-                    if d[k] < best[0]:
-                        best = (float(d[k]), float(frames[k]),
-                                f"{a} {LINKS[la]} - {b} {LINKS[lb]}")
-            found.append((f"{a}-{b}", *best))
+        # every link of each neighbouring pair against every link of the other, at once
+        pairs = [(names.index(a), names.index(b)) for a, b in NEIGHBOURS]
+        ii, jj, la, lb = (np.array(v) for v in zip(*[(i, j, x, y) for i, j in pairs
+                                                     for x in range(3) for y in range(3)],
+                                                   strict=True))
+        d = segment_distance(pts[:, ii, la], pts[:, ii, la + 1], pts[:, jj, lb],
+                             pts[:, jj, lb + 1]) - 2 * r
+        ks = np.argmin(d, axis=0)
+        best_d = d[ks, np.arange(d.shape[1])]
+        for n, (a, b) in enumerate(NEIGHBOURS):
+            part = slice(9 * n, 9 * n + 9)
+            m = 9 * n + int(np.argmin(best_d[part]))
+            found.append((f"{a}-{b}", float(best_d[m]), float(frames[ks[m]]),
+                          f"{a} {LINKS[la[m]]} - {b} {LINKS[lb[m]]}"))
         half = body_half_mm(robot)
         u = np.linspace(0.0, 1.0, 9)
         for i, name in enumerate(names):

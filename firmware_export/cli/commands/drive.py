@@ -15,6 +15,7 @@ import argparse
 import signal
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -37,8 +38,11 @@ class _State:
     stops: int = 0
 
 
-def _input(args: argparse.Namespace, drive: dict[str, Any]) -> Any:
-    """The command input ``--input`` names, not yet started (keys need a terminal)."""
+def _input(args: argparse.Namespace) -> Callable[[dict[str, Any]], Any]:
+    """The command input ``--input`` names, read and checked before any planning.
+
+    Returns what makes it from the bank (the manifest's ``drive``); keys need a terminal.
+    """
     from firmware_export.live.drive_input import CsvCommands, KeyCommands, read_drive_csv
 
     if args.input == "gamepad":
@@ -46,10 +50,13 @@ def _input(args: argparse.Namespace, drive: dict[str, Any]) -> Any:
         from firmware_export.live.pygame_pad import open_gamepad
 
         mapping = read_gamepad_map(args.gamepad_map)
-        moves = drive["moves"].values()
-        top_v = max((float(m["speed_mm_s"]) for m in moves), default=0.0)
-        top_yaw = max((abs(float(m["yaw_deg_s"])) for m in moves), default=0.0)
-        return GamepadCommands(open_gamepad(), mapping, top_v, top_yaw)
+
+        def pad(drive: dict[str, Any]) -> Any:
+            moves = drive["moves"].values()
+            top_v = max((float(m["speed_mm_s"]) for m in moves), default=0.0)
+            top_yaw = max((abs(float(m["yaw_deg_s"])) for m in moves), default=0.0)
+            return GamepadCommands(open_gamepad(), mapping, top_v, top_yaw)
+        return pad
     if args.gamepad_map is not None:
         raise HexaplanError(f"--gamepad-map: got {args.gamepad_map}; expected it with "
                             "--input gamepad")
@@ -57,8 +64,9 @@ def _input(args: argparse.Namespace, drive: dict[str, Any]) -> Any:
         if not sys.stdin.isatty():
             raise HexaplanError("--input: keys, and stdin is no terminal; expected a "
                                 "terminal to type on, or --input FILE.csv")
-        return KeyCommands()
-    return CsvCommands(read_drive_csv(args.input))
+        return lambda _drive: KeyCommands()
+    rows = read_drive_csv(args.input)
+    return lambda _drive: CsvCommands(rows)
 
 
 def _grid(source: Path, drive: dict[str, Any]) -> Any:
@@ -91,13 +99,14 @@ def run(args: argparse.Namespace) -> int:
     from firmware_export.live.show import show_of
     from planner.model.robot import load_robot
 
+    make_input = _input(args)
     given = load_robot(args.robot) if args.robot else None
     verified, robot = _verified(args, given)
     drive = verified.manifest.get("drive")
     if not isinstance(drive, dict):
         raise HexaplanError(f"{args.source}: no drive bank; expected a library with a drive "
                             "section (or its export)")
-    source = _input(args, drive)
+    source = make_input(drive)
     show = show_of(verified, args.target, robot, str(args.source))
     routes = show.routes
     stand = routes.goals[routes.stand_goal] if routes and routes.stand_goal is not None \
