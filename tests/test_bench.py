@@ -28,7 +28,10 @@ HEADS = {"ik": r"IK, bundled robot, random .*\n  analytic one branch .* 1\.00x",
          "play": r"play \(SSC-32 emulator on a pty, tripod x 1 cycles",
          "tune": r"tune: a candidate from the planning cache: .*x planning it",
          "compression": r"compression, the example library(.|\n)*pic18-player: \d+ bytes all "
-                        r"in against \d+ raw \(0\.\d+x(.|\n)*PIC18 decoder: worst frame"}
+                        r"in against \d+ raw \(0\.\d+x(.|\n)*PIC18 decoder: worst frame",
+         "drive": r"drive, the bundled drive library(.|\n)*plan-ahead, 1 new commands(.|\n)*"
+                  r"latency, \d+ command changes(.|\n)*coverage: (.|\n)*cold export, (.|\n)*"
+                  r"= \d+\.\d+x planning it cold"}
 
 
 def test_every_benchmark_has_a_smoke_check():

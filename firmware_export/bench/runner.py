@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from firmware_export.bench.bench import bench_ik, bench_plan, bench_rounding
 from firmware_export.bench.bench_compression import bench_compression
+from firmware_export.bench.bench_drive import bench_drive
 from firmware_export.bench.bench_play import bench_play
 from firmware_export.bench.bench_process import bench_startup, bench_watch
 from firmware_export.bench.bench_scale import bench_library, bench_scale
@@ -16,7 +17,7 @@ __all__ = ["run", "BENCHMARKS"]
 BENCHMARKS = {"ik": bench_ik, "plan": bench_plan, "rounding": bench_rounding,
               "library": bench_library, "scale": bench_scale, "startup": bench_startup,
               "watch": bench_watch, "play": bench_play, "tune": bench_tune,
-              "compression": bench_compression}
+              "compression": bench_compression, "drive": bench_drive}
 
 
 def run(what: str = "all", smoke: bool = False) -> str:

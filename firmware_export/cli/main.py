@@ -234,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="IK and planning speed against in-run baselines")
     p.add_argument("what", nargs="?", choices=("all", "ik", "plan", "rounding", "library",
                                                  "scale", "startup", "watch", "play", "tune",
-                                                 "compression"),
+                                                 "compression", "drive"),
                    default="all")
     p.add_argument("--smoke", action="store_true",
                    help="every path on the smallest inputs, nothing repeated: shows that it "
