@@ -137,8 +137,11 @@ def read_gamepad_map(path: Path | None) -> GamepadMap:
     seen: dict[int, str] = {}
     for key, b in buttons.items():
         if b in seen:
-            raise SpecError(doc.locate(("buttons", key)), f"buttons.{key}", b,
-                            f"a button of its own (button {b} is {seen[b]} too)")
+            other = seen[b]
+            blame, twin = (key, other) if ("buttons", key) in doc.marks else (other, key)
+            given = "" if ("buttons", twin) in doc.marks else " by default"
+            raise SpecError(doc.locate(("buttons", blame)), f"buttons.{blame}", b,
+                            f"a button of its own (button {b} is {twin}'s too{given})")
         seen[b] = key
     return mapping
 
@@ -197,9 +200,9 @@ class GamepadCommands:
                                       "press it again")
         ax = [axes[k] if k < len(axes) else 0.0 for k in m.axes]
         x, y, r = (s * a for s, a in zip(m.signs, ax, strict=True))
-        mag = min(math.hypot(x, y), 1.0)
-        walk = _shaped(mag, m.deadzone) * self.top[0] * self.scale
-        vx, vy = (walk * x / mag, walk * y / mag) if mag > 0 else (0.0, 0.0)
+        length = math.hypot(x, y)              # a corner's travel is capped at full
+        walk = _shaped(min(length, 1.0), m.deadzone) * self.top[0] * self.scale
+        vx, vy = (walk * x / length, walk * y / length) if length > 0 else (0.0, 0.0)
         yaw = math.copysign(_shaped(min(abs(r), 1.0), m.deadzone), r) * self.top[1] * self.scale
         return Reading(Command(vx + 0.0, vy + 0.0, yaw + 0.0),
                        f"speed scale {self.scale:g}" if self.scale != 1.0 else "")

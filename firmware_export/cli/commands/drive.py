@@ -50,12 +50,13 @@ def _input(args: argparse.Namespace) -> Callable[[dict[str, Any]], Any]:
         from firmware_export.live.pygame_pad import open_gamepad
 
         mapping = read_gamepad_map(args.gamepad_map)
+        device = open_gamepad()
 
         def pad(drive: dict[str, Any]) -> Any:
             moves = drive["moves"].values()
             top_v = max((float(m["speed_mm_s"]) for m in moves), default=0.0)
             top_yaw = max((abs(float(m["yaw_deg_s"])) for m in moves), default=0.0)
-            return GamepadCommands(open_gamepad(), mapping, top_v, top_yaw)
+            return GamepadCommands(device, mapping, top_v, top_yaw)
         return pad
     if args.gamepad_map is not None:
         raise HexaplanError(f"--gamepad-map: got {args.gamepad_map}; expected it with "
