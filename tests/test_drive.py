@@ -13,11 +13,11 @@ import os
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import test_avr_player as avr
+from body_velocity import body_velocity
 from conftest import EXAMPLES, PAPER_ROBOT, need
 from test_drive_bank import drive_library
 
@@ -188,55 +188,6 @@ def test_a_command_file_drives_a_streamed_ssc32(tmp_path):
     assert frames is None or frames > 100
 
 
-def _body_velocity(commands: list, robot_file: Path) -> np.ndarray:
-    """(frames - 1, 3) the body's velocity [mm/s, mm/s, deg/s] between frames, from the
-    SSC-32's pulses alone: the robot file's calibration and the conventions' FK (written
-    here), the stance feet (lowest, within 1 mm) moving backwards under the body."""
-    import yaml
-
-    data = yaml.safe_load(robot_file.read_text())
-    servo = data["servo"]
-    legs = []
-    for leg in data["legs"].values():
-        m, links = leg["mount"], leg["links_mm"]
-        joints = [leg["joints"][j] for j in ("coxa", "femur", "tibia")]
-        legs.append((m, links, joints))
-    pulses = np.array([[c[1][j["channel"]] for _, _, js in legs for j in js]
-                       for c in commands], dtype=float)
-    feet = np.zeros((len(commands), 6, 3))
-    for i, (m, links, joints) in enumerate(legs):
-        q = []
-        for k, j in enumerate(joints):
-            p = pulses[:, 3 * i + k]
-            deg = j.get("zero_deg", 0.0) + j["direction"] * (
-                p - servo["center_us"] - j.get("trim_us", 0.0)) * servo["deg_per_us"]
-            q.append(np.radians(deg))
-        q0, q1, q2 = q
-        r = links["coxa"] + links["femur"] * np.cos(q1) + links["tibia"] * np.sin(q1 + q2)
-        z = links["femur"] * np.sin(q1) - links["tibia"] * np.cos(q1 + q2)
-        yaw = np.radians(m["yaw_deg"])
-        x_leg, y_leg = r * np.cos(q0), r * np.sin(q0)
-        feet[:, i, 0] = m["x_mm"] + np.cos(yaw) * x_leg - np.sin(yaw) * y_leg
-        feet[:, i, 1] = m["y_mm"] + np.sin(yaw) * x_leg + np.cos(yaw) * y_leg
-        feet[:, i, 2] = m["z_mm"] + z
-    out = np.zeros((len(commands) - 1, 3))
-    for k in range(len(commands) - 1):
-        a, b = feet[k], feet[k + 1]
-        low = min(a[:, 2].min(), b[:, 2].min())
-        down = (a[:, 2] < low + 1.0) & (b[:, 2] < low + 1.0)
-        if down.sum() < 3:
-            out[k] = np.nan
-            continue
-        d = (b - a)[down] / 0.02
-        p = a[down]
-        w = -np.mean((p[:, 0] * d[:, 1] - p[:, 1] * d[:, 0]) / (p[:, 0] ** 2 + p[:, 1] ** 2))
-        # a foot's velocity under the body: -(v + w x p)
-        vx = -np.mean(d[:, 0] - w * p[:, 1])
-        vy = -np.mean(d[:, 1] + w * p[:, 0])
-        out[k] = (vx, vy, np.degrees(w))
-    return out
-
-
 @pytest.mark.slow
 def test_the_streamed_body_reaches_each_command_within_two_cycles(tmp_path):
     """Commands the bank has (85 mm/s forward, 55+55 mm/s at 45 deg, 27 deg/s left), then
@@ -260,7 +211,7 @@ def test_the_streamed_body_reaches_each_command_within_two_cycles(tmp_path):
                            text=True, timeout=180)
         commands = [c for c in emu.commands if c[1]]
     assert r.returncode == 0, r.stderr
-    vel = _body_velocity(commands, robot_file)
+    vel = body_velocity(commands, robot_file)
     frame_s = 0.02
 
     def window(t0: float) -> np.ndarray:

@@ -34,7 +34,7 @@ __all__ = ["bench_drive"]
 
 #: Commands between the bank's moves, from its forward walk: (heading deg, mm/s).
 COMMANDS = ((37, 93), (10, 120), (60, 100), (100, 90), (200, 110), (300, 70), (20, 60),
-            (330, 130))
+            (330, 120))
 
 
 def _cold(tmp: Path) -> dict[str, str]:
@@ -149,7 +149,7 @@ def _coverage(lines: list[str], library: Path) -> None:
 
 def _cold_export(lines: list[str], size: Size, tmp: Path) -> None:
     text = example_text(EXAMPLES / "library" / "drive.yaml")
-    bank = "  headings: 8\n  speeds: [0.45, 0.9]\n" if not size.smoke else \
+    bank = "  headings: 8\n  speeds: [0.4, 0.8]\n" if not size.smoke else \
         "  headings: 4\n  speeds: [0.5]\n"
     text = re.sub(r"  headings: \d+\n  speeds: \[.*\]\n", bank, text)
     path = tmp / "bank.yaml"

@@ -100,16 +100,16 @@ def steer(bank: Bank, grid: Grid | None, cmd: Command, current: str | None
     turning = bank.moves[choice.goal]["heading_deg"] is None
     notes = [n for n in choice.note.split("; ") if n and not n.startswith("clipped")]
     if turning:
-        rate = min(abs(cmd.yaw_deg_s), grid.top_turn)
+        rate = min(round(abs(cmd.yaw_deg_s)), math.floor(grid.top_turn))
         if abs(cmd.yaw_deg_s) > grid.top_turn:
             notes.append(f"clipped to {grid.top_turn:.0f} deg/s")
-        want = Wanted(None, 0, int(math.copysign(math.floor(rate), cmd.yaw_deg_s)))
+        want = Wanted(None, 0, int(math.copysign(rate, cmd.yaw_deg_s)))
     else:
         heading = round(math.degrees(math.atan2(cmd.vy_mm_s, cmd.vx_mm_s))) % 360
         top = grid.top_walk(heading)
         if cmd.speed_mm_s > top:
             notes.append(f"clipped to {top:.0f} mm/s at {heading} deg")
-        want = Wanted(heading, math.floor(min(cmd.speed_mm_s, top)))
+        want = Wanted(heading, min(round(cmd.speed_mm_s), math.floor(top)))
     asked = _motion(bank, want.name)
     note = "; ".join(notes)
     for goal in (current, choice.goal):

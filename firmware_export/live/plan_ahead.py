@@ -73,6 +73,11 @@ def _warm(library: str) -> None:
     import planner.library.library_plan  # noqa: F401
 
 
+def _ready() -> bool:
+    """Nothing: the first task, so that the worker starts and warms up at once."""
+    return True
+
+
 def plan_switch(library: str, playing: str | None, new: str, share: float,
                 protocol: str) -> Switch:
     """Plan, export, verify and read back one switch (see the module)."""
@@ -116,14 +121,17 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
 class PlanAhead:
     """Switches planned in a worker process and kept (see the module).
 
-    ``library``: the drive library's file; ``share``: the bank's acceleration share;
-    ``protocol``: the controller's.
+    ``library``: the drive library's file; ``protocol``: the controller's. The worker
+    starts (and loads the library) at once, while the bank is exported and verified;
+    :attr:`share`, the bank's acceleration share, is set before the first switch is asked.
     """
 
-    def __init__(self, library: Path, share: float, protocol: str) -> None:
-        self.library, self.share, self.protocol = str(library), share, protocol
+    def __init__(self, library: Path, protocol: str) -> None:
+        self.library, self.protocol = str(library), protocol
+        self.share: float | None = None
         self.pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
                                         initializer=_warm, initargs=(self.library,))
+        self.pool.submit(_ready)
         self.kept: dict[tuple[str | None, str], Future[Switch]] = {}
 
     def get(self, playing: str | None, new: str) -> Switch | None:
@@ -139,6 +147,8 @@ class PlanAhead:
                     del self.kept[other]
             while len(self.kept) >= MAX_KEPT:
                 del self.kept[next(iter(self.kept))]
+            if self.share is None:
+                raise HexaplanError("drive: a switch asked before the bank's share is known")
             future = self.pool.submit(plan_switch, self.library, playing, new, self.share,
                                       self.protocol)
             self.kept[key] = future

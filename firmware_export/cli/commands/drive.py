@@ -89,6 +89,29 @@ def _grid(source: Path, drive: dict[str, Any]) -> Any:
     return Grid(lambda h: top["walk"] * float(walk_entry(env, float(h)).speed or 0.0), turn)
 
 
+def _bank_export(args: argparse.Namespace, given: Any, streamed: bool) -> tuple[Any, ...]:
+    """The bank's verified export, its robot, its ``drive`` and continuous mode's worker.
+
+    The worker (a streamed controller and a library file) starts first and warms up
+    while the bank is exported and verified.
+    """
+    from firmware_export.live.plan_ahead import PlanAhead
+
+    plans = PlanAhead(args.source, args.target) if streamed and not args.source.is_dir() \
+        else None
+    try:
+        verified, robot = _verified(args, given)
+        drive = verified.manifest.get("drive")
+        if not isinstance(drive, dict):
+            raise HexaplanError(f"{args.source}: no drive bank; expected a library with a "
+                                "drive section (or its export)")
+    except BaseException:
+        if plans is not None:
+            plans.close()
+        raise
+    return verified, robot, drive, plans
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``hexaplan drive``; returns the exit code."""
     from firmware_export.live.drive import Bank
@@ -102,19 +125,15 @@ def run(args: argparse.Namespace) -> int:
 
     make_input = _input(args)
     given = load_robot(args.robot) if args.robot else None
-    verified, robot = _verified(args, given)
-    drive = verified.manifest.get("drive")
-    if not isinstance(drive, dict):
-        raise HexaplanError(f"{args.source}: no drive bank; expected a library with a drive "
-                            "section (or its export)")
+    streamed = args.target not in PLAYERS
+    verified, robot, drive, plans = _bank_export(args, given, streamed)
     source = make_input(drive)
     show = show_of(verified, args.target, robot, str(args.source))
     routes = show.routes
     stand = routes.goals[routes.stand_goal] if routes and routes.stand_goal is not None \
         else "stand"
     bank = Bank(drive, stand)
-    streamed = args.target not in PLAYERS
-    grid = _grid(args.source, drive) if streamed else None
+    grid = _grid(args.source, drive) if plans is not None else None
     link = open_link(args.port, args.baud or BAUDS[args.target])
     watch = InputWatch(source)
     state = _State(stand)
@@ -150,7 +169,6 @@ def run(args: argparse.Namespace) -> int:
         state.stops += 1
 
     reader = KeyReader() if args.input == "keys" else None
-    plans = None
     try:
         for s in STOP_SIGNALS:
             signal.signal(s, on_signal)
@@ -162,11 +180,9 @@ def run(args: argparse.Namespace) -> int:
             goal_player(show, link, next_goal, say, lambda: state.stops > 0)
             return 0
         from firmware_export.live.drive_stream import DriveStream, steer
-        from firmware_export.live.plan_ahead import PlanAhead
 
-        if grid is not None:
-            plans = PlanAhead(args.source, float(verified.manifest["acceleration_share"]),
-                              args.target)
+        if plans is not None:
+            plans.share = float(verified.manifest["acceleration_share"])
             say("continuous mode: commands between the bank's moves are planned ahead")
         else:
             say("the bank's moves only (continuous mode plans from the library file, not "
