@@ -217,6 +217,15 @@ def _drive(show, bank, plans, script, monkeypatch, frames: int):
     return link, lines
 
 
+def _forward_then_20_deg(bank, at_s: float):
+    """The bank's forward walk until ``at_s``, then 60 mm/s at 20 deg (go_020_60)."""
+    def script(t: float) -> Command:
+        if t < at_s:
+            return Command(bank.moves["drive_000_1"]["speed_mm_s"])
+        return Command(60 * np.cos(np.radians(20)), 60 * np.sin(np.radians(20)))
+    return script
+
+
 def _segments(lines):
     return [ln.split()[1] for ln in lines if ln.startswith("playing ")]
 
@@ -226,11 +235,7 @@ def test_a_ready_switch_is_joined_at_the_loops_end(bank_and_switch, monkeypatch)
     show, bank, sw = bank_and_switch
     plans = _Plans({("drive_000_1", "go_020_60"): sw}, ready_after=3)
 
-    def script(t: float) -> Command:
-        if t < 4.0:
-            return Command(bank.moves["drive_000_1"]["speed_mm_s"])
-        return Command(60 * np.cos(np.radians(20)), 60 * np.sin(np.radians(20)))
-
+    script = _forward_then_20_deg(bank, 4.0)
     link, lines = _drive(show, bank, plans, script, monkeypatch, 700)
     segs = _segments(lines)
     k = segs.index("drive_000_1->go_020_60")
@@ -253,11 +258,7 @@ def test_a_refused_switch_falls_back_to_the_bank(bank_and_switch, monkeypatch):
     plans = _Plans({("drive_000_1", "go_020_60"): Switch("drive_000_1", "go_020_60", None,
                                                          0.1, "a check failed")})
 
-    def script(t: float) -> Command:
-        if t < 3.0:
-            return Command(bank.moves["drive_000_1"]["speed_mm_s"])
-        return Command(60 * np.cos(np.radians(20)), 60 * np.sin(np.radians(20)))
-
+    script = _forward_then_20_deg(bank, 3.0)
     _link, lines = _drive(show, bank, plans, script, monkeypatch, 500)
     assert any("refused: a check failed" in ln for ln in lines), lines
     assert "go_020_60" not in " ".join(_segments(lines))
@@ -277,11 +278,7 @@ def test_a_switch_timed_otherwise_is_never_joined(bank_and_switch, monkeypatch):
     bad = replace(sw, show=replace(sw.show, frames=tuple(frames)))
     plans = _Plans({("drive_000_1", "go_020_60"): bad})
 
-    def script(t: float) -> Command:
-        if t < 3.0:
-            return Command(bank.moves["drive_000_1"]["speed_mm_s"])
-        return Command(60 * np.cos(np.radians(20)), 60 * np.sin(np.radians(20)))
-
+    script = _forward_then_20_deg(bank, 3.0)
     link, lines = _drive(show, bank, plans, script, monkeypatch, 500)
     assert any("timed otherwise" in ln for ln in lines), lines
     assert "drive_000_1->go_020_60" not in _segments(lines)

@@ -6,13 +6,6 @@ limit kept (``limits`` rounding, re-planned as ``export`` does), its clearances 
 torques pass the robot's ``safety`` section, and its least stability margin is at least
 the tune's minimum. Its speed is then the exported plan's: stride / cycle time (mm/s),
 or yaw per cycle / cycle time for a turn (deg/s).
-
-A **screening** candidate (``level="plan"``) is the same plan and its checks on the planned
-frames (reach, joint limits, servo speed and acceleration, static stability, clearance,
-torque, the margin) without the export: its speed is the plan's, which the export's
-rounding can only lower (a re-plan lengthens the cycle, never shortens it), so it is an
-upper bound on the candidate's proven speed. Screening is for the search; only a full
-candidate (``level="export"``) is ever a result.
 """
 
 from __future__ import annotations
@@ -107,10 +100,8 @@ class Evaluator:
     """
 
     def __init__(self, space: TuneSpace, source: Path | None, target: str,
-                 min_margin_mm: float, cache: DiskCache | None, level: str = "export") -> None:
-        if level not in ("export", "plan"):
-            raise HexaplanError(f"tune: level {level!r}; expected export or plan")
-        self.space, self.source, self.target, self.level = space, source, target, level
+                 min_margin_mm: float, cache: DiskCache | None) -> None:
+        self.space, self.source, self.target = space, source, target
         self.min_margin_mm = min_margin_mm
         self.cache = cache
         controllers = space.robot.controllers      # the targets' grids depend on them
@@ -121,8 +112,7 @@ class Evaluator:
         """Plan the candidate ``x`` (already on the grids) and check it."""
         data = self.space.variant(x)
         key = content_digest("tune-candidate", data, self._robot_key, self.target,
-                             self.min_margin_mm, str(self.source),
-                             *(() if self.level == "export" else ("screen",)))
+                             self.min_margin_mm, str(self.source))
         if self.cache is not None:
             hit = self.cache.get("tune", key, Evaluation)
             if isinstance(hit, Evaluation) and hit.values == tuple(x):
@@ -142,8 +132,7 @@ class Evaluator:
                                    spec.require_static_stability, spec.name)
             margin = float(feet.min_margin_mm)
             plan = plan_walk(Walk(spec, robot, feet))
-            exported = export_walk(plan, (self.target,)).plan if self.level == "export" \
-                else plan.with_safety()
+            exported = export_walk(plan, (self.target,)).plan
         except HexaplanError as err:
             return Evaluation(x, False, None, cycle, constraint_of(err), Exception.__str__(err),
                               margin)

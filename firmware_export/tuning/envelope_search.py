@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from firmware_export.tuning.candidate import Evaluator
-from firmware_export.tuning.search import BudgetError, least_budget, prove, refine
+from firmware_export.tuning.search import BudgetError, least_budget, refine
 from firmware_export.tuning.tuner import (
     DEFAULT_MIN_MARGIN_MM,
     InfeasibleStartError,
@@ -109,7 +109,7 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
                             f"{MAX_ENVELOPE_PLANS} in all")
     tune_settings = replace(settings.tune, budget=budget, min_margin_mm=(
         DEFAULT_MIN_MARGIN_MM if settings.tune.min_margin_mm is None
-        else settings.tune.min_margin_mm), screen=True)
+        else settings.tune.min_margin_mm))
     report = progress or (lambda _msg: None)
     found: dict[int, TuneResult] = {}
     why: dict[int, str] = {}
@@ -155,39 +155,26 @@ def _search(path: Path, robot: Robot, pattern: str, heading: float | None,
 
 def _repair(found: dict[int, TuneResult], count: int, step: float, settings: TuneSettings,
             report: Callable[[str], None]) -> None:
-    """Each heading from its neighbours' and mirror's optima, refined where faster.
-
-    Screened as the searches are: a neighbour's optimum whose screening speed beats the
-    heading's proven one is refined at plan level, and the refinement's fastest are proved
-    in full against the heading's optimum.
-    """
+    """Each heading from its neighbours' and mirror's optima, refined where faster."""
     cache = DiskCache() if settings.cache else None
     for _ in range(REPAIR_ROUNDS):
         changed = False
         for k in sorted(found):
             result = found[k]
             space = result.space
-            screen = Evaluator(space, None, settings.target, result.min_margin_mm, cache,
-                               level="plan")
-            full = Evaluator(space, None, settings.target, result.min_margin_mm, cache)
+            evaluate = Evaluator(space, None, settings.target, result.min_margin_mm, cache)
             for j in dict.fromkeys(((k - 1) % count, (k + 1) % count, (count - k) % count)):
                 if j == k or j not in found:
                     continue
-                ev = screen(space.snap(found[j].best.values))
+                ev = evaluate(space.snap(found[j].best.values))
                 if not (ev.feasible and ev.speed is not None and
                         ev.speed > (result.best.speed or 0.0) + 1e-9):
                     continue
-                refined = refine(space, ev, screen, REPAIR_BUDGET, settings.jobs)
-                better, proofs = prove(refined.evaluations, full, settings.jobs,
-                                       floor=result.best)
-                if better is None or better is result.best:
-                    continue
+                better = refine(space, ev, evaluate, REPAIR_BUDGET, settings.jobs)
                 report(f"envelope: {result.spec.name}: {result.best.speed:.1f} -> "
-                       f"{better.speed:.1f} mm/s from the {j * step:g} deg optimum")
-                result = replace(result, best=better, neighbours=refined.neighbours if
-                                 better.values == refined.best.values else {},
-                                 evaluations=(*result.evaluations, *refined.evaluations,
-                                              *proofs))
+                       f"{better.best.speed:.1f} mm/s from the {j * step:g} deg optimum")
+                result = replace(result, best=better.best, neighbours=better.neighbours,
+                                 evaluations=result.evaluations + better.evaluations)
                 changed = True
             found[k] = result
         if not changed:

@@ -29,19 +29,17 @@ from scipy.stats import qmc
 from firmware_export.tuning.candidate import Evaluation
 from firmware_export.tuning.space import TuneSpace
 from gaits.infra.errors import HexaplanError
-from gaits.infra.parallel import default_jobs, parallel_map
+from gaits.infra.parallel import parallel_map
 from gaits.infra.progress import Tick
 from gaits.tune_section import MAX_BUDGET, MIN_GENERATIONS
 
-__all__ = ["SearchResult", "search", "refine", "prove", "population_size", "least_budget",
-           "BudgetError", "MAX_PROOFS"]
+__all__ = ["SearchResult", "search", "refine", "population_size", "least_budget",
+           "BudgetError"]
 
 #: Pattern-search rounds kept out of the budget's share for differential evolution.
 PROBE_ROUNDS = 3
 #: The first population also holds the start with its stride times each of these.
 STRIDE_SEEDS = (2.0, 3.0)
-#: Most finalists of a screened search proved in full (the fastest screened first).
-MAX_PROOFS = 24
 
 
 class BudgetError(HexaplanError):
@@ -211,35 +209,3 @@ def _pattern(space: TuneSpace, memo: _Memo, best: Evaluation, left: int
             break
         steps = [max(s / 2.0, k.step) for s, k in zip(steps, space.keys, strict=True)]
     return best, {k: neighbours[k] for k in space.names if k in neighbours}
-
-
-def prove(screened: Sequence[Evaluation],
-          evaluate: Callable[[tuple[float, ...]], Evaluation], jobs: int | None = None,
-          floor: Evaluation | None = None, limit: int = MAX_PROOFS
-          ) -> tuple[Evaluation | None, list[Evaluation]]:
-    """The fastest of screened candidates that passes in full, and the full evaluations.
-
-    ``screened``: candidates evaluated at plan level, whose speed bounds their full speed
-    from above (the export only lengthens a cycle). The ``limit`` fastest of them
-    (ties in the order found) are proved in that order, a batch of ``jobs`` at a time,
-    until the fastest proved (or ``floor``, a full candidate already known) is at least as
-    fast as the next one's bound: nothing after it can be faster, so the result is the
-    fastest full candidate among them, the same for any ``jobs``.
-    """
-    finalists = sorted((e for e in screened if e.feasible and e.speed is not None),
-                       key=lambda e: -float(e.speed or 0.0))[:limit]
-    best = floor
-    proofs: list[Evaluation] = []
-    batch = max(1, jobs or default_jobs())
-    i = 0
-    while i < len(finalists):
-        bound = float(finalists[i].speed or 0.0)
-        if best is not None and best.feasible and (best.speed or 0.0) >= bound - 1e-9:
-            break
-        chunk = finalists[i:i + batch]
-        i += len(chunk)
-        for ev in parallel_map(evaluate, [e.values for e in chunk], jobs):
-            proofs.append(ev)
-            if best is None or _faster(ev, best):
-                best = ev
-    return best, proofs

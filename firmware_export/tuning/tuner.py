@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from firmware_export.tuning.candidate import Evaluation, Evaluator
-from firmware_export.tuning.search import BudgetError, least_budget, prove, search
+from firmware_export.tuning.search import BudgetError, least_budget, search
 from firmware_export.tuning.space import TuneSpace, tune_section, tune_space
 from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, SpecError, option
@@ -52,9 +52,6 @@ class TuneSettings:
         seed: the optimiser's seed.
         jobs: worker processes (the result is the same for any number).
         cache: keep and reuse candidates' results in the planning cache.
-        screen: search on screening candidates (plan-level checks, no export) and prove
-            the fastest in full (:func:`~firmware_export.tuning.search.prove`): the result
-            is still a full candidate, found for a fraction of the exports (``envelope``).
     """
 
     target: str = "pic18"
@@ -64,7 +61,6 @@ class TuneSettings:
     seed: int | None = None
     jobs: int | None = None
     cache: bool = True
-    screen: bool = False
 
 
 @dataclass(frozen=True)
@@ -157,33 +153,10 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
             "from it)")
     tick = counter(progress, "tune: candidate plans (the start too)", budget)
     tick()                                       # the start, planned above
-    if settings.screen:
-        return _screened(space, start, min_margin, cache, spec, settings, budget, seed, tick,
-                         extra_starts, report)
     found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts)
     report(f"tune: {len(found.evaluations)} candidate plans of a budget of {budget}")
     return TuneResult(spec, space, start, found.best, found.evaluations, found.neighbours,
                       found.generations, budget, seed, min_margin, settings.target)
-
-
-def _screened(space: TuneSpace, start: Evaluation, min_margin: float,
-              cache: DiskCache | None, spec: GaitSpec, settings: TuneSettings, budget: int,
-              seed: int, tick: Any, extra_starts: Sequence[Sequence[float]],
-              report: Callable[[str], None]) -> TuneResult:
-    """The search on screening candidates, its fastest proved in full (the start a floor)."""
-    screen = Evaluator(space, spec.source, settings.target, min_margin, cache, level="plan")
-    full = Evaluator(space, spec.source, settings.target, min_margin, cache)
-    found = search(space, screen(start.values), screen, budget, seed, settings.jobs, tick,
-                   extra_starts)
-    best, proofs = prove(found.evaluations, full, settings.jobs, floor=start)
-    best = best or start
-    report(f"tune: {len(found.evaluations)} screening plans of a budget of {budget}, "
-           f"{len(proofs)} of the fastest proved in full")
-    neighbours = found.neighbours if best.values == found.best.values else {}
-    notes = ("screened: the optimum's neighbours are the screening search's",) if \
-        neighbours else ("screened: the fastest screened candidate did not prove fastest",)
-    return TuneResult(spec, space, start, best, (*found.evaluations, *proofs), neighbours,
-                      found.generations, budget, seed, min_margin, settings.target, notes)
 
 
 def _budget(doc: YamlDocument, section: TuneModel, settings: TuneSettings, keys: int) -> int:

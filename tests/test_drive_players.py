@@ -1,0 +1,100 @@
+"""Drive banks on the library players, in simavr and gpsim: the bank fits, plays and stands.
+
+The Mega (``avr-player``) gets a bank of 8 headings x 2 speeds plus turns; the PIC18F46K22
+(``pic18-player``) the bundled bank, 8 headings at one speed plus turns, the largest that
+fits its 64 KB with compressed tables. Each is commanded through three headings (the
+moves' command bytes on the RX pin at set frames, keep-alives between) and then left
+silent. Measured from the simulators' logs of the pins and TX: every frame as exported
+(exact to the cycle on the AVR, to the instruction on the PIC18), the reported segments a
+path along the routes through the three headings, and after the last byte the link
+watchdog (0.5 s = 25 frames) standing the robot: its stop reported after 25 frames and
+within the loop that was playing.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import test_avr_player as avr
+import test_library_player as pic
+from conftest import EXAMPLES, need
+from test_drive_bank import drive_library
+
+from firmware_export.cli.main import main
+
+FRAME = 320_000
+F_AT = 30                          # the first command (after the power-up hold)
+harness = avr.harness
+pytestmark = pytest.mark.slow
+
+
+def _export(folder: Path, drive: str, target: str) -> dict:
+    lib = drive_library(folder, drive)
+    assert main(["export", str(lib), "-o", str(folder / target), "--target", target,
+                 "--quiet"]) == 0
+    return json.loads((folder / target / "manifest.json").read_text())
+
+
+def _sends(manifest: dict, goals: list[tuple[int, str]], until: int) -> list:
+    """Each goal's command byte at its frame, keep-alives every 24 frames to ``until``."""
+    cmd = manifest["player"]["commands"]
+    sends = [(f, ord(cmd[g])) for f, g in goals]
+    at = goals[0][0]
+    while at + 24 <= until:
+        at += 24
+        if all(abs(at - f) > 1 for f, _ in goals):
+            sends.append((at, 0))
+    return sorted(sends)
+
+
+def _check(manifest: dict, reports: list[tuple[float, str]], goals: list[str],
+           last_byte: float) -> None:
+    """The loops in the commanded order; after the last byte, stop within 25 frames and a
+    loop; standing at the end."""
+    names = [n for _, n in reports]
+    loops = list(dict.fromkeys(n for n in names if n.startswith("loop:")))
+    assert [f"loop:{g}" for g in goals] == [n for n in loops if n[5:] in goals], names
+    frames = {s["name"]: s["frames"] for s in manifest["segments"]}
+    stops = [(f, n) for f, n in reports if n.startswith("stop:")]
+    assert stops, names
+    f, name = stops[0]
+    assert name == f"stop:{goals[-1]}", names
+    assert last_byte + 24 < f <= last_byte + 25 + frames[f"loop:{goals[-1]}"] + 1, (f, last_byte)
+    assert names[-1] == "hold:stand"
+    assert manifest["player"]["watchdog"] == {**manifest["player"]["watchdog"], "s": 0.5,
+                                              "frames": 25}
+
+
+def test_a_bank_of_8_headings_by_2_speeds_and_turns_plays_on_the_mega(tmp_path, harness):
+    need("avr-gcc")
+    m = _export(tmp_path, "{headings: 8, speeds: [0.4, 0.8], turns: [0.5]}", "avr-player")
+    assert len(m["drive"]["moves"]) == 18
+    table = m["player"]["table"]
+    assert table["bytes"] < m["memory"]["flash_bytes"] if "memory" in m and \
+        "flash_bytes" in m["memory"] else True
+    goals = [(F_AT, "drive_000_1"), (F_AT + 400, "drive_045_1"), (F_AT + 800, "drive_090_2")]
+    until = F_AT + 1100
+    sends = _sends(m, goals, until)
+    r = avr.run(harness, tmp_path / "avr-player", until + 25 + 400, sends)
+    avr.check_play(tmp_path / "avr-player", r)
+    reports = [((c - 350_000) / FRAME, m["segments"][s]["name"]) for c, s in r.tx]
+    _check(m, reports, [g for _, g in goals], sends[-1][0])
+
+
+def test_the_bundled_bank_plays_on_the_pic18_in_gpsim(tmp_path):
+    need("gpasm")
+    lib = EXAMPLES / "library" / "drive.yaml"
+    out = tmp_path / "pic"
+    assert main(["export", str(lib), "-o", str(out), "--target", "pic18-player",
+                 "--quiet"]) == 0
+    m = json.loads((out / "manifest.json").read_text())
+    assert len(m["drive"]["moves"]) == 10 and m["player"]["table"]["format"] == "HXZ1"
+    goals = [(F_AT, "drive_000_1"), (F_AT + 400, "drive_045_1"), (F_AT + 800, "drive_090_1")]
+    until = F_AT + 1100
+    sends = _sends(m, goals, until)
+    log = pic.run(out, until + 25 + 300, sends)
+    m, _rise, tx = pic.check_play(out, log, pic._table(out))
+    reports = [((c - pic.FIRST) / FRAME, m["segments"][s]["name"]) for c, s in tx]
+    _check(m, reports, [g for _, g in goals], sends[-1][0])
