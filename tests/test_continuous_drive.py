@@ -129,9 +129,12 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
     assert found.ok, found.lines[:3]
 
 
-#: Measured bounds (docs/drive.md): the plan-ahead, the wait for the loop's end and the
-#: transition (about 1.6 cycles) add up past the issue's 2 cycles.
-REACH_CYCLES = 4.0
+#: The bounds asserted, above what was measured here (reached 1.47 to 2.40 cycles after
+#: each command, stood 2.33 after the release; docs/drive.md): a planned command waits for
+#: its plan (about a cycle, cold), then the loop's end, then its transition (1.5 to 1.6
+#: cycles); a release, the loop's end and the stop (1.9 cycles). The issue's 2 cycles are
+#: not met for every command.
+REACH_CYCLES = 3.0
 STAND_CYCLES = 3.0
 
 
@@ -211,7 +214,7 @@ def _drive(show, bank, plans, script, monkeypatch, frames: int):
         return Reading(script(clock["t"]) if clock["t"] < frames * 0.02 else None)
 
     stream = ds.DriveStream(show, bank, link, lines.append, poll,
-                            lambda c, cur: steer(bank, Grid(lambda _h: 80.0, 0.0), c, cur),
+                            lambda c, cur: steer(bank, Grid(lambda _h: 150.0, 0.0), c, cur),
                             plans)
     stream.run(lambda: clock["t"])
     return link, lines
