@@ -37,6 +37,20 @@ def _export(folder: Path, drive: str, target: str) -> dict:
     return json.loads((folder / target / "manifest.json").read_text())
 
 
+def _hex_end(path: Path) -> int:
+    """The end of the program an Intel HEX file holds (its highest address + 1)."""
+    base, end = 0, 0
+    for line in path.read_text().split():
+        n, addr, kind = int(line[1:3], 16), int(line[3:7], 16), int(line[7:9], 16)
+        if kind == 4:
+            base = int(line[9:13], 16) << 16
+        elif kind == 2:
+            base = int(line[9:13], 16) << 4
+        elif kind == 0:
+            end = max(end, base + addr + n)
+    return end
+
+
 def _sends(manifest: dict, goals: list[tuple[int, str]], until: int) -> list:
     """Each goal's command byte at its frame, keep-alives every 24 frames to ``until``."""
     cmd = manifest["player"]["commands"]
@@ -51,16 +65,17 @@ def _sends(manifest: dict, goals: list[tuple[int, str]], until: int) -> list:
 
 def _check(manifest: dict, reports: list[tuple[float, str]], goals: list[str],
            last_byte: float) -> None:
-    """The loops in the commanded order; after the last byte, stop within 25 frames and a
-    loop; standing at the end."""
+    """The loops in the commanded order (a route may pass through standing: the routes take
+    the fastest way); after the last byte, the stop within 25 frames and a loop; standing
+    at the end."""
     names = [n for _, n in reports]
     loops = list(dict.fromkeys(n for n in names if n.startswith("loop:")))
     assert [f"loop:{g}" for g in goals] == [n for n in loops if n[5:] in goals], names
     frames = {s["name"]: s["frames"] for s in manifest["segments"]}
-    stops = [(f, n) for f, n in reports if n.startswith("stop:")]
+    stops = [(f, n) for f, n in reports if n.startswith("stop:") and f > last_byte]
     assert stops, names
     f, name = stops[0]
-    assert name == f"stop:{goals[-1]}", names
+    assert name == f"stop:{goals[-1]}", " ".join(f"{f:.0f}:{n}" for f, n in reports)
     assert last_byte + 24 < f <= last_byte + 25 + frames[f"loop:{goals[-1]}"] + 1, (f, last_byte)
     assert names[-1] == "hold:stand"
     assert manifest["player"]["watchdog"] == {**manifest["player"]["watchdog"], "s": 0.5,
@@ -69,11 +84,10 @@ def _check(manifest: dict, reports: list[tuple[float, str]], goals: list[str],
 
 def test_a_bank_of_8_headings_by_2_speeds_and_turns_plays_on_the_mega(tmp_path, harness):
     need("avr-gcc")
-    m = _export(tmp_path, "{headings: 8, speeds: [0.4, 0.8], turns: [0.5]}", "avr-player")
+    m = _export(tmp_path, "{headings: 8, speeds: [0.3, 0.5], turns: [0.5]}", "avr-player")
     assert len(m["drive"]["moves"]) == 18
-    table = m["player"]["table"]
-    assert table["bytes"] < m["memory"]["flash_bytes"] if "memory" in m and \
-        "flash_bytes" in m["memory"] else True
+    assert m["player"]["table"]["raw_bytes"] > 253_952         # raw, it would not fit
+    assert _hex_end(tmp_path / "avr-player" / "player.hex") <= 253_952   # 256 KB - boot
     goals = [(F_AT, "drive_000_1"), (F_AT + 400, "drive_045_1"), (F_AT + 800, "drive_090_2")]
     until = F_AT + 1100
     sends = _sends(m, goals, until)
@@ -90,7 +104,7 @@ def test_the_bundled_bank_plays_on_the_pic18_in_gpsim(tmp_path):
     assert main(["export", str(lib), "-o", str(out), "--target", "pic18-player",
                  "--quiet"]) == 0
     m = json.loads((out / "manifest.json").read_text())
-    assert len(m["drive"]["moves"]) == 10 and m["player"]["table"]["format"] == "HXZ1"
+    assert len(m["drive"]["moves"]) == 10 and m["player"]["table"]["format"] == "hxz1"
     goals = [(F_AT, "drive_000_1"), (F_AT + 400, "drive_045_1"), (F_AT + 800, "drive_090_1")]
     until = F_AT + 1100
     sends = _sends(m, goals, until)

@@ -149,7 +149,7 @@ def _coverage(lines: list[str], library: Path) -> None:
 
 def _cold_export(lines: list[str], size: Size, tmp: Path) -> None:
     text = example_text(EXAMPLES / "library" / "drive.yaml")
-    bank = "  headings: 8\n  speeds: [0.4, 0.8]\n" if not size.smoke else \
+    bank = "  headings: 8\n  speeds: [0.3, 0.5]\n" if not size.smoke else \
         "  headings: 4\n  speeds: [0.5]\n"
     text = re.sub(r"  headings: \d+\n  speeds: \[.*\]\n", bank, text)
     path = tmp / "bank.yaml"
