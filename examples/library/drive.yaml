@@ -15,4 +15,4 @@ drive:
   headings: 8
   speeds: [0.5]
   turns: [0.5]
-  top: 0.75
+  top: 0.7

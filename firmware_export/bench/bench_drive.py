@@ -34,7 +34,7 @@ __all__ = ["bench_drive"]
 
 #: Commands between the bank's moves, from its forward walk: (heading deg, mm/s).
 COMMANDS = ((37, 93), (10, 120), (60, 100), (100, 90), (200, 110), (300, 70), (20, 60),
-            (330, 120))
+            (330, 110))
 
 
 def _cold(tmp: Path) -> dict[str, str]:
@@ -90,7 +90,8 @@ def _plan_ahead(lines: list[str], size: Size, library: Path, tmp: Path) -> None:
     med, worst = statistics.median(times), max(times)
     lines.append(f"  plan-ahead, {len(times)} new commands from drive_000_1 (one core, cold "
                  f"cache): median {med:.2f} s, worst {worst:.2f} s = {med / cycle:.2f}x / "
-                 f"{worst / cycle:.2f}x the {cycle:g} s cycle (target 0.50x); asked again "
+                 f"{worst / cycle:.2f}x the {cycle:g} s cycle (target 0.50x); again, from "
+                 "the disk cache "
                  f"{statistics.median(again):.2f} s = {statistics.median(again) / med:.2f}x")
 
 
