@@ -14,6 +14,7 @@ within the loop that was playing.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -112,3 +113,18 @@ def test_the_bundled_bank_plays_on_the_pic18_in_gpsim(tmp_path):
     m, _rise, tx = pic.check_play(out, log, pic._table(out))
     reports = [((c - pic.FIRST) / FRAME, m["segments"][s]["name"]) for c, s in tx]
     _check(m, reports, [g for _, g in goals], sends[-1][0])
+
+
+def test_a_bank_over_the_unos_flash_is_refused_with_the_figures(tmp_path, capsys):
+    """The bundled bank (6,713 frames) for the Uno + PCA9685: its compressed tables do not
+    fit the ATmega328P's 32 KB beside the player; one line with the figures, exit 2,
+    nothing written."""
+    out = tmp_path / "uno"
+    capsys.readouterr()
+    code = main(["export", str(EXAMPLES / "library" / "drive.yaml"), "-o", str(out),
+                 "--target", "pca9685-player", "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "pca9685-player" in err and "ATmega328P" in err and "bytes" in err, err
+    assert re.search(r"\d[\d,]* bytes", err) and "expected at most" in err, err
+    assert not out.exists()
