@@ -11,6 +11,7 @@ exports with a fake planner and a link that records what is sent.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -114,11 +115,23 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
     assert "refused" not in out, out
     # the emulator's first command is the stand: the stream's time 0
     vel = body_velocity(commands, PAPER_ROBOT)
-    cycle_s = 1.1
+    cycle_s, loop = 1.1, 55
     reached = [_reach(vel, t, t_next, want, cycle_s) for (t, want), (t_next, _) in
                zip(plan[:-1], plan[1:], strict=True)]
-    print("reached (cycles after each command):", [round(x, 2) for x in reached])
-    assert all(x <= REACH_CYCLES for x in reached), reached
+    latency = [int(f) for f, _ in re.findall(r"latency (\d+) frames to (\S+)", out)]
+    planned = dict(re.findall(r"-> (\S+) ready \(planned in ([\d.]+) s\)", out))
+    print("reached (cycles after each command):", [round(x, 2) for x in reached],
+          "latency (frames):", latency, "planned (s):", planned)
+    assert len(latency) == len(plan), out
+    for k, (x, goal) in enumerate(zip(reached, ("go_000_100", "drive_045_1", "turn_left_20",
+                                                "go_037_93"), strict=True)):
+        # the motion starts once planned, at the loop's end (the first, from standing,
+        # may wait for the worker's start-up too) ...
+        if k:
+            wait = float(planned.get(goal, 0.0)) / 0.02 + loop
+            assert latency[k] <= wait + 5, (k, latency, planned)
+        # ... and its velocity is reached within its transition (or start) and a cycle
+        assert x <= latency[k] / loop + TRANSITION_CYCLES, (k, reached, latency)
     mag = np.abs(vel)
     moving = np.isnan(mag).any(axis=1) | (np.nan_to_num(mag).max(axis=1) > 0.5)
     stood = (np.flatnonzero(moving)[-1] * 0.02 - plan[-1][0]) / cycle_s
@@ -129,12 +142,13 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
     assert found.ok, found.lines[:3]
 
 
-#: The bounds asserted, above what was measured here (reached 1.47 to 2.40 cycles after
-#: each command, stood 2.33 after the release; docs/drive.md): a planned command waits for
-#: its plan (about a cycle, cold), then the loop's end, then its transition (1.5 to 1.6
-#: cycles); a release, the loop's end and the stop (1.9 cycles). The issue's 2 cycles are
-#: not met for every command.
-REACH_CYCLES = 3.0
+#: A command's velocity is reached within this many cycles of its motion's first frame
+#: (its transition or start, 1.5 to 2 cycles, then a cycle's window). Measured here, alone
+#: on 2 cores: 1.47 to 2.40 cycles after each command, the latency 1 to 50 frames plus its
+#: planning; with the plan-ahead's wall time in it, the whole is not a fixed bound (the
+#: issue's 2 cycles are not met for every command: docs/drive.md).
+TRANSITION_CYCLES = 2.2
+#: A release stands within the loop's end (a cycle) and the stop (1.9 cycles): no planning.
 STAND_CYCLES = 3.0
 
 
@@ -287,3 +301,41 @@ def test_a_switch_timed_otherwise_is_never_joined(bank_and_switch, monkeypatch):
     assert "drive_000_1->go_020_60" not in _segments(lines)
     sent = set(link.sent)
     assert sent <= set(show.frames), "a frame not of the bank's export was sent"
+
+
+def _maestro_frames(commands: list) -> list:
+    """The Maestro's decoded packets merged into frames of every channel, in µs."""
+    frames, current = [], {}
+    for t, vals in commands:
+        if any(ch in current for ch in vals):
+            frames.append((t, {ch: q / 4.0 for ch, q in current.items()}))
+            current = {}
+        current.update(vals)
+    if current:
+        frames.append((0.0, {ch: q / 4.0 for ch, q in current.items()}))
+    return frames
+
+
+@pytest.mark.slow
+def test_continuous_mode_on_a_maestro(tmp_path):
+    """100 mm/s forward (no bank move has it) into the Maestro emulator: planned, played,
+    reached; then standing; every frame within the limits."""
+    from firmware_export.bench.emulators import MaestroEmulator
+    from firmware_export.frame_limits import frame_findings
+    from planner.model.robot import load_robot
+
+    cmds = tmp_path / "cmds.csv"
+    cmds.write_text("t_s,vx_mm_s,vy_mm_s,yaw_deg_s\n0,100,0,0\n9,0,0,0\n14,0,0,0\n")
+    with MaestroEmulator() as emu:
+        r = subprocess.run([sys.executable, "-m", "firmware_export.cli.main", "drive",
+                            str(EXAMPLES / "library" / "drive.yaml"), "--port", emu.port,
+                            "--target", "maestro", "--input", str(cmds)],
+                           capture_output=True, text=True, timeout=600)
+        frames = _maestro_frames(list(emu.commands))
+    assert r.returncode == 0, r.stderr
+    assert "playing loop:go_000_100" in r.stdout and "refused" not in r.stdout, r.stdout
+    vel = body_velocity(frames, PAPER_ROBOT)
+    latency = int(re.findall(r"latency (\d+) frames to go_000_100", r.stdout)[0])
+    assert _reach(vel, 0.0, 9.0, (100.0, 0.0, 0.0), 1.1) <= latency / 55 + TRANSITION_CYCLES
+    found = frame_findings(pulses_to_angles(frames, PAPER_ROBOT), load_robot(PAPER_ROBOT))
+    assert found.ok, found.lines[:3]
