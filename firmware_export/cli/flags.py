@@ -13,7 +13,7 @@ FLAGS = {"nearest_reachable": "--nearest-reachable", "rounding": "--rounding",
          "budget": "--budget", "pattern": "--pattern", "heading_step": "--heading-step-deg",
          "vary": "--vary", "min_margin": "--min-margin", "units": "--units",
          "feet": "--legs", "standing_mm": "--standing-mm", "forward": "--forward",
-         "compress": "--no-compress"}
+         "compress": "--no-compress", "input": "--input"}
 
 
 def as_flags(message: str) -> str:

@@ -11,7 +11,7 @@ import os
 from typing import Any
 
 from firmware_export.live.drive_input import InputSilent
-from gaits.infra.errors import HexaplanError
+from gaits.infra.errors import HexaplanError, option
 
 __all__ = ["PygamePad", "open_gamepad"]
 
@@ -23,8 +23,8 @@ def _pygame() -> Any:
     try:
         import pygame
     except ImportError:
-        raise HexaplanError("--input gamepad: pygame is not installed; expected pygame-ce "
-                            "(pip install 'hexaplan[gamepad]')") from None
+        raise HexaplanError(f"{option('input')} gamepad: pygame is not installed; expected "
+                            "pygame-ce (pip install 'hexaplan[gamepad]')") from None
     return pygame
 
 
@@ -68,7 +68,7 @@ def open_gamepad(index: int = 0) -> PygamePad:
     pg.joystick.init()
     count = pg.joystick.get_count()
     if index >= count:
-        raise HexaplanError(f"--input gamepad: SDL sees {count} gamepad(s); expected one "
+        raise HexaplanError(f"{option('input')} gamepad: SDL sees {count} gamepad(s); expected one "
                             "plugged in (check the cable or pairing, and the user's access "
                             "to /dev/input)")
     return PygamePad(pg, index)
