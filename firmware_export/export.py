@@ -81,13 +81,16 @@ def check_targets(walk: Walk, targets: tuple[str, ...]) -> None:
 def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",
                 flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                 spec_label: str | None = None, allow_quantisation: bool = False,
-                progress: Callable[[str], None] | None = None) -> Export:
+                progress: Callable[[str], None] | None = None,
+                on_replan: Callable[[Plan], None] | None = None) -> Export:
     """:func:`build_export`, re-planning when ``limits`` rounding finds no solution.
 
     The plan is timed again with :data:`REPLAN_FACTOR` of its acceleration share until a
     rounding within every limit exists (down to :data:`MIN_ACCEL_SHARE`); the share used
     and the re-plan are in the manifest (``acceleration_share``, ``replanned``) and the
     export's ``plan``. Never silent: without a solution the last error is raised.
+    ``on_replan`` sees each re-plan before it is rounded; it may raise to stop the export
+    (a tune drops a candidate whose re-planned cycle can no longer win).
     """
     report = progress or (lambda _msg: None)
     first_share = plan.accel_share
@@ -106,6 +109,8 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
                    f"{current.accel_share:.3f} of the acceleration limits; re-planning at "
                    f"{share:.3f}")
             current = retime(plan, share, progress, safety=False)
+            if on_replan is not None:
+                on_replan(current)
 
 
 def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",

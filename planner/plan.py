@@ -230,10 +230,17 @@ def loop_frames(frames: Frames) -> tuple[int, int] | None:
     return None
 
 
-def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = False) -> Plan:
-    """Plan ``walk``; every error names the spec file first (see :func:`_plan_walk`)."""
+def plan_walk(walk: Walk, progress: Progress | None = None, nearest: bool = False,
+              safety: bool = True, hint: bool = True) -> Plan:
+    """Plan ``walk``; every error names the spec file first (see :func:`_plan_walk`).
+
+    With ``safety`` False the clearance and torque checks wait for
+    :meth:`Plan.with_safety` (a caller that may drop the plan on its timing alone); with
+    ``hint`` False an unreachable foot's error has no hint of the key to change
+    (:func:`~planner.reach_hint.walk_ik`).
+    """
     with errors_name(walk.spec):
-        return _plan_walk(walk, progress, nearest)
+        return _plan_walk(walk, progress, nearest, safety, hint)
 
 
 def _frames_up_front(walk: Walk) -> None:
@@ -248,7 +255,8 @@ def _frames_up_front(walk: Walk) -> None:
             f"frames; expected at most {MAX_FRAMES} frames a walk")
 
 
-def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
+def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool,
+               safety: bool = True, hint: bool = True) -> Plan:
     """Plan ``walk`` and check every frame against the servo limits.
 
     If a frame breaks an acceleration limit between toppra's grid points, the timing is
@@ -262,8 +270,8 @@ def _plan_walk(walk: Walk, progress: Progress | None, nearest: bool) -> Plan:
     """
     report = progress or (lambda _msg: None)
     _frames_up_front(walk)
-    jpath = walk_ik(walk, report, nearest)
-    return _timed(walk, jpath, timing_mod.ACCELERATION_SHARE, nearest, report)
+    jpath = walk_ik(walk, report, nearest, hint)
+    return _timed(walk, jpath, timing_mod.ACCELERATION_SHARE, nearest, report, safety)
 
 
 def retime(plan: Plan, accel_share: float, progress: Progress | None = None,

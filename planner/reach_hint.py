@@ -90,11 +90,13 @@ def reach_hint(spec: GaitSpec, robot: Robot) -> tuple[str, str]:
     return "body.height_mm", "body.height_mm or the stance puts the standing feet out of reach"
 
 
-def walk_ik(walk: Walk, progress: Progress | None = None, nearest: bool = False) -> JointPath:
+def walk_ik(walk: Walk, progress: Progress | None = None, nearest: bool = False,
+            hint: bool = True) -> JointPath:
     """The walk's joint path (:func:`~planner.ik.joint_path.joint_path`), with a hint.
 
     An unreachable target's error also names the spec key that caused it and what would
-    plan.
+    plan (unless ``hint`` is False: a tune's candidate, whose error only says which leg,
+    spares the hint's bisection, a dozen foot trajectories).
 
     Raises:
         UnreachableTargetError: as ``joint_path``, its detail ending with the hint.
@@ -102,11 +104,13 @@ def walk_ik(walk: Walk, progress: Progress | None = None, nearest: bool = False)
     try:
         return joint_path(walk.robot, walk.feet, progress, nearest)
     except UnreachableTargetError as err:
-        key, hint = reach_hint(walk.spec, walk.robot)
         if not hint:
+            raise
+        key, clause = reach_hint(walk.spec, walk.robot)
+        if not clause:
             raise
         out = UnreachableTargetError(err.leg, err.sample, err.target_mm, err.reason,
                                      err.reach_mm, err.distance_mm, err.off_by,
-                                     f"{err.detail}; {hint}" if err.detail else hint)
+                                     f"{err.detail}; {clause}" if err.detail else clause)
         out.key = key
         raise out from err

@@ -85,6 +85,20 @@ def test_an_entry_replans_to_its_speed(quarter_envelope, tmp_path):
     assert plan.walk.feet.min_margin_mm >= env["min_stability_margin_mm"]
 
 
+def test_the_mirror_image_heading_is_proven_on_its_own(quarter_envelope, tmp_path):
+    """180 deg is the front-back mirror image of 0 deg for the tripod (each group keeps its
+    legs), so it is not searched: the forward optimum is planned and exported there, and
+    the mirrored walk is the same walk, at the same speed."""
+    _, env = quarter_envelope
+    forward, _, backward, _ = env["headings"]
+    assert env["search"]["mirrored_headings"] == 1
+    assert backward["values"] == forward["values"]
+    assert backward["speed"] == pytest.approx(forward["speed"], rel=1e-9)
+    speed, plan = exported(_hand_spec(tmp_path, backward["values"], 180.0))
+    assert speed == pytest.approx(backward["speed"], rel=1e-3)
+    assert plan.walk.feet.min_margin_mm >= env["min_stability_margin_mm"]
+
+
 def test_bounds_of_an_envelope_run(capsys):
     assert main(["envelope", str(PAPER_ROBOT), "--pattern", "tripod",
                  "--heading-step-deg", "7"]) == 2

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from firmware_export.bench.common import EXAMPLES, FULL, Size, example_text
+from firmware_export.bench.common import EXAMPLES, FULL, Size, cold_cache, example_text
 from firmware_export.bench.emulators import Ssc32Emulator
 
 __all__ = ["bench_drive"]
@@ -60,9 +60,7 @@ def _plan_ahead(lines: list[str], size: Size, library: Path, tmp: Path) -> None:
     from planner.library.library_paths import library_paths, library_robot
     from planner.library.library_plan import time_library
 
-    old = os.environ.get("HEXAPLAN_CACHE_DIR")
-    os.environ["HEXAPLAN_CACHE_DIR"] = _cold(tmp)["HEXAPLAN_CACHE_DIR"]
-    try:
+    with cold_cache(Path(_cold(tmp)["HEXAPLAN_CACHE_DIR"])):
         lib = load_library(library)
         robot = library_robot(lib)
         plan = time_library(library_paths(with_bank(lib, robot)))     # fills the cache
@@ -79,11 +77,6 @@ def _plan_ahead(lines: list[str], size: Size, library: Path, tmp: Path) -> None:
             t0 = time.perf_counter()
             plan_switch(str(library), "drive_000_1", f"go_{h:03d}_{v}", share, "ssc32")
             again.append(time.perf_counter() - t0)
-    finally:
-        if old is None:
-            os.environ.pop("HEXAPLAN_CACHE_DIR", None)
-        else:
-            os.environ["HEXAPLAN_CACHE_DIR"] = old
     if not times:
         lines.append("  plan-ahead: no switch planned")
         return

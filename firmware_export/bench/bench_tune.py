@@ -1,11 +1,16 @@
-"""``hexaplan bench tune``: what a tune's candidate plans cost against a plain export."""
+"""``hexaplan bench tune``: what a tune's candidates and an envelope cost against an export.
+
+The envelope is the paper robot's tripod at every 15 deg (180 deg and budget 91 in a smoke
+run), computed cold (a fresh planning cache, every core), with each heading's speed
+against the bundled envelope's (``examples/envelopes/paper-hexapod-tripod.json``).
+"""
 
 from __future__ import annotations
 
 import tempfile
 from pathlib import Path
 
-from firmware_export.bench.common import FULL, Size, best_time, examples_dir
+from firmware_export.bench.common import FULL, Size, best_time, cold_cache, examples_dir
 
 __all__ = ["bench_tune"]
 
@@ -50,3 +55,37 @@ def bench_tune(lines: list[str], size: Size = FULL) -> None:
                  "process")
     lines.append(f"tune: a candidate from the planning cache: {hit / n * 1e3:.2f} ms, "
                  f"{hit / one:.4f}x planning it")
+    _envelope(lines, size, base)
+
+
+def _envelope(lines: list[str], size: Size, base: float) -> None:
+    """The 15-deg envelope cold, its time against one export, its speeds against the bundled."""
+    import json
+    import time
+
+    from firmware_export.tuning.envelope_search import EnvelopeSettings, envelope
+    from firmware_export.tuning.tuner import DEFAULT_MIN_MARGIN_MM, TuneSettings
+
+    robot = examples_dir() / "robots" / "paper-hexapod.yaml"
+    step = 180.0 if size.smoke else 15.0
+    settings = EnvelopeSettings("tripod", step, TuneSettings(
+        min_margin_mm=DEFAULT_MIN_MARGIN_MM, budget=91 if size.smoke else None))
+    with tempfile.TemporaryDirectory() as tmp, cold_cache(Path(tmp)):
+        t0 = time.perf_counter()
+        env = envelope(robot, settings)
+        took = time.perf_counter() - t0
+    bundled = json.loads((examples_dir() / "envelopes" / "paper-hexapod-tripod.json")
+                         .read_text())
+    theirs = {h["heading_deg"]: h["speed"] for h in bundled["headings"]}
+    ratios = [(e.speed or 0.0) / theirs[e.heading_deg] for e in env.headings
+              if e.heading_deg in theirs]
+    worst = min(range(len(ratios)), key=lambda i: ratios[i])
+    turn = (env.turn.speed or 0.0) / bundled["turn"]["speed"] if env.turn else 0.0
+    lines.append(f"tune: the paper robot's {step:g}-deg envelope, cold: {took:.1f} s "
+                 f"({took / 60:.2f} min; goal 4 min for 15 deg), {took / base:.0f}x the "
+                 f"baseline; {env.search.get('mirrored_headings', 0):g} of "
+                 f"{len(env.headings)} headings from a mirror image")
+    lines.append(f"tune: its speeds over the bundled envelope's: worst "
+                 f"{ratios[worst]:.3f} at {env.headings[worst].heading_deg:g} deg, "
+                 f"{sum(r >= 0.98 for r in ratios)} of {len(ratios)} headings within 2 % or "
+                 f"faster; turning {turn:.3f}")

@@ -6,9 +6,11 @@ beside the packages); from an installed package :func:`examples_dir` says so.
 
 from __future__ import annotations
 
+import os
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +18,7 @@ from typing import Any
 from gaits.infra.errors import HexaplanError
 
 __all__ = ["EXAMPLES", "examples_dir", "best_time", "load", "Size", "FULL", "SMOKE",
-           "example_text"]
+           "example_text", "cold_cache"]
 
 #: Where the bundled examples are in a source checkout.
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -85,3 +87,17 @@ def example_text(path: Path) -> str:
         return m.group(1) + (ref if Path(ref).is_absolute() else str((folder / ref).resolve()))
 
     return _REFERENCE.sub(absolute, path.read_text())
+
+
+@contextmanager
+def cold_cache(folder: Path) -> Iterator[None]:
+    """Plan in this process with ``folder`` as the planning cache (its own, empty one)."""
+    old = os.environ.get("HEXAPLAN_CACHE_DIR")
+    os.environ["HEXAPLAN_CACHE_DIR"] = str(folder)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("HEXAPLAN_CACHE_DIR", None)
+        else:
+            os.environ["HEXAPLAN_CACHE_DIR"] = old

@@ -6,6 +6,13 @@ limit kept (``limits`` rounding, re-planned as ``export`` does), its clearances 
 torques pass the robot's ``safety`` section, and its least stability margin is at least
 the tune's minimum. Its speed is then the exported plan's: stride / cycle time (mm/s),
 or yaw per cycle / cycle time for a turn (deg/s).
+
+The export only ever lengthens the planned cycle (it re-plans at lower acceleration
+shares), so the planned speed bounds the exported one from above. Given a ``floor`` (the
+best speed a search has proven so far), a candidate that plans but whose planned speed
+is no more than the floor is not exported: it cannot be faster than the best, and it is
+an *unproven* :class:`Evaluation` (``feasible`` False, ``constraint`` :data:`UNPROVEN`,
+``bound`` its planned speed), never a passing one.
 """
 
 from __future__ import annotations
@@ -26,15 +33,18 @@ from firmware_export.tuning.space import TuneSpace
 from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
 from gaits.infra.yaml_source import YamlDocument
-from gaits.spec import build_gait_spec
+from gaits.spec import GaitSpec, build_gait_spec
 from gaits.trajectory import StabilityError, foot_trajectory
 from planner.checks.check import CheckError
 from planner.errors import ServoLimitError, TimingError, UnreachableTargetError
-from planner.plan import plan_walk
+from planner.plan import Plan, plan_walk
 from planner.speed_envelope import robot_digest
 from planner.walk import Walk, geometry
 
-__all__ = ["Evaluation", "Evaluator", "constraint_of"]
+__all__ = ["Evaluation", "Evaluator", "constraint_of", "UNPROVEN"]
+
+#: The constraint of a candidate not exported: its planned speed cannot beat the floor.
+UNPROVEN = "no faster than the best"
 
 
 @dataclass(frozen=True)
@@ -51,6 +61,8 @@ class Evaluation:
             (e.g. ``swing-foot ground clearance``, ``LM femur torque``, ``reach of LF``).
         detail: the failing check's message (empty for a passing candidate).
         margin_mm: least static stability margin [mm]; None if the feet did not plan.
+        bound: the planned speed before the export (an upper bound of ``speed``; mm/s or
+            deg/s); None if the candidate did not plan or was not asked for it.
     """
 
     values: tuple[float, ...]
@@ -60,6 +72,12 @@ class Evaluation:
     constraint: str
     detail: str
     margin_mm: float | None
+    bound: float | None = None
+
+    @property
+    def unproven(self) -> bool:
+        """Planned, not exported: its planned speed was no more than the search's best."""
+        return self.constraint == UNPROVEN
 
     def record(self, names: tuple[str, ...]) -> dict[str, Any]:
         """As plain data (``tune.json``)."""
@@ -108,42 +126,92 @@ class Evaluator:
         self._robot_key = content_digest(robot_digest(space.robot),
                                          controllers.data if controllers else None)
 
-    def __call__(self, x: tuple[float, ...]) -> Evaluation:
-        """Plan the candidate ``x`` (already on the grids) and check it."""
+    def __call__(self, x: tuple[float, ...], floor: float | None = None) -> Evaluation:
+        """Plan the candidate ``x`` (already on the grids) and check it.
+
+        ``floor``: the best speed proven so far; a candidate whose planned speed is at
+        most this is not exported (an unproven evaluation, see the module).
+        """
         data = self.space.variant(x)
         key = content_digest("tune-candidate", data, self._robot_key, self.target,
                              self.min_margin_mm, str(self.source))
+        planned = content_digest("tune-planned", key)
         if self.cache is not None:
             hit = self.cache.get("tune", key, Evaluation)
             if isinstance(hit, Evaluation) and hit.values == tuple(x):
                 return hit
-        result = self._plan(tuple(x), data)
+            bound = self.cache.get("tune", planned, Evaluation)
+            if isinstance(bound, Evaluation) and bound.values == tuple(x) and \
+                    floor is not None and (bound.bound or 0.0) <= floor + 1e-9:
+                return bound
+        result = self._plan(tuple(x), data, floor)
         if self.cache is not None:
-            self.cache.put("tune", key, result)
+            self.cache.put("tune", planned if result.unproven else key, result)
         return result
 
-    def _plan(self, x: tuple[float, ...], data: dict[str, Any]) -> Evaluation:
+    def _plan(self, x: tuple[float, ...], data: dict[str, Any], floor: float | None
+              ) -> Evaluation:
         margin: float | None = None
         cycle: float | None = None
+        bound: float | None = None
         robot = self.space.robot
         try:
             spec = build_gait_spec(YamlDocument(data, self.source, {}))
             feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                    spec.require_static_stability, spec.name)
             margin = float(feet.min_margin_mm)
-            plan = plan_walk(Walk(spec, robot, feet))
-            exported = export_walk(plan, (self.target,)).plan
+            plan = plan_walk(Walk(spec, robot, feet), safety=floor is None, hint=False)
+            size = self._size(spec)
+            bound = size / float(plan.timing.cycle_time_s)
+            if floor is not None and bound <= floor + 1e-9:
+                return _unproven(x, float(plan.timing.cycle_time_s), bound, floor, margin)
+
+            def no_faster(replanned: Plan) -> None:
+                # a re-plan only lengthens the cycle: once it cannot beat the floor, stop
+                cycle = float(replanned.timing.cycle_time_s)
+                if floor is not None and size / cycle <= floor + 1e-9:
+                    raise _NoFaster(cycle, size / cycle)
+
+            exported = export_walk(plan.with_safety(), (self.target,),
+                                   on_replan=no_faster).plan
+        except _NoFaster as stop:
+            return _unproven(x, stop.cycle, stop.bound, floor or 0.0, margin)
         except HexaplanError as err:
             return Evaluation(x, False, None, cycle, constraint_of(err), Exception.__str__(err),
-                              margin)
+                              margin, bound)
         cycle = float(exported.timing.cycle_time_s)
         if margin < self.min_margin_mm:
-            return Evaluation(x, False, None, cycle, "stability margin",
-                              f"least stability margin {margin:.2f} mm; expected at least "
-                              f"{self.min_margin_mm:g} mm", margin)
-        twist = spec.twist_per_cycle
-        size = math.degrees(abs(float(twist[2]))) if self.space.turn else \
-            math.hypot(float(twist[0]), float(twist[1]))
+            return _thin(x, cycle, margin, bound, self.min_margin_mm)
         joint, quantity, _ = exported.timing.binding
         return Evaluation(x, True, size / cycle, cycle,
-                          f"{joint.replace('_', ' ')} {quantity}", "", margin)
+                          f"{joint.replace('_', ' ')} {quantity}", "", margin, bound)
+
+    def _size(self, spec: GaitSpec) -> float:
+        """The stride a cycle: mm, or deg for a turn on the spot."""
+        twist = spec.twist_per_cycle
+        return math.degrees(abs(float(twist[2]))) if self.space.turn else \
+            math.hypot(float(twist[0]), float(twist[1]))
+
+
+class _NoFaster(HexaplanError):
+    """A re-plan of the export whose cycle can no longer beat the floor."""
+
+    def __init__(self, cycle: float, bound: float) -> None:
+        self.cycle, self.bound = cycle, bound
+        super().__init__(f"re-planned to a {cycle:g} s cycle")
+
+
+def _unproven(x: tuple[float, ...], cycle: float, bound: float, floor: float,
+              margin: float | None) -> Evaluation:
+    """A candidate not exported: its speed at ``cycle`` is ``bound``, at most ``floor``."""
+    return Evaluation(x, False, None, cycle, UNPROVEN,
+                      f"planned (or re-planned for rounding) at {bound:.3f} with a {cycle:g} s "
+                      f"cycle; the best so far passes at {floor:.3f}", margin, bound)
+
+
+def _thin(x: tuple[float, ...], cycle: float, margin: float, bound: float, least: float
+          ) -> Evaluation:
+    """A candidate whose least stability margin [mm] is below ``least``."""
+    return Evaluation(x, False, None, cycle, "stability margin",
+                      f"least stability margin {margin:.2f} mm; expected at least "
+                      f"{least:g} mm", margin, bound)

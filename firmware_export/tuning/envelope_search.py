@@ -12,6 +12,16 @@ searches as ``tune`` does by default). Then a repair pass: each heading plans it
 neighbours' and its mirror heading's optima, and a faster one is refined there by the
 pattern search (:data:`REPAIR_BUDGET` plans), at most :data:`REPAIR_ROUNDS` times over. A
 heading where no start passes gets no speed, and why.
+
+Two things keep it to minutes. Every search exports only the candidates whose planned
+speed beats the best proven so far (the export only lengthens a cycle, so a slower plan
+cannot win; :mod:`firmware_export.tuning.search`). And the headings a mirror symmetry of
+the robot's model maps onto one another (:mod:`planner.model.symmetry`: on a symmetric
+tripod front-back: 15 and 165 deg) are searched once, at the first of them, when the
+mirror keeps the pattern's leg phases too (then the walk at the other heading is the
+mirror image of this one, start and stop included): every other heading of the class plans
+and checks that optimum itself, with a full export; a heading where it fails is searched
+on its own, one where it comes out more than :data:`MIRROR_SHORTFALL` slower is refined.
 """
 
 from __future__ import annotations
@@ -22,8 +32,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from firmware_export.tuning.candidate import Evaluator
-from firmware_export.tuning.search import BudgetError, least_budget, refine
+from firmware_export.tuning.candidate import Evaluation, Evaluator
+from firmware_export.tuning.search import BudgetError, at_bounds, least_budget, refine
+from firmware_export.tuning.space import tune_space
 from firmware_export.tuning.tuner import (
     DEFAULT_MIN_MARGIN_MM,
     InfeasibleStartError,
@@ -33,10 +44,13 @@ from firmware_export.tuning.tuner import (
 )
 from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, option
+from gaits.infra.parallel import parallel_map
 from gaits.infra.yaml_source import YamlDocument
-from gaits.patterns import BUILT_IN
+from gaits.patterns import BUILT_IN, built_in
+from gaits.spec import build_gait_spec
 from gaits.tune_section import TUNE_KEYS
 from planner.model.robot import Robot, load_robot
+from planner.model.symmetry import heading_orbit, mirror_symmetries
 from planner.speed_envelope import Envelope, EnvelopeEntry, robot_digest
 
 __all__ = ["envelope", "EnvelopeSettings", "template", "MAX_ENVELOPE_PLANS", "Envelope"]
@@ -54,6 +68,9 @@ START_STRIDES_MM = (60.0, 30.0, 15.0)
 START_TURN_DEG = (12.0, 6.0, 3.0)
 STEP_HEIGHT_MM = 30.0
 CYCLES = 4
+#: A mirrored optimum that comes out slower than its own heading's by more than this share
+#: is not taken: that heading is searched on its own.
+MIRROR_SHORTFALL = 0.02
 
 
 @dataclass(frozen=True)
@@ -107,22 +124,41 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
                             f"candidate plans each (twice that for the first and the turn) "
                             f"and their repairs are up to {plans}; expected at most "
                             f"{MAX_ENVELOPE_PLANS} in all")
-    tune_settings = replace(settings.tune, budget=budget, min_margin_mm=(
+    tune_settings = replace(settings.tune, budget=budget, skip_slower=True,
+                            min_margin_mm=(
         DEFAULT_MIN_MARGIN_MM if settings.tune.min_margin_mm is None
         else settings.tune.min_margin_mm))
     report = progress or (lambda _msg: None)
     found: dict[int, TuneResult] = {}
     why: dict[int, str] = {}
+    mirrors = _pattern_mirrors(robot, settings.pattern)
+    of = _classes(count, step, mirrors)
     for k in range(count):
+        if of[k] != k:
+            continue
         report(f"envelope: heading {k * step:g} deg ({k + 1} of {count})")
-        seeds = tuple(r.best.values for r in found.values())
-        own = tune_settings if seeds else replace(tune_settings, budget=2 * budget)
-        result = _search(path, robot, settings.pattern, k * step, START_STRIDES_MM, own,
-                         seeds, progress)
-        if isinstance(result, str):
-            why[k] = result
-        else:
-            found[k] = result
+        _search_heading(path, robot, settings.pattern, k, step, tune_settings, found, why,
+                        progress)
+    members = [k for k in range(count) if of[k] != k]
+    proofs = parallel_map(lambda k: _mirrored(path, robot, settings.pattern, k * step,
+                                              found[of[k]], tune_settings)
+                          if of[k] in found else "its class found none", members,
+                          tune_settings.jobs)
+    mirrored: set[int] = set()
+    for k, result in zip(members, proofs, strict=True):
+        if not isinstance(result, TuneResult):
+            report(f"envelope: heading {k * step:g} deg ({k + 1} of {count}): the mirrored "
+                   f"optimum fails ({result}); searching it")
+            _search_heading(path, robot, settings.pattern, k, step, tune_settings, found,
+                            why, progress)
+            continue
+        found[k] = result
+        mirrored.add(k)
+        speed, source = result.best.speed or 0.0, found[of[k]].best.speed or 0.0
+        report(f"envelope: heading {k * step:g} deg: the {of[k] * step:g} deg optimum "
+               f"mirrored ({', '.join(mirrors)}): {speed:.1f}")
+        if speed < (1.0 - MIRROR_SHORTFALL) * source:
+            found[k] = _refined(result, tune_settings, report)
     _repair(found, count, step, tune_settings, report)
     report("envelope: turning on the spot")
     turn = _search(path, robot, settings.pattern, None, START_TURN_DEG,
@@ -135,7 +171,77 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
     return Envelope(robot.name, robot_digest(robot), settings.pattern, settings.tune.target,
                     float(tune_settings.min_margin_mm or 0.0), rows, turn_row,
                     {"budget": budget, "heading_step_deg": step,
-                     "seed": settings.tune.seed or 0})
+                     "seed": settings.tune.seed or 0,
+                     "mirrored_headings": len(mirrored)})
+
+
+def _pattern_mirrors(robot: Robot, pattern: str) -> tuple[str, ...]:
+    """The robot's mirrors that keep the pattern's phases at its standard and a wider duty."""
+    kept = [set(mirror_symmetries(robot, built_in(pattern, duty).phases))
+            for duty in (None, built_in(pattern).duty_factor + 0.1)]
+    return tuple(m for m in mirror_symmetries(robot) if all(m in k for k in kept))
+
+
+def _classes(count: int, step: float, mirrors: tuple[str, ...]) -> list[int]:
+    """Per heading index, the first heading of its mirror class (itself if first)."""
+    of = list(range(count))
+    for k in range(count):
+        orbit = [round(h / step) % count for h in heading_orbit(k * step, mirrors)
+                 if abs(h / step - round(h / step)) < 1e-9]
+        of[k] = min(orbit)
+    return of
+
+
+def _search_heading(path: Path, robot: Robot, pattern: str, k: int, step: float,
+                    settings: TuneSettings, found: dict[int, TuneResult], why: dict[int, str],
+                    progress: Callable[[str], None] | None) -> None:
+    """Heading ``k``'s own search, seeded by every optimum found so far."""
+    seeds = tuple(r.best.values for r in found.values())
+    own = settings if seeds else replace(settings, budget=2 * (settings.budget or 0))
+    result = _search(path, robot, pattern, k * step, START_STRIDES_MM, own, seeds, progress)
+    if isinstance(result, str):
+        why[k] = result
+    else:
+        found[k] = result
+
+
+def _mirrored(path: Path, robot: Robot, pattern: str, heading: float, source: TuneResult,
+              settings: TuneSettings) -> TuneResult | str:
+    """``source``'s optimum planned and checked at ``heading`` (a mirror image of its own).
+
+    Its ``generations`` is -1: it was not searched. What it says of each key is only what
+    its bounds say (a key at its bound); nothing was probed beside it.
+    """
+    why = ""
+    for stride in START_STRIDES_MM:
+        doc = YamlDocument(template(path, robot, pattern, heading, stride), None, {})
+        spec = build_gait_spec(doc)
+        space = tune_space(doc, spec, robot, settings.vary)
+        x = space.snap(source.best.values)
+        if any(not k.low <= v <= k.high for k, v in zip(space.keys, x, strict=True)):
+            why = "the mirrored optimum is outside this heading's bounds"
+            continue
+        cache = DiskCache() if settings.cache else None
+        ev = Evaluator(space, None, settings.target, source.min_margin_mm, cache)(x)
+        if not ev.feasible:
+            return f"{ev.constraint}: {ev.detail}"
+        return TuneResult(spec, space, ev, ev, (ev,), at_bounds(space, x), -1, 1, source.seed,
+                          source.min_margin_mm, source.target)
+    return why
+
+
+def _refined(result: TuneResult, settings: TuneSettings, report: Callable[[str], None]
+             ) -> TuneResult:
+    """``result`` refined by the pattern search (:data:`REPAIR_BUDGET` plans)."""
+    cache = DiskCache() if settings.cache else None
+    evaluate = Evaluator(result.space, None, settings.target, result.min_margin_mm, cache)
+    better = refine(result.space, result.best, evaluate, REPAIR_BUDGET, settings.jobs,
+                    skip_slower=True)
+    report(f"envelope: {result.spec.name}: {result.best.speed:.1f} -> "
+           f"{better.best.speed:.1f} refined")
+    return replace(result, best=better.best, neighbours=better.neighbours,
+                   evaluations=result.evaluations + better.evaluations,
+                   generations=max(result.generations, 0))
 
 
 def _search(path: Path, robot: Robot, pattern: str, heading: float | None,
@@ -155,29 +261,33 @@ def _search(path: Path, robot: Robot, pattern: str, heading: float | None,
 
 def _repair(found: dict[int, TuneResult], count: int, step: float, settings: TuneSettings,
             report: Callable[[str], None]) -> None:
-    """Each heading from its neighbours' and mirror's optima, refined where faster."""
+    """Each heading from its neighbours' and mirror's optima, refined where faster.
+
+    A round plans every heading's neighbours' optima at once (on every core), then refines
+    each heading from the fastest of them that beats its own.
+    """
     cache = DiskCache() if settings.cache else None
     for _ in range(REPAIR_ROUNDS):
-        changed = False
-        for k in sorted(found):
-            result = found[k]
-            space = result.space
-            evaluate = Evaluator(space, None, settings.target, result.min_margin_mm, cache)
-            for j in dict.fromkeys(((k - 1) % count, (k + 1) % count, (count - k) % count)):
-                if j == k or j not in found:
-                    continue
-                ev = evaluate(space.snap(found[j].best.values))
-                if not (ev.feasible and ev.speed is not None and
-                        ev.speed > (result.best.speed or 0.0) + 1e-9):
-                    continue
-                better = refine(space, ev, evaluate, REPAIR_BUDGET, settings.jobs)
-                report(f"envelope: {result.spec.name}: {result.best.speed:.1f} -> "
-                       f"{better.best.speed:.1f} mm/s from the {j * step:g} deg optimum")
-                result = replace(result, best=better.best, neighbours=better.neighbours,
-                                 evaluations=result.evaluations + better.evaluations)
-                changed = True
-            found[k] = result
-        if not changed:
+        pairs = [(k, j) for k in sorted(found)
+                 for j in dict.fromkeys(((k - 1) % count, (k + 1) % count, (count - k) % count))
+                 if j != k and j in found]
+
+        def plan(pair: tuple[int, int]) -> Evaluation:
+            k, j = pair
+            mine = found[k]
+            evaluate = Evaluator(mine.space, None, settings.target, mine.min_margin_mm, cache)
+            return evaluate(mine.space.snap(found[j].best.values), mine.best.speed)
+
+        faster: dict[int, tuple[int, Evaluation]] = {}
+        for (k, j), ev in zip(pairs, parallel_map(plan, pairs, settings.jobs), strict=True):
+            own = faster[k][1].speed if k in faster else found[k].best.speed
+            if ev.feasible and ev.speed is not None and ev.speed > (own or 0.0) + 1e-9:
+                faster[k] = (j, ev)
+        for k, (j, ev) in sorted(faster.items()):
+            report(f"envelope: {found[k].spec.name}: {found[k].best.speed:.1f} -> "
+                   f"{ev.speed:.1f} from the {j * step:g} deg optimum")
+            found[k] = _refined(replace(found[k], best=ev), settings, report)
+        if not faster:
             return
 
 

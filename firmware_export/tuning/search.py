@@ -12,8 +12,12 @@ up and down by a step that halves when no move helps), which also tells, for eac
 what stops it going further: the constraint a step beyond the optimum breaks.
 
 A failed candidate scores 0 (every passing one scores minus its speed, so any passing
-candidate beats any failed one). The budget is the number of candidate plans: the start,
-the population times its generations, and the pattern search's probes.
+candidate beats any failed one). With ``skip_slower`` (the envelope's searches) each batch
+is planned with the best speed proven before it as the floor: a candidate whose planned
+speed cannot beat it is not exported (:data:`~firmware_export.tuning.candidate.UNPROVEN`)
+and scores minus its planned speed, an upper bound of its own, so the best is still the
+fastest exported candidate of all those planned. The budget is the number of candidate
+plans: the start, the population times its generations, and the pattern search's probes.
 """
 
 from __future__ import annotations
@@ -34,12 +38,19 @@ from gaits.infra.progress import Tick
 from gaits.tune_section import MAX_BUDGET, MIN_GENERATIONS
 
 __all__ = ["SearchResult", "search", "refine", "population_size", "least_budget",
-           "BudgetError"]
+           "BudgetError", "at_bounds"]
 
 #: Pattern-search rounds kept out of the budget's share for differential evolution.
 PROBE_ROUNDS = 3
 #: The first population also holds the start with its stride times each of these.
 STRIDE_SEEDS = (2.0, 3.0)
+#: With ``skip_slower``, candidates are planned in chunks of this many, the floor raised
+#: after each (a fixed size, so the result is the same for any number of workers).
+FLOOR_CHUNK = 8
+
+
+#: Plans one candidate: its values (on the grids) and the floor (None: export it anyway).
+Evaluate = Callable[[tuple[float, ...], float | None], Evaluation]
 
 
 class BudgetError(HexaplanError):
@@ -84,24 +95,48 @@ class SearchResult:
 class _Memo:
     """Candidates planned so far, by their (snapped) values; plans new ones in batches."""
 
-    def __init__(self, space: TuneSpace, evaluate: Callable[[tuple[float, ...]], Evaluation],
-                 jobs: int | None, tick: Tick | None) -> None:
+    def __init__(self, space: TuneSpace, evaluate: Evaluate, jobs: int | None,
+                 tick: Tick | None, skip_slower: bool) -> None:
         self.space, self.evaluate, self.jobs, self.tick = space, evaluate, jobs, tick
+        self.skip_slower = skip_slower
         self.done: dict[tuple[float, ...], Evaluation] = {}
         self.order: list[Evaluation] = []
 
+    def floor(self) -> float | None:
+        """The best speed proven so far, when slower candidates are not exported."""
+        if not self.skip_slower:
+            return None
+        return max((ev.speed for ev in self.order if ev.feasible and ev.speed is not None),
+                   default=None)
+
     def batch(self, xs: Sequence[Any]) -> list[Evaluation]:
+        """The points' evaluations, planning those not planned yet.
+
+        With ``skip_slower`` they are planned in chunks of :data:`FLOOR_CHUNK`, the floor
+        raised after each (the same chunks for any number of workers).
+        """
         points = [self.space.snap(x) for x in xs]
         new = list(dict.fromkeys(p for p in points if p not in self.done))
-        for p, ev in zip(new, parallel_map(self.evaluate, new, self.jobs, tick=self.tick),
-                         strict=True):
-            self.done[p] = ev
-            self.order.append(ev)
+        size = FLOOR_CHUNK if self.skip_slower else max(len(new), 1)
+        evaluate = self.evaluate
+        for i in range(0, len(new), size):
+            chunk = new[i:i + size]
+
+            def planned(x: tuple[float, ...], floor: float | None = self.floor()
+                        ) -> Evaluation:
+                return evaluate(x, floor)
+
+            for p, ev in zip(chunk, parallel_map(planned, chunk, self.jobs, tick=self.tick),
+                             strict=True):
+                self.done[p] = ev
+                self.order.append(ev)
         return [self.done[p] for p in points]
 
     def score(self, x: Sequence[float]) -> float:
         ev = self.done[self.space.snap(x)]
-        return -ev.speed if ev.feasible and ev.speed is not None else 0.0
+        if ev.feasible and ev.speed is not None:
+            return -ev.speed
+        return -ev.bound if ev.unproven and ev.bound is not None else 0.0
 
 
 def _faster(a: Evaluation, b: Evaluation) -> bool:
@@ -110,19 +145,20 @@ def _faster(a: Evaluation, b: Evaluation) -> bool:
         not b.feasible or b.speed is None or a.speed > b.speed + 1e-9)
 
 
-def search(space: TuneSpace, start: Evaluation,
-           evaluate: Callable[[tuple[float, ...]], Evaluation], budget: int, seed: int,
+def search(space: TuneSpace, start: Evaluation, evaluate: Evaluate, budget: int, seed: int,
            jobs: int | None = None, tick: Tick | None = None,
-           extra_starts: Sequence[Sequence[float]] = ()) -> SearchResult:
+           extra_starts: Sequence[Sequence[float]] = (),
+           skip_slower: bool = False) -> SearchResult:
     """Search ``space`` from the passing ``start`` within ``budget`` candidate plans.
 
     The first population holds the start, the start with two and three times its stride,
     then ``extra_starts`` (e.g. other headings' optima), then random members.
+    ``skip_slower``: export only candidates whose planned speed beats the best so far.
     """
     dims = len(space.keys)
     pop = population_size(dims)
     generations = (budget - 1 - PROBE_ROUNDS * 2 * dims) // pop - 1
-    memo = _Memo(space, evaluate, jobs, tick)
+    memo = _Memo(space, evaluate, jobs, tick, skip_slower)
     memo.done[start.values] = start
     memo.order.append(start)
     lo = np.array([k.low for k in space.keys])
@@ -133,6 +169,9 @@ def search(space: TuneSpace, start: Evaluation,
     seeds = [*_longer_strides(space, start.values), *extra_starts]
     for i, x in enumerate(seeds[:pop - 1]):
         init[i + 1] = np.clip(np.asarray(x, dtype=float), lo, hi)
+
+    if skip_slower:       # the seeds first: the best of them is the first population's floor
+        memo.batch(list(init[1:1 + min(len(seeds), pop - 1)]))
 
     def mapper(func: Callable[[Any], float], xs: Any) -> list[float]:
         items = [np.asarray(x, dtype=float) for x in xs]
@@ -152,6 +191,12 @@ def search(space: TuneSpace, start: Evaluation,
     return SearchResult(tuple(memo.order), best, neighbours, max(generations, 0))
 
 
+def at_bounds(space: TuneSpace, values: tuple[float, ...]) -> dict[str, dict[str, str]]:
+    """What a key at one of its bounds meets a step beyond it: ``its bound``."""
+    return {k.key: {"up" if v >= k.high else "down": "its bound"}
+            for k, v in zip(space.keys, values, strict=True) if v <= k.low or v >= k.high}
+
+
 def _longer_strides(space: TuneSpace, start: tuple[float, ...]) -> list[list[float]]:
     """The start with :data:`STRIDE_SEEDS` times its stride (speed grows with the stride)."""
     out = []
@@ -164,11 +209,10 @@ def _longer_strides(space: TuneSpace, start: tuple[float, ...]) -> list[list[flo
     return out
 
 
-def refine(space: TuneSpace, start: Evaluation,
-           evaluate: Callable[[tuple[float, ...]], Evaluation], budget: int,
-           jobs: int | None = None) -> SearchResult:
+def refine(space: TuneSpace, start: Evaluation, evaluate: Evaluate, budget: int,
+           jobs: int | None = None, skip_slower: bool = False) -> SearchResult:
     """The pattern search alone from the passing ``start``, within ``budget`` new plans."""
-    memo = _Memo(space, evaluate, jobs, None)
+    memo = _Memo(space, evaluate, jobs, None, skip_slower)
     memo.done[start.values] = start
     memo.order.append(start)
     best, neighbours = _pattern(space, memo, start, budget)
@@ -199,7 +243,7 @@ def _pattern(space: TuneSpace, memo: _Memo, best: Evaluation, left: int
         moved = best
         for (i, side, _p), ev in zip(probes, evs, strict=True):
             neighbours.setdefault(space.keys[i].key, {})[side] = (
-                "slower" if ev.feasible else ev.constraint)
+                "slower" if ev.feasible or ev.unproven else ev.constraint)
             if _faster(ev, moved):
                 moved = ev
         if moved is not best:

@@ -52,6 +52,8 @@ class TuneSettings:
         seed: the optimiser's seed.
         jobs: worker processes (the result is the same for any number).
         cache: keep and reuse candidates' results in the planning cache.
+        skip_slower: export only candidates whose planned speed beats the best so far
+            (the envelope's searches; see :mod:`firmware_export.tuning.search`).
     """
 
     target: str = "pic18"
@@ -61,6 +63,7 @@ class TuneSettings:
     seed: int | None = None
     jobs: int | None = None
     cache: bool = True
+    skip_slower: bool = False
 
 
 @dataclass(frozen=True)
@@ -153,7 +156,8 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
             "from it)")
     tick = counter(progress, "tune: candidate plans (the start too)", budget)
     tick()                                       # the start, planned above
-    found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts)
+    found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts,
+                   settings.skip_slower)
     report(f"tune: {len(found.evaluations)} candidate plans of a budget of {budget}")
     return TuneResult(spec, space, start, found.best, found.evaluations, found.neighbours,
                       found.generations, budget, seed, min_margin, settings.target)

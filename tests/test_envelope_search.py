@@ -1,0 +1,133 @@
+"""How the envelope searches faster: mirror images of headings, slower plans not exported.
+
+The robot's symmetries are decided on hand-edited robot files (a coxa limit narrowed on
+one side breaks the left-right mirror until the mirror leg is narrowed the other way); the
+heading classes are the hand-listed images of each heading; the floor of a candidate is
+tried just below and at its planned speed, and the planned speed is held to be an upper
+bound of the exported one on candidates planned here.
+"""
+
+import copy
+
+import pytest
+import yaml
+
+from firmware_export.tuning.candidate import UNPROVEN, Evaluator
+from firmware_export.tuning.envelope_search import _classes, template
+from firmware_export.tuning.space import tune_space
+from gaits.infra.yaml_source import YamlDocument
+from gaits.patterns import built_in
+from gaits.spec import build_gait_spec
+from planner.model.robot import load_robot
+from planner.model.symmetry import heading_orbit, mirror_symmetries
+from tests.conftest import PAPER_ROBOT
+
+ROBOT_DATA = yaml.safe_load(PAPER_ROBOT.read_text())
+
+
+def _robot(tmp_path, edit):
+    data = copy.deepcopy(ROBOT_DATA)
+    edit(data)
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_robot(path)
+
+
+def _coxa(data, leg, lo, hi):
+    data["legs"][leg]["joints"]["coxa"].update(min_deg=lo, max_deg=hi)
+
+
+def test_the_paper_robot_keeps_both_mirrors_and_the_half_turn():
+    assert mirror_symmetries(load_robot(PAPER_ROBOT)) == ("left-right", "front-back",
+                                                          "half-turn")
+
+
+def test_a_coxa_limit_on_one_side_breaks_the_symmetries_until_matched(tmp_path):
+    one_side = _robot(tmp_path, lambda d: _coxa(d, "LF", -40.0, 45.0))
+    assert mirror_symmetries(one_side) == ()
+    # RF's coxa turns the other way in the mirror: [-40, 45] on LF is [-45, 40] on RF
+    both = _robot(tmp_path, lambda d: (_coxa(d, "LF", -40.0, 45.0),
+                                       _coxa(d, "RF", -45.0, 40.0)))
+    assert mirror_symmetries(both) == ("left-right",)
+    wrong_way = _robot(tmp_path, lambda d: (_coxa(d, "LF", -40.0, 45.0),
+                                            _coxa(d, "RF", -40.0, 45.0)))
+    assert mirror_symmetries(wrong_way) == ()
+    # a half turn is no reflection: LF's [-40, 45] is RR's [-40, 45]
+    turned = _robot(tmp_path, lambda d: (_coxa(d, "LF", -40.0, 45.0),
+                                         _coxa(d, "RR", -40.0, 45.0)))
+    assert mirror_symmetries(turned) == ("half-turn",)
+
+
+def test_a_mount_a_millimetre_off_or_the_mass_aside_breaks_a_symmetry(tmp_path):
+    def shift(d):
+        d["legs"]["RM"]["mount"]["y_mm"] = -61.0
+    assert mirror_symmetries(_robot(tmp_path, shift)) == ("front-back",)
+
+    def aside(d):
+        d["center_of_mass_mm"] = [5.0, 0.0, 0.0]
+    assert mirror_symmetries(_robot(tmp_path, aside)) == ("left-right",)
+
+
+def test_only_symmetries_that_keep_the_gait_phases():
+    robot = load_robot(PAPER_ROBOT)
+    # tripod {LF, RM, LR} / {RF, LM, RR}: front-back keeps each group, the others swap them
+    assert mirror_symmetries(robot, built_in("tripod").phases) == ("front-back",)
+    assert mirror_symmetries(robot, built_in("tripod", 0.6).phases) == ("front-back",)
+    # tetrapod {LR, RF}, {LM, RM}, {LF, RR}: only the half turn keeps every pair
+    assert mirror_symmetries(robot, built_in("tetrapod").phases) == ("half-turn",)
+    assert mirror_symmetries(robot, built_in("wave").phases) == ()
+
+
+def test_heading_classes_by_hand():
+    both = ("left-right", "front-back")
+    assert heading_orbit(15.0, both) == (15.0, 165.0, 195.0, 345.0)
+    assert heading_orbit(90.0, both) == (90.0, 270.0)
+    assert heading_orbit(0.0, both) == (0.0, 180.0)
+    assert heading_orbit(15.0, ("left-right",)) == (15.0, 345.0)
+    assert heading_orbit(15.0, ("front-back",)) == (15.0, 165.0)
+    assert heading_orbit(15.0, ("half-turn",)) == (15.0, 195.0)
+    # the tripod's 15-degree headings: 0..90 and 195..270 are searched
+    of = _classes(24, 15.0, ("front-back",))
+    assert of == [0, 1, 2, 3, 4, 5, 6, 5, 4, 3, 2, 1, 0,
+                  13, 14, 15, 16, 17, 18, 17, 16, 15, 14, 13]
+    # a step whose images fall off the grid (40 deg: 180 - 40 = 140 is no heading)
+    assert _classes(9, 40.0, ("front-back",)) == list(range(9))
+    assert _classes(9, 40.0, ("left-right",)) == [0, 1, 2, 3, 4, 4, 3, 2, 1]
+    assert _classes(24, 15.0, ()) == list(range(24))
+
+
+@pytest.fixture(scope="module")
+def evaluator():
+    robot = load_robot(PAPER_ROBOT)
+    doc = YamlDocument(template(PAPER_ROBOT.resolve(), robot, "tripod", 30.0, 60.0), None, {})
+    spec = build_gait_spec(doc)
+    space = tune_space(doc, spec, robot, None)
+    return space, Evaluator(space, None, "pic18", 20.0, None)
+
+
+@pytest.mark.slow
+def test_a_candidate_is_exported_only_above_the_floor(evaluator):
+    space, evaluate = evaluator
+    x = space.snap((165.6, 19.9, 103.0, 98.4, 0.5))
+    full = evaluate(x)
+    assert full.feasible and full.bound is not None
+    # the export only lengthens the cycle: the planned speed bounds the exported one
+    assert full.bound >= full.speed
+    at = evaluate(x, full.bound)
+    assert not at.feasible and at.constraint == UNPROVEN and at.speed is None
+    assert at.bound == pytest.approx(full.bound)
+    below = evaluate(x, full.bound - 1e-3)
+    assert below.feasible and below.speed == pytest.approx(full.speed)
+
+
+@pytest.mark.slow
+def test_the_planned_speed_bounds_the_exported_one(evaluator):
+    space, evaluate = evaluator
+    passed = 0
+    for values in [(120.0, 25.0, 95.0, 105.0, 0.55), (190.0, 18.0, 100.0, 95.0, 0.5),
+                   (80.0, 35.0, 85.0, 115.0, 0.6), (172.2, 19.9, 103.0, 96.5, 0.5)]:
+        ev = evaluate(space.snap(values))
+        if ev.feasible:
+            passed += 1
+            assert ev.bound >= ev.speed - 1e-9, values
+    assert passed >= 2
