@@ -34,7 +34,7 @@ from typing import Any
 
 from firmware_export.tuning.candidate import Evaluation, Evaluator
 from firmware_export.tuning.search import BudgetError, at_bounds, least_budget, refine
-from firmware_export.tuning.space import tune_space
+from firmware_export.tuning.space import TuneSpace, tune_space
 from firmware_export.tuning.tuner import (
     DEFAULT_MIN_MARGIN_MM,
     InfeasibleStartError,
@@ -47,7 +47,7 @@ from gaits.infra.errors import HexaplanError, option
 from gaits.infra.parallel import parallel_map
 from gaits.infra.yaml_source import YamlDocument
 from gaits.patterns import BUILT_IN, built_in
-from gaits.spec import build_gait_spec
+from gaits.spec import GaitSpec, build_gait_spec
 from gaits.tune_section import TUNE_KEYS
 from planner.model.robot import Robot, load_robot
 from planner.model.symmetry import heading_orbit, mirror_symmetries
@@ -139,13 +139,16 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
         report(f"envelope: heading {k * step:g} deg ({k + 1} of {count})")
         _search_heading(path, robot, settings.pattern, k, step, tune_settings, found, why,
                         progress)
-    members = [k for k in range(count) if of[k] != k]
-    proofs = parallel_map(lambda k: _mirrored(path, robot, settings.pattern, k * step,
-                                              found[of[k]], tune_settings)
-                          if of[k] in found else "its class found none", members,
-                          tune_settings.jobs)
+    members = [k for k in range(count) if of[k] != k and of[k] in found]
+    tries = [_mirrored(path, robot, settings.pattern, k * step, found[of[k]], tune_settings)
+             for k in members]
+    proven = _prove_mirrored({k: found[of[k]] for k in members}, members, tries,
+                             tune_settings)
     mirrored: set[int] = set()
-    for k, result in zip(members, proofs, strict=True):
+    for k in range(count):
+        if of[k] == k:
+            continue
+        result = proven.get(k, "its mirror image found no speed")
         if not isinstance(result, TuneResult):
             report(f"envelope: heading {k * step:g} deg ({k + 1} of {count}): the mirrored "
                    f"optimum fails ({result}); searching it")
@@ -206,11 +209,10 @@ def _search_heading(path: Path, robot: Robot, pattern: str, k: int, step: float,
 
 
 def _mirrored(path: Path, robot: Robot, pattern: str, heading: float, source: TuneResult,
-              settings: TuneSettings) -> TuneResult | str:
-    """``source``'s optimum planned and checked at ``heading`` (a mirror image of its own).
+              settings: TuneSettings) -> tuple[GaitSpec, TuneSpace, tuple[float, ...]] | str:
+    """``source``'s optimum as a candidate at ``heading`` (a mirror image of its own).
 
-    Its ``generations`` is -1: it was not searched. What it says of each key is only what
-    its bounds say (a key at its bound); nothing was probed beside it.
+    Its template spec and space there and its values on their grids, or why it is none.
     """
     why = ""
     for stride in START_STRIDES_MM:
@@ -218,16 +220,36 @@ def _mirrored(path: Path, robot: Robot, pattern: str, heading: float, source: Tu
         spec = build_gait_spec(doc)
         space = tune_space(doc, spec, robot, settings.vary)
         x = space.snap(source.best.values)
-        if any(not k.low <= v <= k.high for k, v in zip(space.keys, x, strict=True)):
-            why = "the mirrored optimum is outside this heading's bounds"
-            continue
-        cache = DiskCache() if settings.cache else None
-        ev = Evaluator(space, None, settings.target, source.min_margin_mm, cache)(x)
-        if not ev.feasible:
-            return f"{ev.constraint}: {ev.detail}"
-        return TuneResult(spec, space, ev, ev, (ev,), at_bounds(space, x), -1, 1, source.seed,
-                          source.min_margin_mm, source.target)
+        if all(k.low <= v <= k.high for k, v in zip(space.keys, x, strict=True)):
+            return spec, space, x
+        why = "the mirrored optimum is outside this heading's bounds"
     return why
+
+
+def _prove_mirrored(found: dict[int, TuneResult], members: list[int],
+                    tries: list[tuple[GaitSpec, TuneSpace, tuple[float, ...]] | str],
+                    settings: TuneSettings) -> dict[int, TuneResult | str]:
+    """Each member's mirrored optimum planned and checked (on every core).
+
+    A proven one is a :class:`TuneResult` whose ``generations`` is -1 (not searched) and
+    which says of each key only what its bounds say (nothing was probed beside it).
+    """
+    cache = DiskCache() if settings.cache else None
+    todo = [(k, t) for k, t in zip(members, tries, strict=True) if not isinstance(t, str)]
+
+    def plan(i: int) -> Evaluation:           # by index: the workers inherit ``todo``
+        k, (_, space, x) = todo[i]
+        return Evaluator(space, None, settings.target, found[k].min_margin_mm, cache)(x)
+
+    out: dict[int, TuneResult | str] = {k: t for k, t in zip(members, tries, strict=True)
+                                        if isinstance(t, str)}
+    evs = parallel_map(plan, list(range(len(todo))), settings.jobs)
+    for (k, (spec, space, x)), ev in zip(todo, evs, strict=True):
+        source = found[k]
+        out[k] = f"{ev.constraint}: {ev.detail}" if not ev.feasible else TuneResult(
+            spec, space, ev, ev, (ev,), at_bounds(space, x), -1, 1, source.seed,
+            source.min_margin_mm, source.target)
+    return out
 
 
 def _refined(result: TuneResult, settings: TuneSettings, report: Callable[[str], None]
@@ -263,31 +285,35 @@ def _repair(found: dict[int, TuneResult], count: int, step: float, settings: Tun
             report: Callable[[str], None]) -> None:
     """Each heading from its neighbours' and mirror's optima, refined where faster.
 
-    A round plans every heading's neighbours' optima at once (on every core), then refines
-    each heading from the fastest of them that beats its own.
+    Heading by heading (each sees its neighbours' latest optima), their optima planned
+    there at once (on every core), refined from the fastest that beats its own.
     """
     cache = DiskCache() if settings.cache else None
     for _ in range(REPAIR_ROUNDS):
-        pairs = [(k, j) for k in sorted(found)
-                 for j in dict.fromkeys(((k - 1) % count, (k + 1) % count, (count - k) % count))
-                 if j != k and j in found]
-
-        def plan(pair: tuple[int, int]) -> Evaluation:
-            k, j = pair
+        changed = False
+        for k in sorted(found):
             mine = found[k]
+            near = [j for j in dict.fromkeys(((k - 1) % count, (k + 1) % count,
+                                              (count - k) % count)) if j != k and j in found]
             evaluate = Evaluator(mine.space, None, settings.target, mine.min_margin_mm, cache)
-            return evaluate(mine.space.snap(found[j].best.values), mine.best.speed)
 
-        faster: dict[int, tuple[int, Evaluation]] = {}
-        for (k, j), ev in zip(pairs, parallel_map(plan, pairs, settings.jobs), strict=True):
-            own = faster[k][1].speed if k in faster else found[k].best.speed
-            if ev.feasible and ev.speed is not None and ev.speed > (own or 0.0) + 1e-9:
-                faster[k] = (j, ev)
-        for k, (j, ev) in sorted(faster.items()):
-            report(f"envelope: {found[k].spec.name}: {found[k].best.speed:.1f} -> "
-                   f"{ev.speed:.1f} from the {j * step:g} deg optimum")
-            found[k] = _refined(replace(found[k], best=ev), settings, report)
-        if not faster:
+            def plan(j: int, m: TuneResult = mine, e: Evaluator = evaluate) -> Evaluation:
+                return e(m.space.snap(found[j].best.values), m.best.speed)
+
+            evs = parallel_map(plan, near, settings.jobs)
+            best: tuple[int, Evaluation] | None = None
+            for j, ev in zip(near, evs, strict=True):
+                top = best[1].speed if best else mine.best.speed
+                if ev.feasible and ev.speed is not None and ev.speed > (top or 0.0) + 1e-9:
+                    best = (j, ev)
+            if best is None:
+                continue
+            j, ev = best
+            report(f"envelope: {mine.spec.name}: {mine.best.speed:.1f} -> {ev.speed:.1f} "
+                   f"from the {j * step:g} deg optimum")
+            found[k] = _refined(replace(mine, best=ev), settings, report)
+            changed = True
+        if not changed:
             return
 
 
