@@ -13,7 +13,8 @@ import pytest
 import yaml
 
 from firmware_export.tuning.candidate import UNPROVEN, Evaluator
-from firmware_export.tuning.envelope_search import _classes, template
+from firmware_export.tuning.envelope_images import heading_classes as _classes
+from firmware_export.tuning.envelope_search import template
 from firmware_export.tuning.space import tune_space
 from gaits.infra.yaml_source import YamlDocument
 from gaits.patterns import built_in
@@ -112,11 +113,17 @@ def test_a_candidate_is_exported_only_above_the_floor(evaluator):
     full = evaluate(x)
     assert full.feasible and full.bound is not None
     # the export only lengthens the cycle: the planned speed bounds the exported one
-    assert full.bound >= full.speed
+    assert full.bound > full.speed          # it re-plans for rounding: a longer cycle
     at = evaluate(x, full.bound)
     assert not at.feasible and at.constraint == UNPROVEN and at.speed is None
     assert at.bound == pytest.approx(full.bound)
-    below = evaluate(x, full.bound - 1e-3)
+    assert at.detail.startswith(f"planned (or re-planned for rounding) at {full.bound:.3f}")
+    # this candidate re-plans for rounding (its planned cycle is shorter than exported):
+    # the export's own speed is the threshold, the planned one stops at the re-plan
+    replanned = evaluate(x, full.speed)
+    assert not replanned.feasible and replanned.constraint == UNPROVEN
+    assert replanned.bound == pytest.approx(full.speed)
+    below = evaluate(x, full.speed - 1e-3)
     assert below.feasible and below.speed == pytest.approx(full.speed)
 
 
@@ -131,3 +138,52 @@ def test_the_planned_speed_bounds_the_exported_one(evaluator):
             passed += 1
             assert ev.bound >= ev.speed - 1e-9, values
     assert passed >= 2
+
+
+def _landscape(space, exported):
+    """A made-up speed over the keys (peak at stride 150, step 20, body 95, radius 100,
+    duty 0.5), its planned speed 6 % above it; ``exported`` counts the exports."""
+    from firmware_export.tuning.candidate import Evaluation
+
+    def speed(x):
+        s, h, b, r, d = x
+        return 160.0 - 0.01 * (s - 150.0) ** 2 - 0.2 * (h - 20.0) ** 2 \
+            - 0.1 * (b - 95.0) ** 2 - 0.1 * (r - 100.0) ** 2 - 100.0 * (d - 0.5)
+
+    def evaluate(x, floor=None):
+        bound = 1.06 * speed(x)
+        if floor is not None and bound <= floor + 1e-9:
+            return Evaluation(tuple(x), False, None, 1.0, UNPROVEN, "", 30.0, bound)
+        exported.append(tuple(x))
+        return Evaluation(tuple(x), True, speed(x), 1.0, "made up", "", 30.0, bound)
+    return evaluate
+
+
+def test_the_pattern_search_finds_the_same_with_fewer_exports(evaluator):
+    from firmware_export.tuning.search import refine
+    space, _ = evaluator
+    full, skipped = [], []
+    start = space.snap((120.0, 25.0, 90.0, 110.0, 0.55))
+    a = refine(space, _landscape(space, [])(start), _landscape(space, full), 60, jobs=1)
+    b = refine(space, _landscape(space, [])(start), _landscape(space, skipped), 60, jobs=1,
+               skip_slower=True)
+    assert a.best.values == b.best.values and a.best.speed == b.best.speed
+    assert a.best.speed > 150.0                       # it climbed towards the made-up peak
+    assert len(skipped) < len(full), (len(skipped), len(full))
+
+
+def test_differential_evolution_takes_the_same_steps_with_fewer_exports(evaluator):
+    """A trial planned against its own member's speed: scipy keeps the member unless the
+    trial is at least as good, so the search must end exactly where the full one does."""
+    from firmware_export.tuning.search import search
+    space, _ = evaluator
+    full, skipped = [], []
+    start = space.snap((120.0, 25.0, 90.0, 110.0, 0.55))
+    a = search(space, _landscape(space, [])(start), _landscape(space, full), 141, 0, jobs=1)
+    b = search(space, _landscape(space, [])(start), _landscape(space, skipped), 141, 0,
+               jobs=1, skip_slower=True)
+    assert a.best.values == b.best.values and a.best.speed == b.best.speed
+    passed_a = [e.values for e in a.evaluations if e.feasible]
+    passed_b = [e.values for e in b.evaluations if e.feasible]
+    assert set(passed_b) <= set(passed_a)
+    assert len(skipped) < len(full), (len(skipped), len(full))

@@ -13,28 +13,43 @@ neighbours' and its mirror heading's optima, and a faster one is refined there b
 pattern search (:data:`REPAIR_BUDGET` plans), at most :data:`REPAIR_ROUNDS` times over. A
 heading where no start passes gets no speed, and why.
 
-Two things keep it to minutes. Every search exports only the candidates whose planned
-speed beats the best proven so far (the export only lengthens a cycle, so a slower plan
-cannot win; :mod:`firmware_export.tuning.search`). And the headings a mirror symmetry of
-the robot's model maps onto one another (:mod:`planner.model.symmetry`: on a symmetric
-tripod front-back: 15 and 165 deg) are searched once, at the first of them, when the
-mirror keeps the pattern's leg phases too (then the walk at the other heading is the
-mirror image of this one, start and stop included): every other heading of the class plans
-and checks that optimum itself, with a full export; a heading where it fails is searched
-on its own, one where it comes out more than :data:`MIRROR_SHORTFALL` slower is refined.
+Two things make it faster, neither taking an entry without its full export:
+
+- a candidate is exported only when its planned speed can beat the one it competes with
+  (a trial its member, a probe the best so far), and an export stops when its re-plan
+  can no longer (the export only lengthens a cycle; :mod:`firmware_export.tuning.search`):
+  each search takes the steps it would take with every candidate exported;
+- headings that a symmetry of the robot maps onto one another *with the pattern's leg
+  phases* (:mod:`firmware_export.tuning.envelope_images`; a tripod's front-back mirror:
+  15 and 165 deg) are searched once, at the first of them: every other heading of the
+  class plans and checks that optimum itself; one where it fails is searched, one where
+  it comes out more than :data:`MIRROR_SHORTFALL` slower is refined.
+
+A symmetry that does not keep the phases (a tripod's left-right mirror) is not used: the
+walk it gives is not the walk at the other heading (it starts with the other group), and
+refining its optimum there instead of searching was measured to lose up to 5 % at some
+headings.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 from firmware_export.tuning.candidate import Evaluation, Evaluator
-from firmware_export.tuning.search import BudgetError, at_bounds, least_budget, refine
-from firmware_export.tuning.space import TuneSpace, tune_space
+from firmware_export.tuning.envelope_images import (
+    heading_classes,
+    image_candidate,
+    pattern_mirrors,
+    prove_images,
+)
+from firmware_export.tuning.envelope_template import (
+    START_STRIDES_MM,
+    START_TURN_DEG,
+    template,
+)
+from firmware_export.tuning.search import BudgetError, least_budget, refine
 from firmware_export.tuning.tuner import (
     DEFAULT_MIN_MARGIN_MM,
     InfeasibleStartError,
@@ -46,11 +61,9 @@ from gaits.infra.disk_cache import DiskCache
 from gaits.infra.errors import HexaplanError, option
 from gaits.infra.parallel import parallel_map
 from gaits.infra.yaml_source import YamlDocument
-from gaits.patterns import BUILT_IN, built_in
-from gaits.spec import GaitSpec, build_gait_spec
+from gaits.patterns import BUILT_IN
 from gaits.tune_section import TUNE_KEYS
 from planner.model.robot import Robot, load_robot
-from planner.model.symmetry import heading_orbit, mirror_symmetries
 from planner.speed_envelope import Envelope, EnvelopeEntry, robot_digest
 
 __all__ = ["envelope", "EnvelopeSettings", "template", "MAX_ENVELOPE_PLANS", "Envelope"]
@@ -63,11 +76,6 @@ MAX_ENVELOPE_PLANS = 40_000
 #: Plans of one repair's pattern search, and the most repair passes over the headings.
 REPAIR_BUDGET = 30
 REPAIR_ROUNDS = 2
-#: Start strides per heading [mm], tried in turn until one passes; the turn's [deg].
-START_STRIDES_MM = (60.0, 30.0, 15.0)
-START_TURN_DEG = (12.0, 6.0, 3.0)
-STEP_HEIGHT_MM = 30.0
-CYCLES = 4
 #: A mirrored optimum that comes out slower than its own heading's by more than this share
 #: is not taken: that heading is searched on its own.
 MIRROR_SHORTFALL = 0.02
@@ -80,25 +88,6 @@ class EnvelopeSettings:
     pattern: str = "tripod"
     heading_step_deg: float = 15.0
     tune: TuneSettings = TuneSettings(min_margin_mm=DEFAULT_MIN_MARGIN_MM)
-
-
-def template(robot_path: Path, robot: Robot, pattern: str, heading_deg: float | None,
-             stride: float) -> dict[str, Any]:
-    """The template walk's spec data at ``heading_deg`` (None: the turn), ``stride`` mm/deg."""
-    if heading_deg is None:
-        motion = {"yaw_deg": stride}
-        tag = "turn"
-    else:
-        a = math.radians(heading_deg)
-        motion = {k: v for k, v in (("x_mm", round(stride * math.cos(a), 9) + 0.0),
-                                    ("y_mm", round(stride * math.sin(a), 9) + 0.0)) if v}
-        tag = f"{heading_deg:g}deg"
-    return {"name": f"{robot.name}-{pattern}-{tag}"[:64], "robot": str(robot_path),
-            "pattern": {"type": pattern},
-            "body": {"stride": motion, "height_mm": robot.standing_height_mm},
-            "cycle": {"time_s": "fastest", "count": CYCLES},
-            "swing": {"step_height_mm": STEP_HEIGHT_MM},
-            "require_static_stability": True}
 
 
 def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettings(),
@@ -131,38 +120,21 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
     report = progress or (lambda _msg: None)
     found: dict[int, TuneResult] = {}
     why: dict[int, str] = {}
-    mirrors = _pattern_mirrors(robot, settings.pattern)
-    of = _classes(count, step, mirrors)
+    mirrors = pattern_mirrors(robot, settings.pattern)
+    of = heading_classes(count, step, mirrors)
     for k in range(count):
         if of[k] != k:
             continue
         report(f"envelope: heading {k * step:g} deg ({k + 1} of {count})")
         _search_heading(path, robot, settings.pattern, k, step, tune_settings, found, why,
                         progress)
-    members = [k for k in range(count) if of[k] != k and of[k] in found]
-    tries = [_mirrored(path, robot, settings.pattern, k * step, found[of[k]], tune_settings)
-             for k in members]
-    proven = _prove_mirrored({k: found[of[k]] for k in members}, members, tries,
-                             tune_settings)
-    mirrored: set[int] = set()
-    for k in range(count):
-        if of[k] == k:
-            continue
-        result = proven.get(k, "its mirror image found no speed")
-        if not isinstance(result, TuneResult):
-            report(f"envelope: heading {k * step:g} deg ({k + 1} of {count}): the mirrored "
-                   f"optimum fails ({result}); searching it")
-            _search_heading(path, robot, settings.pattern, k, step, tune_settings, found,
-                            why, progress)
-            continue
-        found[k] = result
-        mirrored.add(k)
-        speed, source = result.best.speed or 0.0, found[of[k]].best.speed or 0.0
-        report(f"envelope: heading {k * step:g} deg: the {of[k] * step:g} deg optimum "
-               f"mirrored ({', '.join(mirrors)}): {speed:.1f}")
-        if speed < (1.0 - MIRROR_SHORTFALL) * source:
-            found[k] = _refined(result, tune_settings, report)
-    _repair(found, count, step, tune_settings, report)
+    carry = _Carry(path, robot, settings.pattern, of, step, tune_settings, found, why,
+                   report, progress)
+    mirrored = carry([k for k in range(count) if of[k] != k])
+    first = {k: found[k].best.values for k in found if of[k] == k}
+    _repair(found, sorted(first), count, step, tune_settings, report)
+    carry([k for k in range(count) if of[k] != k and of[k] in first
+           and found[of[k]].best.values != first[of[k]]])
     report("envelope: turning on the spot")
     turn = _search(path, robot, settings.pattern, None, START_TURN_DEG,
                    replace(tune_settings, budget=2 * budget), (), progress)
@@ -178,21 +150,53 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
                      "mirrored_headings": len(mirrored)})
 
 
-def _pattern_mirrors(robot: Robot, pattern: str) -> tuple[str, ...]:
-    """The robot's mirrors that keep the pattern's phases at its standard and a wider duty."""
-    kept = [set(mirror_symmetries(robot, built_in(pattern, duty).phases))
-            for duty in (None, built_in(pattern).duty_factor + 0.1)]
-    return tuple(m for m in mirror_symmetries(robot) if all(m in k for k in kept))
+@dataclass
+class _Carry:
+    """Carries each class's optimum to the other headings of its class (see the module)."""
 
+    path: Path
+    robot: Robot
+    pattern: str
+    of: list[int]
+    step: float
+    settings: TuneSettings
+    found: dict[int, TuneResult]
+    why: dict[int, str]
+    report: Callable[[str], None]
+    progress: Callable[[str], None] | None
 
-def _classes(count: int, step: float, mirrors: tuple[str, ...]) -> list[int]:
-    """Per heading index, the first heading of its mirror class (itself if first)."""
-    of = list(range(count))
-    for k in range(count):
-        orbit = [round(h / step) % count for h in heading_orbit(k * step, mirrors)
-                 if abs(h / step - round(h / step)) < 1e-9]
-        of[k] = min(orbit)
-    return of
+    def __call__(self, members: list[int]) -> set[int]:
+        """Prove the class optimum at each of ``members``; the headings it was taken at.
+
+        A member that has an entry keeps it when it is faster; one without, where the
+        optimum fails, is searched; one where it is more than :data:`MIRROR_SHORTFALL`
+        slower than its class's first heading is refined.
+        """
+        found, of, step = self.found, self.of, self.step
+        members = [k for k in members if of[k] in found]
+        tries = [image_candidate(self.path, self.robot, self.pattern, k * step,
+                                 found[of[k]], self.settings) for k in members]
+        proven = prove_images({k: found[of[k]] for k in members}, members, tries,
+                              self.settings)
+        taken: set[int] = set()
+        for k in members:
+            result, old = proven[k], found.get(k)
+            if not isinstance(result, TuneResult):
+                if old is None:
+                    self.report(f"envelope: heading {k * step:g} deg: the mirrored optimum "
+                                f"fails ({result}); searching it")
+                    _search_heading(self.path, self.robot, self.pattern, k, step,
+                                    self.settings, found, self.why, self.progress)
+                continue
+            speed, source = result.best.speed or 0.0, found[of[k]].best.speed or 0.0
+            if old is not None and (old.best.speed or 0.0) >= speed:
+                continue
+            self.report(f"envelope: heading {k * step:g} deg: the {of[k] * step:g} deg "
+                        f"optimum mirrored: {speed:.1f}")
+            found[k] = result if speed >= (1.0 - MIRROR_SHORTFALL) * source else \
+                _refined(result, self.settings, self.report)
+            taken.add(k)
+        return taken
 
 
 def _search_heading(path: Path, robot: Robot, pattern: str, k: int, step: float,
@@ -206,50 +210,6 @@ def _search_heading(path: Path, robot: Robot, pattern: str, k: int, step: float,
         why[k] = result
     else:
         found[k] = result
-
-
-def _mirrored(path: Path, robot: Robot, pattern: str, heading: float, source: TuneResult,
-              settings: TuneSettings) -> tuple[GaitSpec, TuneSpace, tuple[float, ...]] | str:
-    """``source``'s optimum as a candidate at ``heading`` (a mirror image of its own).
-
-    Its template spec and space there and its values on their grids, or why it is none.
-    """
-    why = ""
-    for stride in START_STRIDES_MM:
-        doc = YamlDocument(template(path, robot, pattern, heading, stride), None, {})
-        spec = build_gait_spec(doc)
-        space = tune_space(doc, spec, robot, settings.vary)
-        x = space.snap(source.best.values)
-        if all(k.low <= v <= k.high for k, v in zip(space.keys, x, strict=True)):
-            return spec, space, x
-        why = "the mirrored optimum is outside this heading's bounds"
-    return why
-
-
-def _prove_mirrored(found: dict[int, TuneResult], members: list[int],
-                    tries: list[tuple[GaitSpec, TuneSpace, tuple[float, ...]] | str],
-                    settings: TuneSettings) -> dict[int, TuneResult | str]:
-    """Each member's mirrored optimum planned and checked (on every core).
-
-    A proven one is a :class:`TuneResult` whose ``generations`` is -1 (not searched) and
-    which says of each key only what its bounds say (nothing was probed beside it).
-    """
-    cache = DiskCache() if settings.cache else None
-    todo = [(k, t) for k, t in zip(members, tries, strict=True) if not isinstance(t, str)]
-
-    def plan(i: int) -> Evaluation:           # by index: the workers inherit ``todo``
-        k, (_, space, x) = todo[i]
-        return Evaluator(space, None, settings.target, found[k].min_margin_mm, cache)(x)
-
-    out: dict[int, TuneResult | str] = {k: t for k, t in zip(members, tries, strict=True)
-                                        if isinstance(t, str)}
-    evs = parallel_map(plan, list(range(len(todo))), settings.jobs)
-    for (k, (spec, space, x)), ev in zip(todo, evs, strict=True):
-        source = found[k]
-        out[k] = f"{ev.constraint}: {ev.detail}" if not ev.feasible else TuneResult(
-            spec, space, ev, ev, (ev,), at_bounds(space, x), -1, 1, source.seed,
-            source.min_margin_mm, source.target)
-    return out
 
 
 def _refined(result: TuneResult, settings: TuneSettings, report: Callable[[str], None]
@@ -281,17 +241,18 @@ def _search(path: Path, robot: Robot, pattern: str, heading: float | None,
     return why
 
 
-def _repair(found: dict[int, TuneResult], count: int, step: float, settings: TuneSettings,
-            report: Callable[[str], None]) -> None:
-    """Each heading from its neighbours' and mirror's optima, refined where faster.
+def _repair(found: dict[int, TuneResult], headings: list[int], count: int, step: float,
+            settings: TuneSettings, report: Callable[[str], None]) -> None:
+    """Each of ``headings`` from its neighbours' and mirror's optima, refined where faster.
 
     Heading by heading (each sees its neighbours' latest optima), their optima planned
-    there at once (on every core), refined from the fastest that beats its own.
+    there at once (on every core), refined from the fastest that beats its own. Only the
+    first heading of each mirror class is repaired; the class carries it to the others.
     """
     cache = DiskCache() if settings.cache else None
     for _ in range(REPAIR_ROUNDS):
         changed = False
-        for k in sorted(found):
+        for k in headings:
             mine = found[k]
             near = [j for j in dict.fromkeys(((k - 1) % count, (k + 1) % count,
                                               (count - k) % count)) if j != k and j in found]

@@ -12,12 +12,15 @@ up and down by a step that halves when no move helps), which also tells, for eac
 what stops it going further: the constraint a step beyond the optimum breaks.
 
 A failed candidate scores 0 (every passing one scores minus its speed, so any passing
-candidate beats any failed one). With ``skip_slower`` (the envelope's searches) each batch
-is planned with the best speed proven before it as the floor: a candidate whose planned
-speed cannot beat it is not exported (:data:`~firmware_export.tuning.candidate.UNPROVEN`)
-and scores minus its planned speed, an upper bound of its own, so the best is still the
-fastest exported candidate of all those planned. The budget is the number of candidate
-plans: the start, the population times its generations, and the pattern search's probes.
+candidate beats any failed one). With ``skip_slower`` (the envelope's searches) a
+candidate is planned with a floor and not exported when its planned speed cannot beat
+it (:data:`~firmware_export.tuning.candidate.UNPROVEN`, scored 0): a trial of
+differential evolution with the speed of the member it replaces or not (scipy keeps the
+member unless the trial is at least as good; a failed member gives no floor), a probe of
+the pattern search with the best so far (it only asks whether a probe beats the best).
+Either way the search takes the steps it would have taken with every candidate exported.
+The budget is the number of candidate plans: the start, the population times its
+generations, and the pattern search's probes.
 """
 
 from __future__ import annotations
@@ -44,9 +47,6 @@ __all__ = ["SearchResult", "search", "refine", "population_size", "least_budget"
 PROBE_ROUNDS = 3
 #: The first population also holds the start with its stride times each of these.
 STRIDE_SEEDS = (2.0, 3.0)
-#: With ``skip_slower``, candidates are planned in chunks of this many, the floor raised
-#: after each (a fixed size, so the result is the same for any number of workers).
-FLOOR_CHUNK = 8
 
 
 #: Plans one candidate: its values (on the grids) and the floor (None: export it anyway).
@@ -109,34 +109,46 @@ class _Memo:
         return max((ev.speed for ev in self.order if ev.feasible and ev.speed is not None),
                    default=None)
 
-    def batch(self, xs: Sequence[Any]) -> list[Evaluation]:
+    def batch(self, xs: Sequence[Any], floors: Sequence[float | None] | None = None
+              ) -> list[Evaluation]:
         """The points' evaluations, planning those not planned yet.
 
-        With ``skip_slower`` they are planned in chunks of :data:`FLOOR_CHUNK`, the floor
-        raised after each (the same chunks for any number of workers).
+        ``floors``: each point's floor (None: planned in full); without them every point
+        has :meth:`floor`. A point planned before but left unproven above its floor now
+        is planned again.
         """
         points = [self.space.snap(x) for x in xs]
-        new = list(dict.fromkeys(p for p in points if p not in self.done))
-        size = FLOOR_CHUNK if self.skip_slower else max(len(new), 1)
+        given = floors if floors is not None else [self.floor()] * len(points)
+        need: dict[tuple[float, ...], float | None] = {}
+        for p, f in zip(points, given, strict=True):
+            old = self.done.get(p)
+            if old is not None and not (old.unproven and (f is None or (old.bound or 0.0)
+                                                          > f + 1e-9)):
+                continue
+            need[p] = None if f is None or (p in need and need[p] is None) else \
+                min(f, need.get(p) or f)
         evaluate = self.evaluate
-        for i in range(0, len(new), size):
-            chunk = new[i:i + size]
+        items = list(need.items())
 
-            def planned(x: tuple[float, ...], floor: float | None = self.floor()
-                        ) -> Evaluation:
-                return evaluate(x, floor)
+        def planned(item: tuple[tuple[float, ...], float | None]) -> Evaluation:
+            return evaluate(*item)
 
-            for p, ev in zip(chunk, parallel_map(planned, chunk, self.jobs, tick=self.tick),
-                             strict=True):
-                self.done[p] = ev
-                self.order.append(ev)
+        for (p, _f), ev in zip(items, parallel_map(planned, items, self.jobs, tick=self.tick),
+                               strict=True):
+            self.done[p] = ev
+            self.order.append(ev)
         return [self.done[p] for p in points]
 
     def score(self, x: Sequence[float]) -> float:
         ev = self.done[self.space.snap(x)]
         if ev.feasible and ev.speed is not None:
             return -ev.speed
-        return -ev.bound if ev.unproven and ev.bound is not None else 0.0
+        return 0.0
+
+
+def _members(members: list[float | None], energies: Any) -> None:
+    """Each member's speed (None: it failed) from differential evolution's energies."""
+    members[:] = [None if e >= 0.0 else -float(e) for e in energies]
 
 
 def _faster(a: Evaluation, b: Evaluation) -> bool:
@@ -153,12 +165,13 @@ def search(space: TuneSpace, start: Evaluation, evaluate: Evaluate, budget: int,
 
     The first population holds the start, the start with two and three times its stride,
     then ``extra_starts`` (e.g. other headings' optima), then random members.
-    ``skip_slower``: export only candidates whose planned speed beats the best so far.
+    ``skip_slower``: the pattern search exports only probes whose planned speed beats the
+    best so far (the same result, fewer exports).
     """
     dims = len(space.keys)
     pop = population_size(dims)
     generations = (budget - 1 - PROBE_ROUNDS * 2 * dims) // pop - 1
-    memo = _Memo(space, evaluate, jobs, tick, skip_slower)
+    memo = _Memo(space, evaluate, jobs, tick, False)
     memo.done[start.values] = start
     memo.order.append(start)
     lo = np.array([k.low for k in space.keys])
@@ -170,23 +183,38 @@ def search(space: TuneSpace, start: Evaluation, evaluate: Evaluate, budget: int,
     for i, x in enumerate(seeds[:pop - 1]):
         init[i + 1] = np.clip(np.asarray(x, dtype=float), lo, hi)
 
-    if skip_slower:       # the seeds first: the best of them is the first population's floor
-        memo.batch(list(init[1:1 + min(len(seeds), pop - 1)]))
+    # With skip_slower a trial is planned with its own member's speed as its floor: one
+    # that cannot reach it loses the selection anyway (scipy keeps a member unless the
+    # trial is at least as good), so differential evolution runs as it would in full.
+    members: list[float | None] = []
 
     def mapper(func: Callable[[Any], float], xs: Any) -> list[float]:
         items = [np.asarray(x, dtype=float) for x in xs]
-        memo.batch(items)
-        return [func(x) for x in items]
+        floors = None
+        if skip_slower and members:
+            floors = [None if m is None else m - 2e-9 for m in members]
+        memo.batch(items, floors if floors is not None else [None] * len(items))
+        energies = [func(x) for x in items]
+        if skip_slower and not members:      # the first population, its best put first
+            e = np.array(energies)
+            best = int(np.argmin(e))
+            e[[0, best]] = e[[best, 0]]
+            _members(members, e)
+        return energies
+
+    def after(intermediate_result: Any) -> None:
+        _members(members, np.asarray(intermediate_result.population_energies))
 
     differential_evolution(
         memo.score, list(zip(lo, hi, strict=True)), maxiter=max(generations, 0), popsize=pop,
         init=init, rng=np.random.default_rng(seed), polish=False, updating="deferred",
-        workers=mapper, tol=0.0, atol=0.0)
+        workers=mapper, tol=0.0, atol=0.0, callback=after if skip_slower else None)
     best = start
     for ev in memo.order:
         if _faster(ev, best):
             best = ev
     spent = len(memo.order)
+    memo.skip_slower = skip_slower
     best, neighbours = _pattern(space, memo, best, budget - spent)
     return SearchResult(tuple(memo.order), best, neighbours, max(generations, 0))
 
