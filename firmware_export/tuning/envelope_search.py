@@ -76,8 +76,8 @@ MAX_ENVELOPE_PLANS = 40_000
 #: Plans of one repair's pattern search, and the most repair passes over the headings.
 REPAIR_BUDGET = 30
 REPAIR_ROUNDS = 2
-#: A mirrored optimum that comes out slower than its own heading's by more than this share
-#: is not taken: that heading is searched on its own.
+#: A mirrored optimum that comes out slower than its class's first heading by more than
+#: this share is refined there by the pattern search.
 MIRROR_SHORTFALL = 0.02
 
 

@@ -125,8 +125,11 @@ class _Memo:
             if old is not None and not (old.unproven and (f is None or (old.bound or 0.0)
                                                           > f + 1e-9)):
                 continue
-            need[p] = None if f is None or (p in need and need[p] is None) else \
-                min(f, need.get(p) or f)
+            if p not in need:
+                need[p] = f
+            else:                             # a point asked twice: the lower floor
+                had = need[p]
+                need[p] = None if had is None or f is None else min(f, had)
         evaluate = self.evaluate
         items = list(need.items())
 
@@ -165,8 +168,8 @@ def search(space: TuneSpace, start: Evaluation, evaluate: Evaluate, budget: int,
 
     The first population holds the start, the start with two and three times its stride,
     then ``extra_starts`` (e.g. other headings' optima), then random members.
-    ``skip_slower``: the pattern search exports only probes whose planned speed beats the
-    best so far (the same result, fewer exports).
+    ``skip_slower``: a trial is exported only if its planned speed can beat its member's, a
+    probe only if it can beat the best so far (the same result, fewer exports).
     """
     dims = len(space.keys)
     pop = population_size(dims)
@@ -190,10 +193,10 @@ def search(space: TuneSpace, start: Evaluation, evaluate: Evaluate, budget: int,
 
     def mapper(func: Callable[[Any], float], xs: Any) -> list[float]:
         items = [np.asarray(x, dtype=float) for x in xs]
-        floors = None
+        floors: list[float | None] = [None] * len(items)
         if skip_slower and members:
             floors = [None if m is None else m - 2e-9 for m in members]
-        memo.batch(items, floors if floors is not None else [None] * len(items))
+        memo.batch(items, floors)
         energies = [func(x) for x in items]
         if skip_slower and not members:      # the first population, its best put first
             e = np.array(energies)
