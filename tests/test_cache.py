@@ -189,3 +189,27 @@ def test_a_temporary_file_a_kill_left_is_cleared_and_a_fresh_one_kept(tmp_path):
     os.utime(old, (hour_ago, hour_ago))
     cache.prune()
     assert not old.exists() and fresh.exists() and cache.get("blob", "x") == b"1"
+
+
+def _size(folder) -> int:
+    return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
+
+
+def test_a_first_write_prunes_only_a_minute_after_the_folders_last_prune(tmp_path):
+    """The short workers of a search each make a cache and write a few entries: only the
+    first write past :data:`PRUNE_INTERVAL_S` after the last prune walks the folder."""
+    import time
+
+    from gaits.infra.disk_cache import PRUNE_EVERY, PRUNE_INTERVAL_S
+
+    folder, bound = tmp_path / "c", 4 << 20
+    filler = DiskCache(folder, max_bytes=bound)
+    filler.put("blob", "first", b"x")                 # its first write prunes
+    for k in range(30):                               # writes 2..31: no size check
+        filler.put("blob", str(k), os.urandom(256 << 10))
+    assert 30 < PRUNE_EVERY and _size(folder) > bound
+    for age, pruned in ((PRUNE_INTERVAL_S - 5, False), (PRUNE_INTERVAL_S + 5, True)):
+        then = time.time() - age
+        os.utime(folder, (then, then))                # the folder's time: its last prune
+        DiskCache(folder, max_bytes=bound).put("blob", f"late {age}", b"y")
+        assert (_size(folder) <= bound) == pruned, age

@@ -20,8 +20,11 @@ the payload's length and SHA-256) and the payload in the data-only entry format 
 - a folder that cannot be written (read-only, or not a folder) is used for reading only,
   or not at all: results are computed as without a cache;
 - the folder is bounded: past :data:`MAX_BYTES` the least recently used entries are
-  deleted down to three quarters of it (at most once every :data:`PRUNE_EVERY` writes),
-  and a temporary file older than an hour (a write cut short by a kill) is deleted.
+  deleted down to three quarters of it (at most once every :data:`PRUNE_EVERY` writes of
+  one instance; an instance's first write prunes only if no process pruned the folder in
+  the last :data:`PRUNE_INTERVAL_S`, by the folder's own modification time, so the many short
+  workers of a search do not each walk the whole folder), and a temporary file older than
+  an hour (a write cut short by a kill) is deleted.
   Pruning walks the folder without following a link and deletes only regular files it
   wrote (an entry's name and magic, or its temporary files' names).
 """
@@ -54,6 +57,8 @@ __all__ = ["DiskCache", "content_digest", "code_version", "default_cache_dir", "
 MAX_BYTES = 512 << 20
 #: Writes between two size checks of the folder.
 PRUNE_EVERY = 64
+#: An instance's first write checks the size only this long after the last check [s].
+PRUNE_INTERVAL_S = 60.0
 _MAGIC = b"hexaplan-cache 2\n"
 #: Fields that decide nothing a digest stands for: where a thing was read from, the
 #: controllers' sections, and a joint's URDF name and angle map (``urdf``: only the ROS 2
@@ -298,8 +303,20 @@ class DiskCache:
             self._writable = False
             return
         self.writes += 1
-        if self.writes % PRUNE_EVERY == 1:
+        if self.writes % PRUNE_EVERY == 1 and (self.writes > 1 or self._prune_due()):
             self.prune()
+
+    def _prune_due(self) -> bool:
+        """Whether the folder's last prune is :data:`PRUNE_INTERVAL_S` old.
+
+        Each prune sets the folder's own modification time (a new kind of entry sets it
+        too, which at worst puts a prune off by that interval).
+        """
+        try:
+            st = os.lstat(self.folder)
+        except OSError:
+            return True
+        return abs(time.time() - st.st_mtime) >= PRUNE_INTERVAL_S
 
     def prune(self) -> None:
         """Delete the least recently used entries while the folder is over its bound.
@@ -309,6 +326,10 @@ class DiskCache:
         """
         if private_folder(self.folder, create=False) is None:
             return
+        try:
+            os.utime(self.folder, follow_symlinks=False)     # pruned now (see put)
+        except OSError:
+            pass
         entries = []
         stale = time.time() - 3600           # a write a kill cut short leaves its temp file
         for path, st in _files(self.folder):
