@@ -157,15 +157,36 @@ class FootTrajectory:
         return walk.body_feet(s)
 
 
+def seam_swings(pattern: Pattern) -> tuple[float, float]:
+    """How long the swings in progress at the cycle's seam have run and have to run [cycles].
+
+    A swing strictly inside the seam (not lifting off or landing there) is the loop's own
+    on both sides: the start's speed ramp ends before the first of them lifted off, the
+    stop's begins after the last has landed (the tripod's swings lift off and land at the
+    seam: both 0, so the ramps meet the loop there).
+    """
+    beta = pattern.duty_factor
+    before = after = 0.0
+    for phi in pattern.phases.values():
+        local = (-phi) % 1.0                 # the leg's own phase at the seam
+        if beta + _SEAM_EPS < local < 1.0 - _SEAM_EPS:
+            before, after = max(before, local - beta), max(after, 1.0 - local)
+    return before, after
+
+
+#: Phases this close count as the same (a lift-off or touch-down at the seam).
+_SEAM_EPS = 1e-9
+
+
 class _Walk:
     """The whole walk's schedule and the periodic cycle's schedule."""
 
     def __init__(self, geom: GaitGeometry) -> None:
         self.geom = geom
-        sw = 1.0 - geom.pattern.duty_factor
+        before, after = seam_swings(geom.pattern)
         n = geom.cycles
-        up = (-sw - 1.0, -sw) if geom.start_from_standing else None
-        down = (n + sw, n + sw + 1.0) if geom.end_standing else None
+        up = (-before - 1.0, -before) if geom.start_from_standing else None
+        down = (n + after, n + after + 1.0) if geom.end_standing else None
         lo = up[0] if up else -3.0
         hi = down[1] if down else n + 3.0
         self.schedule = Schedule(geom, SpeedProfile(up, down), lo, hi)

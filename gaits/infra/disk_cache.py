@@ -307,11 +307,8 @@ class DiskCache:
             self.prune()
 
     def _prune_due(self) -> bool:
-        """Whether the folder's last prune is :data:`PRUNE_INTERVAL_S` old.
-
-        Each prune sets the folder's own modification time (a new kind of entry sets it
-        too, which at worst puts a prune off by that interval).
-        """
+        """Whether the last prune (each sets the folder's time; so does a new kind of entry,
+        putting a prune off by at most the interval) is :data:`PRUNE_INTERVAL_S` old."""
         try:
             st = os.lstat(self.folder)
         except OSError:

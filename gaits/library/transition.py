@@ -98,16 +98,15 @@ class TransitionPath:
         phi_a = np.array([a.pattern.phases[leg] for leg in legs])
         phi_b = np.array([b.pattern.phases[leg] for leg in legs])
         # A's swings in progress at its seam land by u0; B's in progress at its seam lift
-        # off lead_b before it.
-        # A swing that starts exactly at A's seam counts as in progress there (A's own,
-        # so the path leaves the seam on A's, which toppra enters at A's seam velocity);
-        # likewise a swing that lands exactly at B's seam.
+        # off lead_b before it. Only a swing strictly inside a seam is in progress there: one
+        # that lifts off or lands at the seam starts (or ends) the transition's own steps,
+        # with the stance state there (position and its first two derivatives), which is the
+        # loop's, so the transition still leaves A's seam and reaches B's on their paths.
         loc_a = np.mod(-phi_a, 1.0)          # local phase at u = 0
-        swinging_a = loc_a > beta_a - _EPS
+        swinging_a = (loc_a > beta_a + _EPS) & (loc_a < 1.0 - _EPS)
         u0 = float(np.max(np.where(swinging_a, 1.0 - loc_a, 0.0)))
         loc_b = np.mod(-phi_b, 1.0)
-        loc_b = np.where((loc_b < _EPS) | (loc_b > 1.0 - _EPS), 1.0, loc_b)  # landing: 1
-        swinging_b = loc_b > beta_b + _EPS
+        swinging_b = (loc_b > beta_b + _EPS) & (loc_b < 1.0 - _EPS)
         lead_b = float(np.max(np.where(swinging_b, loc_b - beta_b, 0.0)))
         self.length = u0 + blend_cycles + lead_b
         self.window = (u0, u0 + blend_cycles)
