@@ -143,13 +143,15 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
 
 
 #: A command's velocity is reached within this many cycles of its motion's first frame
-#: (its transition or start, 1.5 to 2 cycles, then a cycle's window). Measured here, alone
-#: on 2 cores: 1.47 to 2.40 cycles after each command, the latency 1 to 50 frames plus its
-#: planning; with the plan-ahead's wall time in it, the whole is not a fixed bound (the
-#: issue's 2 cycles are not met for every command: docs/drive.md).
-TRANSITION_CYCLES = 2.2
-#: A release stands within the loop's end (a cycle) and the stop (1.9 cycles): no planning.
-STAND_CYCLES = 3.0
+#: (a transition is its blend, 0.8 cycles, a start from standing 1.5 cycles; then a
+#: cycle's mean). Measured here, alone on 2 cores, warm cache: 1.44 to 2.27 cycles after
+#: each command (1.8 from standing, its start 1.0 after its first frame), the latency 44
+#: to 100 frames with the planning (0.7 to 1.0 s) in it: the issue's 2 cycles are met but
+#: for the turn, whose plan missed its loop's end (docs/drive.md).
+TRANSITION_CYCLES = 1.2
+#: A release stands within the issue's 2 cycles: the rest of the loop, then the stop (1.5
+#: cycles, the body at rest a little before its end), no planning. Measured: 1.51 to 1.75.
+STAND_CYCLES = 2.0
 
 
 class _Link:
@@ -245,6 +247,20 @@ def _forward_then_20_deg(bank, at_s: float):
 
 def _segments(lines):
     return [ln.split()[1] for ln in lines if ln.startswith("playing ")]
+
+
+@pytest.mark.slow
+def test_a_switch_exports_only_what_it_can_play(bank_and_switch):
+    """From drive_000_1 to go_020_60: the stand, the loop playing (to be compared with the
+    bank's, frame for frame: it is), the transition, the new loop and its stop; not the
+    playing move's start or stop, nor the new move's start."""
+    show, _bank, sw = bank_and_switch
+    names = {r.name for r in sw.show.rows}
+    assert names == {"hold:stand", "loop:drive_000_1", "drive_000_1->go_020_60",
+                     "loop:go_020_60", "stop:go_020_60"}
+    mine, theirs = (s.rows[s.segment("loop:drive_000_1")] for s in (sw.show, show))
+    assert sw.show.frames[mine.first:mine.first + mine.frames] == \
+        show.frames[theirs.first:theirs.first + theirs.frames]
 
 
 @pytest.mark.slow

@@ -449,3 +449,24 @@ def test_a_move_standing_a_little_lower_than_stand_plans(tmp_path, height_mm):
     for name in ("start:fwd", "stop:fwd"):
         seg = plan.segments[name]
         assert check_frames(seg.angles_rad, plan.paths.robot).ok, name
+
+
+def test_a_plan_cut_to_some_segments_keeps_their_links_among_them(all_pairs):
+    """A drive switch exports a cut of its library's plan: each kept segment keeps the
+    successors it had among the kept ones, the rest as they were timed."""
+    from gaits.infra.errors import HexaplanError
+    from planner.library.library_plan import only_segments
+
+    a, b = next(iter(all_pairs.paths.library.pairs))
+    keep = ("hold:stand", f"loop:{a}", f"loop:{b}", f"stop:{b}", f"{a}->{b}")
+    cut = only_segments(all_pairs, keep)
+    assert set(cut.segments) == set(keep)
+    assert list(cut.segments) == [n for n in all_pairs.segments if n in keep]   # table order
+    assert set(cut.segments[f"loop:{a}"].next) == {f"loop:{a}", f"{a}->{b}"}
+    assert cut.segments[f"{a}->{b}"].next == (f"loop:{b}",)
+    assert cut.segments[f"stop:{b}"].next == ("hold:stand",)
+    assert cut.segments[f"loop:{b}"].frames == all_pairs.segments[f"loop:{b}"].frames
+    np.testing.assert_array_equal(cut.segments[f"{a}->{b}"].angles_rad,
+                                  all_pairs.segments[f"{a}->{b}"].angles_rad)
+    with pytest.raises(HexaplanError, match="no segment 'start:nowhere'"):
+        only_segments(all_pairs, ("hold:stand", "start:nowhere"))

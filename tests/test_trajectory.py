@@ -122,3 +122,79 @@ def test_swing_lands_where_the_stance_begins(paper_robot, pattern):
         assert not c[0, i] and c[1, i]
         np.testing.assert_allclose(p[0, i], p[1, i], atol=1e-3)  # ~ speed * 2h
         assert p[1, i, 2] == pytest.approx(-90.0)
+
+
+#: Hand-derived from each pattern's phases (leg phase phi, duty beta; a leg's own phase at
+#: the seam is -phi mod 1, swinging strictly inside it when in (beta, 1)): the tripod's,
+#: the tetrapod's and the wave's swings all lift off or land at the seam; the ripple's RM
+#: (phi 1/6, own phase 5/6) is 1/6 into its 1/3-cycle swing there.
+SEAM_SWINGS = {"tripod": (0.0, 0.0), "tetrapod": (0.0, 0.0), "wave": (0.0, 0.0),
+               "ripple": (1 / 6, 1 / 6)}
+
+
+@pytest.mark.parametrize("pattern", sorted(SEAM_SWINGS))
+def test_the_speed_ramps_meet_the_loop_unless_a_swing_is_in_progress_there(paper_robot,
+                                                                            pattern):
+    """The start's ramp ends, and the stop's begins, at the seam, or past the swings
+    strictly inside it; each lasts a cycle of phase."""
+    before, after = SEAM_SWINGS[pattern]
+    traj = foot_trajectory(geometry(paper_robot, pattern, (50.0, 10.0, 0.2), cycles=2), 240)
+    np.testing.assert_allclose(traj.segment_range("start"), (-1.0 - before, 0.0), atol=1e-9)
+    np.testing.assert_allclose(traj.segment_range("stop"), (2.0, 3.0 + after), atol=1e-9)
+
+
+@pytest.mark.parametrize("pattern", sorted(SEAM_SWINGS))
+def test_start_and_stop_meet_the_cycle_with_its_position_velocity_and_acceleration(
+        paper_robot, pattern):
+    """At each seam: every foot meets the loop with its position and velocity, a foot on
+    the ground on both sides with its acceleration too (one-sided differences agree: the
+    ramp meets the loop at its speed and no acceleration), and a
+    swing strictly inside the seam (the ripple's RM) is the loop's own, sample for sample,
+    from its lift-off (start) or to its touch-down (stop)."""
+    traj = foot_trajectory(geometry(paper_robot, pattern, (50.0, 10.0, 0.2), cycles=2), 240)
+    before, after = SEAM_SWINGS[pattern]
+    h = 1e-4
+
+    def derivatives(name: str, s0: float, sign: float) -> tuple[list[np.ndarray], np.ndarray]:
+        p, contact = traj.evaluate(name, [s0, s0 + sign * h, s0 + 2 * sign * h])
+        p = p[..., :2]
+        return [p[0], sign * (p[1] - p[0]) / h, (p[2] - 2 * p[1] + p[0]) / h**2], contact
+
+    stances = 0
+    for (a, sa, da), (b, sb, db) in ((("start", 0.0, -1), ("cycle", 0.0, 1)),
+                                     (("cycle", 1.0, -1), ("stop", 2.0, 1))):
+        (x, ca), (y, cb) = derivatives(a, sa, da), derivatives(b, sb, db)
+        down = ca.all(axis=0) & cb.all(axis=0)
+        stances += int(down.sum())
+        for k in range(3):                           # every foot's position and velocity
+            legs = down if k == 2 else slice(None)
+            np.testing.assert_allclose(x[k][legs], y[k][legs], atol=(1e-9, 0.05, 2.0)[k],
+                                       err_msg=f"{pattern} {a}->{b} derivative {k}")
+    assert stances >= (0 if pattern == "tripod" else 4)     # the tripod's all lift or land
+    if before:                                       # the swing inside the seam
+        s = np.linspace(-before, 0.0, 9)
+        start, c = traj.evaluate("start", s)
+        loop, _ = traj.evaluate("cycle", s + 1.0)
+        inside = traj.geometry.legs.index("RM")
+        assert not c[:, inside].any()
+        np.testing.assert_allclose(start[:, inside], loop[:, inside], atol=1e-9)
+        s = np.linspace(0.0, after, 9)
+        stop, c = traj.evaluate("stop", 2.0 + s)
+        loop, _ = traj.evaluate("cycle", s)
+        assert not c[:-1, inside].any()
+        np.testing.assert_allclose(stop[:, inside], loop[:, inside], atol=1e-9)
+
+
+@pytest.mark.parametrize(("pattern", "blend", "extra"), [("tripod", 1.0, 0.0),
+                                                        ("ripple", 1.5, 1 / 3)])
+def test_a_transition_is_its_blend_plus_the_swings_inside_its_seams(paper_robot, pattern,
+                                                                    blend, extra):
+    """A's swings strictly inside its seam land first (u0), B's lift off before its seam
+    (lead): the tripod has none, so its transition is the blend alone."""
+    from gaits.library.transition import TransitionPath
+
+    a = geometry(paper_robot, pattern, (50.0, 0.0, 0.0), transitions=False)
+    b = geometry(paper_robot, pattern, (0.0, 40.0, 0.0), transitions=False)
+    tr = TransitionPath(a, b, "a->b", blend, 240)
+    assert tr.length == pytest.approx(blend + extra)
+    assert tr.window == pytest.approx((extra / 2, extra / 2 + blend))

@@ -66,7 +66,7 @@ def _plan_ahead(lines: list[str], size: Size, library: Path, tmp: Path) -> None:
         plan = time_library(library_paths(with_bank(lib, robot)))     # fills the cache
         share = min(plan.accel_share, *plan.start_shares.values())
         cycle = _cycle_s(library)
-        _warm(str(library))
+        _warm(str(library), "ssc32")
         times, again = [], []
         for h, v in COMMANDS[:size.n(len(COMMANDS), 1)]:
             sw = plan_switch(str(library), "drive_000_1", f"go_{h:03d}_{v}", share, "ssc32")

@@ -1,16 +1,20 @@
 """Planning drive switches ahead, in a worker process, for a streamed controller.
 
 A switch (:func:`~planner.library.drive_switch.switch_library`) is planned with the bank's
-acceleration share, exported for the controller's target (limit-keeping rounding on its
-grid, every junction, clearance and torque as played, as any export), verified and read
-back as a :class:`~firmware_export.live.show.Show` with every frame checked against the
-robot (as ``play`` checks an export before its first byte). Only such a show is ever
-played; a switch that fails any of it is a :class:`Switch` with its reason.
+acceleration share; the segments it can play
+(:func:`~planner.library.drive_switch.switch_segments`) are exported for the controller's
+target (limit-keeping rounding on its grid, every junction, clearance and torque as
+played, as any export), verified and read back as a
+:class:`~firmware_export.live.show.Show` with every frame checked against the robot (as
+``play`` checks an export before its first byte). Only such a show is ever played; a
+switch that fails any of it is a :class:`Switch` with its reason.
 
 The worker is one process (``spawn``: nothing of the driving process is inherited), so the
-frames keep their pace on the other core. Results are kept by (move playing, new move):
-the command grid is fine (1 deg, 1 mm/s, 1 deg/s), and a command given again is
-ready at once. The worker keeps its cache of plans on disk too (the planning cache).
+frames keep their pace on the other core; it starts at once and plans one switch from
+standing (thrown away) while the bank is exported, so the first command's is planned
+warm. Results are kept by (move playing, new move): the command grid is fine (1 deg,
+1 mm/s, 1 deg/s), and a command given again is ready at once. The worker keeps its cache
+of plans on disk too (the planning cache).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ __all__ = ["Switch", "PlanAhead", "plan_switch", "MAX_KEPT"]
 MAX_KEPT = 256
 
 _WORKER: dict[str, Any] = {}
+_CACHE: dict[str, Any] = {}
 
 
 @dataclass(frozen=True)
@@ -66,11 +71,31 @@ def _moves(library: str) -> Any:
     return _WORKER[library]
 
 
-def _warm(library: str) -> None:
-    """Load the library and the planner's modules before the first switch is asked."""
-    _moves(library)
-    import firmware_export.library_export  # noqa: F401
-    import planner.library.library_plan  # noqa: F401
+def _disk_cache() -> Any:
+    """The worker's one planning cache.
+
+    One instance: its size is checked now and then, not at each switch's first write.
+    """
+    from gaits.infra.disk_cache import DiskCache
+
+    return _CACHE.setdefault("disk", DiskCache())
+
+
+def _warm(library: str, protocol: str) -> None:
+    """Load the library and plan one switch (thrown away) before the first is asked.
+
+    The stand to the library's first move, with every stage a switch runs (IK, timing,
+    rounding, the checks, the read-back): their first calls in a process cost more than
+    later ones (imports, first uses, the cache's size check), and this runs while the bank
+    is exported, not when the first command waits for it.
+    """
+    from planner.timing.parameterisation import ACCELERATION_SHARE
+
+    moves = _moves(library)
+    try:
+        plan_switch(library, None, next(iter(moves.lib.moves)), ACCELERATION_SHARE, protocol)
+    except Exception:  # noqa: BLE001 - only a warm-up: each real switch reports its own
+        pass
 
 
 def _ready() -> bool:
@@ -85,21 +110,21 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
     from firmware_export.library_export import export_library
     from firmware_export.live.show import show_of
     from firmware_export.verified_export import verify_export
-    from gaits.infra.disk_cache import DiskCache
-    from planner.library.drive_switch import switch_library
+    from planner.library.drive_switch import switch_library, switch_segments
     from planner.library.library_paths import library_paths
-    from planner.library.library_plan import time_library
+    from planner.library.library_plan import only_segments, time_library
 
     start = time.perf_counter()
     try:
         moves = _moves(library)
         lib = switch_library(moves, playing, new)
-        cache = DiskCache()
+        cache = _disk_cache()
         plan = time_library(library_paths(lib, None, jobs=1, cache=cache), share, jobs=1,
                             cache=cache)
         if playing is not None and f"{playing}->{new}" not in plan.segments:
             why = plan.unplanned.get((playing, new), "not planned")
             raise HexaplanError(f"the transition {playing} -> {new}: {why}")
+        plan = only_segments(plan, switch_segments(lib, playing, new))
         exported = export_library(plan, (protocol,), jobs=1, disk=cache,
                                   source_label=f"{lib.name}: {playing} -> {new}")
         if playing is not None and (playing, new) in {(u["from"], u["to"]) for u in
@@ -129,7 +154,8 @@ class PlanAhead:
         self.library, self.protocol = str(library), protocol
         self.share: float | None = None
         self.pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
-                                        initializer=_warm, initargs=(self.library,))
+                                        initializer=_warm,
+                                        initargs=(self.library, protocol))
         self.pool.submit(_ready)
         self.kept: dict[tuple[str | None, str], Future[Switch]] = {}
 

@@ -307,8 +307,10 @@ class DiskCache:
             self.prune()
 
     def _prune_due(self) -> bool:
-        """Whether the last prune (each sets the folder's time; so does a new kind of entry,
-        putting a prune off by at most the interval) is :data:`PRUNE_INTERVAL_S` old."""
+        """Whether the last prune is :data:`PRUNE_INTERVAL_S` old.
+
+        Each sets the folder's time (so does a new kind of entry: a prune put off).
+        """
         try:
             st = os.lstat(self.folder)
         except OSError:

@@ -7,7 +7,8 @@ earlier commanded one), the new move and the transition from one to the other (n
 standing: the new move's start is the way in), with every other part of the drive library
 (robot, defaults, standing pose, blend bounds) kept. It is planned with the bank's
 acceleration share, so a move it shares with the bank (or with an earlier switch) is
-timed as there; :mod:`firmware_export.live.plan_ahead` exports and checks it.
+timed as there; :mod:`firmware_export.live.plan_ahead` exports and checks the segments a
+switch can play (:func:`switch_segments`).
 
 A commanded move's name says what it is: ``go_<heading>_<speed>`` (heading in whole
 degrees from forward, counter-clockwise, speed in whole mm/s), ``turn_left_<rate>`` and
@@ -31,7 +32,7 @@ from planner.library.drive_bank import turn_data, turn_entry, walk_data, walk_en
 from planner.model.robot import Robot
 from planner.speed_envelope import Envelope, check_move_speeds, read_envelope
 
-__all__ = ["Wanted", "wanted_of_name", "switch_library", "DriveMoves"]
+__all__ = ["Wanted", "wanted_of_name", "switch_library", "switch_segments", "DriveMoves"]
 
 _WALK = re.compile(r"go_(\d{3})_(\d{1,4})$")
 _TURN = re.compile(r"turn_(left|right)_(\d{1,3})$")
@@ -131,3 +132,19 @@ def switch_library(moves: DriveMoves, playing: str | None, new: str) -> LibraryS
                    poses=MappingProxyType({stand: lib.poses[stand]}),
                    sequences=MappingProxyType({}), commands=MappingProxyType({}), bank=None,
                    through_standing=False)
+
+
+def switch_segments(lib: LibrarySpec, playing: str | None, new: str) -> tuple[str, ...]:
+    """The segments a switch plays.
+
+    The stand, the loop playing, the transition, the new loop and its stop; from
+    standing, the new move's start instead of the loop playing and the transition. The
+    loop playing is in it to be compared, frame for frame, with the one played. The
+    playing move's start and stop, and the new move's start after a transition, are
+    never played from a switch (the robot is already in that loop and leaves it by the
+    transition), so they are not exported with it.
+    """
+    stand = f"hold:{next(iter(lib.poses))}"
+    if playing is None:
+        return (stand, f"start:{new}", f"loop:{new}", f"stop:{new}")
+    return (stand, f"loop:{playing}", f"loop:{new}", f"stop:{new}", f"{playing}->{new}")

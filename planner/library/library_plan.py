@@ -34,7 +34,7 @@ from planner.library.library_timing import LibraryTimer
 from planner.library.segments import Segment
 from planner.timing.parameterisation import ACCELERATION_SHARE, Timing
 
-__all__ = ["LibraryPlan", "time_library", "without_transitions"]
+__all__ = ["LibraryPlan", "time_library", "without_transitions", "only_segments"]
 
 Array = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
@@ -177,3 +177,21 @@ def without_transitions(plan: LibraryPlan, reasons: Mapping[str, str]) -> Librar
     linked = {n: s.with_next(links.get(n, ())) for n, s in segments.items()}
     return replace(plan, segments=MappingProxyType(linked),
                    unplanned=MappingProxyType(unplanned), through_standing=through)
+
+
+def only_segments(plan: LibraryPlan, names: tuple[str, ...]) -> LibraryPlan:
+    """``plan`` with just the segments ``names`` (table order kept), each as it was timed.
+
+    Each keeps the successors it had among them (the junctions to the others are left
+    out, not checked), e.g. a drive switch's loop, transition, new loop and stop.
+
+    Raises:
+        HexaplanError: a name the plan has no segment for.
+    """
+    missing = [n for n in names if n not in plan.segments]
+    if missing:
+        raise HexaplanError(f"{plan.paths.library.name}: no segment {missing[0]!r} planned")
+    keep = set(names)
+    segments = {n: s.with_next(tuple(x for x in s.next if x in keep))
+                for n, s in plan.segments.items() if n in keep}
+    return replace(plan, segments=MappingProxyType(segments))
