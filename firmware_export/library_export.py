@@ -47,7 +47,7 @@ from gaits.infra.errors import HexaplanError, option
 from gaits.infra.output_folder import json_file
 from gaits.library.library_file import LibrarySpec
 from planner.checks.servo_limits import check_frames, quantisation_allowance
-from planner.library.library_plan import LibraryPlan, without_transitions
+from planner.library.library_plan import LibraryPlan, only_segments, without_transitions
 from planner.library.library_safety import played_safety, sequence_safety
 from planner.library.segments import junction_checks
 from planner.library.sequence import SequencePlan, sequence_plan
@@ -90,10 +90,14 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                    source_label: str | None = None, allow_quantisation: bool = False,
                    progress: Callable[[str], None] | None = None,
                    jobs: int | None = None, disk: DiskCache | None = None,
-                   compress: bool = True) -> LibraryExport:
+                   compress: bool = True, segments: tuple[str, ...] | None = None
+                   ) -> LibraryExport:
     """Quantise, check and render a library; re-time it when ``limits`` rounding needs it.
 
     ``compress``: players keep their tables compressed where that takes less flash.
+    ``segments``: export only these (:func:`~planner.library.library_plan.only_segments`:
+    each with its successors among them, less a transition left out as unsafe, which is
+    listed as always); a re-timing still re-times the whole plan.
 
     ``disk`` keeps each segment's rounding on each grid across runs (and a re-timing's
     timings): the same files, to the byte, as without it.
@@ -108,9 +112,12 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
     lib = plan.paths.library
     cache: RoundCache = {}
     current = plan
+    dropped: set[str] = set()                  # transitions left out as unsafe
     while True:
         try:
-            return _export(current, run, rounding, flash_reserve_bytes, source_label,
+            cut = current if segments is None else only_segments(
+                current, tuple(n for n in segments if n not in dropped))
+            return _export(cut, run, rounding, flash_reserve_bytes, source_label,
                            allow_quantisation, plan.accel_share, jobs, cache, progress, disk)
         except RoundingInfeasibleError as err:
             current = retime_failed(current, err, report, progress, jobs, disk)
@@ -119,6 +126,7 @@ def export_library(plan: LibraryPlan, targets: tuple[str, ...] = ("pic18",),
                    f"(first {next(iter(unsafe.reasons))}); exported without them, listed "
                    "in unplanned_pairs")
             current = without_transitions(current, unsafe.reasons)
+            dropped |= set(unsafe.reasons)
         except HexaplanError as err:
             raise err.at(lib.source, lib.key_positions) from None
 

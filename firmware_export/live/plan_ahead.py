@@ -112,7 +112,7 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
     from firmware_export.verified_export import verify_export
     from planner.library.drive_switch import switch_library, switch_segments
     from planner.library.library_paths import library_paths
-    from planner.library.library_plan import only_segments, time_library
+    from planner.library.library_plan import time_library
 
     start = time.perf_counter()
     try:
@@ -124,8 +124,8 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
         if playing is not None and f"{playing}->{new}" not in plan.segments:
             why = plan.unplanned.get((playing, new), "not planned")
             raise HexaplanError(f"the transition {playing} -> {new}: {why}")
-        plan = only_segments(plan, switch_segments(lib, playing, new))
         exported = export_library(plan, (protocol,), jobs=1, disk=cache,
+                                  segments=switch_segments(lib, playing, new),
                                   source_label=f"{lib.name}: {playing} -> {new}")
         if playing is not None and (playing, new) in {(u["from"], u["to"]) for u in
                                                       exported.manifest["unplanned_pairs"]}:
