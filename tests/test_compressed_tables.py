@@ -160,7 +160,8 @@ def test_no_compress_keeps_the_raw_table(tmp_path, pic18):
     assert main(["export", str(LIBRARY), "-o", str(out), "--target", "pic18-player",
                  "--no-compress", "--quiet"]) == 0
     manifest = _manifest(out)
-    assert manifest["player"]["table"] == {"format": "raw", "bytes": 2918 * 18,
+    # one byte a servo and frame on the PIC18's 256-step grid
+    assert manifest["player"]["table"] == {"format": "raw", "bytes": manifest["frames"] * 18,
                                            "reason": "compression turned off"}
     assert not list(out.glob("*.hxz"))
     assert _hex_bytes_from(out / "player.hex", 0x0800) > 3 * _hex_bytes_from(

@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 import test_avr_player as avr
 from conftest import EXAMPLES, need, route_path
-from test_compressed_tables import _all_pairs
 
 from firmware_export.cli.main import main
 
@@ -164,8 +163,11 @@ def test_without_its_boards_the_player_keeps_time_and_reports(harness, uno):
 
 @pytest.mark.slow
 def test_a_library_too_large_for_the_uno_is_refused_with_the_figures(tmp_path, capsys):
-    """Every pair of the example library: over 8,000 frames, about 42 KB compressed."""
-    lib = _all_pairs(tmp_path)
+    """A drive bank of 8 headings x 2 speeds plus turns: over 7,000 frames, about 62 KB
+    compressed, against the ATmega328P's 32 KB."""
+    from test_drive_bank import drive_library
+
+    lib = drive_library(tmp_path, "{headings: 8, speeds: [0.3, 0.5], turns: [0.5]}")
     capsys.readouterr()
     code = main(["export", str(lib), "-o", str(tmp_path / "out"), "--target",
                  "pca9685-player", "--quiet"])
@@ -174,7 +176,7 @@ def test_a_library_too_large_for_the_uno_is_refused_with_the_figures(tmp_path, c
                   r"of flash; expected at most (\d+) bytes, which hold (\d+) frames", err)
     assert code == 2 and m, err
     frames, need_bytes, budget, fit = map(int, m.groups())
-    assert need_bytes > budget and fit < frames and budget <= 32256 and frames > 8000
+    assert need_bytes > budget and fit < frames and budget <= 32256 and frames > 7000
     assert not (tmp_path / "out").exists()
 
 
