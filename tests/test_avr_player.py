@@ -206,7 +206,9 @@ def test_the_avr_player_walks_the_tour_on_commands(harness, library_player):
         assert reached - at <= (bound + 1) * FRAME
     assert "loop:backward" not in seq and "forward->backward" not in seq
     assert "forward->turn_left" in seq and "turn_left->crab_right" in seq
-    assert "crab_right->wave_forward" in seq and "stop:wave_forward" in seq
+    # crab_right to wave_forward by the routes' fastest way (its transition, or its stop and
+    # the wave's start when those are shorter: the loop above checked it is the route's)
+    assert "loop:wave_forward" in seq and "stop:wave_forward" in seq
     assert seq[-1] == "hold:stand"
     # after the stop: the standing pose held to the end
     held = r.width[r.rise[:, 0] > r.tx[-1][0] + FRAME]

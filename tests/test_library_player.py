@@ -191,7 +191,9 @@ def test_the_library_player_walks_the_tour_on_commands(library_player):
             assert reached - at <= (bound + 1) * FRAME
     assert seq.count("loop:backward") == 0 and "forward->backward" not in seq  # 'b' replaced
     assert "forward->turn_left" in seq and "turn_left->crab_right" in seq
-    assert "crab_right->wave_forward" in seq and seq[-1] == "hold:stand"
+    # crab_right to wave_forward by the routes' fastest way (its transition, or its stop and
+    # the wave's start when those are shorter: the loop above checked it is the route's)
+    assert "loop:wave_forward" in seq and seq[-1] == "hold:stand"
     assert "stop:wave_forward" in seq
     # after the stop: the standing pose held to the end
     _, rise2, _, steps = played(library_player, log)

@@ -185,16 +185,21 @@ def test_start_and_stop_meet_the_cycle_with_its_position_velocity_and_accelerati
         np.testing.assert_allclose(stop[:, inside], loop[:, inside], atol=1e-9)
 
 
-@pytest.mark.parametrize(("pattern", "blend", "extra"), [("tripod", 1.0, 0.0),
-                                                        ("ripple", 1.5, 1 / 3)])
+@pytest.mark.parametrize(("pattern", "other", "blend", "u0", "lead"), [
+    ("tripod", "tripod", 1.0, 0.0, 0.0), ("ripple", "ripple", 1.5, 1 / 6, 1 / 6),
+    # a change of pattern keeps a swing lifting off at A's seam and one landing at B's as
+    # the loops': the tripod's group at phase 0.5 lifts off there (1 - 0.5 to land), the
+    # wave's leg at phase 0 lands at B's seam (its swing 1 - 5/6 long)
+    ("tripod", "wave", 1.5, 0.5, 1 / 6)])
 def test_a_transition_is_its_blend_plus_the_swings_inside_its_seams(paper_robot, pattern,
-                                                                    blend, extra):
+                                                                    other, blend, u0, lead):
     """A's swings strictly inside its seam land first (u0), B's lift off before its seam
-    (lead): the tripod has none, so its transition is the blend alone."""
+    (lead): the tripod has none, so between two tripod moves the transition is the blend
+    alone."""
     from gaits.library.transition import TransitionPath
 
     a = geometry(paper_robot, pattern, (50.0, 0.0, 0.0), transitions=False)
-    b = geometry(paper_robot, pattern, (0.0, 40.0, 0.0), transitions=False)
+    b = geometry(paper_robot, other, (0.0, 40.0, 0.0), transitions=False)
     tr = TransitionPath(a, b, "a->b", blend, 240)
-    assert tr.length == pytest.approx(blend + extra)
-    assert tr.window == pytest.approx((extra / 2, extra / 2 + blend))
+    assert tr.length == pytest.approx(u0 + blend + lead)
+    assert tr.window == pytest.approx((u0, u0 + blend))

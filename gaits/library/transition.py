@@ -43,6 +43,13 @@ Array = npt.NDArray[np.float64]
 _EPS = 1e-9
 
 
+def _same_pattern(a: GaitGeometry, b: GaitGeometry) -> bool:
+    """Whether two moves step on one schedule: the same duty factor and leg phases."""
+    pa, pb = a.pattern, b.pattern
+    return abs(pa.duty_factor - pb.duty_factor) < _EPS and all(
+        abs((pa.phases[leg] - pb.phases[leg] + 0.5) % 1.0 - 0.5) < _EPS for leg in a.legs)
+
+
 class TransitionError(HexaplanError):
     """A transition cannot be laid out (its moves, and why)."""
 
@@ -98,15 +105,26 @@ class TransitionPath:
         phi_a = np.array([a.pattern.phases[leg] for leg in legs])
         phi_b = np.array([b.pattern.phases[leg] for leg in legs])
         # A's swings in progress at its seam land by u0; B's in progress at its seam lift
-        # off lead_b before it. Only a swing strictly inside a seam is in progress there: one
-        # that lifts off or lands at the seam starts (or ends) the transition's own steps,
-        # with the stance state there (position and its first two derivatives), which is the
-        # loop's, so the transition still leaves A's seam and reaches B's on their paths.
+        # off lead_b before it. Between moves of one pattern (the legs keep their
+        # schedule), only a swing strictly inside a seam is in progress there: one that
+        # lifts off or lands at the seam starts (or ends) the transition's own steps with
+        # the stance state there (position and its first two derivatives), the loop's, so
+        # the transition still leaves A's seam and reaches B's on their paths. Between
+        # patterns (the legs re-phase), a swing that starts exactly at A's seam, or lands
+        # exactly at B's, is kept as the loop's too: the re-phasing and the change of pace
+        # get that room (without it the example library's wave-tripod pairs fail: a foot
+        # 4.8 mm above the ground, a pace toppra cannot reach).
+        same = _same_pattern(a, b)
         loc_a = np.mod(-phi_a, 1.0)          # local phase at u = 0
-        swinging_a = (loc_a > beta_a + _EPS) & (loc_a < 1.0 - _EPS)
+        swinging_a = (loc_a > beta_a + _EPS) & (loc_a < 1.0 - _EPS) if same else \
+            loc_a > beta_a - _EPS
         u0 = float(np.max(np.where(swinging_a, 1.0 - loc_a, 0.0)))
         loc_b = np.mod(-phi_b, 1.0)
-        swinging_b = (loc_b > beta_b + _EPS) & (loc_b < 1.0 - _EPS)
+        if same:
+            swinging_b = (loc_b > beta_b + _EPS) & (loc_b < 1.0 - _EPS)
+        else:
+            loc_b = np.where((loc_b < _EPS) | (loc_b > 1.0 - _EPS), 1.0, loc_b)  # landing
+            swinging_b = loc_b > beta_b + _EPS
         lead_b = float(np.max(np.where(swinging_b, loc_b - beta_b, 0.0)))
         self.length = u0 + blend_cycles + lead_b
         self.window = (u0, u0 + blend_cycles)
