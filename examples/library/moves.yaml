@@ -28,9 +28,9 @@ moves:
     swing: {step_height_mm: 30.0}
 transitions:
   # The pairs that fit the PIC18F46K22's flash beside the player: the tour's, forward to
-  # and from backward, slow and fast, and wave to forward (53,240 of 57,344 bytes). Of
+  # and from backward, slow and fast, and wave to forward (40,118 of 57,344 bytes). Of
   # all 72 ordered pairs, 64 pass every check (8 into or out of wave_forward do not, and
-  # are listed with their figures) and take 7,800 frames, 142,088 bytes: `pairs: all`
+  # are listed with their figures) and take 5,164 frames, 94,640 bytes: `pairs: all`
   # exports them for the streamed targets (ssc32, maestro) and shows the figures for pic18.
   pairs:
     - [forward, turn_left]
