@@ -1,9 +1,10 @@
 """``hexaplan bench drive``: driving's figures, each against a baseline of the same run.
 
 - **Plan-ahead**: continuous mode's switches (the bundled drive library, from its forward
-  walk to commands between its moves), each planned, exported for the SSC-32, verified
-  and read back in this process on one core with a cold planning cache, against the
-  cycle (target: half a cycle), and the same switch asked again (the disk cache).
+  walk to commands between its moves), each planned at the bank's share as exported (as
+  ``drive`` plans them), exported for the SSC-32, verified and read back in this process
+  on one core with a cold planning cache, against the cycle (target: half a cycle), and
+  the same switch asked again (the disk cache).
 - **Latency**: a scripted drive (``examples/drive/commands.csv`` with commands between
   the bank's moves) into the SSC-32 emulator, as a user runs it; frames from each
   command's change to the first frame of its motion, median and worst, in frames and
@@ -54,6 +55,7 @@ def _cycle_s(library: Path) -> float:
 
 
 def _plan_ahead(lines: list[str], size: Size, library: Path, tmp: Path) -> None:
+    from firmware_export.library_export import export_library
     from firmware_export.live.plan_ahead import _warm, plan_switch
     from gaits.library.library_file import load_library
     from planner.library.drive_bank import with_bank
@@ -64,7 +66,9 @@ def _plan_ahead(lines: list[str], size: Size, library: Path, tmp: Path) -> None:
         lib = load_library(library)
         robot = library_robot(lib)
         plan = time_library(library_paths(with_bank(lib, robot)))     # fills the cache
-        share = min(plan.accel_share, *plan.start_shares.values())
+        # the share ``drive`` plans its switches with: the bank's as exported (its rounding
+        # may re-time it lower than planned)
+        share = float(export_library(plan, ("ssc32",)).manifest["acceleration_share"])
         cycle = _cycle_s(library)
         _warm(str(library), "ssc32")
         times, again = [], []
