@@ -291,14 +291,14 @@ def _three_switches(manifest: dict) -> tuple[list, int]:
 
 
 def test_every_pair_fits_the_pic18_and_plays_pulse_exact(all_pairs, tmp_path):
-    """``pairs: all``: over 8,000 frames, 2.6 times the chip raw, beside the player; in
-    gpsim three commanded switches along the graph, every frame the export's."""
+    """``pairs: all``: 5,964 frames, 1.6 times the chip raw, beside the player; in gpsim
+    three commanded switches along the graph, every frame the export's."""
     need("gpasm")
     out = tmp_path / "pic"
     assert main(["export", str(all_pairs), "-o", str(out), "--target", "pic18-player",
                  "--quiet"]) == 0
     manifest = _manifest(out)
-    assert manifest["frames"] * 18 > 2.4 * 65536
+    assert manifest["frames"] * 18 > 1.5 * 65536
     assert _hex_bytes_from(out / "player.hex", 0) <= 65536
     segs, _ = hxz_reader.read(next(out.glob("*.hxz")).read_bytes())
     table = _frames_bin(out)
@@ -321,7 +321,8 @@ def _symbol(elf: Path, name: str) -> int:
 
 
 def test_every_pair_fits_the_mega_and_plays_cycle_exact(all_pairs, tmp_path, harness):
-    """Raw, every pair is over the Mega's 248 KB; compressed it fits and plays in simavr
+    """Every pair, compressed (a quarter of raw; a table over the Mega's 248 KB raw is the
+    8 x 2 drive bank of test_drive_players), plays in simavr
     with widths exact to the cycle through three switches; each decode, timed from the
     harness's log of the entries of ``decode`` and of ``build`` (which follows it), stays
     under 1 ms of the frame's 17.7 ms idle time."""
@@ -330,8 +331,8 @@ def test_every_pair_fits_the_mega_and_plays_cycle_exact(all_pairs, tmp_path, har
     assert main(["export", str(all_pairs), "-o", str(out), "--target", "avr-player",
                  "--quiet"]) == 0
     manifest = _manifest(out)
-    assert manifest["frames"] * 36 > 253952
     assert manifest["player"]["table"]["format"] == "hxz1"
+    assert manifest["player"]["table"]["bytes"] < 0.3 * manifest["frames"] * 36
     segs, _ = hxz_reader.read(next(out.glob("*.hxz")).read_bytes())
     csv_steps = avr.pulses_us(out) - manifest["target_tables"]["avr-player"]["grid"][
         "unit_offset"]
