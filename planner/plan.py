@@ -296,10 +296,10 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
     """Time ``jpath`` with ``share`` of the acceleration limits, sample and check frames.
 
     A frame that breaks an acceleration limit between toppra's grid points makes the
-    timing be redone with 85 % of the share (at most three times).
+    timing be redone with 85 % of the share (at most five times).
     """
     clamped: tuple[LimitClamp, ...] = ()
-    for attempt in range(4):
+    for attempt in range(6):
         timing = time_parameterise(jpath, walk.robot, walk.spec.cycle_time_s, report, share,
                                    walk.spec.transition_pace)
         frames = sample_frames(timing, walk.spec.cycles)
@@ -307,7 +307,7 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
             frames, clamped = _clamp_to_limits(frames, walk)
         report(f"checking {frames.times_s.shape[0]} frames against the servo limits")
         check = check_frames(frames.angles_rad, walk.robot, loop=loop_frames(frames))
-        if check.ok or attempt == 3:
+        if check.ok or attempt == 5:
             break
         share *= 0.85
     if not check.ok:

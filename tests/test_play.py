@@ -233,7 +233,13 @@ def test_a_second_sigint_stops_at_once_and_releases_the_servos(walk_export):
         proc = subprocess.Popen(hexaplan("play", walk_export, "--port", emu.port,
                                          "--protocol", "ssc32", "--cycles", "50"),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(2.0)
+        # into the loop (the start and a cycle sent), however long the start-up took: two
+        # signals 0.1 s apart while it still loads would come as one
+        loop = next(s for s in manifest["segments"] if s["kind"] == "loop")
+        deadline = time.monotonic() + 60
+        while len(emu.commands) < loop["first_frame"] + loop["frames"] and \
+                time.monotonic() < deadline:
+            time.sleep(0.05)
         proc.send_signal(signal.SIGINT)
         time.sleep(0.1)
         proc.send_signal(signal.SIGINT)
