@@ -157,6 +157,10 @@ class FootTrajectory:
         return walk.body_feet(s)
 
 
+#: Phases this close count as the same (a lift-off or touch-down at the seam).
+_SEAM_EPS = 1e-9
+
+
 def seam_swings(pattern: Pattern) -> tuple[float, float]:
     """How long the swings in progress at the cycle's seam have run and have to run [cycles].
 
@@ -172,10 +176,6 @@ def seam_swings(pattern: Pattern) -> tuple[float, float]:
         if beta + _SEAM_EPS < local < 1.0 - _SEAM_EPS:
             before, after = max(before, local - beta), max(after, 1.0 - local)
     return before, after
-
-
-#: Phases this close count as the same (a lift-off or touch-down at the seam).
-_SEAM_EPS = 1e-9
 
 
 class _Walk:

@@ -35,7 +35,7 @@ from gaits.infra.errors import HexaplanError
 from gaits.library.body_blend import BodyBlend, smoothstep
 from gaits.stability import support_margins
 from gaits.swing import SwingEnds, swing_lift, swing_xy
-from gaits.trajectory import FootPath, GaitGeometry
+from gaits.trajectory import FootPath, GaitGeometry, seam_swings
 
 __all__ = ["TransitionError", "TransitionPath", "sample_phases"]
 
@@ -114,18 +114,14 @@ class TransitionPath:
         # exactly at B's, is kept as the loop's too: the re-phasing and the change of pace
         # get that room (without it the example library's wave-tripod pairs fail: a foot
         # 4.8 mm above the ground, a pace toppra cannot reach).
-        same = _same_pattern(a, b)
-        loc_a = np.mod(-phi_a, 1.0)          # local phase at u = 0
-        swinging_a = (loc_a > beta_a + _EPS) & (loc_a < 1.0 - _EPS) if same else \
-            loc_a > beta_a - _EPS
-        u0 = float(np.max(np.where(swinging_a, 1.0 - loc_a, 0.0)))
-        loc_b = np.mod(-phi_b, 1.0)
-        if same:
-            swinging_b = (loc_b > beta_b + _EPS) & (loc_b < 1.0 - _EPS)
+        if _same_pattern(a, b):
+            u0, lead_b = seam_swings(a.pattern)[1], seam_swings(b.pattern)[0]
         else:
+            loc_a = np.mod(-phi_a, 1.0)          # local phase at u = 0
+            u0 = float(np.max(np.where(loc_a > beta_a - _EPS, 1.0 - loc_a, 0.0)))
+            loc_b = np.mod(-phi_b, 1.0)
             loc_b = np.where((loc_b < _EPS) | (loc_b > 1.0 - _EPS), 1.0, loc_b)  # landing
-            swinging_b = loc_b > beta_b + _EPS
-        lead_b = float(np.max(np.where(swinging_b, loc_b - beta_b, 0.0)))
+            lead_b = float(np.max(np.where(loc_b > beta_b + _EPS, loc_b - beta_b, 0.0)))
         self.length = u0 + blend_cycles + lead_b
         self.window = (u0, u0 + blend_cycles)
         delta = np.mod(phi_a - phi_b - self.length + 0.5, 1.0) - 0.5
