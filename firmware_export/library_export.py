@@ -174,7 +174,7 @@ def _export(plan: LibraryPlan, run: TargetRun, rounding: str, reserve: int,
         raise QuantisedLimitError(f"{lib.name}: quantised ({rounding}) frames break servo "
                                   f"limits, first: {rounded.problems[0]}{hint}")
     table = rounded.table
-    tables = run.tables(robot, lambda r: round_on(r)[0], lib.name, allow)
+    tables = run.tables(robot, lambda r: round_on(r)[0], lib.name, allow, rounded)
     planned = PlannedFrames(np.concatenate([plan.segments[n].angles_rad for n in names]),
                             np.concatenate([plan.segments[n].velocities_rad_s for n in names]))
     files, manifest = _rendered(lib, robot, table, tables, run, rounding, reserve,

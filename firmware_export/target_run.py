@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from planner.model.robot import Robot
     from planner.plan import Plan
 
-__all__ = ["TargetRun", "resolve_targets", "frames_csv", "target_csv"]
+__all__ = ["TargetRun", "resolve_targets", "on_target_grid", "frames_csv", "target_csv"]
 
 
 def frames_csv(table: FrameTable, period_s: float) -> str:
@@ -92,6 +92,19 @@ def resolve_targets(names: Sequence[str], robot: Robot, what: str | None = None,
     return TargetRun(targets, controller_configs(robot), compress)
 
 
+def on_target_grid(robot: Robot, target: str) -> Robot:
+    """``robot`` with its servos on ``target``'s pulse grid.
+
+    The robot itself for a target that plays the robot's own grid. Exported as this
+    robot, the export's table is the one that target plays, rounded once.
+    """
+    run = resolve_targets((target,), robot)
+    own = run.targets[0]
+    if not own.own_grid:
+        return robot
+    return robot_on_grid(robot, own.grid(robot, own.config(run.configs)))
+
+
 @dataclass(frozen=True)
 class TargetRun:
     """The requested targets of one export (in the order asked) and their configs.
@@ -119,10 +132,12 @@ class TargetRun:
             target.check_controller(robot, target.config(self.configs))
 
     def tables(self, robot: Robot, round_on: Callable[[Robot], Rounded], title: str,
-               allow: bool) -> dict[str, TargetTable]:
+               allow: bool, primary: Rounded | None = None) -> dict[str, TargetTable]:
         """Check every controller; round for every target with its own grid.
 
-        ``round_on(robot_on_grid)`` rounds the export's frames on that robot.
+        ``round_on(robot_on_grid)`` rounds the export's frames on that robot; a target
+        whose grid is ``robot``'s own takes ``primary`` (the frames rounded on ``robot``),
+        when given, instead of rounding them again.
 
         Raises:
             ControllerError: a controller that cannot drive the robot.
@@ -137,7 +152,9 @@ class TargetRun:
                 continue
             grid = target.grid(robot, config)
             on_grid = robot_on_grid(robot, grid)
-            rounded = round_on(on_grid)
+            own = all(a.servo == b.servo for a, b in zip(on_grid.joints, robot.joints,
+                                                         strict=True))
+            rounded = primary if primary is not None and own else round_on(on_grid)
             if rounded.problems:
                 beyond = " beyond the quantisation allowance" if allow else ""
                 raise QuantisedLimitError(

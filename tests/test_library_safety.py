@@ -120,6 +120,29 @@ def test_the_crossing_legs_are_as_close_as_the_capsules_say(crossing):
     assert float(m.group(5)) == pytest.approx(best - 2 * robot.safety.link_radius_mm, abs=0.05)
 
 
+def test_a_plan_without_the_plan_level_checks_is_still_refused_as_played(crossing, tmp_path):
+    """A drive switch plans without the checks of its IK samples and timed segments: the
+    export's checks of the segments as played still refuse the crossing move, at its key;
+    and the planning cache never hands an unchecked entry to a plan that checks."""
+    from firmware_export.library_export import export_library
+    from gaits.infra.disk_cache import DiskCache
+    from gaits.library.library_file import load_library
+    from planner.library.library_paths import library_paths
+    from planner.library.library_plan import time_library
+
+    lib = load_library(crossing)
+    cache = DiskCache(tmp_path / "cache")
+    plan = time_library(library_paths(lib, jobs=1, cache=cache, safety=False), jobs=1,
+                        cache=cache)                      # plans: nothing checked it yet
+    assert "loop:crossing" in plan.segments
+    with pytest.raises(HexaplanError) as err:
+        export_library(plan, ("ssc32",), jobs=1)
+    assert "moves.crossing: clearance: L" in str(err.value), err.value
+    with pytest.raises(HexaplanError) as err:             # the same cache, checked now
+        library_paths(lib, jobs=1, cache=cache)
+    assert "moves.crossing: clearance: L" in str(err.value) and "IK sample" in str(err.value)
+
+
 @pytest.mark.slow
 def test_play_of_the_crossing_library_sends_nothing(crossing):
     with Ssc32Emulator() as emu:

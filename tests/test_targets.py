@@ -168,3 +168,31 @@ def test_the_readme_target_example_exports_what_it_says(tmp_path, monkeypatch):
     np.testing.assert_array_equal(rows, theirs)        # whole µs, as the grid says
     primary = np.loadtxt(out / "frames.csv", delimiter=",", skiprows=1)[:, 2:] * 4.6875 + 900
     assert np.max(np.abs(rows - primary)) < 1.0 + 4.6875
+
+
+def test_a_target_on_the_robots_own_grid_takes_the_primary_rounding():
+    """Exported as the robot on the SSC-32's 1 us grid (a drive switch), the SSC-32's table
+    is the primary rounding, not a second one; on the robot's own 4.6875 us grid it is
+    rounded again on the SSC-32's."""
+    from firmware_export.target_run import on_target_grid, resolve_targets
+    from planner.model.robot import load_robot
+
+    robot = load_robot(PAPER_ROBOT)
+    on_grid = on_target_grid(robot, "ssc32")
+    assert {j.servo.step_us for j in on_grid.joints} == {1.0}
+    assert robot.joints[0].servo.step_us == 4.6875
+    from types import SimpleNamespace
+
+    primary, asked = SimpleNamespace(problems=()), []
+
+    def round_on(r):
+        asked.append(r.joints[0].servo.step_us)
+        return primary
+
+    run = resolve_targets(("ssc32",), on_grid)
+    out = run.tables(on_grid, round_on, "t", False, primary)  # type: ignore[arg-type]
+    assert out["ssc32"].rounded is primary and asked == []
+    run = resolve_targets(("ssc32",), robot)
+    run.tables(robot, round_on, "t", False, SimpleNamespace())  # type: ignore[arg-type]
+    assert asked == [1.0]
+    assert on_target_grid(robot, "pic18") is robot       # plays the robot's own grid

@@ -4,7 +4,8 @@ A switch (:func:`~planner.library.drive_switch.switch_library`) is planned with 
 acceleration share; the segments it can play
 (:func:`~planner.library.drive_switch.switch_segments`) are exported for the controller's
 target (limit-keeping rounding on its grid, every junction, clearance and torque as
-played, as any export), verified and read back as a
+played, as any export; the plan-level checks of the IK samples and the timed segments
+are left out, the played ones check the same motion as it is sent), verified and read back as a
 :class:`~firmware_export.live.show.Show` with every frame checked against the robot (as
 ``play`` checks an export before its first byte). Only such a show is ever played; a
 switch that fails any of it is a :class:`Switch` with its reason.
@@ -22,7 +23,7 @@ from __future__ import annotations
 import multiprocessing
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -109,6 +110,7 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
     from firmware_export.frame_limits import frame_findings
     from firmware_export.library_export import export_library
     from firmware_export.live.show import show_of
+    from firmware_export.target_run import on_target_grid
     from firmware_export.verified_export import verify_export
     from planner.library.drive_switch import switch_library, switch_segments
     from planner.library.library_paths import library_paths
@@ -119,21 +121,26 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
         moves = _moves(library)
         lib = switch_library(moves, playing, new)
         cache = _disk_cache()
-        plan = time_library(library_paths(lib, None, jobs=1, cache=cache), share, jobs=1,
-                            cache=cache)
+        # the clearance and torque checks run once, on the segments as played (the
+        # export's): the plan-level ones would check the same motion before rounding
+        plan = time_library(library_paths(lib, None, jobs=1, cache=cache, safety=False),
+                            share, jobs=1, cache=cache)
         if playing is not None and f"{playing}->{new}" not in plan.segments:
             why = plan.unplanned.get((playing, new), "not planned")
             raise HexaplanError(f"the transition {playing} -> {new}: {why}")
+        # exported as the robot on the controller's grid: one rounding, the one it plays
+        grid = on_target_grid(moves.robot, protocol)
+        plan = replace(plan, paths=replace(plan.paths, robot=grid))
         exported = export_library(plan, (protocol,), jobs=1, disk=cache,
                                   segments=switch_segments(lib, playing, new),
                                   source_label=f"{lib.name}: {playing} -> {new}")
         if playing is not None and (playing, new) in {(u["from"], u["to"]) for u in
                                                       exported.manifest["unplanned_pairs"]}:
             raise HexaplanError(f"the transition {playing} -> {new} breaks a check as rounded")
-        verified = verify_export(exported.files, moves.robot)
+        verified = verify_export(exported.files, grid)
         d = verified.decoded
-        found = frame_findings(verified.frames.angles_rad, moves.robot,
-                               verified.frames.pulses_us, d.segments)
+        found = frame_findings(verified.frames.angles_rad, grid, verified.frames.pulses_us,
+                               d.segments)
         if not found.ok:
             raise HexaplanError(found.lines[0])
         show = show_of(verified, protocol, moves.robot, lib.name)

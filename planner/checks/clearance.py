@@ -59,12 +59,19 @@ class ClearanceError(CheckError):
 
 def segment_distance(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
     """Distance between segments p1-q1 and p2-q2 (..., 3) [mm] (closest points, clamped)."""
+    return _distance(*(np.moveaxis(np.asarray(v, dtype=float), -1, 0)
+                       for v in (p1, q1, p2, q2)))
+
+
+def _distance(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
+    """:func:`segment_distance` of points given component first: (3, ...) each [mm]."""
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a = np.einsum("...i,...i", d1, d1)
-    e = np.einsum("...i,...i", d2, d2)
-    f = np.einsum("...i,...i", d2, r)
-    c = np.einsum("...i,...i", d1, r)
-    b = np.einsum("...i,...i", d1, d2)
+
+    def dot(u: Array, v: Array) -> Array:
+        out: Array = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+        return out
+
+    a, e, f, c, b = dot(d1, d1), dot(d2, d2), dot(d2, r), dot(d1, r), dot(d1, d2)
     denom = a * e - b * b
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(denom > 1e-12, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
@@ -72,9 +79,25 @@ def segment_distance(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
         s = np.where(t < 0, np.where(a > 1e-12, np.clip(-c / a, 0, 1), 0.0), s)
         s = np.where(t > 1, np.where(a > 1e-12, np.clip((b - c) / a, 0, 1), 0.0), s)
     t = np.clip(t, 0.0, 1.0)
-    gap = (p1 + s[..., None] * d1) - (p2 + t[..., None] * d2)
-    dist: Array = np.linalg.norm(gap, axis=-1)
+    gap = (p1 + s * d1) - (p2 + t * d2)
+    dist: Array = np.sqrt(dot(gap, gap))
     return dist
+
+
+def _pair_distances(pts: Array, first: npt.NDArray[np.intp], second: npt.NDArray[np.intp]
+                    ) -> Array:
+    """Distances [mm] (pairs, points) between links ``first[k]`` and ``second[k]``.
+
+    A link is ``3 leg + link`` of ``pts`` (points, 6, 4, 3).
+    """
+    n = pts.shape[0]
+    # component first, then link, then point: each end set is one take of whole rows
+    start = np.ascontiguousarray(np.moveaxis(pts[:, :, :3].reshape(n, 18, 3), 0, -1)
+                                 .transpose(1, 0, 2))                  # (3, links, points)
+    end = np.ascontiguousarray(np.moveaxis(pts[:, :, 1:].reshape(n, 18, 3), 0, -1)
+                               .transpose(1, 0, 2))
+    return _distance(np.take(start, first, axis=1), np.take(end, first, axis=1),
+                     np.take(start, second, axis=1), np.take(end, second, axis=1))
 
 
 def box_distance(points: Array, half: Array) -> Array:
@@ -132,13 +155,12 @@ class LegClearance(Check):
         found: list[tuple[str, float, float, str]] = []
         # every link of each neighbouring pair against every link of the other, at once
         pairs = [(names.index(a), names.index(b)) for a, b in NEIGHBOURS]
-        ii, jj, la, lb = (np.array(v) for v in zip(*[(i, j, x, y) for i, j in pairs
+        ii, jj, la, lb = (np.array(v, dtype=np.intp) for v in zip(*[(i, j, x, y) for i, j in pairs
                                                      for x in range(3) for y in range(3)],
                                                    strict=True))
-        d = segment_distance(pts[:, ii, la], pts[:, ii, la + 1], pts[:, jj, lb],
-                             pts[:, jj, lb + 1]) - 2 * r
-        ks = np.argmin(d, axis=0)
-        best_d = d[ks, np.arange(d.shape[1])]
+        d = _pair_distances(pts, 3 * ii + la, 3 * jj + lb) - 2 * r      # (54, points)
+        ks = np.argmin(d, axis=1)
+        best_d = d[np.arange(d.shape[0]), ks]
         for n, (a, b) in enumerate(NEIGHBOURS):
             part = slice(9 * n, 9 * n + 9)
             m = 9 * n + int(np.argmin(best_d[part]))
@@ -146,12 +168,12 @@ class LegClearance(Check):
                           f"{a} {LINKS[la[m]]} - {b} {LINKS[lb[m]]}"))
         half = body_half_mm(robot)
         u = np.linspace(0.0, 1.0, 9)
+        knee, foot = pts[:, :, 2], pts[:, :, 3]                        # (points, 6, 3)
+        along = knee[:, :, None] + (foot - knee)[:, :, None] * u[None, None, :, None]
+        body = box_distance(along, half).min(axis=2) - r               # (points, 6)
         for i, name in enumerate(names):
-            knee, foot = pts[:, i, 2], pts[:, i, 3]
-            along = knee[:, None] + (foot - knee)[:, None] * u[None, :, None]
-            d = box_distance(along, half).min(axis=1) - r
-            k = int(np.argmin(d))
-            found.append((f"{name}-body", float(d[k]), float(frames[k]),
+            k = int(np.argmin(body[:, i]))
+            found.append((f"{name}-body", float(body[k, i]), float(frames[k]),
                           f"{name} tibia - body"))
         return CheckResult(self.name, {name: dist for name, dist, _, _ in found},
                            _findings(motion, found))

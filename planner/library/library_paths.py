@@ -80,6 +80,10 @@ class LibraryPaths:
         hold_angles: (18,) joint angles [rad] of each held pose.
         blends: transitions and pose blends by segment name.
         failed: (source, target) -> why the pair could not be laid out or IK'd.
+        safety: the plan-level clearance and torque checks run (on the IK samples here,
+            on the timed segments in :func:`~planner.library.library_plan.time_library`);
+            False leaves them to the export's checks of the segments as played (a drive
+            switch: :mod:`planner.library.drive_switch`).
     """
 
     library: LibrarySpec
@@ -89,6 +93,7 @@ class LibraryPaths:
     hold_angles: Mapping[str, Array]
     blends: Mapping[str, BlendPaths]
     failed: Mapping[tuple[str, str], str]
+    safety: bool = True
 
 
 def library_robot(lib: LibrarySpec) -> Robot:
@@ -148,7 +153,8 @@ def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
 
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
                   pairs: tuple[tuple[str, str], ...] | None = None,
-                  jobs: int | None = None, cache: DiskCache | None = None) -> LibraryPaths:
+                  jobs: int | None = None, cache: DiskCache | None = None,
+                  safety: bool = True) -> LibraryPaths:
     """Lay out and IK every move, pose, pose blend and transition pair of ``lib``.
 
     Args:
@@ -159,6 +165,9 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
             per pair); the result is the same, to the bit, for any number.
         cache: keeps each move's and each transition's paths by the content that
             determines them; the result is the same, to the bit, with or without it.
+        safety: run the plan-level clearance and torque checks (see
+            :class:`LibraryPaths`); False only for a plan whose every played segment the
+            export checks.
 
     Raises:
         HexaplanError: a move, pose or pose blend fails (each names the library file);
@@ -170,7 +179,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
     if pairs is None:
         pairs = lib.pairs
     robot_key = content_digest(robot) if cache is not None else ""
-    moves = move_paths(lib, robot, report, cache, jobs)
+    moves = move_paths(lib, robot, report, cache, jobs, safety)
     poses = {name: _pose(p, robot) for name, p in lib.poses.items()}
     blends: dict[str, BlendPaths] = {}
     hold: dict[str, Array] = {}
@@ -210,7 +219,7 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
             blends[result.name] = result
     return LibraryPaths(lib, robot, MappingProxyType(moves), MappingProxyType(poses),
                         MappingProxyType(hold), MappingProxyType(blends),
-                        MappingProxyType(failed))
+                        MappingProxyType(failed), safety)
 
 
 def _transition(lib: LibrarySpec, robot: Robot, moves: Mapping[str, MovePaths],

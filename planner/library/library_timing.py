@@ -80,7 +80,13 @@ class LibraryTimer:
     # -- shared steps -------------------------------------------------------------------
 
     def _safe(self, seg: Segment, key: str) -> Segment:
-        """``seg`` with its safety checked; a finding is an error at the library's ``key``."""
+        """``seg`` with its safety checked; a finding is an error at the library's ``key``.
+
+        Paths planned without the plan-level checks (``LibraryPaths.safety`` False) leave
+        it to the export's checks as played.
+        """
+        if not self.paths.safety:
+            return seg
         try:
             return checked_safety(seg, self.robot)
         except CheckError as err:
@@ -99,11 +105,17 @@ class LibraryTimer:
                               whole, n, self.period)
 
     def _cached(self, kind: str, key: str, expect: Any) -> Any:
-        return self.cache.get(kind, key, expect) if self.cache is not None and key else None
+        """The cache's entry: checked, or (planning unchecked) either."""
+        if self.cache is None or not key:
+            return None
+        got = self.cache.get(kind, key, expect)
+        if got is None and not self.paths.safety:
+            got = self.cache.get(f"{kind}-unchecked", key, expect)
+        return got
 
     def _keep(self, kind: str, key: str, value: Any) -> None:
         if self.cache is not None and key:
-            self.cache.put(kind, key, value)
+            self.cache.put(kind if self.paths.safety else f"{kind}-unchecked", key, value)
 
     def _move_keys(self) -> dict[str, str]:
         """Each move's timing key: its paths, starting share, frame period, standing pose."""
@@ -224,7 +236,8 @@ class LibraryTimer:
         share = max(self.shares[blend.source], self.shares[blend.target])
         try:
             seg = checked(name, self.segments, self.robot, share, self._blend_segment)
-            return seg if isinstance(seg, str) else checked_safety(seg, self.robot)
+            return seg if isinstance(seg, str) or not self.paths.safety else \
+                checked_safety(seg, self.robot)
         except HexaplanError as err:
             return str(err)
 

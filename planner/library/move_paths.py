@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
@@ -25,6 +26,7 @@ from planner.walk import Walk, geometry
 __all__ = ["MovePaths", "move_paths"]
 
 Progress = Callable[[str], None]
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -43,13 +45,16 @@ class MovePaths:
 
 
 def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
-               cache: DiskCache | None = None, jobs: int | None = None
-               ) -> dict[str, MovePaths]:
+               cache: DiskCache | None = None, jobs: int | None = None,
+               safety: bool = True) -> dict[str, MovePaths]:
     """Every walking move's foot paths and IK (``validate`` stops here).
 
     The moves are planned in ``jobs`` processes (:mod:`gaits.infra.parallel`; the same
     result for any number). ``cache``: each move's foot paths and IK are kept by its
-    spec's and the robot's content (:mod:`gaits.infra.disk_cache`).
+    spec's and the robot's content (:mod:`gaits.infra.disk_cache`), as checked
+    (``move-paths``) or not (``move-paths-unchecked``). ``safety``: the IK samples'
+    clearance and torque are checked (:func:`~planner.library.library_safety.ik_safety`);
+    without it a checked entry is taken too, never the other way round.
 
     Raises:
         HexaplanError: a move that is unstable or unreachable, naming the library file and
@@ -61,14 +66,18 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
             for name, spec in lib.moves.items()}
     found: dict[str, tuple[FootTrajectory, JointPath] | None] = {}
     for name in lib.moves:
-        kept = cache.get("move-paths", keys[name], tuple) if cache is not None else None
+        if cache is None:
+            break
+        kept = cache.get("move-paths", keys[name], tuple)
+        if kept is None and not safety:
+            kept = cache.get("move-paths-unchecked", keys[name], tuple)
         if kept is not None:
             found[name] = kept
             tick()
 
     def planned(name: str) -> tuple[FootTrajectory, JointPath] | None:
         try:
-            return _move_paths(lib, robot, name)
+            return _move_paths(lib, robot, name, safety)
         except HexaplanError:
             return None                  # planned again here, where the error is raised
 
@@ -77,23 +86,34 @@ def move_paths(lib: LibrarySpec, robot: Robot, report: Progress,
     found.update(zip(todo, parallel_map(planned, todo, jobs, weights, tick), strict=True))
     moves: dict[str, MovePaths] = {}
     for name, spec in lib.moves.items():
-        got = found[name] or _move_paths(lib, robot, name)
+        got = found[name] or _move_paths(lib, robot, name, safety)
         if cache is not None and name in todo:
-            cache.put("move-paths", keys[name], got)
+            cache.put("move-paths" if safety else "move-paths-unchecked", keys[name], got)
         moves[name] = MovePaths(name, Walk(spec, robot, got[0]), got[1], keys[name])
     return moves
 
 
-def _move_paths(lib: LibrarySpec, robot: Robot, name: str
+def _move_paths(lib: LibrarySpec, robot: Robot, name: str, safety: bool = True
                 ) -> tuple[FootTrajectory, JointPath]:
     """One walking move's foot paths and IK (errors name the library file and the move)."""
     spec = lib.moves[name]
-    try:
+
+    def solved() -> tuple[FootTrajectory, JointPath]:
         feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                spec.require_static_stability, f"moves.{name}")
         joints = walk_ik(Walk(spec, robot, feet))
-        ik_safety(robot, feet, joints)          # clearance and torque before any timing
+        if safety:
+            ik_safety(robot, feet, joints)      # clearance and torque before any timing
         return feet, joints
+
+    return _placed(lib, name, solved)
+
+
+def _placed(lib: LibrarySpec, name: str, work: Callable[[], T]) -> T:
+    """``work()``; an error it raises is placed at the move's key in the library file."""
+    spec = lib.moves[name]
+    try:
+        return work()
     except HexaplanError as err:
         raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                      lib.key_positions.get(f"moves.{name}")) from None
