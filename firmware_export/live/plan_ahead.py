@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import multiprocessing
 import time
+from collections import OrderedDict
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -34,6 +35,9 @@ __all__ = ["Switch", "PlanAhead", "plan_switch", "MAX_KEPT"]
 
 #: Most switches kept (the oldest are dropped).
 MAX_KEPT = 256
+#: Most planning-cache entries the worker keeps decoded in memory (a switch reads or
+#: writes about ten).
+MAX_REMEMBERED = 256
 
 _WORKER: dict[str, Any] = {}
 _CACHE: dict[str, Any] = {}
@@ -73,25 +77,65 @@ def _moves(library: str) -> Any:
 
 
 def _disk_cache() -> Any:
-    """The worker's one planning cache.
+    """The worker's one planning cache, what it reads and writes kept in memory too.
 
     One instance: its size is checked now and then, not at each switch's first write.
+    Every switch reads the move playing again (its paths and timing); decoded once, they
+    are not decoded again (0.07 s a switch).
     """
     from gaits.infra.disk_cache import DiskCache
 
-    return _CACHE.setdefault("disk", DiskCache())
+    class Remembered(DiskCache):
+        """:class:`DiskCache` with its last :data:`MAX_REMEMBERED` entries in memory."""
+
+        kept: OrderedDict[tuple[str, str], Any]
+
+        def get(self, kind: str, key: str, expect: type | tuple[type, ...] | None = None
+                ) -> Any | None:
+            hit = self.kept.get((kind, key))
+            if hit is not None and (expect is None or isinstance(hit, expect)):
+                self.kept.move_to_end((kind, key))
+                self.hits += 1
+                return hit
+            value = super().get(kind, key, expect)
+            if value is not None:
+                self._remember(kind, key, value)
+            return value
+
+        def put(self, kind: str, key: str, value: Any) -> None:
+            super().put(kind, key, value)
+            self._remember(kind, key, value)
+
+        def _remember(self, kind: str, key: str, value: Any) -> None:
+            self.kept[(kind, key)] = value
+            self.kept.move_to_end((kind, key))
+            while len(self.kept) > MAX_REMEMBERED:
+                self.kept.popitem(last=False)
+
+    if "disk" not in _CACHE:
+        cache = Remembered()
+        cache.kept = OrderedDict()
+        _CACHE["disk"] = cache
+    return _CACHE["disk"]
 
 
 def _warm(library: str, protocol: str) -> None:
     """Load the library and plan one switch (thrown away) before the first is asked.
+
+    The process is held to one thread of BLAS from here on.
 
     The stand to the library's first move, with every stage a switch runs (IK, timing,
     rounding, the checks, the read-back): their first calls in a process cost more than
     later ones (imports, first uses, the cache's size check), and this runs while the bank
     is exported, not when the first command waits for it.
     """
+    from threadpoolctl import threadpool_limits
+
     from planner.timing.parameterisation import ACCELERATION_SHARE
 
+    # one core: no BLAS threads beside the worker (they would take the pacing's core, and
+    # the worker's small matrix products run no faster with them)
+    threadpool_limits(limits=1)
     moves = _moves(library)
     try:
         plan_switch(library, None, next(iter(moves.lib.moves)), ACCELERATION_SHARE, protocol)
@@ -123,8 +167,8 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
         cache = _disk_cache()
         # the clearance and torque checks run once, on the segments as played (the
         # export's): the plan-level ones would check the same motion before rounding
-        plan = time_library(library_paths(lib, None, jobs=1, cache=cache, safety=False),
-                            share, jobs=1, cache=cache)
+        plan = time_library(library_paths(lib, None, jobs=1, cache=cache, safety=False,
+                                          robot=moves.robot), share, jobs=1, cache=cache)
         if playing is not None and f"{playing}->{new}" not in plan.segments:
             why = plan.unplanned.get((playing, new), "not planned")
             raise HexaplanError(f"the transition {playing} -> {new}: {why}")

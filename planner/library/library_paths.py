@@ -154,7 +154,7 @@ def planning_estimate_s(lib: LibrarySpec, jobs: int) -> float:
 def library_paths(lib: LibrarySpec, progress: Progress | None = None,
                   pairs: tuple[tuple[str, str], ...] | None = None,
                   jobs: int | None = None, cache: DiskCache | None = None,
-                  safety: bool = True) -> LibraryPaths:
+                  safety: bool = True, robot: Robot | None = None) -> LibraryPaths:
     """Lay out and IK every move, pose, pose blend and transition pair of ``lib``.
 
     Args:
@@ -168,13 +168,15 @@ def library_paths(lib: LibrarySpec, progress: Progress | None = None,
         safety: run the plan-level clearance and torque checks (see
             :class:`LibraryPaths`); False only for a plan whose every played segment the
             export checks.
+        robot: the library's robot as :func:`library_robot` gives it, when the caller
+            has it (not read again).
 
     Raises:
         HexaplanError: a move, pose or pose blend fails (each names the library file);
             failing transition pairs are listed in ``failed`` instead.
     """
     report = progress or (lambda _msg: None)
-    robot = library_robot(lib)
+    robot = library_robot(lib) if robot is None else robot
     lib = with_bank(lib, robot)
     if pairs is None:
         pairs = lib.pairs
