@@ -5,7 +5,7 @@ from __future__ import annotations
 from gaits.infra.errors import HexaplanError, InputError, SpecError
 
 __all__ = ["HexaplanError", "InputError", "SpecError", "UnreachableTargetError", "TimingError",
-           "ServoLimitError", "SolverError", "FrameDataError"]
+           "CycleTooShortError", "ServoLimitError", "SolverError", "FrameDataError"]
 
 
 class UnreachableTargetError(HexaplanError):
@@ -47,6 +47,18 @@ class UnreachableTargetError(HexaplanError):
 
 class TimingError(HexaplanError):
     """The requested timing cannot be met, or the time parameterisation failed."""
+
+
+class CycleTooShortError(TimingError):
+    """A fixed cycle shorter than the shortest the servo limits allow at its stride.
+
+    Attributes: ``cycle_s`` (the cycle asked), ``shortest_s`` (the shortest feasible at
+    the acceleration share it was timed with) [s].
+    """
+
+    def __init__(self, message: str, cycle_s: float, shortest_s: float) -> None:
+        self.cycle_s, self.shortest_s = cycle_s, shortest_s
+        super().__init__(message)
 
 
 class ServoLimitError(HexaplanError):

@@ -357,3 +357,46 @@ def test_continuous_mode_on_a_maestro(tmp_path):
     assert _reach(vel, 0.0, 9.0, (100.0, 0.0, 0.0), 1.1) <= latency / 55 + TRANSITION_CYCLES
     found = frame_findings(pulses_to_angles(frames, PAPER_ROBOT), load_robot(PAPER_ROBOT))
     assert found.ok, found.lines[:3]
+
+
+def test_a_longer_cycle_keeps_the_speed_where_acceleration_binds():
+    """By hand: 1.0522^2 / 1.04 = 1.0645 s, up to whole 20 ms frames 1.08 s; a shortest
+    cycle just above the asked one still gives a frame more; exactly on a frame stays."""
+    from planner.errors import CycleTooShortError
+    from planner.library.drive_switch import longer_cycle
+
+    assert longer_cycle(CycleTooShortError("", 1.04, 1.0522), 0.02) == pytest.approx(1.08)
+    assert longer_cycle(CycleTooShortError("", 1.0, 1.0001), 0.02) == pytest.approx(1.02)
+    assert longer_cycle(CycleTooShortError("", 1.0, 1.06 ** 0.5), 0.02) == pytest.approx(1.06)
+    assert longer_cycle(CycleTooShortError("", 1.0, 1.061 ** 0.5), 0.02) == pytest.approx(1.08)
+
+
+@pytest.mark.slow
+def test_a_command_whose_entrys_cycle_is_too_short_plans_at_its_speed(tmp_path, monkeypatch):
+    """go_330_110 (0.7 of the envelope at 330 deg) takes the 330 deg entry's walk with the
+    library's 25 mm step and at the bank's share (0.98): its 1.04 s cycle is short for that
+    stride. Planned again with a longer cycle, it plays 110 mm/s at 330 deg, by the test's
+    FK of the pulses sent."""
+    import json
+
+    import firmware_export.live.plan_ahead as pa
+
+    monkeypatch.setenv("HEXAPLAN_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(pa, "_CACHE", {})
+    env = json.loads((EXAMPLES / "envelopes" / "paper-hexapod-tripod.json").read_text())
+    cycles = {h["heading_deg"]: h["cycle_time_s"] for h in env["headings"]}
+    assert cycles[330.0] == pytest.approx(1.04)
+    library = str(EXAMPLES / "library" / "drive.yaml")
+    sw = pa.plan_switch(library, "drive_000_1", "go_330_110", 0.98, "ssc32")
+    assert sw.show is not None, sw.reason
+    row = sw.show.rows[sw.show.segment("loop:go_330_110")]
+    assert row.frames * 0.02 > 1.04 + 1e-9
+    sent = [(k * 0.02, {int(c): int(p) for c, p in re.findall(rb"#(\d+)P(\d+)", f)})
+            for k, f in enumerate(sw.show.frames[row.first:row.first + row.frames] * 3)]
+    vel = np.nanmean(body_velocity(sent, PAPER_ROBOT)[row.frames:2 * row.frames], axis=0)
+    assert np.hypot(vel[0], vel[1]) == pytest.approx(110.0, rel=0.02)
+    assert np.degrees(np.arctan2(vel[1], vel[0])) % 360 == pytest.approx(330.0, abs=1.0)
+    monkeypatch.setattr(pa, "CYCLE_TRIES", 1)              # the entry's cycle alone
+    monkeypatch.setattr(pa, "_CACHE", {})
+    refused = pa.plan_switch(library, "drive_000_1", "go_330_110", 0.98, "ssc32")
+    assert refused.show is None and "expected at least" in refused.reason

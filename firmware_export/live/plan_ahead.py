@@ -35,6 +35,8 @@ __all__ = ["Switch", "PlanAhead", "plan_switch", "MAX_KEPT"]
 
 #: Most switches kept (the oldest are dropped).
 MAX_KEPT = 256
+#: Cycles a commanded walk is planned with at most (its envelope entry's, then longer).
+CYCLE_TRIES = 3
 #: Most planning-cache entries the worker keeps decoded in memory (a switch reads or
 #: writes about ten).
 MAX_REMEMBERED = 256
@@ -156,19 +158,13 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
     from firmware_export.live.show import show_of
     from firmware_export.target_run import on_target_grid
     from firmware_export.verified_export import verify_export
-    from planner.library.drive_switch import switch_library, switch_segments
-    from planner.library.library_paths import library_paths
-    from planner.library.library_plan import time_library
+    from planner.library.drive_switch import switch_segments
 
     start = time.perf_counter()
     try:
         moves = _moves(library)
-        lib = switch_library(moves, playing, new)
         cache = _disk_cache()
-        # the clearance and torque checks run once, on the segments as played (the
-        # export's): the plan-level ones would check the same motion before rounding
-        plan = time_library(library_paths(lib, None, jobs=1, cache=cache, safety=False,
-                                          robot=moves.robot), share, jobs=1, cache=cache)
+        lib, plan = _planned(moves, playing, new, share, cache)
         if playing is not None and f"{playing}->{new}" not in plan.segments:
             why = plan.unplanned.get((playing, new), "not planned")
             raise HexaplanError(f"the transition {playing} -> {new}: {why}")
@@ -191,6 +187,36 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
     except HexaplanError as err:
         return Switch(playing, new, None, time.perf_counter() - start, str(err))
     return Switch(playing, new, show, time.perf_counter() - start)
+
+
+def _planned(moves: Any, playing: str | None, new: str, share: float, cache: Any
+             ) -> tuple[Any, Any]:
+    """The switch's library and plan; a commanded walk's cycle lengthened when too short.
+
+    At most :data:`CYCLE_TRIES` cycles (:func:`~planner.library.drive_switch.longer_cycle`,
+    the speed kept); the last one's error is raised.
+    """
+    from planner.errors import CycleTooShortError
+    from planner.library.drive_switch import longer_cycle, switch_library, wanted_of_name
+    from planner.library.library_paths import library_paths
+    from planner.library.library_plan import time_library
+
+    wanted = wanted_of_name(new)
+    cycle: float | None = None
+    for attempt in range(CYCLE_TRIES):
+        lib = switch_library(moves, playing, new, cycle)
+        try:
+            # the clearance and torque checks run once, on the segments as played (the
+            # export's): the plan-level ones would check the same motion before rounding
+            return lib, time_library(library_paths(lib, None, jobs=1, cache=cache,
+                                                   safety=False, robot=moves.robot),
+                                     share, jobs=1, cache=cache)
+        except CycleTooShortError as err:
+            if wanted is None or wanted.heading_deg is None or new in moves.lib.moves or \
+                    attempt + 1 == CYCLE_TRIES:
+                raise
+            cycle = longer_cycle(err, moves.robot.frame_period_s)
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 class PlanAhead:

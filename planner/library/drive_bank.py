@@ -58,7 +58,7 @@ def _stance(robot: Robot, radius_mm: float) -> dict[str, dict[str, float]]:
 
 
 def _raw(entry: EnvelopeEntry, env: Envelope, robot: Robot, stride: dict[str, float],
-         defaults: dict[str, Any]) -> dict[str, Any]:
+         defaults: dict[str, Any], cycle_s: float) -> dict[str, Any]:
     """A move's YAML data: the entry's tuned walk with ``stride``.
 
     The library's ``defaults.swing.step_height_mm``, when given, is kept (the clearance the
@@ -67,7 +67,7 @@ def _raw(entry: EnvelopeEntry, env: Envelope, robot: Robot, stride: dict[str, fl
     v = entry.values
     raw: dict[str, Any] = {"pattern": {"type": env.pattern},
                            "body": {"stride": stride},
-                           "cycle": {"time_s": entry.cycle_time_s}}
+                           "cycle": {"time_s": cycle_s}}
     if "duty_factor" in v:
         raw["pattern"]["duty_factor"] = v["duty_factor"]
     if "body_height_mm" in v:
@@ -117,18 +117,20 @@ def _speed(entry: EnvelopeEntry) -> float:
 
 
 def walk_data(entry: EnvelopeEntry, env: Envelope, robot: Robot, heading_deg: float,
-              speed_mm_s: float, defaults: dict[str, Any]) -> tuple[dict[str, Any], float]:
+              speed_mm_s: float, defaults: dict[str, Any], cycle_s: float | None = None
+              ) -> tuple[dict[str, Any], float]:
     """A walk's YAML data at ``heading_deg`` [deg] and ``speed_mm_s`` [mm/s], and its speed.
 
-    The entry's tuned walk with its cycle kept and the stride of that speed, each component
+    The entry's tuned walk with its cycle kept (or ``cycle_s`` [s]: a longer one, for a
+    stride the entry's cycle is too short for) and the stride of that speed, each component
     rounded towards zero to 1e-6 mm (never above the speed asked).
     """
-    cycle = float(entry.cycle_time_s or 0.0)
+    cycle = float(cycle_s if cycle_s is not None else entry.cycle_time_s or 0.0)
     s = speed_mm_s * cycle
     a = math.radians(heading_deg)
     stride = {k: c for k, c in (("x_mm", _down(s * math.cos(a))),
                                 ("y_mm", _down(s * math.sin(a)))) if c != 0.0}
-    return _raw(entry, env, robot, stride, defaults), s / cycle
+    return _raw(entry, env, robot, stride, defaults, cycle), s / cycle
 
 
 def turn_data(turn: EnvelopeEntry, env: Envelope, robot: Robot, yaw_deg_s: float,
@@ -139,7 +141,7 @@ def turn_data(turn: EnvelopeEntry, env: Envelope, robot: Robot, yaw_deg_s: float
     """
     cycle = float(turn.cycle_time_s or 0.0)
     yaw = _down(yaw_deg_s * cycle)
-    return _raw(turn, env, robot, {"yaw_deg": yaw}, defaults), yaw / cycle
+    return _raw(turn, env, robot, {"yaw_deg": yaw}, defaults, cycle), yaw / cycle
 
 
 def bank_moves(drive: DriveSpec, env: Envelope, robot: Robot,

@@ -14,11 +14,14 @@ A commanded move's name says what it is: ``go_<heading>_<speed>`` (heading in wh
 degrees from forward, counter-clockwise, speed in whole mm/s), ``turn_left_<rate>`` and
 ``turn_right_<rate>`` (whole deg/s). Its walk is the envelope's tuned walk at the heading
 (:func:`~planner.library.drive_bank.walk_entry`), its stride that speed's, as a bank
-move's; it is held to the envelope like any move.
+move's; it is held to the envelope like any move. Where the entry's cycle is too short
+for that stride (the library's step height, the bank's acceleration share), the switch is
+planned again with a longer cycle at the same speed (:func:`longer_cycle`).
 """
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, replace
 from types import MappingProxyType
@@ -28,11 +31,13 @@ from gaits.infra.errors import HexaplanError
 from gaits.library.library_file import LibrarySpec
 from gaits.library.moves import move_spec
 from gaits.spec import GaitSpec
+from planner.errors import CycleTooShortError
 from planner.library.drive_bank import turn_data, turn_entry, walk_data, walk_entry
 from planner.model.robot import Robot
 from planner.speed_envelope import Envelope, check_move_speeds, read_envelope
 
-__all__ = ["Wanted", "wanted_of_name", "switch_library", "switch_segments", "DriveMoves"]
+__all__ = ["Wanted", "wanted_of_name", "switch_library", "switch_segments", "DriveMoves",
+           "longer_cycle"]
 
 _WALK = re.compile(r"go_(\d{3})_(\d{1,4})$")
 _TURN = re.compile(r"turn_(left|right)_(\d{1,3})$")
@@ -87,8 +92,8 @@ class DriveMoves:
                                                                    dict) else None
         self.defaults: dict[str, Any] = defaults if isinstance(defaults, dict) else {}
 
-    def spec(self, name: str) -> GaitSpec:
-        """The move ``name``'s spec.
+    def spec(self, name: str, cycle_s: float | None = None) -> GaitSpec:
+        """The move ``name``'s spec (a commanded walk: with ``cycle_s`` [s], when given).
 
         Raises:
             HexaplanError: no such move, or a commanded one beyond the envelope.
@@ -106,22 +111,26 @@ class DriveMoves:
         else:
             raw, _ = walk_data(walk_entry(self.env, float(wanted.heading_deg)), self.env,
                                self.robot, float(wanted.heading_deg),
-                               float(wanted.speed_mm_s), self.defaults)
+                               float(wanted.speed_mm_s), self.defaults, cycle_s)
         spec = move_spec(doc, name, raw)
         check_move_speeds(self.env, {name: spec}, self.lib.envelope_path.name
                           if self.lib.envelope_path else "the envelope")
         return spec
 
 
-def switch_library(moves: DriveMoves, playing: str | None, new: str) -> LibrarySpec:
+def switch_library(moves: DriveMoves, playing: str | None, new: str,
+                   cycle_s: float | None = None) -> LibrarySpec:
     """The library of one switch (see the module): ``playing`` (None: standing) to ``new``.
+
+    ``cycle_s``: the cycle of ``new``, a commanded walk, when not its envelope entry's
+    (:func:`longer_cycle`).
 
     Raises:
         HexaplanError: as :meth:`DriveMoves.spec`; ``new`` is ``playing``.
     """
     if new == playing:
         raise HexaplanError(f"drive: a switch from {new} to itself")
-    specs = {new: moves.spec(new)}
+    specs = {new: moves.spec(new, cycle_s)}
     pairs: tuple[tuple[str, str], ...] = ()
     if playing is not None:
         specs = {playing: moves.spec(playing), **specs}
@@ -132,6 +141,19 @@ def switch_library(moves: DriveMoves, playing: str | None, new: str) -> LibraryS
                    poses=MappingProxyType({stand: lib.poses[stand]}),
                    sequences=MappingProxyType({}), commands=MappingProxyType({}), bank=None,
                    through_standing=False)
+
+
+def longer_cycle(err: CycleTooShortError, period_s: float) -> float:
+    """The whole-frame cycle [s] to try after ``err``, at the same speed (a longer stride).
+
+    An envelope entry's cycle may be a little short for a commanded walk: the entry's walk
+    was proven at its own heading, with its own step height (a library may keep another)
+    and the whole acceleration limits (a bank plays at its share). Where acceleration binds, the shortest cycle grows
+    as the square root of the stride, so at speed ``v`` (stride ``v T``) a cycle ``T``
+    fits once ``T >= shortest^2 / cycle``; at least a frame longer, whole frames.
+    """
+    want = max(err.shortest_s ** 2 / err.cycle_s, err.cycle_s + period_s)
+    return math.ceil(want / period_s - 1e-9) * period_s
 
 
 def switch_segments(lib: LibrarySpec, playing: str | None, new: str) -> tuple[str, ...]:

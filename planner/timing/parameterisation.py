@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gaits.spec import MAX_CYCLE_S
-from planner.errors import TimingError
+from planner.errors import CycleTooShortError, TimingError
 from planner.ik.joint_path import JointPath, JointSegment
 from planner.model.robot import Robot
 from planner.timing.path_profile import (
@@ -261,10 +261,10 @@ def _fixed(cycle_time_s: float, cyc_path: Spline, jpath: JointPath,
                     f"{time_parameterise(jpath, robot, None).cycle_time_s:g} s")
         except TimingError:
             hint = ""
-        raise TimingError(
+        raise CycleTooShortError(
             f"cycle.time_s: got {cycle_time_s:g} s; expected at least {t_uniform:.4f} s, "
             f"the shortest feasible cycle at this stride ({binding.joint} {binding.quantity} "
-            f"binds at phase {binding.phase:.3f}){hint}")
+            f"binds at phase {binding.phase:.3f}){hint}", cycle_time_s, t_uniform)
     grid = phase_grid(jpath.cycle.phase)
     n = len(grid)
     sd = np.full(n, 1.0 / cycle_time_s)
