@@ -148,9 +148,10 @@ def longer_cycle(err: CycleTooShortError, period_s: float) -> float:
 
     An envelope entry's cycle may be a little short for a commanded walk: the entry's walk
     was proven at its own heading, with its own step height (a library may keep another)
-    and the whole acceleration limits (a bank plays at its share). Where acceleration binds, the shortest cycle grows
-    as the square root of the stride, so at speed ``v`` (stride ``v T``) a cycle ``T``
-    fits once ``T >= shortest^2 / cycle``; at least a frame longer, whole frames.
+    and the whole acceleration limits (a bank plays at its share). Where acceleration
+    binds, the shortest cycle grows as the square root of the stride, so at speed ``v``
+    (stride ``v T``) a cycle ``T`` fits once ``T >= shortest^2 / cycle``; at least a frame
+    longer, whole frames.
     """
     want = max(err.shortest_s ** 2 / err.cycle_s, err.cycle_s + period_s)
     return math.ceil(want / period_s - 1e-9) * period_s
