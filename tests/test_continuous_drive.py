@@ -144,15 +144,15 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
 
 #: A command's velocity is reached within this many cycles of its motion's first frame
 #: (a transition is its blend, 0.8 cycles, a start from standing 1.5 cycles; then a
-#: cycle's mean). Measured here, alone on 2 cores, warm cache: 1.44 to 2.27 cycles after
-#: each command (1.8 from standing, its start 1.0 after its first frame), the latency 44
-#: to 100 frames with the planning (0.7 to 1.0 s) in it: the issue's 2 cycles are met but
-#: for the turn, whose plan missed its loop's end (docs/drive.md).
+#: cycle's mean). Measured here, alone on 2 cores: 0.76 to 1.69 cycles after each command
+#: warm, 1.05 to 1.89 cold (1.25 from standing, its start 1.0 after its first frame), the
+#: latency 7 to 79 frames with the planning (0.1 to 0.54 s) in it: the issue's 2 cycles
+#: (docs/drive.md).
 TRANSITION_CYCLES = 1.2
 #: A release stands within the rest of the loop playing (up to a cycle: a stop starts at
-#: the loop's seam) and the stop, whose ramp keeps the body moving for about 1.45 of its
-#: 1.53 cycles; no planning. Measured: 1.51 to 1.75 cycles (the issue asks 2, met when the
-#: release comes in the first half of a loop, as in these runs; docs/drive.md).
+#: the loop's seam) and the stop, whose ramp and blend to the stand keep the body moving
+#: for about 1.45 of its 1.53 cycles; no planning. Measured: 1.84 to 2.13 cycles (the
+#: issue asks 2, met when the release comes in the first half of a loop; docs/drive.md).
 STAND_CYCLES = 2.5
 
 
