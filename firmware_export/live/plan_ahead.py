@@ -272,5 +272,16 @@ class PlanAhead:
         return self.get(playing, new)
 
     def close(self) -> None:
-        """Stop the worker (a switch being planned is dropped)."""
+        """Stop the worker at once (a switch being planned is dropped).
+
+        Its process is terminated and the pool's thread waited for: left running, that
+        thread closes its wake-up pipe while Python 3.11's exit handler writes to it, a
+        race that prints a traceback at exit (``Bad file descriptor``), seen once in 54
+        minutes of tests.
+        """
         self.pool.shutdown(wait=False, cancel_futures=True)
+        # the executor keeps its workers by pid; no public way to stop one mid-task
+        for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
+            if proc.is_alive():
+                proc.terminate()
+        self.pool.shutdown(wait=True)
