@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypeVar
 
 from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError
@@ -26,7 +25,6 @@ from planner.walk import Walk, geometry
 __all__ = ["MovePaths", "move_paths"]
 
 Progress = Callable[[str], None]
-T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -97,23 +95,13 @@ def _move_paths(lib: LibrarySpec, robot: Robot, name: str, safety: bool = True
                 ) -> tuple[FootTrajectory, JointPath]:
     """One walking move's foot paths and IK (errors name the library file and the move)."""
     spec = lib.moves[name]
-
-    def solved() -> tuple[FootTrajectory, JointPath]:
+    try:
         feet = foot_trajectory(geometry(spec, robot), spec.samples_per_cycle,
                                spec.require_static_stability, f"moves.{name}")
         joints = walk_ik(Walk(spec, robot, feet))
         if safety:
             ik_safety(robot, feet, joints)      # clearance and torque before any timing
         return feet, joints
-
-    return _placed(lib, name, solved)
-
-
-def _placed(lib: LibrarySpec, name: str, work: Callable[[], T]) -> T:
-    """``work()``; an error it raises is placed at the move's key in the library file."""
-    spec = lib.moves[name]
-    try:
-        return work()
     except HexaplanError as err:
         raise err.at(lib.source, spec.key_positions, f"moves.{name}",
                      lib.key_positions.get(f"moves.{name}")) from None
