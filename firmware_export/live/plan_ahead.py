@@ -43,6 +43,7 @@ MAX_REMEMBERED = 256
 
 _WORKER: dict[str, Any] = {}
 _CACHE: dict[str, Any] = {}
+_GRIDS: dict[tuple[str, str], Any] = {}      # the robot on each controller's grid
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,9 @@ def _disk_cache() -> Any:
     class Remembered(DiskCache):
         """:class:`DiskCache` with its last :data:`MAX_REMEMBERED` entries in memory."""
 
-        kept: OrderedDict[tuple[str, str], Any]
+        def __init__(self) -> None:
+            super().__init__()
+            self.kept: OrderedDict[tuple[str, str], Any] = OrderedDict()
 
         def get(self, kind: str, key: str, expect: type | tuple[type, ...] | None = None
                 ) -> Any | None:
@@ -115,9 +118,7 @@ def _disk_cache() -> Any:
                 self.kept.popitem(last=False)
 
     if "disk" not in _CACHE:
-        cache = Remembered()
-        cache.kept = OrderedDict()
-        _CACHE["disk"] = cache
+        _CACHE["disk"] = Remembered()
     return _CACHE["disk"]
 
 
@@ -169,7 +170,9 @@ def plan_switch(library: str, playing: str | None, new: str, share: float,
             why = plan.unplanned.get((playing, new), "not planned")
             raise HexaplanError(f"the transition {playing} -> {new}: {why}")
         # exported as the robot on the controller's grid: one rounding, the one it plays
-        grid = on_target_grid(moves.robot, protocol)
+        if (library, protocol) not in _GRIDS:
+            _GRIDS[(library, protocol)] = on_target_grid(moves.robot, protocol)
+        grid = _GRIDS[(library, protocol)]
         plan = replace(plan, paths=replace(plan.paths, robot=grid))
         exported = export_library(plan, (protocol,), jobs=1, disk=cache,
                                   segments=switch_segments(lib, playing, new),
