@@ -361,12 +361,15 @@ def test_continuous_mode_on_a_maestro(tmp_path):
 
 def test_a_longer_cycle_keeps_the_speed_where_acceleration_binds():
     """By hand: 1.0522^2 / 1.04 = 1.0645 s, up to whole 20 ms frames 1.08 s; a shortest
-    cycle just above the asked one still gives a frame more; exactly on a frame stays."""
+    cycle just above the asked one (even by round-off) still gives a frame more; exactly on
+    a frame stays."""
     from planner.errors import CycleTooShortError
     from planner.library.drive_switch import longer_cycle
 
     assert longer_cycle(CycleTooShortError("", 1.04, 1.0522), 0.02) == pytest.approx(1.08)
     assert longer_cycle(CycleTooShortError("", 1.0, 1.0001), 0.02) == pytest.approx(1.02)
+    # a shortest within round-off of the cycle: still a frame longer, never the same cycle
+    assert longer_cycle(CycleTooShortError("", 1.0, 1.0 + 1e-12), 0.02) == pytest.approx(1.02)
     assert longer_cycle(CycleTooShortError("", 1.0, 1.06 ** 0.5), 0.02) == pytest.approx(1.06)
     assert longer_cycle(CycleTooShortError("", 1.0, 1.061 ** 0.5), 0.02) == pytest.approx(1.08)
 
