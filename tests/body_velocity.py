@@ -2,8 +2,9 @@
 
 Each command's pulses become joint angles by the robot file's calibration (centre, degrees
 a microsecond, direction, trim, zero) and feet by the conventions' kinematics
-(docs/conventions.md), written here from the docs; the stance feet (lowest, within 1 mm)
-move backwards under the body, and a least-squares fit of their motion is the body's.
+(docs/conventions.md), written here from the docs; the stance feet (in both frames within
+1 mm of that frame's lowest) move backwards under the body, and a least-squares fit of
+their motion is the body's.
 """
 
 from __future__ import annotations
@@ -59,8 +60,8 @@ def body_velocity(commands: list, robot_file: Path) -> np.ndarray:
     out = np.zeros((len(commands) - 1, 3))
     for k in range(len(commands) - 1):
         a, b = feet[k], feet[k + 1]
-        low = min(a[:, 2].min(), b[:, 2].min())
-        down = (a[:, 2] < low + 1.0) & (b[:, 2] < low + 1.0)
+        # each frame's own lowest: the body may rise or sink between frames
+        down = (a[:, 2] < a[:, 2].min() + 1.0) & (b[:, 2] < b[:, 2].min() + 1.0)
         if down.sum() < 3:
             out[k] = np.nan
             continue

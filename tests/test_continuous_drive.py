@@ -132,11 +132,15 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
             assert latency[k] <= wait + 5, (k, latency, planned)
         # ... and its velocity is reached within its transition (or start) and a cycle
         assert x <= latency[k] / loop + TRANSITION_CYCLES, (k, reached, latency)
-    mag = np.abs(vel)
-    moving = np.isnan(mag).any(axis=1) | (np.nan_to_num(mag).max(axis=1) > 0.5)
-    stood = (np.flatnonzero(moving)[-1] * 0.02 - plan[-1][0]) / cycle_s
-    print("stood (cycles after the release):", round(stood, 2))
-    assert 0 < stood <= STAND_CYCLES, stood
+    stood = _stood(vel, plan[-1][0], cycle_s)
+    settled = _settled(commands, plan[-1][0], cycle_s)
+    print("stood, settled (cycles after the release):", round(stood, 2), round(settled, 2))
+    # the release waited latency[-1] frames for the loop's end; one just after a seam
+    # waits a whole loop: the worst case adds the difference
+    last = _period(commands, int(plan[-1][0] / 0.02))
+    worst = stood + (last - latency[-1]) / last
+    assert 0 < stood <= worst <= STAND_CYCLES, (stood, worst, latency)
+    assert stood < settled <= worst + SETTLE_CYCLES, (stood, settled)
     robot = load_robot(PAPER_ROBOT)
     found = frame_findings(pulses_to_angles(commands, PAPER_ROBOT), robot)
     assert found.ok, found.lines[:3]
@@ -149,11 +153,46 @@ def test_the_issues_script_into_an_ssc32(tmp_path):
 #: latency 7 to 79 frames with the planning (0.1 to 0.54 s) in it: the issue's 2 cycles
 #: (docs/drive.md).
 TRANSITION_CYCLES = 1.2
-#: A release stands within the rest of the loop playing (up to a cycle: a stop starts at
-#: the loop's seam) and the stop, whose ramp and blend to the stand keep the body moving
-#: for about 1.45 of its 1.53 cycles; no planning. Measured: 1.84 to 2.13 cycles (the
-#: issue asks 2, met when the release comes in the first half of a loop; docs/drive.md).
-STAND_CYCLES = 2.5
+#: A release stands (the body at rest over its feet) within the rest of the loop playing
+#: (up to a cycle: a stop starts at the loop's seam) and the stop's ramp (the body at rest
+#: 0.73 cycles after the stop's first frame); no planning: the issue's 2 cycles, in the
+#: worst case too.
+STAND_CYCLES = 2.0
+#: Then the feet step from the walk's own stance (the envelope tunes it per heading) to
+#: the library's stand in place, the body still: the blend's 0.8 cycles at most.
+SETTLE_CYCLES = 0.85
+#: The body is at rest from the frame after which its place (integrated from its velocity
+#: by the pulses) stays within this of where it ends [mm, and deg of yaw]: above the
+#: noise of the SSC-32's 1 us pulses on the stance feet (0.06 mm measured), far below a
+#: step of the slowest walk in a frame (0.6 mm at 30 mm/s).
+STILL_MM = 0.3
+
+
+def _stood(vel: np.ndarray, t0: float, cycle_s: float) -> float:
+    """Cycles from ``t0`` until the body is at rest: its place over the ground, integrated
+    from ``vel`` ((frames - 1, 3), NaN where fewer than three feet are down: not at rest),
+    stays within :data:`STILL_MM` of where it ends."""
+    place = np.cumsum(np.nan_to_num(vel, nan=1e9) * 0.02, axis=0)
+    off = np.abs(place - place[-1]).max(axis=1)
+    moving = np.flatnonzero(np.isnan(vel).any(axis=1) | (off > STILL_MM))
+    return ((moving[-1] + 1) * 0.02 - t0) / cycle_s
+
+
+def _period(commands: list, end: int) -> int:
+    """Frames of the loop the pulses repeat over the 3 s before frame ``end``."""
+    pulses = np.array([[c[1][k] for k in sorted(c[1])] for c in commands[:end]], dtype=float)
+    window = pulses[-150:]
+    for p in range(20, 100):
+        if np.array_equal(window[p:], window[:-p]):
+            return p
+    raise AssertionError("no loop in the 3 s before the release")
+
+
+def _settled(commands: list, t0: float, cycle_s: float) -> float:
+    """Cycles from ``t0`` to the last frame in which any pulse changed."""
+    pulses = np.array([[c[1][k] for k in sorted(c[1])] for c in commands], dtype=float)
+    changed = np.flatnonzero(np.abs(np.diff(pulses, axis=0)).max(axis=1) > 0)
+    return ((changed[-1] + 1) * 0.02 - t0) / cycle_s
 
 
 class _Link:
