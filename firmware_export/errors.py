@@ -56,3 +56,15 @@ class RoundingInfeasibleError(HexaplanError):
         self.segments = segments
         super().__init__(f"leg {leg}: no rounding of the frames to servo steps keeps every "
                          f"speed and acceleration limit ({detail})")
+
+
+class NotWorthRoundingError(HexaplanError):
+    """An export stopped by its caller: the first re-plan that could round is not worth it.
+
+    Attributes:
+        cycle_time_s: that re-plan's cycle [s] (the export can only be slower).
+    """
+
+    def __init__(self, cycle_time_s: float) -> None:
+        self.cycle_time_s = cycle_time_s
+        super().__init__(f"re-planned to a {self.cycle_time_s:g} s cycle, not worth rounding")

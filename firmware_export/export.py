@@ -8,11 +8,23 @@ from typing import Any
 
 import numpy as np
 
-from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
+from firmware_export.errors import (
+    NotWorthRoundingError,
+    QuantisedLimitError,
+    RoundingInfeasibleError,
+)
 from firmware_export.manifest import FORMAT_VERSION, quantisation_rows, sha256_hex, table_manifest
 from firmware_export.memory import TargetMemory
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING
 from firmware_export.rounding.quantise import Quantised, quantise
+from firmware_export.share_ladder import (
+    MIN_ACCEL_SHARE,
+    REPLAN_FACTOR,
+    Rung,
+    gallop,
+    last_rung,
+    rung_share,
+)
 from firmware_export.table import FrameTable, frame_layout, frame_table, walk_segments
 from firmware_export.target_run import resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable
@@ -27,7 +39,8 @@ from planner.plan import Plan, loop_frames, plan_safety, retime
 from planner.walk import Walk
 
 __all__ = ["FORMAT_VERSION", "Export", "check_targets", "export_walk", "build_export",
-           "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE"]
+           "rounding_comparison", "hexaplan_version", "DEFAULT_FLASH_RESERVE",
+           "REPLAN_FACTOR", "MIN_ACCEL_SHARE"]
 #: Flash kept free for the player firmware by default [bytes].
 DEFAULT_FLASH_RESERVE = 8192
 
@@ -43,6 +56,8 @@ class Export:
         check: servo-limit check of the quantised frames.
         manifest: the manifest as plain data.
         plan: the plan exported (re-timed when ``limits`` rounding needed room).
+        rung: its rung of the acceleration-share ladder (0: the plan as given;
+            :mod:`firmware_export.share_ladder`).
     """
 
     files: dict[str, bytes]
@@ -51,6 +66,7 @@ class Export:
     check: CheckReport
     manifest: dict[str, Any]
     plan: Plan
+    rung: int = 0
 
 
 def _uniform_pulse_model(plan: Plan) -> None:
@@ -62,10 +78,6 @@ def _uniform_pulse_model(plan: Plan) -> None:
                             "for a firmware frame table")
 
 
-#: Each re-plan for ``limits`` rounding keeps this share of the previous acceleration share.
-REPLAN_FACTOR = 0.97
-#: The lowest acceleration share a re-plan may go to.
-MIN_ACCEL_SHARE = 0.5
 
 
 def check_targets(walk: Walk, targets: tuple[str, ...]) -> None:
@@ -82,35 +94,92 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
                 flash_reserve_bytes: int = DEFAULT_FLASH_RESERVE,
                 spec_label: str | None = None, allow_quantisation: bool = False,
                 progress: Callable[[str], None] | None = None,
-                on_replan: Callable[[Plan], None] | None = None) -> Export:
-    """:func:`build_export`, re-planning when ``limits`` rounding finds no solution.
+                worth: Callable[[Plan], bool] | None = None,
+                first_rung: int | None = None) -> Export:
+    """:func:`build_export`, re-planning down the acceleration-share ladder as needed.
 
-    The plan is timed again with :data:`REPLAN_FACTOR` of its acceleration share until a
-    rounding within every limit exists (down to :data:`MIN_ACCEL_SHARE`); the share used
-    and the re-plan are in the manifest (``acceleration_share``, ``replanned``) and the
-    export's ``plan``. Never silent: without a solution the last error is raised.
-    ``on_replan`` sees each re-plan before it is rounded; it may raise to stop the export
-    (a tune drops a candidate whose re-planned cycle can no longer win).
+    When ``limits`` rounding finds no solution (:mod:`firmware_export.share_ladder`):
+    without ``first_rung`` the ladder is walked from the plan itself, each re-plan timed
+    with :data:`REPLAN_FACTOR` of the previous one's share, down to
+    :data:`MIN_ACCEL_SHARE`: the first that rounds is exported (the highest share). With
+    it (a tune's hint), :func:`~firmware_export.share_ladder.gallop` searches from that
+    rung. The share used and the re-plan are in the manifest (``acceleration_share``,
+    ``replanned``), the export's ``plan`` and ``rung``. Never silent: without a solution
+    the last error is raised. ``worth`` says of each re-plan, before it is rounded,
+    whether it is worth rounding (a tune's candidate whose re-planned cycle can no longer
+    win is not): one that is not, where no rung above it rounds, raises
+    :class:`~firmware_export.errors.NotWorthRoundingError`.
     """
     report = progress or (lambda _msg: None)
-    first_share = plan.accel_share
-    current = plan
-    while True:
+    first = plan.accel_share
+    plans: dict[int, Plan] = {0: plan}
+    errors: list[RoundingInfeasibleError] = []
+    built: dict[int, Export] = {}
+
+    def rung_plan(k: int) -> Plan:
+        if k not in plans:
+            if first_rung is None:               # the walk: from the last re-plan's share
+                share = plans[k - 1].accel_share * REPLAN_FACTOR
+            else:
+                share = rung_share(first, k)
+            if errors:
+                err = errors[-1]
+                report(f"rounding: {err.leg}: no rounding within the limits at "
+                       f"{plans[max(j for j in plans if j < k)].accel_share:.3f} of the "
+                       f"acceleration limits; re-planning at {share:.3f}")
+            plans[k] = retime(plan, share, progress, safety=False)
+        return plans[k]
+
+    def attempt(k: int) -> Rung:
+        current = rung_plan(k)
+        if k and worth is not None and not worth(current):
+            return Rung.NOT_WORTH
         try:
-            export = build_export(current, targets, rounding, flash_reserve_bytes, spec_label,
-                                  allow_quantisation, replanned_from=(
-                                      first_share if current is not plan else None))
-            return export
+            built[k] = build_export(current, targets, rounding, flash_reserve_bytes,
+                                    spec_label, allow_quantisation,
+                                    replanned_from=first if k else None)
         except RoundingInfeasibleError as err:
-            share = current.accel_share * REPLAN_FACTOR
-            if share < MIN_ACCEL_SHARE:
-                raise
-            report(f"rounding: {err.leg}: no rounding within the limits at "
-                   f"{current.accel_share:.3f} of the acceleration limits; re-planning at "
-                   f"{share:.3f}")
-            current = retime(plan, share, progress, safety=False)
-            if on_replan is not None:
-                on_replan(current)
+            errors.append(err)
+            return Rung.FAILS
+        return Rung.ROUNDS
+
+    def probe(k: int) -> Rung:
+        # the gallop's: the rounding on the robot's grid alone; the rung kept is built
+        current = rung_plan(k)
+        if k and worth is not None and not worth(current):
+            return Rung.NOT_WORTH
+        try:
+            quantise(current.frames.angles_rad, current.walk.robot, rounding,
+                     frame_layout(current))
+        except RoundingInfeasibleError as err:
+            errors.append(err)
+            return Rung.FAILS
+        return Rung.ROUNDS
+
+    last = last_rung(first)
+
+    def more(k: int) -> bool:
+        if first_rung is None:
+            return rung_plan(k).accel_share * REPLAN_FACTOR >= MIN_ACCEL_SHARE
+        return k < last
+
+    found: int | None = 0
+    state = Rung.FAILS
+    if first_rung is not None:
+        found, state = gallop(probe, first_rung, last)
+    if first_rung is None or (found is not None and state is Rung.ROUNDS):
+        # the walk from there: a target's own grid may still find no rounding
+        k = found or 0
+        state = attempt(k)
+        while state is Rung.FAILS and more(k):
+            k += 1
+            state = attempt(k)
+        found = k
+    if found is not None and state is Rung.ROUNDS:
+        return replace(built[found], rung=found)
+    if found is not None and state is Rung.NOT_WORTH:
+        raise NotWorthRoundingError(float(plans[found].timing.cycle_time_s))
+    raise errors[-1]
 
 
 def build_export(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str = "limits",

@@ -22,12 +22,7 @@ import numpy as np
 
 from firmware_export.codegen.segment_table import rows_from
 from firmware_export.errors import QuantisedLimitError, RoundingInfeasibleError
-from firmware_export.export import (
-    DEFAULT_FLASH_RESERVE,
-    MIN_ACCEL_SHARE,
-    REPLAN_FACTOR,
-    hexaplan_version,
-)
+from firmware_export.export import DEFAULT_FLASH_RESERVE, hexaplan_version
 from firmware_export.manifest import quantisation_rows, sha256_hex, table_manifest
 from firmware_export.rounding.library_rounding import (
     RoundCache,
@@ -38,6 +33,7 @@ from firmware_export.rounding.library_rounding import (
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING
 from firmware_export.rounding.quantise import Quantised, quantise
 from firmware_export.routes import routes_for
+from firmware_export.share_ladder import MIN_ACCEL_SHARE, REPLAN_FACTOR
 from firmware_export.table import FrameTable, SegmentRow, frame_table
 from firmware_export.target_run import TargetRun, resolve_targets
 from firmware_export.target_tables import Rounded, TargetTable, merge_errors

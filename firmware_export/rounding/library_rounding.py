@@ -16,8 +16,8 @@ from typing import TypeVar
 import numpy as np
 
 from firmware_export.errors import RoundingInfeasibleError
-from firmware_export.export import MIN_ACCEL_SHARE, REPLAN_FACTOR
 from firmware_export.rounding.quantise import Quantised, quantise
+from firmware_export.share_ladder import MIN_ACCEL_SHARE, REPLAN_FACTOR
 from firmware_export.table import FrameLayout
 from gaits.infra.disk_cache import DiskCache, content_digest
 from gaits.infra.errors import HexaplanError

@@ -24,6 +24,7 @@ from typing import Any
 
 from firmware_export.errors import (
     FlashBudgetError,
+    NotWorthRoundingError,
     PulseRangeError,
     QuantisedLimitError,
     RoundingInfeasibleError,
@@ -63,6 +64,8 @@ class Evaluation:
         margin_mm: least static stability margin [mm]; None if the feet did not plan.
         bound: the planned speed before the export (an upper bound of ``speed``; mm/s or
             deg/s); None if the candidate did not plan or was not asked for it.
+        rung: the exported plan's rung of the acceleration-share ladder
+            (:mod:`firmware_export.share_ladder`); None if not exported.
     """
 
     values: tuple[float, ...]
@@ -73,6 +76,7 @@ class Evaluation:
     detail: str
     margin_mm: float | None
     bound: float | None = None
+    rung: int | None = None
 
     @property
     def unproven(self) -> bool:
@@ -114,17 +118,37 @@ class Evaluator:
     """Plans candidates of one :class:`TuneSpace` for one target (picklable: fork-safe).
 
     Results are kept in the planning cache (``$XDG_CACHE_HOME/hexaplan``) by the
-    candidate's spec data, robot, target and minimum margin, unless ``cache`` is None.
+    candidate's spec data, robot, target, minimum margin and rung hint, unless ``cache``
+    is None. ``rung_hint``: the ladder's rung where the search's candidates tend to round
+    (its start's): each export gallops from there instead of walking the ladder from the
+    top (:mod:`firmware_export.share_ladder`; the search proves the plan it keeps by the
+    walk, :meth:`proven`).
     """
 
     def __init__(self, space: TuneSpace, source: Path | None, target: str,
-                 min_margin_mm: float, cache: DiskCache | None) -> None:
+                 min_margin_mm: float, cache: DiskCache | None,
+                 rung_hint: int | None = None) -> None:
         self.space, self.source, self.target = space, source, target
         self.min_margin_mm = min_margin_mm
         self.cache = cache
+        self.rung_hint = rung_hint
         controllers = space.robot.controllers      # the targets' grids depend on them
         self._robot_key = content_digest(robot_digest(space.robot),
                                          controllers.data if controllers else None)
+
+    def hinted(self, rung: int | None) -> Evaluator:
+        """The same evaluator, galloping from ``rung`` (None: walking the ladder)."""
+        return Evaluator(self.space, self.source, self.target, self.min_margin_mm,
+                         self.cache, rung)
+
+    def proven(self, ev: Evaluation) -> Evaluation:
+        """``ev`` as the ladder's walk exports it.
+
+        ``ev`` itself when this evaluator walks the ladder, or ``ev`` did not pass.
+        """
+        if self.rung_hint is None or not ev.feasible:
+            return ev
+        return self.hinted(None)(ev.values)
 
     def __call__(self, x: tuple[float, ...], floor: float | None = None) -> Evaluation:
         """Plan the candidate ``x`` (already on the grids) and check it.
@@ -134,7 +158,7 @@ class Evaluator:
         """
         data = self.space.variant(x)
         key = content_digest("tune-candidate", data, self._robot_key, self.target,
-                             self.min_margin_mm, str(self.source))
+                             self.min_margin_mm, str(self.source), self.rung_hint)
         planned = content_digest("tune-planned", key)
         if self.cache is not None:
             hit = self.cache.get("tune", key, Evaluation)
@@ -166,39 +190,32 @@ class Evaluator:
             if floor is not None and bound <= floor + 1e-9:
                 return _unproven(x, float(plan.timing.cycle_time_s), bound, floor, margin)
 
-            def no_faster(replanned: Plan) -> None:
+            def worth(replanned: Plan) -> bool:
                 # a re-plan only lengthens the cycle: once it cannot beat the floor, stop
-                cycle = float(replanned.timing.cycle_time_s)
-                if floor is not None and size / cycle <= floor + 1e-9:
-                    raise _NoFaster(cycle, size / cycle)
+                return floor is None or size / float(replanned.timing.cycle_time_s) \
+                    > floor + 1e-9
 
-            exported = export_walk(plan.with_safety(), (self.target,),
-                                   on_replan=no_faster).plan
-        except _NoFaster as stop:
-            return _unproven(x, stop.cycle, stop.bound, floor or 0.0, margin)
+            exported = export_walk(plan.with_safety(), (self.target,), worth=worth,
+                                   first_rung=self.rung_hint)
+        except NotWorthRoundingError as stop:
+            return _unproven(x, stop.cycle_time_s, size / stop.cycle_time_s, floor or 0.0,
+                             margin)
         except HexaplanError as err:
             return Evaluation(x, False, None, cycle, constraint_of(err), Exception.__str__(err),
                               margin, bound)
-        cycle = float(exported.timing.cycle_time_s)
+        cycle = float(exported.plan.timing.cycle_time_s)
         if margin < self.min_margin_mm:
             return _thin(x, cycle, margin, bound, self.min_margin_mm)
-        joint, quantity, _ = exported.timing.binding
+        joint, quantity, _ = exported.plan.timing.binding
         return Evaluation(x, True, size / cycle, cycle,
-                          f"{joint.replace('_', ' ')} {quantity}", "", margin, bound)
+                          f"{joint.replace('_', ' ')} {quantity}", "", margin, bound,
+                          exported.rung)
 
     def _size(self, spec: GaitSpec) -> float:
         """The stride a cycle: mm, or deg for a turn on the spot."""
         twist = spec.twist_per_cycle
         return math.degrees(abs(float(twist[2]))) if self.space.turn else \
             math.hypot(float(twist[0]), float(twist[1]))
-
-
-class _NoFaster(HexaplanError):
-    """A re-plan of the export whose cycle can no longer beat the floor."""
-
-    def __init__(self, cycle: float, bound: float) -> None:
-        self.cycle, self.bound = cycle, bound
-        super().__init__(f"re-planned to a {cycle:g} s cycle")
 
 
 def _unproven(x: tuple[float, ...], cycle: float, bound: float, floor: float,

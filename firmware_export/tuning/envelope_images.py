@@ -75,7 +75,8 @@ def prove_images(found: dict[int, TuneResult], members: list[int],
 
     def plan(i: int) -> Evaluation:           # by index: the workers inherit ``todo``
         k, (_, space, x) = todo[i]
-        return Evaluator(space, None, settings.target, found[k].min_margin_mm, cache)(x)
+        return Evaluator(space, None, settings.target, found[k].min_margin_mm, cache,
+                         found[k].start.rung)(x)
 
     out: dict[int, TuneResult | str] = {k: t for k, t in zip(members, tries, strict=True)
                                         if isinstance(t, str)}

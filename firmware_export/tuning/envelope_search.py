@@ -55,6 +55,7 @@ from firmware_export.tuning.tuner import (
     InfeasibleStartError,
     TuneResult,
     TuneSettings,
+    proven_best,
     tune_document,
 )
 from gaits.infra.disk_cache import DiskCache
@@ -138,6 +139,12 @@ def envelope(robot_file: str | Path, settings: EnvelopeSettings = EnvelopeSettin
     report("envelope: turning on the spot")
     turn = _search(path, robot, settings.pattern, None, START_TURN_DEG,
                    replace(tune_settings, budget=2 * budget), (), progress)
+    headings = sorted(found)
+    proven = _proven([found[k] for k in headings] + ([] if isinstance(turn, str) else [turn]),
+                     tune_settings)
+    found = dict(zip(headings, proven[:len(headings)], strict=True))
+    if not isinstance(turn, str):
+        turn = proven[-1]
     rows = tuple(_row(found[k], k * step) if k in found else
                  EnvelopeEntry(k * step, None, None, None, f"no start passed: {why[k]}")
                  for k in range(count))
@@ -216,7 +223,8 @@ def _refined(result: TuneResult, settings: TuneSettings, report: Callable[[str],
              ) -> TuneResult:
     """``result`` refined by the pattern search (:data:`REPAIR_BUDGET` plans)."""
     cache = DiskCache() if settings.cache else None
-    evaluate = Evaluator(result.space, None, settings.target, result.min_margin_mm, cache)
+    evaluate = Evaluator(result.space, None, settings.target, result.min_margin_mm, cache,
+                         result.start.rung)
     better = refine(result.space, result.best, evaluate, REPAIR_BUDGET, settings.jobs,
                     skip_slower=True)
     report(f"envelope: {result.spec.name}: {result.best.speed:.1f} -> "
@@ -256,7 +264,8 @@ def _repair(found: dict[int, TuneResult], headings: list[int], count: int, step:
             mine = found[k]
             near = [j for j in dict.fromkeys(((k - 1) % count, (k + 1) % count,
                                               (count - k) % count)) if j != k and j in found]
-            evaluate = Evaluator(mine.space, None, settings.target, mine.min_margin_mm, cache)
+            evaluate = Evaluator(mine.space, None, settings.target, mine.min_margin_mm, cache,
+                                 mine.start.rung)
 
             def plan(j: int, m: TuneResult = mine, e: Evaluator = evaluate) -> Evaluation:
                 return e(m.space.snap(found[j].best.values), m.best.speed)
@@ -276,6 +285,23 @@ def _repair(found: dict[int, TuneResult], headings: list[int], count: int, step:
             changed = True
         if not changed:
             return
+
+
+def _proven(results: list[TuneResult], settings: TuneSettings) -> list[TuneResult]:
+    """Each result's optimum as ``export`` exports it (on every core).
+
+    The searches' exports gallop down the acceleration-share ladder from a hint, ``export``
+    walks it (:func:`~firmware_export.tuning.tuner.proven_best`).
+    """
+    cache = DiskCache() if settings.cache else None
+
+    def prove(i: int) -> Evaluation:         # by index: the workers inherit ``results``
+        r = results[i]
+        walk = Evaluator(r.space, None, settings.target, r.min_margin_mm, cache)
+        return proven_best(walk, r.best, r.evaluations)
+
+    bests = parallel_map(prove, list(range(len(results))), settings.jobs)
+    return [replace(r, best=b) for r, b in zip(results, bests, strict=True)]
 
 
 def _row(result: TuneResult, heading: float | None) -> EnvelopeEntry:

@@ -156,11 +156,34 @@ def _tune(doc: YamlDocument, spec: GaitSpec, robot: Robot, settings: TuneSetting
             "from it)")
     tick = counter(progress, "tune: candidate plans (the start too)", budget)
     tick()                                       # the start, planned above
-    found = search(space, start, evaluator, budget, seed, settings.jobs, tick, extra_starts,
-                   settings.skip_slower)
+    found = search(space, start, evaluator.hinted(start.rung), budget, seed, settings.jobs,
+                   tick, extra_starts, settings.skip_slower)
     report(f"tune: {len(found.evaluations)} candidate plans of a budget of {budget}")
-    return TuneResult(spec, space, start, found.best, found.evaluations, found.neighbours,
+    best = proven_best(evaluator, found.best, found.evaluations)
+    return TuneResult(spec, space, start, best, found.evaluations, found.neighbours,
                       found.generations, budget, seed, min_margin, settings.target)
+
+
+def proven_best(walk: Evaluator, best: Evaluation, evaluations: Sequence[Evaluation]
+                ) -> Evaluation:
+    """``best`` as ``walk`` (an evaluator that walks the ladder) exports it.
+
+    The search's exports gallop down the acceleration-share ladder from a hint
+    (:mod:`firmware_export.share_ladder`); the walk that ``export`` takes rounds at the
+    same rung or a higher one, so the proof is as fast or faster. Should it fail, the
+    next fastest passing candidates are proven in turn (the start, walked, passes).
+    """
+    tried: set[tuple[float, ...]] = set()
+    ranked = sorted((e for e in (best, *evaluations) if e.feasible),
+                    key=lambda e: -(e.speed or 0.0))
+    for ev in ranked:
+        if ev.values in tried:
+            continue
+        tried.add(ev.values)
+        proof = walk(ev.values)
+        if proof.feasible:
+            return proof
+    return best
 
 
 def _budget(doc: YamlDocument, section: TuneModel, settings: TuneSettings, keys: int) -> int:
