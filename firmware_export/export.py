@@ -115,6 +115,7 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
     plans: dict[int, Plan] = {0: plan}
     errors: list[RoundingInfeasibleError] = []
     built: dict[int, Export] = {}
+    probed: dict[int, Quantised] = {}
 
     def rung_plan(k: int) -> Plan:
         if k not in plans:
@@ -135,9 +136,10 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
         if k and worth is not None and not worth(current):
             return Rung.NOT_WORTH
         try:
-            built[k] = build_export(current, targets, rounding, flash_reserve_bytes,
-                                    spec_label, allow_quantisation,
-                                    replanned_from=first if k else None)
+            with errors_name(current.walk.spec):
+                built[k] = _build_export(current, targets, rounding, flash_reserve_bytes,
+                                         spec_label, allow_quantisation,
+                                         first if k else None, probed.get(k))
         except RoundingInfeasibleError as err:
             errors.append(err)
             return Rung.FAILS
@@ -149,8 +151,8 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
         if k and worth is not None and not worth(current):
             return Rung.NOT_WORTH
         try:
-            quantise(current.frames.angles_rad, current.walk.robot, rounding,
-                     frame_layout(current))
+            probed[k] = quantise(current.frames.angles_rad, current.walk.robot, rounding,
+                                 frame_layout(current))
         except RoundingInfeasibleError as err:
             errors.append(err)
             return Rung.FAILS
@@ -241,7 +243,9 @@ def rounding_comparison(plan: Plan, chosen: Quantised | None = None
 
 def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
                   flash_reserve_bytes: int, spec_label: str | None,
-                  allow_quantisation: bool, replanned_from: float | None) -> Export:
+                  allow_quantisation: bool, replanned_from: float | None,
+                  quantised: Quantised | None = None) -> Export:
+    """:func:`build_export`; ``quantised``: the frames' rounding, when already done."""
     _uniform_pulse_model(plan)
     robot = plan.walk.robot
     run = resolve_targets(targets, robot)
@@ -250,7 +254,7 @@ def _build_export(plan: Plan, targets: tuple[str, ...], rounding: str,
     if rounding not in SEQUENCE_ROUNDING:
         raise HexaplanError(f"{option('rounding')}: got {rounding!r}; expected one of "
                             f"{', '.join(SEQUENCE_ROUNDING)}")
-    q = quantise(frames.angles_rad, robot, rounding, frame_layout(plan))
+    q = quantised or quantise(frames.angles_rad, robot, rounding, frame_layout(plan))
     allowance = quantisation_allowance(robot) if allow_quantisation else {}
     check = check_frames(q.angles_rad, robot, loop=loop_frames(frames), pulses_us=q.pulses_us,
                          **allowance)
