@@ -77,12 +77,14 @@ def _hand_spec(tmp_path, values, heading_deg):
     return path
 
 
-def test_an_entry_replans_to_its_speed(quarter_envelope, tmp_path):
+def test_every_entry_replans_to_its_speed(quarter_envelope, tmp_path):
+    """The searches' exports gallop down the acceleration-share ladder from a hint; an
+    entry is what ``export`` itself (the walk down the ladder) makes of its values."""
     _, env = quarter_envelope
-    left = env["headings"][1]
-    speed, plan = exported(_hand_spec(tmp_path, left["values"], 90.0))
-    assert speed == pytest.approx(left["speed"], rel=1e-3)
-    assert plan.walk.feet.min_margin_mm >= env["min_stability_margin_mm"]
+    for entry in env["headings"]:
+        speed, plan = exported(_hand_spec(tmp_path, entry["values"], entry["heading_deg"]))
+        assert speed == pytest.approx(entry["speed"], rel=1e-3), entry["heading_deg"]
+        assert plan.walk.feet.min_margin_mm >= env["min_stability_margin_mm"]
 
 
 def test_the_mirror_image_heading_is_proven_on_its_own(quarter_envelope, tmp_path):

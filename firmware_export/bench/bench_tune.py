@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from firmware_export.bench.common import FULL, Size, best_time, cold_cache, examples_dir
 
@@ -77,6 +78,7 @@ def _envelope(lines: list[str], size: Size, base: float) -> None:
     bundled = json.loads((examples_dir() / "envelopes" / "paper-hexapod-tripod.json")
                          .read_text())
     theirs = {h["heading_deg"]: h["speed"] for h in bundled["headings"]}
+    today = _bundled_today(robot, bundled, env.headings)
     ratios = [(e.speed or 0.0) / theirs[e.heading_deg] for e in env.headings
               if e.heading_deg in theirs]
     worst = min(range(len(ratios)), key=lambda i: ratios[i])
@@ -89,3 +91,38 @@ def _envelope(lines: list[str], size: Size, base: float) -> None:
                  f"{ratios[worst]:.3f} at {env.headings[worst].heading_deg:g} deg, "
                  f"{sum(r >= 0.98 for r in ratios)} of {len(ratios)} headings within 2 % or "
                  f"faster; turning {turn:.3f}")
+    fails = [h for h, v in today.items() if v is None]
+    again = [(e.speed or 0.0) / v for e in env.headings
+             if e.heading_deg is not None and (v := today.get(e.heading_deg)) is not None]
+    lines.append(f"tune: the bundled optima exported today: {len(fails)} of {len(today)} "
+                 f"fail ({', '.join(f'{h:g}' for h in fails) or 'none'} deg); over the "
+                 f"others' speeds today: worst {min(again, default=0.0):.3f}")
+
+
+def _bundled_today(robot: Path, bundled: dict[str, Any], headings: tuple[Any, ...]
+                   ) -> dict[float, float | None]:
+    """Each heading's bundled optimum planned and exported by today's code, on every core.
+
+    None where it fails a check: what the bundled figures are worth now.
+    """
+    from firmware_export.tuning.candidate import Evaluator
+    from firmware_export.tuning.envelope_template import template
+    from firmware_export.tuning.space import tune_space
+    from gaits.infra.parallel import parallel_map
+    from gaits.infra.yaml_source import YamlDocument
+    from gaits.spec import build_gait_spec
+    from planner.model.robot import load_robot
+
+    model = load_robot(robot)
+    rows = [h for h in bundled["headings"] if h["heading_deg"] in
+            {e.heading_deg for e in headings}]
+
+    def one(h: dict[str, Any]) -> float | None:
+        doc = YamlDocument(template(robot.resolve(), model, bundled["pattern"],
+                                    h["heading_deg"], 60.0), None, {})
+        space = tune_space(doc, build_gait_spec(doc), model, None)
+        x = space.snap(tuple(h["values"][k.key] for k in space.keys))
+        return Evaluator(space, None, bundled["target"], bundled["min_stability_margin_mm"],
+                         None)(x).speed
+
+    return dict(zip((h["heading_deg"] for h in rows), parallel_map(one, rows), strict=True))
