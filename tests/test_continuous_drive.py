@@ -159,7 +159,8 @@ TRANSITION_CYCLES = 1.2
 #: worst case too.
 STAND_CYCLES = 2.0
 #: Then the feet step from the walk's own stance (the envelope tunes it per heading) to
-#: the library's stand in place, the body still: the blend's 0.8 cycles at most.
+#: the library's stand in place, the body still: the last servo moves 0.85 cycles after
+#: the body comes to rest (measured), so within this of the worst case's rest.
 SETTLE_CYCLES = 0.85
 #: The body is at rest from the frame after which its place (integrated from its velocity
 #: by the pulses) stays within this of where it ends [mm, and deg of yaw]: above the
