@@ -187,3 +187,35 @@ def test_differential_evolution_takes_the_same_steps_with_fewer_exports(evaluato
     passed_b = [e.values for e in b.evaluations if e.feasible]
     assert set(passed_b) <= set(passed_a)
     assert len(skipped) < len(full), (len(skipped), len(full))
+
+
+def test_the_kept_optimum_is_proven_by_the_walk_down_the_ladder():
+    """A galloped optimum is exported again by the walk (its speed as ``export`` gives
+    it); one that walked already is its own proof; a proof that fails gives way to the
+    next fastest candidate."""
+    from firmware_export.tuning.candidate import Evaluation
+    from firmware_export.tuning.tuner import proven_best
+
+    def ev(x, speed, galloped, feasible=True):
+        return Evaluation((x,), feasible, speed if feasible else None, 1.0, "made up", "",
+                          30.0, speed, 3, galloped)
+
+    walked = {1.0: ev(1.0, 101.0, False), 2.0: ev(2.0, 0.0, False, feasible=False),
+              3.0: ev(3.0, 95.0, False)}
+    asked = []
+
+    def walk(x, floor=None):
+        asked.append(x[0])
+        return walked[x[0]]
+
+    start = ev(3.0, 95.0, False)
+    # the galloped best walks to a faster rung: the walk's figure
+    assert proven_best(walk, ev(1.0, 100.0, True), [start]).speed == 101.0
+    assert asked == [1.0]
+    # a best that fails its proof: the next fastest, the start, walked already
+    asked.clear()
+    got = proven_best(walk, ev(2.0, 120.0, True), [start, ev(2.0, 120.0, True)])
+    assert got is start and asked == [2.0]
+    # the start itself: no export again
+    asked.clear()
+    assert proven_best(walk, start, [start]) is start and asked == []

@@ -66,6 +66,8 @@ class Evaluation:
             deg/s); None if the candidate did not plan or was not asked for it.
         rung: the exported plan's rung of the acceleration-share ladder
             (:mod:`firmware_export.share_ladder`); None if not exported.
+        galloped: the export galloped down the ladder from a hint (not yet what
+            ``export``, walking it, makes of the candidate).
     """
 
     values: tuple[float, ...]
@@ -77,6 +79,7 @@ class Evaluation:
     margin_mm: float | None
     bound: float | None = None
     rung: int | None = None
+    galloped: bool = False
 
     @property
     def unproven(self) -> bool:
@@ -122,7 +125,7 @@ class Evaluator:
     is None. ``rung_hint``: the ladder's rung where the search's candidates tend to round
     (its start's): each export gallops from there instead of walking the ladder from the
     top (:mod:`firmware_export.share_ladder`; the search proves the plan it keeps by the
-    walk, :meth:`proven`).
+    walk, :func:`~firmware_export.tuning.tuner.proven_best`).
     """
 
     def __init__(self, space: TuneSpace, source: Path | None, target: str,
@@ -140,15 +143,6 @@ class Evaluator:
         """The same evaluator, galloping from ``rung`` (None: walking the ladder)."""
         return Evaluator(self.space, self.source, self.target, self.min_margin_mm,
                          self.cache, rung)
-
-    def proven(self, ev: Evaluation) -> Evaluation:
-        """``ev`` as the ladder's walk exports it.
-
-        ``ev`` itself when this evaluator walks the ladder, or ``ev`` did not pass.
-        """
-        if self.rung_hint is None or not ev.feasible:
-            return ev
-        return self.hinted(None)(ev.values)
 
     def __call__(self, x: tuple[float, ...], floor: float | None = None) -> Evaluation:
         """Plan the candidate ``x`` (already on the grids) and check it.
@@ -209,7 +203,7 @@ class Evaluator:
         joint, quantity, _ = exported.plan.timing.binding
         return Evaluation(x, True, size / cycle, cycle,
                           f"{joint.replace('_', ' ')} {quantity}", "", margin, bound,
-                          exported.rung)
+                          exported.rung, self.rung_hint is not None)
 
     def _size(self, spec: GaitSpec) -> float:
         """The stride a cycle: mm, or deg for a turn on the spot."""

@@ -171,7 +171,8 @@ def proven_best(walk: Evaluator, best: Evaluation, evaluations: Sequence[Evaluat
     The search's exports gallop down the acceleration-share ladder from a hint
     (:mod:`firmware_export.share_ladder`); the walk that ``export`` takes rounds at the
     same rung or a higher one, so the proof is as fast or faster. Should it fail, the
-    next fastest passing candidates are proven in turn (the start, walked, passes).
+    next fastest passing candidates are proven in turn (the start, walked, passes). An
+    evaluation that walked the ladder already is its own proof.
     """
     tried: set[tuple[float, ...]] = set()
     ranked = sorted((e for e in (best, *evaluations) if e.feasible),
@@ -180,7 +181,7 @@ def proven_best(walk: Evaluator, best: Evaluation, evaluations: Sequence[Evaluat
         if ev.values in tried:
             continue
         tried.add(ev.values)
-        proof = walk(ev.values)
+        proof = walk(ev.values) if ev.galloped else ev
         if proof.feasible:
             return proof
     return best
