@@ -16,7 +16,7 @@ from firmware_export.errors import (
 from firmware_export.manifest import FORMAT_VERSION, quantisation_rows, sha256_hex, table_manifest
 from firmware_export.memory import TargetMemory
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING
-from firmware_export.rounding.quantise import Quantised, quantise
+from firmware_export.rounding.quantise import Feasible, Quantised, limits_feasible, quantise
 from firmware_export.share_ladder import (
     MIN_ACCEL_SHARE,
     REPLAN_FACTOR,
@@ -115,7 +115,7 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
     plans: dict[int, Plan] = {0: plan}
     errors: list[RoundingInfeasibleError] = []
     built: dict[int, Export] = {}
-    probed: dict[int, Quantised] = {}
+    probed: dict[int, Feasible] = {}
 
     def rung_plan(k: int) -> Plan:
         if k not in plans:
@@ -131,28 +131,36 @@ def export_walk(plan: Plan, targets: tuple[str, ...] = ("pic18",), rounding: str
             plans[k] = retime(plan, share, progress, safety=False)
         return plans[k]
 
-    def attempt(k: int) -> Rung:
+    def probe(k: int) -> Rung:
+        # ``limits`` rounding's first pass on the robot's grid, from the leg that failed
+        # last (the gallop's probe; another mode always rounds)
         current = rung_plan(k)
         if k and worth is not None and not worth(current):
             return Rung.NOT_WORTH
+        if k in probed or rounding != "limits":
+            return Rung.ROUNDS
         try:
             with errors_name(current.walk.spec):
-                built[k] = _build_export(current, targets, rounding, flash_reserve_bytes,
-                                         spec_label, allow_quantisation,
-                                         first if k else None, probed.get(k))
+                probed[k] = limits_feasible(current.frames.angles_rad, current.walk.robot,
+                                            frame_layout(current),
+                                            errors[-1].leg if errors else None)
         except RoundingInfeasibleError as err:
             errors.append(err)
             return Rung.FAILS
         return Rung.ROUNDS
 
-    def probe(k: int) -> Rung:
-        # the gallop's: the rounding on the robot's grid alone; the rung kept is built
-        current = rung_plan(k)
-        if k and worth is not None and not worth(current):
-            return Rung.NOT_WORTH
+    def attempt(k: int) -> Rung:
+        # the probe, then the whole build: a target's own grid may still find no rounding
+        state = probe(k)
+        if state is not Rung.ROUNDS:
+            return state
+        found = probed.get(k)
         try:
-            probed[k] = quantise(current.frames.angles_rad, current.walk.robot, rounding,
-                                 frame_layout(current))
+            with errors_name(plans[k].walk.spec):
+                built[k] = _build_export(plans[k], targets, rounding, flash_reserve_bytes,
+                                         spec_label, allow_quantisation,
+                                         first if k else None,
+                                         None if found is None else found.quantised())
         except RoundingInfeasibleError as err:
             errors.append(err)
             return Rung.FAILS

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -47,7 +48,6 @@ class Plan:
         timing: the time parameterisation.
         frames: the frames, every ``period_s``.
         check: servo-limit check of the frames.
-        foot_error_mm: (n, 6) |FK(frame angles) - foot target at the frame's phase| [mm].
         clamped: where, with ``nearest``, a frame's spline value overshot a joint limit and
             was set to the limit.
         accel_share: the share of every acceleration limit the timing was planned for.
@@ -61,7 +61,6 @@ class Plan:
     timing: Timing
     frames: Frames
     check: CheckReport
-    foot_error_mm: Array
     clamped: tuple[LimitClamp, ...] = ()
     accel_share: float = timing_mod.ACCELERATION_SHARE
     safety: SafetyReport | None = None
@@ -71,6 +70,14 @@ class Plan:
     def robot(self) -> Robot:
         """The robot."""
         return self.walk.robot
+
+    @functools.cached_property
+    def foot_error_mm(self) -> Array:
+        """(n, 6) |FK(frame angles) - foot target at the frame's phase| [mm].
+
+        Computed when first asked for (a re-timing that is only probed never needs it).
+        """
+        return frame_foot_error(self.walk, self.frames)
 
     @property
     def period_s(self) -> float:
@@ -318,8 +325,7 @@ def _timed(walk: Walk, jpath: JointPath, share: float, nearest: bool,
     if safety_check:
         report("checking clearance and quasi-static torques")
         safety = plan_safety(walk, frames, nearest)
-    return Plan(walk, jpath, timing, frames, check, frame_foot_error(walk, frames), clamped,
-                share, safety, nearest)
+    return Plan(walk, jpath, timing, frames, check, clamped, share, safety, nearest)
 
 
 def _clamp_to_limits(frames: Frames, walk: Walk) -> tuple[Frames, tuple[LimitClamp, ...]]:

@@ -254,3 +254,45 @@ def test_no_rounding_at_the_first_share_triggers_a_re_plan(tmp_path):
     assert manifest["replanned"]["to_acceleration_share"] == manifest["acceleration_share"]
     # At the first share no rounding exists: nearest breaks the limits there.
     assert isinstance(manifest["rounding_comparison"]["nearest"], list)
+
+
+def _naive_forward(lf, fixed, v, acc, mode):
+    """The forward pass by hand: every (a, b, c) of every frame checked on its own steps."""
+    n = lf.steps.shape[0]
+    node = np.where(lf.valid, lf.cost, np.inf)
+    out = []
+    for first, second in fixed:
+        cost = np.full((8, 8), np.inf)
+        if np.all(np.abs(lf.steps[1, second] - lf.steps[0, first]) <= v):
+            cost[first, second] = (max if mode == "max" else float.__add__)(
+                float(node[0, first]), float(node[1, second]))
+        for k in range(2, n):
+            new = np.full((8, 8), np.inf)
+            for a, b, c in itertools.product(range(8), repeat=3):
+                sa, sb, sc = lf.steps[k - 2, a], lf.steps[k - 1, b], lf.steps[k, c]
+                if np.all(np.abs(sc - sb) <= v) and np.all(np.abs(sc - 2 * sb + sa) <= acc):
+                    here = max(cost[a, b], node[k, c]) if mode == "max" else \
+                        cost[a, b] + node[k, c]
+                    new[b, c] = min(new[b, c], here)
+            cost = new
+        out.append(cost)
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("mode", ["max", "sum"])
+def test_a_many_run_forward_pass_is_the_least_over_every_predecessor(mode):
+    """Many runs take the least over sub-cubes of predecessors (not all 512 (a, b, c)):
+    the same costs as checking every combination by hand, exactly."""
+    from firmware_export.rounding.combination_search import COMBOS, LegFrames, forward
+
+    rng = np.random.default_rng(3)
+    n = 7
+    floor = 100 + np.cumsum(rng.integers(-1, 2, size=(n, 3)), axis=0)
+    lf = LegFrames(floor[:, None, :] + COMBOS[None], rng.random((n, 8)) > 0.15,
+                   np.round(rng.random((n, 8)) * 3.0, 1))           # ties on purpose
+    fixed = np.array([(a, b) for a in range(8) for b in range(8)])[::3]   # 22 runs
+    v, acc = np.array([3.0, 2.0, 3.0]), np.array([2.0, 2.0, 3.0])
+    got, _ = forward(lf, np.ones(n), v, acc, mode, None, fixed, np.inf)
+    want = _naive_forward(lf, fixed, v, acc, mode)
+    assert np.isfinite(want).sum() > 50                             # not all cut off
+    np.testing.assert_array_equal(got, want)

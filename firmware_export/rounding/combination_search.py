@@ -43,6 +43,20 @@ def ok3(a: Steps, b: Steps, c: Steps, v: Array, acc: Array) -> npt.NDArray[np.bo
             & np.all(np.abs(c - 2 * b + a) <= acc, axis=-1))
 
 
+def _joint_ok(s: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
+    """(3, n-2, 2, 2, 2) whether each joint's bits (a, b, c) at k, k+1, k+2 keep its limits.
+
+    ``s`` (n, 8, 3): each frame's floor plus :data:`COMBOS`.
+    """
+    floor = s[:, 0, :].T[:, :, None, None, None]                          # (3, n, 1, 1, 1)
+    bit = np.array([0, 1])
+    a = floor[:, :-2] + bit[:, None, None]
+    b = floor[:, 1:-1] + bit[None, :, None]
+    c = floor[:, 2:] + bit[None, None, :]                                  # (3, n-2, 2, 2, 2)
+    return ((np.abs(c - b) <= v[:, None, None, None, None])
+            & (np.abs(c - 2 * b + a) <= acc[:, None, None, None, None]))
+
+
 def transitions(s: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
     """(n-2, 8, 8, 8) whether combinations (a, b, c) at frames (k, k+1, k+2) keep the limits.
 
@@ -50,18 +64,63 @@ def transitions(s: Steps, v: Array, acc: Array) -> npt.NDArray[np.bool_]:
     joint and a joint's steps depend only on its own bit of each combination, so each
     joint's 2 x 2 x 2 cases are checked and the 512 combinations gathered from them.
     """
-    floor = s[:, 0, :].T[:, :, None, None, None]                          # (3, n, 1, 1, 1)
-    bit = np.array([0, 1])
-    a = floor[:, :-2] + bit[:, None, None]
-    b = floor[:, 1:-1] + bit[None, :, None]
-    c = floor[:, 2:] + bit[None, None, :]                                  # (3, n-2, 2, 2, 2)
-    ok = ((np.abs(c - b) <= v[:, None, None, None, None])
-          & (np.abs(c - 2 * b + a) <= acc[:, None, None, None, None]))
+    ok = _joint_ok(s, v, acc)
     j = COMBOS.T                                                          # (3, 8)
     out = ok[0][:, j[0][:, None, None], j[0][None, :, None], j[0][None, None, :]]
     for i in (1, 2):
         out &= ok[i][:, j[i][:, None, None], j[i][None, :, None], j[i][None, None, :]]
     return out
+
+
+#: Groups x runs from which a step takes the least over sub-cubes (:class:`_Predecessors`)
+#: rather than over all 512 (a, b, c): below it, its few more numpy calls cost more than
+#: the work they save (measured: 1.8x slower at 1 run, 2.8x faster at 64).
+SUBCUBE_RUNS = 8
+#: Where the sub-cube minima of a state's costs keep "no predecessor" (inf).
+_NONE = 27
+
+
+def predecessor_sets(s: Steps, v: Array, acc: Array) -> npt.NDArray[np.int64]:
+    """(n-2, 8, 8) which combinations a at frame k may precede (b, c) at k+1, k+2.
+
+    Each joint's allowed bits of ``a`` form {0}, {1} or {0, 1} (index 0, 1, 2; or none),
+    so the allowed ``a`` are a sub-cube of the 8: its index ``9 i0 + 3 i1 + i2``, or
+    :data:`_NONE` when a joint allows no bit. (``s`` as in :func:`transitions`.)
+    """
+    ok = _joint_ok(s, v, acc)                                             # (3, n-2, a, b, c)
+    code = np.where(ok[:, :, 0] & ok[:, :, 1], 2,
+                    np.where(ok[:, :, 1], 1, np.where(ok[:, :, 0], 0, -1)))  # (3, n-2, b, c)
+    j = COMBOS.T                                                          # (3, 8)
+    per = [code[i][:, j[i][:, None], j[i][None, :]] for i in range(3)]    # (n-2, 8, 8) each
+    out = 9 * per[0] + 3 * per[1] + per[2]
+    return np.where((per[0] < 0) | (per[1] < 0) | (per[2] < 0), _NONE, out)
+
+
+class _Predecessors:
+    """The least cost over each (b, c)'s allowed predecessors ``a``, for G groups, R runs.
+
+    The minima over every sub-cube of the a's (27 per b) are formed axis by axis in a
+    scratch array, then each (b, c) takes its own (:func:`predecessor_sets`): the same
+    value as the least over the allowed a's themselves, with about a quarter of the work.
+    The runs are the last axis here, so each step moves whole rows of R.
+    """
+
+    def __init__(self, groups: int, runs: int) -> None:
+        self.cube = np.full((groups, _NONE + 1, 8, runs), INF)       # row _NONE stays inf
+        self.m = self.cube[:, :_NONE].reshape(groups, 3, 3, 3, 8, runs)
+        assert np.shares_memory(self.m, self.cube)                  # a view, written in place
+        self.index = (np.arange(groups)[:, None, None], np.arange(8)[None, :, None])
+
+    def __call__(self, cost: Array, sets: npt.NDArray[np.int64]) -> Array:
+        """(G, 8, 8, R) from ``cost`` (G, a, b, R) and ``sets`` (G, 8, 8)."""
+        m = self.m
+        m[:, :2, :2, :2] = cost.reshape(m.shape[0], 2, 2, 2, 8, m.shape[-1])
+        np.minimum(m[:, 0, :2, :2], m[:, 1, :2, :2], out=m[:, 2, :2, :2])
+        np.minimum(m[:, :, 0, :2], m[:, :, 1, :2], out=m[:, :, 2, :2])
+        np.minimum(m[:, :, :, 0], m[:, :, :, 1], out=m[:, :, :, 2])
+        gi, bi = self.index
+        out: Array = self.cube[gi, sets, bi]
+        return out
 
 
 def ok2(a: Steps, b: Steps, v: Array) -> npt.NDArray[np.bool_]:
@@ -140,18 +199,31 @@ def forward_legs(lfs: tuple[LegFrames, ...], weights: Array, v: Array, acc: Arra
         ok1 = ok3(pb[None, :, None, None, :], s[:, 0][:, None, :, None, :],
                   s[:, 1][:, None, None, :, :], vv[:, None], aa[:, None])    # (G, R, 8, 8)
         cost = np.where(ok0[..., None] & ok1, cost, INF)
-    history = np.full((groups, runs, n, 8, 8), INF)
-    history[:, :, 1] = cost
+    # the loop keeps the runs last (G, a, b, R): each step then moves whole rows of R
+    history = np.full((groups, n, 8, 8, runs), INF)
+    cost = np.ascontiguousarray(np.moveaxis(cost, 1, -1))
+    history[:, 1] = cost
     blocked = np.zeros((groups, 0, 8, 8, 8))
+    least: _Predecessors | None = None
     if n > 2:
         blocked = np.stack([np.where(transitions(s[g], v[g], acc[g]), 0.0, INF)
                             for g in range(groups)])                        # (G, n-2, 8, 8, 8)
+        if groups * runs >= SUBCUBE_RUNS:
+            sets = np.stack([predecessor_sets(s[g], v[g], acc[g]) for g in range(groups)],
+                            axis=1)                                         # (n-2, G, 8, 8)
+            least = _Predecessors(groups, runs)
+        node_r = np.ascontiguousarray(np.moveaxis(node, 1, -1))            # (G, n, 8, R)
     for k in range(2, n):
         if k % 8 == 0 and not (cost < INF).any():  # nothing keeps the limits from here on
             break
-        best = (cost[..., None] + blocked[:, None, k - 2]).min(axis=2)     # (G, R, b, c)
-        cost = combine(mode, best, node[:, :, k][:, :, None, :])
-        history[:, :, k] = cost
+        if least is None:                                                  # (G, b, c, R)
+            best = (cost[:, :, :, None] + blocked[:, k - 2, ..., None]).min(axis=1)
+        else:
+            best = least(cost, sets[k - 2])
+        cost = combine(mode, best, node_r[:, None, k])
+        history[:, k] = cost
+    cost = np.moveaxis(cost, -1, 1)
+    history = np.moveaxis(history, -1, 1)
     return cost, SearchPath(history, blocked)
 
 

@@ -14,37 +14,31 @@ a frame), chosen for the whole sequence at once so that
   worst error the mean foot error is the smallest (both exact, not greedy).
 
 The search is a dynamic programme whose state is the combination chosen at the last two
-frames (64 states). The table is ``start + cycle x N + stop``; the cycle's rounding is the
-same in every repetition (its frames are the same), so the exact optimum over the whole
-table is found by fixing the cycle's first two combinations (up to 64 runs batched),
-running through the start (before) and the cycle, closing the cycle onto itself and
-continuing into the stop. A plan for which no such rounding exists raises
-:class:`RoundingInfeasibleError`.
+frames (64 states), over the whole table at once (start, the loop closed onto itself,
+stop: :mod:`firmware_export.rounding.table_search`). It runs in two passes: the first
+finds each leg's least worst foot error (:func:`least_worst`; it alone tells whether the
+frames can be rounded at all, which is what an export asks of a re-timing it may not
+keep), the second the least total within it (:func:`rounded_steps`). A plan for which no
+such rounding exists raises :class:`RoundingInfeasibleError`.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NoReturn
 
 import numpy as np
 import numpy.typing as npt
 
 from firmware_export.errors import RoundingInfeasibleError
-from firmware_export.rounding.combination_search import (
-    COMBOS,
-    INF,
-    LegFrames,
-    combine,
-    forward,
-    forward_legs,
-    ok2,
-    ok3,
-    trace,
-)
+from firmware_export.rounding.combination_search import COMBOS, INF, LegFrames
+from firmware_export.rounding.table_search import repeats, solve_linear, solve_looped
 from firmware_export.table import FrameLayout
 from planner.model.kinematics import fk_leg
 from planner.model.robot import Leg, Robot
 from planner.model.servo import pulses_to_angles, steps_to_pulses
 
-__all__ = ["limit_rounding", "step_limits"]
+__all__ = ["limit_rounding", "step_limits", "Prepared", "prepare", "least_worst", "rounded_steps"]
 
 Array = npt.NDArray[np.float64]
 Steps = npt.NDArray[np.int64]
@@ -81,121 +75,101 @@ def _candidates(exact: Array, q: Array, leg: Leg) -> LegFrames:
     return LegFrames(cand, valid, cost)
 
 
-def _solve_linear(lfs: tuple[LegFrames, ...], v: Array, acc: Array, mode: str,
-                  limits: Array) -> tuple[Array, list[list[int]]]:
-    """Every leg's best (G,) cost and its combinations over one linear sequence (batched)."""
-    if lfs[0].steps.shape[0] == 1:
-        c = np.stack([np.where(lf.valid[0] & (lf.cost[0] <= lim), lf.cost[0], INF)
-                      for lf, lim in zip(lfs, limits, strict=True)])              # (G, 8)
-        k = np.argmin(c, axis=1)
-        return c[np.arange(len(lfs)), k], [[int(x)] for x in k]
-    n = lfs[0].steps.shape[0]
-    cost, path = forward_legs(lfs, np.ones((len(lfs), n)), v, acc, mode, None, None, limits)
-    best, combos = np.empty(len(lfs)), []
-    for g in range(len(lfs)):
-        flat = int(np.argmin(cost[g, 0]))
-        best[g] = cost[g, 0].flat[flat]
-        combos.append(trace(path, 0, divmod(flat, 8), g))
-    return best, combos
+@dataclass(frozen=True)
+class Prepared:
+    """A sequence ready for ``limits`` rounding: each leg's candidates and limits.
+
+    Attributes:
+        exact: (n, 18) real-valued steps, robot-file order.
+        layout: how the frames repeat (a linear sequence when they do not loop).
+        legs: each leg's floor/ceil candidates (robot-file order).
+        looped: the same with every cycle repetition made the first cycle's (looped only).
+        v, acc: (legs, 3) speed and acceleration limits in steps per frame and frame².
+        names: the legs' names.
+    """
+
+    exact: Array
+    layout: FrameLayout
+    legs: tuple[LegFrames, ...]
+    looped: tuple[LegFrames, ...]
+    v: Array
+    acc: Array
+    names: tuple[str, ...]
+
+    @property
+    def linear(self) -> bool:
+        """The frames are one linear sequence (no loop of at least two frames)."""
+        return self.layout.cycle < 2
 
 
-def _solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode: str,
-                  limit: float) -> tuple[float, list[int]]:
-    """Exact optimum over ``start + cycle x N + stop`` (cycle of at least 2 frames)."""
-    s0, m, n_cyc, e0 = layout.start, layout.cycle, layout.cycles, layout.stop
-    cycle_weight = float(n_cyc) if mode == "sum" else 1.0  # the cycle is played N times
-    # The cycle with its first two combinations fixed, one run per pair (batched) that
-    # its first two frames allow (R of the 64); the start's own search gives its best
-    # cost ending into each pair.
-    usable = lf.valid[s0:s0 + 2] & (lf.cost[s0:s0 + 2] <= limit)            # (2, 8)
-    pair = ok2(lf.steps[s0][:, None, :], lf.steps[s0 + 1][None, :, :], v)
-    runs = np.argwhere(usable[0][:, None] & usable[1][None, :] & pair)      # (R, 2)
-    if runs.shape[0] == 0:
-        return INF, []
-    if s0 >= 2:
-        start = LegFrames(lf.steps[:s0], lf.valid[:s0], lf.cost[:s0])
-        s_cost, s_back = forward(start, np.ones(s0), v, acc, mode, None, None, limit)
-        s_cost = s_cost[0]                                                     # (8, 8)
-    cyc = LegFrames(lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], lf.cost[s0:s0 + m])
-    c_cost, c_back = forward(cyc, np.full(m, cycle_weight), v, acc, mode, None, runs, limit)
-    # c_cost[r, y, z]: cycle cost for first two = runs[r], last two = (y, z)
-    st = cyc.steps
-    r_n = runs.shape[0]
-    a_s, b_s = st[0][runs[:, 0]], st[1][runs[:, 1]]                             # (R, 3)
-    close = (ok3(st[m - 2][None, :, None, :], st[m - 1][None, None, :, :],
-                 a_s[:, None, None, :], v, acc)
-             & ok3(st[m - 1][None, None, :, :], a_s[:, None, None, :],
-                   b_s[:, None, None, :], v, acc)
-             & ok2(st[m - 1][None, None, :, :], a_s[:, None, None, :], v))    # (R, 8, 8)
-    if m == 2:  # the last two frames are the first two
-        close &= (runs[:, 0][:, None, None] == np.arange(8)[None, :, None]) & \
-            (runs[:, 1][:, None, None] == np.arange(8)[None, None, :])
-    total = np.where(close, c_cost, INF)
-    # The start: its best cost ending into each cycle start (a, b).
-    if s0 == 0:
-        s_into = np.zeros(r_n)
-        s_end = None
-    elif s0 == 1:
-        ok = (ok2(lf.steps[0][:, None, :], a_s[None], v)
-              & ok3(lf.steps[0][:, None, :], a_s[None], b_s[None], v, acc))    # (8, R)
-        c0 = np.where(lf.valid[0] & (lf.cost[0] <= limit), lf.cost[0], INF)
-        pick = np.where(ok, c0[:, None], INF)
-        s_end = np.argmin(pick, axis=0)                                         # (R,)
-        s_into = pick[s_end, np.arange(r_n)]
-    else:
-        p, q = lf.steps[s0 - 2], lf.steps[s0 - 1]
-        ok = (ok3(p[:, None, None, :], q[None, :, None, :], a_s[None, None], v, acc)
-              & ok3(q[None, :, None, :], a_s[None, None], b_s[None, None], v, acc)
-              & ok2(q[None, :, None, :], a_s[None, None], v))                  # (8, 8, R)
-        pick = np.where(ok, s_cost[:, :, None], INF).reshape(64, r_n)
-        s_end = np.argmin(pick, axis=0)
-        s_into = pick[s_end, np.arange(r_n)]
-    total = combine(mode, s_into[:, None, None], total)
-    # The stop, after the cycle's last two frames (y, z).
-    e_end = None
-    if e0 > 0:
-        stop = LegFrames(lf.steps[s0 + m * n_cyc:], lf.valid[s0 + m * n_cyc:],
-                         lf.cost[s0 + m * n_cyc:])
-        ends = np.array([(y, z) for y in range(8) for z in range(8)], dtype=np.int64)
-        before = (st[m - 2][ends[:, 0]], st[m - 1][ends[:, 1]])
-        if e0 == 1:
-            ok = (ok3(before[0][:, None, :], before[1][:, None, :], stop.steps[0][None], v,
-                      acc) & stop.valid[0][None] & (stop.cost[0] <= limit)[None])  # (64, 8)
-            pick = np.where(ok, stop.cost[0][None], INF)
-            e_choice = np.argmin(pick, axis=1)
-            e_cost = pick[np.arange(64), e_choice].reshape(8, 8)
-            e_end = ("one", e_choice)
-        else:
-            ec, eb = forward(stop, np.ones(e0), v, acc, mode, before, None, limit)
-            ec = ec.reshape(64, 64)
-            pick = np.argmin(ec, axis=1)
-            e_cost = ec[np.arange(64), pick].reshape(8, 8)
-            e_end = ("run", (eb, pick))
-        total = combine(mode, total, e_cost[None])
-    flat = int(np.argmin(total))
-    best = float(total.flat[flat])
-    if not np.isfinite(best):
-        return best, []
-    r, rest = divmod(flat, 64)
-    y, z = divmod(rest, 8)
-    combos = trace(c_back, r, (y, z))
-    # the start
-    head: list[int] = []
-    if s0 == 1 and s_end is not None:
-        head = [int(s_end[r])]
-    elif s0 >= 2 and s_end is not None:
-        p_q = divmod(int(s_end[r]), 8)
-        head = trace(s_back, 0, (int(p_q[0]), int(p_q[1])))
-    tail: list[int] = []
-    if e_end is not None:
-        idx = y * 8 + z
-        if e_end[0] == "one":
-            tail = [int(e_end[1][idx])]
-        else:
-            eb, pick = e_end[1]
-            y2, z2 = divmod(int(pick[idx]), 8)
-            tail = trace(eb, idx, (y2, z2))
-    return best, head + combos * n_cyc + tail
+def prepare(exact: Array, angles_rad: Array, robot: Robot,
+            layout: FrameLayout | None = None) -> Prepared:
+    """The candidates of (n, 18) ``exact`` steps from (n, 18) planned ``angles_rad``.
+
+    ``layout``: how the frames repeat (None: one linear sequence, no loop).
+    """
+    n = exact.shape[0]
+    if layout is None or layout.frames != n or layout.cycle < 2:
+        layout = FrameLayout(n, 0, 0, 0)  # one linear sequence
+    v_all, a_all = step_limits(robot)
+    cols = [slice(3 * i, 3 * i + 3) for i in range(len(robot.legs))]
+    lfs = tuple(_candidates(exact[:, c], angles_rad[:, c], leg)
+                for c, leg in zip(cols, robot.legs, strict=True))
+    looped = () if layout.cycle < 2 else tuple(repeats(lf, layout) for lf in lfs)
+    return Prepared(exact, layout, lfs, looped, v_all.reshape(-1, 3), a_all.reshape(-1, 3),
+                    tuple(leg.name for leg in robot.legs))
+
+
+def least_worst(prep: Prepared, first: str | None = None) -> Array:
+    """(legs,) each leg's least worst foot error [mm] within the limits: the first pass.
+
+    The legs are searched in robot-file order, from ``first`` when given (the leg that
+    failed last: a sequence that cannot be rounded is refused after one leg's search).
+
+    Raises:
+        RoundingInfeasibleError: a leg has no rounding within its limits (the first found).
+    """
+    count = len(prep.legs)
+    if prep.linear:  # all legs in one pass
+        worst, _ = solve_linear(prep.legs, prep.v, prep.acc, "max", np.full(count, INF))
+        for i in range(count):
+            if not np.isfinite(worst[i]):
+                _refuse(prep, i)
+        worst.setflags(write=False)
+        return worst
+    order = list(range(count))
+    if first in prep.names:
+        at = prep.names.index(first)
+        order = [at] + [i for i in order if i != at]
+    worst = np.empty(count)
+    for i in order:
+        worst[i], _ = solve_looped(prep.looped[i], prep.layout, prep.v[i], prep.acc[i],
+                                    "max", INF)
+        if not np.isfinite(worst[i]):
+            _refuse(prep, i)
+    worst.setflags(write=False)
+    return worst
+
+
+def rounded_steps(prep: Prepared, worst: Array) -> Steps:
+    """(n, 18) steps: the second pass, the least total foot error within ``worst``.
+
+    ``worst``: :func:`least_worst` of the same ``prep``.
+    """
+    n = prep.exact.shape[0]
+    out = np.empty((n, 18), dtype=np.int64)
+    if prep.linear:
+        _, chosen = solve_linear(prep.legs, prep.v, prep.acc, "sum", worst + 1e-12)
+        for i, lf in enumerate(prep.legs):
+            out[:, 3 * i:3 * i + 3] = lf.steps[np.arange(n), np.array(chosen[i])]
+        return out
+    for i, lf in enumerate(prep.legs):
+        rep, v, acc = prep.looped[i], prep.v[i], prep.acc[i]
+        _, combos = solve_looped(rep, prep.layout, v, acc, "sum", float(worst[i]) + 1e-12)
+        if not combos:
+            combos = solve_looped(rep, prep.layout, v, acc, "max", INF)[1]
+        out[:, 3 * i:3 * i + 3] = lf.steps[np.arange(n), np.array(combos)]
+    return out
 
 
 def limit_rounding(exact: Array, angles_rad: Array, robot: Robot,
@@ -211,73 +185,45 @@ def limit_rounding(exact: Array, angles_rad: Array, robot: Robot,
     Raises:
         RoundingInfeasibleError: no floor/ceil rounding keeps a leg within its limits.
     """
-    n = exact.shape[0]
-    if layout is None or layout.frames != n or layout.cycle < 2:
-        layout = FrameLayout(n, 0, 0, 0)  # one linear sequence
-    v_all, a_all = step_limits(robot)
-    out = np.empty((n, 18), dtype=np.int64)
-    cols = [slice(3 * i, 3 * i + 3) for i in range(len(robot.legs))]
-    lfs = tuple(_candidates(exact[:, c], angles_rad[:, c], leg)
-                for c, leg in zip(cols, robot.legs, strict=True))
-    v_legs, a_legs = v_all.reshape(-1, 3), a_all.reshape(-1, 3)               # (legs, 3)
-    if layout.cycle < 2:  # all legs in one pass: the smallest worst, then the smallest sum
-        worst, _ = _solve_linear(lfs, v_legs, a_legs, "max", np.full(len(lfs), INF))
-        for i, leg in enumerate(robot.legs):
-            if not np.isfinite(worst[i]):
-                raise RoundingInfeasibleError(leg.name, _why(lfs[i], exact[:, cols[i]],
-                                                             v_legs[i], a_legs[i]))
-        _, chosen = _solve_linear(lfs, v_legs, a_legs, "sum", worst + 1e-12)
-        for i, lf in enumerate(lfs):
-            out[:, cols[i]] = lf.steps[np.arange(n), np.array(chosen[i])]
-        return out
-    for i, leg in enumerate(robot.legs):
-        lf, v, acc = lfs[i], v_legs[i], a_legs[i]
-        rep = _repeats(lf, layout)
-        best, _ = _solve_looped(rep, layout, v, acc, "max", INF)
-        if not np.isfinite(best):
-            raise RoundingInfeasibleError(leg.name, _why(lf, exact[:, cols[i]], v, acc))
-        _, combos = _solve_looped(rep, layout, v, acc, "sum", best + 1e-12)
-        if not combos:
-            combos = _solve_looped(rep, layout, v, acc, "max", INF)[1]
-        out[:, cols[i]] = lf.steps[np.arange(n), np.array(combos)]
-    return out
+    prep = prepare(exact, angles_rad, robot, layout)
+    return rounded_steps(prep, least_worst(prep))
 
 
-def _repeats(lf: LegFrames, layout: FrameLayout) -> LegFrames:
-    """The leg's candidates with every cycle repetition made the first cycle's.
-
-    Their planned values agree to rounding noise; the firmware plays one loop.
-    """
-    s0, m = layout.start, layout.cycle
-    steps, valid, cost = lf.steps.copy(), lf.valid.copy(), lf.cost.copy()
-    for c in range(1, layout.cycles):
-        at = slice(s0 + c * m, s0 + (c + 1) * m)
-        steps[at], valid[at], cost[at] = lf.steps[s0:s0 + m], lf.valid[s0:s0 + m], \
-            lf.cost[s0:s0 + m]
-    return LegFrames(steps, valid, cost)
+def _refuse(prep: Prepared, i: int) -> NoReturn:
+    """Leg ``i`` has no rounding within its limits: say which joint and frame bind."""
+    raise RoundingInfeasibleError(prep.names[i], _why(prep.exact[:, 3 * i:3 * i + 3],
+                                                      prep.v[i], prep.acc[i]))
 
 
-def _why(lf: LegFrames, exact: Array, v: Array, acc: Array) -> str:
+def _why(exact: Array, v: Array, acc: Array) -> str:
     """Which joint and frame bind, and what the plan asks there.
 
-    A per-joint search (floor or ceiling alone) runs until no choice is left.
+    A per-joint search (floor or ceiling alone, the three joints side by side) runs until
+    no choice is left; the first joint in leg order that runs out is named.
     """
     names = ("coxa", "femur", "tibia")
-    n = lf.steps.shape[0]
-    floor = np.floor(exact + 1e-9).astype(np.int64)
-    for j in range(3):
-        cand = floor[:, j][:, None] + np.array([0, 1])[None, :]               # (n, 2)
-        alive = np.ones((2, 2), dtype=bool)                                    # (prev, cur)
-        if n >= 2:
-            alive &= np.abs(cand[1][None, :] - cand[0][:, None]) <= v[j]
+    n = exact.shape[0]
+    cand = np.floor(exact + 1e-9).astype(np.int64)[:, :, None] + np.array([0, 1])  # (n, 3, 2)
+    alive = np.ones((3, 2, 2), dtype=bool)                              # (joint, prev, cur)
+    if n >= 2:
+        alive &= np.abs(cand[1][:, None, :] - cand[0][:, :, None]) <= v[:, None, None]
+    dead = np.full(3, -1)
+    if n >= 3:
+        a, b, c = cand[:-2, :, :, None, None], cand[1:-1, :, None, :, None], \
+            cand[2:, :, None, None, :]
+        ok = ((np.abs(c - b) <= v[:, None, None, None])
+              & (np.abs(c - 2 * b + a) <= acc[:, None, None, None]))    # (n-2, 3, 2, 2, 2)
         for k in range(2, n):
-            a, b, c = (cand[k - 2][:, None, None], cand[k - 1][None, :, None],
-                       cand[k][None, None, :])
-            ok = (np.abs(c - b) <= v[j]) & (np.abs(c - 2 * b + a) <= acc[j])
-            alive = np.any(alive[:, :, None] & ok, axis=0)
-            if not alive.any():
-                need = exact[k, j] - 2 * exact[k - 1, j] + exact[k - 2, j]
-                return (f"{names[j]} at frame {k - 1}: the plan's step acceleration is "
-                        f"{abs(need):.2f} steps per frame^2 and the servo allows "
-                        f"{acc[j]:.2f}; no floor/ceil choice stays within it")
+            alive = np.any(alive[:, :, :, None] & ok[k - 2], axis=1)
+            gone = ~alive.reshape(3, 4).any(axis=1) & (dead < 0)
+            dead[gone] = k
+            if dead[0] >= 0 or (dead >= 0).all():
+                break
+    for j in range(3):
+        if dead[j] >= 0:
+            k = int(dead[j])
+            need = exact[k, j] - 2 * exact[k - 1, j] + exact[k - 2, j]
+            return (f"{names[j]} at frame {k - 1}: the plan's step acceleration is "
+                    f"{abs(need):.2f} steps per frame^2 and the servo allows "
+                    f"{acc[j]:.2f}; no floor/ceil choice stays within it")
     return "the loop seam or the joint limits leave no floor/ceil choice"

@@ -22,7 +22,13 @@ import numpy.typing as npt
 
 from firmware_export.errors import PulseRangeError
 from firmware_export.rounding.combination_search import COMBOS
-from firmware_export.rounding.limit_rounding import limit_rounding
+from firmware_export.rounding.limit_rounding import (
+    Prepared,
+    least_worst,
+    limit_rounding,
+    prepare,
+    rounded_steps,
+)
 from firmware_export.rounding.modes import SEQUENCE_ROUNDING, Rounding
 from firmware_export.table import FrameLayout
 from planner.model.kinematics import fk_leg
@@ -100,20 +106,71 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
     """
     if rounding not in SEQUENCE_ROUNDING:
         raise ValueError(f"rounding {rounding!r}; expected one of {SEQUENCE_ROUNDING}")
-    q = np.asarray(angles_rad, dtype=float)
-    joints = robot.joints
-    pulses = angles_to_pulses(q, joints)
-    _check_range(pulses, robot)
-    exact = pulses_to_steps(pulses, joints)
-    top = np.array([j.servo.steps - 1 for j in joints])
+    if rounding == "limits" and context is None:
+        return limits_feasible(angles_rad, robot, layout).quantised()
+    q, exact = _exact(angles_rad, robot)
     if rounding == "foot":
+        top = np.array([j.servo.steps - 1 for j in robot.joints])
         steps = _foot_rounding(exact, q, robot, top)
     elif rounding == "limits" and context is not None:
         steps = _limits_between(exact, q, robot, context)
-    elif rounding == "limits":
-        steps = limit_rounding(exact, q, robot, layout)
     else:
         steps = round_steps(exact, rounding)
+    return _quantised(q, steps, robot, cast(Rounding, rounding))
+
+
+@dataclass(frozen=True)
+class Feasible:
+    """Frames that ``limits`` rounding can round: its first pass done, the second to do.
+
+    Attributes:
+        angles_rad: (n, 18) the planned angles [rad].
+        robot: the robot (and its servos' grid) they are rounded for.
+        prepared: the candidates and limits of every leg.
+        worst: (legs,) each leg's least worst foot error within the limits [mm].
+    """
+
+    angles_rad: Array
+    robot: Robot
+    prepared: Prepared
+    worst: Array
+
+    def quantised(self) -> Quantised:
+        """The frames rounded: the least total foot error within :attr:`worst`."""
+        steps = rounded_steps(self.prepared, self.worst)
+        return _quantised(self.angles_rad, steps, self.robot, "limits")
+
+
+def limits_feasible(angles_rad: npt.ArrayLike, robot: Robot,
+                    layout: FrameLayout | None = None, first: str | None = None) -> Feasible:
+    """Whether ``limits`` rounding can round (n, 18) angles [rad]: its first pass alone.
+
+    What an export asks of a re-timing it may not keep (the second pass, the choice
+    itself, waits for :meth:`Feasible.quantised`). ``first``: the leg tried first (the
+    one that failed last; see :func:`~firmware_export.rounding.limit_rounding.least_worst`).
+
+    Raises:
+        PulseRangeError: a planned pulse lies outside the range.
+        RoundingInfeasibleError: no rounding keeps the servo limits.
+    """
+    q, exact = _exact(angles_rad, robot)
+    prep = prepare(exact, q, robot, layout)
+    return Feasible(q, robot, prep, least_worst(prep, first))
+
+
+def _exact(angles_rad: npt.ArrayLike, robot: Robot) -> tuple[Array, Array]:
+    """(n, 18) angles [rad] and their (n, 18) real-valued steps, every pulse in range."""
+    q = np.asarray(angles_rad, dtype=float)
+    pulses = angles_to_pulses(q, robot.joints)
+    _check_range(pulses, robot)
+    return q, pulses_to_steps(pulses, robot.joints)
+
+
+def _quantised(q: Array, steps: npt.NDArray[np.int64], robot: Robot, rounding: Rounding
+               ) -> Quantised:
+    """The (n, 18) ``steps`` rounded from angles ``q`` [rad], checked against the range."""
+    joints = robot.joints
+    top = np.array([j.servo.steps - 1 for j in joints])
     out_pulses = steps_to_pulses(steps, joints)
     over = steps > top
     if over.any():
@@ -125,7 +182,7 @@ def quantise(angles_rad: npt.ArrayLike, robot: Robot, rounding: str = "nearest",
     errors = leg_errors(q, out_angles, robot)
     for a in (steps, out_pulses, out_angles):
         a.setflags(write=False)
-    return Quantised(steps, out_pulses, out_angles, cast(Rounding, rounding), errors)
+    return Quantised(steps, out_pulses, out_angles, rounding, errors)
 
 
 def _limits_between(exact: Array, q: Array, robot: Robot,

@@ -213,7 +213,10 @@ def _seam_cap(start: _Setup | None, stop: _Setup | None, robot: Robot,
               accel_share: float, pace: float = 1.0) -> float:
     """The largest seam path velocity the start can reach from rest and the stop leave.
 
-    Probed on their own toppra instances: an instance is not reused across queries.
+    The start's reachable sets on an instance of their own (seidel's warm starts make a
+    used instance's later solves differ in the last bits); the stop's controllable sets
+    to rest on its own instance, fresh: they are the ones its timing then starts from
+    (the instance keeps them, :class:`~planner.timing.path_profile.Instance`).
     """
     cap = math.inf
     if start is not None:
@@ -222,8 +225,7 @@ def _seam_cap(start: _Setup | None, stop: _Setup | None, robot: Robot,
         if not np.isnan(reach).any():
             cap = min(cap, math.sqrt(max(reach[-1, 1], 0.0)))
     if stop is not None:
-        ctrl = toppra_instance(stop.path, stop.grid, robot, accel_share * pace, pace
-                               ).compute_controllable_sets(0.0, 0.0)
+        ctrl = stop.instance.compute_controllable_sets(0.0, 0.0)
         if not np.isnan(ctrl).any():
             cap = min(cap, math.sqrt(max(ctrl[0, 1], 0.0)))
     return cap
