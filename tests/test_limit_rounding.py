@@ -296,3 +296,40 @@ def test_a_many_run_forward_pass_is_the_least_over_every_predecessor(mode):
     want = _naive_forward(lf, fixed, v, acc, mode)
     assert np.isfinite(want).sum() > 50                             # not all cut off
     np.testing.assert_array_equal(got, want)
+
+
+def _two_legs_stuck():
+    """LM's femur jumps 6.5 steps/frame^2 into frame 4 (its tibia 6.5 into frame 3), RR's
+    coxa into frame 3: no floor/ceil choice absorbs more than 2 of it (A_STEPS 2.13)."""
+    exact = np.full((6, 18), 128.0)
+    exact[:, 4] = [128, 128, 128, 128, 134.5, 141.0]            # LM femur
+    exact[:, 5] = [128, 128, 128, 134.5, 141.0, 147.5]          # LM tibia
+    exact[:, 15] = [128, 128, 128, 134.5, 141.0, 147.5]         # RR coxa
+    angles = np.radians(np.stack([_angle_deg(exact[:, j], ROBOT.joints[j])
+                                  for j in range(18)], axis=1))
+    return exact, angles
+
+
+def test_an_unroundable_leg_is_named_with_its_first_joint_and_frame():
+    """Legs in robot-file order, joints in leg order (LM's femur, though its tibia fails a
+    frame earlier); the acceleration asked: 134.5 - 2 x 128 + 128 = 6.5 steps/frame^2."""
+    exact, angles = _two_legs_stuck()
+    with pytest.raises(RoundingInfeasibleError) as err:
+        limit_rounding(exact, angles, ROBOT)
+    assert err.value.leg == "LM"
+    assert "femur at frame 3: the plan's step acceleration is 6.50 steps per frame^2 " \
+        f"and the servo allows {A_STEPS:.2f}" in str(err.value)
+
+
+def test_the_first_pass_starts_from_the_leg_that_failed_last():
+    """An export's probe asks from the leg that failed last: it is the one named (its
+    coxa, at frame 2), and a leg that rounds is searched in robot-file order after it."""
+    from firmware_export.rounding.quantise import limits_feasible
+
+    exact, angles = _two_legs_stuck()
+    with pytest.raises(RoundingInfeasibleError) as err:
+        limits_feasible(angles, ROBOT, None, first="RR")
+    assert err.value.leg == "RR" and "coxa at frame 2" in str(err.value)
+    with pytest.raises(RoundingInfeasibleError) as err:
+        limits_feasible(angles, ROBOT, None, first="RF")
+    assert err.value.leg == "LM"

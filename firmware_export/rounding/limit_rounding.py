@@ -130,21 +130,21 @@ def least_worst(prep: Prepared, first: str | None = None) -> Array:
         RoundingInfeasibleError: a leg has no rounding within its limits (the first found).
     """
     count = len(prep.legs)
-    if prep.linear:  # all legs in one pass
-        worst, _ = solve_linear(prep.legs, prep.v, prep.acc, "max", np.full(count, INF))
-        for i in range(count):
-            if not np.isfinite(worst[i]):
-                _refuse(prep, i)
-        worst.setflags(write=False)
-        return worst
     order = list(range(count))
     if first in prep.names:
         at = prep.names.index(first)
         order = [at] + [i for i in order if i != at]
+    if prep.linear:  # all legs in one pass
+        worst, _ = solve_linear(prep.legs, prep.v, prep.acc, "max", np.full(count, INF))
+        for i in order:
+            if not np.isfinite(worst[i]):
+                _refuse(prep, i)
+        worst.setflags(write=False)
+        return worst
     worst = np.empty(count)
     for i in order:
         worst[i], _ = solve_looped(prep.looped[i], prep.layout, prep.v[i], prep.acc[i],
-                                    "max", INF)
+                                   "max", INF)
         if not np.isfinite(worst[i]):
             _refuse(prep, i)
     worst.setflags(write=False)
