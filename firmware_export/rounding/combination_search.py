@@ -107,8 +107,8 @@ class _Predecessors:
 
     def __init__(self, groups: int, runs: int) -> None:
         self.cube = np.full((groups, _NONE + 1, 8, runs), INF)       # row _NONE stays inf
+        # splitting one axis never copies: ``m`` is a view, written in place
         self.m = self.cube[:, :_NONE].reshape(groups, 3, 3, 3, 8, runs)
-        assert np.shares_memory(self.m, self.cube)                  # a view, written in place
         self.index = (np.arange(groups)[:, None, None], np.arange(8)[None, :, None])
 
     def __call__(self, cost: Array, sets: npt.NDArray[np.int64]) -> Array:

@@ -144,7 +144,7 @@ def least_worst(prep: Prepared, first: str | None = None) -> Array:
     worst = np.empty(count)
     for i in order:
         worst[i], _ = solve_looped(prep.looped[i], prep.layout, prep.v[i], prep.acc[i],
-                                   "max", INF)
+                                   "max", INF, choices=False)
         if not np.isfinite(worst[i]):
             _refuse(prep, i)
     worst.setflags(write=False)

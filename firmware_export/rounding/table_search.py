@@ -50,8 +50,12 @@ def solve_linear(lfs: tuple[LegFrames, ...], v: Array, acc: Array, mode: str,
 
 
 def solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode: str,
-                  limit: float) -> tuple[float, list[int]]:
-    """Exact optimum over ``start + cycle x N + stop`` (cycle of at least 2 frames)."""
+                  limit: float, choices: bool = True) -> tuple[float, list[int]]:
+    """Exact optimum over ``start + cycle x N + stop`` (cycle of at least 2 frames).
+
+    The optimum's cost, and its combination at every frame (none without ``choices``:
+    the cost alone, not traced back).
+    """
     s0, m, n_cyc, e0 = layout.start, layout.cycle, layout.cycles, layout.stop
     cycle_weight = float(n_cyc) if mode == "sum" else 1.0  # the cycle is played N times
     # The cycle with its first two combinations fixed, one run per pair (batched) that
@@ -124,7 +128,7 @@ def solve_looped(lf: LegFrames, layout: FrameLayout, v: Array, acc: Array, mode:
         total = combine(mode, total, e_cost[None])
     flat = int(np.argmin(total))
     best = float(total.flat[flat])
-    if not np.isfinite(best):
+    if not np.isfinite(best) or not choices:
         return best, []
     r, rest = divmod(flat, 64)
     y, z = divmod(rest, 8)

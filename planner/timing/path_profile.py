@@ -220,10 +220,9 @@ class _Counted(toppra.algorithm.TOPPRA):
     compute_reachable_sets = _counted(toppra.algorithm.TOPPRA.compute_reachable_sets)
 
     def compute_controllable_sets(self, sdmin: float, sdmax: float) -> Array:
-        """(N + 1, 2) controllable squared path velocities, as toppra's own method.
+        """(N + 1, 2) controllable squared path velocities, toppra's, kept as first computed.
 
-        Kept as first computed: asked again (a stop's timing after its seam probe on the
-        fresh instance), they are not computed again.
+        (Asked again, by a stop's timing after its seam probe, they are not computed again.)
         """
         key = (float(sdmin), float(sdmax))
         if key not in self._controllable:
@@ -235,13 +234,14 @@ class _Counted(toppra.algorithm.TOPPRA):
         return self._controllable[key].copy()
 
     def _controllable_sets(self, sdmin: float, sdmax: float) -> Array:
-        assert sdmin <= sdmax and 0 <= sdmin
+        if not 0 <= sdmin <= sdmax:
+            raise TimingError(f"controllable sets: end velocities {sdmin:g}, {sdmax:g} 1/s; "
+                              "expected 0 <= lower <= upper")
         n = self._N
         k_sets = np.zeros((n + 1, 2))
         k_sets[n] = [sdmin ** 2, sdmax ** 2]
         wrapper = self.solver_wrapper
-        up = np.zeros(wrapper.get_no_vars())
-        up[0], up[1] = 1e-9, -1.0
+        up = np.concatenate([[1e-9, -1.0], np.zeros(wrapper.get_no_vars() - 2)])
         down = -up
         solve, nan = wrapper.solve_stagewise_optim, math.nan
         wrapper.setup_solver()
